@@ -1,0 +1,57 @@
+"""A small progress bar with an ETA, on stderr; silent when quiet or not a terminal stage."""
+
+from __future__ import annotations
+
+import sys
+import time
+
+
+class Progress:
+    """Progress of one stage: ``with Progress("capmap", total) as p: p.update(n)``.
+
+    Prints a bar with the rate and the estimated time left at most every 0.5 s, and a
+    one-line summary when the stage ends. Nothing is printed when ``quiet``.
+    """
+
+    def __init__(self, stage: str, total: int, *, unit: str = "items", quiet: bool = False,
+                 stream=None):
+        self.stage, self.total, self.unit, self.quiet = stage, max(int(total), 0), unit, quiet
+        self.stream = stream or sys.stderr
+        self.done = 0
+        self.start = time.perf_counter()
+        self._last = 0.0
+        self.summary = ""
+
+    def __enter__(self) -> "Progress":
+        return self
+
+    def update(self, n: int = 1) -> None:
+        self.done += n
+        now = time.perf_counter()
+        if self.quiet or (now - self._last < 0.5 and self.done < self.total):
+            return
+        self._last = now
+        elapsed = now - self.start
+        rate = self.done / elapsed if elapsed > 0 else 0.0
+        frac = self.done / self.total if self.total else 1.0
+        eta = (self.total - self.done) / rate if rate > 0 else float("inf")
+        bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
+        self.stream.write(f"\r{self.stage}: [{bar}] {self.done}/{self.total} {self.unit} "
+                          f"{rate:,.0f}/s ETA {_fmt(eta)}   ")
+        self.stream.flush()
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if self.quiet:
+            return
+        elapsed = time.perf_counter() - self.start
+        end = "interrupted" if exc_type else "done"
+        self.stream.write(f"\r{self.stage}: {end}, {self.done} {self.unit} in {_fmt(elapsed)}"
+                          f"{'; ' + self.summary if self.summary else ''}" + " " * 30 + "\n")
+        self.stream.flush()
+
+
+def _fmt(seconds: float) -> str:
+    if seconds == float("inf"):
+        return "?"
+    m, s = divmod(int(seconds + 0.5), 60)
+    return f"{m}m{s:02d}s" if m else f"{s}s"

@@ -1,0 +1,251 @@
+"""The kitchen scene in Drake: the B21 with two arms, a table and a cup.
+
+Frames (see ARCHITECTURE in README): world W, base B, arm mount A, tool centre point T,
+cup O, table top S. The robot's base moves on prismatic x, prismatic y and revolute
+theta joints (a planar joint that PD control can drive).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import hashlib
+import importlib.resources
+import pathlib
+
+import numpy as np
+from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.planning import RobotDiagramBuilder, SceneGraphCollisionChecker
+from pydrake.systems.framework import DiagramBuilder
+
+from arplace_drake.config import CupOnTable, Scenario, TABLE_HEIGHT
+
+ARMS = ("right", "left")
+BASE_JOINTS = ("base_x", "base_y", "base_theta")
+# Arm folded up beside the body, clear of the table and of the other arm; radians.
+TUCK = np.array([0.0, -0.35, 2.4, 0.0, 1.1, 0.0])
+# Opening of each finger in the tuck configuration (fully open), metres.
+FINGER_OPEN = 0.04
+
+
+class ModelError(RuntimeError):
+    """A model file that does not parse or lacks what the project needs."""
+
+
+@functools.cache
+def models_dir() -> pathlib.Path:
+    """The folder holding the models and package.xml, in a checkout or an installed wheel."""
+    return pathlib.Path(str(importlib.resources.files("arplace_drake.models")))
+
+
+def models_hash(*names: str) -> str:
+    """SHA-256 over the named model files (all URDF/SDF files when none are named)."""
+    d = models_dir()
+    files = sorted(names) if names else sorted(p.name for p in d.iterdir() if p.suffix in (".urdf", ".sdf"))
+    h = hashlib.sha256()
+    for name in files:
+        h.update(name.encode())
+        h.update((d / name).read_bytes())
+    return h.hexdigest()
+
+
+def MakeParser(plant: MultibodyPlant) -> Parser:
+    """A Parser that resolves ``package://arplace/...``."""
+    parser = Parser(plant)
+    parser.package_map().AddPackageXml(str(models_dir() / "package.xml"))
+    return parser
+
+
+def X_WS(scenario: Scenario) -> RigidTransform:
+    """Pose of the table top's centre S in the world."""
+    t = scenario.table
+    return RigidTransform(RollPitchYaw(0, 0, t.yaw), [t.x, t.y, TABLE_HEIGHT])
+
+
+def X_WO(scenario: Scenario, cup: CupOnTable | None = None) -> RigidTransform:
+    """Pose of the cup (bottom centre, upright) in the world."""
+    cup = cup or scenario.cup
+    return X_WS(scenario) @ RigidTransform([cup.x, cup.y, 0.0])
+
+
+def X_WB(x: float, y: float, theta: float) -> RigidTransform:
+    """Pose of the base from planar coordinates."""
+    return RigidTransform(RollPitchYaw(0, 0, theta), [x, y, 0.0])
+
+
+@dataclasses.dataclass
+class SceneModels:
+    """Model instances and index maps of a scene plant."""
+
+    plant: MultibodyPlant
+    robot: object
+    table: object
+    cup: object
+
+    def _q_index(self, joint: str) -> int:
+        return self.plant.GetJointByName(joint, self.robot).position_start()
+
+    @property
+    def base_q(self) -> np.ndarray:
+        """Indices in q of the base (x, y, theta); the plant must be finalized."""
+        return np.array([self._q_index(j) for j in BASE_JOINTS])
+
+    @property
+    def arm_q(self) -> dict:
+        """Indices in q of each arm's 6 joints, by arm name."""
+        return {a: np.array([self._q_index(f"{a}_joint{i + 1}") for i in range(6)]) for a in ARMS}
+
+    @property
+    def finger_q(self) -> dict:
+        """Indices in q of each arm's two finger joints, by arm name."""
+        return {a: np.array([self._q_index(f"{a}_{s}_finger_joint") for s in ("left", "right")])
+                for a in ARMS}
+
+    def robot_positions(self, base=(0.0, 0.0, 0.0), arms: dict | None = None,
+                        fingers: float = FINGER_OPEN) -> np.ndarray:
+        """A full plant position vector for the robot, cup and table at their defaults.
+
+        Args:
+            base: (x, y, theta).
+            arms: joint angles per arm name (tuck where missing).
+            fingers: opening of every finger joint.
+        """
+        q = self.plant.GetDefaultPositions().copy()
+        q[self.base_q] = base
+        for arm in ARMS:
+            q[self.arm_q[arm]] = (arms or {}).get(arm, TUCK)
+            q[self.finger_q[arm]] = fingers
+        return q
+
+
+def AddScene(plant: MultibodyPlant, scenario: Scenario, *, weld_cup: bool = False) -> SceneModels:
+    """Adds the robot, the table and the cup to a plant (not finalized).
+
+    Args:
+        plant: the plant to add to.
+        scenario: table, cup and robot start pose.
+        weld_cup: weld the cup to the world (for collision checking, where the cup is
+            an obstacle) instead of a free body.
+    """
+    parser = MakeParser(plant)
+    try:
+        (robot,) = parser.AddModels(url="package://arplace/b21.urdf")
+        (table,) = parser.AddModels(url="package://arplace/table.sdf")
+        (cup,) = parser.AddModels(url="package://arplace/cup.sdf")
+    except Exception as e:
+        raise ModelError(f"cannot parse the scene models: {e}") from None
+    t = scenario.table
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("table", table),
+                     RigidTransform(RollPitchYaw(0, 0, t.yaw), [t.x, t.y, 0.0]))
+    cup_body = plant.GetBodyByName("cup", cup)
+    if weld_cup:
+        plant.WeldFrames(plant.world_frame(), cup_body.body_frame(), X_WO(scenario))
+    else:
+        plant.SetDefaultFloatingBaseBodyPose(cup_body, X_WO(scenario))
+    s = scenario.robot_start
+    for name, value in zip(BASE_JOINTS, (s.x, s.y, s.theta)):
+        plant.GetJointByName(name, robot).set_default_positions([value])
+    for arm in ARMS:
+        for i in range(6):
+            plant.GetJointByName(f"{arm}_joint{i + 1}", robot).set_default_positions([TUCK[i]])
+        for side in ("left", "right"):
+            plant.GetJointByName(f"{arm}_{side}_finger_joint", robot).set_default_positions([FINGER_OPEN])
+    return SceneModels(plant=plant, robot=robot, table=table, cup=cup)
+
+
+def MakeSceneDiagram(scenario: Scenario, *, time_step: float = 0.002, meshcat: Meshcat | None = None):
+    """A diagram with the plant and scene graph of the scenario (and Meshcat if given).
+
+    Returns:
+        (diagram, SceneModels)
+    """
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=time_step)
+    models = AddScene(plant, scenario)
+    plant.Finalize()
+    if meshcat is not None:
+        MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat,
+                                       MeshcatVisualizerParams(role=Role.kIllustration))
+    return builder.Build(), models
+
+
+def MakeCollisionChecker(scenario: Scenario, *, env_padding: float = 0.0,
+                         edge_step_size: float = 0.02) -> tuple[SceneGraphCollisionChecker, SceneModels]:
+    """A collision checker for the robot against the table and the (welded) cup.
+
+    Args:
+        scenario: the scene.
+        env_padding: extra clearance between robot and environment, metres.
+        edge_step_size: step when checking edges, in configuration-space units.
+    """
+    builder = RobotDiagramBuilder(time_step=0.0)
+    models = AddScene(builder.plant(), scenario, weld_cup=True)
+    builder.plant().Finalize()
+    diagram = builder.Build()
+    checker = SceneGraphCollisionChecker(
+        model=diagram, robot_model_instances=[models.robot],
+        edge_step_size=edge_step_size, env_collision_padding=env_padding)
+    # The checker owns a copy of the diagram; keep the plant handle it uses.
+    models.plant = checker.plant()
+    return checker, models
+
+
+@dataclasses.dataclass
+class ArmModel:
+    """An arm on its own, for inverse kinematics: the plant and its named frames."""
+
+    plant: MultibodyPlant
+    mount_frame: object
+    tcp_frame: object
+    # Position indices of the arm joints in q (the fingers are excluded).
+    arm_q: np.ndarray
+
+
+def MakeArmPlant(model_url: str = "package://arplace/powercube_arm.urdf", *,
+                 mount_frame: str = "arm_arm_mount", tcp_frame: str = "arm_tcp",
+                 joint_names: tuple[str, ...] | None = None) -> ArmModel:
+    """A finalized plant holding one arm, with its arm-mount and TCP frames.
+
+    Args:
+        model_url: a ``package://`` URL or a file path of an URDF/SDF arm model.
+        mount_frame: the frame the capability map is expressed in (A).
+        tcp_frame: the tool centre point frame (T), z along the approach direction.
+        joint_names: the arm's joints, in chain order (all revolute joints when None).
+
+    Raises:
+        ModelError: the file does not parse or lacks the named frames or joints.
+    """
+    plant = MultibodyPlant(time_step=0.0)
+    parser = MakeParser(plant)
+    try:
+        if "://" in model_url:
+            parser.AddModels(url=model_url)
+        else:
+            parser.AddModels(file_name=str(model_url))
+    except Exception as e:
+        raise ModelError(f"cannot parse arm model {model_url}: {str(e).splitlines()[0]}") from None
+    frames = {}
+    for role, name in (("mount", mount_frame), ("tcp", tcp_frame)):
+        if not plant.HasFrameNamed(name):
+            raise ModelError(f"arm model {model_url} has no frame named {name!r} (the {role} frame)")
+        frames[role] = plant.GetFrameByName(name)
+    # A model whose root body hangs free (no joint to a parent) is welded at its mount.
+    mount_body = frames["mount"].body()
+    if not any(plant.get_joint(j).child_body().index() == mount_body.index()
+               for j in plant.GetJointIndices()) and mount_body.index() != plant.world_body().index():
+        plant.WeldFrames(plant.world_frame(), frames["mount"])
+    plant.Finalize()
+    if joint_names is None:
+        joints = [plant.get_joint(j) for j in plant.GetJointIndices()
+                  if plant.get_joint(j).type_name() == "revolute"]
+    else:
+        missing = [n for n in joint_names if not plant.HasJointNamed(n)]
+        if missing:
+            raise ModelError(f"arm model {model_url} has no joints named {missing}")
+        joints = [plant.GetJointByName(n) for n in joint_names]
+    return ArmModel(plant=plant, mount_frame=plant.GetFrameByName(mount_frame),
+                    tcp_frame=plant.GetFrameByName(tcp_frame),
+                    arm_q=np.array([j.position_start() for j in joints]))

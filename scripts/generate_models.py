@@ -1,0 +1,228 @@
+#!/usr/bin/env python3
+"""Writes models/b21.urdf and models/powercube_arm.urdf from arplace_drake.kinematics.
+
+The two arms of the B21 and the standalone arm used for inverse kinematics share one
+description, so they cannot drift apart; `tests/test_models.py` checks that the committed
+files equal what this script writes. Run it after changing the arm geometry:
+
+    python scripts/generate_models.py
+"""
+
+from __future__ import annotations
+
+import pathlib
+import sys
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
+
+from arplace_drake.kinematics import POWERCUBE_ARM, ArmGeometry  # noqa: E402
+
+MODELS = pathlib.Path(__file__).resolve().parents[1] / "models"
+
+# B21 base (RWI B21r): 52.5 cm diameter, about 1 m to the top deck, about 120 kg.
+BASE_RADIUS = 0.26
+BASE_HEIGHT = 1.0
+BASE_MASS = 120.0
+# Shoulders on the top deck, left (+y) and right (-y) of the centre.
+SHOULDER_Y = 0.19
+SHOULDER_Z = 1.06
+# PowerCube module masses (Amtec/Schunk PR090/PR070/PW070 data sheets, rounded), kg.
+LINK_MASSES = (1.6, 1.6, 1.4, 1.0, 1.0, 0.6)
+# PG70-style gripper: 1.4 kg body; each jaw moves 0 to 40 mm (0 to 80 mm opening).
+GRIPPER_MASS = 1.4
+FINGER_TRAVEL = 0.04
+FINGER_MASS = 0.05
+
+
+def _f(x: float) -> str:
+    return f"{x:.6g}"
+
+
+def _vec(*xs: float) -> str:
+    return " ".join(_f(x) for x in xs)
+
+
+def _cyl_inertia(m, r, h):
+    ixx = m * (3 * r * r + h * h) / 12.0
+    return ixx, ixx, m * r * r / 2.0
+
+
+def _box_inertia(m, x, y, z):
+    return m * (y * y + z * z) / 12, m * (x * x + z * z) / 12, m * (x * x + y * y) / 12
+
+
+def _inertial(m, com, diag):
+    return (f'    <inertial>\n      <origin xyz="{_vec(*com)}"/>\n      <mass value="{_f(m)}"/>\n'
+            f'      <inertia ixx="{_f(diag[0])}" iyy="{_f(diag[1])}" izz="{_f(diag[2])}" '
+            f'ixy="0" ixz="0" iyz="0"/>\n    </inertial>\n')
+
+
+def _geometry(kind, xyz, size, material):
+    if kind == "cylinder":
+        g = f'<cylinder radius="{_f(size[0])}" length="{_f(size[1])}"/>'
+    elif kind == "sphere":
+        g = f'<sphere radius="{_f(size[0])}"/>'
+    else:
+        g = f'<box size="{_vec(*size)}"/>'
+    out = ""
+    for tag in ("visual", "collision"):
+        out += f'    <{tag}>\n      <origin xyz="{_vec(*xyz)}"/>\n      <geometry>{g}</geometry>\n'
+        if tag == "visual":
+            out += f'      <material name="{material}"/>\n'
+        out += f'    </{tag}>\n'
+    return out
+
+
+def _link(name, inertial="", shapes=()):
+    body = inertial + "".join(_geometry(*s) for s in shapes)
+    return f'  <link name="{name}">\n{body}  </link>\n'
+
+
+def _joint(name, kind, parent, child, xyz=(0, 0, 0), rpy=(0, 0, 0), axis=None, limit=None):
+    s = (f'  <joint name="{name}" type="{kind}">\n    <parent link="{parent}"/>\n'
+         f'    <child link="{child}"/>\n    <origin xyz="{_vec(*xyz)}" rpy="{_vec(*rpy)}"/>\n')
+    if axis is not None:
+        s += f'    <axis xyz="{_vec(*axis)}"/>\n'
+    if limit is not None:
+        lo, hi, effort, vel = limit
+        s += (f'    <limit lower="{_f(lo)}" upper="{_f(hi)}" effort="{_f(effort)}" '
+              f'velocity="{_f(vel)}"/>\n')
+    s += "  </joint>\n"
+    if limit is not None:
+        s += (f'  <transmission type="SimpleTransmission" name="{name}_tr">\n'
+              f'    <actuator name="{name}_motor"/>\n'
+              f'    <joint name="{name}"/>\n    <mechanicalReduction>1</mechanicalReduction>\n'
+              f'  </transmission>\n')
+    return s
+
+
+def arm_xml(prefix: str, parent: str, xyz, arm: ArmGeometry = POWERCUBE_ARM) -> str:
+    """Links, joints and collision filters of one arm with its gripper."""
+    L1, L2, dT = arm.upper_arm, arm.forearm, arm.tcp_offset
+    j4 = arm.joint4_fraction * L2
+    j6 = arm.joint6_offset
+    efforts = (70.0, 70.0, 35.0, 8.0, 8.0, 4.0)   # PR090 / PR070 / PW070 peak torques, N m
+    vel = 1.5                                       # rad/s, PowerCube modules' rated speed
+    n = [f"{prefix}_link{i}" for i in range(1, 7)]
+    out = _link(f"{prefix}_arm_mount")
+    out += _joint(f"{prefix}_arm_mount_weld", "fixed", parent, f"{prefix}_arm_mount", xyz=xyz)
+    # Link 1: shoulder yaw module on the deck, with the shoulder-pitch module at the origin.
+    out += _link(n[0], _inertial(LINK_MASSES[0], (0, 0, -0.02), _cyl_inertia(LINK_MASSES[0], 0.055, 0.1)),
+                 [("cylinder", (0, 0, -0.035), (0.05, 0.05), "cube_grey"),
+                  ("sphere", (0, 0, 0), (0.055,), "cube_grey")])
+    out += _joint(f"{prefix}_joint1", "revolute", f"{prefix}_arm_mount", n[0], axis=(0, 0, 1),
+                  limit=(arm.lower[0], arm.upper[0], efforts[0], vel))
+    # Link 2: upper arm.
+    ua = L1 - 0.06 - 0.045
+    out += _link(n[1], _inertial(LINK_MASSES[1], (0, 0, L1 / 2), _cyl_inertia(LINK_MASSES[1], 0.04, L1)),
+                 [("cylinder", (0, 0, 0.06 + ua / 2), (0.04, ua), "cube_blue"),
+                  ("sphere", (0, 0, L1), (0.045,), "cube_grey")])
+    out += _joint(f"{prefix}_joint2", "revolute", n[0], n[1], axis=(0, 1, 0),
+                  limit=(arm.lower[1], arm.upper[1], efforts[1], vel))
+    # Link 3: forearm up to joint 4.
+    fa = j4 - 0.05
+    out += _link(n[2], _inertial(LINK_MASSES[2], (0, 0, j4 / 2), _cyl_inertia(LINK_MASSES[2], 0.04, j4)),
+                 [("cylinder", (0, 0, 0.05 + fa / 2), (0.04, fa), "cube_blue")])
+    out += _joint(f"{prefix}_joint3", "revolute", n[1], n[2], xyz=(0, 0, L1), axis=(0, 1, 0),
+                  limit=(arm.lower[2], arm.upper[2], efforts[2], vel))
+    # Link 4: forearm roll module up to the wrist.
+    wa = L2 - j4 - 0.04
+    out += _link(n[3], _inertial(LINK_MASSES[3], (0, 0, wa / 2), _cyl_inertia(LINK_MASSES[3], 0.035, wa)),
+                 [("cylinder", (0, 0, wa / 2), (0.035, wa), "cube_grey")])
+    out += _joint(f"{prefix}_joint4", "revolute", n[2], n[3], xyz=(0, 0, j4), axis=(0, 0, 1),
+                  limit=(arm.lower[3], arm.upper[3], efforts[3], vel))
+    # Link 5: wrist pitch module centred on the wrist centre.
+    out += _link(n[4], _inertial(LINK_MASSES[4], (0, 0, 0), _cyl_inertia(LINK_MASSES[4], 0.04, 0.08)),
+                 [("sphere", (0, 0, 0), (0.04,), "cube_grey")])
+    out += _joint(f"{prefix}_joint5", "revolute", n[3], n[4], xyz=(0, 0, L2 - j4), axis=(0, 1, 0),
+                  limit=(arm.lower[4], arm.upper[4], efforts[4], vel))
+    # Link 6: wrist roll with the PG70-style gripper body.
+    body_len = dT - j6 - 0.045
+    out += _link(n[5], _inertial(LINK_MASSES[5] + GRIPPER_MASS, (0, 0, body_len / 2),
+                                 _box_inertia(LINK_MASSES[5] + GRIPPER_MASS, 0.06, 0.09, body_len)),
+                 [("box", (0, 0, body_len / 2), (0.06, 0.09, body_len), "gripper_dark")])
+    out += _joint(f"{prefix}_joint6", "revolute", n[4], n[5], xyz=(0, 0, j6), axis=(0, 0, 1),
+                  limit=(arm.lower[5], arm.upper[5], efforts[5], vel))
+    # Fingers: jaws slide along +-y of link 6; the inner faces are `travel` off the centre.
+    finger = (0.02, 0.01, 0.05)
+    for side, sgn in (("left", 1.0), ("right", -1.0)):
+        name = f"{prefix}_{side}_finger"
+        out += _link(name, _inertial(FINGER_MASS, (0, sgn * 0.005, 0.025), _box_inertia(FINGER_MASS, *finger)),
+                     [("box", (0, sgn * 0.005, 0.025), finger, "finger_steel")])
+        out += _joint(f"{name}_joint", "prismatic", n[5], name, xyz=(0, 0, body_len), axis=(0, sgn, 0),
+                      limit=(0.0, FINGER_TRAVEL, 40.0, 0.08))
+    # The TCP: between the finger pads, z along the approach direction.
+    out += _link(f"{prefix}_tcp")
+    out += _joint(f"{prefix}_tcp_weld", "fixed", n[5], f"{prefix}_tcp", xyz=(0, 0, dT - j6))
+    # The wrist modules cannot reach each other within the joint limits; the gripper's
+    # own parts touch by design when it closes.
+    members = "".join(f'    <drake:member link="{x}"/>\n' for x in
+                      [n[3], n[4], n[5], f"{prefix}_left_finger", f"{prefix}_right_finger"])
+    out += (f'  <drake:collision_filter_group name="{prefix}_wrist">\n{members}'
+            f'    <drake:ignored_collision_filter_group name="{prefix}_wrist"/>\n'
+            f'  </drake:collision_filter_group>\n')
+    return out
+
+
+MATERIALS = """  <material name="b21_red"><color rgba="0.65 0.12 0.1 1"/></material>
+  <material name="deck_black"><color rgba="0.15 0.15 0.15 1"/></material>
+  <material name="cube_grey"><color rgba="0.75 0.75 0.78 1"/></material>
+  <material name="cube_blue"><color rgba="0.2 0.35 0.7 1"/></material>
+  <material name="gripper_dark"><color rgba="0.3 0.3 0.32 1"/></material>
+  <material name="finger_steel"><color rgba="0.85 0.85 0.85 1"/></material>
+"""
+
+HEADER = ('<?xml version="1.0"?>\n<!-- Generated by scripts/generate_models.py from '
+          'arplace_drake/kinematics.py; do not edit by hand. -->\n')
+
+
+def b21_urdf() -> str:
+    out = HEADER + '<robot name="b21" xmlns:drake="http://drake.mit.edu">\n' + MATERIALS
+    # The planar base: prismatic x, prismatic y, revolute theta (Drake actuates only
+    # single-DOF joints, so a PlanarJoint could not be driven by PD control).
+    out += _link("base_x_slider", _inertial(0.1, (0, 0, 0), (1e-4, 1e-4, 1e-4)))
+    out += _link("base_y_slider", _inertial(0.1, (0, 0, 0), (1e-4, 1e-4, 1e-4)))
+    out += _joint("base_x", "prismatic", "world", "base_x_slider", axis=(1, 0, 0), limit=(-20, 20, 2000, 0.9))
+    out += _joint("base_y", "prismatic", "base_x_slider", "base_y_slider", axis=(0, 1, 0), limit=(-20, 20, 2000, 0.9))
+    base = _inertial(BASE_MASS, (0, 0, 0.4), _cyl_inertia(BASE_MASS, BASE_RADIUS, BASE_HEIGHT))
+    base += _geometry("cylinder", (0, 0, BASE_HEIGHT / 2), (BASE_RADIUS, BASE_HEIGHT), "b21_red")
+    # Top deck and a pan-tilt camera head at the front (visual only).
+    base += ('    <visual>\n      <origin xyz="0 0 1.005"/>\n      <geometry><cylinder radius="0.25" '
+             'length="0.01"/></geometry>\n      <material name="deck_black"/>\n    </visual>\n'
+             '    <visual>\n      <origin xyz="0.16 0 1.08"/>\n      <geometry><box size="0.08 0.16 0.08"/>'
+             '</geometry>\n      <material name="deck_black"/>\n    </visual>\n')
+    out += f'  <link name="base">\n{base}  </link>\n'
+    out += _joint("base_theta", "continuous", "base_y_slider", "base", axis=(0, 0, 1))
+    out += ('  <transmission type="SimpleTransmission" name="base_theta_tr">\n'
+            '    <actuator name="base_theta_motor"/>\n    <joint name="base_theta"/>\n'
+            '    <mechanicalReduction>1</mechanicalReduction>\n  </transmission>\n')
+    # Head camera frame, looking forward and down at the table.
+    out += _link("camera")
+    out += _joint("camera_weld", "fixed", "base", "camera", xyz=(0.2, 0, 1.12), rpy=(0, 0.6, 0))
+    out += arm_xml("left", "base", (0.0, SHOULDER_Y, SHOULDER_Z))
+    out += arm_xml("right", "base", (0.0, -SHOULDER_Y, SHOULDER_Z))
+    # The shoulder modules sit on the deck.
+    out += ('  <drake:collision_filter_group name="deck">\n    <drake:member link="base"/>\n'
+            '    <drake:member link="left_link1"/>\n    <drake:member link="right_link1"/>\n'
+            '    <drake:ignored_collision_filter_group name="deck"/>\n  </drake:collision_filter_group>\n')
+    return out + "</robot>\n"
+
+
+def arm_urdf() -> str:
+    """One arm and gripper on its own, mount frame welded to the world, for IK."""
+    out = HEADER + '<robot name="powercube_arm" xmlns:drake="http://drake.mit.edu">\n' + MATERIALS
+    out += arm_xml("arm", "world", (0.0, 0.0, 0.0))
+    return out + "</robot>\n"
+
+
+def write_all(models: pathlib.Path = MODELS) -> list[pathlib.Path]:
+    files = {models / "b21.urdf": b21_urdf(), models / "powercube_arm.urdf": arm_urdf()}
+    for path, text in files.items():
+        path.write_text(text)
+    return list(files)
+
+
+if __name__ == "__main__":
+    for p in write_all():
+        print("wrote", p)
+    print("arm reach", round(POWERCUBE_ARM.reach, 3), "m")
