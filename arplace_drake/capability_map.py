@@ -43,13 +43,14 @@ import numpy as np
 
 from arplace_drake import kinematics
 from arplace_drake.config import ConfigError, check_finite
+from arplace_drake.errors import ArplaceError
 from arplace_drake.grid import Grid2D
 from arplace_drake.progress import Progress
 
 FORMAT_VERSION = 1
 
 
-class CapabilityMapError(RuntimeError):
+class CapabilityMapError(ArplaceError, RuntimeError):
     """A map file that cannot be used (corrupted, truncated, or for another model)."""
 
 
@@ -73,10 +74,13 @@ class CapabilityMapConfig:
     tcp_frame: str = "arm_tcp"
     # The arm's joints in chain order; empty means every revolute joint of the model.
     arm_joints: list[str] = dataclasses.field(default_factory=list)
-    # drake backend: random restarts after the warm start fails.
-    drake_restarts: int = 3
-    # drake backend: position tolerance of the IK constraints, metres.
-    drake_tolerance: float = 1e-3
+    # drake backend: random restarts after the warm starts of a frame fail.
+    drake_restarts: int = 1
+    # drake backend: share of frames tried from a random start (the seeds of the search).
+    drake_seed_fraction: float = 0.25
+    # drake backend: position tolerance of the IK constraints, metres (on the TCP origin and
+    # on points 0.1 m along its x and z axes, so about 2 mrad in orientation).
+    drake_tolerance: float = 2e-4
     # Random seed (drake backend restarts).
     random_seed: int = 0
 
@@ -90,15 +94,16 @@ class CapabilityMapConfig:
             raise ConfigError(f"extent must be 0 (automatic) or positive, not {self.extent}")
         if self.backend not in ("analytic", "drake"):
             raise ConfigError(f"backend must be 'analytic' or 'drake', not {self.backend!r}")
-        if self.drake_restarts < 0 or not self.drake_tolerance > 0:
-            raise ConfigError("drake_restarts must be >= 0 and drake_tolerance positive")
+        if self.drake_restarts < 0 or not self.drake_tolerance > 0 or not 0 < self.drake_seed_fraction <= 1:
+            raise ConfigError("drake_restarts must be >= 0, drake_tolerance positive and "
+                              "drake_seed_fraction in (0, 1]")
         return self
 
     def map_key(self) -> dict:
         """The fields that determine the map's content (not how it is computed)."""
         d = dataclasses.asdict(self)
         if self.backend == "analytic":
-            for k in ("drake_restarts", "drake_tolerance", "random_seed"):
+            for k in ("drake_restarts", "drake_tolerance", "drake_seed_fraction", "random_seed"):
                 d.pop(k)
         return d
 
@@ -266,6 +271,7 @@ class DrakeIk:
         from pydrake.solvers import SnoptSolver
 
         from arplace_drake.scene import MakeArmPlant
+        self.config = config
         self.arm = MakeArmPlant(config.arm_model, mount_frame=config.mount_frame,
                                 tcp_frame=config.tcp_frame,
                                 joint_names=tuple(config.arm_joints) or None)
@@ -325,56 +331,98 @@ class DrakeIk:
                                     self.arm.tcp_frame, RotationMatrix(), 10 * self.tol)
         return self._solver.Solve(ik.prog(), np.zeros(len(self.lower)), None).is_success()
 
-    def solve_frames(self, X: np.ndarray, rng: np.random.Generator, restarts: int,
-                     seeds: list | None = None) -> np.ndarray:
-        """Reachability of a sequence of frames, each warm-started from its predecessor.
+    def solve_voxels(self, X: np.ndarray, neighbours: np.ndarray, rng: np.random.Generator,
+                     restarts: int, seed_fraction: float, max_tries: int = 3) -> np.ndarray:
+        """Reachability of the frames of a run of adjacent voxels, by growing from seeds.
+
+        Frames are nodes of a graph whose edges join the neighbouring rolls at a point, the
+        same frame in the neighbouring voxels of the run, and the same roll at nearby
+        sphere points. A random share ``seed_fraction`` of the frames (and every frame
+        of the first voxel) is tried from a random start. From each frame found reachable
+        the search grows to its neighbours: a frame is tried from the solution of the
+        neighbour that reached it (the first time also from ``restarts`` random starts), up
+        to ``max_tries`` times as more of its neighbours turn out reachable. Frames the growth
+        never reaches are unreachable. IK thus runs on the reachable frames, on the frames
+        next to them and on the seeds, not on every frame deep in the unreachable region;
+        a reachable region smaller than the seed spacing can be missed.
 
         Args:
-            X: (N, 4, 4) frames, ordered so that neighbours are alike.
-            rng: for the random restarts.
-            restarts: random restarts after the warm starts fail.
-            seeds: extra initial guesses tried before the random ones.
+            X: (V, P, K, 4, 4) frames of V voxels in a row, their points and rolls.
+            neighbours: (P, m) nearby sphere points of each point.
+            rng: for the seeds and random starts.
+            restarts: random starts after the warm starts fail.
+            seed_fraction: share of frames tried from a random start.
+            max_tries: tries of a frame from newly reachable neighbours.
 
         Returns:
-            (N,) bool.
+            (V, P, K) bool.
         """
-        out = np.zeros(len(X), bool)
-        last = None
-        near = list(seeds or [])
-        for i, Xi in enumerate(X):
-            if np.linalg.norm(Xi[:3, 3]) > self.reach_bound + 1e-9:
-                continue                      # provably out of reach: no solve
-            guesses = ([last] if last is not None else []) + near[-2:]
-            guesses += [rng.uniform(self.lower, self.upper) for _ in range(restarts)]
+        import collections
+        V, P, K = X.shape[:3]
+        sol = np.full((V, P, K, len(self.lower)), np.nan)
+        ok = np.zeros((V, P, K), bool)
+        far = np.linalg.norm(X[..., :3, 3], axis=-1) > self.reach_bound + 1e-9   # provably out of reach
+        tries = np.zeros((V, P, K), np.int8)
+        queue = collections.deque()            # (frame, the reachable neighbour that queued it)
+
+        def adjacent(v, p, k):
+            yield v, p, (k - 1) % K
+            yield v, p, (k + 1) % K
+            if v > 0:
+                yield v - 1, p, k
+            if v + 1 < V:
+                yield v + 1, p, k
+            for pp in neighbours[p]:
+                yield v, pp, k
+
+        def attempt(f, guesses):
+            tries[f] += 1
             for q0 in guesses:
-                ok, q = self.solve(Xi, q0)
-                if ok:
-                    out[i], last = True, q
-                    break
-        return out
+                success, q = self.solve(X[f], q0)
+                if success:
+                    ok[f], sol[f] = True, q
+                    queue.extend((g, f) for g in adjacent(*f) if not ok[g] and not far[g])
+                    return
+
+        seeds = rng.random((V, P, K)) < seed_fraction
+        seeds[0] = True
+        for f in zip(*np.nonzero(seeds & ~far)):
+            if not ok[f] and tries[f] == 0:
+                attempt(f, [rng.uniform(self.lower, self.upper)])
+            while queue:
+                g, source = queue.popleft()
+                if ok[g] or tries[g] >= max_tries:
+                    continue
+                # The first try also gets random starts; later ones only the new neighbour.
+                guesses = [sol[source]]
+                if tries[g] == 0:
+                    guesses += [rng.uniform(self.lower, self.upper) for _ in range(restarts)]
+                attempt(g, guesses)
+        return ok
 
 
 _WORKER_IK: dict = {}
 
 
-def _drake_chunk(config_dict: dict, idx: np.ndarray, seed: int) -> np.ndarray:
-    """Bits (V, P, K) of voxels idx with the drake backend (runs in a worker process)."""
-    config = CapabilityMapConfig(**config_dict)
+def _worker_ik(config_dict: dict) -> tuple[CapabilityMapConfig, DrakeIk]:
+    """The worker process's IK program for a config, built on first use."""
     key = json.dumps(config_dict, sort_keys=True)
     if key not in _WORKER_IK:
         _WORKER_IK.clear()
-        _WORKER_IK[key] = DrakeIk(config)
-    ik = _WORKER_IK[key]
+        _WORKER_IK[key] = DrakeIk(CapabilityMapConfig(**config_dict))
+    return _WORKER_IK[key].config, _WORKER_IK[key]
+
+
+def _drake_chunk(config_dict: dict, idx: np.ndarray, seed: int) -> np.ndarray:
+    """Bits (V, P, K) of the adjacent voxels idx with the drake backend (in a worker)."""
+    from scipy.spatial import cKDTree
+    config, ik = _worker_ik(config_dict)
     layout = _Layout(config, resolve_extent(config))
-    rng = np.random.default_rng(seed)
-    X = layout.frames(idx)
-    V, P, K = X.shape[:3]
-    bits = np.zeros((V, P, K), bool)
-    for v in range(V):
-        if np.linalg.norm(layout.centres(idx[v:v + 1])[0]) > ik.reach_bound + layout.radius:
-            continue
-        bits[v] = ik.solve_frames(X[v].reshape(-1, 4, 4), rng, config.drake_restarts).reshape(P, K)
-    return bits
+    normals = layout.normals
+    m = min(6, config.n_points)
+    neighbours = cKDTree(normals).query(normals, k=m)[1].reshape(config.n_points, m)[:, 1:]
+    return ik.solve_voxels(layout.frames(idx), neighbours, np.random.default_rng(seed),
+                           config.drake_restarts, config.drake_seed_fraction)
 
 
 def resolve_extent(config: CapabilityMapConfig) -> float:
@@ -445,42 +493,44 @@ class CapabilityMap:
         digest = map_hash(config)
         extent = resolve_extent(config)
         layout = _Layout(config, extent)
-        start = time.perf_counter()
+        t0 = time.perf_counter()
         if not chunk_voxels:
-            chunk_voxels = 4000 if config.backend == "analytic" else 4
-        chunks = [np.arange(s, min(s + chunk_voxels, layout.n_voxels))
-                  for s in range(0, layout.n_voxels, chunk_voxels)]
+            # drake: a row of voxels along z, so that each voxel warm-starts the next.
+            chunk_voxels = 4000 if config.backend == "analytic" else layout.n_side
+        P, K = config.n_points, config.n_rolls
+        bits = np.zeros((layout.n_voxels, P, K), bool)
+        done = np.zeros(layout.n_voxels, bool)
         work = _ChunkStore(workdir, digest) if workdir is not None else None
-        results: dict[int, np.ndarray] = {}
         if work is not None:
-            results.update(work.load_all(len(chunks)))
-        todo = [i for i in range(len(chunks)) if i not in results]
+            for first, chunk in work.load_all(layout.n_voxels):
+                bits[first:first + len(chunk)] = chunk
+                done[first:first + len(chunk)] = True
+        starts = [s for s in range(0, layout.n_voxels, chunk_voxels) if not done[s:s + chunk_voxels].all()]
+        chunks = [np.arange(s, min(s + chunk_voxels, layout.n_voxels)) for s in starts]
         # Voxels whose sphere lies wholly beyond reach need no IK.
         reach = kinematics.POWERCUBE_ARM.reach if config.backend == "analytic" else _reach_bound_of(config)
-        far = {i for i in todo if np.all(np.linalg.norm(layout.centres(chunks[i]), axis=1)
-                                         > reach + layout.radius)}
-        P, K = config.n_points, config.n_rolls
+        far = [i for i, c in enumerate(chunks)
+               if np.all(np.linalg.norm(layout.centres(c), axis=1) > reach + layout.radius)]
         with Progress(f"capability map ({config.backend})", layout.n_voxels,
                       unit="voxels", quiet=quiet) as bar:
-            bar.update(sum(len(chunks[i]) for i in results))
+            bar.update(int(done.sum()))
 
-            def finish(i, bits):
-                results[i] = bits
+            def finish(i, chunk_bits):
+                bits[chunks[i]] = chunk_bits
                 if work is not None:
-                    work.save(i, bits)
+                    work.save(int(chunks[i][0]), chunk_bits)
                 bar.update(len(chunks[i]))
 
-            for i in sorted(far):
+            for i in far:
                 finish(i, np.zeros((len(chunks[i]), P, K), bool))
-            todo = [i for i in todo if i not in far]
+            todo = [i for i in range(len(chunks)) if i not in set(far)]
             if config.backend == "analytic":
                 for i in todo:
                     finish(i, _analytic_bits(layout, chunks[i]))
             else:
                 _run_pool(config, chunks, todo, finish, workers)
-            bits = np.concatenate([results[i] for i in range(len(chunks))])
             bar.summary = f"D_max {100.0 * bits.any(axis=2).mean(axis=1).max():.1f} %"
-        elapsed = time.perf_counter() - start + (work.previous_seconds() if work else 0.0)
+        elapsed = time.perf_counter() - t0 + (work.previous_seconds() if work else 0.0)
         m = cls(config, np.packbits(bits.reshape(-1)), digest=digest, build_seconds=elapsed, extent=extent)
         if work is not None:
             work.record_seconds(elapsed)
@@ -778,21 +828,24 @@ class _ChunkStore:
         _atomic_write(meta, json.dumps({"hash": digest, "seconds": self._seconds}).encode())
         self.digest = digest
 
-    def load_all(self, n_chunks: int) -> dict:
-        out = {}
-        for p in self.folder.glob("chunk_*.npy"):
+    def load_all(self, n_voxels: int) -> list:
+        """(first voxel, bits) of every readable chunk; a damaged chunk is deleted and redone."""
+        out = []
+        for p in sorted(self.folder.glob("chunk_*.npy")):
             try:
-                i = int(p.stem.split("_")[1])
-                if i < n_chunks:
-                    out[i] = np.load(p, allow_pickle=False)
+                first = int(p.stem.split("_")[1])
+                bits = np.load(p, allow_pickle=False)
+                if bits.dtype != bool or bits.ndim != 3 or not 0 <= first < first + len(bits) <= n_voxels:
+                    raise ValueError("shape")
+                out.append((first, bits))
             except (ValueError, OSError, EOFError):
-                p.unlink()                          # a damaged chunk is simply redone
+                p.unlink()
         return out
 
-    def save(self, i: int, bits: np.ndarray) -> None:
+    def save(self, first: int, bits: np.ndarray) -> None:
         buf = io.BytesIO()
         np.save(buf, bits)
-        _atomic_write(self.folder / f"chunk_{i:06d}.npy", buf.getvalue())
+        _atomic_write(self.folder / f"chunk_{first:08d}.npy", buf.getvalue())
 
     def previous_seconds(self) -> float:
         return self._seconds
@@ -810,22 +863,47 @@ def _atomic_write(path: pathlib.Path, data: bytes) -> None:
     os.replace(tmp, path)
 
 
-def _run_pool(config: CapabilityMapConfig, chunks, todo, finish, workers: int) -> None:
+def _run_pool(config: CapabilityMapConfig, chunks, todo, finish, workers: int, pool=None) -> None:
+    """Runs the drake backend on chunks[todo], calling finish(i, bits) as each ends.
+
+    Args:
+        pool: an executor to use (see :func:`drake_pool`); one is made when None.
+    """
     workers = workers or os.cpu_count() or 1
     cfg = dataclasses.asdict(config)
-    if workers == 1:
+    if workers == 1 and pool is None:
         for i in todo:
             finish(i, _drake_chunk(cfg, chunks[i], config.random_seed + i))
         return
-    ctx = multiprocessing.get_context("spawn")
-    with concurrent.futures.ProcessPoolExecutor(workers, mp_context=ctx) as pool:
+    own = pool is None
+    pool = pool or drake_pool(workers)
+    try:
         futures = {pool.submit(_drake_chunk, cfg, chunks[i], config.random_seed + i): i for i in todo}
         for f in concurrent.futures.as_completed(futures):
             finish(futures[f], f.result())
+    finally:
+        if own:
+            pool.shutdown(cancel_futures=True)
+
+
+def drake_pool(workers: int = 0, config: CapabilityMapConfig | None = None):
+    """A process pool for the drake backend; with config, each worker builds its IK first."""
+    workers = workers or os.cpu_count() or 1
+    pool = concurrent.futures.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
+    if config is not None:
+        cfg = dataclasses.asdict(config)
+        for f in [pool.submit(_warm_worker, cfg, 0.2) for _ in range(workers)]:
+            f.result()
+    return pool
+
+
+def _warm_worker(config_dict: dict, hold: float) -> None:
+    _worker_ik(config_dict)
+    time.sleep(hold)      # keep this worker busy so that the next warm-up lands on another
 
 
 def build_or_load(path: str | os.PathLike, config: CapabilityMapConfig | None = None, *,
-                  quiet: bool = True, workers: int = 0) -> CapabilityMap:
+                  quiet: bool = True, workers: int = 0, chunk_voxels: int = 0) -> CapabilityMap:
     """The map at path if it matches config and the model files; else builds and saves it.
 
     A killed build resumes from ``<path>.partial/``.
@@ -840,7 +918,82 @@ def build_or_load(path: str | os.PathLike, config: CapabilityMapConfig | None = 
         except CapabilityMapError:
             pass     # rebuilt below; the old file is replaced only when the new one is done
     work = path.with_name(path.name + ".partial")
-    m = CapabilityMap.build(config, workdir=work, quiet=quiet, workers=workers)
+    m = CapabilityMap.build(config, workdir=work, quiet=quiet, workers=workers, chunk_voxels=chunk_voxels)
     m.save(path)
     shutil.rmtree(work, ignore_errors=True)
     return m
+
+
+# --------------------------------------------------------------------------------------
+# Validation against an independent oracle.
+
+
+def random_workspace_poses(n: int, radius: float, rng: np.random.Generator) -> np.ndarray:
+    """(n, 4, 4) poses with positions uniform in the ball of the given radius and
+    orientations uniform on SO(3)."""
+    from scipy.spatial.transform import Rotation
+    d = rng.normal(size=(n, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    X = np.zeros((n, 4, 4))
+    X[:, :3, :3] = Rotation.random(n, random_state=rng).as_matrix()
+    X[:, :3, 3] = d * radius * rng.uniform(size=(n, 1)) ** (1.0 / 3.0)
+    X[:, 3, 3] = 1.0
+    return X
+
+
+def _confusion(truth: np.ndarray, answer: np.ndarray) -> dict:
+    tp, tn = int(np.sum(truth & answer)), int(np.sum(~truth & ~answer))
+    fp, fn = int(np.sum(~truth & answer)), int(np.sum(truth & ~answer))
+    return {"tp": tp, "tn": tn, "fp": fp, "fn": fn, "agreement": (tp + tn) / max(len(truth), 1)}
+
+
+def _oracle_chunk(config_dict: dict, X: np.ndarray, restarts: int, seed: int):
+    """Drake IK oracle for poses X: (pose reachable, position reachable), in a worker."""
+    from pydrake.multibody.inverse_kinematics import InverseKinematics
+    _, ik = _worker_ik(config_dict)
+    rng = np.random.default_rng(seed)
+    pos_ik = InverseKinematics(ik.arm.plant, with_joint_limits=True)
+    pos_c = pos_ik.AddPositionConstraint(ik.arm.tcp_frame, np.zeros(3), ik.arm.mount_frame,
+                                         np.zeros(3), np.zeros(3))
+    pose, position = np.zeros(len(X), bool), np.zeros(len(X), bool)
+    for i, Xi in enumerate(X):
+        pose[i] = any(ik.solve(Xi, rng.uniform(ik.lower, ik.upper))[0] for _ in range(restarts))
+        pos_c.evaluator().set_bounds(Xi[:3, 3] - ik.tol, Xi[:3, 3] + ik.tol)
+        position[i] = pose[i] or any(
+            ik._solver.Solve(pos_ik.prog(), rng.uniform(ik.lower, ik.upper), None).is_success()
+            for _ in range(restarts))
+    return pose, position
+
+
+def validate(cmap: CapabilityMap, *, n_samples: int = 2000, restarts: int = 30, seed: int = 0,
+             workers: int = 0, quiet: bool = True) -> dict:
+    """Compares the map's pose and position queries with Drake IK on random poses.
+
+    The oracle solves each random workspace pose (positions uniform in the ball of the
+    arm's reach bound, orientations uniform on SO(3)) with :class:`DrakeIk` from
+    ``restarts`` random starts; for the position query, a position-only IK from as many
+    starts. With 30 starts the oracle itself agrees with the closed form on 99.7 % of
+    poses (10 starts: 97.8 %), so it is the default.
+
+    Returns:
+        ``{"pose": {tp, tn, fp, fn, agreement}, "position": {...}, "n_samples": ...}``.
+    """
+    rng = np.random.default_rng(seed)
+    config = dataclasses.replace(cmap.config, backend="drake")
+    X = random_workspace_poses(n_samples, DrakeIk(config).reach_bound, rng)
+    cfg = dataclasses.asdict(config)
+    parts = np.array_split(np.arange(n_samples), max(1, min(n_samples // 50, 64)))
+    pose, position = np.zeros(n_samples, bool), np.zeros(n_samples, bool)
+    workers = workers or os.cpu_count() or 1
+    with Progress("validate (Drake IK oracle)", n_samples, unit="poses", quiet=quiet) as bar:
+        with concurrent.futures.ProcessPoolExecutor(
+                workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+            futures = {pool.submit(_oracle_chunk, cfg, X[idx], restarts, seed * 1000 + i): idx
+                       for i, idx in enumerate(parts)}
+            for f in concurrent.futures.as_completed(futures):
+                idx = futures[f]
+                pose[idx], position[idx] = f.result()
+                bar.update(len(idx))
+    return {"n_samples": n_samples, "restarts": restarts,
+            "pose": _confusion(pose, cmap.is_reachable(X)),
+            "position": _confusion(position, cmap.is_position_reachable(X[:, :3, 3]))}

@@ -19,10 +19,6 @@ EPILOG = """examples:
 """
 
 
-class UserError(Exception):
-    """An error the user can fix; printed as one line."""
-
-
 def _add_scenario_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenario", type=pathlib.Path, default=None,
                    help="scenario YAML (default: the built-in kitchen scene)")
@@ -77,8 +73,8 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as e:  # one clear line unless --debug
         if args.debug:
             raise
-        from arplace_drake.config import ConfigError
-        kind = "" if isinstance(e, (UserError, ConfigError)) else f"{type(e).__name__}: "
+        from arplace_drake.errors import ArplaceError
+        kind = "" if isinstance(e, ArplaceError) else f"{type(e).__name__}: "
         print(f"arplace: error: {kind}{e}".splitlines()[0], file=sys.stderr)
         return 2
 

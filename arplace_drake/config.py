@@ -16,6 +16,8 @@ from typing import Any, TypeVar
 
 from pydrake.common.yaml import yaml_load_typed
 
+from arplace_drake.errors import ArplaceError
+
 # Table top size and height, metres; must match models/table.sdf (a test checks it).
 TABLE_SIZE = (1.2, 0.8)
 TABLE_HEIGHT = 0.75
@@ -24,7 +26,7 @@ CUP_RADIUS = 0.035
 CUP_HEIGHT = 0.10
 
 
-class ConfigError(ValueError):
+class ConfigError(ArplaceError, ValueError):
     """A configuration file or value that cannot be used; the message names the problem."""
 
 

@@ -21,7 +21,8 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.planning import RobotDiagramBuilder, SceneGraphCollisionChecker
 from pydrake.systems.framework import DiagramBuilder
 
-from arplace_drake.config import CupOnTable, Scenario, TABLE_HEIGHT
+from arplace_drake.config import TABLE_HEIGHT, CupOnTable, Scenario
+from arplace_drake.errors import ArplaceError
 
 ARMS = ("right", "left")
 BASE_JOINTS = ("base_x", "base_y", "base_theta")
@@ -31,7 +32,7 @@ TUCK = np.array([0.0, -0.35, 2.4, 0.0, 1.1, 0.0])
 FINGER_OPEN = 0.04
 
 
-class ModelError(RuntimeError):
+class ModelError(ArplaceError, RuntimeError):
     """A model file that does not parse or lacks what the project needs."""
 
 
@@ -191,6 +192,24 @@ def MakeCollisionChecker(scenario: Scenario, *, env_padding: float = 0.0,
     # The checker owns a copy of the diagram; keep the plant handle it uses.
     models.plant = checker.plant()
     return checker, models
+
+
+@functools.cache
+def _X_BA_matrices() -> dict:
+    plant = MultibodyPlant(0.0)
+    MakeParser(plant).AddModels(url="package://arplace/b21.urdf")
+    plant.Finalize()
+    ctx = plant.CreateDefaultContext()
+    base = plant.GetFrameByName("base")
+    return {arm: plant.CalcRelativeTransform(ctx, base, plant.GetFrameByName(f"{arm}_arm_mount")).GetAsMatrix4()
+            for arm in ARMS}
+
+
+def X_BA(arm: str = "right") -> np.ndarray:
+    """4x4 pose of an arm's mount frame A in the base frame B, read from b21.urdf."""
+    if arm not in ARMS:
+        raise ValueError(f"arm must be one of {ARMS}, not {arm!r}")
+    return _X_BA_matrices()[arm].copy()
 
 
 @dataclasses.dataclass

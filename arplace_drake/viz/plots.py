@@ -1,0 +1,70 @@
+"""Matplotlib figures of the paper (PNG files); no display needed."""
+
+from __future__ import annotations
+
+import pathlib
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from arplace_drake.config import CUP_RADIUS, TABLE_SIZE  # noqa: E402
+
+
+def _save(fig, path) -> pathlib.Path:
+    path = pathlib.Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def plot_capability_slices(cmap, path) -> pathlib.Path:
+    """Fig. 6: the reachability index D on the planes y = 0 and z = 0 through the shoulder."""
+    L = cmap._layout
+    n = L.n_side
+    D = cmap.reachability_index.reshape(n, n, n)
+    ticks = L.lower + (np.arange(n) + 0.5) * cmap.config.voxel_size
+    mid = int(np.argmin(np.abs(ticks)))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.8))
+    ext = [ticks[0], ticks[-1], ticks[0], ticks[-1]]
+    for ax, img, (xl, yl), title in (
+            (axes[0], D[:, mid, :].T, ("x_A [m]", "z_A [m]"), "plane y = 0 (x forward, z up)"),
+            (axes[1], D[:, :, mid].T, ("x_A [m]", "y_A [m]"), "plane z = 0 (through the shoulder)")):
+        im = ax.imshow(np.ma.masked_equal(img, 0.0), origin="lower", extent=ext, cmap="jet", vmin=0, vmax=100)
+        ax.set_xlabel(xl)
+        ax.set_ylabel(yl)
+        ax.set_title(title)
+        ax.set_aspect("equal")
+    axes[0].annotate("", xy=(0, 0.2), xytext=(0, 0), arrowprops=dict(color="grey", width=2))
+    fig.colorbar(im, ax=axes, label="reachability index D [%]")
+    fig.suptitle(f"Capability map, {cmap.config.voxel_size * 100:g} cm voxels: D_max = "
+                 f"{cmap.reachability_index.max():.0f} % (grey arrow: z axis of the first joint)")
+    return _save(fig, path)
+
+
+def plot_base_placements(grid, X_WO, X_WS, path, *, title: str = "") -> pathlib.Path:
+    """Fig. 7: base positions from which the cup can be grasped (facing the cup)."""
+    fig, ax = plt.subplots(figsize=(6.5, 6))
+    (x0, y0), c = grid.origin, grid.cell_size
+    nx, ny = grid.shape
+    ax.imshow(grid.values.T, origin="lower", extent=[x0, x0 + nx * c, y0, y0 + ny * c],
+              cmap="Greens", vmin=0, vmax=1.3, alpha=0.9)
+    _draw_table(ax, X_WS)
+    o = np.asarray(X_WO)[:2, 3]
+    ax.add_patch(plt.Circle(o, CUP_RADIUS, color="k"))
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal")
+    ax.set_title(title or "Valid base positions for grasping the cup (green)")
+    return _save(fig, path)
+
+
+def _draw_table(ax, X_WS) -> None:
+    X_WS = np.asarray(X_WS)
+    hx, hy = TABLE_SIZE[0] / 2, TABLE_SIZE[1] / 2
+    corners = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy], [-hx, -hy]])
+    w = corners @ X_WS[:2, :2].T + X_WS[:2, 3]
+    ax.plot(w[:, 0], w[:, 1], color="saddlebrown", lw=2)

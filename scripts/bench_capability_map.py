@@ -1,0 +1,151 @@
+#!/usr/bin/env python3
+"""Capability map benchmark: build speed, Drake IK speed-up, agreement, query speed, D_max.
+
+Prints one JSON object. All ratios are against baselines measured in the same run:
+
+* ``analytic_build_seconds``: the default map (5 cm, 200 points, 12 rolls) with the
+  closed-form backend; the anchor is the published PR2 map (5 cm in 25 min).
+* ``drake_frames_per_s`` against ``cold_frames_per_s``: the drake backend (reach rejection,
+  warm starts grown from seeds, one process per core) on runs of voxels drawn at random
+  from the default map's cube, against a plain loop of one cold-started
+  ``InverseKinematics`` per frame on a random subsample of the same frames.
+* ``backend_agreement``: drake bits against closed-form bits on those frames.
+* ``oracle_agreement``: the pose query against Drake IK with 30 random starts on random
+  workspace poses (``--oracle-samples``); ``exact_agreement``: against closed-form IK on
+  200,000 poses.
+* ``queries_per_s``: interpolated pose queries on 1,000,000 poses (after a warm-up).
+
+Usage: python scripts/bench_capability_map.py [--quick] [--drake-map]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+import time
+
+import numpy as np
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="smaller samples (for a smoke run)")
+    ap.add_argument("--drake-map", action="store_true",
+                    help="build the 10 cm / 50 points / 8 rolls map with the drake backend for real "
+                         "(about 10 minutes) instead of estimating its time")
+    ap.add_argument("--oracle-samples", type=int, default=2000)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+
+    import logging
+    logging.getLogger("drake").setLevel(logging.WARNING)
+    from arplace_drake import capability_map as cm
+    from arplace_drake import kinematics as K
+
+    out: dict = {}
+    rng = np.random.default_rng(args.seed)
+
+    # 1. The default map with the analytic backend.
+    config = cm.CapabilityMapConfig()
+    t = time.perf_counter()
+    cmap = cm.CapabilityMap.build(config)
+    out["analytic_build_seconds"] = round(time.perf_counter() - t, 2)
+    L = cmap._layout
+    frames_total = L.n_voxels * config.n_points * config.n_rolls
+    out["analytic_frames_per_s"] = round(frames_total / out["analytic_build_seconds"])
+    out["pr2_anchor_seconds_5cm"] = 25 * 60
+    out["analytic_vs_pr2_anchor"] = round(25 * 60 / out["analytic_build_seconds"], 1)
+    info = cmap.info()
+    out["d_max"] = info["d_max"]
+    out["d_max_region_centre_A"] = info["d_max_region_centre"]
+    out["d_mean_reachable"] = round(info["d_mean_reachable"], 1)
+
+    # 2. Drake backend against the cold loop, on the same frames.
+    dconfig = dataclasses.replace(config, backend="drake")
+    n = L.n_side
+    run = 4
+    n_runs = 3 if args.quick else 10
+    chunks = []
+    for _ in range(n_runs):
+        i, j, k = rng.integers(0, n, 2).tolist() + [int(rng.integers(0, n - run))]
+        chunks.append(np.array([(i * n + j) * n + k + d for d in range(run)]))
+    results: dict = {}
+    pool = cm.drake_pool(0, dconfig)            # workers start and build their IK before the clock
+    t = time.perf_counter()
+    cm._run_pool(dconfig, chunks, list(range(len(chunks))), lambda i, b: results.__setitem__(i, b), 0, pool)
+    drake_seconds = time.perf_counter() - t
+    pool.shutdown()
+    drake_bits = np.concatenate([results[i] for i in range(len(chunks))])
+    analytic_bits = cmap._bits()[np.concatenate(chunks)]
+    n_frames = drake_bits.size
+    X_all = L.frames(np.concatenate(chunks)).reshape(-1, 4, 4)
+    ik = cm.DrakeIk(dconfig)
+    in_reach = np.linalg.norm(X_all[:, :3, 3], axis=1) <= ik.reach_bound + 1e-9
+    out["drake_sample_frames"] = int(n_frames)
+    out["drake_sample_in_reach_share"] = round(float(in_reach.mean()), 3)
+    out["map_in_reach_share"] = round(float(np.mean(np.linalg.norm(
+        L.centres()[:, None] + L.radius * L.normals[None], axis=-1) <= ik.reach_bound)), 3)
+    out["drake_frames_per_s"] = round(n_frames / drake_seconds, 1)
+    out["drake_in_reach_frames_per_s"] = round(in_reach.sum() / drake_seconds, 1)
+    out["backend_agreement"] = round(float(np.mean(drake_bits == analytic_bits)), 4)
+    out["backend_confusion"] = {
+        "tp": int(np.sum(drake_bits & analytic_bits)), "tn": int(np.sum(~drake_bits & ~analytic_bits)),
+        "fp": int(np.sum(drake_bits & ~analytic_bits)), "fn": int(np.sum(~drake_bits & analytic_bits))}
+    m_cold = 150 if args.quick else 400
+
+    def cold_rate(frames):
+        t = time.perf_counter()
+        for x in frames:
+            ik.solve_cold(x)
+        return round(len(frames) / (time.perf_counter() - t), 1)
+
+    out["cold_frames_per_s"] = cold_rate(X_all[rng.choice(len(X_all), m_cold, replace=False)])
+    reach_idx = np.flatnonzero(in_reach)
+    out["cold_in_reach_frames_per_s"] = cold_rate(X_all[rng.choice(reach_idx, min(m_cold, len(reach_idx)), replace=False)])
+    out["drake_speedup"] = round(out["drake_frames_per_s"] / out["cold_frames_per_s"], 2)
+    out["drake_speedup_in_reach"] = round(out["drake_in_reach_frames_per_s"] / out["cold_in_reach_frames_per_s"], 2)
+
+    # The drake backend on a 10 cm / 50 points / 8 rolls map.
+    small = dataclasses.replace(dconfig, voxel_size=0.1, n_points=50, n_rolls=8)
+    if args.drake_map:
+        t = time.perf_counter()
+        m = cm.CapabilityMap.build(small, quiet=False)
+        out["drake_map_10cm_seconds"] = round(time.perf_counter() - t, 1)
+        out["drake_map_10cm_measured"] = True
+        ref = cm.CapabilityMap.build(dataclasses.replace(small, backend="analytic"))
+        out["drake_map_10cm_agreement"] = round(float(np.mean(m._bits() == ref._bits())), 4)
+    else:
+        Ls = cm._Layout(small, cm.resolve_extent(small))
+        in_reach_frames = small.n_rolls * int(np.sum(np.linalg.norm(
+            Ls.centres()[:, None] + Ls.radius * Ls.normals[None], axis=-1) <= ik.reach_bound))
+        out["drake_map_10cm_seconds"] = round(in_reach_frames / out["drake_in_reach_frames_per_s"], 1)
+        out["drake_map_10cm_measured"] = False
+
+    # 3. Oracle agreement of the queries.
+    val = cm.validate(cmap, n_samples=200 if args.quick else args.oracle_samples, seed=args.seed)
+    out["oracle_agreement"] = round(val["pose"]["agreement"], 4)
+    out["oracle_confusion"] = {k: val["pose"][k] for k in ("tp", "tn", "fp", "fn")}
+    out["oracle_position_agreement"] = round(val["position"]["agreement"], 4)
+    out["oracle_samples"] = val["n_samples"]
+    X = cm.random_workspace_poses(200_000, K.POWERCUBE_ARM.reach, rng)
+    exact = K.inverse_kinematics(X)[1].any(axis=1)
+    out["exact_agreement"] = round(float(np.mean(cmap.is_reachable(X) == exact)), 4)
+    out["exact_agreement_nearest_frame"] = round(float(np.mean(cmap.is_reachable(X, interpolate=False) == exact)), 4)
+
+    # 4. Query speed.
+    X = cm.random_workspace_poses(1_000_000, K.POWERCUBE_ARM.reach, rng)
+    cmap.is_reachable(X[:1000])
+    t = time.perf_counter()
+    cmap.is_reachable(X)
+    out["queries_per_s"] = round(1_000_000 / (time.perf_counter() - t))
+    t = time.perf_counter()
+    cmap.is_position_reachable(X[:, :3, 3])
+    out["position_queries_per_s"] = round(1_000_000 / (time.perf_counter() - t))
+    json.dump(out, sys.stdout, sort_keys=True)
+    print()
+
+
+if __name__ == "__main__":
+    main()
