@@ -100,6 +100,11 @@ class SceneModels:
         return {a: np.array([self._q_index(f"{a}_joint{i + 1}") for i in range(6)]) for a in ARMS}
 
     @property
+    def cup_q(self) -> np.ndarray:
+        """Indices in q of the cup's (x, y) on the table top (a plant built with cup="slide")."""
+        return np.array([self.plant.GetJointByName(j, self.cup).position_start() for j in ("cup_x", "cup_y")])
+
+    @property
     def finger_q(self) -> dict:
         """Indices in q of each arm's two finger joints, by arm name."""
         return {a: np.array([self._q_index(f"{a}_{s}_finger_joint") for s in ("left", "right")])
@@ -122,30 +127,41 @@ class SceneModels:
         return q
 
 
-def AddScene(plant: MultibodyPlant, scenario: Scenario, *, weld_cup: bool = False) -> SceneModels:
+def AddScene(plant: MultibodyPlant, scenario: Scenario, *, cup: str = "free") -> SceneModels:
     """Adds the robot, the table and the cup to a plant (not finalized).
 
     Args:
         plant: the plant to add to.
         scenario: table, cup and robot start pose.
-        weld_cup: weld the cup to the world (for collision checking, where the cup is
-            an obstacle) instead of a free body.
+        cup: "free" (a free body), "weld" (welded at the scenario's pose: an obstacle for
+            collision checking) or "slide" (on prismatic x and y joints in the table-top
+            frame, so that a collision checker can move it: positions ``cup_q``).
     """
     parser = MakeParser(plant)
     try:
         (robot,) = parser.AddModels(url="package://arplace/b21.urdf")
         (table,) = parser.AddModels(url="package://arplace/table.sdf")
-        (cup,) = parser.AddModels(url="package://arplace/cup.sdf")
+        (cup_instance,) = parser.AddModels(url="package://arplace/cup.sdf")
     except Exception as e:
         raise ModelError(f"cannot parse the scene models: {e}") from None
     t = scenario.table
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("table", table),
                      RigidTransform(RollPitchYaw(0, 0, t.yaw), [t.x, t.y, 0.0]))
-    cup_body = plant.GetBodyByName("cup", cup)
-    if weld_cup:
+    cup_body = plant.GetBodyByName("cup", cup_instance)
+    if cup == "weld":
         plant.WeldFrames(plant.world_frame(), cup_body.body_frame(), X_WO(scenario))
-    else:
+    elif cup == "slide":
+        from pydrake.multibody.tree import FixedOffsetFrame, PrismaticJoint, SpatialInertia
+        S = plant.AddFrame(FixedOffsetFrame("cup_slide_origin", plant.world_frame(), X_WS(scenario)))
+        slider = plant.AddRigidBody("cup_x_slider", cup_instance, SpatialInertia.SolidSphereWithMass(0.01, 0.01))
+        plant.AddJoint(PrismaticJoint("cup_x", S, slider.body_frame(), [1.0, 0.0, 0.0]))
+        plant.AddJoint(PrismaticJoint("cup_y", slider.body_frame(), cup_body.body_frame(), [0.0, 1.0, 0.0]))
+        plant.GetJointByName("cup_x").set_default_positions([scenario.cup.x])
+        plant.GetJointByName("cup_y").set_default_positions([scenario.cup.y])
+    elif cup == "free":
         plant.SetDefaultFloatingBaseBodyPose(cup_body, X_WO(scenario))
+    else:
+        raise ValueError(f"cup must be 'free', 'weld' or 'slide', not {cup!r}")
     s = scenario.robot_start
     for name, value in zip(BASE_JOINTS, (s.x, s.y, s.theta)):
         plant.GetJointByName(name, robot).set_default_positions([value])
@@ -154,7 +170,7 @@ def AddScene(plant: MultibodyPlant, scenario: Scenario, *, weld_cup: bool = Fals
             plant.GetJointByName(f"{arm}_joint{i + 1}", robot).set_default_positions([TUCK[i]])
         for side in ("left", "right"):
             plant.GetJointByName(f"{arm}_{side}_finger_joint", robot).set_default_positions([FINGER_OPEN])
-    return SceneModels(plant=plant, robot=robot, table=table, cup=cup)
+    return SceneModels(plant=plant, robot=robot, table=table, cup=cup_instance)
 
 
 def MakeSceneDiagram(scenario: Scenario, *, time_step: float = 0.002, meshcat: Meshcat | None = None):
@@ -183,7 +199,7 @@ def MakeCollisionChecker(scenario: Scenario, *, env_padding: float = 0.0,
         edge_step_size: step when checking edges, in configuration-space units.
     """
     builder = RobotDiagramBuilder(time_step=0.0)
-    models = AddScene(builder.plant(), scenario, weld_cup=True)
+    models = AddScene(builder.plant(), scenario, cup="weld")
     builder.plant().Finalize()
     diagram = builder.Build()
     checker = SceneGraphCollisionChecker(
@@ -210,6 +226,28 @@ def X_BA(arm: str = "right") -> np.ndarray:
     if arm not in ARMS:
         raise ValueError(f"arm must be one of {ARMS}, not {arm!r}")
     return _X_BA_matrices()[arm].copy()
+
+
+def MakeTrialChecker(table=None, *, env_padding: float = 0.0, edge_step_size: float = 0.02):
+    """A collision checker whose configuration includes the cup's position on the table.
+
+    The robot and the cup are the checker's "robot" instances; collisions between the cup
+    and the table it stands on are filtered out. Set the cup at ``models.cup_q`` (far
+    off the table to leave it out).
+    """
+    from arplace_drake.config import TablePose
+    scenario = Scenario(table=table or TablePose())
+    builder = RobotDiagramBuilder(time_step=0.0)
+    models = AddScene(builder.plant(), scenario, cup="slide")
+    builder.plant().Finalize()
+    diagram = builder.Build()
+    checker = SceneGraphCollisionChecker(
+        model=diagram, robot_model_instances=[models.robot, models.cup],
+        edge_step_size=edge_step_size, env_collision_padding=env_padding)
+    models.plant = checker.plant()
+    plant = checker.plant()
+    checker.SetCollisionFilteredBetween(plant.GetBodyByName("cup"), plant.GetBodyByName("table"), True)
+    return checker, models
 
 
 @dataclasses.dataclass

@@ -56,7 +56,7 @@
       <geometry><cylinder radius="0.26" length="1"/></geometry>
       <material name="b21_red"/>
     </visual>
-    <collision>
+    <collision name="base_body">
       <origin xyz="0 0 0.5"/>
       <geometry><cylinder radius="0.26" length="1"/></geometry>
     </collision>
@@ -94,7 +94,7 @@
   <joint name="left_arm_mount_weld" type="fixed">
     <parent link="base"/>
     <child link="left_arm_mount"/>
-    <origin xyz="0 0.19 1.06" rpy="0 0 0"/>
+    <origin xyz="0.08 0.19 1.1" rpy="0 0 0"/>
   </joint>
   <link name="left_link1">
     <inertial>
@@ -103,20 +103,20 @@
       <inertia ixx="0.00254333" iyy="0.00254333" izz="0.00242" ixy="0" ixz="0" iyz="0"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 -0.035"/>
-      <geometry><cylinder radius="0.05" length="0.05"/></geometry>
+      <origin xyz="0 0 -0.055"/>
+      <geometry><cylinder radius="0.05" length="0.09"/></geometry>
       <material name="cube_grey"/>
     </visual>
-    <collision>
-      <origin xyz="0 0 -0.035"/>
-      <geometry><cylinder radius="0.05" length="0.05"/></geometry>
+    <collision name="left_link1_0">
+      <origin xyz="0 0 -0.055"/>
+      <geometry><cylinder radius="0.05" length="0.09"/></geometry>
     </collision>
     <visual>
       <origin xyz="0 0 0"/>
       <geometry><sphere radius="0.055"/></geometry>
       <material name="cube_grey"/>
     </visual>
-    <collision>
+    <collision name="left_link1_1">
       <origin xyz="0 0 0"/>
       <geometry><sphere radius="0.055"/></geometry>
     </collision>
@@ -144,7 +144,7 @@
       <geometry><cylinder radius="0.04" length="0.205"/></geometry>
       <material name="cube_blue"/>
     </visual>
-    <collision>
+    <collision name="left_link2_0">
       <origin xyz="0 0 0.1625"/>
       <geometry><cylinder radius="0.04" length="0.205"/></geometry>
     </collision>
@@ -153,7 +153,7 @@
       <geometry><sphere radius="0.045"/></geometry>
       <material name="cube_grey"/>
     </visual>
-    <collision>
+    <collision name="left_link2_1">
       <origin xyz="0 0 0.31"/>
       <geometry><sphere radius="0.045"/></geometry>
     </collision>
@@ -181,7 +181,7 @@
       <geometry><cylinder radius="0.04" length="0.085"/></geometry>
       <material name="cube_blue"/>
     </visual>
-    <collision>
+    <collision name="left_link3_0">
       <origin xyz="0 0 0.0925"/>
       <geometry><cylinder radius="0.04" length="0.085"/></geometry>
     </collision>
@@ -209,7 +209,7 @@
       <geometry><cylinder radius="0.035" length="0.095"/></geometry>
       <material name="cube_grey"/>
     </visual>
-    <collision>
+    <collision name="left_link4_0">
       <origin xyz="0 0 0.0475"/>
       <geometry><cylinder radius="0.035" length="0.095"/></geometry>
     </collision>
@@ -237,7 +237,7 @@
       <geometry><sphere radius="0.04"/></geometry>
       <material name="cube_grey"/>
     </visual>
-    <collision>
+    <collision name="left_link5_0">
       <origin xyz="0 0 0"/>
       <geometry><sphere radius="0.04"/></geometry>
     </collision>
@@ -256,18 +256,18 @@
   </transmission>
   <link name="left_link6">
     <inertial>
-      <origin xyz="0 0 0.0225"/>
+      <origin xyz="0 0 0.0325"/>
       <mass value="2"/>
-      <inertia ixx="0.0016875" iyy="0.0009375" izz="0.00195" ixy="0" ixz="0" iyz="0"/>
+      <inertia ixx="0.00205417" iyy="0.00130417" izz="0.00195" ixy="0" ixz="0" iyz="0"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 0.0225"/>
-      <geometry><box size="0.06 0.09 0.045"/></geometry>
+      <origin xyz="0 0 0.0325"/>
+      <geometry><box size="0.06 0.09 0.065"/></geometry>
       <material name="gripper_dark"/>
     </visual>
-    <collision>
-      <origin xyz="0 0 0.0225"/>
-      <geometry><box size="0.06 0.09 0.045"/></geometry>
+    <collision name="left_link6_0">
+      <origin xyz="0 0 0.0325"/>
+      <geometry><box size="0.06 0.09 0.065"/></geometry>
     </collision>
   </link>
   <joint name="left_joint6" type="revolute">
@@ -293,15 +293,16 @@
       <geometry><box size="0.02 0.01 0.05"/></geometry>
       <material name="finger_steel"/>
     </visual>
-    <collision>
+    <collision name="left_left_finger_0">
       <origin xyz="0 0.005 0.025"/>
       <geometry><box size="0.02 0.01 0.05"/></geometry>
+      <drake:proximity_properties><drake:mu_dynamic value="1"/><drake:mu_static value="1"/></drake:proximity_properties>
     </collision>
   </link>
   <joint name="left_left_finger_joint" type="prismatic">
     <parent link="left_link6"/>
     <child link="left_left_finger"/>
-    <origin xyz="0 0 0.045" rpy="0 0 0"/>
+    <origin xyz="0 0 0.065" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
     <limit lower="0" upper="0.04" effort="40" velocity="0.08"/>
   </joint>
@@ -321,15 +322,16 @@
       <geometry><box size="0.02 0.01 0.05"/></geometry>
       <material name="finger_steel"/>
     </visual>
-    <collision>
+    <collision name="left_right_finger_0">
       <origin xyz="0 -0.005 0.025"/>
       <geometry><box size="0.02 0.01 0.05"/></geometry>
+      <drake:proximity_properties><drake:mu_dynamic value="1"/><drake:mu_static value="1"/></drake:proximity_properties>
     </collision>
   </link>
   <joint name="left_right_finger_joint" type="prismatic">
     <parent link="left_link6"/>
     <child link="left_right_finger"/>
-    <origin xyz="0 0 0.045" rpy="0 0 0"/>
+    <origin xyz="0 0 0.065" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="0" upper="0.04" effort="40" velocity="0.08"/>
   </joint>
@@ -358,7 +360,7 @@
   <joint name="right_arm_mount_weld" type="fixed">
     <parent link="base"/>
     <child link="right_arm_mount"/>
-    <origin xyz="0 -0.19 1.06" rpy="0 0 0"/>
+    <origin xyz="0.08 -0.19 1.1" rpy="0 0 0"/>
   </joint>
   <link name="right_link1">
     <inertial>
@@ -367,20 +369,20 @@
       <inertia ixx="0.00254333" iyy="0.00254333" izz="0.00242" ixy="0" ixz="0" iyz="0"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 -0.035"/>
-      <geometry><cylinder radius="0.05" length="0.05"/></geometry>
+      <origin xyz="0 0 -0.055"/>
+      <geometry><cylinder radius="0.05" length="0.09"/></geometry>
       <material name="cube_grey"/>
     </visual>
-    <collision>
-      <origin xyz="0 0 -0.035"/>
-      <geometry><cylinder radius="0.05" length="0.05"/></geometry>
+    <collision name="right_link1_0">
+      <origin xyz="0 0 -0.055"/>
+      <geometry><cylinder radius="0.05" length="0.09"/></geometry>
     </collision>
     <visual>
       <origin xyz="0 0 0"/>
       <geometry><sphere radius="0.055"/></geometry>
       <material name="cube_grey"/>
     </visual>
-    <collision>
+    <collision name="right_link1_1">
       <origin xyz="0 0 0"/>
       <geometry><sphere radius="0.055"/></geometry>
     </collision>
@@ -408,7 +410,7 @@
       <geometry><cylinder radius="0.04" length="0.205"/></geometry>
       <material name="cube_blue"/>
     </visual>
-    <collision>
+    <collision name="right_link2_0">
       <origin xyz="0 0 0.1625"/>
       <geometry><cylinder radius="0.04" length="0.205"/></geometry>
     </collision>
@@ -417,7 +419,7 @@
       <geometry><sphere radius="0.045"/></geometry>
       <material name="cube_grey"/>
     </visual>
-    <collision>
+    <collision name="right_link2_1">
       <origin xyz="0 0 0.31"/>
       <geometry><sphere radius="0.045"/></geometry>
     </collision>
@@ -445,7 +447,7 @@
       <geometry><cylinder radius="0.04" length="0.085"/></geometry>
       <material name="cube_blue"/>
     </visual>
-    <collision>
+    <collision name="right_link3_0">
       <origin xyz="0 0 0.0925"/>
       <geometry><cylinder radius="0.04" length="0.085"/></geometry>
     </collision>
@@ -473,7 +475,7 @@
       <geometry><cylinder radius="0.035" length="0.095"/></geometry>
       <material name="cube_grey"/>
     </visual>
-    <collision>
+    <collision name="right_link4_0">
       <origin xyz="0 0 0.0475"/>
       <geometry><cylinder radius="0.035" length="0.095"/></geometry>
     </collision>
@@ -501,7 +503,7 @@
       <geometry><sphere radius="0.04"/></geometry>
       <material name="cube_grey"/>
     </visual>
-    <collision>
+    <collision name="right_link5_0">
       <origin xyz="0 0 0"/>
       <geometry><sphere radius="0.04"/></geometry>
     </collision>
@@ -520,18 +522,18 @@
   </transmission>
   <link name="right_link6">
     <inertial>
-      <origin xyz="0 0 0.0225"/>
+      <origin xyz="0 0 0.0325"/>
       <mass value="2"/>
-      <inertia ixx="0.0016875" iyy="0.0009375" izz="0.00195" ixy="0" ixz="0" iyz="0"/>
+      <inertia ixx="0.00205417" iyy="0.00130417" izz="0.00195" ixy="0" ixz="0" iyz="0"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 0.0225"/>
-      <geometry><box size="0.06 0.09 0.045"/></geometry>
+      <origin xyz="0 0 0.0325"/>
+      <geometry><box size="0.06 0.09 0.065"/></geometry>
       <material name="gripper_dark"/>
     </visual>
-    <collision>
-      <origin xyz="0 0 0.0225"/>
-      <geometry><box size="0.06 0.09 0.045"/></geometry>
+    <collision name="right_link6_0">
+      <origin xyz="0 0 0.0325"/>
+      <geometry><box size="0.06 0.09 0.065"/></geometry>
     </collision>
   </link>
   <joint name="right_joint6" type="revolute">
@@ -557,15 +559,16 @@
       <geometry><box size="0.02 0.01 0.05"/></geometry>
       <material name="finger_steel"/>
     </visual>
-    <collision>
+    <collision name="right_left_finger_0">
       <origin xyz="0 0.005 0.025"/>
       <geometry><box size="0.02 0.01 0.05"/></geometry>
+      <drake:proximity_properties><drake:mu_dynamic value="1"/><drake:mu_static value="1"/></drake:proximity_properties>
     </collision>
   </link>
   <joint name="right_left_finger_joint" type="prismatic">
     <parent link="right_link6"/>
     <child link="right_left_finger"/>
-    <origin xyz="0 0 0.045" rpy="0 0 0"/>
+    <origin xyz="0 0 0.065" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
     <limit lower="0" upper="0.04" effort="40" velocity="0.08"/>
   </joint>
@@ -585,15 +588,16 @@
       <geometry><box size="0.02 0.01 0.05"/></geometry>
       <material name="finger_steel"/>
     </visual>
-    <collision>
+    <collision name="right_right_finger_0">
       <origin xyz="0 -0.005 0.025"/>
       <geometry><box size="0.02 0.01 0.05"/></geometry>
+      <drake:proximity_properties><drake:mu_dynamic value="1"/><drake:mu_static value="1"/></drake:proximity_properties>
     </collision>
   </link>
   <joint name="right_right_finger_joint" type="prismatic">
     <parent link="right_link6"/>
     <child link="right_right_finger"/>
-    <origin xyz="0 0 0.045" rpy="0 0 0"/>
+    <origin xyz="0 0 0.065" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="0" upper="0.04" effort="40" velocity="0.08"/>
   </joint>

@@ -21,20 +21,20 @@
       <inertia ixx="0.00254333" iyy="0.00254333" izz="0.00242" ixy="0" ixz="0" iyz="0"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 -0.035"/>
-      <geometry><cylinder radius="0.05" length="0.05"/></geometry>
+      <origin xyz="0 0 -0.055"/>
+      <geometry><cylinder radius="0.05" length="0.09"/></geometry>
       <material name="cube_grey"/>
     </visual>
-    <collision>
-      <origin xyz="0 0 -0.035"/>
-      <geometry><cylinder radius="0.05" length="0.05"/></geometry>
+    <collision name="arm_link1_0">
+      <origin xyz="0 0 -0.055"/>
+      <geometry><cylinder radius="0.05" length="0.09"/></geometry>
     </collision>
     <visual>
       <origin xyz="0 0 0"/>
       <geometry><sphere radius="0.055"/></geometry>
       <material name="cube_grey"/>
     </visual>
-    <collision>
+    <collision name="arm_link1_1">
       <origin xyz="0 0 0"/>
       <geometry><sphere radius="0.055"/></geometry>
     </collision>
@@ -62,7 +62,7 @@
       <geometry><cylinder radius="0.04" length="0.205"/></geometry>
       <material name="cube_blue"/>
     </visual>
-    <collision>
+    <collision name="arm_link2_0">
       <origin xyz="0 0 0.1625"/>
       <geometry><cylinder radius="0.04" length="0.205"/></geometry>
     </collision>
@@ -71,7 +71,7 @@
       <geometry><sphere radius="0.045"/></geometry>
       <material name="cube_grey"/>
     </visual>
-    <collision>
+    <collision name="arm_link2_1">
       <origin xyz="0 0 0.31"/>
       <geometry><sphere radius="0.045"/></geometry>
     </collision>
@@ -99,7 +99,7 @@
       <geometry><cylinder radius="0.04" length="0.085"/></geometry>
       <material name="cube_blue"/>
     </visual>
-    <collision>
+    <collision name="arm_link3_0">
       <origin xyz="0 0 0.0925"/>
       <geometry><cylinder radius="0.04" length="0.085"/></geometry>
     </collision>
@@ -127,7 +127,7 @@
       <geometry><cylinder radius="0.035" length="0.095"/></geometry>
       <material name="cube_grey"/>
     </visual>
-    <collision>
+    <collision name="arm_link4_0">
       <origin xyz="0 0 0.0475"/>
       <geometry><cylinder radius="0.035" length="0.095"/></geometry>
     </collision>
@@ -155,7 +155,7 @@
       <geometry><sphere radius="0.04"/></geometry>
       <material name="cube_grey"/>
     </visual>
-    <collision>
+    <collision name="arm_link5_0">
       <origin xyz="0 0 0"/>
       <geometry><sphere radius="0.04"/></geometry>
     </collision>
@@ -174,18 +174,18 @@
   </transmission>
   <link name="arm_link6">
     <inertial>
-      <origin xyz="0 0 0.0225"/>
+      <origin xyz="0 0 0.0325"/>
       <mass value="2"/>
-      <inertia ixx="0.0016875" iyy="0.0009375" izz="0.00195" ixy="0" ixz="0" iyz="0"/>
+      <inertia ixx="0.00205417" iyy="0.00130417" izz="0.00195" ixy="0" ixz="0" iyz="0"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 0.0225"/>
-      <geometry><box size="0.06 0.09 0.045"/></geometry>
+      <origin xyz="0 0 0.0325"/>
+      <geometry><box size="0.06 0.09 0.065"/></geometry>
       <material name="gripper_dark"/>
     </visual>
-    <collision>
-      <origin xyz="0 0 0.0225"/>
-      <geometry><box size="0.06 0.09 0.045"/></geometry>
+    <collision name="arm_link6_0">
+      <origin xyz="0 0 0.0325"/>
+      <geometry><box size="0.06 0.09 0.065"/></geometry>
     </collision>
   </link>
   <joint name="arm_joint6" type="revolute">
@@ -211,15 +211,16 @@
       <geometry><box size="0.02 0.01 0.05"/></geometry>
       <material name="finger_steel"/>
     </visual>
-    <collision>
+    <collision name="arm_left_finger_0">
       <origin xyz="0 0.005 0.025"/>
       <geometry><box size="0.02 0.01 0.05"/></geometry>
+      <drake:proximity_properties><drake:mu_dynamic value="1"/><drake:mu_static value="1"/></drake:proximity_properties>
     </collision>
   </link>
   <joint name="arm_left_finger_joint" type="prismatic">
     <parent link="arm_link6"/>
     <child link="arm_left_finger"/>
-    <origin xyz="0 0 0.045" rpy="0 0 0"/>
+    <origin xyz="0 0 0.065" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
     <limit lower="0" upper="0.04" effort="40" velocity="0.08"/>
   </joint>
@@ -239,15 +240,16 @@
       <geometry><box size="0.02 0.01 0.05"/></geometry>
       <material name="finger_steel"/>
     </visual>
-    <collision>
+    <collision name="arm_right_finger_0">
       <origin xyz="0 -0.005 0.025"/>
       <geometry><box size="0.02 0.01 0.05"/></geometry>
+      <drake:proximity_properties><drake:mu_dynamic value="1"/><drake:mu_static value="1"/></drake:proximity_properties>
     </collision>
   </link>
   <joint name="arm_right_finger_joint" type="prismatic">
     <parent link="arm_link6"/>
     <child link="arm_right_finger"/>
-    <origin xyz="0 0 0.045" rpy="0 0 0"/>
+    <origin xyz="0 0 0.065" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="0" upper="0.04" effort="40" velocity="0.08"/>
   </joint>

@@ -23,9 +23,11 @@ MODELS = pathlib.Path(__file__).resolve().parents[1] / "models"
 BASE_RADIUS = 0.26
 BASE_HEIGHT = 1.0
 BASE_MASS = 120.0
-# Shoulders on the top deck, left (+y) and right (-y) of the centre.
+# Shoulders on 10 cm pedestals at the front of the top deck, left (+y) and right (-y), so
+# that the upper arm can point forward and down over the deck's edge.
+SHOULDER_X = 0.08
 SHOULDER_Y = 0.19
-SHOULDER_Z = 1.06
+SHOULDER_Z = 1.10
 # PowerCube module masses (Amtec/Schunk PR090/PR070/PW070 data sheets, rounded), kg.
 LINK_MASSES = (1.6, 1.6, 1.4, 1.0, 1.0, 0.6)
 # PG70-style gripper: 1.4 kg body; each jaw moves 0 to 40 mm (0 to 80 mm opening).
@@ -57,7 +59,7 @@ def _inertial(m, com, diag):
             f'ixy="0" ixz="0" iyz="0"/>\n    </inertial>\n')
 
 
-def _geometry(kind, xyz, size, material):
+def _geometry(kind, xyz, size, material, name="", friction=None):
     if kind == "cylinder":
         g = f'<cylinder radius="{_f(size[0])}" length="{_f(size[1])}"/>'
     elif kind == "sphere":
@@ -66,15 +68,20 @@ def _geometry(kind, xyz, size, material):
         g = f'<box size="{_vec(*size)}"/>'
     out = ""
     for tag in ("visual", "collision"):
-        out += f'    <{tag}>\n      <origin xyz="{_vec(*xyz)}"/>\n      <geometry>{g}</geometry>\n'
+        named = f' name="{name}"' if name and tag == "collision" else ""
+        out += f'    <{tag}{named}>\n      <origin xyz="{_vec(*xyz)}"/>\n      <geometry>{g}</geometry>\n'
         if tag == "visual":
             out += f'      <material name="{material}"/>\n'
+        elif friction is not None:
+            out += (f'      <drake:proximity_properties><drake:mu_dynamic value="{_f(friction)}"/>'
+                    f'<drake:mu_static value="{_f(friction)}"/></drake:proximity_properties>\n')
         out += f'    </{tag}>\n'
     return out
 
 
 def _link(name, inertial="", shapes=()):
-    body = inertial + "".join(_geometry(*s) for s in shapes)
+    body = inertial + "".join(_geometry(*s[:4], name=f"{name}_{i}", friction=s[4] if len(s) > 4 else None)
+                              for i, s in enumerate(shapes))
     return f'  <link name="{name}">\n{body}  </link>\n'
 
 
@@ -108,7 +115,7 @@ def arm_xml(prefix: str, parent: str, xyz, arm: ArmGeometry = POWERCUBE_ARM) -> 
     out += _joint(f"{prefix}_arm_mount_weld", "fixed", parent, f"{prefix}_arm_mount", xyz=xyz)
     # Link 1: shoulder yaw module on the deck, with the shoulder-pitch module at the origin.
     out += _link(n[0], _inertial(LINK_MASSES[0], (0, 0, -0.02), _cyl_inertia(LINK_MASSES[0], 0.055, 0.1)),
-                 [("cylinder", (0, 0, -0.035), (0.05, 0.05), "cube_grey"),
+                 [("cylinder", (0, 0, -0.055), (0.05, 0.09), "cube_grey"),
                   ("sphere", (0, 0, 0), (0.055,), "cube_grey")])
     out += _joint(f"{prefix}_joint1", "revolute", f"{prefix}_arm_mount", n[0], axis=(0, 0, 1),
                   limit=(arm.lower[0], arm.upper[0], efforts[0], vel))
@@ -137,7 +144,8 @@ def arm_xml(prefix: str, parent: str, xyz, arm: ArmGeometry = POWERCUBE_ARM) -> 
     out += _joint(f"{prefix}_joint5", "revolute", n[3], n[4], xyz=(0, 0, L2 - j4), axis=(0, 1, 0),
                   limit=(arm.lower[4], arm.upper[4], efforts[4], vel))
     # Link 6: wrist roll with the PG70-style gripper body.
-    body_len = dT - j6 - 0.045
+    # The gripper body ends where the 5 cm finger pads begin; the TCP is the pads' centre.
+    body_len = dT - j6 - 0.025
     out += _link(n[5], _inertial(LINK_MASSES[5] + GRIPPER_MASS, (0, 0, body_len / 2),
                                  _box_inertia(LINK_MASSES[5] + GRIPPER_MASS, 0.06, 0.09, body_len)),
                  [("box", (0, 0, body_len / 2), (0.06, 0.09, body_len), "gripper_dark")])
@@ -148,7 +156,7 @@ def arm_xml(prefix: str, parent: str, xyz, arm: ArmGeometry = POWERCUBE_ARM) -> 
     for side, sgn in (("left", 1.0), ("right", -1.0)):
         name = f"{prefix}_{side}_finger"
         out += _link(name, _inertial(FINGER_MASS, (0, sgn * 0.005, 0.025), _box_inertia(FINGER_MASS, *finger)),
-                     [("box", (0, sgn * 0.005, 0.025), finger, "finger_steel")])
+                     [("box", (0, sgn * 0.005, 0.025), finger, "finger_steel", 1.0)])   # rubber pads
         out += _joint(f"{name}_joint", "prismatic", n[5], name, xyz=(0, 0, body_len), axis=(0, sgn, 0),
                       limit=(0.0, FINGER_TRAVEL, 40.0, 0.08))
     # The TCP: between the finger pads, z along the approach direction.
@@ -185,7 +193,7 @@ def b21_urdf() -> str:
     out += _joint("base_x", "prismatic", "world", "base_x_slider", axis=(1, 0, 0), limit=(-20, 20, 2000, 0.9))
     out += _joint("base_y", "prismatic", "base_x_slider", "base_y_slider", axis=(0, 1, 0), limit=(-20, 20, 2000, 0.9))
     base = _inertial(BASE_MASS, (0, 0, 0.4), _cyl_inertia(BASE_MASS, BASE_RADIUS, BASE_HEIGHT))
-    base += _geometry("cylinder", (0, 0, BASE_HEIGHT / 2), (BASE_RADIUS, BASE_HEIGHT), "b21_red")
+    base += _geometry("cylinder", (0, 0, BASE_HEIGHT / 2), (BASE_RADIUS, BASE_HEIGHT), "b21_red", "base_body")
     # Top deck and a pan-tilt camera head at the front (visual only).
     base += ('    <visual>\n      <origin xyz="0 0 1.005"/>\n      <geometry><cylinder radius="0.25" '
              'length="0.01"/></geometry>\n      <material name="deck_black"/>\n    </visual>\n'
@@ -199,8 +207,8 @@ def b21_urdf() -> str:
     # Head camera frame, looking forward and down at the table.
     out += _link("camera")
     out += _joint("camera_weld", "fixed", "base", "camera", xyz=(0.2, 0, 1.12), rpy=(0, 0.6, 0))
-    out += arm_xml("left", "base", (0.0, SHOULDER_Y, SHOULDER_Z))
-    out += arm_xml("right", "base", (0.0, -SHOULDER_Y, SHOULDER_Z))
+    out += arm_xml("left", "base", (SHOULDER_X, SHOULDER_Y, SHOULDER_Z))
+    out += arm_xml("right", "base", (SHOULDER_X, -SHOULDER_Y, SHOULDER_Z))
     # The shoulder modules sit on the deck.
     out += ('  <drake:collision_filter_group name="deck">\n    <drake:member link="base"/>\n'
             '    <drake:member link="left_link1"/>\n    <drake:member link="right_link1"/>\n'

@@ -1,0 +1,170 @@
+"""Judging a grasp by contact simulation: track the planned arm path, close, lift.
+
+A discrete-time plant (2 ms, SAP contact) holds the robot, the table and the cup as a free
+body. The robot's actuators are PD-controlled by the plant (gains set after Finalize, as
+Drake requires); the desired state comes from a trajectory source whose trajectory is
+replaced for each trial, so the diagram is built once per process. The base and the other
+arm are locked where they stand: navigation is judged by the planner and followed exactly,
+the simulation judges the manipulation.
+
+Success: after the lift the cup's bottom is at least 5 cm above the table and the cup is
+between the fingers. Otherwise the cause is ``cup_knocked_over`` (tilted by more than 30
+degrees), ``cup_dropped`` (it was lifted at some point, then lost) or ``grasp_missed``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from arplace_drake import kinematics
+from arplace_drake.config import TABLE_HEIGHT, Scenario, TablePose
+from arplace_drake.trials import ARM_SPEED, Outcome, cup_in_world
+
+STEP = 0.002
+# PD gains per joint kind: arm joints, fingers (N m/rad, N m s/rad; N/m, N s/m).
+ARM_KP, ARM_KD = 4000.0, 80.0
+FINGER_KP, FINGER_KD = 800.0, 10.0
+LIFT = 0.10
+
+
+class PhysicsJudge:
+    """A reusable contact simulation of the manipulation part of a trial.
+
+    Args:
+        table: the table's pose.
+        meshcat: draw (and record) the simulation here when given.
+    """
+
+    def __init__(self, table: TablePose | None = None, meshcat=None):
+        from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, DiscreteContactApproximation
+        from pydrake.multibody.tree import PdControllerGains
+        from pydrake.systems.analysis import Simulator
+        from pydrake.systems.framework import DiagramBuilder
+        from pydrake.systems.primitives import TrajectorySource
+        from pydrake.trajectories import PiecewisePolynomial
+
+        from arplace_drake.scene import AddScene
+        builder = DiagramBuilder()
+        plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=STEP)
+        plant.set_discrete_contact_approximation(DiscreteContactApproximation.kSap)
+        self.table = table or TablePose()
+        self.models = AddScene(plant, Scenario(table=self.table))
+        plant.Finalize()
+        for ind in plant.GetJointActuatorIndices(self.models.robot):
+            act = plant.get_joint_actuator(ind)
+            finger = "finger" in act.joint().name()
+            act.set_controller_gains(PdControllerGains(p=FINGER_KP if finger else ARM_KP,
+                                                       d=FINGER_KD if finger else ARM_KD))
+        n = plant.num_positions(self.models.robot)
+        q0 = plant.GetPositions(plant.CreateDefaultContext(), self.models.robot)
+        self._source = builder.AddSystem(TrajectorySource(
+            PiecewisePolynomial.FirstOrderHold([0.0, 1.0], np.column_stack([q0, q0])), output_derivative_order=1))
+        builder.Connect(self._source.get_output_port(), plant.get_desired_state_input_port(self.models.robot))
+        self.meshcat = meshcat
+        if meshcat is not None:
+            from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
+            self._viz = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat,
+                                                       MeshcatVisualizerParams(role=Role.kIllustration))
+        self.diagram = builder.Build()
+        self.plant = plant
+        self._n = n
+        self._simulator = Simulator(self.diagram)
+        self._PP = PiecewisePolynomial
+        self.sim_seconds = 0.0
+        self.wall_seconds = 0.0
+
+    def _robot_local(self, full_idx):
+        """Index in the robot's own position vector of a plant position index."""
+        starts = sorted(self.plant.get_joint(j).position_start()
+                        for j in self.plant.GetJointIndices(self.models.robot)
+                        if self.plant.get_joint(j).num_positions() == 1)
+        return starts.index(int(full_idx))
+
+    def trajectory(self, base, arm: str, arm_path: np.ndarray):
+        """Knots (times, (n, K) robot positions) for the path, closing, lifting."""
+        from arplace_drake.scene import FINGER_OPEN
+        m = self.models
+        q_default = self.plant.GetPositions(self.plant.CreateDefaultContext(), m.robot)
+        local = {k: [self._robot_local(i) for i in v] for k, v in
+                 (("base", m.base_q), ("arm", m.arm_q[arm]), ("fingers", m.finger_q[arm]))}
+
+        def robot_q(qa, fingers):
+            q = q_default.copy()
+            q[local["base"]] = base
+            q[local["arm"]] = qa
+            q[local["fingers"]] = fingers
+            return q
+
+        times, knots = [0.0], [robot_q(arm_path[0], FINGER_OPEN)]
+        for a, b in zip(arm_path, arm_path[1:]):
+            times.append(times[-1] + max(np.abs(b - a).max() / ARM_SPEED, 0.05))
+            knots.append(robot_q(b, FINGER_OPEN))
+        q_grasp = arm_path[-1]
+        times += [times[-1] + 0.4, times[-1] + 1.2, times[-1] + 1.6]        # settle, close, squeeze
+        knots += [robot_q(q_grasp, FINGER_OPEN), robot_q(q_grasp, 0.0), robot_q(q_grasp, 0.0)]
+        # Lift: the grasp pose raised by LIFT, in the same IK branch (nearest solution).
+        from arplace_drake.scene import X_BA
+        X_AT = kinematics.forward_kinematics(q_grasp)
+        X_AT[:3, 3] += X_BA(arm)[:3, :3].T @ np.array([0.0, 0.0, LIFT])      # up in the world
+        q_lift, ok = kinematics.inverse_kinematics(X_AT[None])
+        if ok[0].any():
+            cand = q_lift[0][ok[0]]
+            q_up = cand[np.argmin(np.abs(cand - q_grasp).sum(axis=1))]
+        else:
+            q_up = q_grasp
+        times += [times[-1] + 1.0, times[-1] + 1.6]
+        knots += [robot_q(q_up, 0.0), robot_q(q_up, 0.0)]
+        return np.array(times), np.column_stack(knots), local
+
+    def judge(self, base, arm: str, arm_path, cup_xy, table: TablePose):
+        """Simulates the manipulation; returns (Outcome, detail)."""
+        import time as _time
+        from pydrake.math import RigidTransform
+        times, knots, local = self.trajectory(np.asarray(base, float), arm, np.asarray(arm_path, float))
+        self._source.UpdateTrajectory(self._PP.FirstOrderHold(times, knots))
+        ctx = self._simulator.get_mutable_context()
+        ctx.SetTime(0.0)
+        self.diagram.SetDefaultContext(ctx)
+        pc = self.plant.GetMyMutableContextFromRoot(ctx)
+        self.plant.SetPositions(pc, self.models.robot, knots[:, 0])
+        self.plant.SetVelocities(pc, self.models.robot, np.zeros(self.plant.num_velocities(self.models.robot)))
+        cup = self.plant.GetBodyByName("cup", self.models.cup)
+        self.plant.SetFreeBodyPose(pc, cup, RigidTransform(cup_in_world(table, cup_xy)))
+        self.plant.SetFreeBodySpatialVelocity(pc, cup, _zero_velocity())
+        other = "left" if arm == "right" else "right"
+        for j in ["base_x", "base_y", "base_theta"] + [f"{other}_joint{i}" for i in range(1, 7)]:
+            self.plant.GetJointByName(j, self.models.robot).Lock(pc)
+        self._simulator.Initialize()
+        t_wall = _time.perf_counter()
+        lifted_once = False
+        t_end = float(times[-1])
+        t = 0.0
+        while t < t_end - 1e-9:
+            t = min(t + 0.25, t_end)
+            self._simulator.AdvanceTo(t)
+            z = cup.EvalPoseInWorld(pc).translation()[2] - TABLE_HEIGHT
+            lifted_once |= z > 0.03
+        self.wall_seconds += _time.perf_counter() - t_wall
+        self.sim_seconds += t_end
+        for j in ["base_x", "base_y", "base_theta"] + [f"{other}_joint{i}" for i in range(1, 7)]:
+            self.plant.GetJointByName(j, self.models.robot).Unlock(pc)
+        X_WO = cup.EvalPoseInWorld(pc)
+        height = X_WO.translation()[2] - TABLE_HEIGHT
+        tilt = math.degrees(math.acos(np.clip(X_WO.rotation().matrix()[2, 2], -1.0, 1.0)))
+        X_WT = self.plant.GetFrameByName(f"{arm}_tcp", self.models.robot).CalcPoseInWorld(pc)
+        p_T = X_WT.inverse() @ (X_WO.translation() + [0.0, 0.0, 0.05])
+        between = abs(p_T[1]) < 0.045 and abs(p_T[2]) < 0.07
+        if height >= 0.05 and between:
+            return Outcome.SUCCESS, f"lifted {height * 100:.1f} cm"
+        if tilt > 30.0:
+            return Outcome.CUP_KNOCKED_OVER, f"the cup ended tilted by {tilt:.0f} degrees"
+        if lifted_once:
+            return Outcome.CUP_DROPPED, "the cup was lifted and slipped out"
+        return Outcome.GRASP_MISSED, f"the cup stayed on the table ({height * 100:.1f} cm up)"
+
+
+def _zero_velocity():
+    from pydrake.multibody.math import SpatialVelocity
+    return SpatialVelocity(np.zeros(3), np.zeros(3))
