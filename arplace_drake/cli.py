@@ -16,6 +16,8 @@ EPILOG = """examples:
   arplace scene --html out/scene.html          draw the default scene to a static HTML file
   arplace capmap build --out out/capmap.npz     build the arm's capability map
   arplace capmap info out/capmap.npz --json     size, D_max and build time of a map
+  arplace trial --goal 0.05 -0.8 --show out/trial.html
+  arplace collect --random 300 --store out/trials.sqlite
 """
 
 
@@ -55,8 +57,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--html", type=pathlib.Path, default=pathlib.Path("out/scene.html"))
     p.set_defaults(func=_cmd_scene)
 
-    from arplace_drake import capability_map_cli
+    from arplace_drake import capability_map_cli, trials_cli
     capability_map_cli.add_parser(sub)
+    trials_cli.add_parsers(sub)
     return parser
 
 

@@ -48,13 +48,14 @@ class BasePlanner:
         valid: callable (x, y, theta) -> bool.
         edge_valid: callable (start xyt, end xyt) -> bool for a straight segment.
         bounds: ((xmin, ymin), (xmax, ymax)) of the workspace, metres.
-        resolution: collision-checking step along edges, as a share of the space's extent.
+        step: collision-checking step along OMPL's edges, in configuration units (that of
+            the Drake checker, so that OMPL's edges are as valid as Drake's).
     """
 
-    def __init__(self, valid, edge_valid, bounds, *, resolution: float = 0.005):
+    def __init__(self, valid, edge_valid, bounds, *, step: float = 0.02):
         self.valid, self.edge_valid = valid, edge_valid
         self.bounds = (tuple(bounds[0]), tuple(bounds[1]))
-        self.resolution = resolution
+        self.step = step
 
     def plan(self, start, goal, *, seed: int, timeout: float = 2.0):
         """Returns an (N, 3) path from start to goal, or None when none was found."""
@@ -73,7 +74,7 @@ class BasePlanner:
         space.setBounds(b)
         ss = og.SimpleSetup(space)
         ss.setStateValidityChecker(lambda s: bool(self.valid(s.getX(), s.getY(), s.getYaw())))
-        ss.getSpaceInformation().setStateValidityCheckingResolution(self.resolution)
+        ss.getSpaceInformation().setStateValidityCheckingResolution(self.step / space.getMaximumExtent())
         s0, s1 = space.allocState(), space.allocState()
         for s, v in ((s0, start), (s1, goal)):
             s.setX(float(v[0]))
@@ -93,7 +94,7 @@ class BasePlanner:
         out[-1, :2] = goal[:2]
         out[-1, 2] = out[-2, 2] + _wrap(goal[2] - out[-2, 2])
         del ss, space
-        return out
+        return out if _edges_valid(out, self.edge_valid) else None
 
 
 class ArmPlanner:
@@ -105,10 +106,10 @@ class ArmPlanner:
         lower, upper: joint limits.
     """
 
-    def __init__(self, valid, edge_valid, lower, upper, *, resolution: float = 0.01):
+    def __init__(self, valid, edge_valid, lower, upper, *, step: float = 0.02):
         self.valid, self.edge_valid = valid, edge_valid
         self.lower, self.upper = np.asarray(lower, float), np.asarray(upper, float)
-        self.resolution = resolution
+        self.step = step
 
     def plan(self, start, goal, *, seed: int, timeout: float = 2.0):
         """Returns an (N, 6) path, or None."""
@@ -126,7 +127,7 @@ class ArmPlanner:
         space.setBounds(b)
         ss = og.SimpleSetup(space)
         ss.setStateValidityChecker(lambda s: bool(self.valid(np.array([s[i] for i in range(n)]))))
-        ss.getSpaceInformation().setStateValidityCheckingResolution(self.resolution)
+        ss.getSpaceInformation().setStateValidityCheckingResolution(self.step / space.getMaximumExtent())
         s0, s1 = space.allocState(), space.allocState()
         for i in range(n):
             s0[i], s1[i] = float(start[i]), float(goal[i])
@@ -140,4 +141,9 @@ class ArmPlanner:
         path = ss.getSolutionPath()
         out = np.array([[path.getState(k)[i] for i in range(n)] for k in range(path.getStateCount())])
         del ss, space
-        return out
+        return out if _edges_valid(out, self.edge_valid) else None
+
+
+def _edges_valid(path: np.ndarray, edge_valid) -> bool:
+    """OMPL checks edges by its own sampling; the path is kept only if Drake agrees."""
+    return all(edge_valid(a, b) for a, b in zip(path, path[1:]))

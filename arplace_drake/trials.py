@@ -41,8 +41,8 @@ ARM_SPEED = 0.8
 # Friction between finger pads and the cup (models/cup.sdf): a pinch holds while the
 # contact normals lie within the friction cone.
 FRICTION = 0.8
-# Finger pads: 5 cm long along the approach, centred on the TCP; each jaw opens 4 cm.
-PAD_HALF_LENGTH = 0.025
+# Finger pads: 8 cm long along the approach, centred on the TCP; each jaw opens 4 cm.
+PAD_HALF_LENGTH = 0.04
 JAW_OPEN = 0.04
 
 
@@ -290,14 +290,14 @@ class TrialRunner:
 
         # Reaching: IK at the estimated cup, collision free with the table.
         t = time.perf_counter()
-        plan = self.plan_reach(goal, arm, X_WO_est)
+        plan = self.plan_reach(goal, arm, X_WO_est, est)
         timings["ik_wall"] = time.perf_counter() - t
         if plan is None:
             return end(Outcome.UNREACHABLE, "no collision-free IK solution for pre-grasp, approach and grasp",
                        base_path=base_path.tolist())
         q_pre, approach = plan
         t = time.perf_counter()
-        arm_path = self.arm_planner(goal, arm).plan(TUCK, q_pre, seed=spec.seed)
+        arm_path = self.arm_planner(goal, arm, est).plan(TUCK, q_pre, seed=spec.seed)
         timings["arm_plan_wall"] = time.perf_counter() - t
         if arm_path is None:
             return end(Outcome.NO_ARM_PATH, "OMPL found no collision-free arm path to the pre-grasp",
@@ -322,19 +322,22 @@ class TrialRunner:
         return self._base_planner_cls(lambda x, y, th: self._free(self.q((x, y, th))),
                                       lambda a, b: self._edge_free(self.q(a), self.q(b)), bounds)
 
-    def arm_planner(self, base, arm):
+    def arm_planner(self, base, arm, cup_xy):
+        """Joint-space planner of one arm avoiding the table and the cup where it is believed."""
         from arplace_drake.kinematics import POWERCUBE_ARM
-        return self._arm_planner_cls(lambda qa: self._free(self.q(base, arm, qa)),
-                                     lambda a, b: self._edge_free(self.q(base, arm, a), self.q(base, arm, b)),
-                                     POWERCUBE_ARM.lower, POWERCUBE_ARM.upper)
+        return self._arm_planner_cls(
+            lambda qa: self._free(self.q(base, arm, qa, cup_xy)),
+            lambda a, b: self._edge_free(self.q(base, arm, a, cup_xy), self.q(base, arm, b, cup_xy)),
+            POWERCUBE_ARM.lower, POWERCUBE_ARM.upper)
 
-    def plan_reach(self, base, arm: str, X_WO: np.ndarray, n_approach: int = 6):
+    def plan_reach(self, base, arm: str, X_WO: np.ndarray, cup_xy, n_approach: int = 6):
         """Pre-grasp joint angles and the approach (n_approach, 6) to the grasp, or None.
 
         The approach is a straight line of the TCP from the pre-grasp to the grasp pose,
         solved by closed-form IK at n_approach points in one IK branch (branches are
         continuous away from singularities); the solution whose pre-grasp is nearest the
-        tuck configuration in joint space, among those collision free with the table, wins.
+        tuck configuration in joint space, among those collision free with the table and
+        with the cup at cup_xy (where it is believed to be), wins.
         """
         from arplace_drake.scene import TUCK
         X_WB = _pose(_rz(base[2]), [base[0], base[1], 0.0])
@@ -354,7 +357,7 @@ class TrialRunner:
                     continue
                 candidates.append((float(np.abs(path[0] - TUCK).sum()), b, path))
         for _, _, path in sorted(candidates, key=lambda c: (c[0], c[1])):
-            qs = [self.q(base, arm, qa) for qa in path]
+            qs = [self.q(base, arm, qa, cup_xy) for qa in path]
             if all(self._free(qq) for qq in qs) and all(self._edge_free(a, b) for a, b in zip(qs, qs[1:])):
                 return path[0], path
         return None

@@ -256,18 +256,18 @@
   </transmission>
   <link name="left_link6">
     <inertial>
-      <origin xyz="0 0 0.0325"/>
+      <origin xyz="0 0 0.025"/>
       <mass value="2"/>
-      <inertia ixx="0.00205417" iyy="0.00130417" izz="0.00195" ixy="0" ixz="0" iyz="0"/>
+      <inertia ixx="0.00176667" iyy="0.00101667" izz="0.00195" ixy="0" ixz="0" iyz="0"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 0.0325"/>
-      <geometry><box size="0.06 0.09 0.065"/></geometry>
+      <origin xyz="0 0 0.025"/>
+      <geometry><box size="0.06 0.09 0.05"/></geometry>
       <material name="gripper_dark"/>
     </visual>
     <collision name="left_link6_0">
-      <origin xyz="0 0 0.0325"/>
-      <geometry><box size="0.06 0.09 0.065"/></geometry>
+      <origin xyz="0 0 0.025"/>
+      <geometry><box size="0.06 0.09 0.05"/></geometry>
     </collision>
   </link>
   <joint name="left_joint6" type="revolute">
@@ -284,25 +284,25 @@
   </transmission>
   <link name="left_left_finger">
     <inertial>
-      <origin xyz="0 0.005 0.025"/>
+      <origin xyz="0 0.005 0.04"/>
       <mass value="0.05"/>
-      <inertia ixx="1.08333e-05" iyy="1.20833e-05" izz="2.08333e-06" ixy="0" ixz="0" iyz="0"/>
+      <inertia ixx="2.70833e-05" iyy="2.83333e-05" izz="2.08333e-06" ixy="0" ixz="0" iyz="0"/>
     </inertial>
     <visual>
-      <origin xyz="0 0.005 0.025"/>
-      <geometry><box size="0.02 0.01 0.05"/></geometry>
+      <origin xyz="0 0.005 0.04"/>
+      <geometry><box size="0.02 0.01 0.08"/></geometry>
       <material name="finger_steel"/>
     </visual>
     <collision name="left_left_finger_0">
-      <origin xyz="0 0.005 0.025"/>
-      <geometry><box size="0.02 0.01 0.05"/></geometry>
+      <origin xyz="0 0.005 0.04"/>
+      <geometry><box size="0.02 0.01 0.08"/></geometry>
       <drake:proximity_properties><drake:mu_dynamic value="1"/><drake:mu_static value="1"/></drake:proximity_properties>
     </collision>
   </link>
   <joint name="left_left_finger_joint" type="prismatic">
     <parent link="left_link6"/>
     <child link="left_left_finger"/>
-    <origin xyz="0 0 0.065" rpy="0 0 0"/>
+    <origin xyz="0 0 0.05" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
     <limit lower="0" upper="0.04" effort="40" velocity="0.08"/>
   </joint>
@@ -313,25 +313,25 @@
   </transmission>
   <link name="left_right_finger">
     <inertial>
-      <origin xyz="0 -0.005 0.025"/>
+      <origin xyz="0 -0.005 0.04"/>
       <mass value="0.05"/>
-      <inertia ixx="1.08333e-05" iyy="1.20833e-05" izz="2.08333e-06" ixy="0" ixz="0" iyz="0"/>
+      <inertia ixx="2.70833e-05" iyy="2.83333e-05" izz="2.08333e-06" ixy="0" ixz="0" iyz="0"/>
     </inertial>
     <visual>
-      <origin xyz="0 -0.005 0.025"/>
-      <geometry><box size="0.02 0.01 0.05"/></geometry>
+      <origin xyz="0 -0.005 0.04"/>
+      <geometry><box size="0.02 0.01 0.08"/></geometry>
       <material name="finger_steel"/>
     </visual>
     <collision name="left_right_finger_0">
-      <origin xyz="0 -0.005 0.025"/>
-      <geometry><box size="0.02 0.01 0.05"/></geometry>
+      <origin xyz="0 -0.005 0.04"/>
+      <geometry><box size="0.02 0.01 0.08"/></geometry>
       <drake:proximity_properties><drake:mu_dynamic value="1"/><drake:mu_static value="1"/></drake:proximity_properties>
     </collision>
   </link>
   <joint name="left_right_finger_joint" type="prismatic">
     <parent link="left_link6"/>
     <child link="left_right_finger"/>
-    <origin xyz="0 0 0.065" rpy="0 0 0"/>
+    <origin xyz="0 0 0.05" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="0" upper="0.04" effort="40" velocity="0.08"/>
   </joint>
@@ -522,18 +522,18 @@
   </transmission>
   <link name="right_link6">
     <inertial>
-      <origin xyz="0 0 0.0325"/>
+      <origin xyz="0 0 0.025"/>
       <mass value="2"/>
-      <inertia ixx="0.00205417" iyy="0.00130417" izz="0.00195" ixy="0" ixz="0" iyz="0"/>
+      <inertia ixx="0.00176667" iyy="0.00101667" izz="0.00195" ixy="0" ixz="0" iyz="0"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 0.0325"/>
-      <geometry><box size="0.06 0.09 0.065"/></geometry>
+      <origin xyz="0 0 0.025"/>
+      <geometry><box size="0.06 0.09 0.05"/></geometry>
       <material name="gripper_dark"/>
     </visual>
     <collision name="right_link6_0">
-      <origin xyz="0 0 0.0325"/>
-      <geometry><box size="0.06 0.09 0.065"/></geometry>
+      <origin xyz="0 0 0.025"/>
+      <geometry><box size="0.06 0.09 0.05"/></geometry>
     </collision>
   </link>
   <joint name="right_joint6" type="revolute">
@@ -550,25 +550,25 @@
   </transmission>
   <link name="right_left_finger">
     <inertial>
-      <origin xyz="0 0.005 0.025"/>
+      <origin xyz="0 0.005 0.04"/>
       <mass value="0.05"/>
-      <inertia ixx="1.08333e-05" iyy="1.20833e-05" izz="2.08333e-06" ixy="0" ixz="0" iyz="0"/>
+      <inertia ixx="2.70833e-05" iyy="2.83333e-05" izz="2.08333e-06" ixy="0" ixz="0" iyz="0"/>
     </inertial>
     <visual>
-      <origin xyz="0 0.005 0.025"/>
-      <geometry><box size="0.02 0.01 0.05"/></geometry>
+      <origin xyz="0 0.005 0.04"/>
+      <geometry><box size="0.02 0.01 0.08"/></geometry>
       <material name="finger_steel"/>
     </visual>
     <collision name="right_left_finger_0">
-      <origin xyz="0 0.005 0.025"/>
-      <geometry><box size="0.02 0.01 0.05"/></geometry>
+      <origin xyz="0 0.005 0.04"/>
+      <geometry><box size="0.02 0.01 0.08"/></geometry>
       <drake:proximity_properties><drake:mu_dynamic value="1"/><drake:mu_static value="1"/></drake:proximity_properties>
     </collision>
   </link>
   <joint name="right_left_finger_joint" type="prismatic">
     <parent link="right_link6"/>
     <child link="right_left_finger"/>
-    <origin xyz="0 0 0.065" rpy="0 0 0"/>
+    <origin xyz="0 0 0.05" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
     <limit lower="0" upper="0.04" effort="40" velocity="0.08"/>
   </joint>
@@ -579,25 +579,25 @@
   </transmission>
   <link name="right_right_finger">
     <inertial>
-      <origin xyz="0 -0.005 0.025"/>
+      <origin xyz="0 -0.005 0.04"/>
       <mass value="0.05"/>
-      <inertia ixx="1.08333e-05" iyy="1.20833e-05" izz="2.08333e-06" ixy="0" ixz="0" iyz="0"/>
+      <inertia ixx="2.70833e-05" iyy="2.83333e-05" izz="2.08333e-06" ixy="0" ixz="0" iyz="0"/>
     </inertial>
     <visual>
-      <origin xyz="0 -0.005 0.025"/>
-      <geometry><box size="0.02 0.01 0.05"/></geometry>
+      <origin xyz="0 -0.005 0.04"/>
+      <geometry><box size="0.02 0.01 0.08"/></geometry>
       <material name="finger_steel"/>
     </visual>
     <collision name="right_right_finger_0">
-      <origin xyz="0 -0.005 0.025"/>
-      <geometry><box size="0.02 0.01 0.05"/></geometry>
+      <origin xyz="0 -0.005 0.04"/>
+      <geometry><box size="0.02 0.01 0.08"/></geometry>
       <drake:proximity_properties><drake:mu_dynamic value="1"/><drake:mu_static value="1"/></drake:proximity_properties>
     </collision>
   </link>
   <joint name="right_right_finger_joint" type="prismatic">
     <parent link="right_link6"/>
     <child link="right_right_finger"/>
-    <origin xyz="0 0 0.065" rpy="0 0 0"/>
+    <origin xyz="0 0 0.05" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="0" upper="0.04" effort="40" velocity="0.08"/>
   </joint>

@@ -34,6 +34,7 @@ LINK_MASSES = (1.6, 1.6, 1.4, 1.0, 1.0, 0.6)
 GRIPPER_MASS = 1.4
 FINGER_TRAVEL = 0.04
 FINGER_MASS = 0.05
+FINGER_LENGTH = 0.08
 
 
 def _f(x: float) -> str:
@@ -144,19 +145,21 @@ def arm_xml(prefix: str, parent: str, xyz, arm: ArmGeometry = POWERCUBE_ARM) -> 
     out += _joint(f"{prefix}_joint5", "revolute", n[3], n[4], xyz=(0, 0, L2 - j4), axis=(0, 1, 0),
                   limit=(arm.lower[4], arm.upper[4], efforts[4], vel))
     # Link 6: wrist roll with the PG70-style gripper body.
-    # The gripper body ends where the 5 cm finger pads begin; the TCP is the pads' centre.
-    body_len = dT - j6 - 0.025
+    # The gripper body ends where the 8 cm finger pads begin; the TCP is the pads' centre,
+    # so the palm stays 4 cm behind the TCP, clear of a 3.5 cm cup radius.
+    body_len = dT - j6 - FINGER_LENGTH / 2
     out += _link(n[5], _inertial(LINK_MASSES[5] + GRIPPER_MASS, (0, 0, body_len / 2),
                                  _box_inertia(LINK_MASSES[5] + GRIPPER_MASS, 0.06, 0.09, body_len)),
                  [("box", (0, 0, body_len / 2), (0.06, 0.09, body_len), "gripper_dark")])
     out += _joint(f"{prefix}_joint6", "revolute", n[4], n[5], xyz=(0, 0, j6), axis=(0, 0, 1),
                   limit=(arm.lower[5], arm.upper[5], efforts[5], vel))
     # Fingers: jaws slide along +-y of link 6; the inner faces are `travel` off the centre.
-    finger = (0.02, 0.01, 0.05)
+    finger = (0.02, 0.01, FINGER_LENGTH)
     for side, sgn in (("left", 1.0), ("right", -1.0)):
         name = f"{prefix}_{side}_finger"
-        out += _link(name, _inertial(FINGER_MASS, (0, sgn * 0.005, 0.025), _box_inertia(FINGER_MASS, *finger)),
-                     [("box", (0, sgn * 0.005, 0.025), finger, "finger_steel", 1.0)])   # rubber pads
+        c = (0, sgn * 0.005, FINGER_LENGTH / 2)
+        out += _link(name, _inertial(FINGER_MASS, c, _box_inertia(FINGER_MASS, *finger)),
+                     [("box", c, finger, "finger_steel", 1.0)])   # rubber pads, friction 1.0
         out += _joint(f"{name}_joint", "prismatic", n[5], name, xyz=(0, 0, body_len), axis=(0, sgn, 0),
                       limit=(0.0, FINGER_TRAVEL, 40.0, 0.08))
     # The TCP: between the finger pads, z along the approach direction.

@@ -1,0 +1,5 @@
+"""Drake systems of arplace-drake (installed as ``arplace_drake.systems``)."""
+
+from arplace_drake.systems.cup_localizer import CupCamera, CupLocalizer
+
+__all__ = ["CupCamera", "CupLocalizer"]

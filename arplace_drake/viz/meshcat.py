@@ -33,3 +33,53 @@ def AddCapabilityMapToMeshcat(meshcat: Meshcat, cmap, *, X_WA: RigidTransform | 
     cloud.mutable_xyzs()[:] = p.T
     cloud.mutable_rgbs()[:] = (255 * colours.T).astype(np.uint8)
     meshcat.SetObject(path, cloud, point_size=point_size)
+
+
+def RecordTrialHtml(spec, result, path, *, fps: int = 20) -> None:
+    """Saves a self-contained HTML animation of a trial: the base path, the arm motion, and
+    a sphere over the robot coloured by the outcome (green success, red failure).
+
+    The motion is replayed kinematically from the result's planned paths, with the cup at
+    its true position.
+    """
+    import pathlib
+
+    from pydrake.geometry import Rgba, Sphere, StartMeshcat
+    from pydrake.math import RigidTransform
+
+    from arplace_drake.config import CupOnTable, Scenario
+    from arplace_drake.scene import MakeSceneDiagram
+    from arplace_drake.trials import ARM_SPEED, BASE_SPEED
+    meshcat = StartMeshcat()
+    scenario = Scenario(table=spec.table, cup=CupOnTable(*result.cup_true))
+    diagram, models = MakeSceneDiagram(scenario, meshcat=meshcat)
+    viz = diagram.GetSubsystemByName("meshcat_visualizer(visualizer)")
+    ctx = diagram.CreateDefaultContext()
+    plant, pc = models.plant, models.plant.GetMyMutableContextFromRoot(ctx)
+    base_path = np.asarray(result.base_path or [result.base_pose], float)
+    arm_path = np.asarray(result.arm_path, float).reshape(-1, 6)
+    frames = []
+    for a, b in zip(base_path, base_path[1:]):
+        n = max(2, int(np.linalg.norm(b[:2] - a[:2]) / BASE_SPEED * fps))
+        frames += [(a + (b - a) * s, None) for s in np.linspace(0, 1, n, endpoint=False)]
+    frames.append((base_path[-1], None))
+    for a, b in zip(arm_path, arm_path[1:]):
+        n = max(2, int(np.abs(b - a).max() / ARM_SPEED * fps))
+        frames += [(base_path[-1], a + (b - a) * s) for s in np.linspace(0, 1, n, endpoint=False)]
+    if len(arm_path):
+        frames.append((base_path[-1], arm_path[-1]))
+    line = np.column_stack([base_path[:, 0], base_path[:, 1], np.full(len(base_path), 0.01)]).T
+    meshcat.SetLine("trial/base_path", line, 3.0, Rgba(0.1, 0.3, 0.9, 1))
+    colour = Rgba(0.1, 0.8, 0.2, 1) if result.success else Rgba(0.9, 0.1, 0.1, 1)
+    meshcat.SetObject("trial/outcome", Sphere(0.05), colour)
+    viz.StartRecording(set_transforms_while_recording=False)
+    for i, (base, qa) in enumerate(frames):
+        ctx.SetTime(i / fps)
+        plant.SetPositions(pc, models.robot_positions(base=base, arms={spec.arm: qa} if qa is not None else None))
+        meshcat.SetTransform("trial/outcome", RigidTransform([base[0], base[1], 1.9]), i / fps)
+        diagram.ForcedPublish(ctx)
+    viz.StopRecording()
+    viz.PublishRecording()
+    path = pathlib.Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(meshcat.StaticHtml())

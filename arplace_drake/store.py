@@ -1,0 +1,157 @@
+"""The trial store: an append-only SQLite database in WAL mode, one row per trial.
+
+Rows are keyed by the trial id (a hash of the spec), so a trial is never stored twice and
+a collection that is run again skips what is done. Each trial is committed on its own, so
+a collection killed at any moment loses no finished trial. Opening a file that is not a
+trial store, or one written by an incompatible version, is refused and the file is left
+as it is.
+
+Schema (version 1): ``meta(key, value)`` with ``format = arplace-trial-store`` and
+``version = 1``; ``trials(trial_id PRIMARY KEY, tag, spec JSON, outcome, success,
+cup_mean_x, cup_mean_y, cup_true_x, cup_true_y, base_x, base_y, base_theta, result JSON,
+code_version, created)``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+import sqlite3
+import time
+
+from arplace_drake.errors import ArplaceError
+from arplace_drake.trials import TrialResult, TrialSpec
+
+FORMAT = "arplace-trial-store"
+VERSION = 1
+
+
+def code_version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+    try:
+        return version("arplace-drake")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+class TrialStoreError(ArplaceError, RuntimeError):
+    """A store file that cannot be used; nothing in it was changed."""
+
+
+class TrialStore:
+    """Append-only store of trials.
+
+    Args:
+        path: the SQLite file; created when missing.
+        readonly: open without creating or writing.
+    """
+
+    def __init__(self, path: str | os.PathLike, *, readonly: bool = False):
+        self.path = pathlib.Path(path)
+        exists = self.path.exists() and self.path.stat().st_size > 0
+        if readonly and not exists:
+            raise TrialStoreError(f"no trial store at {self.path}")
+        if not exists:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        uri = f"file:{self.path}?mode={'ro' if readonly else 'rwc'}"
+        try:
+            self._db = sqlite3.connect(uri, uri=True, timeout=30.0, isolation_level=None)
+            if exists:
+                self._check()
+            else:
+                self._create()
+            if not readonly:
+                self._db.execute("PRAGMA journal_mode=WAL")
+                self._db.execute("PRAGMA synchronous=NORMAL")
+        except sqlite3.DatabaseError as e:
+            raise TrialStoreError(f"{self.path} is not a trial store ({e})") from None
+
+    def _check(self) -> None:
+        try:
+            meta = dict(self._db.execute("SELECT key, value FROM meta").fetchall())
+        except sqlite3.DatabaseError as e:
+            raise TrialStoreError(f"{self.path} is not a trial store ({e})") from None
+        if meta.get("format") != FORMAT:
+            raise TrialStoreError(f"{self.path} is not a trial store (format {meta.get('format')!r})")
+        if meta.get("version") != str(VERSION):
+            raise TrialStoreError(f"{self.path} is a trial store of version {meta.get('version')}; "
+                                  f"this code reads version {VERSION}")
+
+    def _create(self) -> None:
+        with self._db:
+            self._db.execute("BEGIN")
+            self._db.execute("CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL)")
+            self._db.executemany("INSERT INTO meta VALUES (?, ?)",
+                                 [("format", FORMAT), ("version", str(VERSION))])
+            self._db.execute(
+                "CREATE TABLE trials (trial_id TEXT PRIMARY KEY, tag TEXT NOT NULL, spec TEXT NOT NULL, "
+                "outcome TEXT NOT NULL, success INTEGER NOT NULL, cup_mean_x REAL, cup_mean_y REAL, "
+                "cup_true_x REAL, cup_true_y REAL, base_x REAL, base_y REAL, base_theta REAL, "
+                "result TEXT NOT NULL, code_version TEXT NOT NULL, created REAL NOT NULL)")
+            self._db.execute("CREATE INDEX trials_task ON trials (tag, cup_mean_x, cup_mean_y)")
+            self._db.execute("COMMIT")
+
+    def close(self) -> None:
+        self._db.close()
+
+    def __enter__(self) -> "TrialStore":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def add(self, spec: TrialSpec, result: TrialResult, tag: str = "") -> bool:
+        """Stores a trial; returns False when it was stored already (nothing changes)."""
+        if result.trial_id != spec.trial_id:
+            raise ValueError("the result is not of this spec")
+        cur = self._db.execute(
+            "INSERT OR IGNORE INTO trials VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            (spec.trial_id, tag, spec.to_json(), result.outcome.value, int(result.success),
+             spec.cup_mean[0], spec.cup_mean[1], result.cup_true[0], result.cup_true[1],
+             result.base_pose[0], result.base_pose[1], result.base_pose[2],
+             json.dumps(result.to_dict()), code_version(), time.time()))
+        return cur.rowcount == 1
+
+    def done(self, trial_ids) -> set:
+        """The ids among trial_ids that are stored."""
+        ids = list(trial_ids)
+        out = set()
+        for i in range(0, len(ids), 500):
+            part = ids[i:i + 500]
+            q = f"SELECT trial_id FROM trials WHERE trial_id IN ({','.join('?' * len(part))})"
+            out.update(r[0] for r in self._db.execute(q, part))
+        return out
+
+    def get(self, trial_id: str) -> TrialResult | None:
+        row = self._db.execute("SELECT result FROM trials WHERE trial_id = ?", (trial_id,)).fetchone()
+        return TrialResult.from_dict(json.loads(row[0])) if row else None
+
+    def count(self, tag: str | None = None) -> int:
+        if tag is None:
+            return self._db.execute("SELECT COUNT(*) FROM trials").fetchone()[0]
+        return self._db.execute("SELECT COUNT(*) FROM trials WHERE tag = ?", (tag,)).fetchone()[0]
+
+    def samples(self, tag: str | None = None, cup_mean=None):
+        """(N, 2) base positions relative to the believed cup... as the learning needs them.
+
+        Returns:
+            (base_xy (N, 2), success (N,), cup_mean (N, 2)) for the trials with the tag (all
+            when None) and, when given, the believed cup position (x, y) in S.
+        """
+        import numpy as np
+        q = "SELECT base_x, base_y, success, cup_mean_x, cup_mean_y FROM trials WHERE 1=1"
+        args: list = []
+        if tag is not None:
+            q += " AND tag = ?"
+            args.append(tag)
+        if cup_mean is not None:
+            q += " AND cup_mean_x = ? AND cup_mean_y = ?"
+            args += [float(cup_mean[0]), float(cup_mean[1])]
+        rows = np.array(self._db.execute(q + " ORDER BY rowid", args).fetchall(), float).reshape(-1, 5)
+        return rows[:, :2], rows[:, 2] > 0.5, rows[:, 3:5]
+
+    def outcomes(self, tag: str | None = None) -> dict:
+        """Counts of each outcome."""
+        q = "SELECT outcome, COUNT(*) FROM trials" + (" WHERE tag = ?" if tag is not None else "") + " GROUP BY outcome"
+        return dict(self._db.execute(q, (tag,) if tag is not None else ()).fetchall())

@@ -1,0 +1,123 @@
+"""``arplace trial`` and ``arplace collect``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+
+TRIAL_EPILOG = """examples:
+  arplace trial --goal 0.05 -0.8                       grasp the default cup from (0.05, -0.8)
+  arplace trial --goal 0.05 -0.8 --cup 0.1 -0.2 --cov 0.01 --seed 3 --json
+  arplace trial --goal 0.05 -0.8 --judge physics --show out/trial.html
+"""
+
+COLLECT_EPILOG = """examples:
+  arplace collect --random 300 --store out/trials.sqlite            300 uniform base goals around the cup
+  arplace collect --random 300 --cov 0.01 --workers 2 --tag default
+  arplace collect --specs specs.jsonl --dask tcp://scheduler:8786   one TrialSpec JSON object per line
+  arplace collect --random 100 --dask local                          a Dask LocalCluster on this machine
+
+A killed collection keeps every finished trial; run the same command again and it skips them.
+"""
+
+
+def add_parsers(sub) -> None:
+    t = sub.add_parser("trial", help="run one navigate-reach-grasp trial", epilog=TRIAL_EPILOG,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    t.add_argument("--goal", type=float, nargs=2, required=True, metavar=("X", "Y"), help="base goal in the world, m")
+    _belief_args(t)
+    t.add_argument("--cup-true", type=float, nargs=2, metavar=("X", "Y"),
+                   help="the true cup on the table top (default: drawn from the belief)")
+    t.add_argument("--heading-offset", type=float, default=0.0, help="base heading off facing the cup, rad")
+    t.add_argument("--arm", choices=["right", "left"], default="right")
+    t.add_argument("--judge", choices=["kinematic", "physics"], default="kinematic")
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--show", type=pathlib.Path, help="save a Meshcat recording of the trial as HTML")
+    t.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    t.set_defaults(func=_trial)
+
+    c = sub.add_parser("collect", help="run a batch of trials into a store", epilog=COLLECT_EPILOG,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    src = c.add_mutually_exclusive_group(required=True)
+    src.add_argument("--specs", type=pathlib.Path, help="JSON lines, one TrialSpec object each")
+    src.add_argument("--random", type=int, metavar="N", help="N base goals uniform in --rect around the cup")
+    _belief_args(c)
+    c.add_argument("--rect", type=float, nargs=4, default=[-0.6, 0.6, -1.0, -0.2],
+                   metavar=("DX0", "DX1", "DY0", "DY1"), help="base goals relative to the believed cup, m")
+    c.add_argument("--judge", choices=["kinematic", "physics"], default="kinematic")
+    c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--store", type=pathlib.Path, default=pathlib.Path("out/trials.sqlite"))
+    c.add_argument("--tag", default="", help="label of these trials in the store")
+    c.add_argument("--workers", type=int, default=0, help="processes (default: one per core; 1: this process)")
+    c.add_argument("--dask", help="Dask scheduler address, or 'local' for a LocalCluster")
+    c.add_argument("-q", "--quiet", action="store_true")
+    c.add_argument("--json", action="store_true", help="print a summary as one JSON object")
+    c.set_defaults(func=_collect)
+
+
+def _belief_args(p) -> None:
+    p.add_argument("--cup", type=float, nargs=2, default=[0.0, -0.2], metavar=("X", "Y"),
+                   help="believed cup position on the table top (table frame), m")
+    p.add_argument("--cov", type=float, default=0.0, help="isotropic variance of the belief, m^2 (e.g. 0.01)")
+
+
+def _trial(args) -> int:
+    from arplace_drake.cli import print_json
+    from arplace_drake.trials import TrialRunner, TrialSpec
+    spec = TrialSpec(cup_mean=list(args.cup), cup_cov=[args.cov, 0.0, 0.0, args.cov],
+                     cup_true=list(args.cup_true or []), base_goal=list(args.goal),
+                     heading_offset=args.heading_offset, arm=args.arm, judge=args.judge, seed=args.seed)
+    result = TrialRunner().run(spec)
+    if args.show:
+        from arplace_drake.viz.meshcat import RecordTrialHtml
+        RecordTrialHtml(spec, result, args.show)
+    if args.json:
+        d = result.to_dict()
+        d.pop("base_path")
+        d.pop("arm_path")
+        print_json({**d, "success": result.success})
+    else:
+        print(f"{result.outcome.value}: {result.detail} (trial {result.trial_id})")
+        if args.show:
+            print(f"wrote {args.show}")
+    return 0
+
+
+def _collect(args) -> int:
+    import numpy as np
+
+    from arplace_drake.cli import print_json
+    from arplace_drake.config import ConfigError
+    from arplace_drake.executor import run_trials
+    from arplace_drake.store import TrialStore
+    from arplace_drake.trials import TrialSpec, cup_in_world
+    if args.specs:
+        specs = []
+        for i, line in enumerate(args.specs.read_text().splitlines(), 1):
+            if line.strip():
+                try:
+                    specs.append(TrialSpec.from_json(line))
+                except (ValueError, TypeError, KeyError) as e:
+                    raise ConfigError(f"{args.specs}:{i}: not a TrialSpec ({e})") from None
+    else:
+        rng = np.random.default_rng(args.seed)
+        o = cup_in_world(TrialSpec().table, args.cup)[:2, 3]
+        dx0, dx1, dy0, dy1 = args.rect
+        specs = [TrialSpec(cup_mean=list(args.cup), cup_cov=[args.cov, 0.0, 0.0, args.cov],
+                           base_goal=[float(o[0] + rng.uniform(dx0, dx1)), float(o[1] + rng.uniform(dy0, dy1))],
+                           judge=args.judge, seed=args.seed * 1_000_003 + i) for i in range(args.random)]
+    with TrialStore(args.store) as store:
+        results = run_trials(specs, store=store, tag=args.tag, workers=args.workers, dask=args.dask,
+                             quiet=args.quiet or args.json, stage=f"collect {args.tag or 'trials'}")
+        counts: dict = {}
+        for r in results:
+            counts[r.outcome.value] = counts.get(r.outcome.value, 0) + 1
+        summary = {"trials": len(results), "stored": store.count(), "outcomes": counts,
+                   "success_rate": sum(r.success for r in results) / max(len(results), 1),
+                   "store": str(args.store)}
+    if args.json:
+        print_json(summary)
+    elif not args.quiet:
+        print(json.dumps(summary))
+    return 0
