@@ -26,6 +26,13 @@ CUP_RADIUS = 0.035
 CUP_HEIGHT = 0.10
 
 
+def training_tasks() -> list[list[float]]:
+    """The 12 training cup positions (Fig. 11) in the table-top frame S, metres: four rows
+    along the robot-side edge (x = -0.3 ... 0.3) by three columns at 0.1, 0.2 and 0.3 m from
+    that edge (y = -0.3, -0.2, -0.1)."""
+    return [[x, y] for y in (-0.3, -0.2, -0.1) for x in (-0.3, -0.1, 0.1, 0.3)]
+
+
 class ConfigError(ArplaceError, ValueError):
     """A configuration file or value that cannot be used; the message names the problem."""
 

@@ -44,6 +44,8 @@ FRICTION = 0.8
 # Finger pads: 8 cm long along the approach, centred on the TCP; each jaw opens 4 cm.
 PAD_HALF_LENGTH = 0.04
 JAW_OPEN = 0.04
+# The head camera in the base frame (models/b21.urdf, frame "camera"), metres.
+CAMERA_IN_BASE = (0.2, 0.0, 1.12)
 
 
 class Outcome(str, enum.Enum):
@@ -71,6 +73,10 @@ class TrialSpec:
     cup_cov: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0, 0.0])
     # The true cup (x, y); empty: drawn from the belief with the seed.
     cup_true: list[float] = dataclasses.field(default_factory=list)
+    # "given": cup_mean and cup_cov are the belief at navigation time (Table II sets them).
+    # "localizer": they are the localiser's prior; the belief at navigation time is the
+    # Kalman filter's after the camera has watched the true cup from the start pose.
+    belief: str = "given"
     # Base goal (x, y) in the world, metres.
     base_goal: list[float] = dataclasses.field(default_factory=lambda: [0.0, -0.9])
     # Heading of the base relative to facing the believed cup, radians.
@@ -106,6 +112,8 @@ class TrialSpec:
                                   f"within {MAP_HALF_SIZE} m of the table's centre")
         if self.arm not in ("left", "right"):
             raise ConfigError(f"trial spec arm must be 'left' or 'right', not {self.arm!r}")
+        if self.belief not in ("given", "localizer"):
+            raise ConfigError(f"trial spec belief must be 'given' or 'localizer', not {self.belief!r}")
         if self.judge not in ("kinematic", "physics"):
             raise ConfigError(f"trial spec judge must be 'kinematic' or 'physics', not {self.judge!r}")
         return self
@@ -253,12 +261,17 @@ class TrialRunner:
         timings = {}
         t0 = time.perf_counter()
         cup_true = draw_true_cup(spec, rng)
-        X_WO_belief = cup_in_world(spec.table, spec.cup_mean)
+        belief_mean, belief_cov = np.asarray(spec.cup_mean, float), np.reshape(spec.cup_cov, (2, 2))
+        if spec.belief == "localizer":
+            belief_mean, belief_cov = estimate_on_arrival(
+                belief_mean, belief_cov, cup_true, self.camera_distance(spec.start, spec.table, cup_true),
+                self.camera, rng)
+        X_WO_belief = cup_in_world(spec.table, belief_mean)
         goal_xy = np.asarray(spec.base_goal, float)
         d = X_WO_belief[:2, 3] - goal_xy
         theta = math.atan2(d[1], d[0]) + spec.heading_offset
         goal = np.array([goal_xy[0], goal_xy[1], theta])
-        result = dict(trial_id=spec.trial_id, cup_true=cup_true.tolist(), cup_estimate=list(spec.cup_mean),
+        result = dict(trial_id=spec.trial_id, cup_true=cup_true.tolist(), cup_estimate=belief_mean.tolist(),
                       base_pose=goal.tolist(), timings=timings)
 
         def end(outcome, detail="", **kw):
@@ -279,12 +292,9 @@ class TrialRunner:
         result["base_pose"] = goal.tolist()
 
         # Perception on arrival: the camera looks at the cup from close range.
-        X_WB = _pose(_rz(goal[2]), [goal[0], goal[1], 0.0])
-        p_camera = X_WB[:3, :3] @ np.array([0.2, 0.0, 1.12]) + X_WB[:3, 3]
         X_WO_true = cup_in_world(spec.table, cup_true)
-        distance = float(np.linalg.norm(X_WO_true[:3, 3] + [0, 0, CUP_HEIGHT / 2] - p_camera))
-        est, _ = estimate_on_arrival(spec.cup_mean, np.reshape(spec.cup_cov, (2, 2)), cup_true,
-                                     distance, self.camera, rng)
+        est, _ = estimate_on_arrival(belief_mean, belief_cov, cup_true,
+                                     self.camera_distance(goal, spec.table, cup_true), self.camera, rng)
         result["cup_estimate"] = est.tolist()
         X_WO_est = cup_in_world(spec.table, est)
 
@@ -314,6 +324,14 @@ class TrialRunner:
             outcome, detail = self.judge_kinematic(goal, arm, full_arm, len(arm_path) - 1, cup_true, X_WO_true)
         timings["judge_wall"] = time.perf_counter() - t
         return end(outcome, detail, **kw)
+
+    @staticmethod
+    def camera_distance(base, table: TablePose, cup_xy) -> float:
+        """Distance from the head camera (at base pose (x, y, theta)) to the cup's centre."""
+        X_WB = _pose(_rz(base[2]), [base[0], base[1], 0.0])
+        p_camera = X_WB[:3, :3] @ np.array(CAMERA_IN_BASE) + X_WB[:3, 3]
+        p_cup = cup_in_world(table, cup_xy)[:3, 3] + [0.0, 0.0, CUP_HEIGHT / 2]
+        return float(np.linalg.norm(p_cup - p_camera))
 
     @property
     def base_planner(self):

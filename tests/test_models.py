@@ -94,3 +94,14 @@ def test_table_and_cup_constants_match_model_files(scenario):
     cyl = inspector.GetShape(cup_geom)
     assert isinstance(cyl, Cylinder) and (cyl.radius(), cyl.length()) == pytest.approx((CUP_RADIUS, CUP_HEIGHT))
     assert plant.GetBodyByName("cup").default_mass() == pytest.approx(0.2)
+
+
+def test_camera_and_arm_mounts_match_the_constants_the_code_uses():
+    from arplace_drake.trials import CAMERA_IN_BASE
+    plant = MultibodyPlant(0.0)
+    dut.MakeParser(plant).AddModels(url="package://arplace/b21.urdf")
+    plant.Finalize()
+    ctx = plant.CreateDefaultContext()
+    X = plant.CalcRelativeTransform(ctx, plant.GetFrameByName("base"), plant.GetFrameByName("camera"))
+    np.testing.assert_allclose(X.translation(), CAMERA_IN_BASE)
+    np.testing.assert_allclose(dut.X_BA("right")[:3, 3], [0.08, -0.19, 1.10])

@@ -110,3 +110,14 @@ def test_physics_judge_agrees_with_the_kinematic_judge_on_clear_cases(runner):
     off = dataclasses.replace(good, cup_true=[0.07, -0.2])
     assert not runner.run(dataclasses.replace(off, judge="physics")).success
     assert not runner.run(off).success
+
+
+def test_closed_loop_belief_from_the_localizer(runner):
+    """From 1.4 m the camera narrows a broad prior to a few centimetres, then to millimetres."""
+    spec = dut.TrialSpec(cup_mean=[0.1, -0.1], cup_cov=[0.04, 0, 0, 0.04], cup_true=[0.0, -0.2],
+                         belief="localizer", base_goal=GOOD_GOAL, seed=2)
+    r = runner.run(spec)
+    assert r.outcome == dut.Outcome.SUCCESS
+    assert np.linalg.norm(np.subtract(r.cup_estimate, r.cup_true)) < 0.005
+    with pytest.raises(ConfigError, match="belief must be"):
+        runner.run(dataclasses.replace(spec, belief="oracle"))

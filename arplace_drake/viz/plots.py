@@ -68,3 +68,30 @@ def _draw_table(ax, X_WS) -> None:
     corners = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy], [-hx, -hy]])
     w = corners @ X_WS[:2, :2].T + X_WS[:2, 3]
     ax.plot(w[:, 0], w[:, 1], color="saddlebrown", lw=2)
+
+
+def plot_human_places(model, X_WS, path, *, cups=None, action: str = "picked_up") -> pathlib.Path:
+    """Fig. 8 (right): the places learnt from the stream, the table and the cups, with the
+    standing positions and hull of the human place for each cup."""
+    fig, ax = plt.subplots(figsize=(7.5, 6))
+    _draw_table(ax, X_WS)
+    for p in model.places_:
+        colour = "tab:green" if p.actions else "tab:grey"
+        ax.add_patch(plt.Circle(p.centre, 0.25, fill=False, color=colour, lw=2))
+        label = ", ".join(f"{k} {v}" for k, v in sorted(p.actions.items())) or "no object event"
+        ax.annotate(label, p.centre + [0.0, 0.3], ha="center", fontsize=8, color=colour)
+    for s in model.segments_:
+        ax.plot(*s.xy, ".", color="k", ms=3)
+    for c in cups or []:
+        ax.add_patch(plt.Circle(c, CUP_RADIUS, color="k"))
+        try:
+            hp = model.place_for(action, c)
+        except Exception:
+            continue
+        h = np.vstack([hp.hull, hp.hull[:1]]) + c
+        ax.plot(h[:, 0], h[:, 1], "-", color="tab:blue", lw=1)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title("Places learnt from the human stream (green: where objects were handled)")
+    return _save(fig, path)

@@ -1,0 +1,64 @@
+"""``arplace humans simulate`` and ``arplace humans learn``."""
+
+from __future__ import annotations
+
+import argparse
+import pathlib
+
+EPILOG = """examples:
+  arplace humans simulate --out-dir out/humans            writes tracks.csv and events.csv
+  arplace humans simulate --seed 3 --demos 20 --out-dir out/humans
+  arplace humans learn --data out/humans --json            places and their actions
+  arplace humans learn --data my_kitchen/ --figure out/fig8_places.png
+"""
+
+
+def add_parser(sub) -> None:
+    h = sub.add_parser("humans", help="human demonstrations (paper §IV)", epilog=EPILOG,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    hs = h.add_subparsers(dest="humans_command", required=True)
+    s = hs.add_parser("simulate", help="simulate a tracked kitchen stream", epilog=EPILOG,
+                      formatter_class=argparse.RawDescriptionHelpFormatter)
+    s.add_argument("--out-dir", type=pathlib.Path, default=pathlib.Path("out/humans"))
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--demos", type=int, default=8, help="demonstrations per cup position (default 8)")
+    s.set_defaults(func=_simulate)
+    learn = hs.add_parser("learn", help="learn places from tracks.csv and events.csv", epilog=EPILOG,
+                          formatter_class=argparse.RawDescriptionHelpFormatter)
+    learn.add_argument("--data", type=pathlib.Path, default=pathlib.Path("out/humans"),
+                       help="folder with tracks.csv and events.csv")
+    learn.add_argument("--figure", type=pathlib.Path, help="write Fig. 8 (places) as PNG")
+    learn.add_argument("--json", action="store_true", help="print the places as one JSON object")
+    learn.set_defaults(func=_learn)
+
+
+def _simulate(args) -> int:
+    from arplace_drake.human_data import DemoConfig, simulate
+    demos = simulate(DemoConfig(random_seed=args.seed, demos_per_position=args.demos))
+    tp, ep = demos.write(args.out_dir)
+    print(f"wrote {tp} ({len(demos.tracks)} rows) and {ep} ({len(demos.events)} events)")
+    return 0
+
+
+def _learn(args) -> int:
+    from arplace_drake.cli import print_json
+    from arplace_drake.config import training_tasks
+    from arplace_drake.human_data import HumanPlaceModel, load_events, load_tracks
+    model = HumanPlaceModel().fit(load_tracks(args.data / "tracks.csv"), load_events(args.data / "events.csv"))
+    places = [{"centre": [round(float(v), 3) for v in p.centre], "segments": len(p.members), "actions": p.actions}
+              for p in model.places_]
+    attributed = sum(s is not None for _, s in model.attributions_)
+    if args.figure:
+        from arplace_drake.trials import X_WS_of
+        from arplace_drake.config import TablePose
+        from arplace_drake.viz.plots import plot_human_places
+        plot_human_places(model, X_WS_of(TablePose()), args.figure, cups=training_tasks())
+    if args.json:
+        print_json({"places": places, "events": len(model.attributions_), "attributed": attributed})
+    else:
+        for p in places:
+            print(f"place at {p['centre']}: {p['segments']} stays, actions {p['actions'] or 'none'}")
+        print(f"{attributed} of {len(model.attributions_)} events attributed to a place")
+        if args.figure:
+            print(f"wrote {args.figure}")
+    return 0
