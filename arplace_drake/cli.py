@@ -19,6 +19,7 @@ EPILOG = """examples:
   arplace trial --goal 0.05 -0.8 --show out/trial.html
   arplace collect --random 300 --store out/trials.sqlite
   arplace humans simulate && arplace humans learn --figure out/fig8_places.png
+  arplace experiment table1 --profile demo
 """
 
 
@@ -58,10 +59,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--html", type=pathlib.Path, default=pathlib.Path("out/scene.html"))
     p.set_defaults(func=_cmd_scene)
 
-    from arplace_drake import capability_map_cli, humans_cli, trials_cli
+    from arplace_drake import capability_map_cli, experiment_cli, humans_cli, trials_cli
     capability_map_cli.add_parser(sub)
     trials_cli.add_parsers(sub)
     humans_cli.add_parser(sub)
+    experiment_cli.add_parser(sub)
     return parser
 
 

@@ -1,4 +1,5 @@
-"""A small progress bar with an ETA, on stderr; silent when quiet or not a terminal stage."""
+"""A small progress bar with an ETA, on stderr: the bar on a terminal, the one-line summary
+always (unless quiet)."""
 
 from __future__ import annotations
 
@@ -21,6 +22,7 @@ class Progress:
         self.start = time.perf_counter()
         self._last = 0.0
         self.summary = ""
+        self._tty = hasattr(self.stream, "isatty") and self.stream.isatty()
 
     def __enter__(self) -> "Progress":
         return self
@@ -28,7 +30,7 @@ class Progress:
     def update(self, n: int = 1) -> None:
         self.done += n
         now = time.perf_counter()
-        if self.quiet or (now - self._last < 0.5 and self.done < self.total):
+        if self.quiet or not self._tty or (now - self._last < 0.5 and self.done < self.total):
             return
         self._last = now
         elapsed = now - self.start
@@ -45,8 +47,9 @@ class Progress:
             return
         elapsed = time.perf_counter() - self.start
         end = "interrupted" if exc_type else "done"
-        self.stream.write(f"\r{self.stage}: {end}, {self.done} {self.unit} in {_fmt(elapsed)}"
-                          f"{'; ' + self.summary if self.summary else ''}" + " " * 30 + "\n")
+        line = (f"{self.stage}: {end}, {self.done} {self.unit} in {_fmt(elapsed)}"
+                f"{'; ' + self.summary if self.summary else ''}")
+        self.stream.write(("\r" + line + " " * 30 if self._tty else line) + "\n")
         self.stream.flush()
 
 

@@ -94,7 +94,7 @@
   <joint name="left_arm_mount_weld" type="fixed">
     <parent link="base"/>
     <child link="left_arm_mount"/>
-    <origin xyz="0.08 0.19 1.1" rpy="0 0 0"/>
+    <origin xyz="0.15 0.19 1.04" rpy="0 0 0"/>
   </joint>
   <link name="left_link1">
     <inertial>
@@ -103,13 +103,13 @@
       <inertia ixx="0.00254333" iyy="0.00254333" izz="0.00242" ixy="0" ixz="0" iyz="0"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 -0.055"/>
-      <geometry><cylinder radius="0.05" length="0.09"/></geometry>
+      <origin xyz="0 0 -0.025"/>
+      <geometry><cylinder radius="0.05" length="0.03"/></geometry>
       <material name="cube_grey"/>
     </visual>
     <collision name="left_link1_0">
-      <origin xyz="0 0 -0.055"/>
-      <geometry><cylinder radius="0.05" length="0.09"/></geometry>
+      <origin xyz="0 0 -0.025"/>
+      <geometry><cylinder radius="0.05" length="0.03"/></geometry>
     </collision>
     <visual>
       <origin xyz="0 0 0"/>
@@ -360,7 +360,7 @@
   <joint name="right_arm_mount_weld" type="fixed">
     <parent link="base"/>
     <child link="right_arm_mount"/>
-    <origin xyz="0.08 -0.19 1.1" rpy="0 0 0"/>
+    <origin xyz="0.15 -0.19 1.04" rpy="0 0 0"/>
   </joint>
   <link name="right_link1">
     <inertial>
@@ -369,13 +369,13 @@
       <inertia ixx="0.00254333" iyy="0.00254333" izz="0.00242" ixy="0" ixz="0" iyz="0"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 -0.055"/>
-      <geometry><cylinder radius="0.05" length="0.09"/></geometry>
+      <origin xyz="0 0 -0.025"/>
+      <geometry><cylinder radius="0.05" length="0.03"/></geometry>
       <material name="cube_grey"/>
     </visual>
     <collision name="right_link1_0">
-      <origin xyz="0 0 -0.055"/>
-      <geometry><cylinder radius="0.05" length="0.09"/></geometry>
+      <origin xyz="0 0 -0.025"/>
+      <geometry><cylinder radius="0.05" length="0.03"/></geometry>
     </collision>
     <visual>
       <origin xyz="0 0 0"/>

@@ -21,13 +21,13 @@
       <inertia ixx="0.00254333" iyy="0.00254333" izz="0.00242" ixy="0" ixz="0" iyz="0"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 -0.055"/>
-      <geometry><cylinder radius="0.05" length="0.09"/></geometry>
+      <origin xyz="0 0 -0.025"/>
+      <geometry><cylinder radius="0.05" length="0.03"/></geometry>
       <material name="cube_grey"/>
     </visual>
     <collision name="arm_link1_0">
-      <origin xyz="0 0 -0.055"/>
-      <geometry><cylinder radius="0.05" length="0.09"/></geometry>
+      <origin xyz="0 0 -0.025"/>
+      <geometry><cylinder radius="0.05" length="0.03"/></geometry>
     </collision>
     <visual>
       <origin xyz="0 0 0"/>

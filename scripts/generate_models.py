@@ -23,11 +23,11 @@ MODELS = pathlib.Path(__file__).resolve().parents[1] / "models"
 BASE_RADIUS = 0.26
 BASE_HEIGHT = 1.0
 BASE_MASS = 120.0
-# Shoulders on 10 cm pedestals at the front of the top deck, left (+y) and right (-y), so
-# that the upper arm can point forward and down over the deck's edge.
-SHOULDER_X = 0.08
+# Shoulders at the front edge of the top deck, left (+y) and right (-y), 4 cm above it, so
+# that the upper arm points forward and down over the deck's edge.
+SHOULDER_X = 0.15
 SHOULDER_Y = 0.19
-SHOULDER_Z = 1.10
+SHOULDER_Z = 1.04
 # PowerCube module masses (Amtec/Schunk PR090/PR070/PW070 data sheets, rounded), kg.
 LINK_MASSES = (1.6, 1.6, 1.4, 1.0, 1.0, 0.6)
 # PG70-style gripper: 1.4 kg body; each jaw moves 0 to 40 mm (0 to 80 mm opening).
@@ -116,7 +116,8 @@ def arm_xml(prefix: str, parent: str, xyz, arm: ArmGeometry = POWERCUBE_ARM) -> 
     out += _joint(f"{prefix}_arm_mount_weld", "fixed", parent, f"{prefix}_arm_mount", xyz=xyz)
     # Link 1: shoulder yaw module on the deck, with the shoulder-pitch module at the origin.
     out += _link(n[0], _inertial(LINK_MASSES[0], (0, 0, -0.02), _cyl_inertia(LINK_MASSES[0], 0.055, 0.1)),
-                 [("cylinder", (0, 0, -0.055), (0.05, 0.09), "cube_grey"),
+                 [("cylinder", (0, 0, (BASE_HEIGHT - SHOULDER_Z) / 2 - 0.005), (0.05, SHOULDER_Z - BASE_HEIGHT - 0.01),
+                   "cube_grey"),
                   ("sphere", (0, 0, 0), (0.055,), "cube_grey")])
     out += _joint(f"{prefix}_joint1", "revolute", f"{prefix}_arm_mount", n[0], axis=(0, 0, 1),
                   limit=(arm.lower[0], arm.upper[0], efforts[0], vel))

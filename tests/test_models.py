@@ -104,4 +104,4 @@ def test_camera_and_arm_mounts_match_the_constants_the_code_uses():
     ctx = plant.CreateDefaultContext()
     X = plant.CalcRelativeTransform(ctx, plant.GetFrameByName("base"), plant.GetFrameByName("camera"))
     np.testing.assert_allclose(X.translation(), CAMERA_IN_BASE)
-    np.testing.assert_allclose(dut.X_BA("right")[:3, 3], [0.08, -0.19, 1.10])
+    np.testing.assert_allclose(dut.X_BA("right")[:3, 3], [0.15, -0.19, 1.04])

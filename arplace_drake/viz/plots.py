@@ -95,3 +95,57 @@ def plot_human_places(model, X_WS, path, *, cups=None, action: str = "picked_up"
     ax.set_ylabel("y [m]")
     ax.set_title("Places learnt from the human stream (green: where objects were handled)")
     return _save(fig, path)
+
+
+def plot_exploration(result: dict, out_dir, task: int = 5) -> list[pathlib.Path]:
+    """Fig. 9 (a)-(c) for one task (samples tried, discarded, and the SVM boundary),
+    Fig. 9 (d) (learning curves) and Fig. 10 (distances to the human hull)."""
+    from arplace_drake.learning.svm_boundary import BoundaryError, SvmBoundary
+    out_dir = pathlib.Path(out_dir)
+    d = result["_data"]
+    X, ok = d["train_rel"][task], d["train_ok"][task]
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.6), sharey=True)
+    for ax, name in zip(axes, ("default", "capability_map", "human_data")):
+        idx = d["selections"][name][task]
+        keep = np.zeros(len(X), bool)
+        keep[idx] = True
+        ax.plot(*X[~keep].T, ".", color="k", ms=3, label="discarded")
+        ax.plot(*X[keep & ok].T, "s", mfc="tab:green", mec="k", ms=6, label="success")
+        ax.plot(*X[keep & ~ok].T, "o", color="tab:red", ms=4, label="failure")
+        try:
+            b = SvmBoundary(result["sigma"], result["C"]).fit(X[idx], ok[idx]).boundary
+            ax.plot(*np.vstack([b, b[:1]]).T, "-", color="k", lw=1.5, label="SVM boundary")
+        except BoundaryError:
+            pass
+        ax.add_patch(plt.Circle((0, 0), CUP_RADIUS, color="k"))
+        ax.axhline(-0.4 - result["tasks"][task][1], color="saddlebrown", lw=2)
+        ax.set_title(f"{name}: {len(idx)} trials")
+        ax.set_aspect("equal")
+        ax.set_xlabel("dx to the cup [m]")
+    axes[0].set_ylabel("dy to the cup [m]")
+    axes[0].legend(loc="lower left", fontsize=7)
+    paths = [_save(fig, out_dir / "fig9abc_exploration.png")]
+    fig, ax = plt.subplots(figsize=(6, 4.2))
+    for name, c in result["learning_curves"].items():
+        ax.plot(c["sizes"], c["percent_correct"], "-o", label=name)
+    ax.set_xlabel("training trials per cup position")
+    ax.set_ylabel("correctly classified test trials [%]")
+    ax.set_title(f"Learning curves (Fig. 9d), sigma = {result['sigma']} m, C = {result['C']}")
+    ax.legend()
+    paths.append(_save(fig, out_dir / "fig9d_learning_curves.png"))
+    model = d["human_model"]
+    dist, succ = [], []
+    for k, cup in enumerate(result["tasks"]):
+        dist.append(model.place_for("picked_up", cup).distance(d["train_rel"][k]))
+        succ.append(d["train_ok"][k])
+    dist, succ = np.concatenate(dist), np.concatenate(succ)
+    fig, ax = plt.subplots(figsize=(6, 4.2))
+    bins = np.arange(0, dist.max() + 0.05, 0.05)
+    ax.hist([dist[succ], dist[~succ]], bins=bins, color=["tab:green", "tab:red"], label=["success", "failure"],
+            stacked=True)
+    ax.set_xlabel("distance to the convex hull of the human place [m]")
+    ax.set_ylabel("default trials")
+    ax.set_title("Fig. 10: successes and failures by distance to the human data")
+    ax.legend()
+    paths.append(_save(fig, out_dir / "fig10_human_distance.png"))
+    return paths

@@ -1,0 +1,164 @@
+"""Experiments of §VII: Table I (exploration strategies)."""
+
+from __future__ import annotations
+
+import pathlib
+
+import numpy as np
+
+from arplace_drake import exploration
+from arplace_drake.config import TablePose, training_tasks
+from arplace_drake.learning.svm_boundary import PAPER, BoundaryError, SvmBoundary
+
+# Training / test samples per cup position.
+PROFILES = {"tiny": (40, 20), "demo": (150, 75), "full": (300, 150)}
+# Kernel widths tried by cross-validation (metres), and the cost.
+SIGMAS = (0.03, 0.05, 0.08, 0.12)
+PAPER_TABLE1 = [
+    {"strategy": "default", "training_set_size": 3600, "percent_less": 0.0, "percent_correct": 94.0},
+    {"strategy": "capability_map", "training_set_size": 2213, "percent_less": 38.5, "percent_correct": 93.8},
+    {"strategy": "human_data", "training_set_size": 2034, "percent_less": 43.5, "percent_correct": 94.0},
+]
+
+
+def _specs(rel, cup, seed0, tag_seed):
+    from arplace_drake.trials import TrialSpec, cup_in_world
+    o = cup_in_world(TablePose(), cup)[:2, 3]
+    return [TrialSpec(cup_mean=list(cup), cup_cov=[0.0] * 4, base_goal=[float(o[0] + d[0]), float(o[1] + d[1])],
+                      seed=seed0 + i + 7919 * tag_seed) for i, d in enumerate(rel)]
+
+
+def _fit_or_majority(X, y, sigma, C):
+    try:
+        return SvmBoundary(sigma, C).fit(X, y)
+    except BoundaryError:
+        return _Constant(bool(np.mean(y) >= 0.5) if len(y) else False)
+
+
+class _Constant:
+    def __init__(self, value):
+        self.value = value
+
+    def predict(self, X):
+        return np.full(len(X), self.value)
+
+
+def cross_validate_sigma(data, C=PAPER["C"], folds=5, seed=0) -> dict:
+    """Mean k-fold accuracy of each kernel width over the tasks' training data."""
+    rng = np.random.default_rng(seed)
+    scores = {}
+    for sigma in SIGMAS:
+        acc = []
+        for X, y in data:
+            fold = rng.permutation(len(X)) % folds
+            for f in range(folds):
+                tr, te = fold != f, fold == f
+                acc.append(np.mean(_fit_or_majority(X[tr], y[tr], sigma, C).predict(X[te]) == y[te]))
+        scores[sigma] = float(np.mean(acc))
+    return scores
+
+
+def table1(*, profile: str = "demo", seed: int = 0, out_dir="out", workers: int = 0, quiet: bool = True,
+           sigma: float | None = None, capmap=None, human_model=None, store=None) -> dict:
+    """Runs the Table I experiment; returns rows, learning curves and the checks.
+
+    Args:
+        profile: "tiny", "demo" or "full" (the paper's 12 x 300 training and 12 x 150 test trials).
+        seed: seeds samples, trials and the human demonstrations.
+        sigma: the SVM kernel width; None chooses it by cross-validation on the Default data.
+    """
+    from arplace_drake import capability_map as cm
+    from arplace_drake import human_data
+    from arplace_drake.executor import run_trials
+    from arplace_drake.grasp import SideGrasp
+    from arplace_drake.scene import X_BA
+    from arplace_drake.store import TrialStore
+    from arplace_drake.trials import cup_in_world
+    if profile not in PROFILES:
+        from arplace_drake.config import ConfigError
+        raise ConfigError(f"profile must be one of {sorted(PROFILES)}, not {profile!r}")
+    out_dir = pathlib.Path(out_dir)
+    n_train, n_test = PROFILES[profile]
+    config = exploration.ExplorationConfig(n_train=n_train, n_test=n_test)
+    cmap = capmap or cm.build_or_load(out_dir / "capmap.npz", quiet=quiet)
+    if human_model is None:
+        demos = human_data.simulate(human_data.DemoConfig(random_seed=seed))
+        human_model = human_data.HumanPlaceModel().fit(demos.tracks, demos.events)
+    tasks = training_tasks()
+    rng = np.random.default_rng(seed)
+    train_rel = [exploration.uniform(n_train, config, rng) for _ in tasks]
+    test_rel = [exploration.uniform(n_test, config, rng) for _ in tasks]
+    specs = []
+    for k, cup in enumerate(tasks):
+        specs += _specs(train_rel[k], cup, 1_000_000 * k + seed, 1) + _specs(test_rel[k], cup, 1_000_000 * k + seed, 2)
+    own_store = store is None
+    store = store or TrialStore(out_dir / "trials.sqlite")
+    try:
+        results = run_trials(specs, store=store, tag=f"table1-{profile}", workers=workers, quiet=quiet,
+                             stage=f"table1 trials ({profile})")
+    finally:
+        if own_store:
+            store.close()
+    per_task = n_train + n_test
+    train_ok = [np.array([r.success for r in results[k * per_task:k * per_task + n_train]]) for k in range(len(tasks))]
+    test_ok = [np.array([r.success for r in results[k * per_task + n_train:(k + 1) * per_task]])
+               for k in range(len(tasks))]
+    grasp = SideGrasp()
+    X_BA_r = X_BA("right")
+
+    def reachable_for(cup):
+        X_WO = cup_in_world(TablePose(), cup)
+        return lambda rel: cmap.reachable_from_bases(X_WO[:2, 3] + np.asarray(rel), X_WO, X_BA_r,
+                                                     grasp.X_OT(), mode="position")
+
+    cv = cross_validate_sigma(list(zip(train_rel, train_ok)), seed=seed)
+    chosen = sigma if sigma is not None else max(cv, key=lambda s: (round(cv[s], 3), s))
+    strategies = {
+        "default": lambda cup: exploration.Default(config),
+        "capability_map": lambda cup: exploration.CapabilityMap(config, reachable_for(cup)),
+        "human_data": lambda cup: exploration.HumanData(config, human_model.place_for("picked_up", cup).distance),
+    }
+    rows, curves, selections = [], {}, {}
+    sizes = np.unique(np.linspace(10, n_train, 8).astype(int))
+    for name, make in strategies.items():
+        chosen_idx = [make(cup).select(train_rel[k], train_ok[k]) for k, cup in enumerate(tasks)]
+        selections[name] = chosen_idx
+        correct = total = 0
+        curve = np.zeros(len(sizes))
+        for k in range(len(tasks)):
+            idx = chosen_idx[k]
+            model = _fit_or_majority(train_rel[k][idx], train_ok[k][idx], chosen, PAPER["C"])
+            correct += int(np.sum(model.predict(test_rel[k]) == test_ok[k]))
+            total += n_test
+            for j, n in enumerate(sizes):
+                sub = idx[:n]
+                m = _fit_or_majority(train_rel[k][sub], train_ok[k][sub], chosen, PAPER["C"])
+                curve[j] += np.mean(m.predict(test_rel[k]) == test_ok[k]) / len(tasks)
+        size = int(sum(len(i) for i in chosen_idx))
+        rows.append({"strategy": name, "training_set_size": size, "percent_correct": round(100.0 * correct / total, 1)})
+        curves[name] = {"sizes": sizes.tolist(), "percent_correct": [round(100 * c, 2) for c in curve]}
+    base = rows[0]["training_set_size"]
+    for r in rows:
+        r["percent_less"] = round(100.0 * (1.0 - r["training_set_size"] / base), 1)
+    # The capability map is an upper bound: how many discarded samples would have succeeded?
+    discarded_ok = discarded = 0
+    for k in range(len(tasks)):
+        keep = np.zeros(n_train, bool)
+        keep[selections["capability_map"][k]] = True
+        discarded += int((~keep).sum())
+        discarded_ok += int(train_ok[k][~keep].sum())
+    return {"profile": profile, "seed": seed, "rows": rows, "paper_rows": PAPER_TABLE1,
+            "sigma": chosen, "C": PAPER["C"], "cv_accuracy_by_sigma": {str(k): round(v, 4) for k, v in cv.items()},
+            "learning_curves": curves, "tasks": tasks,
+            "capability_map_discarded": discarded, "capability_map_discarded_successes": discarded_ok,
+            "success_rate_default": round(float(np.mean(np.concatenate(train_ok))), 3),
+            "_data": {"train_rel": train_rel, "train_ok": train_ok, "test_rel": test_rel, "test_ok": test_ok,
+                      "selections": selections, "human_model": human_model}}
+
+
+def public(result: dict) -> dict:
+    """The JSON-able part of a result."""
+    return {k: v for k, v in result.items() if not k.startswith("_")}
+
+
+__all__ = ["table1", "public", "PROFILES", "cross_validate_sigma"]

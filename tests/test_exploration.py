@@ -1,0 +1,109 @@
+"""SVM boundaries, the three strategies, and Table I on the tiny profile."""
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from arplace_drake import exploration as dut
+from arplace_drake.learning.svm_boundary import BoundaryError, SvmBoundary
+
+
+def _disc_data(n=400, r=0.2, seed=0):
+    rng = np.random.default_rng(seed)
+    X = rng.uniform(-0.5, 0.5, (n, 2))
+    return X, np.linalg.norm(X, axis=1) < r
+
+
+def test_svm_boundary_of_a_disc_is_a_closed_circle():
+    X, y = _disc_data()
+    b = SvmBoundary(sigma=0.08, C=20).fit(X, y)
+    poly = b.boundary
+    area = 0.5 * np.sum(poly[:, 0] * np.roll(poly[:, 1], -1) - np.roll(poly[:, 0], -1) * poly[:, 1])
+    assert area == pytest.approx(math.pi * 0.2**2, rel=0.15)          # counter-clockwise, circle-sized
+    assert np.all(np.abs(np.linalg.norm(poly, axis=1) - 0.2) < 0.05)
+    test, truth = _disc_data(seed=1)
+    assert b.score(test, truth) > 0.95
+
+
+def test_svm_boundary_refuses_one_class_and_open_regions():
+    X, y = _disc_data()
+    with pytest.raises(BoundaryError, match="all 400 trials succeeded"):
+        SvmBoundary().fit(X, np.ones(len(X), bool))
+    with pytest.raises(BoundaryError, match="failed"):
+        SvmBoundary().fit(X, np.zeros(len(X), bool))
+    with pytest.raises(BoundaryError, match="not closed"):
+        SvmBoundary(sigma=0.08).fit(X, X[:, 0] > 0.0).boundary      # a half-plane: no closed contour
+    from sklearn.exceptions import NotFittedError
+    with pytest.raises(NotFittedError):
+        SvmBoundary().predict(X)
+
+
+def test_strategies_on_hand_made_samples():
+    cfg = dut.ExplorationConfig(ring_step=0.05)
+    # Distance to a hull = |x| (a line): rings 0 (x <= 0), 1, 2, ... every 5 cm.
+    d = lambda p: np.maximum(np.asarray(p)[:, 0], 0.0)
+    x = np.array([-0.1, 0.02, 0.04, 0.07, 0.12, 0.17, 0.22, 0.27])      # rings 0 1 1 2 3 4 5 6
+    samples = np.column_stack([x, np.zeros_like(x)])
+    success = np.array([False, True, False, True, False, False, True, True])
+    hd = dut.HumanData(cfg, d)
+    # Ring 3 (x = 0.12) holds no success after successes: stop there, ring 3 included.
+    assert hd.select(samples, success).tolist() == [0, 1, 2, 3, 4]
+    # With no success yet, empty rings do not stop the search.
+    late = np.array([False, False, False, False, False, True, False, False])
+    assert hd.select(samples, late).tolist() == [0, 1, 2, 3, 4, 5, 6]
+    assert dut.Default(cfg).select(samples, success).tolist() == list(range(8))
+    cm = dut.CapabilityMap(cfg, lambda p: np.asarray(p)[:, 0] < 0.1)
+    assert cm.select(samples, success).tolist() == [0, 1, 2, 3]
+
+
+def test_online_exploration_proposes_its_own_samples():
+    cfg = dut.ExplorationConfig(n_train=200)
+    rng = np.random.default_rng(0)
+    run = lambda xy: np.linalg.norm(xy - [0.0, -0.6], axis=1) < 0.15
+    xy, ok = dut.Default(cfg).explore(run, rng)
+    assert len(xy) == 200 and ok.any()
+    hd = dut.HumanData(cfg, lambda p: np.maximum(np.linalg.norm(np.asarray(p) - [0.0, -0.6], axis=1) - 0.05, 0))
+    xy, ok = hd.explore(run, rng)
+    assert ok.any() and len(xy) < 200           # stops once a ring beyond the successes is empty
+    assert np.all(np.linalg.norm(xy - [0.0, -0.6], axis=1) < 0.35)
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    from arplace_drake.evaluation import table1
+    out = tmp_path_factory.mktemp("t1")
+    return out, table1(profile="tiny", out_dir=out, seed=0)
+
+
+def test_table1_tiny_profile(tiny):
+    out, r = tiny
+    rows = {row["strategy"]: row for row in r["rows"]}
+    assert set(rows) == {"default", "capability_map", "human_data"}
+    assert rows["default"]["training_set_size"] == 12 * 40
+    assert rows["capability_map"]["training_set_size"] < rows["default"]["training_set_size"]
+    # The capability map is an upper bound: what it discards fails (at most 1 %).
+    assert r["capability_map_discarded_successes"] <= 0.01 * r["capability_map_discarded"]
+    assert 0.0 < r["success_rate_default"] < 0.5
+
+
+def test_table1_is_reproducible_and_reuses_stored_trials(tiny):
+    from arplace_drake.evaluation import public, table1
+    out, r = tiny
+    again = table1(profile="tiny", out_dir=out, seed=0)
+    assert public(again)["rows"] == public(r)["rows"]
+
+
+def test_table1_cli_json(tiny):
+    out, r = tiny
+    p = subprocess.run([sys.executable, "-m", "arplace_drake.cli", "experiment", "table1", "--profile", "tiny",
+                        "--out", str(out), "--json"], capture_output=True, text=True, check=True)
+    j = json.loads(p.stdout)
+    for row in j["rows"]:
+        assert {"strategy", "training_set_size", "percent_less", "percent_correct"} <= set(row)
+    assert j["rows"] == r["rows"]
+    for f in j["figures"]:
+        assert (out / f.split("/")[-1]).stat().st_size > 1000
