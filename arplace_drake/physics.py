@@ -3,9 +3,11 @@
 A discrete-time plant (2 ms, SAP contact) holds the robot, the table and the cup as a free
 body. The robot's actuators are PD-controlled by the plant (gains set after Finalize, as
 Drake requires); the desired state comes from a trajectory source whose trajectory is
-replaced for each trial, so the diagram is built once per process. The base and the other
-arm are locked where they stand: navigation is judged by the planner and followed exactly,
-the simulation judges the manipulation.
+replaced for each trial, so the diagram is built once per process. The base follows the
+planned path under PD control of its x, y and theta joints (a path-following controller:
+the path timed at the base speed), the arms tucked; then the arm tracks its path, the jaws
+close and the arm lifts. The other arm is locked. Where the base comes to rest is where
+the arm reaches from, tracking error included.
 
 Success: after the lift the cup's bottom is at least 5 cm above the table and the cup is
 between the fingers. Otherwise the cause is ``cup_knocked_over`` (tilted by more than 30
@@ -23,9 +25,11 @@ from arplace_drake.config import TABLE_HEIGHT, Scenario, TablePose
 from arplace_drake.trials import ARM_SPEED, Outcome, cup_in_world
 
 STEP = 0.002
-# PD gains per joint kind: arm joints, fingers (N m/rad, N m s/rad; N/m, N s/m).
+# PD gains per joint kind: arm joints, fingers, base translation and heading
+# (N m/rad, N m s/rad; N/m, N s/m).
 ARM_KP, ARM_KD = 4000.0, 80.0
 FINGER_KP, FINGER_KD = 800.0, 10.0
+BASE_KP, BASE_KD = 40000.0, 6000.0
 LIFT = 0.10
 
 
@@ -54,9 +58,10 @@ class PhysicsJudge:
         plant.Finalize()
         for ind in plant.GetJointActuatorIndices(self.models.robot):
             act = plant.get_joint_actuator(ind)
-            finger = "finger" in act.joint().name()
-            act.set_controller_gains(PdControllerGains(p=FINGER_KP if finger else ARM_KP,
-                                                       d=FINGER_KD if finger else ARM_KD))
+            name = act.joint().name()
+            kp, kd = ((FINGER_KP, FINGER_KD) if "finger" in name else
+                      (BASE_KP, BASE_KD) if name.startswith("base") else (ARM_KP, ARM_KD))
+            act.set_controller_gains(PdControllerGains(p=kp, d=kd))
         n = plant.num_positions(self.models.robot)
         q0 = plant.GetPositions(plant.CreateDefaultContext(), self.models.robot)
         self._source = builder.AddSystem(TrajectorySource(
@@ -82,22 +87,31 @@ class PhysicsJudge:
                         if self.plant.get_joint(j).num_positions() == 1)
         return starts.index(int(full_idx))
 
-    def trajectory(self, base, arm: str, arm_path: np.ndarray):
-        """Knots (times, (n, K) robot positions) for the path, closing, lifting."""
+    def trajectory(self, base_path, arm: str, arm_path: np.ndarray):
+        """Knots (times, (n, K) robot positions): drive, reach, close, lift."""
         from arplace_drake.scene import FINGER_OPEN
         m = self.models
         q_default = self.plant.GetPositions(self.plant.CreateDefaultContext(), m.robot)
         local = {k: [self._robot_local(i) for i in v] for k, v in
                  (("base", m.base_q), ("arm", m.arm_q[arm]), ("fingers", m.finger_q[arm]))}
 
-        def robot_q(qa, fingers):
+        base = base_path[-1]
+
+        def robot_q(qa, fingers, b=base):
             q = q_default.copy()
-            q[local["base"]] = base
+            q[local["base"]] = b
             q[local["arm"]] = qa
             q[local["fingers"]] = fingers
             return q
 
-        times, knots = [0.0], [robot_q(arm_path[0], FINGER_OPEN)]
+        from arplace_drake.trials import BASE_SPEED
+        times, knots = [0.0], [robot_q(arm_path[0], FINGER_OPEN, base_path[0])]
+        for a, b in zip(base_path, base_path[1:]):
+            dt = max(np.linalg.norm(b[:2] - a[:2]) / BASE_SPEED, abs(b[2] - a[2]) / 0.8, 0.05)
+            times.append(times[-1] + dt)
+            knots.append(robot_q(arm_path[0], FINGER_OPEN, b))
+        times.append(times[-1] + 0.5)                          # come to rest
+        knots.append(robot_q(arm_path[0], FINGER_OPEN))
         for a, b in zip(arm_path, arm_path[1:]):
             times.append(times[-1] + max(np.abs(b - a).max() / ARM_SPEED, 0.05))
             knots.append(robot_q(b, FINGER_OPEN))
@@ -118,11 +132,12 @@ class PhysicsJudge:
         knots += [robot_q(q_up, 0.0), robot_q(q_up, 0.0)]
         return np.array(times), np.column_stack(knots), local
 
-    def judge(self, base, arm: str, arm_path, cup_xy, table: TablePose):
-        """Simulates the manipulation; returns (Outcome, detail)."""
+    def judge(self, base_path, arm: str, arm_path, cup_xy, table: TablePose):
+        """Simulates the trial from the start of the base path; returns (Outcome, detail)."""
         import time as _time
         from pydrake.math import RigidTransform
-        times, knots, local = self.trajectory(np.asarray(base, float), arm, np.asarray(arm_path, float))
+        base_path = np.atleast_2d(np.asarray(base_path, float))
+        times, knots, local = self.trajectory(base_path, arm, np.asarray(arm_path, float))
         self._source.UpdateTrajectory(self._PP.FirstOrderHold(times, knots))
         ctx = self._simulator.get_mutable_context()
         ctx.SetTime(0.0)
@@ -134,7 +149,7 @@ class PhysicsJudge:
         self.plant.SetFreeBodyPose(pc, cup, RigidTransform(cup_in_world(table, cup_xy)))
         self.plant.SetFreeBodySpatialVelocity(pc, cup, _zero_velocity())
         other = "left" if arm == "right" else "right"
-        for j in ["base_x", "base_y", "base_theta"] + [f"{other}_joint{i}" for i in range(1, 7)]:
+        for j in [f"{other}_joint{i}" for i in range(1, 7)]:
             self.plant.GetJointByName(j, self.models.robot).Lock(pc)
         self._simulator.Initialize()
         t_wall = _time.perf_counter()
@@ -148,7 +163,7 @@ class PhysicsJudge:
             lifted_once |= z > 0.03
         self.wall_seconds += _time.perf_counter() - t_wall
         self.sim_seconds += t_end
-        for j in ["base_x", "base_y", "base_theta"] + [f"{other}_joint{i}" for i in range(1, 7)]:
+        for j in [f"{other}_joint{i}" for i in range(1, 7)]:
             self.plant.GetJointByName(j, self.models.robot).Unlock(pc)
         X_WO = cup.EvalPoseInWorld(pc)
         height = X_WO.translation()[2] - TABLE_HEIGHT

@@ -319,7 +319,7 @@ class TrialRunner:
         # Judging against the true cup.
         t = time.perf_counter()
         if spec.judge == "physics":
-            outcome, detail = self.physics.judge(goal, arm, full_arm, cup_true, spec.table)
+            outcome, detail = self.physics.judge(base_path, arm, full_arm, cup_true, spec.table)
         else:
             outcome, detail = self.judge_kinematic(goal, arm, full_arm, len(arm_path) - 1, cup_true, X_WO_true)
         timings["judge_wall"] = time.perf_counter() - t
