@@ -13,6 +13,7 @@ import pathlib
 import sys
 
 EPILOG = """examples:
+  arplace demo                                  the main job; writes out/report.md and out/report.html
   arplace scene --html out/scene.html          draw the default scene to a static HTML file
   arplace capmap build --out out/capmap.npz     build the arm's capability map
   arplace capmap info out/capmap.npz --json     size, D_max and build time of a map
@@ -45,12 +46,36 @@ def _cmd_scene(args) -> int:
     return 0
 
 
+def _cmd_demo(args) -> int:
+    from arplace_drake.demo import run_demo
+    summary = run_demo(profile=args.profile, out_dir=args.out, seed=args.seed, workers=args.workers,
+                       quiet=args.quiet or args.json)
+    if args.json:
+        print_json(summary)
+    elif not args.quiet:
+        print(f"wrote {args.out / 'report.md'} and {args.out / 'report.html'} in {summary['seconds']} s")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="arplace", description="Learn where a mobile manipulator should stand to grasp.",
         epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = parser.add_subparsers(dest="command", required=True)
+
+    d = sub.add_parser("demo", help="the main job: capability map, human data, Table I, report",
+                       epilog="examples:\n  arplace demo                    the default (demo) profile, about 3 minutes\n"
+                              "  arplace demo --profile full     the paper's scale\n"
+                              "  arplace demo --profile tiny -q --json --out /tmp/out",
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    d.add_argument("--profile", choices=["tiny", "demo", "full"], default="demo")
+    d.add_argument("--out", type=pathlib.Path, default=pathlib.Path("out"))
+    d.add_argument("--seed", type=int, default=0)
+    d.add_argument("--workers", type=int, default=0)
+    d.add_argument("-q", "--quiet", action="store_true", help="no progress output")
+    d.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    d.set_defaults(func=_cmd_demo)
 
     p = sub.add_parser("scene", help="draw a scenario in Meshcat and save it as static HTML",
                        epilog="example:\n  arplace scene --scenario my.yaml --html out/scene.html",

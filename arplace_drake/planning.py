@@ -2,9 +2,9 @@
 
 Validity comes from a Drake ``SceneGraphCollisionChecker``. Each plan first tries the
 straight line; only when it is blocked does OMPL's RRTConnect run, after seeding OMPL's
-random numbers with the trial's seed, so that a plan is a pure function of its inputs and
-seed (checked: the same seed gives the same path whatever was planned before in the
-process). OMPL objects are kept local to each call (module-level references make
+random numbers with the trial's seed, and for a fixed number of iterations rather than a
+time, so that a plan is a pure function of its inputs and seed whatever the machine's load
+(checked: the same seed gives the same path whatever was planned before in the process). OMPL objects are kept local to each call (module-level references make
 nanobind report leaks at exit).
 """
 
@@ -37,6 +37,22 @@ def _seed_ompl(seed: int) -> None:
     ou.setLogLevel(ou.LOG_WARN)
 
 
+def _solve(ss, iterations: int) -> bool:
+    """Runs the planner for at most ``iterations`` iterations (its termination condition is
+    polled once per iteration)."""
+    ob, _, _ = _ompl()
+    count = [0]
+
+    def done() -> bool:
+        count[0] += 1
+        return count[0] > iterations
+
+    condition = ob.PlannerTerminationCondition(done)
+    solved = bool(ss.solve(condition)) and ss.haveExactSolutionPath()
+    del condition
+    return solved
+
+
 def _wrap(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
@@ -57,7 +73,7 @@ class BasePlanner:
         self.bounds = (tuple(bounds[0]), tuple(bounds[1]))
         self.step = step
 
-    def plan(self, start, goal, *, seed: int, timeout: float = 2.0):
+    def plan(self, start, goal, *, seed: int, iterations: int = 4000):
         """Returns an (N, 3) path from start to goal, or None when none was found."""
         start = np.array(start, float)
         goal = np.array(goal, float)
@@ -82,8 +98,7 @@ class BasePlanner:
             s.setYaw(_wrap(float(v[2])))
         ss.setStartAndGoalStates(s0, s1)
         ss.setPlanner(og.RRTConnect(ss.getSpaceInformation()))
-        solved = ss.solve(timeout)
-        if not solved or not ss.haveExactSolutionPath():
+        if not _solve(ss, iterations):
             return None
         path = ss.getSolutionPath()
         path.interpolate()
@@ -111,7 +126,7 @@ class ArmPlanner:
         self.lower, self.upper = np.asarray(lower, float), np.asarray(upper, float)
         self.step = step
 
-    def plan(self, start, goal, *, seed: int, timeout: float = 2.0):
+    def plan(self, start, goal, *, seed: int, iterations: int = 4000):
         """Returns an (N, 6) path, or None."""
         start, goal = np.asarray(start, float), np.asarray(goal, float)
         if self.edge_valid(start, goal):
@@ -133,8 +148,7 @@ class ArmPlanner:
             s0[i], s1[i] = float(start[i]), float(goal[i])
         ss.setStartAndGoalStates(s0, s1)
         ss.setPlanner(og.RRTConnect(ss.getSpaceInformation()))
-        solved = ss.solve(timeout)
-        if not solved or not ss.haveExactSolutionPath():
+        if not _solve(ss, iterations):
             return None
         # No simplification: OMPL's is bounded by time, so its result would depend on the
         # machine's speed, and trials must be pure functions of their inputs.
