@@ -546,12 +546,7 @@ class CapabilityMap:
                 "hash": self.hash, "build_seconds": self.build_seconds, "extent": self._layout.extent}
         buf = io.BytesIO()
         np.savez_compressed(buf, packed=self._packed, meta=np.frombuffer(json.dumps(meta).encode(), np.uint8))
-        tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-        with open(tmp, "wb") as f:
-            f.write(buf.getvalue())
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
+        _atomic_write(path, buf.getvalue())
 
     @classmethod
     def load(cls, path: str | os.PathLike, *, check_hash: bool = True) -> "CapabilityMap":

@@ -189,24 +189,33 @@ def MakeSceneDiagram(scenario: Scenario, *, time_step: float = 0.002, meshcat: M
     return builder.Build(), models
 
 
-def MakeCollisionChecker(scenario: Scenario, *, env_padding: float = 0.0,
+def MakeCollisionChecker(scenario: Scenario, *, cup: str = "weld", env_padding: float = 0.0,
                          edge_step_size: float = 0.02) -> tuple[SceneGraphCollisionChecker, SceneModels]:
-    """A collision checker for the robot against the table and the (welded) cup.
+    """A collision checker for the robot against the table and the cup.
 
     Args:
         scenario: the scene.
+        cup: "weld" (the cup is an obstacle at the scenario's pose) or "slide" (the cup's
+            position on the table top is part of the configuration, at ``models.cup_q``, so
+            that each trial can place it; set it far off the table to leave it out).
+            Collisions between the sliding cup and the table it stands on are filtered out.
         env_padding: extra clearance between robot and environment, metres.
         edge_step_size: step when checking edges, in configuration-space units.
     """
+    if cup not in ("weld", "slide"):
+        raise ValueError(f"cup must be 'weld' or 'slide', not {cup!r}")
     builder = RobotDiagramBuilder(time_step=0.0)
-    models = AddScene(builder.plant(), scenario, cup="weld")
+    models = AddScene(builder.plant(), scenario, cup=cup)
     builder.plant().Finalize()
     diagram = builder.Build()
+    robots = [models.robot] + ([models.cup] if cup == "slide" else [])
     checker = SceneGraphCollisionChecker(
-        model=diagram, robot_model_instances=[models.robot],
+        model=diagram, robot_model_instances=robots,
         edge_step_size=edge_step_size, env_collision_padding=env_padding)
     # The checker owns a copy of the diagram; keep the plant handle it uses.
     models.plant = checker.plant()
+    if cup == "slide":
+        checker.SetCollisionFilteredBetween(models.plant.GetBodyByName("cup"), models.plant.GetBodyByName("table"), True)
     return checker, models
 
 
@@ -226,28 +235,6 @@ def X_BA(arm: str = "right") -> np.ndarray:
     if arm not in ARMS:
         raise ValueError(f"arm must be one of {ARMS}, not {arm!r}")
     return _X_BA_matrices()[arm].copy()
-
-
-def MakeTrialChecker(table=None, *, env_padding: float = 0.0, edge_step_size: float = 0.02):
-    """A collision checker whose configuration includes the cup's position on the table.
-
-    The robot and the cup are the checker's "robot" instances; collisions between the cup
-    and the table it stands on are filtered out. Set the cup at ``models.cup_q`` (far
-    off the table to leave it out).
-    """
-    from arplace_drake.config import TablePose
-    scenario = Scenario(table=table or TablePose())
-    builder = RobotDiagramBuilder(time_step=0.0)
-    models = AddScene(builder.plant(), scenario, cup="slide")
-    builder.plant().Finalize()
-    diagram = builder.Build()
-    checker = SceneGraphCollisionChecker(
-        model=diagram, robot_model_instances=[models.robot, models.cup],
-        edge_step_size=edge_step_size, env_collision_padding=env_padding)
-    models.plant = checker.plant()
-    plant = checker.plant()
-    checker.SetCollisionFilteredBetween(plant.GetBodyByName("cup"), plant.GetBodyByName("table"), True)
-    return checker, models
 
 
 @dataclasses.dataclass

@@ -133,7 +133,7 @@ class TrialStore:
         return self._db.execute("SELECT COUNT(*) FROM trials WHERE tag = ?", (tag,)).fetchone()[0]
 
     def samples(self, tag: str | None = None, cup_mean=None):
-        """(N, 2) base positions relative to the believed cup... as the learning needs them.
+        """Base positions and outcomes, as the learning needs them.
 
         Returns:
             (base_xy (N, 2), success (N,), cup_mean (N, 2)) for the trials with the tag (all

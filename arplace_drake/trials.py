@@ -60,7 +60,6 @@ class Outcome(str, enum.Enum):
     GRASP_MISSED = "grasp_missed"
     CUP_KNOCKED_OVER = "cup_knocked_over"
     CUP_DROPPED = "cup_dropped"
-    TIMEOUT = "timeout"
 
 
 @dataclasses.dataclass
@@ -221,15 +220,14 @@ class TrialRunner:
 
     def __init__(self, camera: CameraConfig | None = None, grasp: SideGrasp | None = None,
                  table: TablePose | None = None):
-        from arplace_drake.planning import ArmPlanner, BasePlanner
-        from arplace_drake.scene import X_BA, MakeTrialChecker
+        from arplace_drake.config import Scenario
+        from arplace_drake.scene import X_BA, MakeCollisionChecker
         self.camera = camera or CameraConfig()
         self.grasp = grasp or SideGrasp()
         self.table = table or TablePose()
-        self.checker, self.models = MakeTrialChecker(self.table)
+        self.checker, self.models = MakeCollisionChecker(Scenario(table=self.table), cup="slide")
         self._q0 = self.models.robot_positions()
         self.X_BA = {arm: X_BA(arm) for arm in ("left", "right")}
-        self._base_planner_cls, self._arm_planner_cls = BasePlanner, ArmPlanner
         self._physics = None
 
     # -- configurations -------------------------------------------------------------------
@@ -335,15 +333,18 @@ class TrialRunner:
 
     @property
     def base_planner(self):
+        """SE(2) planner of the base with tucked arms (the cup on the table cannot be hit)."""
+        from arplace_drake.planning import BasePlanner
         t = self.table
         bounds = ((t.x - MAP_HALF_SIZE, t.y - MAP_HALF_SIZE), (t.x + MAP_HALF_SIZE, t.y + MAP_HALF_SIZE))
-        return self._base_planner_cls(lambda x, y, th: self._free(self.q((x, y, th))),
-                                      lambda a, b: self._edge_free(self.q(a), self.q(b)), bounds)
+        return BasePlanner(lambda x, y, th: self._free(self.q((x, y, th))),
+                           lambda a, b: self._edge_free(self.q(a), self.q(b)), bounds)
 
     def arm_planner(self, base, arm, cup_xy):
         """Joint-space planner of one arm avoiding the table and the cup where it is believed."""
         from arplace_drake.kinematics import POWERCUBE_ARM
-        return self._arm_planner_cls(
+        from arplace_drake.planning import ArmPlanner
+        return ArmPlanner(
             lambda qa: self._free(self.q(base, arm, qa, cup_xy)),
             lambda a, b: self._edge_free(self.q(base, arm, a, cup_xy), self.q(base, arm, b, cup_xy)),
             POWERCUBE_ARM.lower, POWERCUBE_ARM.upper)
