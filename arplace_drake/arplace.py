@@ -1,0 +1,102 @@
+"""The ARPLACE probability map (§VI-B): Monte-Carlo over the uncertain cup position.
+
+N cup positions are drawn from the belief (mean, covariance in the table-top frame); the
+PDM gives each its boundary; a cell's probability is the share of boundaries that contain
+its centre. Cells are 2.5 cm by default, the map is in the world frame.
+
+:func:`rasterise_polygons` counts, for every cell of a grid, how many of N polygons contain
+its centre, by scanlines: the edges of a polygon cross a row's centre line an even number
+of times, and sorted along the row the crossings pair up into the spans inside it (the
+crossing-number rule). Each span adds one from its first to its last cell, via a running
+sum over the row, for all polygons at once. :func:`rasterise_reference` is the straightforward per-sample,
+per-cell point-in-polygon test it is checked and timed against
+(``scripts/bench_arplace.py``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from arplace_drake.config import TablePose
+from arplace_drake.grid import Grid2D
+from arplace_drake.localization import check_covariance
+
+
+@dataclasses.dataclass
+class ArplaceConfig:
+    """How the probability map is computed."""
+
+    # Monte-Carlo samples of the cup position (the paper: 100).
+    n_samples: int = 100
+    # Cell size, metres (the paper: 2.5 cm).
+    cell_size: float = 0.025
+    # The map's box relative to the believed cup (x, y), metres.
+    lower: tuple = (-1.0, -1.5)
+    upper: tuple = (1.0, 0.5)
+    # Seed of the Monte-Carlo draws.
+    random_seed: int = 0
+
+
+def rasterise_polygons(polygons: np.ndarray, grid: Grid2D) -> np.ndarray:
+    """(nx, ny) number of polygons (N, M, 2) containing each cell centre."""
+    P = np.asarray(polygons, float)
+    nx, ny = grid.shape
+    c = grid.cell_size
+    x0, y0 = grid.origin
+    A, B = P, np.roll(P, -1, axis=1)                                   # edges A -> B, (N, M, 2)
+    yc = y0 + (np.arange(ny) + 0.5) * c                                 # row centre lines
+    ya, yb = A[..., 1][..., None], B[..., 1][..., None]                 # (N, M, 1)
+    crosses = (ya <= yc) != (yb <= yc)                                  # (N, M, ny): half-open rule
+    n_idx, m_idx, r_idx = np.nonzero(crosses)
+    a, b = A[n_idx, m_idx], B[n_idx, m_idx]
+    y = yc[r_idx]
+    xcross = a[:, 0] + (y - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
+    # k: the first column whose centre lies at or right of the crossing.
+    k = np.clip(np.ceil((xcross - x0) / c - 0.5), 0, nx).astype(np.int64)
+    order = np.lexsort((xcross, r_idx, n_idx))             # by polygon, row, then along the row
+    k, rows = k[order], r_idx[order]
+    start, end, row = k[0::2], k[1::2], rows[0::2]          # each pair: columns [start, end) inside
+    size = ny * (nx + 1)
+    diff = (np.bincount(row * (nx + 1) + start, minlength=size)
+            - np.bincount(row * (nx + 1) + end, minlength=size)).reshape(ny, nx + 1)
+    return np.cumsum(diff, axis=1)[:, :nx].T
+
+
+def rasterise_reference(polygons: np.ndarray, grid: Grid2D) -> np.ndarray:
+    """The same count by a plain point-in-polygon test of every cell for every polygon."""
+    from matplotlib.path import Path
+    centres = grid.centres().reshape(-1, 2)
+    out = np.zeros(len(centres), np.int64)
+    for poly in np.asarray(polygons, float):
+        out += Path(poly).contains_points(centres)
+    return out.reshape(grid.shape)
+
+
+def probability_map(pdm, mean, cov, config: ArplaceConfig | None = None, table: TablePose | None = None) -> Grid2D:
+    """The ARPLACE map for a belief about the cup (mean, 2x2 covariance in the table frame).
+
+    Raises:
+        ConfigError: a covariance that is not symmetric positive semi-definite, or a mean
+            that is not finite.
+    """
+    from arplace_drake.config import ConfigError, check_cup_on_table
+    from arplace_drake.trials import cup_in_world
+    config = config or ArplaceConfig()
+    mean = np.asarray(mean, float).reshape(2)
+    if not np.all(np.isfinite(mean)):
+        raise ConfigError(f"cup mean must be finite, not {mean.tolist()}")
+    check_cup_on_table(*mean, "ARPLACE cup mean")
+    cov = check_covariance(cov)
+    table = table or TablePose()
+    rng = np.random.default_rng(config.random_seed)
+    T = rng.multivariate_normal(mean, cov, size=config.n_samples, method="eigh")
+    rel = pdm.predict(T)                                               # (N, n, 2) relative to each cup
+    X_WS = cup_in_world(table, (0.0, 0.0))
+    R, p = X_WS[:2, :2], X_WS[:2, 3]                                   # table top S in the world
+    polys = (T[:, None, :] + rel) @ R.T + p
+    o = cup_in_world(table, mean)[:2, 3]
+    grid = Grid2D.covering(o + np.asarray(config.lower), o + np.asarray(config.upper), config.cell_size)
+    grid.values = rasterise_polygons(polys, grid) / float(config.n_samples)
+    return grid

@@ -1,0 +1,114 @@
+"""Point Distribution Model over classification boundaries (§VI-A, after Roduit et al.).
+
+Each boundary (a closed polygon of base positions relative to its cup) is resampled to
+``n_points`` points equidistant along its length. Corresponding points are found by the
+cyclic shift and direction that minimise the summed distance to a reference, iterated to
+the mean. The boundaries form the K x 2n matrix H (x coordinates, then y); P holds the
+eigenvectors of its covariance; a boundary is h_k = mean(H) + P b_k, with deformation modes
+b_k (the rows of B). As many modes are kept as explain ``variance_kept`` of the variance.
+The modes are related to the task parameters T (the cup's x, y) linearly:
+B ~ [1 T] W, W by least squares (the paper's W = [1 T] / B^T).
+
+Task parameters outside the training range (by more than ``extrapolation_margin``) are
+clipped to it, with a warning: a boundary extrapolated far is not trustworthy.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from arplace_drake.errors import ArplaceError
+
+
+class PdmError(ArplaceError, ValueError):
+    """Boundaries or task parameters a PDM cannot be fitted to."""
+
+
+def resample_closed(polygon: np.ndarray, n: int) -> np.ndarray:
+    """n points equidistant along a closed polygon's perimeter, from its first vertex."""
+    P = np.asarray(polygon, float)
+    ring = np.vstack([P, P[:1]])
+    seg = np.linalg.norm(np.diff(ring, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    if s[-1] <= 0:
+        raise PdmError("a boundary with zero length")
+    t = np.arange(n) * (s[-1] / n)
+    return np.column_stack([np.interp(t, s, ring[:, 0]), np.interp(t, s, ring[:, 1])])
+
+
+def align(reference: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """points reordered (cyclic shift and direction, order kept) to be nearest the reference."""
+    n = len(points)
+    best, best_cost = points, np.inf
+    for seq in (points, points[::-1]):
+        for shift in range(n):
+            cand = np.roll(seq, -shift, axis=0)
+            cost = np.linalg.norm(cand - reference, axis=1).sum()
+            if cost < best_cost:
+                best, best_cost = cand, cost
+    return best
+
+
+class PointDistributionModel:
+    """Boundaries as a mean shape plus a few deformation modes, driven by task parameters.
+
+    Args:
+        n_points: points per boundary (the paper: 20).
+        variance_kept: share of the variance the kept modes explain (the paper: 0.96).
+        extrapolation_margin: how far beyond the training range task parameters may go
+            before they are clipped, metres.
+    """
+
+    def __init__(self, n_points: int = 20, variance_kept: float = 0.96, extrapolation_margin: float = 0.05):
+        self.n_points = n_points
+        self.variance_kept = variance_kept
+        self.extrapolation_margin = extrapolation_margin
+
+    def fit(self, boundaries, T) -> "PointDistributionModel":
+        T = np.asarray(T, float).reshape(-1, 2)
+        if len(boundaries) != len(T):
+            raise PdmError(f"{len(boundaries)} boundaries but {len(T)} task parameter rows")
+        if len(T) < 3:
+            raise PdmError(f"a PDM needs at least 3 boundaries, got {len(T)}")
+        pts = [resample_closed(b, self.n_points) for b in boundaries]
+        ref = pts[0]
+        for _ in range(5):                       # align to the mean, then re-estimate it
+            pts = [align(ref, p) for p in pts]
+            ref = np.mean(pts, axis=0)
+        self.points_ = np.array(pts)                                   # (K, n, 2)
+        H = np.concatenate([self.points_[:, :, 0], self.points_[:, :, 1]], axis=1)   # (K, 2n)
+        self.mean_ = H.mean(axis=0)
+        evals, evecs = np.linalg.eigh(np.cov(H, rowvar=False))
+        order = np.argsort(evals)[::-1]
+        evals, evecs = np.maximum(evals[order], 0.0), evecs[:, order]
+        self.explained_variance_ratio_ = evals / evals.sum() if evals.sum() > 0 else evals
+        self.n_modes_ = int(np.searchsorted(np.cumsum(self.explained_variance_ratio_), self.variance_kept - 1e-12) + 1)
+        self.n_modes_ = min(self.n_modes_, len(T) - 1)
+        self.P_ = evecs[:, :self.n_modes_]
+        self.B_ = (H - self.mean_) @ self.P_                         # (K, m)
+        A = np.column_stack([np.ones(len(T)), T])
+        self.W_, *_ = np.linalg.lstsq(A, self.B_, rcond=None)         # (3, m)
+        self.T_min_, self.T_max_ = T.min(axis=0), T.max(axis=0)
+        self.correlations_ = np.array([[abs(np.corrcoef(self.B_[:, j], T[:, i])[0, 1]) if T[:, i].std() > 0 else 0.0
+                                        for i in range(2)] for j in range(self.n_modes_)])
+        return self
+
+    def predict(self, T) -> np.ndarray:
+        """Boundaries (N, n_points, 2) relative to the cup for task parameters T (N, 2)."""
+        if not hasattr(self, "W_"):
+            from sklearn.exceptions import NotFittedError
+            raise NotFittedError("PointDistributionModel is not fitted yet; call fit first")
+        T = np.atleast_2d(np.asarray(T, float))
+        if not np.all(np.isfinite(T)):
+            raise PdmError(f"task parameters must be finite, not {T[~np.isfinite(T).all(axis=1)][:3].tolist()}")
+        lo, hi = self.T_min_ - self.extrapolation_margin, self.T_max_ + self.extrapolation_margin
+        if np.any(T < lo) or np.any(T > hi):
+            warnings.warn(f"task parameters outside the training range {self.T_min_.tolist()}..{self.T_max_.tolist()} "
+                          f"(+-{self.extrapolation_margin} m) are clipped to it", stacklevel=2)
+            T = np.clip(T, lo, hi)
+        b = np.column_stack([np.ones(len(T)), T]) @ self.W_
+        H = self.mean_ + b @ self.P_.T
+        n = self.n_points
+        return np.stack([H[:, :n], H[:, n:]], axis=-1)

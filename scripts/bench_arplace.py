@@ -1,0 +1,62 @@
+#!/usr/bin/env python3
+"""ARPLACE map benchmark: 100 Monte-Carlo samples on a 2 x 2 m grid at 2.5 cm.
+
+Prints one JSON object: ``arplace_ms`` (the whole map: draws, PDM boundaries, scanline
+rasterisation), ``reference_ms`` (the same with a per-sample, per-cell point-in-polygon
+test), ``speedup`` and ``same_map`` (both give the same counts in every cell). The PDM is
+fitted to 12 synthetic boundaries (ellipses that widen towards the table edge), so the
+benchmark needs no trials.
+
+Usage: python scripts/bench_arplace.py
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+import numpy as np
+
+
+def synthetic_pdm():
+    from arplace_drake.config import training_tasks
+    from arplace_drake.learning.pdm import PointDistributionModel
+    tasks = np.array(training_tasks())
+    ang = np.linspace(0, 2 * np.pi, 40, endpoint=False)
+    bounds = []
+    for x, y in tasks:
+        depth = 0.1 + 0.5 * (-0.1 - y)                      # wider for cups nearer the edge
+        bounds.append(np.column_stack([-0.1 + 0.3 * np.cos(ang), -0.55 + depth * np.sin(ang)]))
+    return PointDistributionModel().fit(bounds, tasks)
+
+
+def main() -> None:
+    from arplace_drake.arplace import ArplaceConfig, probability_map, rasterise_polygons, rasterise_reference
+    import arplace_drake.arplace as arp
+    pdm = synthetic_pdm()
+    cfg = ArplaceConfig(n_samples=100, cell_size=0.025, lower=(-1.0, -1.5), upper=(1.0, 0.5))
+    mean, cov = [0.0, -0.2], np.diag([0.01, 0.01])
+    probability_map(pdm, mean, cov, cfg)                    # warm-up
+
+    def timed(n=30):
+        t = time.perf_counter()
+        for _ in range(n):
+            grid = probability_map(pdm, mean, cov, cfg)
+        return (time.perf_counter() - t) / n * 1e3, grid
+
+    fast_ms, fast = timed()
+    arp.rasterise_polygons = rasterise_reference
+    try:
+        ref_ms, ref = timed(5)
+    finally:
+        arp.rasterise_polygons = rasterise_polygons
+    out = {"arplace_ms": round(fast_ms, 2), "reference_ms": round(ref_ms, 2),
+           "speedup": round(ref_ms / fast_ms, 1), "same_map": bool(np.array_equal(fast.values, ref.values)),
+           "grid_shape": list(fast.shape), "samples": cfg.n_samples, "max_probability": float(fast.values.max())}
+    json.dump(out, sys.stdout, sort_keys=True)
+    print()
+
+
+if __name__ == "__main__":
+    main()

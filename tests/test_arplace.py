@@ -1,0 +1,111 @@
+"""PDM (§VI-A), the Monte-Carlo probability map and ArplaceSystem (§VI-B)."""
+
+import numpy as np
+import pytest
+
+from arplace_drake import arplace as dut
+from arplace_drake.config import ConfigError, training_tasks
+from arplace_drake.grid import Grid2D
+from arplace_drake.learning.pdm import PdmError, PointDistributionModel, align, resample_closed
+
+ANG = np.linspace(0, 2 * np.pi, 40, endpoint=False)
+
+
+def _boundary(t):
+    """A known two-parameter family: an ellipse whose width follows x and depth follows y."""
+    x, y = t
+    return np.column_stack([-0.1 + (0.3 + 0.2 * x) * np.cos(ANG), -0.55 + (0.1 + 0.5 * (-0.1 - y)) * np.sin(ANG)])
+
+
+@pytest.fixture(scope="module")
+def pdm():
+    tasks = np.array(training_tasks())
+    return PointDistributionModel().fit([_boundary(t) for t in tasks], tasks)
+
+
+def test_resample_is_equidistant_along_the_perimeter():
+    square = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+    pts = resample_closed(square, 20)
+    d = np.linalg.norm(np.diff(np.vstack([pts, pts[:1]]), axis=0), axis=1)
+    assert np.allclose(d[[0, 1, 2, 3, 4, 6, 7, 8]], 0.2)          # steps within a side
+    assert len(pts) == 20 and np.allclose(pts[0], [0, 0])
+
+
+def test_align_undoes_shift_and_reversal_without_reordering():
+    ref = resample_closed(_boundary((0.0, -0.2)), 20)
+    moved = np.roll(ref[::-1], 7, axis=0)
+    np.testing.assert_array_equal(align(ref, moved), ref)
+
+
+def test_pdm_recovers_a_two_parameter_family(pdm):
+    assert pdm.n_modes_ <= 2 and pdm.explained_variance_ratio_[:pdm.n_modes_].sum() >= 0.96
+    # The modes are a linear function of the task parameters (a rotation of them, so no
+    # single parameter need correlate with one mode): R^2 of B ~ [1 T] W near 1.
+    A = np.column_stack([np.ones(12), np.array(training_tasks())])
+    res = pdm.B_ - A @ pdm.W_
+    assert np.all(1.0 - res.var(axis=0) / pdm.B_.var(axis=0) > 0.99)
+    assert pdm.correlations_.shape == (pdm.n_modes_, 2)
+    for t in ([0.0, -0.15], [0.2, -0.25]):                         # off the training grid
+        pred = pdm.predict([t])[0]
+        truth = resample_closed(_boundary(t), 20)
+        assert np.linalg.norm(align(pred, truth) - pred, axis=1).max() < 0.01
+
+
+def test_pdm_clips_far_task_parameters_with_a_warning_and_refuses_nan(pdm):
+    with pytest.warns(UserWarning, match="clipped"):
+        far = pdm.predict([[2.0, -0.2]])
+    np.testing.assert_allclose(far, pdm.predict([[0.35, -0.2]]))
+    with pytest.raises(PdmError, match="finite"):
+        pdm.predict([[np.nan, 0.0]])
+    with pytest.raises(PdmError, match="at least 3"):
+        PointDistributionModel().fit([_boundary((0, -0.2))] * 2, [[0, -0.2], [0.1, -0.2]])
+
+
+def test_scanline_raster_equals_point_in_polygon_reference():
+    rng = np.random.default_rng(0)
+    polys = np.array([np.column_stack([c[0] + r * np.cos(ANG), c[1] + r * 0.5 * np.sin(ANG)])
+                      for c, r in zip(rng.normal(0, 0.2, (50, 2)), rng.uniform(0.1, 0.5, 50))])
+    grid = Grid2D.covering((-1.0, -1.0), (1.0, 1.0), 0.025)
+    np.testing.assert_array_equal(dut.rasterise_polygons(polys, grid), dut.rasterise_reference(polys, grid))
+
+
+def test_map_of_a_certain_cup_is_its_boundary(pdm):
+    m = dut.probability_map(pdm, [0.1, -0.2], np.zeros((2, 2)))
+    assert set(np.unique(m.values)) <= {0.0, 1.0}
+    from matplotlib.path import Path
+    poly = pdm.predict([[0.1, -0.2]])[0] + [0.1, -0.2]            # table frame = world frame here
+    inside = Path(poly).contains_points(m.centres().reshape(-1, 2)).reshape(m.shape)
+    np.testing.assert_array_equal(m.values == 1.0, inside)
+
+
+def test_uncertainty_spreads_the_map(pdm):
+    sharp = dut.probability_map(pdm, [0.0, -0.2], np.diag([1e-6, 1e-6]))
+    wide = dut.probability_map(pdm, [0.0, -0.2], np.diag([0.01, 0.01]))
+    assert 0.0 <= wide.values.min() and wide.values.max() <= 1.0
+    assert (wide.values > 0).sum() > (sharp.values > 0.5).sum()
+    assert wide.values.max() < 1.0 or (wide.values == 1.0).sum() < (sharp.values == 1.0).sum()
+    again = dut.probability_map(pdm, [0.0, -0.2], np.diag([0.01, 0.01]))
+    np.testing.assert_array_equal(again.values, wide.values)        # seeded
+
+
+@pytest.mark.parametrize("mean, cov, match", [
+    ([0.0, -0.2], [[0.01, 0.0], [0.0, -0.01]], "positive semi-definite"),
+    ([0.0, -0.2], [[0.01, 0.002], [0.0, 0.01]], "symmetric"),
+    ([np.nan, -0.2], np.eye(2) * 0.01, "finite"),
+    ([0.0, -0.45], np.eye(2) * 0.01, "off the table"),
+])
+def test_bad_beliefs_are_refused(pdm, mean, cov, match):
+    with pytest.raises(ConfigError, match=match):
+        dut.probability_map(pdm, mean, cov)
+
+
+def test_arplace_system_output_equals_the_function(pdm):
+    from arplace_drake.systems import ArplaceSystem
+    system = ArplaceSystem(pdm)
+    ctx = system.CreateDefaultContext()
+    system.GetInputPort("cup_mean").FixValue(ctx, [0.0, -0.2])
+    system.GetInputPort("cup_covariance").FixValue(ctx, [0.0025, 0.0, 0.0, 0.0025])
+    grid = system.GetOutputPort("probability_map").Eval(ctx)
+    ref = dut.probability_map(pdm, [0.0, -0.2], np.diag([0.0025, 0.0025]))
+    np.testing.assert_array_equal(grid.values, ref.values)
+    assert grid.cell_size == 0.025
