@@ -100,3 +100,33 @@ def probability_map(pdm, mean, cov, config: ArplaceConfig | None = None, table: 
     grid = Grid2D.covering(o + np.asarray(config.lower), o + np.asarray(config.upper), config.cell_size)
     grid.values = rasterise_polygons(polys, grid) / float(config.n_samples)
     return grid
+
+
+def arplace_goal(grid: Grid2D) -> np.ndarray:
+    """The most probable cell's centre (x, y).
+
+    Ties (a certain cup gives a whole region of probability 1) go to the tied cell deepest
+    inside the tied region, farthest from any less probable cell, and then to the lowest
+    flat index: the edge of a region is where a small error of the base turns into failure.
+    """
+    from scipy.ndimage import distance_transform_edt
+    top = grid.values >= grid.values.max() - 1e-12
+    depth = distance_transform_edt(np.pad(top, 1))[1:-1, 1:-1]
+    i, j = np.unravel_index(int(np.argmax(np.where(top, depth, -1.0))), grid.shape)
+    return grid.centres()[i, j]
+
+
+# FIXED (§VII): the paper's hand-coded goal, always the same offset from the believed cup
+# (table-top frame, metres), moved back so that the base keeps clear of the table edge.
+FIXED_OFFSET = (-0.1, -0.55)
+FIXED_EDGE_CLEARANCE = 0.30       # base centre to the robot-side table edge, metres
+
+
+def fixed_goal(cup_mean, table: TablePose | None = None) -> np.ndarray:
+    """FIXED's base goal (x, y) in the world for a believed cup (x, y) on the table top."""
+    from arplace_drake.config import TABLE_SIZE
+    from arplace_drake.trials import cup_in_world
+    table = table or TablePose()
+    x, y = np.asarray(cup_mean, float) + FIXED_OFFSET
+    y = min(y, -TABLE_SIZE[1] / 2 - FIXED_EDGE_CLEARANCE)
+    return cup_in_world(table, (x, y))[:2, 3]

@@ -162,3 +162,95 @@ def public(result: dict) -> dict:
 
 
 __all__ = ["table1", "public", "PROFILES", "cross_validate_sigma"]
+
+
+# Table II: trials per cell (cup x covariance x strategy) and the judge, by profile.
+TABLE2_PROFILES = {"tiny": (10, "kinematic"), "demo": (60, "kinematic"), "full": (400, "physics")}
+TABLE2_CUPS = [[-0.2, -0.25], [0.0, -0.2], [0.2, -0.15]]      # off the training grid
+TABLE2_VARIANCES = [0.0, 0.01, 0.04]                            # m^2, diagonal (the paper's)
+PAPER_TABLE2 = {"arplace": [89, 73, 65], "fixed": [84, 58, 27], "p": [">0.1", "<0.001", "<0.001"]}
+
+
+def boundaries_from_table1(result: dict, strategy: str = "default"):
+    """SVM boundaries (relative to the cup) of each training task, from a table1 result."""
+    d = result["_data"]
+    out = []
+    for k in range(len(result["tasks"])):
+        idx = d["selections"][strategy][k]
+        out.append(SvmBoundary(result["sigma"], result["C"]).fit(d["train_rel"][k][idx], d["train_ok"][k][idx]).boundary)
+    return out
+
+
+def table2(*, profile: str = "demo", seed: int = 0, out_dir="out", workers: int = 0, quiet: bool = True,
+           table1_result: dict | None = None, store=None) -> dict:
+    """ARPLACE against FIXED (Table II): success rates per cup and belief covariance.
+
+    The PDM is fitted to the Default strategy's 12 SVM boundaries of Table I (same profile
+    and seed). For every cup and covariance, ARPLACE goes to the most probable cell of the
+    map for the belief, FIXED to its fixed offset; the true cup is drawn from the belief
+    in every trial, and the robot looks again on arrival before it reaches.
+    """
+    from scipy.stats import fisher_exact
+
+    from arplace_drake.arplace import ArplaceConfig, arplace_goal, fixed_goal, probability_map
+    from arplace_drake.executor import run_trials
+    from arplace_drake.learning.pdm import PointDistributionModel
+    from arplace_drake.store import TrialStore
+    from arplace_drake.trials import TrialSpec
+    if profile not in TABLE2_PROFILES:
+        from arplace_drake.config import ConfigError
+        raise ConfigError(f"profile must be one of {sorted(TABLE2_PROFILES)}, not {profile!r}")
+    n, judge = TABLE2_PROFILES[profile]
+    t1 = table1_result or table1(profile=profile, seed=seed, out_dir=out_dir, workers=workers, quiet=quiet)
+    pdm = PointDistributionModel().fit(boundaries_from_table1(t1), t1["tasks"])
+    cells, specs = [], []
+    for ci, cup in enumerate(TABLE2_CUPS):
+        for vi, var in enumerate(TABLE2_VARIANCES):
+            cov = np.diag([var, var])
+            import warnings
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")         # far draws are clipped to the training range
+                grid = probability_map(pdm, cup, cov, ArplaceConfig(random_seed=seed))
+            goals = {"arplace": arplace_goal(grid), "fixed": fixed_goal(cup)}
+            for strategy, goal in goals.items():
+                cell = {"cup": cup, "covariance": var, "strategy": strategy, "goal": [round(float(v), 4) for v in goal],
+                        "map_probability": float(grid.value_at(goal[None])[0])}
+                cell["specs"] = [TrialSpec(cup_mean=list(cup), cup_cov=[var, 0.0, 0.0, var],
+                                           base_goal=[float(goal[0]), float(goal[1])], judge=judge,
+                                           seed=seed * 10_000_019 + (ci * 3 + vi) * 100_003 + i) for i in range(n)]
+                cells.append(cell)
+                specs += cell["specs"]
+    own = store is None
+    store = store or TrialStore(pathlib.Path(out_dir) / "trials.sqlite")
+    try:
+        results = run_trials(specs, store=store, tag=f"table2-{profile}", workers=workers, quiet=quiet,
+                             stage=f"table2 trials ({profile})")
+    finally:
+        if own:
+            store.close()
+    by_id = {r.trial_id: r for r in results}
+    rows = []
+    for cell in cells:
+        ok = [by_id[s.trial_id].success for s in cell.pop("specs")]
+        rows.append({**cell, "trials": len(ok), "successes": int(sum(ok)), "success_rate": round(float(np.mean(ok)), 3)})
+    # Per pair (cup, covariance) and per covariance over the cups, Fisher's exact test.
+    pairs, summary = [], []
+    for var in TABLE2_VARIANCES:
+        agg = {}
+        for cup in TABLE2_CUPS:
+            a, f = [r for r in rows if r["cup"] == cup and r["covariance"] == var]
+            p = fisher_exact([[a["successes"], a["trials"] - a["successes"]],
+                              [f["successes"], f["trials"] - f["successes"]]])[1]
+            pairs.append({"cup": cup, "covariance": var, "p_value": float(p)})
+            for r in (a, f):
+                s, t = agg.get(r["strategy"], (0, 0))
+                agg[r["strategy"]] = (s + r["successes"], t + r["trials"])
+        (sa, ta), (sf, tf) = agg["arplace"], agg["fixed"]
+        p = fisher_exact([[sa, ta - sa], [sf, tf - sf]])[1]
+        summary.append({"covariance": var, "arplace": round(sa / ta, 3), "fixed": round(sf / tf, 3),
+                        "trials_per_cell": ta, "p_value": float(p)})
+    return {"profile": profile, "judge": judge, "seed": seed, "rows": rows, "pairs": pairs, "summary": summary,
+            "paper": PAPER_TABLE2, "pdm": {"n_modes": int(pdm.n_modes_),
+                                           "explained_variance": [round(float(v), 4) for v in pdm.explained_variance_ratio_[:4]],
+                                           "correlations": np.round(pdm.correlations_, 3).tolist()},
+            "_pdm": pdm}

@@ -2,5 +2,6 @@
 
 from arplace_drake.systems.arplace_system import ArplaceSystem
 from arplace_drake.systems.cup_localizer import CupCamera, CupLocalizer
+from arplace_drake.systems.goal_selector import ArplaceGoalSelector, FixedGoalSelector
 
-__all__ = ["ArplaceSystem", "CupCamera", "CupLocalizer"]
+__all__ = ["ArplaceSystem", "ArplaceGoalSelector", "CupCamera", "CupLocalizer", "FixedGoalSelector"]

@@ -109,3 +109,22 @@ def test_arplace_system_output_equals_the_function(pdm):
     ref = dut.probability_map(pdm, [0.0, -0.2], np.diag([0.0025, 0.0025]))
     np.testing.assert_array_equal(grid.values, ref.values)
     assert grid.cell_size == 0.025
+
+
+def test_goal_selectors():
+    from arplace_drake.systems import ArplaceGoalSelector, FixedGoalSelector
+    v = np.zeros((9, 9))
+    v[1:8, 2:7] = 1.0                        # a tied region: the goal is deep inside it
+    v[0, 0] = 1.0                            # a lone tied cell at the lowest flat index loses
+    grid = Grid2D((0.0, 0.0), 0.1, v)
+    sel = ArplaceGoalSelector()
+    ctx = sel.CreateDefaultContext()
+    sel.GetInputPort("probability_map").FixValue(ctx, grid)
+    np.testing.assert_allclose(sel.GetOutputPort("base_goal").Eval(ctx), [0.35, 0.45])
+    fixed = FixedGoalSelector()
+    ctx = fixed.CreateDefaultContext()
+    for cup in ([0.0, -0.2], [0.0, -0.35]):
+        fixed.GetInputPort("cup_mean").FixValue(ctx, cup)
+        goal = fixed.GetOutputPort("base_goal").Eval(ctx)
+        assert goal[0] == pytest.approx(cup[0] + dut.FIXED_OFFSET[0])
+        assert goal[1] <= -0.4 - dut.FIXED_EDGE_CLEARANCE + 1e-12      # clear of the table edge
