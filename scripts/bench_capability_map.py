@@ -65,8 +65,10 @@ def main() -> None:
     # 2. Drake backend against the cold loop, on the same frames.
     dconfig = dataclasses.replace(config, backend="drake")
     n = L.n_side
-    run = 4
-    n_runs = 3 if args.quick else 10
+    # Many short runs, so that two workers stay busy to the end, as in a real build (which
+    # has n_side^2 runs); a handful of long runs of very unequal cost would leave one idle.
+    run = 3
+    n_runs = 4 if args.quick else 24
     chunks = []
     for _ in range(n_runs):
         i, j, k = rng.integers(0, n, 2).tolist() + [int(rng.integers(0, n - run))]
