@@ -1,7 +1,6 @@
 """The trial store: append-only, idempotent, refuses foreign files, survives SIGKILL."""
 
 import hashlib
-import json
 import os
 import signal
 import sqlite3
