@@ -28,6 +28,16 @@ def _specs(rel, cup, seed0, tag_seed):
                       seed=seed0 + i + 7919 * tag_seed) for i, d in enumerate(rel)]
 
 
+def _run_stored(specs, out_dir, store, tag: str, workers: int, quiet: bool):
+    """Runs specs through the given store, or the output folder's (opened and closed here)."""
+    from arplace_drake.executor import run_trials
+    from arplace_drake.store import TrialStore
+    if store is not None:
+        return run_trials(specs, store=store, tag=tag, workers=workers, quiet=quiet, stage=f"{tag} trials")
+    with TrialStore(pathlib.Path(out_dir) / "trials.sqlite") as own:
+        return run_trials(specs, store=own, tag=tag, workers=workers, quiet=quiet, stage=f"{tag} trials")
+
+
 def _fit_or_majority(X, y, sigma, C):
     try:
         return SvmBoundary(sigma, C).fit(X, y)
@@ -69,10 +79,8 @@ def table1(*, profile: str = "demo", seed: int = 0, out_dir="out", workers: int 
     """
     from arplace_drake import capability_map as cm
     from arplace_drake import human_data
-    from arplace_drake.executor import run_trials
     from arplace_drake.grasp import SideGrasp
     from arplace_drake.scene import X_BA
-    from arplace_drake.store import TrialStore
     from arplace_drake.trials import cup_in_world
     if profile not in PROFILES:
         from arplace_drake.config import ConfigError
@@ -91,14 +99,7 @@ def table1(*, profile: str = "demo", seed: int = 0, out_dir="out", workers: int 
     specs = []
     for k, cup in enumerate(tasks):
         specs += _specs(train_rel[k], cup, 1_000_000 * k + seed, 1) + _specs(test_rel[k], cup, 1_000_000 * k + seed, 2)
-    own_store = store is None
-    store = store or TrialStore(out_dir / "trials.sqlite")
-    try:
-        results = run_trials(specs, store=store, tag=f"table1-{profile}", workers=workers, quiet=quiet,
-                             stage=f"table1 trials ({profile})")
-    finally:
-        if own_store:
-            store.close()
+    results = _run_stored(specs, out_dir, store, f"table1-{profile}", workers, quiet)
     per_task = n_train + n_test
     train_ok = [np.array([r.success for r in results[k * per_task:k * per_task + n_train]]) for k in range(len(tasks))]
     test_ok = [np.array([r.success for r in results[k * per_task + n_train:(k + 1) * per_task]])
@@ -193,9 +194,7 @@ def table2(*, profile: str = "demo", seed: int = 0, out_dir="out", workers: int 
     from scipy.stats import fisher_exact
 
     from arplace_drake.arplace import ArplaceConfig, arplace_goal, fixed_goal, probability_map
-    from arplace_drake.executor import run_trials
     from arplace_drake.learning.pdm import PointDistributionModel
-    from arplace_drake.store import TrialStore
     from arplace_drake.trials import TrialSpec
     if profile not in TABLE2_PROFILES:
         from arplace_drake.config import ConfigError
@@ -220,14 +219,7 @@ def table2(*, profile: str = "demo", seed: int = 0, out_dir="out", workers: int 
                                            seed=seed * 10_000_019 + (ci * 3 + vi) * 100_003 + i) for i in range(n)]
                 cells.append(cell)
                 specs += cell["specs"]
-    own = store is None
-    store = store or TrialStore(pathlib.Path(out_dir) / "trials.sqlite")
-    try:
-        results = run_trials(specs, store=store, tag=f"table2-{profile}", workers=workers, quiet=quiet,
-                             stage=f"table2 trials ({profile})")
-    finally:
-        if own:
-            store.close()
+    results = _run_stored(specs, out_dir, store, f"table2-{profile}", workers, quiet)
     by_id = {r.trial_id: r for r in results}
     rows = []
     for cell in cells:
