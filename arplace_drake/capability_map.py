@@ -417,7 +417,7 @@ def _drake_chunk(config_dict: dict, idx: np.ndarray, seed: int) -> np.ndarray:
     """Bits (V, P, K) of the adjacent voxels idx with the drake backend (in a worker)."""
     from scipy.spatial import cKDTree
     config, ik = _worker_ik(config_dict)
-    layout = _Layout(config, resolve_extent(config))
+    layout = _Layout(config, resolve_extent(config, ik.reach_bound))
     normals = layout.normals
     m = min(6, config.n_points)
     neighbours = cKDTree(normals).query(normals, k=m)[1].reshape(config.n_points, m)[:, 1:]
@@ -425,17 +425,23 @@ def _drake_chunk(config_dict: dict, idx: np.ndarray, seed: int) -> np.ndarray:
                            config.drake_restarts, config.drake_seed_fraction)
 
 
-def resolve_extent(config: CapabilityMapConfig) -> float:
-    """The half-edge of the map's cube."""
+def resolve_extent(config: CapabilityMapConfig, reach_bound: float | None = None) -> float:
+    """The half-edge of the map's cube: the config's, or the arm's reach plus a voxel.
+
+    Args:
+        reach_bound: the arm's reach bound when known (the drake backend's workers have it);
+            otherwise it is computed from the model.
+    """
     if config.extent > 0:
         return config.extent
-    if config.backend == "analytic":
-        return kinematics.POWERCUBE_ARM.reach + config.voxel_size
-    return _reach_bound_of(config) + config.voxel_size
+    if reach_bound is None:
+        reach_bound = _reach(config)
+    return reach_bound + config.voxel_size
 
 
-def _reach_bound_of(config: CapabilityMapConfig) -> float:
-    return DrakeIk(config).reach_bound
+def _reach(config: CapabilityMapConfig) -> float:
+    """The arm's reach: the closed form's, or the Drake chain's proven bound."""
+    return kinematics.POWERCUBE_ARM.reach if config.backend == "analytic" else DrakeIk(config).reach_bound
 
 
 # --------------------------------------------------------------------------------------
@@ -491,7 +497,8 @@ class CapabilityMap:
         """
         config = (config or CapabilityMapConfig()).validate()
         digest = map_hash(config)
-        extent = resolve_extent(config)
+        reach = _reach(config)
+        extent = resolve_extent(config, reach)
         layout = _Layout(config, extent)
         t0 = time.perf_counter()
         if not chunk_voxels:
@@ -508,7 +515,6 @@ class CapabilityMap:
         starts = [s for s in range(0, layout.n_voxels, chunk_voxels) if not done[s:s + chunk_voxels].all()]
         chunks = [np.arange(s, min(s + chunk_voxels, layout.n_voxels)) for s in starts]
         # Voxels whose sphere lies wholly beyond reach need no IK.
-        reach = kinematics.POWERCUBE_ARM.reach if config.backend == "analytic" else _reach_bound_of(config)
         far = [i for i, c in enumerate(chunks)
                if np.all(np.linalg.norm(layout.centres(c), axis=1) > reach + layout.radius)]
         with Progress(f"capability map ({config.backend})", layout.n_voxels,
