@@ -22,10 +22,8 @@ PAPER_TABLE1 = [
 
 
 def _specs(rel, cup, seed0, tag_seed):
-    from arplace_drake.trials import TrialSpec, cup_in_world
-    o = cup_in_world(TablePose(), cup)[:2, 3]
-    return [TrialSpec(cup_mean=list(cup), cup_cov=[0.0] * 4, base_goal=[float(o[0] + d[0]), float(o[1] + d[1])],
-                      seed=seed0 + i + 7919 * tag_seed) for i, d in enumerate(rel)]
+    from arplace_drake.trials import specs_around
+    return specs_around(cup, rel, [seed0 + i + 7919 * tag_seed for i in range(len(rel))])
 
 
 def _run_stored(specs, out_dir, store, tag: str, workers: int, quiet: bool):

@@ -59,14 +59,12 @@ def run_trials(specs: list[TrialSpec], *, store=None, tag: str = "", workers: in
                 results[r.trial_id] = r
             bar.update(len(batch_results))
 
-        if not batches:
-            pass
-        elif dask is not None:
+        if batches and dask is not None:
             _run_dask(batches, finish, dask, workers)
         elif workers == 1:
             for b in batches:
                 finish(_run_batch(b))
-        else:
+        elif batches:
             ctx = multiprocessing.get_context("spawn")
             with concurrent.futures.ProcessPoolExecutor(workers, mp_context=ctx) as pool:
                 futures = [pool.submit(_run_batch, b) for b in batches]

@@ -194,6 +194,19 @@ def cup_in_world(table: TablePose, xy) -> np.ndarray:
     return X_WS_of(table) @ _pose(np.eye(3), [xy[0], xy[1], 0.0])
 
 
+def specs_around(cup, offsets, seeds, *, cov: float = 0.0, judge: str = "kinematic",
+                 table: TablePose | None = None) -> list[TrialSpec]:
+    """Trial specs whose base goals are offsets (N, 2) from a believed cup (x, y) on the table
+    top, with an isotropic belief variance cov (m^2) and one seed per spec."""
+    table = table or TablePose()
+    o = cup_in_world(table, cup)[:2, 3]
+    R = cup_in_world(table, (0.0, 0.0))[:2, :2]
+    goals = o + np.asarray(offsets, float).reshape(-1, 2) @ R.T
+    return [TrialSpec(cup_mean=[float(cup[0]), float(cup[1])], cup_cov=[cov, 0.0, 0.0, cov],
+                      base_goal=[float(g[0]), float(g[1])], judge=judge, table=table, seed=int(s))
+            for g, s in zip(goals, seeds, strict=True)]
+
+
 def draw_true_cup(spec: TrialSpec, rng: np.random.Generator) -> np.ndarray:
     """The true cup position: given, or drawn from the belief and kept on the table top."""
     if spec.cup_true:

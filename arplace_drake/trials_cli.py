@@ -91,7 +91,7 @@ def _collect(args) -> int:
     from arplace_drake.config import ConfigError
     from arplace_drake.executor import run_trials
     from arplace_drake.store import TrialStore
-    from arplace_drake.trials import TrialSpec, cup_in_world
+    from arplace_drake.trials import TrialSpec, specs_around
     if args.specs:
         specs = []
         for i, line in enumerate(args.specs.read_text().splitlines(), 1):
@@ -102,11 +102,10 @@ def _collect(args) -> int:
                     raise ConfigError(f"{args.specs}:{i}: not a TrialSpec ({e})") from None
     else:
         rng = np.random.default_rng(args.seed)
-        o = cup_in_world(TrialSpec().table, args.cup)[:2, 3]
         dx0, dx1, dy0, dy1 = args.rect
-        specs = [TrialSpec(cup_mean=list(args.cup), cup_cov=[args.cov, 0.0, 0.0, args.cov],
-                           base_goal=[float(o[0] + rng.uniform(dx0, dx1)), float(o[1] + rng.uniform(dy0, dy1))],
-                           judge=args.judge, seed=args.seed * 1_000_003 + i) for i in range(args.random)]
+        offsets = rng.uniform([dx0, dy0], [dx1, dy1], size=(args.random, 2))
+        specs = specs_around(args.cup, offsets, [args.seed * 1_000_003 + i for i in range(args.random)],
+                             cov=args.cov, judge=args.judge)
     with TrialStore(args.store) as store:
         results = run_trials(specs, store=store, tag=args.tag, workers=args.workers, dask=args.dask,
                              quiet=args.quiet or args.json, stage=f"collect {args.tag or 'trials'}")

@@ -31,11 +31,9 @@ import numpy as np
 
 
 def default_specs(n, rng, cup=(0.0, -0.2), cov=0.0):
-    from arplace_drake.trials import TrialSpec, cup_in_world
-    o = cup_in_world(TrialSpec().table, cup)[:2, 3]
-    return [TrialSpec(cup_mean=list(cup), cup_cov=[cov, 0, 0, cov],
-                      base_goal=[float(o[0] + rng.uniform(-0.6, 0.6)), float(o[1] + rng.uniform(-1.0, -0.2))],
-                      seed=int(rng.integers(1 << 30))) for _ in range(n)]
+    from arplace_drake.trials import specs_around
+    draws = [(rng.uniform(-0.6, 0.6), rng.uniform(-1.0, -0.2), int(rng.integers(1 << 30))) for _ in range(n)]
+    return specs_around(cup, [d[:2] for d in draws], [d[2] for d in draws], cov=cov)
 
 
 def main() -> None:
