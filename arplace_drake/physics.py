@@ -79,26 +79,25 @@ class PhysicsJudge:
         self._PP = PiecewisePolynomial
         self.sim_seconds = 0.0
         self.wall_seconds = 0.0
-
-    def _robot_local(self, full_idx):
-        """Index in the robot's own position vector of a plant position index."""
-        starts = sorted(self.plant.get_joint(j).position_start()
-                        for j in self.plant.GetJointIndices(self.models.robot)
-                        if self.plant.get_joint(j).num_positions() == 1)
-        return starts.index(int(full_idx))
+        # The robot's default positions, and where the base, each arm and its fingers sit in
+        # the robot's own position vector (the desired-state port is per model instance).
+        self._q_default = q0
+        starts = sorted(plant.get_joint(j).position_start() for j in plant.GetJointIndices(self.models.robot)
+                        if plant.get_joint(j).num_positions() == 1)
+        m = self.models
+        self._local = {arm: {"base": [starts.index(int(i)) for i in m.base_q],
+                             "arm": [starts.index(int(i)) for i in m.arm_q[arm]],
+                             "fingers": [starts.index(int(i)) for i in m.finger_q[arm]]}
+                       for arm in m.arm_q}
 
     def trajectory(self, base_path, arm: str, arm_path: np.ndarray):
         """Knots (times, (n, K) robot positions): drive, reach, close, lift."""
         from arplace_drake.scene import FINGER_OPEN
-        m = self.models
-        q_default = self.plant.GetPositions(self.plant.CreateDefaultContext(), m.robot)
-        local = {k: [self._robot_local(i) for i in v] for k, v in
-                 (("base", m.base_q), ("arm", m.arm_q[arm]), ("fingers", m.finger_q[arm]))}
-
+        local = self._local[arm]
         base = base_path[-1]
 
         def robot_q(qa, fingers, b=base):
-            q = q_default.copy()
+            q = self._q_default.copy()
             q[local["base"]] = b
             q[local["arm"]] = qa
             q[local["fingers"]] = fingers

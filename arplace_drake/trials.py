@@ -185,6 +185,11 @@ def _pose(R: np.ndarray, p) -> np.ndarray:
     return X
 
 
+def base_pose(base) -> np.ndarray:
+    """4x4 pose X_WB of the base from planar (x, y, theta)."""
+    return _pose(_rz(base[2]), [base[0], base[1], 0.0])
+
+
 def X_WS_of(table: TablePose) -> np.ndarray:
     return _pose(_rz(table.yaw), [table.x, table.y, TABLE_HEIGHT])
 
@@ -339,7 +344,7 @@ class TrialRunner:
     @staticmethod
     def camera_distance(base, table: TablePose, cup_xy) -> float:
         """Distance from the head camera (at base pose (x, y, theta)) to the cup's centre."""
-        X_WB = _pose(_rz(base[2]), [base[0], base[1], 0.0])
+        X_WB = base_pose(base)
         p_camera = X_WB[:3, :3] @ np.array(CAMERA_IN_BASE) + X_WB[:3, 3]
         p_cup = cup_in_world(table, cup_xy)[:3, 3] + [0.0, 0.0, CUP_HEIGHT / 2]
         return float(np.linalg.norm(p_cup - p_camera))
@@ -372,7 +377,7 @@ class TrialRunner:
         with the cup at cup_xy (where it is believed to be), wins.
         """
         from arplace_drake.scene import TUCK
-        X_WB = _pose(_rz(base[2]), [base[0], base[1], 0.0])
+        X_WB = base_pose(base)
         X_AW = np.linalg.inv(X_WB @ self.X_BA[arm])
         s = np.linspace(0.0, 1.0, n_approach)
         candidates = []
@@ -397,7 +402,7 @@ class TrialRunner:
     def judge_kinematic(self, base, arm, arm_path, i_pre, cup_xy, X_WO_true):
         """Geometric judge: no contact on the way, and a pinch that holds the true cup."""
         # Where is the true cup's axis in the TCP frame at the grasp pose?
-        X_WB = _pose(_rz(base[2]), [base[0], base[1], 0.0])
+        X_WB = base_pose(base)
         X_WT = X_WB @ self.X_BA[arm] @ kinematics.forward_kinematics(arm_path[-1])
         c_T = np.linalg.inv(X_WT) @ np.append(X_WO_true[:3, 3] + [0.0, 0.0, self.grasp.height], 1.0)
         lateral, depth = abs(c_T[1]), abs(c_T[2])
