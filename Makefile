@@ -17,6 +17,7 @@ demo: $(STAMP)
 	$(BIN)/arplace demo
 
 test: $(STAMP)
+	$(BIN)/ruff check .
 	$(BIN)/python -m pytest $(PYTEST_ARGS)
 
 bench: $(STAMP)

@@ -28,9 +28,12 @@ CUP_HEIGHT = 0.10
 
 
 def training_tasks() -> list[list[float]]:
-    """The 12 training cup positions (Fig. 11) in the table-top frame S, metres: four rows
+    """The 12 training cup positions (Fig. 11).
+
+    The 12 training cup positions (Fig. 11) in the table-top frame S, metres: four rows
     along the robot-side edge (x = -0.3 ... 0.3) by three columns at 0.1, 0.2 and 0.3 m from
-    that edge (y = -0.3, -0.2, -0.1)."""
+    that edge (y = -0.3, -0.2, -0.1).
+    """
     return [[x, y] for y in (-0.3, -0.2, -0.1) for x in (-0.3, -0.1, 0.1, 0.3)]
 
 
@@ -162,8 +165,11 @@ def load_yaml(schema: type[T], path: str | pathlib.Path | None = None, *, data: 
 
 
 def _check_shape(schema, data, what: str, where: str) -> None:
-    """Refuses YAML whose structure does not fit the dataclass, naming the key: pydrake's own
-    messages for a list where a mapping belongs name only the value."""
+    """Refuses YAML whose structure does not fit the dataclass, naming the key.
+
+    Refuses YAML whose structure does not fit the dataclass, naming the key: pydrake's own
+    messages for a list where a mapping belongs name only the value.
+    """
     import typing
     if not isinstance(data, dict):
         keys = ", ".join(f.name for f in dataclasses.fields(schema))

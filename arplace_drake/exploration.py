@@ -16,6 +16,9 @@ import dataclasses
 
 import numpy as np
 
+from arplace_drake.learning.rbf import ConstantClassifier, fit_or_constant
+from arplace_drake.learning.svm_boundary import SvmBoundary
+
 
 @dataclasses.dataclass
 class ExplorationConfig:
@@ -33,10 +36,11 @@ class ExplorationConfig:
 
 
 def uniform(n: int, config: ExplorationConfig, rng: np.random.Generator) -> np.ndarray:
+    """N base positions uniform in the rectangle, relative to the cup."""
     return rng.uniform(config.lower, config.upper, size=(n, 2))
 
 
-class Default:
+class DefaultStrategy:
     """Uniform samples in the rectangle (the paper's previous strategy)."""
 
     name = "default"
@@ -45,15 +49,19 @@ class Default:
         self.config = config
 
     def select(self, samples, success) -> np.ndarray:
+        """All the samples, in their order."""
         return np.arange(len(samples))
 
     def explore(self, run, rng):
+        """Tries n_train uniform samples; returns them and their outcomes."""
         xy = uniform(self.config.n_train, self.config, rng)
         return xy, np.asarray(run(xy), bool)
 
 
-class CapabilityMap:
-    """The Default samples without those from which the capability map says the cup is
+class CapabilityMapStrategy:
+    """The capability map's strategy (§V-A).
+
+    The Default strategy's samples without those from which the capability map says the cup is
     unreachable (§V-A: the position query on the grasp position in the arm-mount frame).
 
     Args:
@@ -67,17 +75,21 @@ class CapabilityMap:
         self.reachable = reachable
 
     def select(self, samples, success) -> np.ndarray:
+        """The samples the capability map keeps, in their order."""
         return np.flatnonzero(self.reachable(np.asarray(samples)))
 
     def explore(self, run, rng):
+        """Tries the uniform samples the capability map keeps; returns them and their outcomes."""
         xy = uniform(self.config.n_train, self.config, rng)
         keep = self.reachable(xy)
         xy = xy[keep]
         return xy, np.asarray(run(xy), bool)
 
 
-class HumanData:
-    """Start inside the human place's hull, then rings 5 cm, 10 cm, ... further out; after
+class HumanDataStrategy:
+    """The human data's strategy (§V-B).
+
+    Start inside the human place's hull, then rings 5 cm, 10 cm, ... further out; after
     each ring, rebuild the histogram of distances of successes and failures to the hull
     and stop when the last bin holds no success (§V-B) and an earlier one did. (People
     stand closer to the table than the 0.52 m B21 can, so the first rings may hold no
@@ -99,6 +111,7 @@ class HumanData:
         return np.where(d <= 0.0, 0, np.ceil(d / self.config.ring_step)).astype(int)
 
     def select(self, samples, success) -> np.ndarray:
+        """The samples ring by ring from the hull outwards, until a ring holds no success."""
         samples, success = np.asarray(samples), np.asarray(success, bool)
         ring = self.rings(self.distance(samples))
         chosen, seen = [], False
@@ -134,7 +147,7 @@ class HumanData:
         return np.concatenate(xs), np.concatenate(ys)
 
 
-class Active:
+class ActiveStrategy:
     """Active learning over the Default samples (beyond the paper, §VIII's "actively assist").
 
     It starts with the ``n_seed`` reachable samples nearest the human place, then, one
@@ -169,14 +182,11 @@ class Active:
         return np.stack(np.meshgrid(xs, ys), -1).reshape(-1, 2)
 
     def _labels(self, X, y, grid):
-        from arplace_drake.learning.svm_boundary import BoundaryError, SvmBoundary
-        try:
-            m = SvmBoundary(self.sigma, self.C).fit(X, y)
-        except BoundaryError:
-            return None, np.full(len(grid), bool(np.mean(y) >= 0.5))
+        m = fit_or_constant(SvmBoundary(self.sigma, self.C), X, y)
         return m, m.predict(grid)
 
     def select(self, samples, success) -> np.ndarray:
+        """The samples in the order the active search tries them, until the boundary stops moving."""
         samples, success = np.asarray(samples, float), np.asarray(success, bool)
         rng = np.random.default_rng(self.seed)
         pool = np.flatnonzero(self.reachable(samples))
@@ -192,7 +202,7 @@ class Active:
                 left = np.setdiff1d(pool, chosen, assume_unique=True)
                 if len(left) == 0:
                     break
-                if model is None or rng.random() < self.epsilon:
+                if isinstance(model, ConstantClassifier) or rng.random() < self.epsilon:
                     pick = int(rng.choice(left))
                 else:
                     score = np.abs(model.decision_function(samples[left])) \

@@ -36,9 +36,3 @@ class SideGrasp:
             out[k, :3, 3] = [0.0, 0.0, self.height]
             out[k, 3, 3] = 1.0
         return out
-
-    def X_OT_pregrasp(self) -> np.ndarray:
-        """(2, 4, 4) pre-grasp TCP poses: the grasp poses backed off along the approach."""
-        X = self.X_OT()
-        X[:, :3, 3] -= self.standoff * X[:, :3, 2]
-        return X

@@ -36,6 +36,7 @@ class Grid2D:
 
     @property
     def shape(self) -> tuple[int, int]:
+        """(nx, ny), the number of cells along x and y."""
         return self.values.shape
 
     def centres(self) -> np.ndarray:
@@ -58,17 +59,3 @@ class Grid2D:
         out = np.full(len(ij), outside, dtype=self.values.dtype)
         out[inside] = self.values[ij[inside, 0], ij[inside, 1]]
         return out
-
-    def argmax(self) -> np.ndarray:
-        """Centre (x, y) of the highest cell; ties go to the lowest flat index."""
-        i, j = np.unravel_index(int(np.argmax(self.values)), self.shape)
-        return self.centres()[i, j]
-
-    def to_npz_dict(self, prefix: str = "") -> dict:
-        return {f"{prefix}origin": np.asarray(self.origin), f"{prefix}cell_size": np.asarray(self.cell_size),
-                f"{prefix}values": self.values}
-
-    @classmethod
-    def from_npz_dict(cls, d, prefix: str = "") -> "Grid2D":
-        return cls(tuple(np.asarray(d[f"{prefix}origin"], float)), float(d[f"{prefix}cell_size"]),
-                   np.asarray(d[f"{prefix}values"]))

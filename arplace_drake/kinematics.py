@@ -23,6 +23,8 @@ import dataclasses
 
 import numpy as np
 
+from arplace_drake.frames import roty, rotz, wrap
+
 
 @dataclasses.dataclass(frozen=True)
 class ArmGeometry:
@@ -52,18 +54,6 @@ class ArmGeometry:
 POWERCUBE_ARM = ArmGeometry()
 
 
-def _rz(a):
-    c, s = np.cos(a), np.sin(a)
-    z, o = np.zeros_like(a), np.ones_like(a)
-    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
-
-
-def _ry(a):
-    c, s = np.cos(a), np.sin(a)
-    z, o = np.zeros_like(a), np.ones_like(a)
-    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2)
-
-
 def forward_kinematics(q: np.ndarray, arm: ArmGeometry = POWERCUBE_ARM) -> np.ndarray:
     """TCP poses X_AT for joint vectors q.
 
@@ -75,9 +65,9 @@ def forward_kinematics(q: np.ndarray, arm: ArmGeometry = POWERCUBE_ARM) -> np.nd
         (..., 4, 4) homogeneous transforms of the TCP in the arm-mount frame A.
     """
     q = np.asarray(q, dtype=float)
-    R03 = _rz(q[..., 0]) @ _ry(q[..., 1] + q[..., 2])
-    R_AT = R03 @ _rz(q[..., 3]) @ _ry(q[..., 4]) @ _rz(q[..., 5])
-    p_elbow = (_rz(q[..., 0]) @ _ry(q[..., 1]))[..., :, 2] * arm.upper_arm
+    R03 = rotz(q[..., 0]) @ roty(q[..., 1] + q[..., 2])
+    R_AT = R03 @ rotz(q[..., 3]) @ roty(q[..., 4]) @ rotz(q[..., 5])
+    p_elbow = (rotz(q[..., 0]) @ roty(q[..., 1]))[..., :, 2] * arm.upper_arm
     p_wrist = p_elbow + R03[..., :, 2] * arm.forearm
     X = np.zeros(q.shape[:-1] + (4, 4))
     X[..., :3, :3] = R_AT
@@ -86,16 +76,12 @@ def forward_kinematics(q: np.ndarray, arm: ArmGeometry = POWERCUBE_ARM) -> np.nd
     return X
 
 
-def _wrap(a):
-    """Angles wrapped to [-pi, pi)."""
-    return (a + np.pi) % (2.0 * np.pi) - np.pi
-
-
 def position_branches(p_W: np.ndarray, arm: ArmGeometry = POWERCUBE_ARM):
     """Joints 1-3 placing the wrist centre at p_W, for the 4 shoulder/elbow branches.
 
     Args:
         p_W: (N, 3) wrist-centre positions in A.
+        arm: the arm's geometry.
 
     Returns:
         q123: (N, 4, 3) angles; ok: (N, 4) True where the branch exists and joints 1-3
@@ -112,11 +98,11 @@ def position_branches(p_W: np.ndarray, arm: ArmGeometry = POWERCUBE_ARM):
     q = np.empty((len(p_W), 4, 3))
     lo, hi = np.asarray(arm.lower[:3]), np.asarray(arm.upper[:3])
     for i, (front, elbow) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1))):
-        q1 = base if front > 0 else _wrap(base + np.pi)
+        q1 = base if front > 0 else wrap(base + np.pi)
         r = front * rho
         q3 = elbow * a3
         k1, k2 = L1 + L2 * np.cos(q3), L2 * np.sin(q3)
-        q2 = _wrap(np.arctan2(r, h) - np.arctan2(k2, k1))
+        q2 = wrap(np.arctan2(r, h) - np.arctan2(k2, k1))
         q[:, i] = np.stack([q1, q2, q3], -1)
     ok = exists[:, None] & np.all((q >= lo) & (q <= hi), axis=-1)
     return q, ok
@@ -143,8 +129,8 @@ def wrist_branches(R36: np.ndarray):
                        np.arctan2(R36[..., 1, 0], -R36[..., 0, 0]))
     q6 = np.where(singular, q6_sing, np.arctan2(r32, -r31))
     first = np.stack([q4, q5, q6], -1)
-    second = np.stack([np.where(singular, q4, _wrap(q4 + np.pi)), -q5,
-                       np.where(singular, q6, _wrap(q6 + np.pi))], -1)
+    second = np.stack([np.where(singular, q4, wrap(q4 + np.pi)), -q5,
+                       np.where(singular, q6, wrap(q6 + np.pi))], -1)
     return np.stack([first, second], -2)
 
 
@@ -153,6 +139,7 @@ def inverse_kinematics(X_AT: np.ndarray, arm: ArmGeometry = POWERCUBE_ARM):
 
     Args:
         X_AT: (N, 4, 4) TCP poses in the arm-mount frame.
+        arm: the arm's geometry.
 
     Returns:
         q: (N, 8, 6) joint angles; ok: (N, 8) True where that branch solves the pose
@@ -162,7 +149,7 @@ def inverse_kinematics(X_AT: np.ndarray, arm: ArmGeometry = POWERCUBE_ARM):
     R_AT, p_AT = X_AT[:, :3, :3], X_AT[:, :3, 3]
     p_W = p_AT - R_AT[:, :, 2] * arm.tcp_offset
     q123, ok123 = position_branches(p_W, arm)
-    R03 = _rz(q123[..., 0]) @ _ry(q123[..., 1] + q123[..., 2])      # (N, 4, 3, 3)
+    R03 = rotz(q123[..., 0]) @ roty(q123[..., 1] + q123[..., 2])      # (N, 4, 3, 3)
     R36 = np.swapaxes(R03, -1, -2) @ R_AT[:, None]
     q456 = wrist_branches(R36)                                       # (N, 4, 2, 3)
     q = np.concatenate([np.broadcast_to(q123[:, :, None], q456.shape), q456], -1)

@@ -4,15 +4,16 @@ Validity comes from a Drake ``SceneGraphCollisionChecker``. Each plan first trie
 straight line; only when it is blocked does OMPL's RRTConnect run, after seeding OMPL's
 random numbers with the trial's seed, and for a fixed number of iterations rather than a
 time, so that a plan is a pure function of its inputs and seed whatever the machine's load
-(checked: the same seed gives the same path whatever was planned before in the process). OMPL objects are kept local to each call (module-level references make
-nanobind report leaks at exit).
+(checked: the same seed gives the same path whatever was planned before in the process).
+OMPL objects are kept local to each call (module-level references make nanobind report
+leaks at exit).
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
+
+from arplace_drake.frames import wrap
 
 _OMPL_READY = False
 
@@ -38,8 +39,11 @@ def _seed_ompl(seed: int) -> None:
 
 
 def _solve(ss, iterations: int) -> bool:
-    """Runs the planner for at most ``iterations`` iterations (its termination condition is
-    polled once per iteration)."""
+    """Runs the planner for a number of iterations.
+
+    Runs the planner for at most ``iterations`` iterations (its termination condition is
+    polled once per iteration).
+    """
     ob, _, _ = _ompl()
     count = [0]
 
@@ -51,10 +55,6 @@ def _solve(ss, iterations: int) -> bool:
     solved = bool(ss.solve(condition)) and ss.haveExactSolutionPath()
     del condition
     return solved
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 class BasePlanner:
@@ -77,7 +77,7 @@ class BasePlanner:
         """Returns an (N, 3) path from start to goal, or None when none was found."""
         start = np.array(start, float)
         goal = np.array(goal, float)
-        goal[2] = start[2] + _wrap(goal[2] - start[2])          # the short way round
+        goal[2] = start[2] + wrap(goal[2] - start[2])          # the short way round
         if self.edge_valid(start, goal):
             return np.stack([start, goal])
         ob, og, _ = _ompl()
@@ -95,7 +95,7 @@ class BasePlanner:
         for s, v in ((s0, start), (s1, goal)):
             s.setX(float(v[0]))
             s.setY(float(v[1]))
-            s.setYaw(_wrap(float(v[2])))
+            s.setYaw(wrap(float(v[2])))
         ss.setStartAndGoalStates(s0, s1)
         ss.setPlanner(og.RRTConnect(ss.getSpaceInformation()))
         if not _solve(ss, iterations):
@@ -107,7 +107,7 @@ class BasePlanner:
         out[:, 2] = np.unwrap(out[:, 2])
         out[0] = start
         out[-1, :2] = goal[:2]
-        out[-1, 2] = out[-2, 2] + _wrap(goal[2] - out[-2, 2])
+        out[-1, 2] = out[-2, 2] + wrap(goal[2] - out[-2, 2])
         del ss, space
         return out if _edges_valid(out, self.edge_valid) else None
 

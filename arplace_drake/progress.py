@@ -1,5 +1,8 @@
-"""A small progress bar with an ETA, on stderr: the bar on a terminal, the one-line summary
-always (unless quiet)."""
+"""A small progress bar with an ETA.
+
+A small progress bar with an ETA, on stderr: the bar on a terminal, the one-line summary
+always (unless quiet).
+"""
 
 from __future__ import annotations
 
@@ -28,6 +31,7 @@ class Progress:
         return self
 
     def update(self, n: int = 1) -> None:
+        """Counts n more items done; redraws the bar at most every 0.5 s."""
         self.done += n
         now = time.perf_counter()
         if self.quiet or not self._tty or (now - self._last < 0.5 and self.done < self.total):

@@ -1,6 +1,6 @@
 """The kitchen scene in Drake: the B21 with two arms, a table and a cup.
 
-Frames (see ARCHITECTURE in README): world W, base B, arm mount A, tool centre point T,
+Frames (:mod:`arplace_drake.frames`): world W, base B, arm mount A, tool centre point T,
 cup O, table top S. The robot's base moves on prismatic x, prismatic y and revolute
 theta joints (a planar joint that PD control can drive).
 """
@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import hashlib
 import importlib.resources
 import pathlib
 
@@ -18,10 +17,12 @@ from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.multibody.tree import FixedOffsetFrame, PrismaticJoint, SpatialInertia
 from pydrake.planning import RobotDiagramBuilder, SceneGraphCollisionChecker
 from pydrake.systems.framework import DiagramBuilder
 
-from arplace_drake.config import TABLE_HEIGHT, CupOnTable, Scenario
+from arplace_drake import frames
+from arplace_drake.config import Scenario
 from arplace_drake.errors import ArplaceError
 
 ARMS = ("right", "left")
@@ -30,6 +31,11 @@ BASE_JOINTS = ("base_x", "base_y", "base_theta")
 TUCK = np.array([0.0, -0.35, 2.4, 0.0, 1.1, 0.0])
 # Opening of each finger in the tuck configuration (fully open), metres.
 FINGER_OPEN = 0.04
+# Base speed when following a path (m/s), and the arms' joint speed (rad/s).
+BASE_SPEED = 0.4
+ARM_SPEED = 0.8
+# The head camera in the base frame (models/b21.urdf, frame "camera"), metres.
+CAMERA_IN_BASE = (0.2, 0.0, 1.12)
 
 
 class ModelError(ArplaceError, RuntimeError):
@@ -42,39 +48,11 @@ def models_dir() -> pathlib.Path:
     return pathlib.Path(str(importlib.resources.files("arplace_drake.models")))
 
 
-def models_hash(*names: str) -> str:
-    """SHA-256 over the named model files (all URDF/SDF files when none are named)."""
-    d = models_dir()
-    files = sorted(names) if names else sorted(p.name for p in d.iterdir() if p.suffix in (".urdf", ".sdf"))
-    h = hashlib.sha256()
-    for name in files:
-        h.update(name.encode())
-        h.update((d / name).read_bytes())
-    return h.hexdigest()
-
-
 def MakeParser(plant: MultibodyPlant) -> Parser:
     """A Parser that resolves ``package://arplace/...``."""
     parser = Parser(plant)
     parser.package_map().AddPackageXml(str(models_dir() / "package.xml"))
     return parser
-
-
-def X_WS(scenario: Scenario) -> RigidTransform:
-    """Pose of the table top's centre S in the world."""
-    t = scenario.table
-    return RigidTransform(RollPitchYaw(0, 0, t.yaw), [t.x, t.y, TABLE_HEIGHT])
-
-
-def X_WO(scenario: Scenario, cup: CupOnTable | None = None) -> RigidTransform:
-    """Pose of the cup (bottom centre, upright) in the world."""
-    cup = cup or scenario.cup
-    return X_WS(scenario) @ RigidTransform([cup.x, cup.y, 0.0])
-
-
-def X_WB(x: float, y: float, theta: float) -> RigidTransform:
-    """Pose of the base from planar coordinates."""
-    return RigidTransform(RollPitchYaw(0, 0, theta), [x, y, 0.0])
 
 
 @dataclasses.dataclass
@@ -148,18 +126,18 @@ def AddScene(plant: MultibodyPlant, scenario: Scenario, *, cup: str = "free") ->
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("table", table),
                      RigidTransform(RollPitchYaw(0, 0, t.yaw), [t.x, t.y, 0.0]))
     cup_body = plant.GetBodyByName("cup", cup_instance)
+    X_WO = frames.rigid(frames.X_WO(t, (scenario.cup.x, scenario.cup.y)))
     if cup == "weld":
-        plant.WeldFrames(plant.world_frame(), cup_body.body_frame(), X_WO(scenario))
+        plant.WeldFrames(plant.world_frame(), cup_body.body_frame(), X_WO)
     elif cup == "slide":
-        from pydrake.multibody.tree import FixedOffsetFrame, PrismaticJoint, SpatialInertia
-        S = plant.AddFrame(FixedOffsetFrame("cup_slide_origin", plant.world_frame(), X_WS(scenario)))
+        S = plant.AddFrame(FixedOffsetFrame("cup_slide_origin", plant.world_frame(), frames.rigid(frames.X_WS(t))))
         slider = plant.AddRigidBody("cup_x_slider", cup_instance, SpatialInertia.SolidSphereWithMass(0.01, 0.01))
         plant.AddJoint(PrismaticJoint("cup_x", S, slider.body_frame(), [1.0, 0.0, 0.0]))
         plant.AddJoint(PrismaticJoint("cup_y", slider.body_frame(), cup_body.body_frame(), [0.0, 1.0, 0.0]))
         plant.GetJointByName("cup_x").set_default_positions([scenario.cup.x])
         plant.GetJointByName("cup_y").set_default_positions([scenario.cup.y])
     elif cup == "free":
-        plant.SetDefaultFloatingBaseBodyPose(cup_body, X_WO(scenario))
+        plant.SetDefaultFloatingBaseBodyPose(cup_body, X_WO)
     else:
         raise ValueError(f"cup must be 'free', 'weld' or 'slide', not {cup!r}")
     s = scenario.robot_start
@@ -215,8 +193,50 @@ def MakeCollisionChecker(scenario: Scenario, *, cup: str = "weld", env_padding: 
     # The checker owns a copy of the diagram; keep the plant handle it uses.
     models.plant = checker.plant()
     if cup == "slide":
-        checker.SetCollisionFilteredBetween(models.plant.GetBodyByName("cup"), models.plant.GetBodyByName("table"), True)
+        checker.SetCollisionFilteredBetween(models.plant.GetBodyByName("cup"), models.plant.GetBodyByName("table"),
+                                            True)
     return checker, models
+
+
+class SceneChecker:
+    """Collision checks of robot configurations in a scene whose cup slides on the table.
+
+    A configuration is the base pose, optionally one arm's joints (the other arm tucked)
+    and the cup's position on the table top; the cup is left out (moved far away) when
+    no position is given.
+
+    Args:
+        scenario: the scene (its table; the cup's position is per query).
+    """
+
+    # Where a cup that is not part of a query is parked, in the table-top frame, metres.
+    CUP_AWAY = (50.0, 50.0)
+
+    def __init__(self, scenario: Scenario):
+        self.checker, self.models = MakeCollisionChecker(scenario, cup="slide")
+        self._q0 = self.models.robot_positions()
+        self._base_q, self._arm_q, self._cup_q = self.models.base_q, self.models.arm_q, self.models.cup_q
+
+    def q(self, base, arm: str = "right", arm_q=None, cup_xy=None) -> np.ndarray:
+        """Checker positions: base, one arm (others tucked), the cup (far away when None)."""
+        q = self._q0.copy()
+        q[self._base_q] = base
+        if arm_q is not None:
+            q[self._arm_q[arm]] = arm_q
+        q[self._cup_q] = cup_xy if cup_xy is not None else self.CUP_AWAY
+        return q
+
+    def free(self, q) -> bool:
+        """Is the configuration collision free?"""
+        return bool(self.checker.CheckConfigCollisionFree(q))
+
+    def edge_free(self, q0, q1) -> bool:
+        """Is the straight segment between two configurations collision free (Drake's edge step)?"""
+        return bool(self.checker.CheckEdgeCollisionFree(q0, q1))
+
+    def arm_of(self, q, arm: str) -> np.ndarray:
+        """An arm's joints in checker positions q."""
+        return q[self._arm_q[arm]]
 
 
 @functools.cache
@@ -271,16 +291,16 @@ def MakeArmPlant(model_url: str = "package://arplace/powercube_arm.urdf", *,
             parser.AddModels(file_name=str(model_url))
     except Exception as e:
         raise ModelError(f"cannot parse arm model {model_url}: {str(e).splitlines()[0]}") from None
-    frames = {}
+    named = {}
     for role, name in (("mount", mount_frame), ("tcp", tcp_frame)):
         if not plant.HasFrameNamed(name):
             raise ModelError(f"arm model {model_url} has no frame named {name!r} (the {role} frame)")
-        frames[role] = plant.GetFrameByName(name)
+        named[role] = plant.GetFrameByName(name)
     # A model whose root body hangs free (no joint to a parent) is welded at its mount.
-    mount_body = frames["mount"].body()
+    mount_body = named["mount"].body()
     if not any(plant.get_joint(j).child_body().index() == mount_body.index()
                for j in plant.GetJointIndices()) and mount_body.index() != plant.world_body().index():
-        plant.WeldFrames(plant.world_frame(), frames["mount"])
+        plant.WeldFrames(plant.world_frame(), named["mount"])
     plant.Finalize()
     if joint_names is None:
         joints = [plant.get_joint(j) for j in plant.GetJointIndices()

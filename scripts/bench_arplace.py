@@ -32,8 +32,8 @@ def synthetic_pdm():
 
 
 def main() -> None:
-    from arplace_drake.arplace import ArplaceConfig, probability_map, rasterise_polygons, rasterise_reference
     import arplace_drake.arplace as arp
+    from arplace_drake.arplace import ArplaceConfig, probability_map, rasterise_polygons, rasterise_reference
     pdm = synthetic_pdm()
     cfg = ArplaceConfig(n_samples=100, cell_size=0.025, lower=(-1.0, -1.5), upper=(1.0, 0.5))
     mean, cov = [0.0, -0.2], np.diag([0.01, 0.01])

@@ -50,7 +50,7 @@ def main() -> None:
     # 1. The default map with the analytic backend.
     config = cm.CapabilityMapConfig()
     t = time.perf_counter()
-    cmap = cm.CapabilityMap.build(config)
+    cmap = cm.build(config)
     out["analytic_build_seconds"] = round(time.perf_counter() - t, 2)
     L = cmap._layout
     frames_total = L.n_voxels * config.n_points * config.n_rolls
@@ -74,9 +74,9 @@ def main() -> None:
         i, j, k = rng.integers(0, n, 2).tolist() + [int(rng.integers(0, n - run))]
         chunks.append(np.array([(i * n + j) * n + k + d for d in range(run)]))
     results: dict = {}
-    pool = cm.drake_pool(0, dconfig)            # workers start and build their IK before the clock
+    pool = cm.worker_pool(0, dconfig)           # workers start and build their IK before the clock
     t = time.perf_counter()
-    cm._run_pool(dconfig, chunks, list(range(len(chunks))), lambda i, b: results.__setitem__(i, b), 0, pool)
+    cm.run_jobs(cm.drake_chunk, cm.drake_jobs(dconfig, chunks, range(len(chunks))), results.__setitem__, 0, pool)
     drake_seconds = time.perf_counter() - t
     pool.shutdown()
     drake_bits = np.concatenate([results[i] for i in range(len(chunks))])
@@ -105,7 +105,8 @@ def main() -> None:
 
     out["cold_frames_per_s"] = cold_rate(X_all[rng.choice(len(X_all), m_cold, replace=False)])
     reach_idx = np.flatnonzero(in_reach)
-    out["cold_in_reach_frames_per_s"] = cold_rate(X_all[rng.choice(reach_idx, min(m_cold, len(reach_idx)), replace=False)])
+    out["cold_in_reach_frames_per_s"] = cold_rate(
+        X_all[rng.choice(reach_idx, min(m_cold, len(reach_idx)), replace=False)])
     out["drake_speedup"] = round(out["drake_frames_per_s"] / out["cold_frames_per_s"], 2)
     out["drake_speedup_in_reach"] = round(out["drake_in_reach_frames_per_s"] / out["cold_in_reach_frames_per_s"], 2)
 
@@ -113,20 +114,20 @@ def main() -> None:
     small = dataclasses.replace(dconfig, voxel_size=0.1, n_points=50, n_rolls=8)
     if args.drake_map:
         t = time.perf_counter()
-        m = cm.CapabilityMap.build(small, quiet=False)
+        m = cm.build(small, quiet=False)
         out["drake_map_10cm_seconds"] = round(time.perf_counter() - t, 1)
         out["drake_map_10cm_measured"] = True
-        ref = cm.CapabilityMap.build(dataclasses.replace(small, backend="analytic"))
+        ref = cm.build(dataclasses.replace(small, backend="analytic"))
         out["drake_map_10cm_agreement"] = round(float(np.mean(m._bits() == ref._bits())), 4)
     else:
-        Ls = cm._Layout(small, cm.resolve_extent(small))
+        Ls = cm.Layout(small, cm.resolve_extent(small, ik.reach_bound))
         in_reach_frames = small.n_rolls * int(np.sum(np.linalg.norm(
             Ls.centres()[:, None] + Ls.radius * Ls.normals[None], axis=-1) <= ik.reach_bound))
         out["drake_map_10cm_seconds"] = round(in_reach_frames / out["drake_in_reach_frames_per_s"], 1)
         out["drake_map_10cm_measured"] = False
 
     # 3. Oracle agreement of the queries.
-    val = cm.validate(cmap, n_samples=200 if args.quick else args.oracle_samples, seed=args.seed)
+    val = cm.compare_with_ik_oracle(cmap, n_samples=200 if args.quick else args.oracle_samples, seed=args.seed)
     out["oracle_agreement"] = round(val["pose"]["agreement"], 4)
     out["oracle_confusion"] = {k: val["pose"][k] for k in ("tp", "tn", "fp", "fn")}
     out["oracle_position_agreement"] = round(val["position"]["agreement"], 4)

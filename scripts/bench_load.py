@@ -71,9 +71,7 @@ def main(argv=None) -> int:
 
     from arplace_drake import exploration
     from arplace_drake.config import training_tasks
-    from arplace_drake.executor import run_trials
-    from arplace_drake.store import TrialStore
-    from arplace_drake.trials import specs_around
+    from arplace_drake.trials import TrialStore, run_trials, specs_around
 
     tasks = training_tasks()
     rng = np.random.default_rng(args.seed)

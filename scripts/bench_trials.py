@@ -44,8 +44,8 @@ def main() -> None:
     args = ap.parse_args()
     import logging
     logging.getLogger("drake").setLevel(logging.WARNING)
-    from arplace_drake.executor import run_trials
-    from arplace_drake.trials import TrialRunner, TrialSpec, cup_in_world
+    from arplace_drake.frames import X_WO as cup_in_world
+    from arplace_drake.trials import TrialRunner, TrialSpec, run_trials
 
     rng = np.random.default_rng(args.seed)
     out: dict = {}

@@ -32,41 +32,6 @@ import sys
 import numpy as np
 
 
-def build_diagram(pdm, *, true_cup, camera_position, prior_mean, prior_cov, seed: int = 0):
-    """The diagram of the example; returns (diagram, the named systems)."""
-    from pydrake.common import RandomDistribution
-    from pydrake.systems.framework import DiagramBuilder
-    from pydrake.systems.primitives import ConstantVectorSource, RandomSource
-
-    from arplace_drake.arplace import ArplaceConfig
-    from arplace_drake.systems import ArplaceGoalSelector, ArplaceSystem, CupCamera, CupLocalizer, FixedGoalSelector
-
-    builder = DiagramBuilder()
-    cup = builder.AddNamedSystem("true_cup", ConstantVectorSource(np.asarray(true_cup, float)))
-    cam_pos = builder.AddNamedSystem("camera_position", ConstantVectorSource(np.asarray(camera_position, float)))
-    noise = builder.AddNamedSystem("noise", RandomSource(RandomDistribution.kGaussian, 2, 0.1))
-    camera = builder.AddNamedSystem("camera", CupCamera())
-    localizer = builder.AddNamedSystem("localizer", CupLocalizer(prior_mean, prior_cov, period=0.1))
-    arplace = builder.AddNamedSystem("arplace", ArplaceSystem(pdm, ArplaceConfig(random_seed=seed)))
-    select = builder.AddNamedSystem("arplace_goal", ArplaceGoalSelector())
-    fixed = builder.AddNamedSystem("fixed_goal", FixedGoalSelector())
-    builder.Connect(cup.get_output_port(), camera.GetInputPort("true_cup"))
-    builder.Connect(cam_pos.get_output_port(), camera.GetInputPort("camera_position"))
-    builder.Connect(noise.get_output_port(), camera.GetInputPort("noise"))
-    builder.Connect(camera.GetOutputPort("observation"), localizer.GetInputPort("observation"))
-    builder.Connect(camera.GetOutputPort("observation_sigma"), localizer.GetInputPort("observation_sigma"))
-    builder.Connect(localizer.GetOutputPort("cup_mean"), arplace.GetInputPort("cup_mean"))
-    builder.Connect(localizer.GetOutputPort("cup_covariance"), arplace.GetInputPort("cup_covariance"))
-    builder.Connect(arplace.GetOutputPort("probability_map"), select.GetInputPort("probability_map"))
-    builder.Connect(localizer.GetOutputPort("cup_mean"), fixed.GetInputPort("cup_mean"))
-    builder.ExportOutput(select.GetOutputPort("base_goal"), "base_goal")
-    builder.ExportOutput(fixed.GetOutputPort("base_goal"), "fixed_base_goal")
-    builder.ExportOutput(arplace.GetOutputPort("probability_map"), "probability_map")
-    builder.ExportOutput(localizer.GetOutputPort("cup_mean"), "cup_mean")
-    builder.ExportOutput(localizer.GetOutputPort("cup_covariance"), "cup_covariance")
-    return builder.Build(), dict(camera=camera, localizer=localizer, arplace=arplace, noise=noise)
-
-
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -87,15 +52,17 @@ def main(argv=None) -> int:
 
     from arplace_drake.config import TablePose
     from arplace_drake.errors import ArplaceError
+    from arplace_drake.frames import point_in_world
     from arplace_drake.learning.pdm import PointDistributionModel
-    from arplace_drake.trials import CAMERA_IN_BASE, TrialRunner, TrialSpec, base_pose
+    from arplace_drake.scene import CAMERA_IN_BASE
+    from arplace_drake.systems import MakeArplaceDemoDiagram
+    from arplace_drake.trials import TrialRunner, TrialSpec
 
     start = TrialSpec().start
     try:
         pdm = PointDistributionModel.load(args.pdm)
-        X_WB = base_pose(start)
-        camera_position = X_WB[:3, :3] @ np.array(CAMERA_IN_BASE) + X_WB[:3, 3]
-        diagram, systems = build_diagram(pdm, true_cup=args.cup, camera_position=camera_position,
+        camera_position = point_in_world(start, CAMERA_IN_BASE)
+        diagram, systems = MakeArplaceDemoDiagram(pdm, true_cup=args.cup, camera_position=camera_position,
                                          prior_mean=args.prior[:2], prior_cov=np.eye(2) * args.prior[2], seed=args.seed)
         simulator = Simulator(diagram)
         noise = systems["noise"]

@@ -1,7 +1,14 @@
-"""Drake systems of arplace-drake (installed as ``arplace_drake.systems``)."""
+"""Drake systems of arplace-drake (installed as ``arplace_drake.systems``).
+
+The systems are thin shells over the tested functional core (the map, the goal rules, the
+Kalman filter); their Calc methods call those functions, and the tests check that the
+systems' outputs equal them. :mod:`arplace_drake.systems.diagrams` wires them.
+"""
 
 from arplace_drake.systems.arplace_system import ArplaceSystem
 from arplace_drake.systems.cup_localizer import CupCamera, CupLocalizer
+from arplace_drake.systems.diagrams import AddArplaceChain, ArplaceChain, MakeArplaceDemoDiagram
 from arplace_drake.systems.goal_selector import ArplaceGoalSelector, FixedGoalSelector, PoseGoalSelector
 
-__all__ = ["ArplaceSystem", "ArplaceGoalSelector", "CupCamera", "CupLocalizer", "FixedGoalSelector", "PoseGoalSelector"]
+__all__ = ["AddArplaceChain", "ArplaceChain", "ArplaceGoalSelector", "ArplaceSystem", "CupCamera", "CupLocalizer",
+           "FixedGoalSelector", "MakeArplaceDemoDiagram", "PoseGoalSelector"]

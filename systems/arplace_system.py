@@ -6,9 +6,9 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
-from arplace_drake.arplace import ArplaceConfig, probability_map
 from arplace_drake.config import TablePose
 from arplace_drake.grid import Grid2D
+from arplace_drake.probability_map import ArplaceConfig, probability_map
 
 
 class ArplaceSystem(LeafSystem):

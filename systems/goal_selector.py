@@ -6,13 +6,17 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from arplace_drake.arplace import arm_to_use, arplace_goal, fixed_goal
+from arplace_drake import frames
 from arplace_drake.config import TablePose
+from arplace_drake.exploration import ExplorationConfig
+from arplace_drake.goals import arm_to_use, arplace_goal, fixed_goal
 from arplace_drake.grid import Grid2D
 
 
 class ArplaceGoalSelector(LeafSystem):
-    """The most probable cell of the probability map (ties: the deepest inside the tied
+    """The ARPLACE goal selector.
+
+    The most probable cell of the probability map (ties: the deepest inside the tied
     region, then the lowest flat index), and for a map of several arms the arm to use there
     (the index of the arm most likely to succeed alone; 0 for a one-arm map).
 
@@ -88,7 +92,6 @@ class PoseGoalSelector(LeafSystem):
 
     def __init__(self, model, headings, table: TablePose | None = None):
         super().__init__()
-        from arplace_drake.exploration import ExplorationConfig
         self._model, self._headings = model, np.asarray(headings, float)
         self._table, self._rect = table or TablePose(), ExplorationConfig()
         self._mean = self.DeclareVectorInputPort("cup_mean", 2)
@@ -101,7 +104,6 @@ class PoseGoalSelector(LeafSystem):
                                      prerequisites_of_calc={self._pose.ticket()})
 
     def _CalcPose(self, context, value) -> None:
-        from arplace_drake.trials import cup_in_world
         pose, _ = self._model.best_pose(self._rect.lower, self._rect.upper, self._headings)
-        X = cup_in_world(self._table, self._mean.Eval(context))
+        X = frames.X_WO(self._table, self._mean.Eval(context))
         value.set_value(np.array([*(X[:2, 3] + X[:2, :2] @ pose[:2]), pose[2]]))

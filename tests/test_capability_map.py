@@ -14,6 +14,7 @@ import pytest
 
 from arplace_drake import capability_map as dut
 from arplace_drake import kinematics as K
+from arplace_drake.capability_map import builder as build_module
 from arplace_drake.config import ConfigError
 
 SMALL = dut.CapabilityMapConfig(voxel_size=0.1, n_points=50, n_rolls=8)
@@ -21,12 +22,12 @@ SMALL = dut.CapabilityMapConfig(voxel_size=0.1, n_points=50, n_rolls=8)
 
 @pytest.fixture(scope="module")
 def default_map():
-    return dut.CapabilityMap.build()
+    return dut.build()
 
 
 @pytest.fixture(scope="module")
 def small_map():
-    return dut.CapabilityMap.build(SMALL)
+    return dut.build(SMALL)
 
 
 def test_spiral_points_are_unit_and_even():
@@ -157,7 +158,7 @@ def test_base_placements_transform_chain_matches_drake(default_map, scenario):
     _, models = scene.MakeSceneDiagram(scenario)
     plant = models.plant
     ctx = plant.CreateDefaultContext()
-    X_WO = scene.X_WO(scenario).GetAsMatrix4()
+    X_WO = plant.EvalBodyPoseInWorld(ctx, plant.GetBodyByName("cup", models.cup)).GetAsMatrix4()   # Drake's
     X_OT = SideGrasp().X_OT()
     grid = default_map.base_placements(X_WO, scene.X_BA("right"), X_OT)
     xy = grid.centres().reshape(-1, 2)
@@ -204,7 +205,7 @@ def test_damaged_map_file_is_refused(small_map, tmp_path, damage):
 def test_map_for_another_model_is_refused(small_map, tmp_path, monkeypatch):
     path = tmp_path / "m.npz"
     small_map.save(path)
-    monkeypatch.setattr(dut, "map_hash", lambda config: "0" * 64)
+    monkeypatch.setattr(dut.map, "map_hash", lambda config: "0" * 64)      # as if the model file changed
     with pytest.raises(dut.CapabilityMapError, match="built for another arm model"):
         dut.CapabilityMap.load(path)
     assert dut.CapabilityMap.load(path, check_hash=False).hash == small_map.hash
@@ -219,7 +220,7 @@ def test_map_for_another_model_is_refused(small_map, tmp_path, monkeypatch):
 ])
 def test_bad_config_is_refused(field, value, match):
     with pytest.raises(ConfigError, match=match):
-        dut.CapabilityMap.build(dataclasses.replace(SMALL, **{field: value}))
+        dut.build(dataclasses.replace(SMALL, **{field: value}))
 
 
 def test_arm_model_without_the_named_frames_is_refused():
@@ -230,7 +231,7 @@ def test_arm_model_without_the_named_frames_is_refused():
 
 def test_build_resumes_from_finished_chunks(tmp_path, monkeypatch, small_map):
     calls = {"n": 0}
-    real = dut._analytic_bits
+    real = build_module.analytic_bits
 
     def crashing(layout, idx):
         calls["n"] += 1
@@ -238,13 +239,13 @@ def test_build_resumes_from_finished_chunks(tmp_path, monkeypatch, small_map):
             raise KeyboardInterrupt     # the build dies mid-way
         return real(layout, idx)
 
-    monkeypatch.setattr(dut, "_analytic_bits", crashing)
+    monkeypatch.setattr(build_module, "analytic_bits", crashing)
     with pytest.raises(KeyboardInterrupt):
-        dut.CapabilityMap.build(SMALL, workdir=tmp_path / "w", chunk_voxels=200)
+        dut.build(SMALL, workdir=tmp_path / "w", chunk_voxels=200)
     finished = len(list((tmp_path / "w").glob("chunk_*.npy")))
     assert finished >= 5
     calls["n"] = 100
-    m = dut.CapabilityMap.build(SMALL, workdir=tmp_path / "w", chunk_voxels=200)
+    m = dut.build(SMALL, workdir=tmp_path / "w", chunk_voxels=200)
     np.testing.assert_array_equal(m._bits(), small_map._bits())
 
 
@@ -275,7 +276,7 @@ def test_drake_backend_agrees_with_closed_form(default_map):
     L = default_map._layout
     n = L.n_side
     idx = np.array([(13 * n + 15) * n + k for k in range(14, 16)])     # near the shoulder
-    bits = dut._drake_chunk(dataclasses.asdict(config), idx, 0)
+    bits = dut.drake_chunk(dataclasses.asdict(config), idx, 0)
     ref = default_map._bits()[idx]
     assert bits.size >= 2000
     assert np.mean(bits == ref) >= 0.98
@@ -288,7 +289,7 @@ def test_reach_bound_of_the_chain_is_the_link_lengths():
 
 
 def test_oracle_validation_reports_a_consistent_confusion_matrix(default_map):
-    r = dut.validate(default_map, n_samples=100, restarts=20, seed=2, workers=1)
+    r = dut.compare_with_ik_oracle(default_map, n_samples=100, restarts=20, seed=2, workers=1)
     for q in ("pose", "position"):
         c = r[q]
         assert c["tp"] + c["tn"] + c["fp"] + c["fn"] == 100

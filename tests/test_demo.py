@@ -12,7 +12,8 @@ def test_demo_tiny_profile_writes_report_and_figures(tmp_path):
     summary = json.loads(p.stdout)
     for name in ("report.md", "report.html", "trial.html", "capmap_spheres.html", "fig6_capability_slices.png",
                  "fig7_base_placements.png", "fig8_human_places.png", "fig9abc_exploration.png",
-                 "fig9d_learning_curves.png", "fig10_human_distance.png", "fig11_boundaries.png", "fig12_arplace.png", "fig_heading.png",
+                 "fig9d_learning_curves.png", "fig10_human_distance.png", "fig11_boundaries.png", "fig12_arplace.png",
+                 "fig_heading.png",
                  "capmap.npz", "trials.sqlite", "pdm.npz"):
         assert (out / name).stat().st_size > 1000, name
     report = (out / "report.md").read_text()

@@ -2,8 +2,8 @@
 
 import pytest
 
-from arplace_drake.executor import run_trials
 from arplace_drake.trials import TrialSpec
+from arplace_drake.trials.executor import run_trials
 
 
 def test_serial_pool_and_dask_agree():

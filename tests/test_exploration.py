@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from arplace_drake import exploration as dut
+from arplace_drake.experiments import RunSettings, run_heading, run_table1
 from arplace_drake.learning.svm_boundary import BoundaryError, SvmBoundary
 
 
@@ -49,14 +50,14 @@ def test_strategies_on_hand_made_samples():
     x = np.array([-0.1, 0.02, 0.04, 0.07, 0.12, 0.17, 0.22, 0.27])      # rings 0 1 1 2 3 4 5 6
     samples = np.column_stack([x, np.zeros_like(x)])
     success = np.array([False, True, False, True, False, False, True, True])
-    hd = dut.HumanData(cfg, d)
+    hd = dut.HumanDataStrategy(cfg, d)
     # Ring 3 (x = 0.12) holds no success after successes: stop there, ring 3 included.
     assert hd.select(samples, success).tolist() == [0, 1, 2, 3, 4]
     # With no success yet, empty rings do not stop the search.
     late = np.array([False, False, False, False, False, True, False, False])
     assert hd.select(samples, late).tolist() == [0, 1, 2, 3, 4, 5, 6]
-    assert dut.Default(cfg).select(samples, success).tolist() == list(range(8))
-    cm = dut.CapabilityMap(cfg, lambda p: np.asarray(p)[:, 0] < 0.1)
+    assert dut.DefaultStrategy(cfg).select(samples, success).tolist() == list(range(8))
+    cm = dut.CapabilityMapStrategy(cfg, lambda p: np.asarray(p)[:, 0] < 0.1)
     assert cm.select(samples, success).tolist() == [0, 1, 2, 3]
 
 
@@ -64,9 +65,9 @@ def test_online_exploration_proposes_its_own_samples():
     cfg = dut.ExplorationConfig(n_train=200)
     rng = np.random.default_rng(0)
     run = lambda xy: np.linalg.norm(xy - [0.0, -0.6], axis=1) < 0.15
-    xy, ok = dut.Default(cfg).explore(run, rng)
+    xy, ok = dut.DefaultStrategy(cfg).explore(run, rng)
     assert len(xy) == 200 and ok.any()
-    hd = dut.HumanData(cfg, lambda p: np.maximum(np.linalg.norm(np.asarray(p) - [0.0, -0.6], axis=1) - 0.05, 0))
+    hd = dut.HumanDataStrategy(cfg, lambda p: np.maximum(np.linalg.norm(np.asarray(p) - [0.0, -0.6], axis=1) - 0.05, 0))
     xy, ok = hd.explore(run, rng)
     assert ok.any() and len(xy) < 200           # stops once a ring beyond the successes is empty
     assert np.all(np.linalg.norm(xy - [0.0, -0.6], axis=1) < 0.35)
@@ -74,9 +75,8 @@ def test_online_exploration_proposes_its_own_samples():
 
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
-    from arplace_drake.evaluation import table1
     out = tmp_path_factory.mktemp("t1")
-    return out, table1(profile="tiny", out_dir=out, seed=0)
+    return out, run_table1(RunSettings(profile="tiny", out_dir=out, seed=0)).summary
 
 
 def test_table1_tiny_profile(tiny):
@@ -92,10 +92,9 @@ def test_table1_tiny_profile(tiny):
 
 
 def test_table1_is_reproducible_and_reuses_stored_trials(tiny):
-    from arplace_drake.evaluation import public, table1
     out, r = tiny
-    again = table1(profile="tiny", out_dir=out, seed=0)
-    assert public(again)["rows"] == public(r)["rows"]
+    again = run_table1(RunSettings(profile="tiny", out_dir=out, seed=0)).summary
+    assert again["rows"] == r["rows"]
 
 
 def test_table1_cli_json(tiny):
@@ -126,26 +125,25 @@ def test_active_matches_the_full_pool_with_far_fewer_trials_and_finds_a_second_r
     prior = lambda p: np.maximum(np.linalg.norm(np.asarray(p) - [-0.25, -0.6], axis=1) - 0.05, 0.0)
     everywhere = lambda p: np.ones(len(p), bool)
     full = SvmBoundary(0.05, 20).fit(X, y)
-    idx = dut.Active(cfg, everywhere, prior, 0.05, 20.0, seed=0).select(X, y)
+    idx = dut.ActiveStrategy(cfg, everywhere, prior, 0.05, 20.0, seed=0).select(X, y)
     assert len(set(idx.tolist())) == len(idx) <= 0.5 * len(X)            # each sample once; half the pool or less
     model = SvmBoundary(0.05, 20).fit(X[idx], y[idx])
     assert model.score(test, truth) >= full.score(test, truth) - 0.02
     assert np.mean(model.predict(test[far])) > 0.7                      # the region away from the humans is found
     # A capability map that rules a sample out means it is never tried.
     left_half = lambda p: np.asarray(p)[:, 0] < 0.0
-    idx = dut.Active(cfg, left_half, prior, 0.05, 20.0, seed=0).select(X, y)
+    idx = dut.ActiveStrategy(cfg, left_half, prior, 0.05, 20.0, seed=0).select(X, y)
     assert np.all(X[idx, 0] < 0.0)
 
 
 def test_free_heading_beats_facing_the_cup_for_a_far_cup(tmp_path):
-    from arplace_drake.evaluation import heading_experiment
-    r = heading_experiment(profile="tiny", out_dir=tmp_path)
+    r = run_heading(RunSettings(profile="tiny", out_dir=tmp_path)).summary
     facing, free = r["rows"]
     assert facing["training_success_rate"] < free["training_success_rate"]
     assert free["success_rate"] > facing["success_rate"] and r["p_value"] < 0.01
     assert abs(free["heading_offset"]) > 0.1                       # it did turn away from facing the cup
     # The same seed gives the same experiment (the trials come back from the store).
-    again = heading_experiment(profile="tiny", out_dir=tmp_path)
+    again = run_heading(RunSettings(profile="tiny", out_dir=tmp_path)).summary
     assert again["rows"] == r["rows"]
 
 
@@ -171,4 +169,4 @@ def test_an_open_region_is_clipped_to_the_sampled_box_when_asked():
     assert np.all(poly >= lo - 0.011) and np.all(poly <= hi + 0.011)  # inside the sampled box (a grid step)
     assert area == pytest.approx(hi[0] * (hi[1] - lo[1]), rel=0.1)   # the right half of the box
     with pytest.raises(ValueError, match="open_regions"):
-        SvmBoundary(open_regions="extend")
+        SvmBoundary(open_regions="extend").fit(X, y)             # checked in fit, as scikit-learn does

@@ -10,11 +10,18 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from arplace_drake import cli
-from arplace_drake.capability_map import CapabilityMap, CapabilityMapConfig, CapabilityMapError
+from arplace_drake.capability_map import CapabilityMap, CapabilityMapConfig, CapabilityMapError, build
 from arplace_drake.config import ConfigError, Scenario, load_scenario, load_yaml
 from arplace_drake.errors import ArplaceError
-from arplace_drake.human_data import DemoConfig, HumanDataError, load_events, load_tracks, simulate
-from arplace_drake.store import TrialStore, TrialStoreError
+from arplace_drake.humans import (
+    DemonstrationConfig,
+    HumanDataError,
+    load_events,
+    load_tracks,
+    simulate,
+    write_demonstrations,
+)
+from arplace_drake.trials import TrialStore, TrialStoreError
 
 SETTINGS = settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 SCENARIO = (pathlib.Path(__file__).resolve().parents[1] / "models" / "scenarios" / "default.yaml").read_text()
@@ -66,7 +73,8 @@ def test_fuzzed_scenarios_load_or_fail_with_a_config_error(text):
 @pytest.mark.parametrize("text, names", [
     ("table: {x: .nan, y: 0.0, yaw: 0.0}", "table"), ("cup: {x: 0.0, y: .inf}", "cup"),
     ("cup: {x: 0.0, y: -0.2, z: 1.0}", "z"), ("colour: red", "colour"), ("arm: middle", "arm"),
-    ("cup: [0.0, -0.2]", "cup"), ("table: {x: 'a', y: 0.0, yaw: 0.0}", "x"), ("cup: {x: 0.9, y: 0.0}", "off the table")])
+    ("cup: [0.0, -0.2]", "cup"), ("table: {x: 'a', y: 0.0, yaw: 0.0}", "x"),
+    ("cup: {x: 0.9, y: 0.0}", "off the table")])
 def test_bad_scenarios_name_the_problem(text, names):
     with pytest.raises(ConfigError, match=names):
         load_scenario(data=text)
@@ -87,9 +95,9 @@ def test_fuzzed_capability_map_configs_load_or_fail_with_a_config_error(key, val
 @pytest.fixture(scope="module")
 def human_files(tmp_path_factory):
     folder = tmp_path_factory.mktemp("humans")
-    demo = simulate(DemoConfig(cup_positions=[[0.0, -0.2]], demos_per_position=2, counter_visits=1, passers_by=1,
-                               random_seed=1))
-    demo.write(folder)
+    demo = simulate(DemonstrationConfig(cup_positions=[[0.0, -0.2]], demos_per_position=2, counter_visits=1,
+                                        passers_by=1, random_seed=1))
+    write_demonstrations(demo, folder)
     return folder
 
 
@@ -108,7 +116,8 @@ def test_fuzzed_human_data_loads_or_fails_naming_the_row(human_files, tmp_path, 
     elif kind == "garbage_field":
         i = data.draw(st.integers(0, len(body) - 1))
         fields = body[i].split(",")
-        fields[data.draw(st.integers(0, len(fields) - 1))] = data.draw(st.sampled_from(["nan", "", "abc", "inf", "1e999"]))
+        bad = data.draw(st.sampled_from(["nan", "", "abc", "inf", "1e999"]))
+        fields[data.draw(st.integers(0, len(fields) - 1))] = bad
         body[i] = ",".join(fields)
     elif kind == "garbage_row":
         body.insert(data.draw(st.integers(0, len(body))), data.draw(st.text(max_size=40)).replace("\n", " "))
@@ -133,7 +142,7 @@ def artefacts(tmp_path_factory):
     """A real capability map file and a real trial store."""
     from arplace_drake.trials import Outcome, TrialResult, TrialSpec
     folder = tmp_path_factory.mktemp("artefacts")
-    CapabilityMap.build(CapabilityMapConfig(voxel_size=0.2, n_points=20, n_rolls=4)).save(folder / "map.npz")
+    build(CapabilityMapConfig(voxel_size=0.2, n_points=20, n_rolls=4)).save(folder / "map.npz")
     with TrialStore(folder / "store.sqlite") as store:
         for i in range(300):
             spec = TrialSpec(base_goal=[0.001 * i, -0.8], seed=i)

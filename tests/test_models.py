@@ -97,7 +97,7 @@ def test_table_and_cup_constants_match_model_files(scenario):
 
 
 def test_camera_and_arm_mounts_match_the_constants_the_code_uses():
-    from arplace_drake.trials import CAMERA_IN_BASE
+    from arplace_drake.scene import CAMERA_IN_BASE
     plant = MultibodyPlant(0.0)
     dut.MakeParser(plant).AddModels(url="package://arplace/b21.urdf")
     plant.Finalize()

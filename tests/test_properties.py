@@ -5,10 +5,11 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from arplace_drake import arplace, kinematics
 from arplace_drake import capability_map as cm
+from arplace_drake import kinematics
+from arplace_drake import probability_map as arplace
 from arplace_drake.grid import Grid2D
-from arplace_drake.human_data import hull_distance
+from arplace_drake.humans import hull_distance
 from arplace_drake.learning.pdm import align, resample_closed
 
 SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -110,7 +111,7 @@ def test_hull_distance_is_0_inside_positive_outside_and_1_lipschitz(hull, points
 
 @pytest.fixture(scope="module")
 def small_map():
-    return cm.CapabilityMap.build(cm.CapabilityMapConfig(voxel_size=0.1, n_points=50, n_rolls=8))
+    return cm.build(cm.CapabilityMapConfig(voxel_size=0.1, n_points=50, n_rolls=8))
 
 
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])

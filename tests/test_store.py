@@ -10,9 +10,9 @@ import time
 
 import pytest
 
-from arplace_drake import store as dut
-from arplace_drake.executor import run_trials
 from arplace_drake.trials import TrialSpec
+from arplace_drake.trials import store as dut
+from arplace_drake.trials.executor import run_trials
 
 
 def _specs(n, seed=0):

@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from arplace_drake import frames
 from arplace_drake import trials as dut
 from arplace_drake.config import ConfigError
 from arplace_drake.scene import TUCK
@@ -88,7 +89,7 @@ def test_base_path_around_the_table_is_collision_free(runner):
     assert len(path) > 2                               # the straight line crosses the table
     assert np.allclose(path[0], spec.start) and np.allclose(path[-1][:2], GOOD_GOAL)
     for a, b in zip(path, path[1:]):
-        assert runner._edge_free(runner.q(a), runner.q(b))
+        assert runner.checker.edge_free(runner.checker.q(a), runner.checker.q(b))
     again = dut.TrialRunner().run(spec)
     np.testing.assert_allclose(np.array(again.base_path), path)       # seeded OMPL: same path
 
@@ -98,9 +99,9 @@ def test_arm_path_starts_tucked_and_ends_at_the_grasp(runner):
     r = runner.run(dut.TrialSpec(base_goal=GOOD_GOAL))
     path = np.array(r.arm_path)
     np.testing.assert_allclose(path[0], TUCK)
-    X_WB = dut._pose(dut._rz(r.base_pose[2]), [r.base_pose[0], r.base_pose[1], 0.0])
+    X_WB = frames.X_WB(r.base_pose)
     p_WT = (X_WB @ runner.X_BA["right"] @ kinematics.forward_kinematics(path[-1]))[:3, 3]
-    p_WO = dut.cup_in_world(dut.TrialSpec().table, r.cup_estimate)[:3, 3]
+    p_WO = frames.X_WO(dut.TrialSpec().table, r.cup_estimate)[:3, 3]
     np.testing.assert_allclose(p_WT, p_WO + [0, 0, 0.05], atol=1e-6)
 
 

@@ -24,8 +24,11 @@ import os
 import warnings
 
 import numpy as np
+from sklearn.base import BaseEstimator
+from sklearn.utils.validation import check_is_fitted
 
 from arplace_drake.errors import ArplaceError
+from arplace_drake.files import atomic_write
 
 
 class PdmError(ArplaceError, ValueError):
@@ -33,7 +36,7 @@ class PdmError(ArplaceError, ValueError):
 
 
 def resample_closed(polygon: np.ndarray, n: int) -> np.ndarray:
-    """n points equidistant along a closed polygon's perimeter, from its first vertex."""
+    """N points equidistant along a closed polygon's perimeter, from its first vertex."""
     P = np.asarray(polygon, float)
     ring = np.vstack([P, P[:1]])
     seg = np.linalg.norm(np.diff(ring, axis=0), axis=1)
@@ -45,7 +48,7 @@ def resample_closed(polygon: np.ndarray, n: int) -> np.ndarray:
 
 
 def align(reference: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """points reordered (cyclic shift and direction, order kept) to be nearest the reference."""
+    """Points reordered (cyclic shift and direction, order kept) to be nearest the reference."""
     n = len(points)
     best, best_cost = points, np.inf
     for seq in (points, points[::-1]):
@@ -62,7 +65,7 @@ FORMAT_VERSION = 1
 _FITTED = ("points_", "mean_", "explained_variance_ratio_", "P_", "B_", "W_", "T_min_", "T_max_", "correlations_")
 
 
-class PointDistributionModel:
+class PointDistributionModel(BaseEstimator):
     """Boundaries as a mean shape plus a few deformation modes, driven by task parameters.
 
     Args:
@@ -78,6 +81,7 @@ class PointDistributionModel:
         self.extrapolation_margin = extrapolation_margin
 
     def fit(self, boundaries, T) -> "PointDistributionModel":
+        """Fits the model to boundaries (K polygons relative to their cups) and task parameters T (K, 2)."""
         T = np.asarray(T, float).reshape(-1, 2)
         if len(boundaries) != len(T):
             raise PdmError(f"{len(boundaries)} boundaries but {len(T)} task parameter rows")
@@ -108,9 +112,7 @@ class PointDistributionModel:
 
     def predict(self, T) -> np.ndarray:
         """Boundaries (N, n_points, 2) relative to the cup for task parameters T (N, 2)."""
-        if not hasattr(self, "W_"):
-            from sklearn.exceptions import NotFittedError
-            raise NotFittedError("PointDistributionModel is not fitted yet; call fit first")
+        check_is_fitted(self, "W_")
         T = np.atleast_2d(np.asarray(T, float))
         if not np.all(np.isfinite(T)):
             raise PdmError(f"task parameters must be finite, not {T[~np.isfinite(T).all(axis=1)][:3].tolist()}")
@@ -128,7 +130,6 @@ class PointDistributionModel:
 
     def save(self, path: str | os.PathLike) -> None:
         """Writes the fitted model to one .npz file, atomically."""
-        from arplace_drake.files import atomic_write
         if not hasattr(self, "W_"):
             raise PdmError("only a fitted PointDistributionModel can be saved")
         meta = {"format": FORMAT, "version": FORMAT_VERSION, "n_points": self.n_points,

@@ -13,11 +13,13 @@ inside.
 from __future__ import annotations
 
 import numpy as np
+from sklearn.base import BaseEstimator, ClassifierMixin
+from sklearn.utils.validation import check_is_fitted
 
-from arplace_drake.learning.svm_boundary import BoundaryError
+from arplace_drake.learning.rbf import rbf_svc, two_classes
 
 
-class PoseSvm:
+class PoseSvm(ClassifierMixin, BaseEstimator):
     """RBF-SVM over (dx, dy, heading offset).
 
     Args:
@@ -34,25 +36,30 @@ class PoseSvm:
         return X * [1.0, 1.0, self.heading_scale]
 
     def fit(self, X, y) -> "PoseSvm":
-        from sklearn.svm import SVC
-        y = np.asarray(y, bool).reshape(-1)
+        """Fits the SVM to poses X (N, 3) and outcomes y (True: success)."""
+        y = np.asarray(y).reshape(-1)
         if len(y) != len(np.asarray(X).reshape(-1, 3)):
             raise ValueError("as many labels as poses are needed")
-        if y.all() or not y.any():
-            raise BoundaryError(f"all {len(y)} trials {'succeeded' if y.all() else 'failed'}: "
-                                "a boundary needs successes and failures")
-        self.svc_ = SVC(kernel="rbf", gamma=1.0 / (2.0 * self.sigma ** 2), C=self.C).fit(self._scaled(X), y)
+        self.classes_ = two_classes(y)
+        self.svc_ = rbf_svc(self.sigma, self.C).fit(self._scaled(X), y == self.classes_[1])
         return self
 
     def decision_function(self, X) -> np.ndarray:
+        """Positive where success is predicted, for poses (N, 3)."""
+        check_is_fitted(self, "svc_")
         return self.svc_.decision_function(self._scaled(X))
 
     def predict(self, X) -> np.ndarray:
-        return self.decision_function(X) > 0.0
+        """The predicted class of poses: True (success) where the decision is positive."""
+        decision = self.decision_function(X)
+        return self.classes_[(decision > 0.0).astype(int)]
 
     def best_pose(self, lower, upper, headings, step: float = 0.025) -> tuple[np.ndarray, float]:
-        """The pose (dx, dy, heading) of the grid over [lower, upper] x headings with the
-        largest decision value (ties: the first in grid order), and that value."""
+        """The most confident pose on a grid.
+
+        The pose (dx, dy, heading) of the grid over [lower, upper] x headings with the
+        largest decision value (ties: the first in grid order), and that value.
+        """
         xs = np.arange(lower[0] + step / 2, upper[0], step)
         ys = np.arange(lower[1] + step / 2, upper[1], step)
         grid = np.stack(np.meshgrid(xs, ys, np.asarray(headings, float), indexing="ij"), -1).reshape(-1, 3)

@@ -8,18 +8,19 @@ successes. The paper's preset is sigma = 0.03, C = 20 (:data:`PAPER`).
 
 from __future__ import annotations
 
+import contourpy
 import numpy as np
+from matplotlib.path import Path
+from sklearn.base import BaseEstimator, ClassifierMixin
+from sklearn.utils.validation import check_is_fitted
 
-from arplace_drake.errors import ArplaceError
+from arplace_drake.learning.rbf import BoundaryError, rbf_svc, two_classes
 
 PAPER = {"sigma": 0.03, "C": 20.0}
+OPEN_REGIONS = ("raise", "clip")
 
 
-class BoundaryError(ArplaceError, ValueError):
-    """The data cannot give a closed boundary (one class only, or an open contour)."""
-
-
-class SvmBoundary:
+class SvmBoundary(ClassifierMixin, BaseEstimator):
     """RBF-SVM over base positions (relative to the cup) and its zero-level polygon.
 
     Args:
@@ -35,8 +36,6 @@ class SvmBoundary:
 
     def __init__(self, sigma: float = 0.03, C: float = 20.0, resolution: float = 0.01, margin: float = 0.15,
                  open_regions: str = "raise"):
-        if open_regions not in ("raise", "clip"):
-            raise ValueError(f"open_regions must be 'raise' or 'clip', not {open_regions!r}")
         self.sigma = sigma
         self.C = C
         self.resolution = resolution
@@ -44,53 +43,48 @@ class SvmBoundary:
         self.open_regions = open_regions
 
     def fit(self, X, y) -> "SvmBoundary":
-        from sklearn.svm import SVC
+        """Fits the SVM to base positions X (N, 2) and outcomes y (True: success)."""
+        if self.open_regions not in OPEN_REGIONS:
+            raise ValueError(f"open_regions must be 'raise' or 'clip', not {self.open_regions!r}")
         X = np.asarray(X, float).reshape(-1, 2)
-        y = np.asarray(y, bool).reshape(-1)
+        y = np.asarray(y).reshape(-1)
         if len(X) != len(y):
             raise ValueError(f"{len(X)} positions but {len(y)} labels")
-        if y.all() or not y.any():
-            raise BoundaryError(f"all {len(y)} trials {'succeeded' if y.all() else 'failed'}: "
-                                "a boundary needs successes and failures")
-        self.svc_ = SVC(kernel="rbf", gamma=1.0 / (2.0 * self.sigma ** 2), C=self.C).fit(X, y)
+        self.classes_ = two_classes(y)
+        self.svc_ = rbf_svc(self.sigma, self.C).fit(X, y == self.classes_[1])
         self.data_lower_, self.data_upper_ = X.min(axis=0), X.max(axis=0)
         self.lower_ = self.data_lower_ - self.margin
         self.upper_ = self.data_upper_ + self.margin
         self.boundary_ = None
         return self
 
-    def _check(self):
-        if not hasattr(self, "svc_"):
-            from sklearn.exceptions import NotFittedError
-            raise NotFittedError("SvmBoundary is not fitted yet; call fit first")
-
     def decision_function(self, X) -> np.ndarray:
-        self._check()
+        """Signed distance-like score of base positions (N, 2): positive where success is predicted."""
+        check_is_fitted(self, "svc_")
         return self.svc_.decision_function(np.asarray(X, float).reshape(-1, 2))
 
     def predict(self, X) -> np.ndarray:
-        """True where grasping from the base position is predicted to succeed."""
-        return self.decision_function(X) > 0.0
-
-    def score(self, X, y) -> float:
-        return float(np.mean(self.predict(X) == np.asarray(y, bool)))
+        """The predicted class of base positions: True (success) where the decision is positive."""
+        decision = self.decision_function(X)
+        return self.classes_[(decision > 0.0).astype(int)]
 
     @property
     def boundary(self) -> np.ndarray:
-        """(M, 2) closed polygon (first point not repeated), counter-clockwise: the zero
+        """The boundary polygon.
+
+        (M, 2) closed polygon (first point not repeated), counter-clockwise: the zero
         contour of the decision function enclosing the most predicted successes.
 
         Raises:
             BoundaryError: when the success region reaches the edge of the traced area, so
                 that no closed contour encloses it.
         """
-        self._check()
+        check_is_fitted(self, "svc_")
         if self.boundary_ is None:
             self.boundary_ = self._trace()
         return self.boundary_
 
     def _trace(self) -> np.ndarray:
-        import contourpy
         xs = np.arange(self.lower_[0], self.upper_[0] + self.resolution, self.resolution)
         ys = np.arange(self.lower_[1], self.upper_[1] + self.resolution, self.resolution)
         G = np.stack(np.meshgrid(xs, ys, indexing="xy"), -1)
@@ -106,7 +100,6 @@ class SvmBoundary:
         if not closed:
             raise BoundaryError("the decision function has no closed zero contour")
         # The polygon enclosing the most grid cells predicted successful.
-        from matplotlib.path import Path
         pos = G[F > 0]
         best = max(closed, key=lambda ln: Path(ln).contains_points(pos).sum())
         poly = best[:-1]

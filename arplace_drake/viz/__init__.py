@@ -1,0 +1,1 @@
+"""Figures (matplotlib PNGs) and Meshcat drawings and recordings."""

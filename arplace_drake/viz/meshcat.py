@@ -2,17 +2,24 @@
 
 from __future__ import annotations
 
+import pathlib
+
 import matplotlib
 import numpy as np
-from pydrake.geometry import Meshcat
+from pydrake.geometry import Cylinder, Meshcat, Rgba, Sphere, StartMeshcat
 from pydrake.math import RigidTransform
 from pydrake.perception import BaseField, Fields, PointCloud
+
+from arplace_drake.config import CupOnTable, Scenario
+from arplace_drake.scene import ARM_SPEED, BASE_SPEED, MakeSceneDiagram
 
 
 def AddCapabilityMapToMeshcat(meshcat: Meshcat, cmap, *, X_WA: RigidTransform | None = None,
                               path: str = "capability_map", min_index: float = 1e-9,
                               point_size: float = 0.03) -> None:
-    """Draws the reachability spheres as points coloured by D (Fig. 5/6), as the PNG
+    """Draws the reachability spheres of a capability map.
+
+    Draws the reachability spheres as points coloured by D (Fig. 5/6), as the PNG
     slices: red high, blue low.
 
     Args:
@@ -50,7 +57,6 @@ def AddProbabilityMapToMeshcat(meshcat: Meshcat, grid, *, goal=None, path: str =
         min_value: cells below this are left out, so the floor shows through.
         z: height above the floor, metres.
     """
-    from pydrake.geometry import Cylinder, Rgba
     values = np.asarray(grid.values, float)
     i, j = np.nonzero(values >= min_value)
     meshcat.Delete(f"{path}/map")
@@ -71,21 +77,15 @@ def AddProbabilityMapToMeshcat(meshcat: Meshcat, grid, *, goal=None, path: str =
 
 
 def RecordTrialHtml(spec, result, path, *, fps: int = 20, probability_map=None) -> None:
-    """Saves a self-contained HTML animation of a trial: the base path, the arm motion, and
+    """Saves a self-contained HTML animation of a trial.
+
+    Saves a self-contained HTML animation of a trial: the base path, the arm motion, and
     a sphere over the robot coloured by the outcome (green success, red failure); with a
     ``probability_map``, the ARPLACE heat map on the floor and the trial's goal.
 
     The motion is replayed kinematically from the result's planned paths, with the cup at
     its true position.
     """
-    import pathlib
-
-    from pydrake.geometry import Rgba, Sphere, StartMeshcat
-    from pydrake.math import RigidTransform
-
-    from arplace_drake.config import CupOnTable, Scenario
-    from arplace_drake.scene import MakeSceneDiagram
-    from arplace_drake.trials import ARM_SPEED, BASE_SPEED
     meshcat = StartMeshcat()
     scenario = Scenario(table=spec.table, cup=CupOnTable(*result.cup_true))
     diagram, models = MakeSceneDiagram(scenario, meshcat=meshcat)

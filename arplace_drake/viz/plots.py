@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import pathlib
+import warnings
+from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -11,6 +13,13 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from arplace_drake.config import CUP_RADIUS, TABLE_SIZE  # noqa: E402
+from arplace_drake.frames import X_WS as X_WS_of  # noqa: E402
+from arplace_drake.learning.rbf import BoundaryError  # noqa: E402
+from arplace_drake.learning.svm_boundary import SvmBoundary  # noqa: E402
+from arplace_drake.probability_map import sample_boundaries  # noqa: E402
+
+if TYPE_CHECKING:
+    from arplace_drake.experiments import HeadingResult, Table1Result, Table2Result
 
 
 def _save(fig, path) -> pathlib.Path:
@@ -71,8 +80,11 @@ def _draw_table(ax, X_WS) -> None:
 
 
 def plot_human_places(model, X_WS, path, *, cups=None, action: str = "picked_up") -> pathlib.Path:
-    """Fig. 8 (right): the places learnt from the stream, the table and the cups, with the
-    standing positions and hull of the human place for each cup."""
+    """Fig. 8: the places learnt from the human stream.
+
+    Fig. 8 (right): the places learnt from the stream, the table and the cups, with the
+    standing positions and hull of the human place for each cup.
+    """
     fig, ax = plt.subplots(figsize=(7.5, 6))
     _draw_table(ax, X_WS)
     for p in model.places_:
@@ -97,30 +109,32 @@ def plot_human_places(model, X_WS, path, *, cups=None, action: str = "picked_up"
     return _save(fig, path)
 
 
-def plot_exploration(result: dict, out_dir, task: int = 5) -> list[pathlib.Path]:
-    """Fig. 9 (a)-(c) for one task (samples tried, discarded, and the SVM boundary; a
+def plot_exploration(result: Table1Result, out_dir, task: int = 5) -> list[pathlib.Path]:
+    """Fig. 9 and Fig. 10: exploration, learning curves, distances to the human data.
+
+    Fig. 9 (a)-(c) for one task (samples tried, discarded, and the SVM boundary; a
     fourth panel for the Active strategy),
-    Fig. 9 (d) (learning curves) and Fig. 10 (distances to the human hull)."""
-    from arplace_drake.learning.svm_boundary import BoundaryError, SvmBoundary
+    Fig. 9 (d) (learning curves) and Fig. 10 (distances to the human hull).
+    """
     out_dir = pathlib.Path(out_dir)
-    d = result["_data"]
-    X, ok = d["train_rel"][task], d["train_ok"][task]
-    names = list(d["selections"])
+    summary = result.summary
+    X, ok = result.train_rel[task], result.train_ok[task]
+    names = list(result.selections)
     fig, axes = plt.subplots(1, len(names), figsize=(5 * len(names), 4.6), sharey=True)
     for ax, name in zip(axes, names):
-        idx = d["selections"][name][task]
+        idx = result.selections[name][task]
         keep = np.zeros(len(X), bool)
         keep[idx] = True
         ax.plot(*X[~keep].T, ".", color="k", ms=3, label="discarded")
         ax.plot(*X[keep & ok].T, "s", mfc="tab:green", mec="k", ms=6, label="success")
         ax.plot(*X[keep & ~ok].T, "o", color="tab:red", ms=4, label="failure")
         try:
-            b = SvmBoundary(result["sigma"], result["C"]).fit(X[idx], ok[idx]).boundary
+            b = SvmBoundary(summary["sigma"], summary["C"]).fit(X[idx], ok[idx]).boundary
             ax.plot(*np.vstack([b, b[:1]]).T, "-", color="k", lw=1.5, label="SVM boundary")
         except BoundaryError:
             pass
         ax.add_patch(plt.Circle((0, 0), CUP_RADIUS, color="k"))
-        ax.axhline(-0.4 - result["tasks"][task][1], color="saddlebrown", lw=2)
+        ax.axhline(-0.4 - result.tasks[task][1], color="saddlebrown", lw=2)
         ax.set_title(f"{name}: {len(idx)} trials")
         ax.set_aspect("equal")
         ax.set_xlabel("dx to the cup [m]")
@@ -128,18 +142,18 @@ def plot_exploration(result: dict, out_dir, task: int = 5) -> list[pathlib.Path]
     axes[0].legend(loc="lower left", fontsize=7)
     paths = [_save(fig, out_dir / "fig9abc_exploration.png")]
     fig, ax = plt.subplots(figsize=(6, 4.2))
-    for name, c in result["learning_curves"].items():
+    for name, c in summary["learning_curves"].items():
         ax.plot(c["sizes"], c["percent_correct"], "-o", label=name)
     ax.set_xlabel("training trials per cup position")
     ax.set_ylabel("correctly classified test trials [%]")
-    ax.set_title(f"Learning curves (Fig. 9d), sigma = {result['sigma']} m, C = {result['C']}")
+    ax.set_title(f"Learning curves (Fig. 9d), sigma = {summary['sigma']} m, C = {summary['C']}")
     ax.legend()
     paths.append(_save(fig, out_dir / "fig9d_learning_curves.png"))
-    model = d["human_model"]
+    model = result.human_model
     dist, succ = [], []
-    for k, cup in enumerate(result["tasks"]):
-        dist.append(model.place_for("picked_up", cup).distance(d["train_rel"][k]))
-        succ.append(d["train_ok"][k])
+    for k, cup in enumerate(result.tasks):
+        dist.append(model.place_for("picked_up", cup).distance(result.train_rel[k]))
+        succ.append(result.train_ok[k])
     dist, succ = np.concatenate(dist), np.concatenate(succ)
     fig, ax = plt.subplots(figsize=(6, 4.2))
     bins = np.arange(0, dist.max() + 0.05, 0.05)
@@ -153,45 +167,43 @@ def plot_exploration(result: dict, out_dir, task: int = 5) -> list[pathlib.Path]
     return paths
 
 
-def plot_arplace(result: dict, out_dir, *, cell: int = 1) -> list[pathlib.Path]:
-    """Fig. 11 (the 12 SVM boundaries and the PDM's version of each) and Fig. 12 (30 of
+def plot_arplace(result: Table2Result, out_dir, *, cup=(-0.2, -0.25), variance: float = 0.01) -> list[pathlib.Path]:
+    """Fig. 11 and Fig. 12: boundaries, sampled boundaries and the probability map.
+
+    Fig. 11 (the 12 SVM boundaries and the PDM's version of each) and Fig. 12 (30 of
     the sampled boundaries and the probability map, with the ARPLACE and FIXED goals) for
-    one (cup, covariance) of a Table II result (``cell`` indexes its maps)."""
-    from arplace_drake.arplace import sample_boundaries
-    from arplace_drake.trials import X_WS_of
+    one cup and covariance of a Table II result.
+    """
     out_dir = pathlib.Path(out_dir)
-    pdm, boundaries, tasks = result["_pdm"], result["_boundaries"], np.asarray(result["_tasks"])
+    pdm, boundaries, tasks = result.pdm, result.boundaries, np.asarray(result.tasks)
     xs, ys = np.unique(tasks[:, 0]), np.unique(tasks[:, 1])[::-1]
     fig, axes = plt.subplots(len(ys), len(xs), figsize=(3.2 * len(xs), 2.6 * len(ys)), sharex=True, sharey=True)
     fitted = pdm.predict(tasks)
-    for k, (cup, b) in enumerate(zip(tasks, boundaries)):
-        ax = axes[int(np.flatnonzero(ys == cup[1])[0]), int(np.flatnonzero(xs == cup[0])[0])]
-        ring = np.vstack([b, b[:1]]) + cup
+    for k, (task, b) in enumerate(zip(tasks, boundaries)):
+        ax = axes[int(np.flatnonzero(ys == task[1])[0]), int(np.flatnonzero(xs == task[0])[0])]
+        ring = np.vstack([b, b[:1]]) + task
         ax.plot(*ring.T, "-", color="k", lw=1.5)
-        f = np.vstack([fitted[k], fitted[k][:1]]) + cup
+        f = np.vstack([fitted[k], fitted[k][:1]]) + task
         ax.plot(*f.T, "--", color="tab:blue", lw=1)
-        ax.add_patch(plt.Circle(cup, CUP_RADIUS, color="k"))
+        ax.add_patch(plt.Circle(task, CUP_RADIUS, color="k"))
         ax.axhline(-TABLE_SIZE[1] / 2, color="saddlebrown", lw=2)
-        ax.set_title(f"cup ({cup[0]:+.1f}, {cup[1]:+.2f})", fontsize=9)
+        ax.set_title(f"cup ({task[0]:+.1f}, {task[1]:+.2f})", fontsize=9)
         ax.set_aspect("equal")
     fig.suptitle(f"Fig. 11: SVM boundaries of the 12 cups (black) and the PDM's, {pdm.n_modes_} modes (dashed); "
                  "table-top frame [m]")
     paths = [_save(fig, out_dir / "fig11_boundaries.png")]
 
-    from arplace_drake.evaluation import TABLE2_CUPS, TABLE2_VARIANCES, table2_row
-    mean = np.asarray(TABLE2_CUPS[cell // len(TABLE2_VARIANCES)])
-    var = TABLE2_VARIANCES[cell % len(TABLE2_VARIANCES)]
-    import warnings
+    mean, var = np.asarray(cup, float), float(variance)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")             # the map's draws beyond the training range, as in table2
-        _, polys = sample_boundaries(pdm, mean, np.diag([var, var]), result["_arplace_config"])
-    X_WS = X_WS_of(result["_table"])
-    goals = {s: table2_row(result, mean.tolist(), var, s)["goal"] for s in ("arplace", "fixed", "arplace_both_arms")}
+        _, polys = sample_boundaries(pdm, mean, np.diag([var, var]), result.arplace_config)
+    X_WS = X_WS_of(result.table)
+    goals = {s: result.row(mean.tolist(), var, s)["goal"] for s in ("arplace", "fixed", "arplace_both_arms")}
     fig, axes = plt.subplots(1, 3, figsize=(19, 5.5))
     for poly in polys[:30]:
         axes[0].plot(*np.vstack([poly, poly[:1]]).T, "-", lw=0.8, alpha=0.7)
-    for ax, grid, title in ((axes[1], result["_maps"][cell], "(b) the map, right arm"),
-                            (axes[2], result["_maps_both_arms"][cell], "(c) either arm (beyond the paper)")):
+    for ax, grid, title in ((axes[1], result.map_of(mean, var), "(b) the map, right arm"),
+                            (axes[2], result.map_of(mean, var, both_arms=True), "(c) either arm (beyond the paper)")):
         (x0, y0), c = grid.origin, grid.cell_size
         nx, ny = grid.shape
         im = ax.imshow(grid.values.T, origin="lower", extent=[x0, x0 + nx * c, y0, y0 + ny * c],
@@ -215,18 +227,21 @@ def plot_arplace(result: dict, out_dir, *, cell: int = 1) -> list[pathlib.Path]:
     return paths
 
 
-def plot_heading(result: dict, path) -> pathlib.Path:
-    """Free heading against facing the cup: the training trials of each (successes by the
-    heading they used) and the pose each goal selector chose, as an arrow of its heading."""
-    d = result["_data"]
+def plot_heading(result: HeadingResult, path) -> pathlib.Path:
+    """The free-heading figure.
+
+    Free heading against facing the cup: the training trials of each (successes by the
+    heading they used) and the pose each goal selector chose, as an arrow of its heading.
+    """
+    summary = result.summary
     fig, axes = plt.subplots(1, 2, figsize=(13, 4.8), sharey=True)
-    cup = np.asarray(result["cup"])
-    for ax, row in zip(axes, result["rows"]):
+    cup = np.asarray(summary["cup"])
+    for ax, row in zip(axes, summary["rows"]):
         name = row["strategy"]
-        X, ok, h = d["rel"][name], d["ok"][name], d["heading"][name]
+        X, ok, h = result.rel[name], result.ok[name], result.heading[name]
         ax.plot(*X[~ok].T, "o", color="tab:red", ms=3, alpha=0.5, label="failure")
-        sc = ax.scatter(*X[ok].T, c=h[ok], cmap="viridis", vmin=result["heading_range"][0],
-                        vmax=result["heading_range"][1], marker="s", edgecolors="k", s=36, label="success")
+        sc = ax.scatter(*X[ok].T, c=h[ok], cmap="viridis", vmin=summary["heading_range"][0],
+                        vmax=summary["heading_range"][1], marker="s", edgecolors="k", s=36, label="success")
         g = np.asarray(row["goal"]) - cup                   # the table frame is the world frame here
         to_cup = -g / max(np.linalg.norm(g), 1e-9)
         c, s = np.cos(row["heading_offset"]), np.sin(row["heading_offset"])
@@ -240,5 +255,5 @@ def plot_heading(result: dict, path) -> pathlib.Path:
     axes[0].set_ylabel("dy to the cup [m]")
     axes[0].legend(loc="lower left", fontsize=8)
     fig.colorbar(sc, ax=axes, label="heading offset of a success [rad]")
-    fig.suptitle(f"Free heading against facing the cup, cup {result['cup']} (p = {result['p_value']:.2g})")
+    fig.suptitle(f"Free heading against facing the cup, cup {summary['cup']} (p = {summary['p_value']:.2g})")
     return _save(fig, path)

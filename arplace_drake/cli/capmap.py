@@ -6,6 +6,8 @@ import argparse
 import dataclasses
 import pathlib
 
+from arplace_drake.cli.common import print_json
+
 DEFAULT_MAP = pathlib.Path("out/capmap.npz")
 
 EPILOG = """examples:
@@ -22,6 +24,7 @@ A killed build continues where it stopped when run again with the same --out.
 
 
 def add_parser(sub) -> None:
+    """Adds the ``capmap`` commands."""
     p = sub.add_parser("capmap", help="capability map of the arm (paper §III)", epilog=EPILOG,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     cs = p.add_subparsers(dest="capmap_command", required=True)
@@ -71,7 +74,6 @@ def _load_config(args):
 
 def _build(args) -> int:
     from arplace_drake import capability_map as cm
-    from arplace_drake.cli import print_json
     config = _load_config(args)
     m = cm.build_or_load(args.out, config, quiet=args.quiet or args.json, workers=args.workers)
     if args.json:
@@ -85,7 +87,6 @@ def _build(args) -> int:
 
 def _info(args) -> int:
     from arplace_drake.capability_map import CapabilityMap
-    from arplace_drake.cli import print_json
     info = CapabilityMap.load(args.map).info()
     if args.json:
         print_json(info)
@@ -96,9 +97,8 @@ def _info(args) -> int:
 
 
 def _validate(args) -> int:
-    from arplace_drake.capability_map import CapabilityMap, validate
-    from arplace_drake.cli import print_json
-    result = validate(CapabilityMap.load(args.map), n_samples=args.samples, restarts=args.restarts,
+    from arplace_drake.capability_map import CapabilityMap, compare_with_ik_oracle
+    result = compare_with_ik_oracle(CapabilityMap.load(args.map), n_samples=args.samples, restarts=args.restarts,
                       seed=args.seed, quiet=args.quiet or args.json)
     pose = result["pose"]
     if args.json:
@@ -115,10 +115,11 @@ def _validate(args) -> int:
 def _show(args) -> int:
     from pydrake.geometry import StartMeshcat
 
-    from arplace_drake import scene
+    from arplace_drake import frames
     from arplace_drake.capability_map import CapabilityMap
     from arplace_drake.config import load_scenario
     from arplace_drake.grasp import SideGrasp
+    from arplace_drake.scene import X_BA
     from arplace_drake.viz import plots
     from arplace_drake.viz.meshcat import AddCapabilityMapToMeshcat
     m = CapabilityMap.load(args.map)
@@ -129,8 +130,8 @@ def _show(args) -> int:
     (out / "capmap_spheres.html").write_text(meshcat.StaticHtml())
     plots.plot_capability_slices(m, out / "fig6_capability_slices.png")
     sc = load_scenario(args.scenario)
-    X_WO, X_WS = scene.X_WO(sc).GetAsMatrix4(), scene.X_WS(sc).GetAsMatrix4()
-    grid = m.base_placements(X_WO, scene.X_BA(sc.arm), SideGrasp().X_OT())
+    X_WO, X_WS = frames.X_WO(sc.table, (sc.cup.x, sc.cup.y)), frames.X_WS(sc.table)
+    grid = m.base_placements(X_WO, X_BA(sc.arm), SideGrasp().X_OT())
     plots.plot_base_placements(grid, X_WO, X_WS, out / "fig7_base_placements.png",
                                title="Base positions, facing the cup, from which the side grasp is "
                                      "reachable\n(capability map, arm kinematics only)")

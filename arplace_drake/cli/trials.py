@@ -6,6 +6,8 @@ import argparse
 import json
 import pathlib
 
+from arplace_drake.cli.common import print_json
+
 TRIAL_EPILOG = """examples:
   arplace trial --goal 0.05 -0.8                       grasp the default cup from (0.05, -0.8)
   arplace trial --goal 0.05 -0.8 --cup 0.1 -0.2 --cov 0.01 --seed 3 --json
@@ -22,7 +24,8 @@ A killed collection keeps every finished trial; run the same command again and i
 """
 
 
-def add_parsers(sub) -> None:
+def add_parser(sub) -> None:
+    """Adds the ``trial`` and ``collect`` commands."""
     t = sub.add_parser("trial", help="run one navigate-reach-grasp trial", epilog=TRIAL_EPILOG,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     t.add_argument("--goal", type=float, nargs=2, required=True, metavar=("X", "Y"), help="base goal in the world, m")
@@ -67,7 +70,6 @@ def _belief_args(p) -> None:
 
 
 def _trial(args) -> int:
-    from arplace_drake.cli import print_json
     from arplace_drake.trials import TrialRunner, TrialSpec
     spec = TrialSpec(cup_mean=list(args.cup), cup_cov=[args.cov, 0.0, 0.0, args.cov],
                      cup_true=list(args.cup_true or []), base_goal=list(args.goal),
@@ -91,11 +93,10 @@ def _trial(args) -> int:
 def _collect(args) -> int:
     import numpy as np
 
-    from arplace_drake.cli import print_json
     from arplace_drake.config import ConfigError
-    from arplace_drake.executor import DEFAULT_TIMEOUT, run_trials
-    from arplace_drake.store import TrialStore
-    from arplace_drake.trials import TrialSpec, specs_around
+    from arplace_drake.experiments.common import trial_seeds
+    from arplace_drake.trials import TrialSpec, TrialStore, run_trials, specs_around
+    from arplace_drake.trials.executor import DEFAULT_TIMEOUT
     if args.specs:
         specs = []
         for i, line in enumerate(args.specs.read_text().splitlines(), 1):
@@ -108,7 +109,7 @@ def _collect(args) -> int:
         rng = np.random.default_rng(args.seed)
         dx0, dx1, dy0, dy1 = args.rect
         offsets = rng.uniform([dx0, dy0], [dx1, dy1], size=(args.random, 2))
-        specs = specs_around(args.cup, offsets, [args.seed * 1_000_003 + i for i in range(args.random)],
+        specs = specs_around(args.cup, offsets, trial_seeds("collect", args.seed, args.random),
                              cov=args.cov, judge=args.judge)
     with TrialStore(args.store) as store:
         timeout = DEFAULT_TIMEOUT if args.timeout is None else (args.timeout or None)

@@ -18,8 +18,10 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from matplotlib.path import Path
 
-from arplace_drake.config import TablePose
+from arplace_drake import frames
+from arplace_drake.config import ConfigError, TablePose, check_cup_on_table, on_table
 from arplace_drake.grid import Grid2D
 from arplace_drake.localization import check_covariance
 
@@ -42,8 +44,11 @@ class ArplaceConfig:
 
 
 def rasterise_polygons(polygons: np.ndarray, grid: Grid2D, *, per_polygon: bool = False) -> np.ndarray:
-    """(nx, ny) number of polygons (N, M, 2) containing each cell centre; with
-    ``per_polygon``, (N, nx, ny) masks of the cells inside each polygon."""
+    """Counts the polygons containing each cell centre, by scanlines.
+
+    (nx, ny) number of polygons (N, M, 2) containing each cell centre; with
+    ``per_polygon``, (N, nx, ny) masks of the cells inside each polygon.
+    """
     P = np.asarray(polygons, float)
     nx, ny = grid.shape
     c = grid.cell_size
@@ -76,7 +81,6 @@ def rasterise_polygons(polygons: np.ndarray, grid: Grid2D, *, per_polygon: bool 
 
 def rasterise_reference(polygons: np.ndarray, grid: Grid2D) -> np.ndarray:
     """The same count by a plain point-in-polygon test of every cell for every polygon."""
-    from matplotlib.path import Path
     centres = grid.centres().reshape(-1, 2)
     out = np.zeros(len(centres), np.int64)
     for poly in np.asarray(polygons, float):
@@ -93,6 +97,10 @@ def sample_boundaries(pdm, mean, cov, config: ArplaceConfig | None = None,
 
     Args:
         pdm: a fitted PDM, or a list of them (one per arm: the same draws for each).
+        mean: the believed cup (x, y) on the table top.
+        cov: its 2x2 covariance, m^2.
+        config: the number of draws and their seed.
+        table: the table's pose.
 
     Returns:
         (T, polygons): the cups (N, 2) in the table frame and their boundaries (N, M, 2)
@@ -102,8 +110,6 @@ def sample_boundaries(pdm, mean, cov, config: ArplaceConfig | None = None,
         ConfigError: a covariance that is not symmetric positive semi-definite, a mean
             that is not finite or off the table, or a belief with almost no mass on it.
     """
-    from arplace_drake.config import ConfigError, check_cup_on_table, on_table
-    from arplace_drake.trials import cup_in_world
     config = config or ArplaceConfig()
     mean = np.asarray(mean, float).reshape(2)
     if not np.all(np.isfinite(mean)):
@@ -123,7 +129,7 @@ def sample_boundaries(pdm, mean, cov, config: ArplaceConfig | None = None,
     else:
         raise ConfigError(f"the belief N({mean.tolist()}, {cov.tolist()}) puts the cup off the table in "
                           f"nearly every draw")
-    X_WS = cup_in_world(table, (0.0, 0.0))
+    X_WS = frames.X_WS(table)
     R, p = X_WS[:2, :2], X_WS[:2, 3]                                   # table top S in the world
     if isinstance(pdm, (list, tuple)):                                 # one boundary set per arm
         return T, [(T[:, None, :] + m.predict(T)) @ R.T + p for m in pdm]
@@ -141,11 +147,10 @@ def probability_map(pdm, mean, cov, config: ArplaceConfig | None = None, table: 
     Raises:
         ConfigError: as :func:`sample_boundaries`.
     """
-    from arplace_drake.trials import cup_in_world
     config = config or ArplaceConfig()
     table = table or TablePose()
     _, polys = sample_boundaries(pdm, mean, cov, config, table)
-    o = cup_in_world(table, np.asarray(mean, float).reshape(2))[:2, 3]
+    o = frames.X_WO(table, np.asarray(mean, float).reshape(2))[:2, 3]
     grid = Grid2D.covering(o + np.asarray(config.lower), o + np.asarray(config.upper), config.cell_size)
     if isinstance(polys, list):
         masks = [rasterise_polygons(p, grid, per_polygon=True) for p in polys]
@@ -154,43 +159,3 @@ def probability_map(pdm, mean, cov, config: ArplaceConfig | None = None, table: 
     else:
         grid.values = rasterise_polygons(polys, grid) / float(config.n_samples)
     return grid
-
-
-def arm_to_use(grid: Grid2D, xy) -> np.ndarray:
-    """For a map of several arms, the index of the arm most likely to succeed alone from
-    each position (N, 2) (ties: the first arm); 0 for a one-arm map."""
-    ij, inside = grid.index_of(xy)
-    if grid.arm_values is None:
-        return np.zeros(len(ij), int)
-    ij = np.clip(ij, 0, np.array(grid.shape) - 1)
-    return np.argmax([v[ij[:, 0], ij[:, 1]] for v in grid.arm_values], axis=0)
-
-
-def arplace_goal(grid: Grid2D) -> np.ndarray:
-    """The most probable cell's centre (x, y).
-
-    Ties (a certain cup gives a whole region of probability 1) go to the tied cell deepest
-    inside the tied region, farthest from any less probable cell, and then to the lowest
-    flat index: the edge of a region is where a small error of the base turns into failure.
-    """
-    from scipy.ndimage import distance_transform_edt
-    top = grid.values >= grid.values.max() - 1e-12
-    depth = distance_transform_edt(np.pad(top, 1))[1:-1, 1:-1]
-    i, j = np.unravel_index(int(np.argmax(np.where(top, depth, -1.0))), grid.shape)
-    return grid.centres()[i, j]
-
-
-# FIXED (§VII): the paper's hand-coded goal, always the same offset from the believed cup
-# (table-top frame, metres), moved back so that the base keeps clear of the table edge.
-FIXED_OFFSET = (-0.1, -0.55)
-FIXED_EDGE_CLEARANCE = 0.30       # base centre to the robot-side table edge, metres
-
-
-def fixed_goal(cup_mean, table: TablePose | None = None) -> np.ndarray:
-    """FIXED's base goal (x, y) in the world for a believed cup (x, y) on the table top."""
-    from arplace_drake.config import TABLE_SIZE
-    from arplace_drake.trials import cup_in_world
-    table = table or TablePose()
-    x, y = np.asarray(cup_mean, float) + FIXED_OFFSET
-    y = min(y, -TABLE_SIZE[1] / 2 - FIXED_EDGE_CLEARANCE)
-    return cup_in_world(table, (x, y))[:2, 3]

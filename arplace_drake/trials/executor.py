@@ -1,7 +1,7 @@
 """Running many trials: in this process, in local worker processes, or on Dask.
 
 Only plain data crosses processes: specs go out, results come back (pydrake objects do not
-pickle); each worker builds its trial runner once (:func:`arplace_drake.trials.run_trial`).
+pickle); each worker builds its trial runner once (:func:`arplace_drake.trials.runner.run_trial`).
 Results are written to the store by this process alone, as each trial returns, so a run
 that is killed keeps every finished trial and a run started again skips them. Since a
 trial is a pure function of its spec, serial, local and Dask runs give the same outcomes.
@@ -23,7 +23,8 @@ import traceback
 
 from arplace_drake.errors import ArplaceError
 from arplace_drake.progress import Progress
-from arplace_drake.trials import TrialResult, TrialSpec, run_trial, timed_out
+from arplace_drake.trials.runner import run_trial
+from arplace_drake.trials.spec import TrialResult, TrialSpec, timed_out
 
 # Seconds a trial may take in a local worker before it is stopped (physics trials take
 # about 2 to 10 s on this project's machines).
@@ -69,7 +70,7 @@ def run_trials(specs: list[TrialSpec], *, store=None, tag: str = "", workers: in
 
     Args:
         specs: the trials.
-        store: a :class:`arplace_drake.store.TrialStore` to read done trials from and write
+        store: a :class:`arplace_drake.trials.store.TrialStore` to read done trials from and write
             new ones to; None keeps results in memory only.
         tag: the store's tag for these trials (e.g. the strategy).
         workers: 1 runs in this process (no timeout); 0 uses one worker process per core.
@@ -77,6 +78,7 @@ def run_trials(specs: list[TrialSpec], *, store=None, tag: str = "", workers: in
             processes; None uses local workers. Dask retries a batch whose worker died.
         batch: specs per task sent to a Dask worker.
         quiet: no progress bar.
+        stage: the progress bar's label.
         timeout: seconds a trial may run in a local worker before it is stopped and
             recorded as ``timeout``; None waits for ever.
         trial_fn: the function that runs a trial (an importable top-level function; the
@@ -199,7 +201,6 @@ def _run_dask(batches, finish, address: str, workers: int, trial_fn) -> None:
     try:
         from dask.distributed import Client, LocalCluster, as_completed
     except ImportError:
-        from arplace_drake.errors import ArplaceError
         raise ArplaceError("Dask is not installed: pip install 'arplace-drake[dask]'") from None
     cluster = None
     if address == "local":

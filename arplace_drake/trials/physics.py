@@ -17,12 +17,22 @@ degrees), ``cup_dropped`` (it was lifted at some point, then lost) or ``grasp_mi
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
+from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
+from pydrake.multibody.math import SpatialVelocity
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, DiscreteContactApproximation
+from pydrake.multibody.tree import PdControllerGains
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
 
-from arplace_drake import kinematics
+from arplace_drake import frames, kinematics
 from arplace_drake.config import TABLE_HEIGHT, Scenario, TablePose
-from arplace_drake.trials import ARM_SPEED, Outcome, cup_in_world
+from arplace_drake.scene import ARM_SPEED, BASE_SPEED, FINGER_OPEN, X_BA, AddScene
+from arplace_drake.trials.spec import Outcome
 
 STEP = 0.002
 # PD gains per joint kind: arm joints, fingers, base translation and heading
@@ -42,14 +52,6 @@ class PhysicsJudge:
     """
 
     def __init__(self, table: TablePose | None = None, meshcat=None):
-        from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, DiscreteContactApproximation
-        from pydrake.multibody.tree import PdControllerGains
-        from pydrake.systems.analysis import Simulator
-        from pydrake.systems.framework import DiagramBuilder
-        from pydrake.systems.primitives import TrajectorySource
-        from pydrake.trajectories import PiecewisePolynomial
-
-        from arplace_drake.scene import AddScene
         builder = DiagramBuilder()
         plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=STEP)
         plant.set_discrete_contact_approximation(DiscreteContactApproximation.kSap)
@@ -69,14 +71,12 @@ class PhysicsJudge:
         builder.Connect(self._source.get_output_port(), plant.get_desired_state_input_port(self.models.robot))
         self.meshcat = meshcat
         if meshcat is not None:
-            from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
             self._viz = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat,
                                                        MeshcatVisualizerParams(role=Role.kIllustration))
         self.diagram = builder.Build()
         self.plant = plant
         self._n = n
         self._simulator = Simulator(self.diagram)
-        self._PP = PiecewisePolynomial
         self.sim_seconds = 0.0
         self.wall_seconds = 0.0
         # The robot's default positions, and where the base, each arm and its fingers sit in
@@ -92,7 +92,6 @@ class PhysicsJudge:
 
     def trajectory(self, base_path, arm: str, arm_path: np.ndarray):
         """Knots (times, (n, K) robot positions): drive, reach, close, lift."""
-        from arplace_drake.scene import FINGER_OPEN
         local = self._local[arm]
         base = base_path[-1]
 
@@ -103,7 +102,6 @@ class PhysicsJudge:
             q[local["fingers"]] = fingers
             return q
 
-        from arplace_drake.trials import BASE_SPEED
         times, knots = [0.0], [robot_q(arm_path[0], FINGER_OPEN, base_path[0])]
         for a, b in zip(base_path, base_path[1:]):
             dt = max(np.linalg.norm(b[:2] - a[:2]) / BASE_SPEED, abs(b[2] - a[2]) / 0.8, 0.05)
@@ -118,7 +116,6 @@ class PhysicsJudge:
         times += [times[-1] + 0.4, times[-1] + 1.2, times[-1] + 1.6]        # settle, close, squeeze
         knots += [robot_q(q_grasp, FINGER_OPEN), robot_q(q_grasp, 0.0), robot_q(q_grasp, 0.0)]
         # Lift: the grasp pose raised by LIFT, in the same IK branch (nearest solution).
-        from arplace_drake.scene import X_BA
         X_AT = kinematics.forward_kinematics(q_grasp)
         X_AT[:3, 3] += X_BA(arm)[:3, :3].T @ np.array([0.0, 0.0, LIFT])      # up in the world
         q_lift, ok = kinematics.inverse_kinematics(X_AT[None])
@@ -131,13 +128,15 @@ class PhysicsJudge:
         knots += [robot_q(q_up, 0.0), robot_q(q_up, 0.0)]
         return np.array(times), np.column_stack(knots), local
 
-    def judge(self, base_path, arm: str, arm_path, cup_xy, table: TablePose):
-        """Simulates the trial from the start of the base path; returns (Outcome, detail)."""
-        import time as _time
-        from pydrake.math import RigidTransform
+    def judge(self, base_path, arm: str, arm_path, i_pregrasp: int, cup_xy, table: TablePose):
+        """Simulates the trial from the start of the base path; returns (Outcome, detail).
+
+        The arguments are those of :meth:`arplace_drake.trials.judges.KinematicJudge.judge`
+        (the pre-grasp's index is not needed: the simulation sees every contact).
+        """
         base_path = np.atleast_2d(np.asarray(base_path, float))
         times, knots, local = self.trajectory(base_path, arm, np.asarray(arm_path, float))
-        self._source.UpdateTrajectory(self._PP.FirstOrderHold(times, knots))
+        self._source.UpdateTrajectory(PiecewisePolynomial.FirstOrderHold(times, knots))
         ctx = self._simulator.get_mutable_context()
         ctx.SetTime(0.0)
         self.diagram.SetDefaultContext(ctx)
@@ -145,13 +144,13 @@ class PhysicsJudge:
         self.plant.SetPositions(pc, self.models.robot, knots[:, 0])
         self.plant.SetVelocities(pc, self.models.robot, np.zeros(self.plant.num_velocities(self.models.robot)))
         cup = self.plant.GetBodyByName("cup", self.models.cup)
-        self.plant.SetFreeBodyPose(pc, cup, RigidTransform(cup_in_world(table, cup_xy)))
+        self.plant.SetFreeBodyPose(pc, cup, frames.rigid(frames.X_WO(table, cup_xy)))
         self.plant.SetFreeBodySpatialVelocity(pc, cup, _zero_velocity())
         other = "left" if arm == "right" else "right"
         for j in [f"{other}_joint{i}" for i in range(1, 7)]:
             self.plant.GetJointByName(j, self.models.robot).Lock(pc)
         self._simulator.Initialize()
-        t_wall = _time.perf_counter()
+        t_wall = time.perf_counter()
         lifted_once = False
         t_end = float(times[-1])
         t = 0.0
@@ -160,7 +159,7 @@ class PhysicsJudge:
             self._simulator.AdvanceTo(t)
             z = cup.EvalPoseInWorld(pc).translation()[2] - TABLE_HEIGHT
             lifted_once |= z > 0.03
-        self.wall_seconds += _time.perf_counter() - t_wall
+        self.wall_seconds += time.perf_counter() - t_wall
         self.sim_seconds += t_end
         for j in [f"{other}_joint{i}" for i in range(1, 7)]:
             self.plant.GetJointByName(j, self.models.robot).Unlock(pc)
@@ -179,6 +178,5 @@ class PhysicsJudge:
         return Outcome.GRASP_MISSED, f"the cup stayed on the table ({height * 100:.1f} cm up)"
 
 
-def _zero_velocity():
-    from pydrake.multibody.math import SpatialVelocity
+def _zero_velocity() -> SpatialVelocity:
     return SpatialVelocity(np.zeros(3), np.zeros(3))

@@ -19,16 +19,19 @@ import os
 import pathlib
 import sqlite3
 import time
+from importlib.metadata import PackageNotFoundError, version
+
+import numpy as np
 
 from arplace_drake.errors import ArplaceError
-from arplace_drake.trials import TrialResult, TrialSpec
+from arplace_drake.trials.spec import TrialResult, TrialSpec
 
 FORMAT = "arplace-trial-store"
 VERSION = 1
 
 
 def code_version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
+    """The installed package's version, recorded with every trial."""
     try:
         return version("arplace-drake")
     except PackageNotFoundError:
@@ -102,6 +105,7 @@ class TrialStore:
             self._db.execute("COMMIT")
 
     def close(self) -> None:
+        """Closes the database."""
         self._db.close()
 
     def __enter__(self) -> "TrialStore":
@@ -133,10 +137,12 @@ class TrialStore:
         return out
 
     def get(self, trial_id: str) -> TrialResult | None:
+        """The stored result of a trial, or None."""
         row = self._db.execute("SELECT result FROM trials WHERE trial_id = ?", (trial_id,)).fetchone()
         return TrialResult.from_dict(json.loads(row[0])) if row else None
 
     def count(self, tag: str | None = None) -> int:
+        """Stored trials (with the tag, when given)."""
         if tag is None:
             return self._db.execute("SELECT COUNT(*) FROM trials").fetchone()[0]
         return self._db.execute("SELECT COUNT(*) FROM trials WHERE tag = ?", (tag,)).fetchone()[0]
@@ -148,7 +154,6 @@ class TrialStore:
             (base_xy (N, 2), success (N,), cup_mean (N, 2)) for the trials with the tag (all
             when None) and, when given, the believed cup position (x, y) in S.
         """
-        import numpy as np
         q = "SELECT base_x, base_y, success, cup_mean_x, cup_mean_y FROM trials WHERE 1=1"
         args: list = []
         if tag is not None:

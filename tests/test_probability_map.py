@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from arplace_drake import arplace as dut
+from arplace_drake import goals
+from arplace_drake import probability_map as dut
 from arplace_drake.config import ConfigError, training_tasks
 from arplace_drake.grid import Grid2D
 from arplace_drake.learning.pdm import PdmError, PointDistributionModel, align, resample_closed
@@ -126,8 +127,8 @@ def test_goal_selectors():
     for cup in ([0.0, -0.2], [0.0, -0.35]):
         fixed.GetInputPort("cup_mean").FixValue(ctx, cup)
         goal = fixed.GetOutputPort("base_goal").Eval(ctx)
-        assert goal[0] == pytest.approx(cup[0] + dut.FIXED_OFFSET[0])
-        assert goal[1] <= -0.4 - dut.FIXED_EDGE_CLEARANCE + 1e-12      # clear of the table edge
+        assert goal[0] == pytest.approx(cup[0] + goals.FIXED_OFFSET[0])
+        assert goal[1] <= -0.4 - goals.FIXED_EDGE_CLEARANCE + 1e-12      # clear of the table edge
 
 
 def test_pdm_round_trips_through_a_file_and_refuses_others(pdm, tmp_path):
@@ -164,7 +165,7 @@ def test_heat_map_in_meshcat_draws_the_map_and_goal_and_clears_an_empty_map(pdm)
     from arplace_drake.viz.meshcat import AddProbabilityMapToMeshcat
     meshcat = StartMeshcat()
     grid = dut.probability_map(pdm, [0.0, -0.2], np.diag([0.01, 0.01]))
-    AddProbabilityMapToMeshcat(meshcat, grid, goal=dut.arplace_goal(grid))
+    AddProbabilityMapToMeshcat(meshcat, grid, goal=goals.arplace_goal(grid))
     assert meshcat.HasPath("/drake/arplace/map") and meshcat.HasPath("/drake/arplace/goal")
     grid.values[:] = 0.0                                   # nothing likely: the old map goes
     AddProbabilityMapToMeshcat(meshcat, grid)
@@ -191,14 +192,14 @@ def test_per_polygon_masks_sum_to_the_counts_and_two_arms_map_their_union(pdm):
     np.testing.assert_array_equal(both.arm_values[0], right.values)
     np.testing.assert_array_equal(both.arm_values[1], left.values)
     c = both.centres().reshape(-1, 2)
-    use = dut.arm_to_use(both, c)
+    use = goals.arm_to_use(both, c)
     np.testing.assert_array_equal(use, (left.values.reshape(-1) > right.values.reshape(-1)).astype(int))
     from arplace_drake.systems import ArplaceGoalSelector
     sel = ArplaceGoalSelector()
     ctx = sel.CreateDefaultContext()
     sel.GetInputPort("probability_map").FixValue(ctx, both)
     goal = sel.GetOutputPort("base_goal").Eval(ctx)
-    assert sel.GetOutputPort("arm").Eval(ctx)[0] == dut.arm_to_use(both, goal[None])[0]
+    assert sel.GetOutputPort("arm").Eval(ctx)[0] == goals.arm_to_use(both, goal[None])[0]
     _, (pr, pl) = dut.sample_boundaries([pdm, mirrored], [0.0, -0.2], cov)
     from matplotlib.path import Path
     brute = np.mean([Path(a).contains_points(c) | Path(b).contains_points(c) for a, b in zip(pr, pl)], axis=0)

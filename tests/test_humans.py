@@ -5,13 +5,14 @@ import math
 import numpy as np
 import pytest
 
-from arplace_drake import human_data as dut
+from arplace_drake import humans as dut
 from arplace_drake.config import TABLE_HEIGHT, training_tasks
+from arplace_drake.humans import simulation as simulate_module
 
 
 @pytest.fixture(scope="module")
 def demos():
-    return dut.simulate(dut.DemoConfig(random_seed=4))
+    return dut.simulate(dut.DemonstrationConfig(random_seed=4))
 
 
 @pytest.fixture(scope="module")
@@ -30,7 +31,7 @@ def test_true_standing_places_are_recovered_within_10cm(demos, model):
 
 
 def test_no_place_is_reported_for_the_distractors(demos, model):
-    counter = np.asarray(dut.DemoConfig().counter)
+    counter = np.asarray(dut.DemonstrationConfig().counter)
     # The counter visits form a cluster, but no object event happens there ...
     assert any(np.linalg.norm(p.centre - counter) < 0.3 for p in model.places_)
     assert all(np.linalg.norm(p.centre - counter) > 1.0 for p in model.action_places)
@@ -49,7 +50,7 @@ def test_actions_are_attributed_to_the_right_person(demos, model):
 def test_human_place_lies_where_people_can_reach_the_cup(model):
     """Against the reach model: a person of median stature at each hull vertex, facing the
     table, reaches the cup with the arm at most fully extended."""
-    median = dut.Person("m", 0.5 * (dut.STATURE["m"][0] + dut.STATURE["f"][0]))
+    median = dut.Person("m", 0.5 * (simulate_module.STATURE["m"][0] + simulate_module.STATURE["f"][0]))
     for cup in training_tasks():
         place = model.place_for("picked_up", cup)
         for rel in place.hull:
@@ -76,7 +77,7 @@ def test_hull_distance_is_zero_inside_and_matches_brute_force_outside():
 
 
 def test_round_trip_through_the_file_format(demos, tmp_path):
-    tp, ep = demos.write(tmp_path)
+    tp, ep = dut.write_demonstrations(demos, tmp_path)
     tracks, events = dut.load_tracks(tp), dut.load_events(ep)
     np.testing.assert_allclose(tracks, demos.tracks, atol=1e-3)
     assert [e[2] for e in events] == [e[2] for e in demos.events]
@@ -118,7 +119,7 @@ def test_loader_refuses_unknown_events(tmp_path):
 
 
 def test_simulation_is_seeded():
-    a, b = dut.simulate(dut.DemoConfig(random_seed=9)), dut.simulate(dut.DemoConfig(random_seed=9))
+    a, b = dut.simulate(dut.DemonstrationConfig(random_seed=9)), dut.simulate(dut.DemonstrationConfig(random_seed=9))
     np.testing.assert_array_equal(a.tracks, b.tracks)
-    assert not np.array_equal(a.tracks, dut.simulate(dut.DemoConfig(random_seed=10)).tracks)
+    assert not np.array_equal(a.tracks, dut.simulate(dut.DemonstrationConfig(random_seed=10)).tracks)
     assert math.isclose(np.median(np.diff(np.unique(a.tracks[:, 0]))), 0.04, rel_tol=1e-6)

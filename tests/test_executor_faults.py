@@ -10,9 +10,16 @@ import time
 import numpy as np
 import pytest
 
-from arplace_drake.executor import ExecutorError, run_trials
-from arplace_drake.store import TrialStore
-from arplace_drake.trials import Outcome, TrialResult, TrialSpec, run_trial, specs_around
+from arplace_drake.trials import (
+    ExecutorError,
+    Outcome,
+    TrialResult,
+    TrialSpec,
+    TrialStore,
+    run_trial,
+    run_trials,
+    specs_around,
+)
 
 
 def fake_trial(spec: TrialSpec) -> TrialResult:

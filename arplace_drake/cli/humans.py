@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import pathlib
 
+from arplace_drake.cli.common import print_json
+
 EPILOG = """examples:
   arplace humans simulate --out-dir out/humans            writes tracks.csv and events.csv
   arplace humans simulate --seed 3 --demos 20 --out-dir out/humans
@@ -14,6 +16,7 @@ EPILOG = """examples:
 
 
 def add_parser(sub) -> None:
+    """Adds the ``humans`` commands."""
     h = sub.add_parser("humans", help="human demonstrations (paper §IV)", epilog=EPILOG,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     hs = h.add_subparsers(dest="humans_command", required=True)
@@ -33,26 +36,25 @@ def add_parser(sub) -> None:
 
 
 def _simulate(args) -> int:
-    from arplace_drake.human_data import DemoConfig, simulate
-    demos = simulate(DemoConfig(random_seed=args.seed, demos_per_position=args.demos))
-    tp, ep = demos.write(args.out_dir)
+    from arplace_drake.humans import DemonstrationConfig, simulate, write_demonstrations
+    demos = simulate(DemonstrationConfig(random_seed=args.seed, demos_per_position=args.demos))
+    tp, ep = write_demonstrations(demos, args.out_dir)
     print(f"wrote {tp} ({len(demos.tracks)} rows) and {ep} ({len(demos.events)} events)")
     return 0
 
 
 def _learn(args) -> int:
-    from arplace_drake.cli import print_json
     from arplace_drake.config import training_tasks
-    from arplace_drake.human_data import HumanPlaceModel, load_events, load_tracks
+    from arplace_drake.humans import HumanPlaceModel, load_events, load_tracks
     model = HumanPlaceModel().fit(load_tracks(args.data / "tracks.csv"), load_events(args.data / "events.csv"))
     places = [{"centre": [round(float(v), 3) for v in p.centre], "segments": len(p.members), "actions": p.actions}
               for p in model.places_]
     attributed = sum(s is not None for _, s in model.attributions_)
     if args.figure:
-        from arplace_drake.trials import X_WS_of
         from arplace_drake.config import TablePose
+        from arplace_drake.frames import X_WS
         from arplace_drake.viz.plots import plot_human_places
-        plot_human_places(model, X_WS_of(TablePose()), args.figure, cups=training_tasks())
+        plot_human_places(model, X_WS(TablePose()), args.figure, cups=training_tasks())
     if args.json:
         print_json({"places": places, "events": len(model.attributions_), "attributed": attributed})
     else:

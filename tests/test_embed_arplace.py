@@ -7,7 +7,7 @@ import sys
 
 import numpy as np
 
-from arplace_drake import arplace
+from arplace_drake import goals, probability_map
 from arplace_drake.config import training_tasks
 from arplace_drake.learning.pdm import PointDistributionModel
 
@@ -34,10 +34,10 @@ def test_example_diagram_localises_the_cup_and_picks_the_maps_best_cell(tmp_path
     # Five observations from 1.5 m (sigma about 2 cm each) pull the 0.2 m prior onto the cup.
     assert np.linalg.norm(mean - [0.1, -0.2]) < 0.03 and np.trace(cov) < 0.002
     # The goal is the most probable cell of the map for that belief, computed here afresh.
-    ref = arplace.probability_map(pdm, out["cup_mean"], np.array(out["cup_covariance"]))
+    ref = probability_map.probability_map(pdm, out["cup_mean"], np.array(out["cup_covariance"]))
     assert out["arplace_probability"] == ref.values.max()
     assert out["arplace_probability"] >= out["fixed_probability"]
-    np.testing.assert_allclose(out["arplace_goal"], arplace.arplace_goal(ref), atol=1e-4)
+    np.testing.assert_allclose(out["arplace_goal"], goals.arplace_goal(ref), atol=1e-4)
     assert out["trial"]["outcome"] in {"success", "unreachable", "no_arm_path", "grasp_missed",
                                        "base_goal_in_collision", "no_base_path", "cup_knocked_over"}
     assert html.stat().st_size > 10_000

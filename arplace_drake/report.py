@@ -1,72 +1,16 @@
-"""``arplace experiment table1`` and ``arplace experiment table2``."""
+"""The report of the main job.
+
+The report: Table I, Table II and the free-heading comparison as Markdown, and the
+report files (``report.md`` and ``report.html``) of the main job.
+"""
 
 from __future__ import annotations
 
-import argparse
-import json
+import html
 import pathlib
+import re
 
-EPILOG = """examples:
-  arplace experiment table1                       demo profile (12 x 150 training, 12 x 75 test trials)
-  arplace experiment table1 --profile full        the paper's scale (12 x 300 and 12 x 150)
-  arplace experiment table1 --json --seed 3       one JSON object with the rows
-  arplace experiment table2                       ARPLACE against FIXED, 60 kinematic trials per cell
-  arplace experiment table2 --profile full        400 physics trials per cell (hours on 2 cores)
-  arplace experiment heading                      free base heading against facing the cup (far cup)
-  arplace experiment heading --scenario my.yaml   the same for your own table and cup
-"""
-
-
-def _add(es, name: str, help: str, func, description: str | None = None) -> argparse.ArgumentParser:
-    """An experiment subcommand with the options every experiment has."""
-    p = es.add_parser(name, help=help, description=description, epilog=EPILOG,
-                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--profile", choices=["tiny", "demo", "full"], default="demo")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("out"), help="artefact folder")
-    p.add_argument("--workers", type=int, default=0)
-    p.add_argument("-q", "--quiet", action="store_true")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.set_defaults(func=func)
-    return p
-
-
-def add_parser(sub) -> None:
-    e = sub.add_parser("experiment", help="the paper's experiments (Tables I and II) and beyond", epilog=EPILOG,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)
-    es = e.add_subparsers(dest="experiment", required=True)
-    t = _add(es, "table1", "exploration strategies: training set size and accuracy", _table1)
-    t.add_argument("--sigma", type=float, help="SVM kernel width, m (default: cross-validated)")
-    t2 = _add(es, "table2", "ARPLACE against FIXED under cup uncertainty", _table2,
-              "Fits the PDM to the Default strategy's Table I boundaries (same profile and seed; run or reused "
-              "from the store), then runs the 3 cups x 3 covariances x {ARPLACE, FIXED, two-arm ARPLACE} trials.")
-    t2.add_argument("--judge", choices=["kinematic", "physics"],
-                    help="judge of the trials (default: the profile's; physics for full)")
-    h = _add(es, "heading", "free base heading against facing the cup (beyond the paper)", _heading,
-             "Learns where to stand with the heading free and with the base facing the cup, from the same "
-             "number of trials, and compares the goals each picks.")
-    h.add_argument("--scenario", type=pathlib.Path, help="scenario YAML (default: models/scenarios/far_cup.yaml)")
-
-
-def _finish(args, result: dict, figures, name: str, fmt) -> int:
-    """Writes <out>/<name>.json and prints the result (Markdown, JSON, or nothing)."""
-    from arplace_drake.cli import print_json
-    from arplace_drake.evaluation import public
-    summary = {**public(result), "figures": [str(p) for p in figures]}
-    (args.out / f"{name}.json").write_text(json.dumps(summary, indent=1, sort_keys=True))
-    if args.json:
-        print_json(summary)
-    elif not args.quiet:
-        print(fmt(summary))
-    return 0
-
-
-def _table1(args) -> int:
-    from arplace_drake.evaluation import table1
-    from arplace_drake.viz.plots import plot_exploration
-    result = table1(profile=args.profile, seed=args.seed, out_dir=args.out, workers=args.workers,
-                    quiet=args.quiet or args.json, sigma=args.sigma)
-    return _finish(args, result, plot_exploration(result, args.out), f"table1_{args.profile}", format_table1)
+from arplace_drake.files import atomic_write
 
 
 def format_table1(summary: dict) -> str:
@@ -85,15 +29,6 @@ def format_table1(summary: dict) -> str:
                  f"{summary['capability_map_discarded_successes']} of {summary['capability_map_discarded']} "
                  f"discarded samples would have succeeded.")
     return "\n".join(lines)
-
-
-def _table2(args) -> int:
-    from arplace_drake.evaluation import table2
-    from arplace_drake.viz.plots import plot_arplace
-    result = table2(profile=args.profile, seed=args.seed, out_dir=args.out, workers=args.workers,
-                    quiet=args.quiet or args.json, judge=args.judge)
-    return _finish(args, result, plot_arplace(result, args.out), f"table2_{args.profile}_{result['judge']}",
-                   format_table2)
 
 
 def _p(p: float) -> str:
@@ -144,17 +79,6 @@ def format_table2(summary: dict) -> str:
     return "\n".join(lines)
 
 
-def _heading(args) -> int:
-    from arplace_drake.config import load_scenario
-    from arplace_drake.evaluation import heading_experiment
-    from arplace_drake.viz.plots import plot_heading
-    result = heading_experiment(profile=args.profile, seed=args.seed, out_dir=args.out, workers=args.workers,
-                                quiet=args.quiet or args.json,
-                                scenario=load_scenario(args.scenario) if args.scenario else None)
-    return _finish(args, result, [plot_heading(result, args.out / "fig_heading.png")], f"heading_{args.profile}",
-                   format_heading)
-
-
 def format_heading(summary: dict) -> str:
     """The free-heading comparison as Markdown."""
     lines = ["| base heading | goal | heading offset | chosen by | training successes | successes | rate |",
@@ -167,3 +91,77 @@ def format_heading(summary: dict) -> str:
                  f"{summary['evaluation_variance']} m^2; Fisher's exact test, free against facing: "
                  f"p = {summary['p_value']:.2g}.")
     return "\n".join(lines)
+
+
+def write_report(summary: dict, out: pathlib.Path) -> None:
+    """Writes out/report.md and out/report.html from the main job's summary."""
+    t1 = summary["table1"]
+    cmap = summary["capability_map"]
+    lines = [
+        "# arplace-drake report", "",
+        f"Profile `{summary['profile']}`, seed {summary['seed']}; made by "
+        f"`arplace demo --profile {summary['profile']}` "
+        f"in {summary['seconds']} s.", "",
+        "## Capability map (§III)", "",
+        f"{cmap['voxels']} voxels of 5 cm, {cmap['voxels_reachable']} with a reachable sphere point; "
+        f"D_max = {cmap['d_max']:.0f} % (the paper's arm: 52 %). Built in {cmap['build_seconds']} s.", "",
+        "![Fig. 6](fig6_capability_slices.png)", "", "![Fig. 7](fig7_base_placements.png)", "",
+        "Reachability spheres in Meshcat: [capmap_spheres.html](capmap_spheres.html).", "",
+        "## Human demonstrations (§IV)", "",
+        f"{summary['human_places']} places found, {summary['human_action_places']} where objects were handled.", "",
+        "![Fig. 8](fig8_human_places.png)", "",
+        "## Table I: exploration strategies (§V)", "",
+        format_table1({**t1, "rows": t1["rows"], "paper_rows": t1["paper_rows"]}), "",
+        "![Fig. 9 a-c](fig9abc_exploration.png)", "", "![Fig. 9 d](fig9d_learning_curves.png)", "",
+        "![Fig. 10](fig10_human_distance.png)", "",
+        "## Table II: ARPLACE against FIXED (§VI)", "",
+        format_table2(summary["table2"]), "",
+        "![Fig. 11](fig11_boundaries.png)", "", "![Fig. 12](fig12_arplace.png)", "",
+        "## Beyond the paper: free base heading", "",
+        "The paper's controller always faces the cup. The arm sits off the base's centre line, so turning the "
+        "base moves the shoulder towards or away from the cup: with the heading learnt too (an SVM over "
+        "(dx, dy, heading)), the goal selector picks a pose the cup-facing model cannot offer. Scenario "
+        "`models/scenarios/far_cup.yaml`: the cup 40 cm in from the edge.", "",
+        format_heading(summary["heading"]), "",
+        "![Free heading](fig_heading.png)", "",
+        "## An ARPLACE trial in Meshcat", "",
+        f"[trial.html](trial.html): cup {summary['trial']['cup']} believed with C = {summary['trial']['covariance']} "
+        f"m^2, the base goes to {summary['trial']['goal']} (the map's best cell, drawn on the floor): "
+        f"{summary['trial']['outcome']} ({summary['trial']['detail']}).", ""]
+    md = "\n".join(lines)
+    atomic_write(out / "report.md", md.encode())
+    atomic_write(out / "report.html", markdown_to_html(md).encode())
+
+
+def markdown_to_html(md: str) -> str:
+    """The few Markdown forms the report uses, as HTML (no dependency)."""
+    body, table = [], []
+
+    def flush():
+        if table:
+            rows = [r for r in table if not set(r.replace("|", "").strip()) <= set("- ")]
+            cells = [[html.escape(c.strip()) for c in r.strip().strip("|").split("|")] for r in rows]
+            body.append("<table border=1 cellpadding=4><tr>" + "".join(f"<th>{c}</th>" for c in cells[0]) + "</tr>"
+                        + "".join("<tr>" + "".join(f"<td>{c}</td>" for c in r) + "</tr>" for r in cells[1:])
+                        + "</table>")
+            table.clear()
+
+    for line in md.splitlines():
+        if line.startswith("|"):
+            table.append(line)
+            continue
+        flush()
+        if line.startswith("#"):
+            n = len(line) - len(line.lstrip("#"))
+            body.append(f"<h{n}>{html.escape(line[n:].strip())}</h{n}>")
+        elif line.startswith("!["):
+            m = re.match(r"!\[(.*)\]\((.*)\)", line)
+            body.append(f'<p><img src="{m.group(2)}" alt="{html.escape(m.group(1))}" style="max-width:100%"></p>')
+        elif line.strip():
+            text = html.escape(line)
+            text = re.sub(r"\[(.+?)\]\((.+?)\)", r'<a href="\2">\1</a>', text)
+            text = re.sub(r"`(.+?)`", r"<code>\1</code>", text)
+            body.append(f"<p>{text}</p>")
+    flush()
+    return "<!doctype html><html><head><meta charset=utf-8><title>arplace-drake report</title></head><body>" \
+        + "\n".join(body) + "</body></html>\n"

@@ -1,0 +1,114 @@
+"""Building a capability map (resumable), and the cached build-or-load used by the main job."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import pathlib
+import shutil
+import time
+
+import numpy as np
+
+from arplace_drake import kinematics
+from arplace_drake.capability_map.analytic import analytic_bits
+from arplace_drake.capability_map.chunks import ChunkStore
+from arplace_drake.capability_map.config import CapabilityMapConfig, CapabilityMapError, map_hash
+from arplace_drake.capability_map.drake_ik import DrakeIk, drake_chunk
+from arplace_drake.capability_map.layout import Layout, resolve_extent
+from arplace_drake.capability_map.map import CapabilityMap
+from arplace_drake.capability_map.pool import run_jobs
+from arplace_drake.progress import Progress
+
+
+def arm_reach(config: CapabilityMapConfig) -> float:
+    """The arm's reach: the closed form's, or the Drake chain's proven bound."""
+    return kinematics.POWERCUBE_ARM.reach if config.backend == "analytic" else DrakeIk(config).reach_bound
+
+
+def drake_jobs(config: CapabilityMapConfig, chunks: list, todo) -> dict:
+    """The drake backend's job (config, voxels, seed) of each chunk index in todo."""
+    cfg = dataclasses.asdict(config)
+    return {i: (cfg, chunks[i], config.random_seed + i) for i in todo}
+
+
+def build(config: CapabilityMapConfig | None = None, *, workdir: str | os.PathLike | None = None,
+          workers: int = 0, chunk_voxels: int = 0, quiet: bool = True) -> CapabilityMap:
+    """Builds a map.
+
+    Args:
+        config: what to build (defaults: 5 cm voxels, 200 points, 12 rolls, analytic).
+        workdir: a folder for finished chunks; a build killed and started again with the
+            same folder and config continues where it stopped.
+        workers: processes for the drake backend (0: one per core).
+        chunk_voxels: voxels per chunk (0: automatic).
+        quiet: no progress bar.
+    """
+    config = (config or CapabilityMapConfig()).validate()
+    digest = map_hash(config)
+    reach = arm_reach(config)
+    extent = resolve_extent(config, reach)
+    layout = Layout(config, extent)
+    t0 = time.perf_counter()
+    if not chunk_voxels:
+        # drake: a row of voxels along z, so that each voxel warm-starts the next.
+        chunk_voxels = 4000 if config.backend == "analytic" else layout.n_side
+    P, K = config.n_points, config.n_rolls
+    bits = np.zeros((layout.n_voxels, P, K), bool)
+    done = np.zeros(layout.n_voxels, bool)
+    work = ChunkStore(workdir, digest) if workdir is not None else None
+    if work is not None:
+        for first, chunk in work.load_all(layout.n_voxels):
+            bits[first:first + len(chunk)] = chunk
+            done[first:first + len(chunk)] = True
+    starts = [s for s in range(0, layout.n_voxels, chunk_voxels) if not done[s:s + chunk_voxels].all()]
+    chunks = [np.arange(s, min(s + chunk_voxels, layout.n_voxels)) for s in starts]
+    # Voxels whose sphere lies wholly beyond reach need no IK.
+    far = [i for i, c in enumerate(chunks)
+           if np.all(np.linalg.norm(layout.centres(c), axis=1) > reach + layout.radius)]
+    with Progress(f"capability map ({config.backend})", layout.n_voxels,
+                  unit="voxels", quiet=quiet) as bar:
+        bar.update(int(done.sum()))
+
+        def finish(i, chunk_bits):
+            bits[chunks[i]] = chunk_bits
+            if work is not None:
+                work.save(int(chunks[i][0]), chunk_bits)
+            bar.update(len(chunks[i]))
+
+        for i in far:
+            finish(i, np.zeros((len(chunks[i]), P, K), bool))
+        todo = [i for i in range(len(chunks)) if i not in set(far)]
+        if config.backend == "analytic":
+            for i in todo:
+                finish(i, analytic_bits(layout, chunks[i]))
+        else:
+            run_jobs(drake_chunk, drake_jobs(config, chunks, todo), finish, workers)
+        bar.summary = f"D_max {100.0 * bits.any(axis=2).mean(axis=1).max():.1f} %"
+    elapsed = time.perf_counter() - t0 + (work.previous_seconds() if work else 0.0)
+    m = CapabilityMap(config, np.packbits(bits.reshape(-1)), digest=digest, build_seconds=elapsed, extent=extent)
+    if work is not None:
+        work.record_seconds(elapsed)
+    return m
+
+
+def build_or_load(path: str | os.PathLike, config: CapabilityMapConfig | None = None, *,
+                  quiet: bool = True, workers: int = 0, chunk_voxels: int = 0) -> CapabilityMap:
+    """The map at path if it matches config and the model files; else builds and saves it.
+
+    A killed build resumes from ``<path>.partial/``.
+    """
+    config = (config or CapabilityMapConfig()).validate()
+    path = pathlib.Path(path)
+    if path.exists():
+        try:
+            m = CapabilityMap.load(path)
+            if m.hash == map_hash(config):
+                return m
+        except CapabilityMapError:
+            pass     # rebuilt below; the old file is replaced only when the new one is done
+    work = path.with_name(path.name + ".partial")
+    m = build(config, workdir=work, quiet=quiet, workers=workers, chunk_voxels=chunk_voxels)
+    m.save(path)
+    shutil.rmtree(work, ignore_errors=True)
+    return m

@@ -1,0 +1,63 @@
+"""Finished chunks of a map build on disk, so that a killed build resumes where it stopped."""
+
+from __future__ import annotations
+
+import io
+import json
+import pathlib
+
+import numpy as np
+
+from arplace_drake.files import atomic_write
+
+
+class ChunkStore:
+    """Finished chunks of a build on disk, so that a killed build resumes."""
+
+    def __init__(self, folder, digest: str):
+        self.folder = pathlib.Path(folder)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        meta = self.folder / "meta.json"
+        if meta.exists():
+            try:
+                old = json.loads(meta.read_text())
+            except (OSError, json.JSONDecodeError):
+                old = {}
+            if old.get("hash") != digest:
+                # A different build: its chunks are of no use here.
+                for p in self.folder.glob("chunk_*.npy"):
+                    p.unlink()
+                old = {}
+        else:
+            old = {}
+        self._seconds = float(old.get("seconds", 0.0))
+        atomic_write(meta, json.dumps({"hash": digest, "seconds": self._seconds}).encode())
+        self.digest = digest
+
+    def load_all(self, n_voxels: int) -> list:
+        """(first voxel, bits) of every readable chunk; a damaged chunk is deleted and redone."""
+        out = []
+        for p in sorted(self.folder.glob("chunk_*.npy")):
+            try:
+                first = int(p.stem.split("_")[1])
+                bits = np.load(p, allow_pickle=False)
+                if bits.dtype != bool or bits.ndim != 3 or not 0 <= first < first + len(bits) <= n_voxels:
+                    raise ValueError("shape")
+                out.append((first, bits))
+            except (ValueError, OSError, EOFError):
+                p.unlink()
+        return out
+
+    def save(self, first: int, bits: np.ndarray) -> None:
+        """Stores the bits of the chunk starting at voxel ``first``."""
+        buf = io.BytesIO()
+        np.save(buf, bits)
+        atomic_write(self.folder / f"chunk_{first:08d}.npy", buf.getvalue())
+
+    def previous_seconds(self) -> float:
+        """Seconds the earlier, interrupted runs of this build took."""
+        return self._seconds
+
+    def record_seconds(self, seconds: float) -> None:
+        """Records the build's seconds so far."""
+        atomic_write(self.folder / "meta.json", json.dumps({"hash": self.digest, "seconds": seconds}).encode())

@@ -1,0 +1,35 @@
+"""``arplace scene``: draw a scenario in Meshcat and save it as static HTML."""
+
+from __future__ import annotations
+
+import argparse
+import pathlib
+
+from arplace_drake.cli.common import add_scenario_arg
+
+
+def add_parser(sub) -> None:
+    """Adds the ``scene`` command."""
+    p = sub.add_parser("scene", help="draw a scenario in Meshcat and save it as static HTML",
+                       epilog="example:\n  arplace scene --scenario my.yaml --html out/scene.html",
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_scenario_arg(p)
+    p.add_argument("--html", type=pathlib.Path, default=pathlib.Path("out/scene.html"))
+    p.set_defaults(func=_scene)
+
+
+def _scene(args) -> int:
+    from pydrake.geometry import StartMeshcat
+
+    from arplace_drake.config import load_scenario
+    from arplace_drake.scene import MakeSceneDiagram
+
+    scenario = load_scenario(args.scenario)
+    meshcat = StartMeshcat()
+    diagram, _ = MakeSceneDiagram(scenario, meshcat=meshcat)
+    ctx = diagram.CreateDefaultContext()
+    diagram.ForcedPublish(ctx)
+    args.html.parent.mkdir(parents=True, exist_ok=True)
+    args.html.write_text(meshcat.StaticHtml())
+    print(f"wrote {args.html}")
+    return 0

@@ -1,0 +1,37 @@
+"""Experiments of §VII and beyond.
+
+Experiments of §VII and beyond, each returning a result dataclass (a JSON-able ``summary``
+and typed artefacts for the figures and the report).
+
+* :mod:`~arplace_drake.experiments.common`: :class:`RunSettings`, :func:`trial_seeds`, the
+  stored-run helper and Fisher's exact test;
+* :mod:`~arplace_drake.experiments.table1`: the exploration strategies (Table I);
+* :mod:`~arplace_drake.experiments.table2`: ARPLACE against FIXED (Table II), with two-arm and
+  turned-base ARPLACE, and the PDM's generalisation;
+* :mod:`~arplace_drake.experiments.heading`: free base heading against facing the cup.
+"""
+
+from arplace_drake.experiments.common import RunSettings, fisher, run_stored, trial_seeds
+from arplace_drake.experiments.heading import HEADING_PROFILES, HeadingResult, run_heading
+from arplace_drake.experiments.table1 import (
+                                              PROFILES,
+                                              Table1Result,
+                                              boundaries_from_table1,
+                                              cross_validate_sigma,
+                                              run_table1,
+)
+from arplace_drake.experiments.table2 import (
+                                              TABLE2_CUPS,
+                                              TABLE2_PROFILES,
+                                              TABLE2_VARIANCES,
+                                              Table2Result,
+                                              choose_turn,
+                                              generalisation,
+                                              run_table2,
+                                              table2_row,
+)
+
+__all__ = ["HEADING_PROFILES", "PROFILES", "TABLE2_CUPS", "TABLE2_PROFILES", "TABLE2_VARIANCES", "HeadingResult",
+           "RunSettings", "Table1Result", "Table2Result", "boundaries_from_table1", "choose_turn",
+           "cross_validate_sigma", "fisher", "generalisation", "run_heading", "run_stored", "run_table1", "run_table2",
+           "table2_row", "trial_seeds"]

@@ -1,0 +1,96 @@
+"""What every experiment shares: its run settings, its trials' seeds, the store, Fisher's test."""
+
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+
+from scipy.stats import fisher_exact
+
+from arplace_drake.config import ConfigError
+from arplace_drake.trials.executor import run_trials
+from arplace_drake.trials.spec import TrialResult, TrialSpec
+from arplace_drake.trials.store import TrialStore
+
+
+@dataclasses.dataclass
+class RunSettings:
+    """How an experiment runs: its scale, seed, where its artefacts go and how many workers."""
+
+    # "tiny" (tests), "demo" (the main job) or "full" (the paper's scale).
+    profile: str = "demo"
+    # Seeds the samples, the trials and the human demonstrations.
+    seed: int = 0
+    # The artefact folder; trials go to its trials.sqlite unless ``store`` is given.
+    out_dir: pathlib.Path = pathlib.Path("out")
+    # Trial processes (0: one per core; 1: this process).
+    workers: int = 0
+    # No progress output.
+    quiet: bool = True
+    # An open TrialStore to use instead of the output folder's.
+    store: TrialStore | None = None
+
+    def __post_init__(self):
+        self.out_dir = pathlib.Path(self.out_dir)
+
+    def check_profile(self, profiles: dict) -> None:
+        """Refuses a profile the experiment does not have."""
+        if self.profile not in profiles:
+            raise ConfigError(f"profile must be one of {sorted(profiles)}, not {self.profile!r}")
+
+
+def run_stored(specs: list[TrialSpec], run: RunSettings, tag: str) -> list[TrialResult]:
+    """Runs specs through a store.
+
+    Runs specs through the run's store, or the output folder's (opened and closed here);
+    trials stored already are read back, not run again.
+    """
+    if run.store is not None:
+        return run_trials(specs, store=run.store, tag=tag, workers=run.workers, quiet=run.quiet,
+                          stage=f"{tag} trials")
+    with TrialStore(pathlib.Path(run.out_dir) / "trials.sqlite") as own:
+        return run_trials(specs, store=own, tag=tag, workers=run.workers, quiet=run.quiet, stage=f"{tag} trials")
+
+
+# The bases of each experiment's seed formula (see trial_seeds).
+_TASK_STRIDE, _PART_STRIDE = 1_000_000, 7919
+
+
+def trial_seeds(experiment: str, seed: int, n: int, *, block: int = 0, part: int = 0) -> list[int]:
+    """The seeds of n trials of an experiment.
+
+    The seeds of n trials, one documented formula per experiment (trial ids depend on them,
+    so they never change; ``i`` runs over the n trials).
+
+    * ``table1``: ``block`` is the task (cup) index k, ``part`` 1 for training and 2 for test
+      trials: ``1_000_000 k + seed + 7919 part + i``;
+    * ``turn`` (the heading offset candidates of Table II): ``block`` is the candidate j:
+      ``8_000_000 + 100_000 j + seed + 7919 * 3 + i``;
+    * ``offgrid`` (the PDM's generalisation): ``block`` is the cup k, ``part`` 1 or 2:
+      ``5_000_000 + 1_000_000 k + seed + 7919 part + i``;
+    * ``table2``: ``block`` is the cell (cup index * 3 + covariance index):
+      ``10_000_019 seed + 100_003 block + i``;
+    * ``heading``: ``block`` is the model (0 facing the cup, 1 free heading), ``part`` 0 for
+      training and 1 for evaluation: ``1_000_003 seed + 9_000_000 + 500_000 part + 100_000 block + i``;
+    * ``collect`` (``arplace collect --random``): ``1_000_003 seed + i``.
+    """
+    if experiment == "table1":
+        first = _TASK_STRIDE * block + seed + _PART_STRIDE * part
+    elif experiment == "turn":
+        first = 8_000_000 + 100_000 * block + seed + _PART_STRIDE * 3
+    elif experiment == "offgrid":
+        first = 5_000_000 + _TASK_STRIDE * block + seed + _PART_STRIDE * part
+    elif experiment == "table2":
+        first = seed * 10_000_019 + block * 100_003
+    elif experiment == "heading":
+        first = seed * 1_000_003 + 9_000_000 + 500_000 * part + 100_000 * block
+    elif experiment == "collect":
+        first = seed * 1_000_003
+    else:
+        raise ValueError(f"no seed formula for experiment {experiment!r}")
+    return [first + i for i in range(n)]
+
+
+def fisher(a: tuple, b: tuple) -> float:
+    """Two-sided Fisher's exact test of (successes, trials) a against b."""
+    return float(fisher_exact([[a[0], a[1] - a[0]], [b[0], b[1] - b[0]]])[1])

@@ -1,0 +1,192 @@
+"""Table I (§VII-a): the exploration strategies' training set sizes and accuracies.
+
+For each of the 12 training cups the Default strategy's uniform base samples are tried
+(training and test trials); each strategy then picks, from the training samples in their
+order, those it would have tried, and an SVM boundary fitted to its picks classifies the
+test trials. The strategies: Default, CapabilityMap, HumanData (the paper's) and Active
+(beyond the paper).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from arplace_drake import exploration, frames
+from arplace_drake.capability_map import CapabilityMap, build_or_load
+from arplace_drake.config import TablePose, training_tasks
+from arplace_drake.experiments.common import RunSettings, run_stored, trial_seeds
+from arplace_drake.grasp import SideGrasp
+from arplace_drake.humans import DemonstrationConfig, HumanPlaceModel, simulate
+from arplace_drake.learning.rbf import fit_or_constant
+from arplace_drake.learning.svm_boundary import PAPER, SvmBoundary
+from arplace_drake.scene import X_BA
+from arplace_drake.trials.spec import TrialSpec, specs_around
+
+# Training / test samples per cup position.
+PROFILES = {"tiny": (40, 20), "demo": (150, 75), "full": (300, 150)}
+# Kernel widths tried by cross-validation (metres).
+SIGMAS = (0.03, 0.05, 0.08, 0.12)
+PAPER_TABLE1 = [
+    {"strategy": "default", "training_set_size": 3600, "percent_less": 0.0, "percent_correct": 94.0},
+    {"strategy": "capability_map", "training_set_size": 2213, "percent_less": 38.5, "percent_correct": 93.8},
+    {"strategy": "human_data", "training_set_size": 2034, "percent_less": 43.5, "percent_correct": 94.0},
+]
+
+
+@dataclasses.dataclass
+class Table1Result:
+    """Table I: a JSON-able summary, and the samples and picks it was computed from."""
+
+    # rows, paper_rows, sigma, C, learning_curves, tasks, ... (see :func:`table1`).
+    summary: dict
+    # Per task: training and test base positions relative to the cup, and their outcomes.
+    train_rel: list
+    train_ok: list
+    test_rel: list
+    test_ok: list
+    # Per strategy name, per task: the indices of the training samples it picked, in order.
+    selections: dict
+    # The human place model the HumanData and Active strategies used.
+    human_model: HumanPlaceModel
+
+    @property
+    def tasks(self) -> list:
+        """The cup positions (x, y) on the table top."""
+        return self.summary["tasks"]
+
+
+def task_specs(rel, cup, seeds, *, arm: str = "right", heading_offset: float = 0.0) -> list[TrialSpec]:
+    """Trial specs around a cup.
+
+    Trial specs at base positions rel (N, 2) relative to the believed cup, facing it
+    (turned by heading_offset), one seed each.
+    """
+    specs = specs_around(cup, rel, seeds, arm=arm)
+    return [dataclasses.replace(s, heading_offset=heading_offset) for s in specs] if heading_offset else specs
+
+
+def cross_validate_sigma(data, C=PAPER["C"], folds=5, seed=0) -> dict:
+    """Mean k-fold accuracy of each kernel width over the tasks' training data."""
+    rng = np.random.default_rng(seed)
+    scores = {}
+    for sigma in SIGMAS:
+        acc = []
+        for X, y in data:
+            fold = rng.permutation(len(X)) % folds
+            for f in range(folds):
+                tr, te = fold != f, fold == f
+                acc.append(np.mean(fit_or_constant(SvmBoundary(sigma, C), X[tr], y[tr]).predict(X[te]) == y[te]))
+        scores[sigma] = float(np.mean(acc))
+    return scores
+
+
+def run_table1(run: RunSettings, *, sigma: float | None = None, capmap: CapabilityMap | None = None,
+           human_model: HumanPlaceModel | None = None, arm: str = "right",
+           heading_offset: float = 0.0) -> Table1Result:
+    """Runs the Table I experiment; returns rows, learning curves and the checks.
+
+    Args:
+        run: profile ("tiny", "demo" or "full": the paper's 12 x 300 training and 12 x 150
+            test trials), seed (of samples, trials and the human demonstrations), folders.
+        sigma: the SVM kernel width; None chooses it by cross-validation on the Default data.
+        capmap: the capability map (default: built or loaded in the output folder).
+        human_model: the human place model (default: learnt from simulated demonstrations).
+        arm: the arm of every trial ("right", the paper's, or "left"; the same base samples).
+        heading_offset: the base's heading off facing the cup in every trial, radians (the
+            paper's: 0).
+    """
+    run.check_profile(PROFILES)
+    n_train, n_test = PROFILES[run.profile]
+    config = exploration.ExplorationConfig(n_train=n_train, n_test=n_test)
+    cmap = capmap or build_or_load(run.out_dir / "capmap.npz", quiet=run.quiet)
+    if human_model is None:
+        demos = simulate(DemonstrationConfig(random_seed=run.seed))
+        human_model = HumanPlaceModel().fit(demos.tracks, demos.events)
+    tasks = training_tasks()
+    rng = np.random.default_rng(run.seed)
+    train_rel = [exploration.uniform(n_train, config, rng) for _ in tasks]
+    test_rel = [exploration.uniform(n_test, config, rng) for _ in tasks]
+    specs = []
+    for k, cup in enumerate(tasks):
+        for part, rel in ((1, train_rel[k]), (2, test_rel[k])):
+            specs += task_specs(rel, cup, trial_seeds("table1", run.seed, len(rel), block=k, part=part),
+                                arm=arm, heading_offset=heading_offset)
+    tag = f"table1-{run.profile}" + ("" if arm == "right" else f"-{arm}") \
+        + (f"-h{heading_offset:g}" if heading_offset else "")
+    results = run_stored(specs, run, tag)
+    per_task = n_train + n_test
+    train_ok = [np.array([r.success for r in results[k * per_task:k * per_task + n_train]]) for k in range(len(tasks))]
+    test_ok = [np.array([r.success for r in results[k * per_task + n_train:(k + 1) * per_task]])
+               for k in range(len(tasks))]
+    grasp = SideGrasp()
+    X_BA_arm = X_BA(arm)
+
+    def reachable_for(cup):
+        X_WO = frames.X_WO(TablePose(), cup)
+        return lambda rel: cmap.reachable_from_bases(X_WO[:2, 3] + np.asarray(rel), X_WO, X_BA_arm,
+                                                     grasp.X_OT(), mode="position", heading_offset=heading_offset)
+
+    cv = cross_validate_sigma(list(zip(train_rel, train_ok)), seed=run.seed)
+    chosen = sigma if sigma is not None else max(cv, key=lambda s: (round(cv[s], 3), s))
+    strategies = {
+        "default": lambda cup: exploration.DefaultStrategy(config),
+        "capability_map": lambda cup: exploration.CapabilityMapStrategy(config, reachable_for(cup)),
+        "human_data": lambda cup: exploration.HumanDataStrategy(config,
+                                                                human_model.place_for("picked_up", cup).distance),
+        "active": lambda cup: exploration.ActiveStrategy(config, reachable_for(cup),
+                                                         human_model.place_for("picked_up", cup).distance,
+                                                         chosen, PAPER["C"], seed=run.seed),
+    }
+    rows, curves, selections = [], {}, {}
+    sizes = np.unique(np.linspace(10, n_train, 8).astype(int))
+    for name, make in strategies.items():
+        chosen_idx = [make(cup).select(train_rel[k], train_ok[k]) for k, cup in enumerate(tasks)]
+        selections[name] = chosen_idx
+        correct = total = 0
+        curve = np.zeros(len(sizes))
+        for k in range(len(tasks)):
+            idx = chosen_idx[k]
+            model = fit_or_constant(SvmBoundary(chosen, PAPER["C"]), train_rel[k][idx], train_ok[k][idx])
+            correct += int(np.sum(model.predict(test_rel[k]) == test_ok[k]))
+            total += n_test
+            for j, n in enumerate(sizes):
+                sub = idx[:n]
+                m = fit_or_constant(SvmBoundary(chosen, PAPER["C"]), train_rel[k][sub], train_ok[k][sub])
+                curve[j] += np.mean(m.predict(test_rel[k]) == test_ok[k]) / len(tasks)
+        size = int(sum(len(i) for i in chosen_idx))
+        rows.append({"strategy": name, "training_set_size": size, "percent_correct": round(100.0 * correct / total, 1)})
+        curves[name] = {"sizes": sizes.tolist(), "percent_correct": [round(100 * c, 2) for c in curve]}
+    base = rows[0]["training_set_size"]
+    for r in rows:
+        r["percent_less"] = round(100.0 * (1.0 - r["training_set_size"] / base), 1)
+    # The capability map is an upper bound: how many discarded samples would have succeeded?
+    discarded_ok = discarded = 0
+    for k in range(len(tasks)):
+        keep = np.zeros(n_train, bool)
+        keep[selections["capability_map"][k]] = True
+        discarded += int((~keep).sum())
+        discarded_ok += int(train_ok[k][~keep].sum())
+    summary = {"profile": run.profile, "seed": run.seed, "arm": arm, "heading_offset": heading_offset, "rows": rows,
+               "paper_rows": PAPER_TABLE1, "sigma": chosen, "C": PAPER["C"],
+               "cv_accuracy_by_sigma": {str(k): round(v, 4) for k, v in cv.items()},
+               "learning_curves": curves, "tasks": tasks,
+               "capability_map_discarded": discarded, "capability_map_discarded_successes": discarded_ok,
+               "success_rate_default": round(float(np.mean(np.concatenate(train_ok))), 3)}
+    return Table1Result(summary=summary, train_rel=train_rel, train_ok=train_ok, test_rel=test_rel, test_ok=test_ok,
+                        selections=selections, human_model=human_model)
+
+
+def boundaries_from_table1(result: Table1Result, strategy: str = "default") -> list:
+    """The SVM boundary of each training task.
+
+    SVM boundaries (relative to the cup) of each training task, from a Table I result; a
+    region that reaches the edge of the sampled rectangle is clipped to it.
+    """
+    out = []
+    for k in range(len(result.tasks)):
+        idx = result.selections[strategy][k]
+        svm = SvmBoundary(result.summary["sigma"], result.summary["C"], open_regions="clip")
+        out.append(svm.fit(result.train_rel[k][idx], result.train_ok[k][idx]).boundary)
+    return out

@@ -1,0 +1,236 @@
+"""Table II (§VII-b): ARPLACE against FIXED under cup uncertainty, and the PDM's generalisation.
+
+The PDM is fitted to the Default strategy's 12 SVM boundaries of Table I (same profile and
+seed), a second one to the same base samples tried with the left arm, a third to them tried
+with the base turned by the heading offset :func:`choose_turn` picks. For every cup and
+covariance, ARPLACE goes to the most probable cell of the map for the belief, FIXED to its
+fixed offset, two-arm ARPLACE to the best cell of the map of either arm succeeding, turned
+ARPLACE to the best cell of its own map; the true cup is drawn from the belief in every
+trial, and the robot looks again on arrival (and turns to face the cup) before it reaches.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import warnings
+
+import numpy as np
+from matplotlib.path import Path
+
+from arplace_drake import exploration
+from arplace_drake.config import TablePose, training_tasks
+from arplace_drake.experiments.common import RunSettings, fisher, run_stored, trial_seeds
+from arplace_drake.experiments.table1 import PROFILES, Table1Result, boundaries_from_table1, run_table1, task_specs
+from arplace_drake.goals import arm_to_use, arplace_goal, fixed_goal
+from arplace_drake.grid import Grid2D
+from arplace_drake.learning.pdm import PointDistributionModel
+from arplace_drake.learning.rbf import fit_or_constant
+from arplace_drake.learning.svm_boundary import SvmBoundary
+from arplace_drake.probability_map import ArplaceConfig, probability_map
+from arplace_drake.trials.spec import TrialSpec
+
+# Table II: trials per cell (cup x covariance x strategy) and the judge, by profile.
+TABLE2_PROFILES = {"tiny": (10, "kinematic"), "demo": (60, "kinematic"), "full": (400, "physics")}
+TABLE2_CUPS = [[-0.2, -0.25], [0.0, -0.2], [0.2, -0.15]]      # off the training grid
+TABLE2_VARIANCES = [0.0, 0.01, 0.04]                            # m^2, diagonal (the paper's)
+PAPER_TABLE2 = {"arplace": [89, 73, 65], "fixed": [84, 58, 27], "p": [">0.1", "<0.001", "<0.001"]}
+# Table II strategies: ARPLACE (right arm, the paper's), FIXED, and beyond the paper:
+# ARPLACE with both arms (the map of either arm succeeding; on arrival the arm that can
+# reach), and ARPLACE with the base turned by a learnt heading offset (its own Table I and PDM).
+TABLE2_STRATEGIES = ("arplace", "fixed", "arplace_both_arms", "arplace_turned")
+# Heading offsets (radians, counter-clockwise from facing the cup) tried for the turned base.
+TURN_CANDIDATES = (0.25, 0.5, 0.75)
+
+
+@dataclasses.dataclass
+class Table2Result:
+    """Table II: a JSON-able summary, and the models and maps it was computed from."""
+
+    # rows, pairs, summary, paper, generalisation, turn, pdm, ... (see :func:`table2`).
+    summary: dict
+    # The PDMs of the right arm (the paper's) and of the left arm.
+    pdm: PointDistributionModel
+    pdm_left: PointDistributionModel
+    # The Default strategy's 12 boundaries the PDM was fitted to, and their cups.
+    boundaries: list
+    tasks: list
+    # The probability maps, keyed by (cup (x, y) on the table top, variance): one arm, both arms.
+    maps: dict
+    maps_both_arms: dict
+    # How the maps were computed, and the table they are of.
+    arplace_config: ArplaceConfig
+    table: TablePose
+
+    def map_of(self, cup, variance: float, *, both_arms: bool = False) -> Grid2D:
+        """The probability map of a Table II cup and variance."""
+        return (self.maps_both_arms if both_arms else self.maps)[(tuple(float(c) for c in cup), float(variance))]
+
+    def row(self, cup, covariance: float, strategy: str) -> dict:
+        """The row of a cup, covariance and strategy."""
+        return table2_row(self.summary, cup, covariance, strategy)
+
+
+def choose_turn(run: RunSettings) -> dict:
+    """The heading offset of the turned-base ARPLACE.
+
+    The heading offset whose success region is largest for the middle training cup: the
+    same uniform base samples (Table I's training budget) tried at each of TURN_CANDIDATES.
+    """
+    n_train, _ = PROFILES[run.profile]
+    cup = training_tasks()[5]
+    rel = exploration.uniform(n_train, exploration.ExplorationConfig(), np.random.default_rng(run.seed + 5))
+    specs = []
+    for j, h in enumerate(TURN_CANDIDATES):
+        specs += task_specs(rel, cup, trial_seeds("turn", run.seed, n_train, block=j), heading_offset=h)
+    ok = np.array([r.success for r in run_stored(specs, run, f"turn-{run.profile}")])
+    share = ok.reshape(len(TURN_CANDIDATES), n_train).mean(axis=1)
+    return {"cup": cup, "candidates": list(TURN_CANDIDATES), "success_share": np.round(share, 3).tolist(),
+            "chosen": float(TURN_CANDIDATES[int(np.argmax(share))])}
+
+
+def run_table2(run: RunSettings, *, table1_result: Table1Result | None = None,
+               judge: str | None = None) -> Table2Result:
+    """ARPLACE against FIXED (Table II): success rates per cup and belief covariance.
+
+    Args:
+        run: profile ("tiny", "demo" or "full"), seed, folders (see the module docstring).
+        table1_result: the right arm's Table I of the same profile and seed (run when None).
+        judge: "kinematic" or "physics"; None takes the profile's (physics for "full").
+    """
+    run.check_profile(TABLE2_PROFILES)
+    n, profile_judge = TABLE2_PROFILES[run.profile]
+    judge = judge or profile_judge
+    t1 = table1_result or run_table1(run)
+    t1_left = run_table1(run, human_model=t1.human_model, arm="left")
+    boundaries = boundaries_from_table1(t1)
+    pdm = PointDistributionModel().fit(boundaries, t1.tasks)
+    pdm_left = PointDistributionModel().fit(boundaries_from_table1(t1_left), t1.tasks)
+    turn = choose_turn(run)
+    t1_turned = run_table1(run, human_model=t1.human_model, heading_offset=turn["chosen"])
+    pdm_turned = PointDistributionModel().fit(boundaries_from_table1(t1_turned), t1.tasks)
+    config, table = ArplaceConfig(random_seed=run.seed), TablePose()
+    cells, specs, maps, maps_both = [], [], {}, {}
+    for ci, cup in enumerate(TABLE2_CUPS):
+        for vi, var in enumerate(TABLE2_VARIANCES):
+            cov = np.diag([var, var])
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")         # far draws are clipped to the training range
+                grid = probability_map(pdm, cup, cov, config, table)
+                both = probability_map([pdm, pdm_left], cup, cov, config, table)
+                turned = probability_map(pdm_turned, cup, cov, config, table)
+            maps[(tuple(cup), float(var))] = grid
+            maps_both[(tuple(cup), float(var))] = both
+            h = turn["chosen"]
+            plans = {"arplace": (grid, arplace_goal(grid), "right", 0.0),
+                     "fixed": (grid, fixed_goal(cup, table), "right", 0.0),
+                     "arplace_both_arms": (both, arplace_goal(both), "either", 0.0),
+                     "arplace_turned": (turned, arplace_goal(turned), "right", h)}
+            seeds = trial_seeds("table2", run.seed, n, block=ci * 3 + vi)
+            for strategy in TABLE2_STRATEGIES:
+                m, goal, arm, heading = plans[strategy]
+                cell = {"cup": cup, "covariance": var, "strategy": strategy, "arm": arm, "heading_offset": heading,
+                        "goal": [round(float(v), 4) for v in goal], "map_probability": float(m.value_at(goal[None])[0])}
+                if m.arm_values is not None:
+                    cell["map_arm"] = ("right", "left")[int(arm_to_use(m, goal[None])[0])]
+                cell["specs"] = [TrialSpec(cup_mean=list(cup), cup_cov=[var, 0.0, 0.0, var],
+                                           base_goal=[float(goal[0]), float(goal[1])], judge=judge, table=table,
+                                           arm=arm, heading_offset=heading, seed=s) for s in seeds]
+                cells.append(cell)
+                specs += cell["specs"]
+    results = run_stored(specs, run, f"table2-{run.profile}")
+    by_id = {r.trial_id: r for r in results}
+    rows = []
+    for cell in cells:
+        ok = [by_id[s.trial_id].success for s in cell.pop("specs")]
+        rows.append({**cell, "trials": len(ok), "successes": int(sum(ok)),
+                     "success_rate": round(float(np.mean(ok)), 3)})
+    pairs, summary = _tests(rows)
+    gen = generalisation(t1, run)
+    result = {"profile": run.profile, "judge": judge, "seed": run.seed, "cups": TABLE2_CUPS, "rows": rows,
+              "pairs": pairs, "summary": summary, "paper": PAPER_TABLE2, "generalisation": gen, "turn": turn,
+              "pdm": {"n_modes": int(pdm.n_modes_),
+                      "explained_variance": [round(float(v), 4) for v in pdm.explained_variance_ratio_[:4]],
+                      "correlations": np.round(pdm.correlations_, 3).tolist(), "n_modes_left": int(pdm_left.n_modes_)}}
+    return Table2Result(summary=result, pdm=pdm, pdm_left=pdm_left, boundaries=boundaries, tasks=t1.tasks, maps=maps,
+                        maps_both_arms=maps_both, arplace_config=config, table=table)
+
+
+def _tests(rows: list) -> tuple[list, list]:
+    """Fisher's exact tests of Table II.
+
+    Fisher's exact test per (cup, covariance) and per covariance over the cups: ARPLACE
+    against FIXED (the paper's), two-arm against one-arm ARPLACE, turned ARPLACE against FIXED.
+    """
+    pairs, summary = [], []
+    for var in TABLE2_VARIANCES:
+        agg = {k: (0, 0) for k in TABLE2_STRATEGIES}
+        for cup in TABLE2_CUPS:
+            r = {x["strategy"]: x for x in rows if x["cup"] == cup and x["covariance"] == var}
+            st = {k: (r[k]["successes"], r[k]["trials"]) for k in TABLE2_STRATEGIES}
+            pairs.append({"cup": cup, "covariance": var, "p_value": fisher(st["arplace"], st["fixed"]),
+                          "p_value_both_arms": fisher(st["arplace_both_arms"], st["arplace"]),
+                          "p_value_turned": fisher(st["arplace_turned"], st["fixed"])})
+            agg = {k: (agg[k][0] + st[k][0], agg[k][1] + st[k][1]) for k in TABLE2_STRATEGIES}
+        summary.append({"covariance": var, **{k: round(agg[k][0] / agg[k][1], 3) for k in TABLE2_STRATEGIES},
+                        "trials_per_cell": agg["arplace"][1], "p_value": fisher(agg["arplace"], agg["fixed"]),
+                        "p_value_both_arms": fisher(agg["arplace_both_arms"], agg["arplace"]),
+                        "p_value_turned": fisher(agg["arplace_turned"], agg["fixed"])})
+    return pairs, summary
+
+
+def table2_row(summary: dict, cup, covariance: float, strategy: str) -> dict:
+    """The row of a Table II summary for a cup, covariance and strategy."""
+    for r in summary["rows"]:
+        if list(r["cup"]) == list(cup) and r["covariance"] == covariance and r["strategy"] == strategy:
+            return r
+    raise KeyError((tuple(cup), covariance, strategy))
+
+
+def _inside(polygon, X) -> np.ndarray:
+    return Path(np.asarray(polygon)).contains_points(np.asarray(X))
+
+
+def generalisation(t1: Table1Result, run: RunSettings, off_grid=None) -> dict:
+    """How well the PDM predicts boundaries of cups it was not fitted to (§VI-A).
+
+    Leave-one-out: for each of the 12 tasks, a PDM fitted to the other 11 predicts the
+    left-out boundary, scored on that task's Table I test trials, next to the per-position
+    SVM (trained on the task's own trials). Off the grid: new trials at ``off_grid`` cups
+    (default: Table II's), the full PDM's boundary against an SVM trained there.
+    """
+    tasks = np.asarray(t1.tasks)
+    boundaries = boundaries_from_table1(t1)
+    loo_pdm, loo_svm = [], []
+    for k in range(len(tasks)):
+        rest = [i for i in range(len(tasks)) if i != k]
+        pdm = PointDistributionModel().fit([boundaries[i] for i in rest], tasks[rest])
+        X, ok = t1.test_rel[k], t1.test_ok[k]
+        loo_pdm.append(float(np.mean(_inside(pdm.predict(tasks[k:k + 1])[0], X) == ok)))
+        loo_svm.append(float(np.mean(_inside(boundaries[k], X) == ok)))
+    pdm = PointDistributionModel().fit(boundaries, tasks)
+    cups = off_grid if off_grid is not None else TABLE2_CUPS
+    n_train, n_test = PROFILES[t1.summary["profile"]]
+    config = exploration.ExplorationConfig(n_train=n_train, n_test=n_test)
+    rng = np.random.default_rng(run.seed + 1)
+    rel = [(exploration.uniform(n_train, config, rng), exploration.uniform(n_test, config, rng)) for _ in cups]
+    specs = []
+    for k, cup in enumerate(cups):
+        for part in (1, 2):
+            specs += task_specs(rel[k][part - 1], cup,
+                                trial_seeds("offgrid", run.seed, len(rel[k][part - 1]), block=k, part=part))
+    results = run_stored(specs, run, f"offgrid-{t1.summary['profile']}")
+    off = []
+    for k, cup in enumerate(cups):
+        part = results[k * (n_train + n_test):(k + 1) * (n_train + n_test)]
+        ok_tr = np.array([r.success for r in part[:n_train]])
+        ok_te = np.array([r.success for r in part[n_train:]])
+        svm = fit_or_constant(SvmBoundary(t1.summary["sigma"], t1.summary["C"]), rel[k][0], ok_tr)
+        pdm_ok = _inside(pdm.predict([cup])[0], rel[k][1]) == ok_te
+        off.append({"cup": list(cup), "trials": n_train + n_test,
+                    "pdm_percent_correct": round(100 * float(np.mean(pdm_ok)), 1),
+                    "svm_percent_correct": round(100 * float(np.mean(svm.predict(rel[k][1]) == ok_te)), 1)})
+    return {"leave_one_out": {"pdm_percent_correct": round(100 * float(np.mean(loo_pdm)), 1),
+                              "svm_percent_correct": round(100 * float(np.mean(loo_svm)), 1),
+                              "per_task_pdm": [round(100 * v, 1) for v in loo_pdm],
+                              "per_task_svm": [round(100 * v, 1) for v in loo_svm]},
+            "off_grid": off}

@@ -1,0 +1,203 @@
+"""What a trial is: its spec (inputs and seed), its result, and the outcome enum (§V).
+
+A trial is a pure function of its :class:`TrialSpec` (which carries its seed): the same spec
+gives the same :class:`TrialResult` in any process, and the spec's hash is its id in the
+store. :mod:`arplace_drake.trials.runner` runs one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import hashlib
+import json
+import math
+
+import numpy as np
+
+from arplace_drake import frames
+from arplace_drake.config import ConfigError, TablePose, check_cup_on_table, check_finite, on_table
+from arplace_drake.localization import check_covariance
+
+# How far from the table's centre a base goal may be, metres.
+MAP_HALF_SIZE = 3.0
+
+
+class Outcome(str, enum.Enum):
+    """Outcome of a trial: success or the cause of the failure."""
+
+    SUCCESS = "success"
+    BASE_GOAL_IN_COLLISION = "base_goal_in_collision"
+    NO_BASE_PATH = "no_base_path"
+    UNREACHABLE = "unreachable"
+    NO_ARM_PATH = "no_arm_path"
+    COLLISION = "collision_during_execution"
+    GRASP_MISSED = "grasp_missed"
+    CUP_KNOCKED_OVER = "cup_knocked_over"
+    CUP_DROPPED = "cup_dropped"
+    # The trial gave no result within the executor's per-trial timeout (its worker was stopped).
+    TIMEOUT = "timeout"
+
+
+@dataclasses.dataclass
+class TrialSpec:
+    """Everything a trial depends on. Positions of the cup are in the table-top frame S."""
+
+    # The robot's belief about the cup when it chooses where to go: mean (x, y) ...
+    cup_mean: list[float] = dataclasses.field(default_factory=lambda: [0.0, -0.2])
+    # ... and covariance, row-major 2x2, m^2.
+    cup_cov: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0, 0.0])
+    # The true cup (x, y); empty: drawn from the belief with the seed.
+    cup_true: list[float] = dataclasses.field(default_factory=list)
+    # "given": cup_mean and cup_cov are the belief at navigation time (Table II sets them).
+    # "localizer": they are the localiser's prior; the belief at navigation time is the
+    # Kalman filter's after the camera has watched the true cup from the start pose.
+    belief: str = "given"
+    # Base goal (x, y) in the world, metres.
+    base_goal: list[float] = dataclasses.field(default_factory=lambda: [0.0, -0.9])
+    # Heading of the base relative to facing the believed cup, radians.
+    heading_offset: float = 0.0
+    # On arrival, after looking at the cup, turn in place to face the estimate (plus the
+    # offset). The round base turns without sweeping new floor; the turn is skipped when
+    # the tucked arms would touch the table during it.
+    turn_on_arrival: bool = True
+    # The arm that grasps: "right", "left", or "either" (on arrival, the first of right and
+    # left for which a collision-free reach and arm path are found).
+    arm: str = "right"
+    # Start pose of the base (x, y, theta) in the world.
+    start: list[float] = dataclasses.field(default_factory=lambda: [0.0, -1.6, math.pi / 2])
+    # The table's pose in the world.
+    table: TablePose = dataclasses.field(default_factory=TablePose)
+    # "kinematic" (geometric judge) or "physics" (contact simulation).
+    judge: str = "kinematic"
+    # Seed of every random choice of the trial.
+    seed: int = 0
+
+    def validate(self) -> "TrialSpec":
+        """Refuses specs that cannot describe a trial; returns self."""
+        check_finite(self, "trial spec")
+        for name, n in (("cup_mean", 2), ("cup_cov", 4), ("base_goal", 2), ("start", 3)):
+            v = getattr(self, name)
+            if len(v) != n or not all(math.isfinite(float(x)) for x in v):
+                raise ConfigError(f"trial spec {name} must hold {n} finite numbers, not {v}")
+        check_covariance(self.cup_cov, "trial spec cup_cov")
+        check_cup_on_table(*self.cup_mean, "trial spec cup_mean")
+        if self.cup_true:
+            if len(self.cup_true) != 2:
+                raise ConfigError(f"trial spec cup_true must be empty or (x, y), not {self.cup_true}")
+            check_cup_on_table(*self.cup_true, "trial spec cup_true")
+        for name in ("base_goal", "start"):
+            p = getattr(self, name)
+            if max(abs(p[0] - self.table.x), abs(p[1] - self.table.y)) > MAP_HALF_SIZE:
+                raise ConfigError(f"trial spec {name} ({p[0]:.3f}, {p[1]:.3f}) is off the map: it must lie "
+                                  f"within {MAP_HALF_SIZE} m of the table's centre")
+        if self.arm not in ("left", "right", "either"):
+            raise ConfigError(f"trial spec arm must be 'left', 'right' or 'either', not {self.arm!r}")
+        if self.belief not in ("given", "localizer"):
+            raise ConfigError(f"trial spec belief must be 'given' or 'localizer', not {self.belief!r}")
+        if self.judge not in ("kinematic", "physics"):
+            raise ConfigError(f"trial spec judge must be 'kinematic' or 'physics', not {self.judge!r}")
+        return self
+
+    def to_json(self) -> str:
+        """Canonical JSON of the spec (sorted keys), the basis of its id."""
+        return json.dumps(dataclasses.asdict(self), sort_keys=True, separators=(",", ":"))
+
+    @classmethod
+    def from_json(cls, text: str) -> "TrialSpec":
+        """The spec of :meth:`to_json`."""
+        d = json.loads(text)
+        d["table"] = TablePose(**d["table"])
+        return cls(**d)
+
+    @property
+    def trial_id(self) -> str:
+        """A hash of the spec: equal specs have equal ids, so a trial is stored once."""
+        return hashlib.sha256(self.to_json().encode()).hexdigest()[:20]
+
+
+@dataclasses.dataclass
+class TrialResult:
+    """What a trial did and how it ended."""
+
+    trial_id: str
+    outcome: Outcome
+    # The true cup and the estimate the reach used, (x, y) in S.
+    cup_true: list[float]
+    cup_estimate: list[float]
+    # The base pose reached (x, y, theta) in W.
+    base_pose: list[float]
+    # Seconds spent planning (wall clock) and executing (simulated), per stage.
+    timings: dict
+    # The base path (N, 3) and arm path (M, 6), as lists.
+    base_path: list = dataclasses.field(default_factory=list)
+    arm_path: list = dataclasses.field(default_factory=list)
+    # A human-readable detail of the outcome.
+    detail: str = ""
+    # The arm that reached ("" when none got as far as an arm path).
+    arm: str = ""
+
+    @property
+    def success(self) -> bool:
+        """Did the grasp succeed?"""
+        return self.outcome == Outcome.SUCCESS
+
+    def to_dict(self) -> dict:
+        """The result as JSON-able data (the store's ``result`` column)."""
+        d = dataclasses.asdict(self)
+        d["outcome"] = self.outcome.value
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "TrialResult":
+        """The result of :meth:`to_dict`."""
+        d = dict(d)
+        d["outcome"] = Outcome(d["outcome"])
+        return cls(**d)
+
+    def same_outcome(self, other: "TrialResult") -> bool:
+        """Equal in everything but the wall-clock timings."""
+        a, b = self.to_dict(), other.to_dict()
+        a.pop("timings"), b.pop("timings")
+        return a == b
+
+
+def specs_around(cup, offsets, seeds, *, cov: float = 0.0, judge: str = "kinematic",
+                 table: TablePose | None = None, arm: str = "right") -> list[TrialSpec]:
+    """Trial specs at offsets from a believed cup.
+
+    Trial specs whose base goals are offsets (N, 2) from a believed cup (x, y) on the table
+    top, with an isotropic belief variance cov (m^2), one seed per spec, and the arm.
+    """
+    table = table or TablePose()
+    o = frames.X_WO(table, cup)[:2, 3]
+    R = frames.X_WS(table)[:2, :2]
+    goals = o + np.asarray(offsets, float).reshape(-1, 2) @ R.T
+    return [TrialSpec(cup_mean=[float(cup[0]), float(cup[1])], cup_cov=[cov, 0.0, 0.0, cov],
+                      base_goal=[float(g[0]), float(g[1])], judge=judge, table=table, arm=arm, seed=int(s))
+            for g, s in zip(goals, seeds, strict=True)]
+
+
+def draw_true_cup(spec: TrialSpec, rng: np.random.Generator) -> np.ndarray:
+    """The true cup position: given, or drawn from the belief and kept on the table top."""
+    if spec.cup_true:
+        return np.asarray(spec.cup_true, float)
+    mean, cov = np.asarray(spec.cup_mean, float), check_covariance(spec.cup_cov)
+    for _ in range(1000):
+        xy = rng.multivariate_normal(mean, cov, method="eigh")
+        if on_table(xy)[0]:
+            return xy
+    raise ConfigError(f"the belief N({mean.tolist()}, {cov.tolist()}) puts the cup off the table "
+                      f"in 1000 of 1000 draws")
+
+
+def timed_out(spec: TrialSpec, seconds: float) -> TrialResult:
+    """The result recorded for a trial stopped after ``seconds`` without a result."""
+    cup_true = draw_true_cup(spec, np.random.default_rng(spec.seed))      # the trial's own first draw
+    goal = frames.facing(spec.base_goal, frames.X_WO(spec.table, spec.cup_mean)[:2, 3], spec.heading_offset)
+    return TrialResult(trial_id=spec.trial_id, outcome=Outcome.TIMEOUT, cup_true=cup_true.tolist(),
+                       cup_estimate=list(spec.cup_mean), base_pose=goal.tolist(),
+                       timings={"total_wall": float(seconds)},
+                       detail=f"no result within {seconds:g} s; the worker was stopped")
+
+
