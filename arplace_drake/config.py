@@ -12,12 +12,15 @@ with a :class:`ConfigError` that names the key or the pose.
 import dataclasses
 import math
 import pathlib
+import typing
 from typing import Any, TypeVar
 
 import numpy as np
+import yaml
 from pydrake.common.yaml import yaml_load, yaml_load_typed
 
-from arplace_drake.errors import ArplaceError
+from arplace_drake.errors import ArplaceError, shown
+from arplace_drake.files import FileError, read_text
 
 # Table top size and height, metres; must match models/table.sdf (a test checks it).
 TABLE_SIZE = (1.2, 0.8)
@@ -25,6 +28,14 @@ TABLE_HEIGHT = 0.75
 # Cup radius and height, metres; must match models/cup.sdf (a test checks it).
 CUP_RADIUS = 0.035
 CUP_HEIGHT = 0.10
+# Poses in the world lie within this distance of its origin, metres (a kitchen, not 1e308).
+WORLD_HALF_SIZE = 100.0
+# The B21's base radius, metres (models/b21.urdf): its start must be this far from the table.
+ROBOT_RADIUS = 0.26
+# A YAML document may hold at most this many values once its aliases are expanded.
+MAX_YAML_NODES = 100_000
+# At most this many trial worker processes per core (each holds a Drake scene, about 175 MB).
+WORKERS_PER_CORE = 4
 
 
 def training_tasks() -> list[list[float]]:
@@ -89,9 +100,26 @@ class Scenario:
         """Checks values that YAML types alone cannot; returns self."""
         check_finite(self, "scenario")
         if self.arm not in ("left", "right"):
-            raise ConfigError(f"scenario.arm must be 'left' or 'right', not {self.arm!r}")
+            raise ConfigError(f"scenario.arm must be 'left' or 'right', not {shown(self.arm)}")
+        for name, pose in (("table", self.table), ("robot_start", self.robot_start)):
+            if max(abs(pose.x), abs(pose.y)) > WORLD_HALF_SIZE:
+                raise ConfigError(f"scenario.{name} (x={pose.x:g}, y={pose.y:g}) is more than {WORLD_HALF_SIZE:g} m "
+                                  f"from the world's origin")
         check_cup_on_table(self.cup.x, self.cup.y, "scenario.cup")
+        gap = distance_to_table(self.table, self.robot_start.x, self.robot_start.y)
+        if gap < ROBOT_RADIUS:
+            raise ConfigError(f"scenario.robot_start (x={self.robot_start.x:g}, y={self.robot_start.y:g}) puts the "
+                              f"{2 * ROBOT_RADIUS:g} m base {'inside' if gap == 0 else 'against'} the table: "
+                              f"its centre must be at least {ROBOT_RADIUS:g} m from the table's edge")
         return self
+
+
+def distance_to_table(table: TablePose, x: float, y: float) -> float:
+    """Distance of a floor point (world) from the table's footprint rectangle, metres; 0 inside."""
+    c, s = math.cos(table.yaw), math.sin(table.yaw)
+    dx, dy = x - table.x, y - table.y
+    u, v = abs(c * dx + s * dy) - TABLE_SIZE[0] / 2, abs(-s * dx + c * dy) - TABLE_SIZE[1] / 2
+    return math.hypot(max(u, 0.0), max(v, 0.0))
 
 
 def on_table(xy) -> np.ndarray:
@@ -122,6 +150,46 @@ def check_finite(obj: Any, where: str) -> None:
         raise ConfigError(f"{where} is {obj}; it must be a finite number")
 
 
+def check_yaml_nodes(text: str, what: str) -> None:
+    """Refuses YAML that would expand beyond MAX_YAML_NODES values, or repeats a key.
+
+    Refuses YAML whose aliases expand to more than MAX_YAML_NODES values (an alias bomb),
+    and mappings with a key given twice (YAML would silently keep the last one).
+
+    The count is taken on the composed node graph, where an alias is a shared node, with
+    each node's expanded size computed once: linear in the document, whatever it expands to.
+    """
+    try:
+        root = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.YAMLError as e:
+        msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise ConfigError(f"{what}: not YAML: {msg}") from None
+    sizes: dict = {}
+
+    def size(node) -> int:
+        if id(node) in sizes:
+            return sizes[id(node)]
+        sizes[id(node)] = 1                       # a node reached again while counting: a cycle
+        n = 1
+        if isinstance(node, yaml.SequenceNode):
+            n += sum(size(c) for c in node.value)
+        elif isinstance(node, yaml.MappingNode):
+            seen = set()
+            for k, v in node.value:
+                if isinstance(k, yaml.ScalarNode):
+                    if k.value in seen:
+                        raise ConfigError(f"{what}: line {k.start_mark.line + 1}: key {shown(k.value)} is given "
+                                          f"twice in one mapping")
+                    seen.add(k.value)
+                n += size(k) + size(v)
+        sizes[id(node)] = min(n, MAX_YAML_NODES + 1)
+        return sizes[id(node)]
+
+    if root is not None and size(root) > MAX_YAML_NODES:
+        raise ConfigError(f"{what}: its aliases expand to more than {MAX_YAML_NODES:,} values; "
+                          f"a configuration is far smaller (an alias bomb?)")
+
+
 T = TypeVar("T")
 
 
@@ -139,54 +207,85 @@ def load_yaml(schema: type[T], path: str | pathlib.Path | None = None, *, data: 
         ConfigError: the file is missing, does not parse, or does not fit the schema.
     """
     what = what or (str(path) if path is not None else schema.__name__)
-    try:
-        if path is not None:
-            text = pathlib.Path(path).read_text()
-        else:
-            text = data if data is not None else ""
-    except OSError as e:
-        raise ConfigError(f"cannot read {what}: {e.strerror}") from None
-    if not text.strip():
-        text = "{}"
+    if path is not None:
+        try:
+            text = read_text(path, "YAML file")
+        except FileError as e:
+            raise ConfigError(str(e)) from None
+        if not text.strip():
+            raise ConfigError(f"{what} is empty; write the {schema.__name__} keys into it, or leave the file out "
+                              f"for the defaults")
+    else:
+        text = data if data is not None else ""
+        if not text.strip():
+            text = "{}"
+    check_yaml_nodes(text, what)
     try:
         plain = yaml_load(data=text)
     except Exception as e:
         msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         raise ConfigError(f"{what}: not YAML: {msg}") from None
-    _check_shape(schema, plain, what, "")
+    check_types(schema, plain, what)
     try:
         value = yaml_load_typed(schema=schema, data=text, defaults=schema())
     except Exception as e:  # pydrake raises RuntimeError/ValueError/TypeError with a message
         msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         raise ConfigError(f"{what}: {msg}") from None
     if hasattr(value, "validate"):
-        value.validate()
+        try:
+            value.validate()
+        except ConfigError as e:
+            raise ConfigError(f"{what}: {e}") from None
     return value
 
 
-def _check_shape(schema, data, what: str, where: str) -> None:
-    """Refuses YAML whose structure does not fit the dataclass, naming the key.
+def check_types(schema, data, what: str, where: str = "") -> None:
+    """Refuses data whose structure or types do not fit a dataclass, naming the key.
 
-    Refuses YAML whose structure does not fit the dataclass, naming the key: pydrake's own
-    messages for a list where a mapping belongs name only the value.
+    Refuses data (from YAML or JSON) whose structure or types do not fit the dataclass,
+    naming the key; pydrake's own messages for a list where a mapping belongs name only the
+    value, and a string where a number belongs passes JSON.
+
+    Args:
+        schema: the dataclass type.
+        data: the plain data (dicts, lists, numbers, strings).
+        what: the input's name (a file) for messages.
+        where: the key path so far.
     """
-    import typing
     if not isinstance(data, dict):
         keys = ", ".join(f.name for f in dataclasses.fields(schema))
-        raise ConfigError(f"{what}: {where or 'the document'} must be a mapping with keys {keys}, not {data!r}")
+        raise ConfigError(f"{what}: {where or 'the document'} must be a mapping with keys {keys}, not {shown(data)}")
     hints = typing.get_type_hints(schema)
     names = {f.name for f in dataclasses.fields(schema)}
     for key, value in data.items():
         here = f"{where}.{key}" if where else str(key)
         if key not in names:
-            raise ConfigError(f"{what}: unknown key {here!r} (known: {', '.join(sorted(names))})")
-        t = hints[key]
-        if dataclasses.is_dataclass(t):
-            _check_shape(t, value, what, here)
-        elif t in (float, int) and (isinstance(value, bool) or not isinstance(value, (int, float))):
-            raise ConfigError(f"{what}: {here} must be a number, not {value!r}")
-        elif t is str and not isinstance(value, str):
-            raise ConfigError(f"{what}: {here} must be a string, not {value!r}")
+            raise ConfigError(f"{what}: unknown key {shown(here)} (known: {', '.join(sorted(names))})")
+        _check_value(hints[key], value, what, here)
+
+
+def _check_value(t, value, what: str, here: str) -> None:
+    origin = typing.get_origin(t)
+    if dataclasses.is_dataclass(t):
+        check_types(t, value, what, here)
+    elif t is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{what}: {here} must be true or false, not {shown(value)}")
+    elif t is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{what}: {here} must be an integer, not {shown(value)}")
+    elif t is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{what}: {here} must be a number, not {shown(value)}")
+    elif t is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{what}: {here} must be a string, not {shown(value)}")
+    elif origin in (list, tuple):
+        if not isinstance(value, list):
+            raise ConfigError(f"{what}: {here} must be a list, not {shown(value)}")
+        (item,) = typing.get_args(t)[:1] or (typing.Any,)
+        for i, v in enumerate(value):
+            _check_value(item, v, what, f"{here}[{i}]")
 
 
 def load_scenario(path: str | pathlib.Path | None = None, *, data: str | None = None) -> Scenario:

@@ -19,19 +19,17 @@ from __future__ import annotations
 import json
 import time
 
-from pydrake.geometry import StartMeshcat
-
 from arplace_drake import frames, humans
 from arplace_drake.capability_map import build_or_load
 from arplace_drake.config import TablePose, load_scenario, training_tasks
 from arplace_drake.experiments import RunSettings, run_heading, run_table1, run_table2
-from arplace_drake.files import atomic_write
+from arplace_drake.files import atomic_write, atomic_write_text
 from arplace_drake.grasp import SideGrasp
 from arplace_drake.report import format_heading, format_table1, format_table2, write_report
 from arplace_drake.scene import X_BA
 from arplace_drake.trials import TrialRunner, TrialSpec
 from arplace_drake.viz import plots
-from arplace_drake.viz.meshcat import AddCapabilityMapToMeshcat, RecordTrialHtml
+from arplace_drake.viz.meshcat import AddCapabilityMapToMeshcat, MakeMeshcat, RecordTrialHtml
 
 # The recorded ARPLACE trial: the middle Table II cup at this belief variance (m^2).
 RECORDED_CUP, RECORDED_VARIANCE = (0.0, -0.2), 0.01
@@ -54,9 +52,9 @@ def run_demo(run: RunSettings) -> dict:
     X_WO, X_WS = frames.X_WO(sc.table, (sc.cup.x, sc.cup.y)), frames.X_WS(sc.table)
     grid = cmap.base_placements(X_WO, X_BA(sc.arm), SideGrasp().X_OT())
     figures["fig7"] = plots.plot_base_placements(grid, X_WO, X_WS, out / "fig7_base_placements.png")
-    meshcat = StartMeshcat()
+    meshcat = MakeMeshcat(run.meshcat_host)
     AddCapabilityMapToMeshcat(meshcat, cmap)
-    (out / "capmap_spheres.html").write_text(meshcat.StaticHtml())
+    atomic_write_text(out / "capmap_spheres.html", meshcat.StaticHtml())
 
     # 2. Human demonstrations.
     tracks, events = humans.load_or_simulate(out / "humans" / f"seed-{run.seed}",
@@ -88,7 +86,8 @@ def run_demo(run: RunSettings) -> dict:
     var = row["covariance"]
     spec = TrialSpec(cup_mean=list(row["cup"]), cup_cov=[var, 0.0, 0.0, var], base_goal=row["goal"], seed=run.seed)
     trial = TrialRunner().run(spec)
-    RecordTrialHtml(spec, trial, out / "trial.html", probability_map=second.map_of(RECORDED_CUP, RECORDED_VARIANCE))
+    RecordTrialHtml(spec, trial, out / "trial.html", probability_map=second.map_of(RECORDED_CUP, RECORDED_VARIANCE),
+                    host=run.meshcat_host)
     say(f"recorded ARPLACE trial: {trial.outcome.value} ({trial.detail}) -> {out / 'trial.html'}")
 
     # 6. Free heading.

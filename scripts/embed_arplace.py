@@ -45,6 +45,8 @@ def main(argv=None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--trial", action="store_true", help="run a trial from the ARPLACE goal")
     parser.add_argument("--html", type=pathlib.Path, help="save the map and goal drawn in Meshcat to this file")
+    parser.add_argument("--meshcat-host", default="localhost",
+                        help="interface the Meshcat server listens on (default: this machine only; '*' for all)")
     args = parser.parse_args(argv)
 
     from pydrake.common import RandomGenerator
@@ -84,12 +86,10 @@ def main(argv=None) -> int:
             result = TrialRunner().run(spec)
             out["trial"] = {"outcome": result.outcome.value, "detail": result.detail}
         if args.html:
-            from pydrake.geometry import StartMeshcat
-
             from arplace_drake.config import CupOnTable, Scenario
             from arplace_drake.scene import MakeSceneDiagram
-            from arplace_drake.viz.meshcat import AddProbabilityMapToMeshcat
-            meshcat = StartMeshcat()
+            from arplace_drake.viz.meshcat import AddProbabilityMapToMeshcat, MakeMeshcat
+            meshcat = MakeMeshcat(args.meshcat_host)
             scene, _ = MakeSceneDiagram(Scenario(cup=CupOnTable(*args.cup)), meshcat=meshcat)
             scene.ForcedPublish(scene.CreateDefaultContext())
             AddProbabilityMapToMeshcat(meshcat, grid, goal=goal)

@@ -205,16 +205,18 @@ def test_damaged_map_file_is_refused(small_map, tmp_path, damage):
 def test_map_for_another_model_is_refused(small_map, tmp_path, monkeypatch):
     path = tmp_path / "m.npz"
     small_map.save(path)
-    monkeypatch.setattr(dut.map, "map_hash", lambda config: "0" * 64)      # as if the model file changed
+    monkeypatch.setattr(dut.map, "map_hash", lambda config, trusted: "0" * 64)      # as if the model changed
     with pytest.raises(dut.CapabilityMapError, match="built for another arm model"):
         dut.CapabilityMap.load(path)
     assert dut.CapabilityMap.load(path, check_hash=False).hash == small_map.hash
 
 
 @pytest.mark.parametrize("field, value, match", [
-    ("voxel_size", 0.0, "voxel_size must be positive"),
-    ("voxel_size", -0.05, "voxel_size must be positive"),
-    ("n_points", 0, "at least 1"),
+    ("voxel_size", 0.0, "voxel_size must be from 0.005"),
+    ("voxel_size", -0.05, "voxel_size must be from 0.005"),
+    ("n_points", 0, "n_points must be from 1"),
+    ("n_rolls", 17, "n_rolls must be from 1 to 16"),           # refused before the build, not after it
+    ("extent", 50.0, "extent must be"),
     ("backend", "magic", "backend must be"),
     ("voxel_size", float("nan"), "finite"),
 ])
@@ -242,7 +244,7 @@ def test_build_resumes_from_finished_chunks(tmp_path, monkeypatch, small_map):
     monkeypatch.setattr(build_module, "analytic_bits", crashing)
     with pytest.raises(KeyboardInterrupt):
         dut.build(SMALL, workdir=tmp_path / "w", chunk_voxels=200)
-    finished = len(list((tmp_path / "w").glob("chunk_*.npy")))
+    finished = len(list((tmp_path / "w").glob("chunk_*.npz")))
     assert finished >= 5
     calls["n"] = 100
     m = dut.build(SMALL, workdir=tmp_path / "w", chunk_voxels=200)
@@ -259,12 +261,12 @@ def test_build_killed_with_sigkill_resumes_to_the_same_map(tmp_path, small_map):
     proc = subprocess.Popen([sys.executable, "-c", code])
     work = pathlib.Path(str(out) + ".partial")
     deadline = time.time() + 60
-    while time.time() < deadline and len(list(work.glob("chunk_*.npy"))) < 10:
+    while time.time() < deadline and len(list(work.glob("chunk_*.npz"))) < 10:
         time.sleep(0.01)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     assert not out.exists()
-    assert len(list(work.glob("chunk_*.npy"))) >= 10
+    assert len(list(work.glob("chunk_*.npz"))) >= 10
     m = dut.build_or_load(out, SMALL)
     np.testing.assert_array_equal(m._bits(), small_map._bits())
     assert not work.exists()

@@ -52,7 +52,7 @@ def test_wrong_type_and_bad_arm():
 
 
 def test_missing_file_and_bad_yaml(tmp_path):
-    with pytest.raises(dut.ConfigError, match="cannot read"):
+    with pytest.raises(dut.ConfigError, match="no YAML file at .*none.yaml"):
         dut.load_scenario(tmp_path / "none.yaml")
     p = tmp_path / "bad.yaml"
     p.write_text("cup: {x: [1, \n")

@@ -70,6 +70,19 @@ def test_fuzzed_scenarios_load_or_fail_with_a_config_error(text):
         assert all(np.isfinite([scenario.table.x, scenario.table.y, scenario.cup.x, scenario.cup.y]))
 
 
+@pytest.mark.parametrize("key, value, read", [
+    ("table", "{x: 0.5, y: -0.25, yaw: 0.3}", lambda sc: (sc.table.x, sc.table.y, sc.table.yaw) == (0.5, -0.25, 0.3)),
+    ("cup", "{x: 0.2, y: -0.1}", lambda sc: (sc.cup.x, sc.cup.y) == (0.2, -0.1)),
+    ("robot_start", "{x: 1.0, y: -1.2, theta: 2.0}", lambda sc: sc.robot_start.theta == 2.0),
+    ("arm", "left", lambda sc: sc.arm == "left")])
+def test_valid_edits_of_the_default_scenario_load_and_carry_their_values(key, value, read):
+    """The other side of the fuzz test: a loader that refused everything would pass it."""
+    lines = [line for line in SCENARIO.splitlines() if not line.startswith(f"{key}:")]
+    assert read(load_scenario(data="\n".join(lines + [f"{key}: {value}"])))
+    default = load_scenario(data=SCENARIO)
+    assert (default.table, default.cup, default.arm) == (load_scenario().table, load_scenario().cup, "right")
+
+
 @pytest.mark.parametrize("text, names", [
     ("table: {x: .nan, y: 0.0, yaw: 0.0}", "table"), ("cup: {x: 0.0, y: .inf}", "cup"),
     ("cup: {x: 0.0, y: -0.2, z: 1.0}", "z"), ("colour: red", "colour"), ("arm: middle", "arm"),
@@ -80,16 +93,32 @@ def test_bad_scenarios_name_the_problem(text, names):
         load_scenario(data=text)
 
 
+# The values of MAP_VALUES that a key of CapabilityMapConfig accepts, worked out by hand from
+# the schema and YAML 1.1 (0x10 is the integer 16; nan and 1e999, without a dot, are strings).
+MAP_VALUES = BAD_VALUES + ["-1", "0", "[j1, j1]", "drake", "0.1", "8", "analytic"]
+VALID_MAP_VALUES = {
+    "voxel_size": {"0.1"},
+    "n_points": {"0x10", "8"}, "n_rolls": {"0x10", "8"},
+    "backend": {"drake", "analytic"},
+    "arm_joints": {"[]", "[j1, j1]"},
+    "arm_model": {"'text'", "'0.1'", "drake", "analytic", "nan", "1e999"},
+}
+
+
 @SETTINGS
-@given(st.sampled_from(["voxel_size", "n_points", "n_rolls", "backend", "arm_joints", "arm_model"]),
-       st.sampled_from(BAD_VALUES + ["-1", "0", "[j1, j1]", "drake"]))
-def test_fuzzed_capability_map_configs_load_or_fail_with_a_config_error(key, value):
+@given(st.sampled_from(sorted(VALID_MAP_VALUES)), st.sampled_from(MAP_VALUES))
+def test_fuzzed_capability_map_configs_load_exactly_when_valid(key, value):
+    """A valid value loads (and is the value written); any other fails with a ConfigError naming the key."""
     try:
-        config = load_yaml(CapabilityMapConfig, data=f"{key}: {value}")
+        config = load_yaml(CapabilityMapConfig, data=f"{key}: {value}", what="arm.yaml")
     except ConfigError as e:
-        assert str(e)
+        assert value not in VALID_MAP_VALUES[key], f"{key}: {value} is valid but was refused: {e}"
+        assert "arm.yaml" in str(e) and (key in str(e) or "YAML" in str(e)) and "\n" not in str(e)
     else:
+        assert value in VALID_MAP_VALUES[key], f"{key}: {value} was accepted"
         assert config.voxel_size > 0 and config.n_points > 0 and config.n_rolls > 0
+        assert str(getattr(config, key)).replace("'", "").replace("[", "").replace("]", "").replace(" ", "") \
+            in value.replace("'", "").replace("[", "").replace("]", "").replace(" ", "").replace("0x10", "16")
 
 
 @pytest.fixture(scope="module")

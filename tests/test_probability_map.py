@@ -160,10 +160,9 @@ def test_map_draws_only_cups_on_the_table(pdm):
 
 
 def test_heat_map_in_meshcat_draws_the_map_and_goal_and_clears_an_empty_map(pdm):
-    from pydrake.geometry import StartMeshcat
 
-    from arplace_drake.viz.meshcat import AddProbabilityMapToMeshcat
-    meshcat = StartMeshcat()
+    from arplace_drake.viz.meshcat import AddProbabilityMapToMeshcat, MakeMeshcat
+    meshcat = MakeMeshcat()
     grid = dut.probability_map(pdm, [0.0, -0.2], np.diag([0.01, 0.01]))
     AddProbabilityMapToMeshcat(meshcat, grid, goal=goals.arplace_goal(grid))
     assert meshcat.HasPath("/drake/arplace/map") and meshcat.HasPath("/drake/arplace/goal")

@@ -18,12 +18,45 @@ from arplace_drake.capability_map.drake_ik import DrakeIk, drake_chunk
 from arplace_drake.capability_map.layout import Layout, resolve_extent
 from arplace_drake.capability_map.map import CapabilityMap
 from arplace_drake.capability_map.pool import run_jobs
+from arplace_drake.config import ConfigError
 from arplace_drake.progress import Progress
 
 
 def arm_reach(config: CapabilityMapConfig) -> float:
     """The arm's reach: the closed form's, or the Drake chain's proven bound."""
     return kinematics.POWERCUBE_ARM.reach if config.backend == "analytic" else DrakeIk(config).reach_bound
+
+
+def available_memory() -> int:
+    """Bytes of memory available to a build: half of what the system has free (4 GiB when unknown)."""
+    try:
+        for line in pathlib.Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                return int(line.split()[1]) * 1024 // 2
+    except (OSError, ValueError, IndexError):
+        pass
+    return 4 << 30
+
+
+def check_memory(layout: Layout) -> None:
+    """Refuses a build whose bits (one byte per frame while building) would not fit in memory."""
+    need = layout.n_voxels * layout.config.n_points * layout.config.n_rolls
+    have = available_memory()
+    if need > have:
+        c = layout.config
+        raise ConfigError(f"a map of {c.voxel_size:g} m voxels, {c.n_points} points and {c.n_rolls} rolls in a "
+                          f"{2 * layout.extent:.2f} m cube has {need / 1e9:.1f} G frames, and its build needs "
+                          f"{need / 2**30:.1f} GiB of memory ({have / 2**30:.1f} GiB available); use larger voxels, "
+                          f"fewer points or rolls, or a smaller extent")
+
+
+def check_output(path: pathlib.Path) -> None:
+    """Refuses a map file path that cannot be written, before any work is done."""
+    if path.is_dir():
+        raise ConfigError(f"{path} is a folder; give the map's file name (e.g. {path / 'capmap.npz'})")
+    existing = next((d for d in (path.parent, *path.parent.parents) if d.exists()), pathlib.Path("."))
+    if not existing.is_dir() or not os.access(existing, os.W_OK):
+        raise ConfigError(f"cannot write the map {path}: {existing} is not a writable folder")
 
 
 def drake_jobs(config: CapabilityMapConfig, chunks: list, todo) -> dict:
@@ -49,6 +82,7 @@ def build(config: CapabilityMapConfig | None = None, *, workdir: str | os.PathLi
     reach = arm_reach(config)
     extent = resolve_extent(config, reach)
     layout = Layout(config, extent)
+    check_memory(layout)
     t0 = time.perf_counter()
     if not chunk_voxels:
         # drake: a row of voxels along z, so that each voxel warm-starts the next.
@@ -58,7 +92,7 @@ def build(config: CapabilityMapConfig | None = None, *, workdir: str | os.PathLi
     done = np.zeros(layout.n_voxels, bool)
     work = ChunkStore(workdir, digest) if workdir is not None else None
     if work is not None:
-        for first, chunk in work.load_all(layout.n_voxels):
+        for first, chunk in work.load_all(layout.n_voxels, P * K):
             bits[first:first + len(chunk)] = chunk
             done[first:first + len(chunk)] = True
     starts = [s for s in range(0, layout.n_voxels, chunk_voxels) if not done[s:s + chunk_voxels].all()]
@@ -100,6 +134,7 @@ def build_or_load(path: str | os.PathLike, config: CapabilityMapConfig | None = 
     """
     config = (config or CapabilityMapConfig()).validate()
     path = pathlib.Path(path)
+    check_output(path)
     if path.exists():
         try:
             m = CapabilityMap.load(path)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import io
 import json
 import pathlib
+import zipfile
 
 import numpy as np
 
@@ -25,7 +26,7 @@ class ChunkStore:
                 old = {}
             if old.get("hash") != digest:
                 # A different build: its chunks are of no use here.
-                for p in self.folder.glob("chunk_*.npy"):
+                for p in self.folder.glob("chunk_*.np[yz]"):
                     p.unlink()
                 old = {}
         else:
@@ -34,25 +35,28 @@ class ChunkStore:
         atomic_write(meta, json.dumps({"hash": digest, "seconds": self._seconds}).encode())
         self.digest = digest
 
-    def load_all(self, n_voxels: int) -> list:
-        """(first voxel, bits) of every readable chunk; a damaged chunk is deleted and redone."""
+    def load_all(self, n_voxels: int, frames_per_voxel: int) -> list:
+        """(first voxel, bits (V, P, K)) of every readable chunk; a damaged chunk is deleted and redone."""
         out = []
-        for p in sorted(self.folder.glob("chunk_*.npy")):
+        for p in sorted(self.folder.glob("chunk_*.npz")):
             try:
                 first = int(p.stem.split("_")[1])
-                bits = np.load(p, allow_pickle=False)
-                if bits.dtype != bool or bits.ndim != 3 or not 0 <= first < first + len(bits) <= n_voxels:
-                    raise ValueError("shape")
+                with np.load(p, allow_pickle=False) as z:
+                    shape = tuple(int(v) for v in z["shape"])
+                    if len(shape) != 3 or shape[1] * shape[2] != frames_per_voxel \
+                            or not 0 <= first < first + shape[0] <= n_voxels:
+                        raise ValueError("shape")
+                    bits = np.unpackbits(z["packed"], count=int(np.prod(shape))).astype(bool).reshape(shape)
                 out.append((first, bits))
-            except (ValueError, OSError, EOFError):
+            except (ValueError, OSError, EOFError, KeyError, zipfile.BadZipFile):
                 p.unlink()
         return out
 
     def save(self, first: int, bits: np.ndarray) -> None:
-        """Stores the bits of the chunk starting at voxel ``first``."""
+        """Stores the bits of the chunk starting at voxel ``first`` (packed, compressed)."""
         buf = io.BytesIO()
-        np.save(buf, bits)
-        atomic_write(self.folder / f"chunk_{first:08d}.npy", buf.getvalue())
+        np.savez_compressed(buf, packed=np.packbits(bits.reshape(-1)), shape=np.array(bits.shape))
+        atomic_write(self.folder / f"chunk_{first:08d}.npz", buf.getvalue())
 
     def previous_seconds(self) -> float:
         """Seconds the earlier, interrupted runs of this build took."""

@@ -7,16 +7,23 @@ types as real types, not strings.
 import dataclasses
 import hashlib
 import json
+import os
 import pathlib
 
 from pydrake.multibody.plant import MultibodyPlant
 
 from arplace_drake import kinematics
 from arplace_drake.config import ConfigError, check_finite
-from arplace_drake.errors import ArplaceError
-from arplace_drake.scene import MakeParser
+from arplace_drake.errors import ArplaceError, shown
+from arplace_drake.files import FileError, check_regular_file
+from arplace_drake.scene import MakeParser, models_dir
 
 FORMAT_VERSION = 1
+BACKENDS = ("analytic", "drake")
+# Sane bounds of a map: voxels of 5 mm to 5 m, at most 10,000 sphere points and 16 rolls.
+MIN_VOXEL, MAX_EXTENT, MAX_POINTS, MAX_ROLLS = 0.005, 5.0, 10_000, 16
+# The largest arm model file read for the hash, bytes.
+MAX_MODEL_BYTES = 50_000_000
 
 
 class CapabilityMapError(ArplaceError, RuntimeError):
@@ -56,14 +63,17 @@ class CapabilityMapConfig:
     def validate(self) -> "CapabilityMapConfig":
         """Checks values that YAML types alone cannot; returns self."""
         check_finite(self, "capability map config")
-        if not self.voxel_size > 0:
-            raise ConfigError(f"voxel_size must be positive, not {self.voxel_size}")
-        if self.n_points < 1 or self.n_rolls < 1:
-            raise ConfigError(f"n_points and n_rolls must be at least 1, not {self.n_points}, {self.n_rolls}")
-        if self.extent < 0:
-            raise ConfigError(f"extent must be 0 (automatic) or positive, not {self.extent}")
-        if self.backend not in ("analytic", "drake"):
-            raise ConfigError(f"backend must be 'analytic' or 'drake', not {self.backend!r}")
+        if not MIN_VOXEL <= self.voxel_size <= MAX_EXTENT:
+            raise ConfigError(f"voxel_size must be from {MIN_VOXEL} to {MAX_EXTENT} m, not {shown(self.voxel_size)}")
+        if not 1 <= self.n_points <= MAX_POINTS:
+            raise ConfigError(f"n_points must be from 1 to {MAX_POINTS}, not {shown(self.n_points)}")
+        if not 1 <= self.n_rolls <= MAX_ROLLS:
+            raise ConfigError(f"n_rolls must be from 1 to {MAX_ROLLS} (the queries keep a point's rolls in one "
+                              f"16-bit word), not {shown(self.n_rolls)}")
+        if not 0 <= self.extent <= MAX_EXTENT:
+            raise ConfigError(f"extent must be 0 (automatic) or up to {MAX_EXTENT} m, not {shown(self.extent)}")
+        if self.backend not in BACKENDS:
+            raise ConfigError(f"backend must be one of {', '.join(BACKENDS)}, not {shown(self.backend)}")
         if self.drake_restarts < 0 or not self.drake_tolerance > 0 or not 0 < self.drake_seed_fraction <= 1:
             raise ConfigError("drake_restarts must be >= 0, drake_tolerance positive and "
                               "drake_seed_fraction in (0, 1]")
@@ -78,22 +88,57 @@ class CapabilityMapConfig:
         return d
 
 
-def model_path(url: str) -> pathlib.Path:
-    """The file of a model named by a ``package://`` URL or a path."""
-    if "://" not in url:
-        return pathlib.Path(url)
-    pkg, rel = url.split("://", 1)[1].split("/", 1)
-    return pathlib.Path(MakeParser(MultibodyPlant(0.0)).package_map().GetPath(pkg)) / rel
+def model_path(url: str, *, trusted: bool = True) -> pathlib.Path:
+    """The file of a model named by a ``package://`` URL or a path.
+
+    A package URL must stay inside its package (no ``..`` out of it). A path that comes
+    from a file someone else may have written (``trusted=False``: a map's metadata) must lie
+    in the project's model package, the working folder or a folder of ``ARPLACE_MODEL_PATH``
+    (``os.pathsep``-separated).
+
+    Raises:
+        ConfigError: an unknown package, a path out of its package or out of the allowed
+            folders.
+    """
+    if "://" in url:
+        scheme, rest = url.split("://", 1)
+        pkg, _, rel = rest.partition("/")
+        if scheme != "package" or not pkg or not rel:
+            raise ConfigError(f"arm_model {shown(url)}: only package://<package>/<file> URLs and file paths are read")
+        try:
+            root = pathlib.Path(MakeParser(MultibodyPlant(0.0)).package_map().GetPath(pkg)).resolve()
+        except RuntimeError:
+            raise ConfigError(f"arm_model {shown(url)}: no package {shown(pkg)} is known") from None
+        path = (root / rel).resolve()
+        if not path.is_relative_to(root):
+            raise ConfigError(f"arm_model {shown(url)} leaves its package {pkg}")
+        return path
+    path = pathlib.Path(url).resolve()
+    if not trusted and not any(path.is_relative_to(d) for d in allowed_model_dirs()):
+        raise ConfigError(f"arm_model {shown(url)} is outside the folders a map may name (the model package, the "
+                          f"working folder, ARPLACE_MODEL_PATH); add its folder to ARPLACE_MODEL_PATH to use it")
+    return path
 
 
-def map_hash(config: CapabilityMapConfig) -> str:
-    """SHA-256 of the arm model file and the config fields that determine the map."""
+def allowed_model_dirs() -> list[pathlib.Path]:
+    """The folders a map's metadata may name a model file in."""
+    extra = [pathlib.Path(d).resolve() for d in os.environ.get("ARPLACE_MODEL_PATH", "").split(os.pathsep) if d]
+    return [models_dir().resolve(), pathlib.Path.cwd().resolve(), *extra]
+
+
+def map_hash(config: CapabilityMapConfig, *, trusted: bool = True) -> str:
+    """SHA-256 of the arm model file and the config fields that determine the map.
+
+    Args:
+        config: the map's config.
+        trusted: the config is the user's own (a map file's is not; see :func:`model_path`).
+    """
     h = hashlib.sha256()
-    path = model_path(config.arm_model)
     try:
+        path = check_regular_file(model_path(config.arm_model, trusted=trusted), "model file", MAX_MODEL_BYTES)
         h.update(path.read_bytes())
-    except OSError as e:
-        raise ConfigError(f"cannot read arm model {config.arm_model}: {e.strerror}") from None
+    except (FileError, OSError) as e:
+        raise ConfigError(f"arm model {shown(config.arm_model)}: {e}") from None
     if config.backend == "analytic":
         # The closed form is code, not a model file: its geometry is part of the key.
         h.update(repr(kinematics.POWERCUBE_ARM).encode())

@@ -11,12 +11,23 @@ import pathlib
 
 import numpy as np
 
-from arplace_drake.capability_map.config import FORMAT_VERSION, CapabilityMapConfig, CapabilityMapError, map_hash
+from arplace_drake.capability_map.config import (
+    FORMAT_VERSION,
+    MAX_EXTENT,
+    CapabilityMapConfig,
+    CapabilityMapError,
+    map_hash,
+)
 from arplace_drake.capability_map.kernel import DirectionLookup, interpolated_kernel
 from arplace_drake.capability_map.layout import Layout, point_frames
-from arplace_drake.files import atomic_write
+from arplace_drake.config import ConfigError
+from arplace_drake.errors import reason, shown
+from arplace_drake.files import FileError, atomic_write, read_npz
 from arplace_drake.frames import rotz
 from arplace_drake.grid import Grid2D
+
+# The metadata member of a map file is at most this large, bytes.
+MAX_META_BYTES = 1_000_000
 
 
 class CapabilityMap:
@@ -78,24 +89,29 @@ class CapabilityMap:
         """
         path = pathlib.Path(path)
         try:
-            with np.load(path, allow_pickle=False) as z:
-                packed = z["packed"]
-                meta = json.loads(z["meta"].tobytes().decode())
+            meta = json.loads(read_npz(path, "capability map", {"meta": MAX_META_BYTES})["meta"].tobytes().decode())
             config = CapabilityMapConfig(**meta["config"]).validate()
             version, digest = meta["format_version"], meta["hash"]
-            build_seconds, extent = meta["build_seconds"], meta["extent"]
-        except FileNotFoundError:
-            raise CapabilityMapError(f"no capability map at {path}") from None
+            build_seconds, extent = float(meta["build_seconds"]), float(meta["extent"])
+            if not 0 < extent <= MAX_EXTENT:
+                raise ValueError(f"extent {shown(extent)} is out of range")
+            n_bits = Layout(config, extent).n_voxels * config.n_points * config.n_rolls
+            packed = read_npz(path, "capability map", {"packed": (n_bits + 7) // 8 + 1024})["packed"]
+        except FileError as e:
+            raise CapabilityMapError(str(e)) from None
         except Exception as e:          # zipfile, zlib and numpy raise many kinds on damaged bytes
             raise CapabilityMapError(f"{path} is not a readable capability map (corrupted or "
-                                     f"truncated?): {type(e).__name__}: {e}") from None
+                                     f"truncated?): {type(e).__name__}: {reason(e)}") from None
         if version != FORMAT_VERSION:
-            raise CapabilityMapError(f"{path} has format version {version}; this code reads {FORMAT_VERSION}")
+            raise CapabilityMapError(f"{path} has format version {shown(version)}; this code reads {FORMAT_VERSION}")
         if check_hash:
-            current = map_hash(config)
+            try:
+                current = map_hash(config, trusted=False)
+            except ConfigError as e:
+                raise CapabilityMapError(f"{path}: {e}") from None
             if current != digest:
                 raise CapabilityMapError(
-                    f"{path} was built for another arm model or config (hash {digest[:12]}, the current "
+                    f"{path} was built for another arm model or config (hash {shown(digest)[:14]}, the current "
                     f"files give {current[:12]}); rebuild it with `arplace capmap build`")
         return cls(config, packed, digest=digest, build_seconds=build_seconds, extent=extent)
 

@@ -6,7 +6,7 @@ import argparse
 import dataclasses
 import pathlib
 
-from arplace_drake.cli.common import print_json
+from arplace_drake.cli.common import add_meshcat_host, positive_float, positive_int, print_json, seed, workers
 
 DEFAULT_MAP = pathlib.Path("out/capmap.npz")
 
@@ -33,11 +33,11 @@ def add_parser(sub) -> None:
                       formatter_class=argparse.RawDescriptionHelpFormatter)
     b.add_argument("--out", type=pathlib.Path, default=DEFAULT_MAP, help=f"map file (default {DEFAULT_MAP})")
     b.add_argument("--config", type=pathlib.Path, help="CapabilityMapConfig YAML (flags override it)")
-    b.add_argument("--voxel-size", type=float, help="voxel edge, metres (default 0.05)")
-    b.add_argument("--points", type=int, help="points per sphere (default 200)")
-    b.add_argument("--rolls", type=int, help="rolls per point (default 12)")
+    b.add_argument("--voxel-size", type=positive_float, help="voxel edge, metres (default 0.05)")
+    b.add_argument("--points", type=positive_int, help="points per sphere (default 200)")
+    b.add_argument("--rolls", type=positive_int, help="rolls per point (default 12)")
     b.add_argument("--backend", choices=["analytic", "drake"], help="IK backend (default analytic)")
-    b.add_argument("--workers", type=int, default=0, help="processes for the drake backend (default: cores)")
+    b.add_argument("--workers", type=workers, default=0, help="processes for the drake backend (default: cores)")
     b.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     b.add_argument("--json", action="store_true", help="print the map's info as one JSON object")
     b.set_defaults(func=_build)
@@ -49,9 +49,9 @@ def add_parser(sub) -> None:
 
     v = cs.add_parser("validate", help="compare the map's queries with a Drake IK oracle")
     v.add_argument("map", type=pathlib.Path, nargs="?", default=DEFAULT_MAP)
-    v.add_argument("--samples", type=int, default=2000, help="random workspace poses (default 2000)")
-    v.add_argument("--restarts", type=int, default=30, help="random starts of the oracle (default 30)")
-    v.add_argument("--seed", type=int, default=0)
+    v.add_argument("--samples", type=positive_int, default=2000, help="random workspace poses (default 2000)")
+    v.add_argument("--restarts", type=positive_int, default=30, help="random starts of the oracle (default 30)")
+    v.add_argument("--seed", type=seed, default=0)
     v.add_argument("-q", "--quiet", action="store_true")
     v.add_argument("--json", action="store_true", help="print one JSON object")
     v.set_defaults(func=_validate)
@@ -60,6 +60,7 @@ def add_parser(sub) -> None:
     s.add_argument("map", type=pathlib.Path, nargs="?", default=DEFAULT_MAP)
     s.add_argument("--out-dir", type=pathlib.Path, default=pathlib.Path("out"))
     s.add_argument("--scenario", type=pathlib.Path, help="scenario YAML for the inverse map's cup")
+    add_meshcat_host(s)
     s.set_defaults(func=_show)
 
 
@@ -87,7 +88,7 @@ def _build(args) -> int:
 
 def _info(args) -> int:
     from arplace_drake.capability_map import CapabilityMap
-    info = CapabilityMap.load(args.map).info()
+    info = CapabilityMap.load(args.map, check_hash=False).info()      # information only: no model file is read
     if args.json:
         print_json(info)
     else:
@@ -113,21 +114,20 @@ def _validate(args) -> int:
 
 
 def _show(args) -> int:
-    from pydrake.geometry import StartMeshcat
-
     from arplace_drake import frames
     from arplace_drake.capability_map import CapabilityMap
     from arplace_drake.config import load_scenario
+    from arplace_drake.files import atomic_write_text
     from arplace_drake.grasp import SideGrasp
     from arplace_drake.scene import X_BA
     from arplace_drake.viz import plots
-    from arplace_drake.viz.meshcat import AddCapabilityMapToMeshcat
+    from arplace_drake.viz.meshcat import AddCapabilityMapToMeshcat, MakeMeshcat
     m = CapabilityMap.load(args.map)
     out = args.out_dir
     out.mkdir(parents=True, exist_ok=True)
-    meshcat = StartMeshcat()
+    meshcat = MakeMeshcat(args.meshcat_host)
     AddCapabilityMapToMeshcat(meshcat, m)
-    (out / "capmap_spheres.html").write_text(meshcat.StaticHtml())
+    atomic_write_text(out / "capmap_spheres.html", meshcat.StaticHtml())
     plots.plot_capability_slices(m, out / "fig6_capability_slices.png")
     sc = load_scenario(args.scenario)
     X_WO, X_WS = frames.X_WO(sc.table, (sc.cup.x, sc.cup.y)), frames.X_WS(sc.table)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
 import pathlib
 
 
@@ -22,11 +24,12 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
     """The options of every experiment run: profile, seed, output folder, workers, output."""
     p.add_argument("--profile", choices=["tiny", "demo", "full"], default="demo",
                    help="scale: tiny (tests), demo (the main job), full (the paper's)")
-    p.add_argument("--seed", type=int, default=0, help="seed of samples, trials and human data")
+    p.add_argument("--seed", type=seed, default=0, help="seed of samples, trials and human data")
     p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("out"), help="artefact folder")
-    p.add_argument("--workers", type=int, default=0, help="trial processes (0: one per core; 1: this process)")
+    p.add_argument("--workers", type=workers, default=0, help="trial processes (0: one per core; 1: this process)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress output")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_meshcat_host(p)
 
 
 def run_settings(args):
@@ -37,4 +40,77 @@ def run_settings(args):
     """
     from arplace_drake.experiments.common import RunSettings
     return RunSettings(profile=args.profile, seed=args.seed, out_dir=args.out, workers=args.workers,
-                       quiet=args.quiet or args.json)
+                       quiet=args.quiet or args.json, meshcat_host=args.meshcat_host)
+
+
+def _number(text: str, kind, what: str):
+    try:
+        value = kind(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not {what}") from None
+    if kind is float and not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return value
+
+
+def finite_float(text: str) -> float:
+    """An argparse type: a finite number."""
+    return _number(text, float, "a number")
+
+
+def non_negative_float(text: str) -> float:
+    """An argparse type: a finite number >= 0."""
+    value = _number(text, float, "a number")
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} is negative; it must be 0 or more")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """An argparse type: a finite number > 0."""
+    value = _number(text, float, "a number")
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be more than 0")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """An argparse type: an integer >= 1."""
+    value = _number(text, int, "an integer")
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must be at least 1")
+    return value
+
+
+def seed(text: str) -> int:
+    """An argparse type: a seed, an integer >= 0."""
+    value = _number(text, int, "an integer")
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} is negative; seeds are integers from 0")
+    return value
+
+
+def workers(text: str) -> int:
+    """An argparse type: 0 (one per core) to WORKERS_PER_CORE workers per core."""
+    from arplace_drake.config import WORKERS_PER_CORE
+    value = _number(text, int, "an integer")
+    most = WORKERS_PER_CORE * (os.cpu_count() or 1)
+    if not 0 <= value <= most:
+        raise argparse.ArgumentTypeError(f"{text!r}: workers must be from 0 (one per core) to {most} "
+                                         f"({WORKERS_PER_CORE} per core on this machine)")
+    return value
+
+
+def timeout(text: str) -> float | None:
+    """An argparse type: seconds > 0, or 0 for no limit (None)."""
+    value = _number(text, float, "a number of seconds")
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} is negative; give seconds, or 0 for no limit")
+    return None if value == 0 else value
+
+
+def add_meshcat_host(p: argparse.ArgumentParser) -> None:
+    """The --meshcat-host option of commands that start a Meshcat server."""
+    p.add_argument("--meshcat-host", default="localhost", metavar="HOST",
+                   help="interface the Meshcat server listens on: localhost (this machine only) or '*' (every "
+                        "interface, reachable from other machines)")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import pathlib
 
-from arplace_drake.cli.common import print_json
+from arplace_drake.cli.common import positive_int, print_json, seed
 
 EPILOG = """examples:
   arplace humans simulate --out-dir out/humans            writes tracks.csv and events.csv
@@ -23,8 +23,8 @@ def add_parser(sub) -> None:
     s = hs.add_parser("simulate", help="simulate a tracked kitchen stream", epilog=EPILOG,
                       formatter_class=argparse.RawDescriptionHelpFormatter)
     s.add_argument("--out-dir", type=pathlib.Path, default=pathlib.Path("out/humans"))
-    s.add_argument("--seed", type=int, default=0)
-    s.add_argument("--demos", type=int, default=8, help="demonstrations per cup position (default 8)")
+    s.add_argument("--seed", type=seed, default=0)
+    s.add_argument("--demos", type=positive_int, default=8, help="demonstrations per cup position (default 8)")
     s.set_defaults(func=_simulate)
     learn = hs.add_parser("learn", help="learn places from tracks.csv and events.csv", epilog=EPILOG,
                           formatter_class=argparse.RawDescriptionHelpFormatter)

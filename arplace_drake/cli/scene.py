@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import pathlib
 
-from arplace_drake.cli.common import add_scenario_arg
+from arplace_drake.cli.common import add_meshcat_host, add_scenario_arg
 
 
 def add_parser(sub) -> None:
@@ -15,21 +15,21 @@ def add_parser(sub) -> None:
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     add_scenario_arg(p)
     p.add_argument("--html", type=pathlib.Path, default=pathlib.Path("out/scene.html"))
+    add_meshcat_host(p)
     p.set_defaults(func=_scene)
 
 
 def _scene(args) -> int:
-    from pydrake.geometry import StartMeshcat
-
     from arplace_drake.config import load_scenario
+    from arplace_drake.files import atomic_write_text
     from arplace_drake.scene import MakeSceneDiagram
+    from arplace_drake.viz.meshcat import MakeMeshcat
 
     scenario = load_scenario(args.scenario)
-    meshcat = StartMeshcat()
+    meshcat = MakeMeshcat(args.meshcat_host)
     diagram, _ = MakeSceneDiagram(scenario, meshcat=meshcat)
     ctx = diagram.CreateDefaultContext()
     diagram.ForcedPublish(ctx)
-    args.html.parent.mkdir(parents=True, exist_ok=True)
-    args.html.write_text(meshcat.StaticHtml())
+    atomic_write_text(args.html, meshcat.StaticHtml())
     print(f"wrote {args.html}")
     return 0

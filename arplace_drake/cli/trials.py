@@ -6,7 +6,16 @@ import argparse
 import json
 import pathlib
 
-from arplace_drake.cli.common import print_json
+from arplace_drake.cli.common import (
+    add_meshcat_host,
+    finite_float,
+    non_negative_float,
+    positive_int,
+    print_json,
+    seed,
+    timeout,
+    workers,
+)
 
 TRIAL_EPILOG = """examples:
   arplace trial --goal 0.05 -0.8                       grasp the default cup from (0.05, -0.8)
@@ -28,16 +37,18 @@ def add_parser(sub) -> None:
     """Adds the ``trial`` and ``collect`` commands."""
     t = sub.add_parser("trial", help="run one navigate-reach-grasp trial", epilog=TRIAL_EPILOG,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
-    t.add_argument("--goal", type=float, nargs=2, required=True, metavar=("X", "Y"), help="base goal in the world, m")
+    t.add_argument("--goal", type=finite_float, nargs=2, required=True, metavar=("X", "Y"),
+                   help="base goal in the world frame W, m")
     _belief_args(t)
-    t.add_argument("--cup-true", type=float, nargs=2, metavar=("X", "Y"),
+    t.add_argument("--cup-true", type=finite_float, nargs=2, metavar=("X", "Y"),
                    help="the true cup on the table top (default: drawn from the belief)")
-    t.add_argument("--heading-offset", type=float, default=0.0, help="base heading off facing the cup, rad")
+    t.add_argument("--heading-offset", type=finite_float, default=0.0, help="base heading off facing the cup, rad")
     t.add_argument("--arm", choices=["right", "left", "either"], default="right",
                    help="the grasping arm; either: the right if it can reach, else the left")
     t.add_argument("--judge", choices=["kinematic", "physics"], default="kinematic")
-    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--seed", type=seed, default=0)
     t.add_argument("--show", type=pathlib.Path, help="save a Meshcat recording of the trial as HTML")
+    add_meshcat_host(t)
     t.add_argument("--json", action="store_true", help="print the result as one JSON object")
     t.set_defaults(func=_trial)
 
@@ -45,28 +56,31 @@ def add_parser(sub) -> None:
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     src = c.add_mutually_exclusive_group(required=True)
     src.add_argument("--specs", type=pathlib.Path, help="JSON lines, one TrialSpec object each")
-    src.add_argument("--random", type=int, metavar="N", help="N base goals uniform in --rect around the cup")
+    src.add_argument("--random", type=positive_int, metavar="N", help="N base goals uniform in --rect around the cup")
     _belief_args(c)
-    c.add_argument("--rect", type=float, nargs=4, default=[-0.6, 0.6, -1.0, -0.2],
+    c.add_argument("--rect", type=finite_float, nargs=4, default=[-0.6, 0.6, -1.0, -0.2],
                    metavar=("DX0", "DX1", "DY0", "DY1"), help="base goals relative to the believed cup, m")
     c.add_argument("--judge", choices=["kinematic", "physics"], default="kinematic")
-    c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--seed", type=seed, default=0)
     c.add_argument("--store", type=pathlib.Path, default=pathlib.Path("out/trials.sqlite"))
     c.add_argument("--tag", default="", help="label of these trials in the store")
-    c.add_argument("--workers", type=int, default=0, help="processes (default: one per core; 1: this process)")
+    c.add_argument("--workers", type=workers, default=0, help="processes (default: one per core; 1: this process)")
     c.add_argument("--dask", help="Dask scheduler address, or 'local' for a LocalCluster")
-    c.add_argument("--timeout", type=float, default=None,
-                   help="seconds a trial may take in a worker before it is stopped and recorded as 'timeout' "
-                        "(default 300; 0: no limit)")
+    c.add_argument("--timeout", type=timeout, default=300.0,
+                   help="seconds a trial may take in a worker before it is stopped and stored as 'timeout', to be "
+                        "retried by the next run (0: no limit)")
+    c.add_argument("--keep-timeouts", action="store_true",
+                   help="treat trials stored as 'timeout' as done instead of trying them again")
     c.add_argument("-q", "--quiet", action="store_true")
     c.add_argument("--json", action="store_true", help="print a summary as one JSON object")
     c.set_defaults(func=_collect)
 
 
 def _belief_args(p) -> None:
-    p.add_argument("--cup", type=float, nargs=2, default=[0.0, -0.2], metavar=("X", "Y"),
+    p.add_argument("--cup", type=finite_float, nargs=2, default=[0.0, -0.2], metavar=("X", "Y"),
                    help="believed cup position on the table top (table frame), m")
-    p.add_argument("--cov", type=float, default=0.0, help="isotropic variance of the belief, m^2 (e.g. 0.01)")
+    p.add_argument("--cov", type=non_negative_float, default=0.0,
+                   help="isotropic variance of the belief, m^2 (e.g. 0.01)")
 
 
 def _trial(args) -> int:
@@ -77,7 +91,7 @@ def _trial(args) -> int:
     result = TrialRunner().run(spec)
     if args.show:
         from arplace_drake.viz.meshcat import RecordTrialHtml
-        RecordTrialHtml(spec, result, args.show)
+        RecordTrialHtml(spec, result, args.show, host=args.meshcat_host)
     if args.json:
         d = result.to_dict()
         d.pop("base_path")
@@ -94,27 +108,30 @@ def _collect(args) -> int:
     import numpy as np
 
     from arplace_drake.config import ConfigError
+    from arplace_drake.errors import shown
     from arplace_drake.experiments.common import trial_seeds
+    from arplace_drake.files import read_text
     from arplace_drake.trials import TrialSpec, TrialStore, run_trials, specs_around
-    from arplace_drake.trials.executor import DEFAULT_TIMEOUT
     if args.specs:
         specs = []
-        for i, line in enumerate(args.specs.read_text().splitlines(), 1):
+        for i, line in enumerate(read_text(args.specs, "trial specs file").splitlines(), 1):
             if line.strip():
                 try:
-                    specs.append(TrialSpec.from_json(line))
-                except (ValueError, TypeError, KeyError) as e:
-                    raise ConfigError(f"{args.specs}:{i}: not a TrialSpec ({e})") from None
+                    specs.append(TrialSpec.from_json(line, what=f"{args.specs}:{i}"))
+                except (TypeError, KeyError) as e:
+                    raise ConfigError(f"{args.specs}:{i}: not a TrialSpec ({shown(str(e))})") from None
     else:
         rng = np.random.default_rng(args.seed)
         dx0, dx1, dy0, dy1 = args.rect
+        if not (dx0 < dx1 and dy0 < dy1):
+            raise ConfigError(f"--rect {dx0:g} {dx1:g} {dy0:g} {dy1:g}: give DX0 < DX1 and DY0 < DY1")
         offsets = rng.uniform([dx0, dy0], [dx1, dy1], size=(args.random, 2))
         specs = specs_around(args.cup, offsets, trial_seeds("collect", args.seed, args.random),
                              cov=args.cov, judge=args.judge)
     with TrialStore(args.store) as store:
-        timeout = DEFAULT_TIMEOUT if args.timeout is None else (args.timeout or None)
         results = run_trials(specs, store=store, tag=args.tag, workers=args.workers, dask=args.dask,
-                             quiet=args.quiet or args.json, stage=f"collect {args.tag or 'trials'}", timeout=timeout)
+                             quiet=args.quiet or args.json, stage=f"collect {args.tag or 'trials'}",
+                             timeout=args.timeout, keep_timeouts=args.keep_timeouts)
         counts: dict = {}
         for r in results:
             counts[r.outcome.value] = counts.get(r.outcome.value, 0) + 1

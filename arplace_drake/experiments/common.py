@@ -8,9 +8,14 @@ import pathlib
 from scipy.stats import fisher_exact
 
 from arplace_drake.config import ConfigError
+from arplace_drake.errors import ArplaceError
 from arplace_drake.trials.executor import run_trials
-from arplace_drake.trials.spec import TrialResult, TrialSpec
+from arplace_drake.trials.spec import Outcome, TrialResult, TrialSpec
 from arplace_drake.trials.store import TrialStore
+
+
+class ExperimentError(ArplaceError, RuntimeError):
+    """An experiment that cannot give its result from the trials it has."""
 
 
 @dataclasses.dataclass
@@ -29,6 +34,8 @@ class RunSettings:
     quiet: bool = True
     # An open TrialStore to use instead of the output folder's.
     store: TrialStore | None = None
+    # The interface Meshcat servers listen on ("localhost": this machine only; "*": all).
+    meshcat_host: str = "localhost"
 
     def __post_init__(self):
         self.out_dir = pathlib.Path(self.out_dir)
@@ -44,12 +51,23 @@ def run_stored(specs: list[TrialSpec], run: RunSettings, tag: str) -> list[Trial
 
     Runs specs through the run's store, or the output folder's (opened and closed here);
     trials stored already are read back, not run again.
+
+    Raises:
+        ExperimentError: some trials gave no result within the executor's timeout; they are
+            stored as retryable, and learning from them as failures would be wrong.
     """
     if run.store is not None:
-        return run_trials(specs, store=run.store, tag=tag, workers=run.workers, quiet=run.quiet,
-                          stage=f"{tag} trials")
-    with TrialStore(pathlib.Path(run.out_dir) / "trials.sqlite") as own:
-        return run_trials(specs, store=own, tag=tag, workers=run.workers, quiet=run.quiet, stage=f"{tag} trials")
+        results = run_trials(specs, store=run.store, tag=tag, workers=run.workers, quiet=run.quiet,
+                             stage=f"{tag} trials")
+    else:
+        with TrialStore(pathlib.Path(run.out_dir) / "trials.sqlite") as own:
+            results = run_trials(specs, store=own, tag=tag, workers=run.workers, quiet=run.quiet,
+                                 stage=f"{tag} trials")
+    timeouts = sum(r.outcome == Outcome.TIMEOUT for r in results)
+    if timeouts:
+        raise ExperimentError(f"{timeouts} of {len(results)} {tag} trials gave no result within the timeout (a "
+                              f"loaded machine?); the others are stored: run the same command again to retry them")
+    return results
 
 
 # The bases of each experiment's seed formula (see trial_seeds).

@@ -16,6 +16,7 @@ import numpy as np
 from scipy.spatial import ConvexHull
 from sklearn.cluster import AgglomerativeClustering
 
+from arplace_drake.errors import shown
 from arplace_drake.humans.io import HumanDataError
 
 
@@ -40,9 +41,10 @@ def stationary_segments(tracks: np.ndarray, *, speed: float = 0.15, min_duration
         if len(t) < 3:
             continue
         rate = 1.0 / max(np.median(np.diff(t)), 1e-6)
-        k = max(int(window * rate), 1)
-        kernel = np.ones(2 * k + 1) / (2 * k + 1)
-        smooth = np.column_stack([np.convolve(np.pad(xy[:, i], k, mode="edge"), kernel, "valid") for i in range(2)])
+        k = min(max(int(window * rate), 1), len(t))
+        # A moving mean over 2k+1 samples (edges padded), by a running sum: O(n) for any rate.
+        c = np.cumsum(np.pad(xy, ((k + 1, k), (0, 0)), mode="edge"), axis=0)
+        smooth = (c[2 * k + 1:] - c[:-2 * k - 1]) / (2 * k + 1)
         v = np.linalg.norm(np.gradient(smooth, t, axis=0), axis=1)
         still = v < speed
         edges = np.flatnonzero(np.diff(np.concatenate([[0], still.astype(int), [0]])))
@@ -123,7 +125,7 @@ class HumanPlaceModel:
         """
         check = [s for s in self.samples_ if s[0] == action]
         if not check:
-            raise HumanDataError(f"no demonstration of {action!r} in the data")
+            raise HumanDataError(f"no demonstration of {shown(action)} in the data")
         obj = np.array([s[1] for s in check])
         d = np.linalg.norm(obj - np.asarray(cup_xy, float), axis=1)
         use = d <= max(radius, d.min() + 1e-9)

@@ -27,8 +27,8 @@ import numpy as np
 from sklearn.base import BaseEstimator
 from sklearn.utils.validation import check_is_fitted
 
-from arplace_drake.errors import ArplaceError
-from arplace_drake.files import atomic_write
+from arplace_drake.errors import ArplaceError, reason, shown
+from arplace_drake.files import FileError, atomic_write, read_npz
 
 
 class PdmError(ArplaceError, ValueError):
@@ -62,6 +62,8 @@ def align(reference: np.ndarray, points: np.ndarray) -> np.ndarray:
 
 FORMAT = "arplace-pdm"
 FORMAT_VERSION = 1
+# A PDM file and each of its arrays are small: 12 boundaries of 20 points make kilobytes.
+MAX_FILE_BYTES, MAX_MEMBER_BYTES = 10_000_000, 2_000_000
 _FITTED = ("points_", "mean_", "explained_variance_ratio_", "P_", "B_", "W_", "T_min_", "T_max_", "correlations_")
 
 
@@ -144,24 +146,41 @@ class PointDistributionModel(BaseEstimator):
     def load(cls, path: str | os.PathLike) -> "PointDistributionModel":
         """Reads a model written by :meth:`save`.
 
+        Every member's size is checked before it is inflated, and the arrays must be finite
+        and of consistent shapes.
+
         Raises:
-            PdmError: the file is missing, not a PDM file, corrupted, or of another version.
+            PdmError: the file is missing, not a PDM file, corrupted, of another version, or
+                holds arrays that are not finite or do not fit together.
         """
         try:
-            with np.load(path, allow_pickle=False) as z:
-                meta = json.loads(z["meta"].tobytes().decode())
-                arrays = {k: z[k] for k in _FITTED}
-        except FileNotFoundError:
-            raise PdmError(f"no PDM file at {path}") from None
+            arrays = read_npz(path, "PDM file", {k: MAX_MEMBER_BYTES for k in ("meta", *_FITTED)},
+                              max_file_bytes=MAX_FILE_BYTES)
+            meta = json.loads(arrays.pop("meta").tobytes().decode())
+        except FileError as e:
+            raise PdmError(str(e)) from None
         except Exception as e:          # zipfile, zlib and numpy raise many kinds on damaged bytes
             raise PdmError(f"{path} is not a readable PDM file (corrupted or truncated?): "
-                           f"{type(e).__name__}: {e}") from None
+                           f"{type(e).__name__}: {reason(e)}") from None
         if not isinstance(meta, dict) or meta.get("format") != FORMAT or meta.get("version") != FORMAT_VERSION:
             raise PdmError(f"{path} is not a PDM file of version {FORMAT_VERSION}")
-        pdm = cls(meta["n_points"], meta["variance_kept"], meta["extrapolation_margin"])
+        try:
+            pdm = cls(int(meta["n_points"]), float(meta["variance_kept"]), float(meta["extrapolation_margin"]))
+            pdm.n_modes_ = int(meta["n_modes"])
+        except (KeyError, TypeError, ValueError) as e:
+            raise PdmError(f"{path}: its metadata lacks or garbles {shown(str(e))}") from None
         for k, v in arrays.items():
+            if v.dtype.kind != "f" or not np.all(np.isfinite(v)):
+                raise PdmError(f"{path}: array {k} is not all finite numbers")
             setattr(pdm, k, v)
-        pdm.n_modes_ = int(meta["n_modes"])
-        if pdm.P_.shape != (2 * pdm.n_points, pdm.n_modes_) or pdm.W_.shape != (3, pdm.n_modes_):
+        n, m = pdm.n_points, pdm.n_modes_
+        K = len(pdm.points_)
+        shapes = {"points_": (K, n, 2), "mean_": (2 * n,), "P_": (2 * n, m), "B_": (K, m), "W_": (3, m),
+                  "T_min_": (2,), "T_max_": (2,), "correlations_": (m, 2)}
+        for k, shape in shapes.items():
+            if getattr(pdm, k).shape != shape:
+                raise PdmError(f"{path} holds arrays of inconsistent shapes: {k} is {getattr(pdm, k).shape}, "
+                               f"expected {shape}")
+        if pdm.explained_variance_ratio_.ndim != 1 or not n >= 1 or not 1 <= m <= 2 * n:
             raise PdmError(f"{path} holds arrays of inconsistent shapes")
         return pdm

@@ -9,19 +9,26 @@ trial is a pure function of its spec, serial, local and Dask runs give the same 
 Local workers are supervised: one trial at a time each, and a trial that gives no result
 within ``timeout`` seconds (a planner that never returns, a solver stuck in C++) has its
 worker killed and is recorded as ``timeout``; a fresh worker takes the next trial. A worker
-that dies (a crash in native code) has its trial retried once on a fresh worker.
+that dies (a crash in native code) has its trial retried once on a fresh worker. A timeout
+is not an outcome of the trial but of the machine: the store keeps it as retryable, and the
+next run with the same store tries it again (``keep_timeouts`` makes it final).
+
+Several collectors may share one store: before a trial is run, the store is asked whether
+another process has stored it since this run started, and then its result is read instead.
 """
 
 from __future__ import annotations
 
 import collections
+import math
 import multiprocessing
 import multiprocessing.connection
 import os
 import time
 import traceback
 
-from arplace_drake.errors import ArplaceError
+from arplace_drake.config import WORKERS_PER_CORE, ConfigError
+from arplace_drake.errors import ArplaceError, shown
 from arplace_drake.progress import Progress
 from arplace_drake.trials.runner import run_trial
 from arplace_drake.trials.spec import TrialResult, TrialSpec, timed_out
@@ -29,6 +36,30 @@ from arplace_drake.trials.spec import TrialResult, TrialSpec, timed_out
 # Seconds a trial may take in a local worker before it is stopped (physics trials take
 # about 2 to 10 s on this project's machines).
 DEFAULT_TIMEOUT = 300.0
+
+
+def max_workers() -> int:
+    """The most worker processes a run may start on this machine."""
+    return WORKERS_PER_CORE * (os.cpu_count() or 1)
+
+
+def check_workers(workers) -> int:
+    """The number of workers if it is 0 (one per core) to :func:`max_workers`; a ConfigError otherwise."""
+    if isinstance(workers, bool) or not isinstance(workers, int) or not 0 <= workers <= max_workers():
+        raise ConfigError(f"workers must be an integer from 0 (one per core) to {max_workers()} "
+                          f"({WORKERS_PER_CORE} per core), not {shown(workers)}")
+    return workers
+
+
+def check_timeout(timeout) -> float | None:
+    """A per-trial timeout: None (no limit) or a positive, finite number of seconds."""
+    if timeout is None:
+        return None
+    if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or not math.isfinite(timeout) \
+            or timeout <= 0:
+        raise ConfigError(f"timeout must be a positive, finite number of seconds (or none for no limit), "
+                          f"not {shown(timeout)}")
+    return float(timeout)
 
 
 class ExecutorError(ArplaceError, RuntimeError):
@@ -65,7 +96,7 @@ def _worker(conn, trial_fn) -> None:
 def run_trials(specs: list[TrialSpec], *, store=None, tag: str = "", workers: int = 0,
                dask: str | None = None, batch: int = 8, quiet: bool = True,
                stage: str = "trials", timeout: float | None = DEFAULT_TIMEOUT,
-               trial_fn=run_trial) -> list[TrialResult]:
+               keep_timeouts: bool = False, trial_fn=run_trial) -> list[TrialResult]:
     """Runs specs (skipping those already in the store) and returns results in spec order.
 
     Args:
@@ -81,6 +112,7 @@ def run_trials(specs: list[TrialSpec], *, store=None, tag: str = "", workers: in
         stage: the progress bar's label.
         timeout: seconds a trial may run in a local worker before it is stopped and
             recorded as ``timeout``; None waits for ever.
+        keep_timeouts: treat trials stored as ``timeout`` as done (by default they run again).
         trial_fn: the function that runs a trial (an importable top-level function; the
             default builds this project's runner once per process).
 
@@ -90,12 +122,13 @@ def run_trials(specs: list[TrialSpec], *, store=None, tag: str = "", workers: in
     """
     for s in specs:
         s.validate()
+    workers = check_workers(workers) or os.cpu_count() or 1
+    timeout = check_timeout(timeout)
     results: dict[str, TrialResult] = {}
     if store is not None:
-        for tid in store.done([s.trial_id for s in specs]):
+        for tid in store.done([s.trial_id for s in specs], timeouts=keep_timeouts):
             results[tid] = store.get(tid)
     todo = [s for s in dict((s.trial_id, s) for s in specs).values() if s.trial_id not in results]
-    workers = workers or os.cpu_count() or 1
     batches = [todo[i:i + batch] for i in range(0, len(todo), batch)]
     by_id = {s.trial_id: s for s in todo}
     with Progress(stage, len(specs), unit="trials", quiet=quiet) as bar:
@@ -108,13 +141,22 @@ def run_trials(specs: list[TrialSpec], *, store=None, tag: str = "", workers: in
                 results[r.trial_id] = r
             bar.update(len(batch_results))
 
+        def stored_since(spec: TrialSpec) -> bool:
+            """Did another process store this trial since the run started? Then take its result."""
+            if store is None or not store.done([spec.trial_id], timeouts=keep_timeouts):
+                return False
+            results[spec.trial_id] = store.get(spec.trial_id)
+            bar.update(1)
+            return True
+
         if batches and dask is not None:
             _run_dask(batches, finish, dask, workers, trial_fn)
         elif workers == 1:
             for s in todo:
-                finish([trial_fn(s)])
+                if not stored_since(s):
+                    finish([trial_fn(s)])
         elif todo:
-            _run_local(todo, finish, workers, timeout, trial_fn)
+            _run_local(todo, finish, workers, timeout, trial_fn, stored_since)
         counts: dict = {}
         for s in specs:
             counts[results[s.trial_id].outcome.value] = counts.get(results[s.trial_id].outcome.value, 0) + 1
@@ -122,7 +164,7 @@ def run_trials(specs: list[TrialSpec], *, store=None, tag: str = "", workers: in
     return [results[s.trial_id] for s in specs]
 
 
-def _run_local(todo: list[TrialSpec], finish, workers: int, timeout: float | None, trial_fn) -> None:
+def _run_local(todo: list[TrialSpec], finish, workers: int, timeout: float | None, trial_fn, stored_since) -> None:
     """Supervised worker processes, one trial at a time each (see the module docstring)."""
     ctx = multiprocessing.get_context("spawn")
     queue = collections.deque(todo)
@@ -138,6 +180,8 @@ def _run_local(todo: list[TrialSpec], finish, workers: int, timeout: float | Non
         return parent, proc
 
     def give(conn, proc):
+        while queue and stored_since(queue[0]):
+            queue.popleft()
         if queue:
             spec = queue.popleft()
             conn.send(spec)

@@ -16,7 +16,8 @@ import math
 import numpy as np
 
 from arplace_drake import frames
-from arplace_drake.config import ConfigError, TablePose, check_cup_on_table, check_finite, on_table
+from arplace_drake.config import ConfigError, TablePose, check_cup_on_table, check_finite, check_types, on_table
+from arplace_drake.errors import shown
 from arplace_drake.localization import check_covariance
 
 # How far from the table's centre a base goal may be, metres.
@@ -75,16 +76,18 @@ class TrialSpec:
 
     def validate(self) -> "TrialSpec":
         """Refuses specs that cannot describe a trial; returns self."""
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
+            raise ConfigError(f"trial spec seed must be a non-negative integer, not {shown(self.seed)}")
         check_finite(self, "trial spec")
         for name, n in (("cup_mean", 2), ("cup_cov", 4), ("base_goal", 2), ("start", 3)):
             v = getattr(self, name)
             if len(v) != n or not all(math.isfinite(float(x)) for x in v):
-                raise ConfigError(f"trial spec {name} must hold {n} finite numbers, not {v}")
+                raise ConfigError(f"trial spec {name} must hold {n} finite numbers, not {shown(v)}")
         check_covariance(self.cup_cov, "trial spec cup_cov")
         check_cup_on_table(*self.cup_mean, "trial spec cup_mean")
         if self.cup_true:
             if len(self.cup_true) != 2:
-                raise ConfigError(f"trial spec cup_true must be empty or (x, y), not {self.cup_true}")
+                raise ConfigError(f"trial spec cup_true must be empty or (x, y), not {shown(self.cup_true)}")
             check_cup_on_table(*self.cup_true, "trial spec cup_true")
         for name in ("base_goal", "start"):
             p = getattr(self, name)
@@ -92,11 +95,11 @@ class TrialSpec:
                 raise ConfigError(f"trial spec {name} ({p[0]:.3f}, {p[1]:.3f}) is off the map: it must lie "
                                   f"within {MAP_HALF_SIZE} m of the table's centre")
         if self.arm not in ("left", "right", "either"):
-            raise ConfigError(f"trial spec arm must be 'left', 'right' or 'either', not {self.arm!r}")
+            raise ConfigError(f"trial spec arm must be 'left', 'right' or 'either', not {shown(self.arm)}")
         if self.belief not in ("given", "localizer"):
-            raise ConfigError(f"trial spec belief must be 'given' or 'localizer', not {self.belief!r}")
+            raise ConfigError(f"trial spec belief must be 'given' or 'localizer', not {shown(self.belief)}")
         if self.judge not in ("kinematic", "physics"):
-            raise ConfigError(f"trial spec judge must be 'kinematic' or 'physics', not {self.judge!r}")
+            raise ConfigError(f"trial spec judge must be 'kinematic' or 'physics', not {shown(self.judge)}")
         return self
 
     def to_json(self) -> str:
@@ -104,11 +107,16 @@ class TrialSpec:
         return json.dumps(dataclasses.asdict(self), sort_keys=True, separators=(",", ":"))
 
     @classmethod
-    def from_json(cls, text: str) -> "TrialSpec":
-        """The spec of :meth:`to_json`."""
-        d = json.loads(text)
-        d["table"] = TablePose(**d["table"])
-        return cls(**d)
+    def from_json(cls, text: str, what: str = "trial spec") -> "TrialSpec":
+        """The spec of :meth:`to_json`; keys and value types are checked (ConfigError naming them)."""
+        try:
+            d = json.loads(text)
+        except json.JSONDecodeError as e:
+            raise ConfigError(f"{what}: not JSON ({e.msg} at column {e.colno})") from None
+        check_types(cls, d, what)
+        if "table" in d:
+            d["table"] = TablePose(**d["table"])
+        return cls(**d).validate()
 
     @property
     def trial_id(self) -> str:

@@ -1,7 +1,9 @@
 """The trial store: an append-only SQLite database in WAL mode, one row per trial.
 
 Rows are keyed by the trial id (a hash of the spec), so a trial is never stored twice and
-a collection that is run again skips what is done. Each trial is committed on its own, so
+a collection that is run again skips what is done. A trial stored as ``timeout`` (no result
+within the executor's limit, e.g. on a loaded machine) is not done: a later run tries it
+again and replaces the row, and the learning's queries leave it out. Each trial is committed on its own, so
 a collection killed at any moment loses no finished trial. Opening a file that is not a
 trial store, or one written by an incompatible version, is refused and the file is left
 as it is.
@@ -24,10 +26,19 @@ from importlib.metadata import PackageNotFoundError, version
 import numpy as np
 
 from arplace_drake.errors import ArplaceError
+from arplace_drake.files import sqlite_uri
 from arplace_drake.trials.spec import TrialResult, TrialSpec
 
 FORMAT = "arplace-trial-store"
 VERSION = 1
+TIMEOUT = "timeout"             # Outcome.TIMEOUT: retryable, not a sample
+_COLUMNS = ("trial_id", "tag", "spec", "outcome", "success", "cup_mean_x", "cup_mean_y", "cup_true_x", "cup_true_y",
+            "base_x", "base_y", "base_theta", "result", "code_version", "created")
+
+
+def _cannot_write(e: sqlite3.OperationalError) -> bool:
+    text = str(e).lower()
+    return "readonly" in text or "read-only" in text or "unable to open" in text
 
 
 def code_version() -> str:
@@ -52,12 +63,19 @@ class TrialStore:
 
     def __init__(self, path: str | os.PathLike, *, readonly: bool = False):
         self.path = pathlib.Path(path)
+        if self.path.is_dir():
+            raise TrialStoreError(f"{self.path} is a folder; give the store's file name "
+                                  f"(e.g. {self.path / 'trials.sqlite'})")
         exists = self.path.exists() and self.path.stat().st_size > 0
         if readonly and not exists:
             raise TrialStoreError(f"no trial store at {self.path}")
         if not exists:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-        uri = f"file:{self.path}?mode={'ro' if readonly else 'rwc'}"
+            try:
+                self.path.parent.mkdir(parents=True, exist_ok=True)
+            except OSError as e:
+                raise TrialStoreError(f"cannot create the folder of the trial store {self.path}: "
+                                      f"{e.strerror}") from None
+        uri = sqlite_uri(self.path, "ro" if readonly else "rwc")
         self._db = None
         try:
             self._db = sqlite3.connect(uri, uri=True, timeout=30.0, isolation_level=None)
@@ -73,6 +91,9 @@ class TrialStore:
                 self._db.close()                 # no lock or handle left behind on a refused file
             if isinstance(e, TrialStoreError):
                 raise
+            if isinstance(e, sqlite3.OperationalError) and _cannot_write(e):
+                raise TrialStoreError(f"cannot write the trial store {self.path} ({e}): is its disk or folder "
+                                      f"read-only?") from None
             raise TrialStoreError(f"{self.path} is not a trial store ({e})") from None
 
     def _check(self) -> None:
@@ -115,24 +136,38 @@ class TrialStore:
         self.close()
 
     def add(self, spec: TrialSpec, result: TrialResult, tag: str = "") -> bool:
-        """Stores a trial; returns False when it was stored already (nothing changes)."""
+        """Stores a trial; returns False when it was stored already (nothing changes).
+
+        A row stored as ``timeout`` is replaced by a result that has one.
+
+        Raises:
+            TrialStoreError: the disk is full or the store cannot be written (every trial
+                stored before is kept).
+        """
         if result.trial_id != spec.trial_id:
             raise ValueError("the result is not of this spec")
-        cur = self._db.execute(
-            "INSERT OR IGNORE INTO trials VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-            (spec.trial_id, tag, spec.to_json(), result.outcome.value, int(result.success),
-             spec.cup_mean[0], spec.cup_mean[1], result.cup_true[0], result.cup_true[1],
-             result.base_pose[0], result.base_pose[1], result.base_pose[2],
-             json.dumps(result.to_dict()), code_version(), time.time()))
+        try:
+            cur = self._db.execute(
+                f"INSERT INTO trials VALUES ({', '.join('?' * 15)}) ON CONFLICT(trial_id) DO UPDATE SET "
+                + ", ".join(f"{c} = excluded.{c}" for c in _COLUMNS[1:]) + f" WHERE trials.outcome = '{TIMEOUT}'",
+                (spec.trial_id, tag, spec.to_json(), result.outcome.value, int(result.success),
+                 spec.cup_mean[0], spec.cup_mean[1], result.cup_true[0], result.cup_true[1],
+                 result.base_pose[0], result.base_pose[1], result.base_pose[2],
+                 json.dumps(result.to_dict()), code_version(), time.time()))
+        except sqlite3.OperationalError as e:
+            hint = "is its disk or folder read-only?" if _cannot_write(e) else "run again when there is room"
+            raise TrialStoreError(f"cannot write trial {spec.trial_id} to {self.path} ({e}); the trials stored "
+                                  f"before are kept; {hint}") from None
         return cur.rowcount == 1
 
-    def done(self, trial_ids) -> set:
-        """The ids among trial_ids that are stored."""
+    def done(self, trial_ids, *, timeouts: bool = False) -> set:
+        """The ids among trial_ids that are stored (those stored as ``timeout`` only when asked)."""
         ids = list(trial_ids)
         out = set()
+        skip = "" if timeouts else f" AND outcome != '{TIMEOUT}'"
         for i in range(0, len(ids), 500):
             part = ids[i:i + 500]
-            q = f"SELECT trial_id FROM trials WHERE trial_id IN ({','.join('?' * len(part))})"
+            q = f"SELECT trial_id FROM trials WHERE trial_id IN ({','.join('?' * len(part))}){skip}"
             out.update(r[0] for r in self._db.execute(q, part))
         return out
 
@@ -154,7 +189,7 @@ class TrialStore:
             (base_xy (N, 2), success (N,), cup_mean (N, 2)) for the trials with the tag (all
             when None) and, when given, the believed cup position (x, y) in S.
         """
-        q = "SELECT base_x, base_y, success, cup_mean_x, cup_mean_y FROM trials WHERE 1=1"
+        q = f"SELECT base_x, base_y, success, cup_mean_x, cup_mean_y FROM trials WHERE outcome != '{TIMEOUT}'"
         args: list = []
         if tag is not None:
             q += " AND tag = ?"

@@ -2,16 +2,30 @@
 
 from __future__ import annotations
 
-import pathlib
-
 import matplotlib
 import numpy as np
-from pydrake.geometry import Cylinder, Meshcat, Rgba, Sphere, StartMeshcat
+from pydrake.geometry import Cylinder, Meshcat, MeshcatParams, Rgba, Sphere
 from pydrake.math import RigidTransform
 from pydrake.perception import BaseField, Fields, PointCloud
 
 from arplace_drake.config import CupOnTable, Scenario
+from arplace_drake.files import atomic_write_text
 from arplace_drake.scene import ARM_SPEED, BASE_SPEED, MakeSceneDiagram
+
+# Where Meshcat servers listen unless the user asks otherwise: this machine only.
+DEFAULT_HOST = "localhost"
+
+
+def MakeMeshcat(host: str = DEFAULT_HOST, port: int | None = None) -> Meshcat:
+    """A Meshcat server, on this machine only by default.
+
+    A Meshcat server listening on ``host`` (this machine only by default; ``"*"`` for every
+    interface) at ``port`` (None: the first free one from 7000).
+    """
+    params = MeshcatParams(host=host)
+    if port is not None:
+        params.port = port
+    return Meshcat(params)
 
 
 def AddCapabilityMapToMeshcat(meshcat: Meshcat, cmap, *, X_WA: RigidTransform | None = None,
@@ -76,7 +90,7 @@ def AddProbabilityMapToMeshcat(meshcat: Meshcat, grid, *, goal=None, path: str =
         meshcat.SetTransform(f"{path}/goal", RigidTransform([float(goal[0]), float(goal[1]), z + 0.005]))
 
 
-def RecordTrialHtml(spec, result, path, *, fps: int = 20, probability_map=None) -> None:
+def RecordTrialHtml(spec, result, path, *, fps: int = 20, probability_map=None, host: str = DEFAULT_HOST) -> None:
     """Saves a self-contained HTML animation of a trial.
 
     Saves a self-contained HTML animation of a trial: the base path, the arm motion, and
@@ -86,7 +100,7 @@ def RecordTrialHtml(spec, result, path, *, fps: int = 20, probability_map=None) 
     The motion is replayed kinematically from the result's planned paths, with the cup at
     its true position.
     """
-    meshcat = StartMeshcat()
+    meshcat = MakeMeshcat(host)
     scenario = Scenario(table=spec.table, cup=CupOnTable(*result.cup_true))
     diagram, models = MakeSceneDiagram(scenario, meshcat=meshcat)
     viz = diagram.GetSubsystemByName("meshcat_visualizer(visualizer)")
@@ -119,6 +133,4 @@ def RecordTrialHtml(spec, result, path, *, fps: int = 20, probability_map=None) 
         diagram.ForcedPublish(ctx)
     viz.StopRecording()
     viz.PublishRecording()
-    path = pathlib.Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(meshcat.StaticHtml())
+    atomic_write_text(path, meshcat.StaticHtml())

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import pathlib
 import warnings
 from typing import TYPE_CHECKING
@@ -13,6 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from arplace_drake.config import CUP_RADIUS, TABLE_SIZE  # noqa: E402
+from arplace_drake.files import atomic_write  # noqa: E402
 from arplace_drake.frames import X_WS as X_WS_of  # noqa: E402
 from arplace_drake.learning.rbf import BoundaryError  # noqa: E402
 from arplace_drake.learning.svm_boundary import SvmBoundary  # noqa: E402
@@ -24,9 +26,10 @@ if TYPE_CHECKING:
 
 def _save(fig, path) -> pathlib.Path:
     path = pathlib.Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120, bbox_inches="tight")
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=120, bbox_inches="tight")
     plt.close(fig)
+    atomic_write(path, buf.getvalue())
     return path
 
 
