@@ -109,8 +109,9 @@ def test_an_experiment_refuses_to_learn_from_timeouts(tmp_path, monkeypatch):
 
 # 3. YAML alias bombs.
 
-BOMB = "\n".join(["a: &a [x, x, x, x, x, x, x, x, x, x]"]
-                 + [f"{c}: &{c} [*{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}]"
+# Anchors under private keys (Drake's templates, dropped after loading), then one alias.
+BOMB = "\n".join(["_a: &a [x, x, x, x, x, x, x, x, x, x]"]
+                 + [f"_{c}: &{c} [*{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}]"
                     for p, c in zip("abcdefghi", "bcdefghij")] + ["cup: *j"])
 
 
