@@ -6,10 +6,13 @@ Stages (each cached under the output folder, keyed by what made it):
 2. human demonstrations (out/humans/seed-N/*.csv; simulated once) and their places;
 3. Table I: trials of the exploration strategies (out/trials.sqlite; a trial is never run
    twice), SVM boundaries and learning curves;
-4. Table II: the PDM over the Default boundaries (out/pdm.npz), its generalisation, and
-   ARPLACE against FIXED under three belief covariances (trials in the same store);
-5. one recorded ARPLACE trial over its probability map, as a Meshcat HTML file;
-6. beyond the paper: free base heading against facing the cup (the far-cup scenario);
+4. Table II: the PDM over the Default boundaries with its map calibration (out/pdm.npz), its
+   generalisation, and ARPLACE against FIXED (a priori, and tuned) under three belief
+   covariances (trials in the same store);
+5. the map's calibration measured on held-out trials (reliability diagram);
+6. FIXED at a grid of offsets against ARPLACE;
+7. one recorded ARPLACE trial over its probability map, as a Meshcat HTML file;
+8. beyond the paper: free base heading against facing the cup (the far-cup scenario);
 
 then out/report.md, out/report.html and out/summary.json.
 """
@@ -22,10 +25,26 @@ import time
 from arplace_drake import frames, humans
 from arplace_drake.capability_map import build_or_load
 from arplace_drake.config import TablePose, load_scenario, training_tasks
-from arplace_drake.experiments import RunSettings, run_heading, run_table1, run_table2
+from arplace_drake.experiments import (
+    RunSettings,
+    fit_arplace_model,
+    run_calibration,
+    run_fixed_sweep,
+    run_heading,
+    run_table1,
+    run_table2,
+)
 from arplace_drake.files import atomic_write, atomic_write_text
+from arplace_drake.goals import FIXED_TUNED_OFFSET
 from arplace_drake.grasp import SideGrasp
-from arplace_drake.report import format_heading, format_table1, format_table2, write_report
+from arplace_drake.report import (
+    format_calibration,
+    format_fixed_sweep,
+    format_heading,
+    format_table1,
+    format_table2,
+    write_report,
+)
 from arplace_drake.scene import X_BA
 from arplace_drake.trials import TrialRunner, TrialSpec
 from arplace_drake.viz import plots
@@ -73,15 +92,26 @@ def run_demo(run: RunSettings) -> dict:
     t1 = first.summary
     say("Table I:\n" + format_table1(t1))
 
-    # 4. Table II.
-    second = run_table2(run, table1_result=first)
-    second.pdm.save(out / "pdm.npz")
+    # 4. Table II, with the calibrated ARPLACE model.
+    pdm = fit_arplace_model(run, first)
+    second = run_table2(run, table1_result=first, pdm=pdm, capmap=cmap)
+    pdm.save(out / "pdm.npz")
     for p in plots.plot_arplace(second, out):
         figures[p.stem] = p
     t2 = second.summary
     say("Table II:\n" + format_table2(t2))
 
-    # 5. One ARPLACE trial, recorded over its map.
+    # 5. The map's calibration, measured.
+    calibration = run_calibration(run, pdm)
+    figures["fig_calibration"] = plots.plot_reliability(calibration, out / "fig_calibration.png")
+    say("Calibration:\n" + format_calibration(calibration.summary))
+
+    # 6. FIXED at a grid of offsets.
+    sweep = run_fixed_sweep(run, pdm, fixed_offset=t2["fixed_offset"], fixed_tuned_offset=FIXED_TUNED_OFFSET)
+    figures["fig_fixed_sweep"] = plots.plot_fixed_sweep(sweep, out / "fig_fixed_sweep.png")
+    say("FIXED sweep:\n" + format_fixed_sweep(sweep.summary))
+
+    # 7. One ARPLACE trial, recorded over its map.
     row = second.row(RECORDED_CUP, RECORDED_VARIANCE, "arplace")
     var = row["covariance"]
     spec = TrialSpec(cup_mean=list(row["cup"]), cup_cov=[var, 0.0, 0.0, var], base_goal=row["goal"], seed=run.seed)
@@ -90,7 +120,7 @@ def run_demo(run: RunSettings) -> dict:
                     host=run.meshcat_host)
     say(f"recorded ARPLACE trial: {trial.outcome.value} ({trial.detail}) -> {out / 'trial.html'}")
 
-    # 6. Free heading.
+    # 8. Free heading.
     free = run_heading(run)
     figures["fig_heading"] = plots.plot_heading(free, out / "fig_heading.png")
     heading = free.summary
@@ -102,6 +132,8 @@ def run_demo(run: RunSettings) -> dict:
                "table1": {k: t1[k] for k in ("rows", "paper_rows", "sigma", "C", "capability_map_discarded",
                                               "capability_map_discarded_successes", "cv_accuracy_by_sigma")},
                "table2": t2,
+               "calibration": calibration.summary,
+               "fixed_sweep": sweep.summary,
                "heading": heading,
                "trial": {"outcome": trial.outcome.value, "detail": trial.detail, "html": str(out / "trial.html"),
                          "cup": row["cup"], "covariance": var, "goal": row["goal"]},

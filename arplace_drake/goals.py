@@ -23,28 +23,110 @@ def arm_to_use(grid: Grid2D, xy) -> np.ndarray:
     return np.argmax([v[ij[:, 0], ij[:, 1]] for v in grid.arm_values], axis=0)
 
 
+def _deepest_best(score: np.ndarray) -> tuple[int, int]:
+    """The cell of the highest score, the deepest among ties.
+
+    The cell of the highest score; ties go to the tied cell farthest from any lower one,
+    then to the lowest flat index.
+    """
+    top = score >= score.max() - 1e-12
+    depth = distance_transform_edt(np.pad(top, 1))[1:-1, 1:-1]
+    i, j = np.unravel_index(int(np.argmax(np.where(top, depth, -1.0))), score.shape)
+    return int(i), int(j)
+
+
 def arplace_goal(grid: Grid2D) -> np.ndarray:
     """The most probable cell's centre (x, y).
 
-    Ties (a certain cup gives a whole region of probability 1) go to the tied cell deepest
-    inside the tied region, farthest from any less probable cell, and then to the lowest
-    flat index: the edge of a region is where a small error of the base turns into failure.
+    The cell of the highest (blurred) share, when the map has one, else of the highest
+    value. Ties (a certain cup gives a whole region of probability 1) go to the tied cell
+    deepest inside the tied region, farthest from any less probable cell, and then to the
+    lowest flat index: the edge of a region is where a small error of the base turns into
+    failure.
     """
-    top = grid.values >= grid.values.max() - 1e-12
-    depth = distance_transform_edt(np.pad(top, 1))[1:-1, 1:-1]
-    i, j = np.unravel_index(int(np.argmax(np.where(top, depth, -1.0))), grid.shape)
+    i, j = _deepest_best(grid.share if grid.share is not None else grid.values)
     return grid.centres()[i, j]
 
 
-# FIXED (§VII): the paper's hand-coded goal, always the same offset from the believed cup
-# (table-top frame, metres), moved back so that the base keeps clear of the table edge.
-FIXED_OFFSET = (-0.1, -0.55)
+def goal_probability(grid: Grid2D, goal) -> float:
+    """The success probability a map reports for a goal its selector chose.
+
+    With a calibrated map, the goal calibration of the share there (the best cell's share is
+    biased upwards, being the maximum of many); else the map's value there.
+    """
+    xy = np.asarray(goal, float).reshape(1, 2)
+    if grid.calibration is None:
+        return float(grid.value_at(xy)[0])
+    share = Grid2D(grid.origin, grid.cell_size, grid.share).value_at(xy)[0]
+    return float(grid.calibration.goal(share))
+
+
+# FIXED (§VII): the paper's hand-coded goal, always the same offset from the believed cup,
+# moved back so that the base keeps clear of the table edge. Two offsets:
+# * FIXED a priori (:func:`fixed_offset_a_priori`): from the capability map alone, before any
+#   trial, by a rule written down before its numbers were seen;
+# * FIXED_TUNED_OFFSET: the offset this project first used, which was set after Table I and the
+#   PDM had been seen (the centre of the learnt success region). It is kept, as "FIXED tuned on
+#   the learnt region", so that the comparison stays transparent; it is not a baseline.
+FIXED_TUNED_OFFSET = (-0.1, -0.55)
 FIXED_EDGE_CLEARANCE = 0.30       # base centre to the robot-side table edge, metres
 
 
-def fixed_goal(cup_mean, table: TablePose | None = None) -> np.ndarray:
-    """FIXED's base goal (x, y) in the world for a believed cup (x, y) on the table top."""
+def fixed_goal(cup_mean, table: TablePose | None = None, offset=FIXED_TUNED_OFFSET) -> np.ndarray:
+    """FIXED's base goal (x, y) in the world.
+
+    FIXED's base goal (x, y) in the world: the offset (table-top frame) from the believed cup
+    (x, y), moved back from the table's robot-side edge to FIXED_EDGE_CLEARANCE.
+    """
     table = table or TablePose()
-    x, y = np.asarray(cup_mean, float) + FIXED_OFFSET
+    x, y = np.asarray(cup_mean, float) + np.asarray(offset, float)
     y = min(y, -TABLE_SIZE[1] / 2 - FIXED_EDGE_CLEARANCE)
     return frames.X_WO(table, (x, y))[:2, 3]
+
+
+def fixed_offset_a_priori(cmap, X_BA: np.ndarray, X_OT: np.ndarray, lower, upper, *, standoff: float = 0.10,
+                          step: float = 0.025) -> tuple[np.ndarray, dict]:
+    """FIXED's offset from the believed cup by analysis alone: no trial is used.
+
+    The rule: among base positions on a ``step`` grid over [lower, upper] (relative to the
+    cup, the base facing it), those from which the capability map reaches the grasp (any of
+    the equivalent grasp frames X_OT) and the pre-grasp (``standoff`` back along the
+    approach); of those, the one whose grasp position lies where the arm is most dexterous:
+    the highest reachability index D (§III, interpolated between voxels). Ties go to the
+    position deepest inside the tied set. The table is not considered here:
+    :func:`fixed_goal` moves the goal back from the table's edge at run time, as the paper's
+    FIXED does.
+
+    Args:
+        cmap: the arm's capability map.
+        X_BA: 4x4 pose of the arm's mount in the base frame.
+        X_OT: (G, 4, 4) equivalent grasp frames of the TCP in the cup frame.
+        lower: the grid box's lower corner (dx, dy) relative to the cup, metres.
+        upper: its upper corner.
+        standoff: the pre-grasp's distance before the grasp along the approach, metres.
+        step: the grid step, metres.
+
+    Returns:
+        (offset (dx, dy), {"reachability_index": D there, "candidates": positions reaching the grasp}).
+    """
+    X_WO = frames.X_WO(TablePose(), (0.0, 0.0))
+    grid = Grid2D.covering(X_WO[:2, 3] + np.asarray(lower, float), X_WO[:2, 3] + np.asarray(upper, float), step)
+    xy = grid.centres().reshape(-1, 2)
+    X_OT = np.asarray(X_OT, float).reshape(-1, 4, 4)
+    X_OP = X_OT.copy()
+    X_OP[:, :3, 3] -= standoff * X_OT[:, :3, 2]
+    grasp = cmap.reachable_from_bases(xy, X_WO, X_BA, X_OT)
+    pregrasp = cmap.reachable_from_bases(xy, X_WO, X_BA, X_OP)
+    feasible = grasp & pregrasp
+    if not feasible.any():
+        raise ValueError("the capability map reaches the grasp from no base position of the box")
+    X_WT = X_WO @ X_OT[0]
+    theta = np.arctan2(X_WO[1, 3] - xy[:, 1], X_WO[0, 3] - xy[:, 0])
+    X_WB = np.zeros((len(xy), 4, 4))
+    X_WB[:, :3, :3] = frames.rotz(theta)
+    X_WB[:, :2, 3], X_WB[:, 3, 3] = xy, 1.0
+    p_AT = (np.linalg.inv(X_WB @ np.asarray(X_BA, float)) @ X_WT[:, 3])[:, :3]
+    score = np.where(feasible, cmap.index_at(p_AT), -1.0).reshape(grid.shape)
+    i, j = _deepest_best(score)
+    offset = grid.centres()[i, j] - X_WO[:2, 3]
+    return offset, {"reachability_index": round(float(score[i, j]), 2), "candidates": int(feasible.sum())}

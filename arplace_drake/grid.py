@@ -24,6 +24,11 @@ class Grid2D:
     values: np.ndarray
     # Optional per-arm maps of a several-arm ARPLACE map (same shape as values each).
     arm_values: list | None = None
+    # An ARPLACE map's blurred Monte-Carlo share (values are its calibration of it), the
+    # calibration applied (None: none), and the share of draws beyond the PDM's range.
+    share: np.ndarray | None = None
+    calibration: object = None
+    clipped_share: float | None = None
 
     @classmethod
     def covering(cls, lower, upper, cell_size: float, fill=0.0, dtype=float) -> "Grid2D":

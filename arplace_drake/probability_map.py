@@ -1,8 +1,22 @@
 """The ARPLACE probability map (§VI-B): Monte-Carlo over the uncertain cup position.
 
 N cup positions are drawn from the belief (mean, covariance in the table-top frame); the
-PDM gives each its boundary; a cell's probability is the share of boundaries that contain
-its centre. Cells are 2.5 cm by default, the map is in the world frame.
+PDM gives each its boundary; a cell's share is the share of boundaries that contain its
+centre. Cells are 2.5 cm by default, the map is in the world frame.
+
+Beyond the paper, three changes make the map's values the success rates a user sees
+(``arplace experiment calibration`` measures them on held-out trials):
+
+* the draws are scrambled Sobol points mapped through the belief's Gaussian (``sampling:
+  sobol``), not pseudo-random ones, so that 128 draws integrate about as well as thousands
+  and the best cell does not jump about with the seed;
+* the share is blurred by a Gaussian of ``blur`` metres: a boundary is a soft edge;
+* a calibrated PDM (:class:`~arplace_drake.learning.calibration.MapCalibration`) maps the
+  blurred share to a success rate, one map for any cell and one for the goal the selector
+  picks (which is biased upwards by being the maximum).
+
+``ArplaceConfig.uncalibrated()`` gives the paper's map (100 pseudo-random draws, no blur,
+the raw share) for comparison.
 
 :func:`rasterise_polygons` counts, for every cell of a grid, how many of N polygons contain
 its centre, by scanlines: the edges of a polygon cross a row's centre line an even number
@@ -16,22 +30,35 @@ per-cell point-in-polygon test it is checked and timed against
 from __future__ import annotations
 
 import dataclasses
+import warnings
 
 import numpy as np
 from matplotlib.path import Path
+from scipy.ndimage import gaussian_filter
+from scipy.stats import norm, qmc
 
 from arplace_drake import frames
-from arplace_drake.config import ConfigError, TablePose, check_cup_on_table, on_table
+from arplace_drake.config import ConfigError, TablePose, check_cup_on_table, check_finite, on_table
+from arplace_drake.errors import shown
 from arplace_drake.grid import Grid2D
 from arplace_drake.localization import check_covariance
+
+SAMPLINGS = ("sobol", "random")
 
 
 @dataclasses.dataclass
 class ArplaceConfig:
     """How the probability map is computed."""
 
-    # Monte-Carlo samples of the cup position (the paper: 100).
-    n_samples: int = 100
+    # Monte-Carlo draws of the cup position (the paper: 100); a power of two for Sobol draws.
+    n_samples: int = 128
+    # "sobol" (scrambled Sobol points through the belief's Gaussian) or "random" (the paper's).
+    sampling: str = "sobol"
+    # Gaussian blur of the share, metres (standard deviation); a calibrated PDM's own blur
+    # replaces it, since its calibration was fitted for that blur.
+    blur: float = 0.025
+    # Apply the PDM's calibration, when it has one: the values are then success rates.
+    calibrated: bool = True
     # Cell size, metres (the paper: 2.5 cm).
     cell_size: float = 0.025
     # The map's box relative to the believed cup (x, y), metres.
@@ -39,8 +66,26 @@ class ArplaceConfig:
     upper: tuple = (1.0, 0.5)
     # Seed of the Monte-Carlo draws.
     random_seed: int = 0
-    # Draw only cups on the table top (draws off it are drawn again).
+    # Draw only cups on the table top (random draws off it are drawn again; Sobol draws off
+    # it are left out).
     on_table: bool = True
+
+    @classmethod
+    def uncalibrated(cls, **changes) -> "ArplaceConfig":
+        """The paper's map, as this project first computed it: 100 pseudo-random draws, the raw share."""
+        return dataclasses.replace(cls(n_samples=100, sampling="random", blur=0.0, calibrated=False), **changes)
+
+    def validate(self) -> "ArplaceConfig":
+        """Refuses a config that cannot give a map; returns self."""
+        check_finite(self, "ARPLACE config")
+        if self.sampling not in SAMPLINGS:
+            raise ConfigError(f"ARPLACE config sampling must be one of {SAMPLINGS}, not {shown(self.sampling)}")
+        if not 1 <= self.n_samples <= 100_000 or (self.sampling == "sobol" and self.n_samples & (self.n_samples - 1)):
+            raise ConfigError(f"ARPLACE config n_samples must be from 1 to 100000 (a power of two for Sobol "
+                              f"draws), not {shown(self.n_samples)}")
+        if not 0 <= self.blur <= 0.5 or not 0.001 <= self.cell_size <= 0.5:
+            raise ConfigError("ARPLACE config blur must be in [0, 0.5] m and cell_size in [0.001, 0.5] m")
+        return self
 
 
 def rasterise_polygons(polygons: np.ndarray, grid: Grid2D, *, per_polygon: bool = False) -> np.ndarray:
@@ -110,52 +155,89 @@ def sample_boundaries(pdm, mean, cov, config: ArplaceConfig | None = None,
         ConfigError: a covariance that is not symmetric positive semi-definite, a mean
             that is not finite or off the table, or a belief with almost no mass on it.
     """
-    config = config or ArplaceConfig()
+    config = (config or ArplaceConfig()).validate()
     mean = np.asarray(mean, float).reshape(2)
     if not np.all(np.isfinite(mean)):
         raise ConfigError(f"cup mean must be finite, not {mean.tolist()}")
     check_cup_on_table(*mean, "ARPLACE cup mean")
     cov = check_covariance(cov)
     table = table or TablePose()
-    rng = np.random.default_rng(config.random_seed)
-    T = np.empty((0, 2))
-    for _ in range(100):
-        draw = rng.multivariate_normal(mean, cov, size=config.n_samples, method="eigh")
-        if config.on_table:
-            draw = draw[on_table(draw)]
-        T = np.vstack([T, draw])[:config.n_samples]
-        if len(T) == config.n_samples:
-            break
-    else:
-        raise ConfigError(f"the belief N({mean.tolist()}, {cov.tolist()}) puts the cup off the table in "
-                          f"nearly every draw")
+    T = draw_cups(mean, cov, config)
     X_WS = frames.X_WS(table)
     R, p = X_WS[:2, :2], X_WS[:2, 3]                                   # table top S in the world
-    if isinstance(pdm, (list, tuple)):                                 # one boundary set per arm
-        return T, [(T[:, None, :] + m.predict(T)) @ R.T + p for m in pdm]
-    return T, (T[:, None, :] + pdm.predict(T)) @ R.T + p
+    with warnings.catch_warnings():
+        # Draws beyond the PDM's range are clipped to it; the map reports their share instead.
+        warnings.filterwarnings("ignore", message="task parameters outside the training range")
+        if isinstance(pdm, (list, tuple)):                                 # one boundary set per arm
+            return T, [(T[:, None, :] + m.predict(T)) @ R.T + p for m in pdm]
+        return T, (T[:, None, :] + pdm.predict(T)) @ R.T + p
+
+
+def draw_cups(mean: np.ndarray, cov: np.ndarray, config: ArplaceConfig) -> np.ndarray:
+    """The Monte-Carlo cups (N, 2) of a belief, on the table top (see ArplaceConfig.sampling)."""
+    if config.sampling == "sobol":
+        u = qmc.Sobol(2, scramble=True, seed=config.random_seed).random_base2(int(np.log2(config.n_samples)))
+        vals, vecs = np.linalg.eigh(cov)
+        T = mean + norm.ppf(u) @ (vecs * np.sqrt(np.maximum(vals, 0.0))).T
+        T = T[on_table(T)] if config.on_table else T
+        if len(T) >= max(1, config.n_samples // 20):
+            return T
+    else:
+        rng = np.random.default_rng(config.random_seed)
+        T = np.empty((0, 2))
+        for _ in range(100):
+            draw = rng.multivariate_normal(mean, cov, size=config.n_samples, method="eigh")
+            if config.on_table:
+                draw = draw[on_table(draw)]
+            T = np.vstack([T, draw])[:config.n_samples]
+            if len(T) == config.n_samples:
+                return T
+    raise ConfigError(f"the belief N({mean.tolist()}, {cov.tolist()}) puts the cup off the table in "
+                      f"nearly every draw")
 
 
 def probability_map(pdm, mean, cov, config: ArplaceConfig | None = None, table: TablePose | None = None) -> Grid2D:
     """The ARPLACE map for a belief about the cup (mean, 2x2 covariance in the table frame).
 
-    With a list of PDMs (one per arm), a cell's value is the share of draws for which at
-    least one arm's boundary contains it: the chance that some arm succeeds from there; the
-    grid then also carries ``arm_values``, each arm's own map, and :func:`arm_to_use` says
-    which arm to use from a cell.
+    The grid's ``share`` is the blurred share of draws whose boundary contains a cell; its
+    ``values`` are the calibrated success rates when the PDM has a calibration (and the
+    config asks for it), else the share itself; ``calibration`` is the one applied (None
+    when none), and :func:`arplace_drake.goals.goal_probability` reads the chosen goal's
+    rate with it. ``clipped_share`` is the share of draws whose cup lies beyond the PDM's
+    training range (their boundaries are the nearest trained cup's, so where it is large
+    the map extrapolates).
+
+    With a list of PDMs (one per arm), a cell's share is that of draws for which at least
+    one arm's boundary contains it: the chance that some arm succeeds from there; the grid
+    then also carries ``arm_values``, each arm's own share, and
+    :func:`arplace_drake.goals.arm_to_use` says which arm to use from a cell. Such a map is
+    not calibrated (calibrations are fitted per arm).
 
     Raises:
         ConfigError: as :func:`sample_boundaries`.
     """
-    config = config or ArplaceConfig()
+    config = (config or ArplaceConfig()).validate()
     table = table or TablePose()
-    _, polys = sample_boundaries(pdm, mean, cov, config, table)
+    T, polys = sample_boundaries(pdm, mean, cov, config, table)
     o = frames.X_WO(table, np.asarray(mean, float).reshape(2))[:2, 3]
     grid = Grid2D.covering(o + np.asarray(config.lower), o + np.asarray(config.upper), config.cell_size)
-    if isinstance(polys, list):
+    several = isinstance(polys, list)
+    calibration = getattr(pdm, "calibration_", None) if config.calibrated and not several else None
+    blur = calibration.blur if calibration is not None else config.blur
+
+    def soft(share):
+        return gaussian_filter(share, blur / grid.cell_size, mode="constant") if blur > 0 else share
+
+    n = float(len(T))
+    if several:
         masks = [rasterise_polygons(p, grid, per_polygon=True) for p in polys]
-        grid.values = np.any(masks, axis=0).sum(axis=0) / float(config.n_samples)
-        grid.arm_values = [m.sum(axis=0) / float(config.n_samples) for m in masks]
+        share = np.any(masks, axis=0).sum(axis=0) / n
+        grid.arm_values = [soft(m.sum(axis=0) / n) for m in masks]
+        grid.clipped_share = float(np.mean(pdm[0].outside_range(T)))
     else:
-        grid.values = rasterise_polygons(polys, grid) / float(config.n_samples)
+        share = rasterise_polygons(polys, grid) / n
+        grid.clipped_share = float(np.mean(pdm.outside_range(T)))
+    grid.share = soft(share)
+    grid.calibration = calibration
+    grid.values = calibration.cell(grid.share) if calibration is not None else grid.share
     return grid

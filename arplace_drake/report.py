@@ -40,32 +40,51 @@ def format_table2(summary: dict) -> str:
     paper = summary["paper"]
     head = " | ".join(f"C = {s['covariance']:.2f}" for s in summary["summary"])
     lines = [f"| | {head} |", "| --- |" + " --- |" * len(summary["summary"])]
-    for strategy, label in (("arplace", "ARPLACE"), ("fixed", "FIXED")):
-        cells = " | ".join(f"{100 * s[strategy]:.0f} % (paper {p} %)"
-                           for s, p in zip(summary["summary"], paper[strategy]))
+
+    def rates(strategy: str, label: str, paper_key: str | None = None) -> None:
+        cells = " | ".join(f"{100 * s[strategy]:.0f} %" + (f" (paper {p} %)" if paper_key else "")
+                           for s, p in zip(summary["summary"], paper[paper_key] if paper_key else [None] * 3))
         lines.append(f"| {label} | {cells} |")
-    cells = " | ".join(f"p {_p(s['p_value'])} (paper p {p})" for s, p in zip(summary["summary"], paper["p"]))
-    lines.append(f"| ARPLACE vs FIXED, Fisher's exact test | {cells} |")
-    cells = " | ".join(f"{100 * s['arplace_both_arms']:.0f} %" for s in summary["summary"])
-    lines.append(f"| ARPLACE, both arms (not in the paper) | {cells} |")
-    cells = " | ".join(f"p {_p(s['p_value_both_arms'])}" for s in summary["summary"])
-    lines.append(f"| both arms vs one arm, Fisher's exact test | {cells} |")
-    h = summary["turn"]["chosen"]
-    cells = " | ".join(f"{100 * s['arplace_turned']:.0f} %" for s in summary["summary"])
-    lines.append(f"| ARPLACE, base turned {h:g} rad (not in the paper) | {cells} |")
-    cells = " | ".join(f"p {_p(s['p_value_turned'])}" for s in summary["summary"])
-    lines.append(f"| turned ARPLACE vs FIXED, Fisher's exact test | {cells} |")
+
+    def test(key: str, label: str, with_paper: bool = False) -> None:
+        cells = " | ".join(f"p {_p(s[key])}" + (f" (paper p {p})" if with_paper else "")
+                           for s, p in zip(summary["summary"], paper["p"]))
+        lines.append(f"| {label} | {cells} |")
+
+    off, tuned = summary["fixed_offset"], summary["fixed_tuned_offset"]
+    rates("arplace", "ARPLACE", "arplace")
+    rates("fixed", f"FIXED, a priori (offset {off[0]:+.3f}, {off[1]:+.3f} m)", "fixed")
+    test("p_value", "ARPLACE vs FIXED, Fisher's exact test", with_paper=True)
+    rates("fixed_tuned", f"FIXED tuned on the learnt region (offset {tuned[0]:+.2f}, {tuned[1]:+.2f} m; not a "
+                         f"baseline)")
+    test("p_value_tuned", "ARPLACE vs FIXED tuned, Fisher's exact test")
+    rates("arplace_both_arms", "ARPLACE, both arms (not in the paper)")
+    test("p_value_both_arms", "both arms vs one arm, Fisher's exact test")
+    rates("arplace_turned", f"ARPLACE, base turned {summary['turn']['chosen']:g} rad (not in the paper)")
+    test("p_value_turned", "turned ARPLACE vs FIXED, Fisher's exact test")
+    rule = summary["fixed_offset_rule"]
+    lines += ["", f"FIXED a priori: of the {rule['candidates']} base positions (2.5 cm grid, facing the cup) from "
+              f"which the capability map reaches the side grasp and its pre-grasp, the one where the grasp lies in the "
+              f"most dexterous region (reachability index D = {rule['reachability_index']:.0f} %), then moved back to "
+              f"0.30 m from the table's edge; no trial was used. FIXED tuned is the offset this project first used, "
+              f"placed after the learnt region had been seen.", ""]
     lines += ["", f"{summary['summary'][0]['trials_per_cell']} trials per strategy and covariance "
               f"({summary['judge']} judge), over the cups {summary['cups']}.", "",
               f"The turn was chosen as the heading offset with the largest success region for the cup "
               f"{summary['turn']['cup']}: success shares {summary['turn']['success_share']} at "
               f"{summary['turn']['candidates']} rad.", "",
-              "| cup | C | strategy | arm | heading | goal | map says | successes | rate |",
-              "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+              "| cup | C | strategy | arm | heading | goal | map says | draws beyond the PDM's range | successes "
+              "| rate |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in summary["rows"]:
         lines.append(f"| {r['cup']} | {r['covariance']:.2f} | {r['strategy']} | {r['arm']} | {r['heading_offset']:g} | "
-                     f"{r['goal']} | {r['map_probability']:.2f} | {r['successes']}/{r['trials']} | "
+                     f"{r['goal']} | {r['map_probability']:.2f}{'' if r['map_calibrated'] else ' (share)'} | "
+                     f"{100 * r['map_clipped_share']:.0f} % | {r['successes']}/{r['trials']} | "
                      f"{r['success_rate']:.2f} |")
+    lines += ["", "\"map says\" is the calibrated success probability of the map the strategy used (for a goal the "
+              "map's selector chose, its goal calibration; \"(share)\": an uncalibrated map's share of draws). Where "
+              "many draws lie beyond the PDM's training range, their boundaries are the nearest trained cup's, so "
+              "there the map extrapolates."]
     pdm, g = summary["pdm"], summary["generalisation"]
     loo = g["leave_one_out"]
     lines += ["", f"PDM: {pdm['n_modes']} modes kept, explained variance per mode {pdm['explained_variance']}, "
@@ -76,6 +95,40 @@ def format_table2(summary: dict) -> str:
               "| cup | trials | PDM % correct | SVM trained there % correct |", "| --- | --- | --- | --- |"]
     lines += [f"| {o['cup']} | {o['trials']} | {o['pdm_percent_correct']:.1f} | {o['svm_percent_correct']:.1f} |"
               for o in g["off_grid"]]
+    return "\n".join(lines)
+
+
+def format_calibration(summary: dict) -> str:
+    """The calibration measured: today's map against the calibrated one, as Markdown."""
+    base = summary["baseline"]
+    keys = (("expected_calibration_error", "ECE, random cells"), ("brier_score", "Brier score, random cells"),
+            ("goal_expected_calibration_error", "ECE, chosen goals"), ("goal_brier_score", "Brier score, chosen goals"),
+            ("max_cell_gap", "largest gap at Table II's cells"))
+    lines = ["| | calibrated map | the paper's map (100 pseudo-random draws, raw share) |", "| --- | --- | --- |"]
+    lines += [f"| {label} | {summary[k]:.3f} | {base[k]:.3f} |" for k, label in keys]
+    lines += ["", f"{summary['trials']} trials at random cells, {summary['goal_trials']} at chosen goals, "
+              f"{summary['table2_cells'][0]['trials']} per Table II cell and map; all held out from the calibration "
+              f"(fitted on {summary['calibration']['n_cell']} and {summary['calibration']['n_goal']} trials of its "
+              f"own, blur {summary['calibration']['blur']} m).", "",
+              "| cup | C | calibrated: reported | realized | paper's map: reported | realized | draws beyond range |",
+              "| --- | --- | --- | --- | --- | --- | --- |"]
+    lines += [f"| {c['cup']} | {c['covariance']:.2f} | {c['calibrated_reported']:.2f} | "
+              f"{c['calibrated_realized']:.2f} | {c['baseline_reported']:.2f} | {c['baseline_realized']:.2f} | "
+              f"{100 * c['calibrated_clipped_share']:.0f} % |"
+              for c in summary["table2_cells"]]
+    return "\n".join(lines)
+
+
+def format_fixed_sweep(summary: dict) -> str:
+    """The FIXED sweep's headline, as Markdown."""
+    lines = ["| C | ARPLACE | best FIXED (offset) | ARPLACE - best | offsets ARPLACE beats |",
+             "| --- | --- | --- | --- | --- |"]
+    lines += [f"| {s['covariance']:.2f} | {100 * s['arplace']:.0f} % | {100 * s['best_fixed']:.0f} % "
+              f"({s['best_fixed_offset'][0]:+.2f}, {s['best_fixed_offset'][1]:+.2f}) | "
+              f"{100 * s['arplace_minus_best_fixed']:+.0f} points | {100 * s['share_of_offsets_arplace_beats']:.0f} % "
+              f"of {s['offsets']} |" for s in summary["summary"]]
+    lines.append(f"\n{summary['summary'][0]['trials_per_offset']} trials per offset and covariance over the cups "
+                 f"{summary['cups']}, the same seeds for every offset and for ARPLACE.")
     return "\n".join(lines)
 
 
@@ -117,6 +170,16 @@ def write_report(summary: dict, out: pathlib.Path) -> None:
         "## Table II: ARPLACE against FIXED (§VI)", "",
         format_table2(summary["table2"]), "",
         "![Fig. 11](fig11_boundaries.png)", "", "![Fig. 12](fig12_arplace.png)", "",
+        "## Is the map's probability the success rate? (beyond the paper)", "",
+        "The map's value is calibrated on trials of its own (a cell's value on random goals; the chosen goal's "
+        "value on goals the selector chose, since the best of many near-equal cells is biased upwards) and "
+        "measured here on fresh ones, beside the paper's map (100 pseudo-random draws, the raw share).", "",
+        format_calibration(summary["calibration"]), "",
+        "![Reliability diagram](fig_calibration.png)", "",
+        "## FIXED at a grid of offsets (beyond the paper)", "",
+        "How good is the best fixed offset an oracle could pick, and where does ARPLACE, untuned, stand?", "",
+        format_fixed_sweep(summary["fixed_sweep"]), "",
+        "![FIXED sweep](fig_fixed_sweep.png)", "",
         "## Beyond the paper: free base heading", "",
         "The paper's controller always faces the cup. The arm sits off the base's centre line, so turning the "
         "base moves the shoulder towards or away from the cup: with the heading learnt too (an SVM over "

@@ -1,11 +1,14 @@
 #!/usr/bin/env python3
-"""ARPLACE map benchmark: 100 Monte-Carlo samples on a 2 x 2 m grid at 2.5 cm.
+"""ARPLACE map benchmark: the default map (128 Sobol draws, blurred) on a 2 x 2 m grid at 2.5 cm.
 
 Prints one JSON object: ``arplace_ms`` (the whole map: draws, PDM boundaries, scanline
-rasterisation), ``reference_ms`` (the same with a per-sample, per-cell point-in-polygon
-test), ``speedup`` and ``same_map`` (both give the same counts in every cell). The PDM is
-fitted to 12 synthetic boundaries (ellipses that widen towards the table edge), so the
-benchmark needs no trials.
+rasterisation, blur), ``reference_ms`` (the same with a per-sample, per-cell point-in-polygon
+test), ``speedup`` and ``same_map`` (both give the same values in every cell);
+``goal_regret``: for Table II's cups at C = 0.0025, 0.01 and 0.04 and 10 seeds each, the
+largest shortfall of the chosen goal's value under a converged map (4000 pseudo-random draws,
+the same blur) from that map's best value (``goal_regret_uncalibrated_map``: the same for the
+paper's map, 100 pseudo-random draws, no blur). The PDM is fitted to 12 synthetic boundaries
+(ellipses that widen towards the table edge), so the benchmark needs no trials.
 
 Usage: python scripts/bench_arplace.py
 """
@@ -31,11 +34,31 @@ def synthetic_pdm():
     return PointDistributionModel().fit(bounds, tasks)
 
 
+def goal_regret(pdm, config, seeds: int = 10) -> float:
+    """The largest shortfall of the chosen goal under a converged map, over beliefs and seeds."""
+    import dataclasses
+
+    from arplace_drake.goals import arplace_goal
+    from arplace_drake.grid import Grid2D
+    from arplace_drake.probability_map import ArplaceConfig, probability_map
+    worst = 0.0
+    for cup in ([-0.2, -0.25], [0.0, -0.2], [0.2, -0.15]):
+        for var in (0.0025, 0.01, 0.04):
+            cov = np.diag([var, var])
+            conv = probability_map(pdm, cup, cov, ArplaceConfig(n_samples=4000, sampling="random", blur=0.025,
+                                                                random_seed=999))
+            conv = Grid2D(conv.origin, conv.cell_size, conv.share)
+            for s in range(seeds):
+                goal = arplace_goal(probability_map(pdm, cup, cov, dataclasses.replace(config, random_seed=s)))
+                worst = max(worst, float(conv.values.max() - conv.value_at(goal[None])[0]))
+    return worst
+
+
 def main() -> None:
-    import arplace_drake.arplace as arp
-    from arplace_drake.arplace import ArplaceConfig, probability_map, rasterise_polygons, rasterise_reference
+    import arplace_drake.probability_map as arp
+    from arplace_drake.probability_map import ArplaceConfig, probability_map, rasterise_polygons, rasterise_reference
     pdm = synthetic_pdm()
-    cfg = ArplaceConfig(n_samples=100, cell_size=0.025, lower=(-1.0, -1.5), upper=(1.0, 0.5))
+    cfg = ArplaceConfig(cell_size=0.025, lower=(-1.0, -1.5), upper=(1.0, 0.5))
     mean, cov = [0.0, -0.2], np.diag([0.01, 0.01])
     probability_map(pdm, mean, cov, cfg)                    # warm-up
 
@@ -53,7 +76,10 @@ def main() -> None:
         arp.rasterise_polygons = rasterise_polygons
     out = {"arplace_ms": round(fast_ms, 2), "reference_ms": round(ref_ms, 2),
            "speedup": round(ref_ms / fast_ms, 1), "same_map": bool(np.array_equal(fast.values, ref.values)),
-           "grid_shape": list(fast.shape), "samples": cfg.n_samples, "max_probability": float(fast.values.max())}
+           "grid_shape": list(fast.shape), "samples": cfg.n_samples, "sampling": cfg.sampling, "blur_m": cfg.blur,
+           "max_probability": float(fast.values.max()),
+           "goal_regret": round(goal_regret(pdm, cfg), 4),
+           "goal_regret_uncalibrated_map": round(goal_regret(pdm, ArplaceConfig.uncalibrated()), 4)}
     json.dump(out, sys.stdout, sort_keys=True)
     print()
 

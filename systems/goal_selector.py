@@ -9,7 +9,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 from arplace_drake import frames
 from arplace_drake.config import TablePose
 from arplace_drake.exploration import ExplorationConfig
-from arplace_drake.goals import arm_to_use, arplace_goal, fixed_goal
+from arplace_drake.goals import FIXED_TUNED_OFFSET, arm_to_use, arplace_goal, fixed_goal, goal_probability
 from arplace_drake.grid import Grid2D
 
 
@@ -29,6 +29,10 @@ class ArplaceGoalSelector(LeafSystem):
         output_ports:
         - base_goal
         - arm
+        - goal_probability
+
+    ``goal_probability`` is the success probability the map reports for the goal (with a
+    calibrated map, the goal calibration's: :func:`arplace_drake.goals.goal_probability`).
     """
 
     def __init__(self):
@@ -37,6 +41,7 @@ class ArplaceGoalSelector(LeafSystem):
         depends = {self.input_port_ticket(self._map.get_index())}
         self.DeclareVectorOutputPort("base_goal", 2, self._CalcGoal, prerequisites_of_calc=depends)
         self.DeclareVectorOutputPort("arm", 1, self._CalcArm, prerequisites_of_calc=depends)
+        self.DeclareVectorOutputPort("goal_probability", 1, self._CalcProbability, prerequisites_of_calc=depends)
 
     def _CalcGoal(self, context, output: BasicVector) -> None:
         output.SetFromVector(arplace_goal(self._map.Eval(context)))
@@ -45,9 +50,17 @@ class ArplaceGoalSelector(LeafSystem):
         grid = self._map.Eval(context)
         output.SetFromVector(arm_to_use(grid, arplace_goal(grid)[None]).astype(float))
 
+    def _CalcProbability(self, context, output: BasicVector) -> None:
+        grid = self._map.Eval(context)
+        output.SetFromVector([goal_probability(grid, arplace_goal(grid))])
+
 
 class FixedGoalSelector(LeafSystem):
     """The paper's FIXED: always the same offset from the believed cup, clear of the table.
+
+    Give your robot's a-priori offset
+    (:func:`arplace_drake.experiments.table2.a_priori_fixed_offset` of its capability map);
+    the default is the offset this project first used for the B21, tuned on its learnt region.
 
     .. pydrake_system::
         name: FixedGoalSelector
@@ -57,15 +70,15 @@ class FixedGoalSelector(LeafSystem):
         - base_goal
     """
 
-    def __init__(self, table: TablePose | None = None):
+    def __init__(self, table: TablePose | None = None, offset=FIXED_TUNED_OFFSET):
         super().__init__()
-        self._table = table or TablePose()
+        self._table, self._offset = table or TablePose(), np.asarray(offset, float)
         self._mean = self.DeclareVectorInputPort("cup_mean", 2)
         self.DeclareVectorOutputPort("base_goal", 2, self._CalcGoal,
                                      prerequisites_of_calc={self.input_port_ticket(self._mean.get_index())})
 
     def _CalcGoal(self, context, output: BasicVector) -> None:
-        output.SetFromVector(fixed_goal(self._mean.Eval(context), self._table))
+        output.SetFromVector(fixed_goal(self._mean.Eval(context), self._table, self._offset))
 
 
 class PoseGoalSelector(LeafSystem):

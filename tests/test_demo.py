@@ -13,7 +13,7 @@ def test_demo_tiny_profile_writes_report_and_figures(tmp_path):
     for name in ("report.md", "report.html", "trial.html", "capmap_spheres.html", "fig6_capability_slices.png",
                  "fig7_base_placements.png", "fig8_human_places.png", "fig9abc_exploration.png",
                  "fig9d_learning_curves.png", "fig10_human_distance.png", "fig11_boundaries.png", "fig12_arplace.png",
-                 "fig_heading.png",
+                 "fig_heading.png", "fig_calibration.png", "fig_fixed_sweep.png",
                  "capmap.npz", "trials.sqlite", "pdm.npz"):
         assert (out / name).stat().st_size > 1000, name
     report = (out / "report.md").read_text()
@@ -30,11 +30,19 @@ def test_demo_tiny_profile_writes_report_and_figures(tmp_path):
                                     "--profile", "tiny", "--out", str(out), "--json"],
                                    capture_output=True, text=True, check=True).stdout)
     assert t2["rows"] == summary["table2"]["rows"] and t2["summary"] == summary["table2"]["summary"]
-    assert len(t2["rows"]) == 36 and all(r["trials"] == 10 for r in t2["rows"])
+    assert len(t2["rows"]) == 45 and all(r["trials"] == 10 for r in t2["rows"])     # 3 cups x 3 C x 5 strategies
     for s in t2["summary"]:
         assert f"{100 * s['arplace']:.0f} %" in report and f"{100 * s['fixed']:.0f} %" in report
-    # A certain cup gives every Monte-Carlo draw the same boundary: ARPLACE's cell has probability 1.
-    assert all(r["map_probability"] == 1.0 for r in t2["rows"] if r["covariance"] == 0.0 and r["strategy"] == "arplace")
+    # A certain cup gives every Monte-Carlo draw the same boundary: ARPLACE's cell, deep inside it, has share 1.
+    assert all(r["map_share"] > 0.99 for r in t2["rows"] if r["covariance"] == 0.0 and r["strategy"] == "arplace")
+    assert {r["strategy"] for r in t2["rows"]} == {"arplace", "fixed", "fixed_tuned", "arplace_both_arms",
+                                                   "arplace_turned"}
+    # The calibration and the sweep are in the report as the experiment commands print them.
+    cal = json.loads(subprocess.run([sys.executable, "-m", "arplace_drake.cli", "experiment", "calibration",
+                                     "--profile", "tiny", "--out", str(out), "--json"],
+                                    capture_output=True, text=True, check=True).stdout)
+    assert cal["expected_calibration_error"] == summary["calibration"]["expected_calibration_error"]
+    assert f"| largest gap at Table II's cells | {cal['max_cell_gap']:.3f} |" in report
     # And its free-heading comparison.
     heading = json.loads(subprocess.run([sys.executable, "-m", "arplace_drake.cli", "experiment", "heading",
                                          "--profile", "tiny", "--out", str(out), "--json"],

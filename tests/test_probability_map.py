@@ -3,13 +3,14 @@
 import numpy as np
 import pytest
 
-from arplace_drake import goals
+from arplace_drake import frames, goals
 from arplace_drake import probability_map as dut
 from arplace_drake.config import ConfigError, training_tasks
 from arplace_drake.grid import Grid2D
 from arplace_drake.learning.pdm import PdmError, PointDistributionModel, align, resample_closed
 
 ANG = np.linspace(0, 2 * np.pi, 40, endpoint=False)
+RAW = dut.ArplaceConfig(blur=0.0)                 # the Monte-Carlo share itself, without the blur
 
 
 def _boundary(t):
@@ -71,7 +72,7 @@ def test_scanline_raster_equals_point_in_polygon_reference():
 
 
 def test_map_of_a_certain_cup_is_its_boundary(pdm):
-    m = dut.probability_map(pdm, [0.1, -0.2], np.zeros((2, 2)))
+    m = dut.probability_map(pdm, [0.1, -0.2], np.zeros((2, 2)), RAW)
     assert set(np.unique(m.values)) <= {0.0, 1.0}
     from matplotlib.path import Path
     poly = pdm.predict([[0.1, -0.2]])[0] + [0.1, -0.2]            # table frame = world frame here
@@ -127,7 +128,7 @@ def test_goal_selectors():
     for cup in ([0.0, -0.2], [0.0, -0.35]):
         fixed.GetInputPort("cup_mean").FixValue(ctx, cup)
         goal = fixed.GetOutputPort("base_goal").Eval(ctx)
-        assert goal[0] == pytest.approx(cup[0] + goals.FIXED_OFFSET[0])
+        assert goal[0] == pytest.approx(cup[0] + goals.FIXED_TUNED_OFFSET[0])
         assert goal[1] <= -0.4 - goals.FIXED_EDGE_CLEARANCE + 1e-12      # clear of the table edge
 
 
@@ -152,11 +153,14 @@ def test_pdm_round_trips_through_a_file_and_refuses_others(pdm, tmp_path):
 def test_map_draws_only_cups_on_the_table(pdm):
     from arplace_drake.config import on_table
     cup = [0.0, -0.33]                                    # 3.5 cm from the robot-side edge
-    T, polys = dut.sample_boundaries(pdm, cup, np.diag([0.01, 0.01]))
+    random = dut.ArplaceConfig.uncalibrated()             # pseudo-random draws: those off the table are redrawn
+    T, polys = dut.sample_boundaries(pdm, cup, np.diag([0.01, 0.01]), random)
     assert len(T) == 100 and on_table(T).all()
     assert T[:, 1].max() > -0.33 and polys.shape == (100, pdm.n_points, 2)
     T_all, _ = dut.sample_boundaries(pdm, cup, np.diag([0.01, 0.01]), dut.ArplaceConfig(on_table=False))
-    assert not on_table(T_all).all()                     # without the prior about a third fall off
+    assert len(T_all) == 128 and not on_table(T_all).all()     # without the prior about a third fall off
+    T_sobol, _ = dut.sample_boundaries(pdm, cup, np.diag([0.01, 0.01]))   # Sobol draws off the table are left out
+    assert on_table(T_sobol).all() and len(T_sobol) == on_table(T_all).sum()
 
 
 def test_heat_map_in_meshcat_draws_the_map_and_goal_and_clears_an_empty_map(pdm):
@@ -182,9 +186,9 @@ def test_per_polygon_masks_sum_to_the_counts_and_two_arms_map_their_union(pdm):
     mirrored = PointDistributionModel().fit([_boundary(t) * [-1, 1] for t in np.array(training_tasks())],
                                             training_tasks())
     cov = np.diag([0.004, 0.004])
-    both = dut.probability_map([pdm, mirrored], [0.0, -0.2], cov)
-    right = dut.probability_map(pdm, [0.0, -0.2], cov)
-    left = dut.probability_map(mirrored, [0.0, -0.2], cov)
+    both = dut.probability_map([pdm, mirrored], [0.0, -0.2], cov, RAW)
+    right = dut.probability_map(pdm, [0.0, -0.2], cov, RAW)
+    left = dut.probability_map(mirrored, [0.0, -0.2], cov, RAW)
     assert np.all(both.values >= np.maximum(right.values, left.values))
     assert np.all(both.values <= np.minimum(right.values + left.values, 1.0))
     # The arm to use is the one whose own map is higher there; the selector says it too.
@@ -199,7 +203,7 @@ def test_per_polygon_masks_sum_to_the_counts_and_two_arms_map_their_union(pdm):
     sel.GetInputPort("probability_map").FixValue(ctx, both)
     goal = sel.GetOutputPort("base_goal").Eval(ctx)
     assert sel.GetOutputPort("arm").Eval(ctx)[0] == goals.arm_to_use(both, goal[None])[0]
-    _, (pr, pl) = dut.sample_boundaries([pdm, mirrored], [0.0, -0.2], cov)
+    _, (pr, pl) = dut.sample_boundaries([pdm, mirrored], [0.0, -0.2], cov, RAW)
     from matplotlib.path import Path
     brute = np.mean([Path(a).contains_points(c) | Path(b).contains_points(c) for a, b in zip(pr, pl)], axis=0)
     np.testing.assert_allclose(both.values.reshape(-1), brute)
@@ -219,3 +223,78 @@ def test_pose_goal_selector_outputs_the_models_best_pose_around_the_cup():
     pose, _ = model.best_pose([-0.6, -0.95], [0.6, -0.3], headings)
     np.testing.assert_allclose(sel.GetOutputPort("base_goal").Eval(ctx), np.array([0.1, -0.2]) + pose[:2])
     np.testing.assert_allclose(sel.GetOutputPort("heading_offset").Eval(ctx), [pose[2]])
+
+
+def test_the_blurred_map_is_the_gaussian_filter_of_the_share(pdm):
+    from scipy.ndimage import gaussian_filter
+    cov = np.diag([0.004, 0.004])
+    raw = dut.probability_map(pdm, [0.0, -0.2], cov, RAW)
+    soft = dut.probability_map(pdm, [0.0, -0.2], cov)
+    np.testing.assert_allclose(soft.values, gaussian_filter(raw.values, 0.025 / 0.025, mode="constant"))
+    assert soft.calibration is None                                        # the synthetic PDM has no calibration
+    T, _ = dut.sample_boundaries(pdm, [0.0, -0.2], cov)
+    beyond = (T[:, 0] < -0.35) | (T[:, 0] > 0.35) | (T[:, 1] < -0.35) | (T[:, 1] > -0.05)   # range +- 5 cm, by hand
+    assert soft.clipped_share == pytest.approx(beyond.mean()) and 0 < soft.clipped_share < 0.1
+
+
+def test_sobol_draws_follow_the_belief():
+    cov = np.array([[0.004, 0.0015], [0.0015, 0.002]])
+    T = dut.draw_cups(np.array([0.1, -0.2]), cov, dut.ArplaceConfig(n_samples=4096, on_table=False))
+    np.testing.assert_allclose(T.mean(axis=0), [0.1, -0.2], atol=2e-4)     # quasi-random: far closer than 1/sqrt(n)
+    np.testing.assert_allclose(np.cov(T.T), cov, rtol=0.03)
+    with pytest.raises(ConfigError, match="power of two"):
+        dut.draw_cups(np.zeros(2), cov, dut.ArplaceConfig(n_samples=100).validate())
+
+
+def test_a_calibrated_pdm_maps_shares_to_rates_and_its_goal_by_the_goal_calibration(pdm, tmp_path):
+    from arplace_drake.learning.calibration import CalibrationError, MapCalibration
+    rng = np.random.default_rng(0)
+    u = rng.uniform(0, 1, 4000)
+    cal = MapCalibration.fit(0.025, u, rng.random(4000) < 0.9 * u, u, rng.random(4000) < 0.7 * u)
+    assert np.all(np.diff(cal.cell(np.linspace(0, 1, 50))) >= 0)              # monotone
+    assert cal.cell([0.5])[0] == pytest.approx(0.45, abs=0.04) and cal.goal([0.5])[0] == pytest.approx(0.35, abs=0.04)
+    calibrated = PointDistributionModel().fit([_boundary(t) for t in np.array(training_tasks())], training_tasks())
+    calibrated.calibration_ = cal
+    calibrated.save(tmp_path / "pdm.npz")
+    back = PointDistributionModel.load(tmp_path / "pdm.npz")
+    assert back.calibration_ == cal
+    cov = np.diag([0.004, 0.004])
+    grid = dut.probability_map(back, [0.0, -0.2], cov)
+    np.testing.assert_allclose(grid.values, cal.cell(grid.share))
+    goal = goals.arplace_goal(grid)
+    i, j = grid.index_of(goal[None])[0][0]
+    assert goals.goal_probability(grid, goal) == pytest.approx(float(cal.goal(grid.share[i, j])))
+    raw = dut.probability_map(back, [0.0, -0.2], cov, dut.ArplaceConfig(calibrated=False))
+    np.testing.assert_allclose(raw.values, grid.share)
+    with pytest.raises(CalibrationError, match="increasing"):
+        MapCalibration.from_dict({**cal.to_dict(), "cell_x": cal.cell_x[::-1]})
+
+
+def test_fixed_a_priori_is_the_feasible_position_of_highest_reachability_index():
+    """Against a brute force over the same grid with a fake map whose D is known everywhere."""
+    from arplace_drake.grasp import SideGrasp
+    from arplace_drake.scene import X_BA
+
+    class FakeMap:
+        """Reaches everything within 0.7 m of the mount; D peaks 0.45 m ahead, 0.1 m to the left."""
+
+        def reachable_from_bases(self, xy, X_WO, X_BA, X_OT, **kw):
+            return np.linalg.norm(xy - X_WO[:2, 3], axis=1) < 0.7
+
+        def index_at(self, p):
+            return 100.0 * np.exp(-np.sum((p[:, :2] - [0.45, 0.1]) ** 2, axis=1) / 0.02)
+
+    offset, info = goals.fixed_offset_a_priori(FakeMap(), X_BA("right"), SideGrasp().X_OT(), (-0.6, -0.95), (0.6, -0.3))
+    grid = Grid2D.covering((-0.6, -0.95), (0.6, -0.3), 0.025)
+    best, best_score = None, -1.0
+    for xy in grid.centres().reshape(-1, 2):                # the cup at the table's centre: world = table frame
+        if np.linalg.norm(xy) >= 0.7:
+            continue
+        theta = np.arctan2(-xy[1], -xy[0])
+        X_WA = frames.X_WB([*xy, theta]) @ X_BA("right")
+        p_A = np.linalg.inv(X_WA) @ np.array([0.0, 0.0, 0.75 + SideGrasp().height, 1.0])
+        score = FakeMap().index_at(p_A[None, :3])[0]
+        if score > best_score + 1e-9:
+            best, best_score = xy, score
+    np.testing.assert_allclose(offset, best)
+    assert info["reachability_index"] == pytest.approx(best_score, abs=0.01)

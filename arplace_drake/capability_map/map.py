@@ -183,6 +183,26 @@ class CapabilityMap:
         v, inside = self._layout.voxel_of(p)
         return inside & (self.reachability_index[v] > 0)
 
+    def index_at(self, p_AT: np.ndarray) -> np.ndarray:
+        """The reachability index D (percent) at positions in A.
+
+        The reachability index D (percent) at positions (N, 3) in A, trilinear between voxel
+        centres (0 outside the cube).
+        """
+        L = self._layout
+        p = np.asarray(p_AT, float).reshape(-1, 3)
+        D = self.reachability_index.reshape((L.n_side,) * 3)
+        g = (p - L.lower) / L.config.voxel_size - 0.5
+        i0 = np.floor(g).astype(int)
+        f = g - i0
+        out = np.zeros(len(p))
+        for corner in np.ndindex(2, 2, 2):
+            ijk = i0 + corner
+            w = np.prod(np.where(corner, f, 1.0 - f), axis=1)
+            inside = np.all((ijk >= 0) & (ijk < L.n_side), axis=1)
+            out[inside] += w[inside] * D[tuple(ijk[inside].T)]
+        return out
+
     def voxel_centres(self) -> np.ndarray:
         """(V, 3) voxel centres in A, in the order of :attr:`reachability_index`."""
         return self._layout.centres()

@@ -1,4 +1,4 @@
-"""``arplace experiment table1|table2|heading``."""
+"""``arplace experiment table1|table2|calibration|fixed-sweep|heading``."""
 
 from __future__ import annotations
 
@@ -14,6 +14,8 @@ EPILOG = """examples:
   arplace experiment table1 --json --seed 3       one JSON object with the rows
   arplace experiment table2                       ARPLACE against FIXED, 60 kinematic trials per cell
   arplace experiment table2 --profile full        400 physics trials per cell (hours on 2 cores)
+  arplace experiment calibration --json           the map's probabilities against held-out trials
+  arplace experiment fixed-sweep                  FIXED at a grid of offsets against ARPLACE
   arplace experiment heading                      free base heading against facing the cup (far cup)
   arplace experiment heading --scenario my.yaml   the same for your own table and cup
 """
@@ -37,9 +39,17 @@ def add_parser(sub) -> None:
     t.add_argument("--sigma", type=float, help="SVM kernel width, m (default: cross-validated)")
     t2 = _add(es, "table2", "ARPLACE against FIXED under cup uncertainty", _table2,
               "Fits the PDM to the Default strategy's Table I boundaries (same profile and seed; run or reused "
-              "from the store), then runs the 3 cups x 3 covariances x {ARPLACE, FIXED, two-arm ARPLACE} trials.")
+              "from the store) and calibrates its map on trials of its own, writes it to <out>/pdm.npz, then runs "
+              "the 3 cups x 3 covariances x {ARPLACE, FIXED a priori, FIXED tuned, two-arm ARPLACE, turned "
+              "ARPLACE} trials.")
     t2.add_argument("--judge", choices=["kinematic", "physics"],
                     help="judge of the trials (default: the profile's; physics for full)")
+    _add(es, "calibration", "the ARPLACE map's probabilities against held-out trials", _calibration,
+         "Fits (or reuses) the calibrated PDM as table2 does, then measures the map on fresh trials at random "
+         "cells, at the goals the selector picks and at Table II's cells, beside the paper's uncalibrated map.")
+    _add(es, "fixed-sweep", "FIXED at a grid of offsets against ARPLACE", _fixed_sweep,
+         "FIXED at depths 0.45-0.80 m and lateral shifts -0.25..0.25 m from the believed cup, at Table II's cups "
+         "and C = 0.01 and 0.04, against ARPLACE with the same cups and trial seeds.")
     h = _add(es, "heading", "free base heading against facing the cup (beyond the paper)", _heading,
              "Learns where to stand with the heading free and with the base facing the cup, from the same "
              "number of trials, and compares the goals each picks.")
@@ -71,8 +81,44 @@ def _table2(args) -> int:
     from arplace_drake.report import format_table2
     from arplace_drake.viz.plots import plot_arplace
     result = run_table2(run_settings(args), judge=args.judge)
-    return _finish(args, result, plot_arplace(result, args.out), f"table2_{args.profile}_{result.summary['judge']}",
-                   format_table2)
+    result.pdm.save(args.out / "pdm.npz")
+    return _finish(args, result, [args.out / "pdm.npz", *plot_arplace(result, args.out)],
+                   f"table2_{args.profile}_{result.summary['judge']}", format_table2)
+
+
+def _model(args):
+    """The run's settings and its calibrated ARPLACE model.
+
+    The run's settings and its calibrated ARPLACE model (the Table I trials and the
+    calibration's are read back from the store when they exist).
+    """
+    from arplace_drake.experiments import fit_arplace_model, run_table1
+    run = run_settings(args)
+    return run, fit_arplace_model(run, run_table1(run))
+
+
+def _calibration(args) -> int:
+    from arplace_drake.experiments import run_calibration
+    from arplace_drake.report import format_calibration
+    from arplace_drake.viz.plots import plot_reliability
+    run, pdm = _model(args)
+    result = run_calibration(run, pdm)
+    return _finish(args, result, [plot_reliability(result, args.out / "fig_calibration.png")],
+                   f"calibration_{args.profile}", format_calibration)
+
+
+def _fixed_sweep(args) -> int:
+    from arplace_drake.capability_map import build_or_load
+    from arplace_drake.experiments import run_fixed_sweep
+    from arplace_drake.experiments.table2 import a_priori_fixed_offset
+    from arplace_drake.goals import FIXED_TUNED_OFFSET
+    from arplace_drake.report import format_fixed_sweep
+    from arplace_drake.viz.plots import plot_fixed_sweep
+    run, pdm = _model(args)
+    offset, _ = a_priori_fixed_offset(build_or_load(run.out_dir / "capmap.npz", quiet=run.quiet))
+    result = run_fixed_sweep(run, pdm, fixed_offset=offset, fixed_tuned_offset=FIXED_TUNED_OFFSET)
+    return _finish(args, result, [plot_fixed_sweep(result, args.out / "fig_fixed_sweep.png")],
+                   f"fixed_sweep_{args.profile}", format_fixed_sweep)
 
 
 def _heading(args) -> int:

@@ -90,7 +90,11 @@ def trial_seeds(experiment: str, seed: int, n: int, *, block: int = 0, part: int
       ``10_000_019 seed + 100_003 block + i``;
     * ``heading``: ``block`` is the model (0 facing the cup, 1 free heading), ``part`` 0 for
       training and 1 for evaluation: ``1_000_003 seed + 9_000_000 + 500_000 part + 100_000 block + i``;
-    * ``collect`` (``arplace collect --random``): ``1_000_003 seed + i``.
+    * ``collect`` (``arplace collect --random``): ``1_000_003 seed + i``;
+    * ``calibration`` (the map's calibration and its measurement): ``block`` is the set:
+      ``100_000_007 seed + 20_000_000 + 100_000 block + i``;
+    * ``sweep`` (FIXED at a grid of offsets): ``block`` is the (cup, covariance) cell:
+      ``100_000_007 seed + 40_000_000 + 100_000 block + i``.
     """
     if experiment == "table1":
         first = _TASK_STRIDE * block + seed + _PART_STRIDE * part
@@ -104,6 +108,10 @@ def trial_seeds(experiment: str, seed: int, n: int, *, block: int = 0, part: int
         first = seed * 1_000_003 + 9_000_000 + 500_000 * part + 100_000 * block
     elif experiment == "collect":
         first = seed * 1_000_003
+    elif experiment == "calibration":
+        first = seed * 100_000_007 + 20_000_000 + 100_000 * block
+    elif experiment == "sweep":
+        first = seed * 100_000_007 + 40_000_000 + 100_000 * block
     else:
         raise ValueError(f"no seed formula for experiment {experiment!r}")
     return [first + i for i in range(n)]

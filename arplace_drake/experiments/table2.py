@@ -1,12 +1,22 @@
 """Table II (§VII-b): ARPLACE against FIXED under cup uncertainty, and the PDM's generalisation.
 
 The PDM is fitted to the Default strategy's 12 SVM boundaries of Table I (same profile and
-seed), a second one to the same base samples tried with the left arm, a third to them tried
-with the base turned by the heading offset :func:`choose_turn` picks. For every cup and
-covariance, ARPLACE goes to the most probable cell of the map for the belief, FIXED to its
-fixed offset, two-arm ARPLACE to the best cell of the map of either arm succeeding, turned
-ARPLACE to the best cell of its own map; the true cup is drawn from the belief in every
-trial, and the robot looks again on arrival (and turns to face the cup) before it reaches.
+seed) and its map calibrated on trials of its own (:mod:`arplace_drake.experiments.model`);
+a second PDM is fitted to the same base samples tried with the left arm, a third to them
+tried with the base turned by the heading offset :func:`choose_turn` picks. For every cup and
+covariance:
+
+* ARPLACE goes to the best cell of the (calibrated) map for the belief;
+* FIXED to its offset from the believed cup, set by the a-priori rule
+  (:func:`arplace_drake.goals.fixed_offset_a_priori`: from the capability map alone, before
+  any trial);
+* FIXED tuned to the offset this project first used, which was placed after the learnt
+  region had been seen (kept for transparency: it is not a baseline);
+* two-arm ARPLACE to the best cell of the map of either arm succeeding, turned ARPLACE to
+  the best cell of its own map.
+
+The true cup is drawn from the belief in every trial, and the robot looks again on arrival
+(and turns to face the cup) before it reaches.
 """
 
 from __future__ import annotations
@@ -18,15 +28,26 @@ import numpy as np
 from matplotlib.path import Path
 
 from arplace_drake import exploration
+from arplace_drake.capability_map import CapabilityMap, build_or_load
 from arplace_drake.config import TablePose, training_tasks
 from arplace_drake.experiments.common import RunSettings, fisher, run_stored, trial_seeds
+from arplace_drake.experiments.model import fit_arplace_model, share_at
 from arplace_drake.experiments.table1 import PROFILES, Table1Result, boundaries_from_table1, run_table1, task_specs
-from arplace_drake.goals import arm_to_use, arplace_goal, fixed_goal
+from arplace_drake.goals import (
+    FIXED_TUNED_OFFSET,
+    arm_to_use,
+    arplace_goal,
+    fixed_goal,
+    fixed_offset_a_priori,
+    goal_probability,
+)
+from arplace_drake.grasp import SideGrasp
 from arplace_drake.grid import Grid2D
 from arplace_drake.learning.pdm import PointDistributionModel
 from arplace_drake.learning.rbf import fit_or_constant
 from arplace_drake.learning.svm_boundary import SvmBoundary
 from arplace_drake.probability_map import ArplaceConfig, probability_map
+from arplace_drake.scene import X_BA
 from arplace_drake.trials.spec import TrialSpec
 
 # Table II: trials per cell (cup x covariance x strategy) and the judge, by profile.
@@ -37,7 +58,10 @@ PAPER_TABLE2 = {"arplace": [89, 73, 65], "fixed": [84, 58, 27], "p": [">0.1", "<
 # Table II strategies: ARPLACE (right arm, the paper's), FIXED, and beyond the paper:
 # ARPLACE with both arms (the map of either arm succeeding; on arrival the arm that can
 # reach), and ARPLACE with the base turned by a learnt heading offset (its own Table I and PDM).
-TABLE2_STRATEGIES = ("arplace", "fixed", "arplace_both_arms", "arplace_turned")
+TABLE2_STRATEGIES = ("arplace", "fixed", "fixed_tuned", "arplace_both_arms", "arplace_turned")
+# Fisher's exact tests reported: (key, strategy, against).
+TABLE2_TESTS = (("p_value", "arplace", "fixed"), ("p_value_tuned", "arplace", "fixed_tuned"),
+                ("p_value_both_arms", "arplace_both_arms", "arplace"), ("p_value_turned", "arplace_turned", "fixed"))
 # Heading offsets (radians, counter-clockwise from facing the cup) tried for the turned base.
 TURN_CANDIDATES = (0.25, 0.5, 0.75)
 
@@ -88,14 +112,23 @@ def choose_turn(run: RunSettings) -> dict:
             "chosen": float(TURN_CANDIDATES[int(np.argmax(share))])}
 
 
-def run_table2(run: RunSettings, *, table1_result: Table1Result | None = None,
-               judge: str | None = None) -> Table2Result:
+def a_priori_fixed_offset(cmap: CapabilityMap, arm: str = "right") -> tuple[np.ndarray, dict]:
+    """FIXED's a-priori offset for this robot's arm and the side grasp (no trial is used)."""
+    rect = exploration.ExplorationConfig()
+    return fixed_offset_a_priori(cmap, X_BA(arm), SideGrasp().X_OT(), rect.lower, rect.upper,
+                                 standoff=SideGrasp().standoff)
+
+
+def run_table2(run: RunSettings, *, table1_result: Table1Result | None = None, judge: str | None = None,
+               pdm: PointDistributionModel | None = None, capmap: CapabilityMap | None = None) -> Table2Result:
     """ARPLACE against FIXED (Table II): success rates per cup and belief covariance.
 
     Args:
         run: profile ("tiny", "demo" or "full"), seed, folders (see the module docstring).
         table1_result: the right arm's Table I of the same profile and seed (run when None).
         judge: "kinematic" or "physics"; None takes the profile's (physics for "full").
+        pdm: the calibrated ARPLACE model (fitted and calibrated when None).
+        capmap: the capability map FIXED's a-priori offset comes from (the output folder's when None).
     """
     run.check_profile(TABLE2_PROFILES)
     n, profile_judge = TABLE2_PROFILES[run.profile]
@@ -103,7 +136,9 @@ def run_table2(run: RunSettings, *, table1_result: Table1Result | None = None,
     t1 = table1_result or run_table1(run)
     t1_left = run_table1(run, human_model=t1.human_model, arm="left")
     boundaries = boundaries_from_table1(t1)
-    pdm = PointDistributionModel().fit(boundaries, t1.tasks)
+    pdm = pdm or fit_arplace_model(run, t1)
+    fixed_offset, fixed_info = a_priori_fixed_offset(capmap or build_or_load(run.out_dir / "capmap.npz",
+                                                                             quiet=run.quiet))
     pdm_left = PointDistributionModel().fit(boundaries_from_table1(t1_left), t1.tasks)
     turn = choose_turn(run)
     t1_turned = run_table1(run, human_model=t1.human_model, heading_offset=turn["chosen"])
@@ -121,15 +156,20 @@ def run_table2(run: RunSettings, *, table1_result: Table1Result | None = None,
             maps[(tuple(cup), float(var))] = grid
             maps_both[(tuple(cup), float(var))] = both
             h = turn["chosen"]
-            plans = {"arplace": (grid, arplace_goal(grid), "right", 0.0),
-                     "fixed": (grid, fixed_goal(cup, table), "right", 0.0),
-                     "arplace_both_arms": (both, arplace_goal(both), "either", 0.0),
-                     "arplace_turned": (turned, arplace_goal(turned), "right", h)}
+            # (map, goal, arm, heading, chosen by that map's selector)
+            plans = {"arplace": (grid, arplace_goal(grid), "right", 0.0, True),
+                     "fixed": (grid, fixed_goal(cup, table, fixed_offset), "right", 0.0, False),
+                     "fixed_tuned": (grid, fixed_goal(cup, table, FIXED_TUNED_OFFSET), "right", 0.0, False),
+                     "arplace_both_arms": (both, arplace_goal(both), "either", 0.0, True),
+                     "arplace_turned": (turned, arplace_goal(turned), "right", h, True)}
             seeds = trial_seeds("table2", run.seed, n, block=ci * 3 + vi)
             for strategy in TABLE2_STRATEGIES:
-                m, goal, arm, heading = plans[strategy]
+                m, goal, arm, heading, chosen = plans[strategy]
+                probability = goal_probability(m, goal) if chosen else float(m.value_at(goal[None])[0])
                 cell = {"cup": cup, "covariance": var, "strategy": strategy, "arm": arm, "heading_offset": heading,
-                        "goal": [round(float(v), 4) for v in goal], "map_probability": float(m.value_at(goal[None])[0])}
+                        "goal": [round(float(v), 4) for v in goal], "map_probability": round(probability, 4),
+                        "map_share": round(share_at(m, goal), 4), "map_calibrated": m.calibration is not None,
+                        "map_clipped_share": round(float(m.clipped_share), 3)}
                 if m.arm_values is not None:
                     cell["map_arm"] = ("right", "left")[int(arm_to_use(m, goal[None])[0])]
                 cell["specs"] = [TrialSpec(cup_mean=list(cup), cup_cov=[var, 0.0, 0.0, var],
@@ -148,6 +188,8 @@ def run_table2(run: RunSettings, *, table1_result: Table1Result | None = None,
     gen = generalisation(t1, run)
     result = {"profile": run.profile, "judge": judge, "seed": run.seed, "cups": TABLE2_CUPS, "rows": rows,
               "pairs": pairs, "summary": summary, "paper": PAPER_TABLE2, "generalisation": gen, "turn": turn,
+              "fixed_offset": [round(float(v), 4) for v in fixed_offset], "fixed_offset_rule": fixed_info,
+              "fixed_tuned_offset": list(FIXED_TUNED_OFFSET),
               "pdm": {"n_modes": int(pdm.n_modes_),
                       "explained_variance": [round(float(v), 4) for v in pdm.explained_variance_ratio_[:4]],
                       "correlations": np.round(pdm.correlations_, 3).tolist(), "n_modes_left": int(pdm_left.n_modes_)}}
@@ -158,8 +200,8 @@ def run_table2(run: RunSettings, *, table1_result: Table1Result | None = None,
 def _tests(rows: list) -> tuple[list, list]:
     """Fisher's exact tests of Table II.
 
-    Fisher's exact test per (cup, covariance) and per covariance over the cups: ARPLACE
-    against FIXED (the paper's), two-arm against one-arm ARPLACE, turned ARPLACE against FIXED.
+    Fisher's exact tests of Table II (TABLE2_TESTS) per (cup, covariance) and per covariance
+    over the cups.
     """
     pairs, summary = [], []
     for var in TABLE2_VARIANCES:
@@ -167,14 +209,11 @@ def _tests(rows: list) -> tuple[list, list]:
         for cup in TABLE2_CUPS:
             r = {x["strategy"]: x for x in rows if x["cup"] == cup and x["covariance"] == var}
             st = {k: (r[k]["successes"], r[k]["trials"]) for k in TABLE2_STRATEGIES}
-            pairs.append({"cup": cup, "covariance": var, "p_value": fisher(st["arplace"], st["fixed"]),
-                          "p_value_both_arms": fisher(st["arplace_both_arms"], st["arplace"]),
-                          "p_value_turned": fisher(st["arplace_turned"], st["fixed"])})
+            pairs.append({"cup": cup, "covariance": var, **{key: fisher(st[a], st[b]) for key, a, b in TABLE2_TESTS}})
             agg = {k: (agg[k][0] + st[k][0], agg[k][1] + st[k][1]) for k in TABLE2_STRATEGIES}
         summary.append({"covariance": var, **{k: round(agg[k][0] / agg[k][1], 3) for k in TABLE2_STRATEGIES},
-                        "trials_per_cell": agg["arplace"][1], "p_value": fisher(agg["arplace"], agg["fixed"]),
-                        "p_value_both_arms": fisher(agg["arplace_both_arms"], agg["arplace"]),
-                        "p_value_turned": fisher(agg["arplace_turned"], agg["fixed"])})
+                        "trials_per_cell": agg["arplace"][1],
+                        **{key: fisher(agg[a], agg[b]) for key, a, b in TABLE2_TESTS}})
     return pairs, summary
 
 

@@ -13,7 +13,10 @@ Task parameters outside the training range (by more than ``extrapolation_margin`
 clipped to it, with a warning: a boundary extrapolated far is not trustworthy.
 
 A fitted model is saved to one ``.npz`` file (:meth:`PointDistributionModel.save`, atomic)
-and read back with :meth:`PointDistributionModel.load`, which refuses other files.
+and read back with :meth:`PointDistributionModel.load`, which refuses other files. The file
+also carries the model's map calibration (``calibration_``, a
+:class:`~arplace_drake.learning.calibration.MapCalibration`) when one was fitted, so that a
+user's embedded ARPLACE map shows success rates, not raw shares.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from sklearn.utils.validation import check_is_fitted
 
 from arplace_drake.errors import ArplaceError, reason, shown
 from arplace_drake.files import FileError, atomic_write, read_npz
+from arplace_drake.learning.calibration import CalibrationError, MapCalibration
 
 
 class PdmError(ArplaceError, ValueError):
@@ -108,9 +112,21 @@ class PointDistributionModel(BaseEstimator):
         A = np.column_stack([np.ones(len(T)), T])
         self.W_, *_ = np.linalg.lstsq(A, self.B_, rcond=None)         # (3, m)
         self.T_min_, self.T_max_ = T.min(axis=0), T.max(axis=0)
+        self.calibration_ = None           # fitted afterwards, on trials (experiments.calibration)
         self.correlations_ = np.array([[abs(np.corrcoef(self.B_[:, j], T[:, i])[0, 1]) if T[:, i].std() > 0 else 0.0
                                         for i in range(2)] for j in range(self.n_modes_)])
         return self
+
+    def outside_range(self, T) -> np.ndarray:
+        """Task parameters beyond the training range.
+
+        Which task parameters (N, 2) lie beyond the training range by more than the margin
+        (their boundaries are those of the nearest task in range).
+        """
+        check_is_fitted(self, "W_")
+        T = np.atleast_2d(np.asarray(T, float))
+        lo, hi = self.T_min_ - self.extrapolation_margin, self.T_max_ + self.extrapolation_margin
+        return np.any((T < lo) | (T > hi), axis=1)
 
     def predict(self, T) -> np.ndarray:
         """Boundaries (N, n_points, 2) relative to the cup for task parameters T (N, 2)."""
@@ -137,6 +153,8 @@ class PointDistributionModel(BaseEstimator):
         meta = {"format": FORMAT, "version": FORMAT_VERSION, "n_points": self.n_points,
                 "variance_kept": self.variance_kept, "extrapolation_margin": self.extrapolation_margin,
                 "n_modes": self.n_modes_}
+        if getattr(self, "calibration_", None) is not None:
+            meta["calibration"] = self.calibration_.to_dict()
         buf = io.BytesIO()
         np.savez_compressed(buf, meta=np.frombuffer(json.dumps(meta).encode(), np.uint8),
                             **{k: getattr(self, k) for k in _FITTED})
@@ -167,6 +185,9 @@ class PointDistributionModel(BaseEstimator):
         try:
             pdm = cls(int(meta["n_points"]), float(meta["variance_kept"]), float(meta["extrapolation_margin"]))
             pdm.n_modes_ = int(meta["n_modes"])
+            pdm.calibration_ = MapCalibration.from_dict(meta["calibration"]) if "calibration" in meta else None
+        except CalibrationError as e:
+            raise PdmError(f"{path}: {e}") from None
         except (KeyError, TypeError, ValueError) as e:
             raise PdmError(f"{path}: its metadata lacks or garbles {shown(str(e))}") from None
         for k, v in arrays.items():

@@ -16,12 +16,13 @@ import numpy as np  # noqa: E402
 from arplace_drake.config import CUP_RADIUS, TABLE_SIZE  # noqa: E402
 from arplace_drake.files import atomic_write  # noqa: E402
 from arplace_drake.frames import X_WS as X_WS_of  # noqa: E402
+from arplace_drake.learning.calibration import reliability  # noqa: E402
 from arplace_drake.learning.rbf import BoundaryError  # noqa: E402
 from arplace_drake.learning.svm_boundary import SvmBoundary  # noqa: E402
 from arplace_drake.probability_map import sample_boundaries  # noqa: E402
 
 if TYPE_CHECKING:
-    from arplace_drake.experiments import HeadingResult, Table1Result, Table2Result
+    from arplace_drake.experiments import CalibrationResult, FixedSweepResult, HeadingResult, Table1Result, Table2Result
 
 
 def _save(fig, path) -> pathlib.Path:
@@ -201,30 +202,40 @@ def plot_arplace(result: Table2Result, out_dir, *, cup=(-0.2, -0.25), variance: 
         warnings.simplefilter("ignore")             # the map's draws beyond the training range, as in table2
         _, polys = sample_boundaries(pdm, mean, np.diag([var, var]), result.arplace_config)
     X_WS = X_WS_of(result.table)
-    goals = {s: result.row(mean.tolist(), var, s)["goal"] for s in ("arplace", "fixed", "arplace_both_arms")}
+    goals = {s: result.row(mean.tolist(), var, s)["goal"]
+             for s in ("arplace", "fixed", "fixed_tuned", "arplace_both_arms")}
     fig, axes = plt.subplots(1, 3, figsize=(19, 5.5))
     for poly in polys[:30]:
         axes[0].plot(*np.vstack([poly, poly[:1]]).T, "-", lw=0.8, alpha=0.7)
-    for ax, grid, title in ((axes[1], result.map_of(mean, var), "(b) the map, right arm"),
-                            (axes[2], result.map_of(mean, var, both_arms=True), "(c) either arm (beyond the paper)")):
+    one, both = result.map_of(mean, var), result.map_of(mean, var, both_arms=True)
+    for ax, grid, title in ((axes[1], one, "(b) the map, right arm: P(success)"),
+                            (axes[2], both, "(c) either arm (beyond the paper): share of draws")):
         (x0, y0), c = grid.origin, grid.cell_size
         nx, ny = grid.shape
         im = ax.imshow(grid.values.T, origin="lower", extent=[x0, x0 + nx * c, y0, y0 + ny * c],
                        cmap="viridis", vmin=0, vmax=1)
         ax.set_title(title)
-    fig.colorbar(im, ax=axes[1:], label="P(grasp succeeds)")
-    for ax in axes:
+    fig.colorbar(im, ax=axes[1:], label="map value")
+    # FIXED's markers first and hollow, ARPLACE's star on top: every goal stays visible.
+    markers = {"fixed_tuned": ("s", "FIXED tuned on the learnt region",
+                               dict(mfc="none", mec="tab:cyan", ms=12, mew=2.5)),
+               "fixed": ("X", "FIXED a priori", dict(color="white", mec="k", ms=11)),
+               "arplace": ("*", "ARPLACE goal", dict(color="red", mec="white", ms=16)),
+               "arplace_both_arms": ("P", "two-arm ARPLACE goal", dict(color="orange", mec="k", ms=12))}
+    for k, ax in enumerate(axes):
         _draw_table(ax, X_WS)
         ax.add_patch(plt.Circle(X_WS[:2, :2] @ mean + X_WS[:2, 3], CUP_RADIUS, color="k"))
-        ax.plot(*goals["arplace"], "*", color="red", ms=14, label="ARPLACE goal")
-        ax.plot(*goals["fixed"], "X", color="white", mec="k", ms=10, label="FIXED goal")
-        ax.plot(*goals["arplace_both_arms"], "P", color="orange", mec="k", ms=11, label="two-arm ARPLACE goal")
+        shown_goals = ("fixed_tuned", "fixed", "arplace") if k < 2 else ("arplace_both_arms",)
+        for name in shown_goals:
+            marker, label, style = markers[name]
+            ax.plot(*goals[name], marker, label=label, linestyle="none", **style)
         ax.set_xlim(x0, x0 + nx * c)
         ax.set_ylim(y0, y0 + ny * c)
         ax.set_aspect("equal")
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
     axes[0].legend(loc="lower left", fontsize=8)
+    axes[2].legend(loc="lower left", fontsize=8)
     axes[0].set_title(f"(a) 30 of {len(polys)} boundaries sampled: cup {mean.tolist()}, C = {var} I m^2")
     paths.append(_save(fig, out_dir / "fig12_arplace.png"))
     return paths
@@ -259,4 +270,66 @@ def plot_heading(result: HeadingResult, path) -> pathlib.Path:
     axes[0].legend(loc="lower left", fontsize=8)
     fig.colorbar(sc, ax=axes, label="heading offset of a success [rad]")
     fig.suptitle(f"Free heading against facing the cup, cup {summary['cup']} (p = {summary['p_value']:.2g})")
+    return _save(fig, path)
+
+
+def plot_reliability(result: CalibrationResult, path) -> pathlib.Path:
+    """The reliability diagram of the ARPLACE map.
+
+    The reliability diagram: success rate against the map's value, at random cells and at the
+    goals the selector chose, for the calibrated map and the paper's.
+    """
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.8), sharey=True)
+    styles = {"calibrated": ("o-", "tab:blue", "calibrated map"),
+              "baseline": ("s--", "tab:orange", "the paper's map (raw share)")}
+    for ax, (title, data, key) in zip(axes, (("(a) random cells", result.cells, ""),
+                                             ("(b) the goals the selector chose", result.goals, "goal_"))):
+        ax.plot([0, 1], [0, 1], ":", color="grey", lw=1, label="perfect calibration")
+        for name, (fmt, colour, label) in styles.items():
+            bins = reliability(*data[name])
+            x, y = [b["predicted"] for b in bins], [b["realized"] for b in bins]
+            summary = result.summary if name == "calibrated" else result.summary["baseline"]
+            ax.plot(x, y, fmt, color=colour, label=f"{label}: ECE {summary[key + 'expected_calibration_error']:.3f}")
+            for b in bins:
+                ax.annotate(str(b["trials"]), (b["predicted"], b["realized"]), textcoords="offset points",
+                            xytext=(4, -10 if name == "baseline" else 5), fontsize=6, color=colour)
+        ax.set_xlim(0, 1)
+        ax.set_ylim(0, 1)
+        ax.set_aspect("equal")
+        ax.set_xlabel("the map's value (mean over the bin)")
+        ax.set_title(title)
+        ax.legend(loc="upper left", fontsize=8)
+    axes[0].set_ylabel("success rate of the held-out trials")
+    fig.suptitle("Reliability of the ARPLACE map (numbers: trials per bin)")
+    return _save(fig, path)
+
+
+def plot_fixed_sweep(result: FixedSweepResult, path) -> pathlib.Path:
+    """The FIXED sweep's figure.
+
+    FIXED's success rate against its offset (depth in front of the cup, one line per lateral
+    shift), ARPLACE as a horizontal line, per covariance.
+    """
+    summary = result.summary
+    fig, axes = plt.subplots(1, len(result.grids), figsize=(6.2 * len(result.grids), 4.6), sharey=True)
+    for ax, (var, (depths, laterals, rates)), s in zip(np.atleast_1d(axes), result.grids.items(), summary["summary"]):
+        colours = plt.colormaps["coolwarm"](np.linspace(0, 1, len(laterals)))
+        for b, lateral in enumerate(laterals):
+            ax.plot(depths, rates[:, b], "o-", color=colours[b], ms=3, lw=1.2, label=f"FIXED, lateral {lateral:+.2f} m")
+        ax.axhline(s["arplace"], color="k", lw=2, label=f"ARPLACE ({100 * s['arplace']:.0f} %)")
+        if summary["fixed_offset_depths"]:
+            lo, hi = min(summary["fixed_offset_depths"]), max(summary["fixed_offset_depths"])
+            ax.axvspan(lo - 0.005, hi + 0.005, color="grey", alpha=0.15,
+                       label="FIXED a priori's depths (moved back from the table)")
+        if summary["fixed_tuned_offset"] is not None:
+            ax.plot([-summary["fixed_tuned_offset"][1]], [0.02], "^", color="grey", ms=9, linestyle="none",
+                    label="FIXED tuned's depth")
+        ax.set_xlabel("FIXED's depth in front of the believed cup [m]")
+        ax.set_title(f"C = {var} I m^2\nbest FIXED {100 * s['best_fixed']:.0f} %, ARPLACE beats "
+                     f"{100 * s['share_of_offsets_arplace_beats']:.0f} % of the offsets", fontsize=10)
+        ax.set_ylim(0, 1)
+        ax.grid(alpha=0.3)
+    np.atleast_1d(axes)[0].set_ylabel("success rate (Table II's cups)")
+    np.atleast_1d(axes)[0].legend(fontsize=7, loc="upper right")
+    fig.suptitle("FIXED at a grid of offsets against ARPLACE (the same cups and trial seeds)", y=1.04)
     return _save(fig, path)

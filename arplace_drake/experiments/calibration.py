@@ -1,0 +1,113 @@
+"""Is the ARPLACE map's probability the success rate a user sees? Measured on held-out trials.
+
+Three sets of fresh trials (their seeds and beliefs differ from the calibration's own):
+
+* random cells: for random beliefs (cups in the PDM's range, variances 0 to 0.04), one trial
+  at a random goal (half uniform in the exploration rectangle, half in the map's support);
+  both maps are read at the same goal: the expected calibration error (ECE), the Brier score
+  and the reliability diagram of a cell's value;
+* chosen goals: for random beliefs, trials at the goal each map's selector picks, against
+  the probability it reports for it;
+* Table II's cells: each map's goal for Table II's cups and covariances, many trials each:
+  ``max_cell_gap`` is the worst |reported - realized| of them.
+
+The baseline is the map as this project first computed it (``ArplaceConfig.uncalibrated()``:
+100 pseudo-random draws, the raw share), in the same run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from arplace_drake.experiments.common import RunSettings, run_stored, trial_seeds
+from arplace_drake.experiments.model import belief_map, calibration_trials, specs_at
+from arplace_drake.experiments.table2 import TABLE2_CUPS, TABLE2_VARIANCES
+from arplace_drake.goals import arplace_goal, goal_probability
+from arplace_drake.learning.calibration import expected_calibration_error, reliability
+from arplace_drake.learning.pdm import PointDistributionModel
+from arplace_drake.probability_map import ArplaceConfig
+
+# By profile: random-cell trials, beliefs x trials at chosen goals, trials per Table II cell.
+CALIBRATION_PROFILES = {"tiny": (200, 30, 2, 20), "demo": (2000, 200, 4, 400), "full": (4000, 400, 4, 1000)}
+MAPS = ("calibrated", "baseline")
+
+
+@dataclasses.dataclass
+class CalibrationResult:
+    """The calibration measured: a JSON-able summary, and the predictions and outcomes."""
+
+    # expected_calibration_error, max_cell_gap, brier_score, ... and "baseline" (see the module docstring).
+    summary: dict
+    # Per map ("calibrated", "baseline"): (predicted, outcome) arrays at random cells and at chosen goals.
+    cells: dict
+    goals: dict
+
+
+def _scores(predicted, outcome) -> dict:
+    p, y = np.asarray(predicted, float), np.asarray(outcome, float)
+    return {"expected_calibration_error": round(expected_calibration_error(p, y), 4),
+            "brier_score": round(float(np.mean((p - y) ** 2)), 4), "trials": len(p),
+            "reliability": reliability(p, y)}
+
+
+def run_calibration(run: RunSettings, pdm: PointDistributionModel) -> CalibrationResult:
+    """Measures a calibrated PDM's map against the baseline map on held-out trials.
+
+    Args:
+        run: profile (CALIBRATION_PROFILES), seed, folders.
+        pdm: the PDM with its calibration (``calibration_``).
+    """
+    run.check_profile(CALIBRATION_PROFILES)
+    if pdm.calibration_ is None:
+        raise ValueError("the PDM has no calibration to measure; fit one with experiments.model.fit_arplace_model")
+    n_cells, n_beliefs, per_goal, per_cell = CALIBRATION_PROFILES[run.profile]
+    tag = f"calibration-test-{run.profile}"
+    configs = {"calibrated": ArplaceConfig(random_seed=run.seed), "baseline": ArplaceConfig.uncalibrated(
+        random_seed=run.seed)}
+    new = calibration_trials(pdm, run, n_cells, n_beliefs, per_goal, part=1, tag=tag, config=configs["calibrated"])
+    old = calibration_trials(pdm, run, 0, n_beliefs, per_goal, part=2, tag=tag, config=configs["baseline"])
+    cells, goals = {}, {}
+    y = np.array([ok for _, _, ok, _, _ in new["cells"]], float)
+    cells["calibrated"] = (np.array([g.value_at(goal[None])[0] for g, goal, *_ in new["cells"]]), y)
+    cells["baseline"] = (np.array([belief_map(pdm, cup, var, configs["baseline"]).value_at(goal[None])[0]
+                                   for _, goal, _, cup, var in new["cells"]]), y)      # the same goals
+    for name, data in (("calibrated", new), ("baseline", old)):
+        goals[name] = (np.repeat([goal_probability(g, goal) for g, goal, *_ in data["goals"]], per_goal),
+                       np.repeat([r for _, _, r, *_ in data["goals"]], per_goal))
+    table_cells = _table2_cells(pdm, run, configs, per_cell, tag)
+    summary = {"profile": run.profile, "seed": run.seed, "calibration": {
+        k: v for k, v in pdm.calibration_.to_dict().items() if k in ("blur", "n_cell", "n_goal")}}
+    for name in MAPS:
+        part = {**_scores(*cells[name]), **{f"goal_{k}": v for k, v in _scores(*goals[name]).items()},
+                "max_cell_gap": round(max(c[f"{name}_gap"] for c in table_cells), 4)}
+        summary.update(part) if name == "calibrated" else summary.update({"baseline": part})
+    summary["table2_cells"] = table_cells
+    summary["trials"], summary["goal_trials"] = len(cells["calibrated"][1]), len(goals["calibrated"][1])
+    return CalibrationResult(summary=summary, cells=cells, goals=goals)
+
+
+def _table2_cells(pdm, run: RunSettings, configs: dict, per_cell: int, tag: str) -> list[dict]:
+    """Each map's goal for Table II's cups and covariances: reported against realized, per_cell trials each."""
+    plans, specs = [], []
+    for ci, cup in enumerate(TABLE2_CUPS):
+        for vi, var in enumerate(TABLE2_VARIANCES):
+            cell = ci * len(TABLE2_VARIANCES) + vi
+            row = {"cup": cup, "covariance": var}
+            for k, name in enumerate(MAPS):
+                grid = belief_map(pdm, cup, var, configs[name])
+                goal = arplace_goal(grid)
+                row[f"{name}_goal"] = [round(float(v), 4) for v in goal]
+                row[f"{name}_reported"] = round(goal_probability(grid, goal), 4)
+                row[f"{name}_clipped_share"] = round(float(grid.clipped_share), 3)
+                specs += specs_at(cup, var, goal, trial_seeds("calibration", run.seed, per_cell,
+                                                               block=10 + 2 * cell + k))
+            plans.append(row)
+    ok = np.array([r.success for r in run_stored(specs, run, tag)], float).reshape(len(plans), len(MAPS), per_cell)
+    for row, cell_ok in zip(plans, ok):
+        for k, name in enumerate(MAPS):
+            row[f"{name}_realized"] = round(float(cell_ok[k].mean()), 4)
+            row[f"{name}_gap"] = round(abs(row[f"{name}_reported"] - row[f"{name}_realized"]), 4)
+        row["trials"] = per_cell
+    return plans

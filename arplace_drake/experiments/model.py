@@ -1,0 +1,141 @@
+"""The ARPLACE model a robot learns: the PDM over its Table I boundaries, and the map's calibration.
+
+The calibration (:class:`~arplace_drake.learning.calibration.MapCalibration`) is fitted on
+trials of its own, held out from everything else: beliefs drawn at random (cups in the PDM's
+training range, isotropic variances from 0 to MAX_VARIANCE), and for each either a random goal
+(half uniform in the exploration rectangle, half a random cell of the map's support) or the
+goal the selector picks. :mod:`arplace_drake.experiments.calibration` measures the result on
+other, fresh trials.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from arplace_drake import exploration
+from arplace_drake.config import TablePose
+from arplace_drake.experiments.common import RunSettings, run_stored, trial_seeds
+from arplace_drake.experiments.table1 import Table1Result, boundaries_from_table1
+from arplace_drake.goals import arplace_goal
+from arplace_drake.grid import Grid2D
+from arplace_drake.learning.calibration import MapCalibration
+from arplace_drake.learning.pdm import PointDistributionModel
+from arplace_drake.probability_map import ArplaceConfig, probability_map
+from arplace_drake.trials.spec import TrialSpec
+
+# Beliefs of the calibration: the largest isotropic variance (m^2), and the share of certain cups.
+MAX_VARIANCE = 0.04
+CERTAIN_SHARE = 0.2
+# A map cell is in the support when its share is at least this.
+SUPPORT = 0.02
+# Calibration trials by profile: random-goal trials, and beliefs x trials at the selector's goal.
+FIT_PROFILES = {"tiny": (120, 30, 2), "demo": (1000, 400, 4), "full": (2000, 800, 4)}
+
+
+def random_beliefs(pdm: PointDistributionModel, n: int, rng: np.random.Generator) -> list[tuple]:
+    """Random beliefs of the calibration.
+
+    N beliefs (cup mean (x, y), isotropic variance): cups uniform in the PDM's training range,
+    a share CERTAIN_SHARE of them certain, the others' variance uniform up to MAX_VARIANCE.
+    """
+    out = []
+    for _ in range(n):
+        cup = rng.uniform(pdm.T_min_, pdm.T_max_)
+        var = 0.0 if rng.random() < CERTAIN_SHARE else float(rng.uniform(0.0005, MAX_VARIANCE))
+        out.append((np.round(cup, 4), round(var, 6)))
+    return out
+
+
+def belief_map(pdm, cup, var: float, config: ArplaceConfig, table: TablePose | None = None) -> Grid2D:
+    """The map of a belief (cup mean, isotropic variance)."""
+    return probability_map(pdm, cup, np.diag([var, var]), config, table)
+
+
+def random_goal(grid: Grid2D, cup, rng: np.random.Generator, rect: exploration.ExplorationConfig) -> np.ndarray:
+    """A random goal for a belief's map.
+
+    Half the time a goal uniform in the exploration rectangle around the cup (the table at
+    the origin), else a point uniform in a random cell of the map's support.
+    """
+    support = grid.centres().reshape(-1, 2)[grid.share.reshape(-1) >= SUPPORT]
+    if rng.random() < 0.5 or not len(support):
+        return np.asarray(cup, float) + rng.uniform(rect.lower, rect.upper)
+    return support[rng.integers(len(support))] + rng.uniform(-0.5, 0.5, 2) * grid.cell_size
+
+
+def specs_at(cup, var: float, goal, seeds) -> list[TrialSpec]:
+    """Trial specs of one belief and goal, one per seed (kinematic judge, right arm)."""
+    return [TrialSpec(cup_mean=[float(cup[0]), float(cup[1])], cup_cov=[var, 0.0, 0.0, var],
+                      base_goal=[round(float(goal[0]), 4), round(float(goal[1]), 4)], seed=s) for s in seeds]
+
+
+def calibration_trials(pdm, run: RunSettings, n_cells: int, n_beliefs: int, per_goal: int, *, part: int,
+                       tag: str, config: ArplaceConfig | None = None) -> dict:
+    """Trials at random goals and at the selector's goals, for fresh random beliefs.
+
+    Args:
+        pdm: the PDM whose maps are calibrated or evaluated.
+        run: seed and folders.
+        n_cells: beliefs with one trial each at a random goal.
+        n_beliefs: beliefs with ``per_goal`` trials each at the goal the selector picks.
+        per_goal: trials per chosen goal (different seeds).
+        part: which set this is (its beliefs and seeds differ from the other parts').
+        tag: the store's tag of the trials.
+        config: the maps (default: the default map's uncalibrated share, whose Sobol draws and
+            blur the calibration is fitted for).
+
+    Returns:
+        {"cells": [(grid, goal, success, cup, variance)], "goals": [(grid, goal, success rate, cup,
+        variance)]}.
+    """
+    config = config or ArplaceConfig(calibrated=False)
+    rng = np.random.default_rng([run.seed, 17, part])
+    rect = exploration.ExplorationConfig()
+    cell_beliefs, goal_beliefs = random_beliefs(pdm, n_cells, rng), random_beliefs(pdm, n_beliefs, rng)
+    cells, goals, specs = [], [], []
+    cell_seeds = trial_seeds("calibration", run.seed, n_cells, block=2 * part)
+    for (cup, var), seed in zip(cell_beliefs, cell_seeds):
+        grid = belief_map(pdm, cup, var, config)
+        goal = random_goal(grid, cup, rng, rect)
+        cells.append((grid, goal, cup, var))
+        specs += specs_at(cup, var, goal, [seed])
+    goal_seeds = trial_seeds("calibration", run.seed, n_beliefs * per_goal, block=2 * part + 1)
+    for b, (cup, var) in enumerate(goal_beliefs):
+        grid = belief_map(pdm, cup, var, config)
+        goal = arplace_goal(grid)
+        goals.append((grid, goal, cup, var))
+        specs += specs_at(cup, var, goal, goal_seeds[b * per_goal:(b + 1) * per_goal])
+    ok = np.array([r.success for r in run_stored(specs, run, tag)], float)
+    rates = ok[n_cells:].reshape(n_beliefs, per_goal).mean(axis=1) if n_beliefs else []
+    return {"cells": [(g, goal, bool(o), cup, var) for (g, goal, cup, var), o in zip(cells, ok[:n_cells])],
+            "goals": [(g, goal, float(r), cup, var) for (g, goal, cup, var), r in zip(goals, rates)]}
+
+
+def share_at(grid: Grid2D, goal) -> float:
+    """The map's (blurred, uncalibrated) share at a point."""
+    return float(Grid2D(grid.origin, grid.cell_size, grid.share).value_at(np.asarray(goal, float)[None])[0])
+
+
+def fit_calibration(pdm: PointDistributionModel, run: RunSettings,
+                    config: ArplaceConfig | None = None) -> MapCalibration:
+    """Fits the map calibration of a PDM on trials of its own (FIT_PROFILES by the run's profile)."""
+    config = config or ArplaceConfig(calibrated=False)
+    n_cells, n_beliefs, per_goal = FIT_PROFILES[run.profile]
+    data = calibration_trials(pdm, run, n_cells, n_beliefs, per_goal, part=0, tag=f"calibration-fit-{run.profile}",
+                              config=config)
+    cell_u = [share_at(g, goal) for g, goal, *_ in data["cells"]]
+    goal_u = np.repeat([share_at(g, goal) for g, goal, *_ in data["goals"]], per_goal)
+    goal_y = np.repeat([r for _, _, r, *_ in data["goals"]], per_goal)
+    return MapCalibration.fit(config.blur, cell_u, [y for _, _, y, *_ in data["cells"]], goal_u, goal_y)
+
+
+def fit_arplace_model(run: RunSettings, t1: Table1Result, *, calibrate: bool = True) -> PointDistributionModel:
+    """The PDM of a Table I result, calibrated.
+
+    The PDM over the Default strategy's boundaries of a Table I result, with its map
+    calibration fitted on trials of its own (when ``calibrate``).
+    """
+    pdm = PointDistributionModel().fit(boundaries_from_table1(t1), t1.tasks)
+    if calibrate:
+        pdm.calibration_ = fit_calibration(pdm, run)
+    return pdm
