@@ -12,6 +12,7 @@ with a :class:`ConfigError` that names the key or the pose.
 import dataclasses
 import math
 import pathlib
+import re
 import typing
 from typing import Any, TypeVar
 
@@ -93,14 +94,15 @@ class Scenario:
     cup: CupOnTable = dataclasses.field(default_factory=CupOnTable)
     # Where the robot starts, clear of the table.
     robot_start: BasePose = dataclasses.field(default_factory=lambda: BasePose(0.0, -1.5, math.pi / 2))
-    # Arm used for grasping: "right" or "left".
-    arm: str = "right"
+    # Arm used for grasping: one of the robot's arms ("right" or "left" on the B21); "": the
+    # robot's first (the B21's right).
+    arm: str = ""
 
     def validate(self) -> "Scenario":
         """Checks values that YAML types alone cannot; returns self."""
         check_finite(self, "scenario")
-        if self.arm not in ("left", "right"):
-            raise ConfigError(f"scenario.arm must be 'left' or 'right', not {shown(self.arm)}")
+        if not (self.arm == "" or is_name(self.arm)) or self.arm == "either":
+            raise ConfigError(f"scenario.arm must name one of the robot's arms (or be empty), not {shown(self.arm)}")
         for name, pose in (("table", self.table), ("robot_start", self.robot_start)):
             if max(abs(pose.x), abs(pose.y)) > WORLD_HALF_SIZE:
                 raise ConfigError(f"scenario.{name} (x={pose.x:g}, y={pose.y:g}) is more than {WORLD_HALF_SIZE:g} m "
@@ -288,8 +290,23 @@ def _check_value(t, value, what: str, here: str) -> None:
             _check_value(item, v, what, f"{here}[{i}]")
 
 
-def load_scenario(path: str | pathlib.Path | None = None, *, data: str | None = None) -> Scenario:
-    """Loads and validates a :class:`Scenario` (the defaults when neither is given)."""
-    if path is None and data is None:
-        return Scenario().validate()
-    return load_yaml(Scenario, path, data=data)
+def is_name(text) -> bool:
+    """Is text a name (of an arm, a joint, a robot): 1 to 64 letters, digits, '_' or '-', not starting with a digit?"""
+    return isinstance(text, str) and re.fullmatch(r"[A-Za-z_][A-Za-z0-9_\-]{0,63}", text) is not None
+
+
+def load_scenario(path: str | pathlib.Path | None = None, *, data: str | None = None, robot=None) -> Scenario:
+    """Loads and validates a :class:`Scenario` (the defaults when neither is given).
+
+    With a robot (an :class:`arplace_drake.robot.Robot`), its ``arm`` must be one of the robot's
+    and its start must leave the robot's footprint clear of the table.
+    """
+    scenario = Scenario().validate() if path is None and data is None else load_yaml(Scenario, path, data=data)
+    if robot is not None:
+        what = str(path) if path is not None else "scenario"
+        if scenario.arm and scenario.arm not in robot.arm_names():
+            raise ConfigError(f"{what}: arm {shown(scenario.arm)} is not an arm of robot {robot.name} (its arms: "
+                              f"{', '.join(robot.arm_names())})")
+        s = scenario.robot_start
+        robot.check_start(scenario.table, (s.x, s.y, s.theta), f"{what}: robot_start")
+    return scenario

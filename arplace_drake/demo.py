@@ -23,7 +23,6 @@ import json
 import time
 
 from arplace_drake import frames, humans
-from arplace_drake.capability_map import build_or_load
 from arplace_drake.config import TablePose, load_scenario, training_tasks
 from arplace_drake.experiments import (
     RunSettings,
@@ -35,7 +34,6 @@ from arplace_drake.experiments import (
     run_table2,
 )
 from arplace_drake.files import atomic_write, atomic_write_text
-from arplace_drake.goals import FIXED_TUNED_OFFSET
 from arplace_drake.grasp import SideGrasp
 from arplace_drake.report import (
     format_calibration,
@@ -45,7 +43,6 @@ from arplace_drake.report import (
     format_table2,
     write_report,
 )
-from arplace_drake.scene import X_BA
 from arplace_drake.trials import TrialRunner, TrialSpec
 from arplace_drake.viz import plots
 from arplace_drake.viz.meshcat import AddCapabilityMapToMeshcat, MakeMeshcat, RecordTrialHtml
@@ -63,13 +60,13 @@ def run_demo(run: RunSettings) -> dict:
     figures = {}
 
     # 1. Capability map.
-    cmap = build_or_load(out / "capmap.npz", quiet=run.quiet, workers=run.workers)
+    cmap = run.capmap()
     info = cmap.info()
     say(f"capability map: {info['voxels']} voxels, D_max {info['d_max']:.0f} %, built in {info['build_seconds']:.1f} s")
     figures["fig6"] = plots.plot_capability_slices(cmap, out / "fig6_capability_slices.png")
-    sc = load_scenario()
+    sc = load_scenario(robot=run.robot)
     X_WO, X_WS = frames.X_WO(sc.table, (sc.cup.x, sc.cup.y)), frames.X_WS(sc.table)
-    grid = cmap.base_placements(X_WO, X_BA(sc.arm), SideGrasp().X_OT())
+    grid = cmap.base_placements(X_WO, run.robot.arm(run.robot.default_arm(sc.arm)).X_BA, SideGrasp().X_OT())
     figures["fig7"] = plots.plot_base_placements(grid, X_WO, X_WS, out / "fig7_base_placements.png")
     meshcat = MakeMeshcat(run.meshcat_host)
     AddCapabilityMapToMeshcat(meshcat, cmap)
@@ -107,15 +104,16 @@ def run_demo(run: RunSettings) -> dict:
     say("Calibration:\n" + format_calibration(calibration.summary))
 
     # 6. FIXED at a grid of offsets.
-    sweep = run_fixed_sweep(run, pdm, fixed_offset=t2["fixed_offset"], fixed_tuned_offset=FIXED_TUNED_OFFSET)
+    sweep = run_fixed_sweep(run, pdm, fixed_offset=t2["fixed_offset"], fixed_tuned_offset=t2["fixed_tuned_offset"])
     figures["fig_fixed_sweep"] = plots.plot_fixed_sweep(sweep, out / "fig_fixed_sweep.png")
     say("FIXED sweep:\n" + format_fixed_sweep(sweep.summary))
 
     # 7. One ARPLACE trial, recorded over its map.
     row = second.row(RECORDED_CUP, RECORDED_VARIANCE, "arplace")
     var = row["covariance"]
-    spec = TrialSpec(cup_mean=list(row["cup"]), cup_cov=[var, 0.0, 0.0, var], base_goal=row["goal"], seed=run.seed)
-    trial = TrialRunner().run(spec)
+    spec = TrialSpec(cup_mean=list(row["cup"]), cup_cov=[var, 0.0, 0.0, var], base_goal=row["goal"], seed=run.seed,
+                     arm=row["arm"], robot=run.robot.spec_robot)
+    trial = TrialRunner(robot=run.robot).run(spec)
     RecordTrialHtml(spec, trial, out / "trial.html", probability_map=second.map_of(RECORDED_CUP, RECORDED_VARIANCE),
                     host=run.meshcat_host)
     say(f"recorded ARPLACE trial: {trial.outcome.value} ({trial.detail}) -> {out / 'trial.html'}")
@@ -126,7 +124,8 @@ def run_demo(run: RunSettings) -> dict:
     heading = free.summary
     say("Free heading:\n" + format_heading(heading))
 
-    summary = {"profile": run.profile, "seed": run.seed, "seconds": round(time.perf_counter() - t0, 1),
+    summary = {"profile": run.profile, "seed": run.seed, "robot": run.robot.name,
+               "seconds": round(time.perf_counter() - t0, 1),
                "capability_map": {k: info[k] for k in ("voxels", "voxels_reachable", "d_max", "build_seconds")},
                "human_places": len(model.places_), "human_action_places": len(model.action_places),
                "table1": {k: t1[k] for k in ("rows", "paper_rows", "sigma", "C", "capability_map_discarded",

@@ -72,15 +72,17 @@ FIXED_TUNED_OFFSET = (-0.1, -0.55)
 FIXED_EDGE_CLEARANCE = 0.30       # base centre to the robot-side table edge, metres
 
 
-def fixed_goal(cup_mean, table: TablePose | None = None, offset=FIXED_TUNED_OFFSET) -> np.ndarray:
+def fixed_goal(cup_mean, table: TablePose | None = None, offset=FIXED_TUNED_OFFSET,
+               clearance: float = FIXED_EDGE_CLEARANCE) -> np.ndarray:
     """FIXED's base goal (x, y) in the world.
 
     FIXED's base goal (x, y) in the world: the offset (table-top frame) from the believed cup
-    (x, y), moved back from the table's robot-side edge to FIXED_EDGE_CLEARANCE.
+    (x, y), moved back from the table's robot-side edge to ``clearance`` (the B21's
+    FIXED_EDGE_CLEARANCE by default; :attr:`arplace_drake.robot.Robot.edge_clearance`).
     """
     table = table or TablePose()
     x, y = np.asarray(cup_mean, float) + np.asarray(offset, float)
-    y = min(y, -TABLE_SIZE[1] / 2 - FIXED_EDGE_CLEARANCE)
+    y = min(y, -TABLE_SIZE[1] / 2 - clearance)
     return frames.X_WO(table, (x, y))[:2, 3]
 
 

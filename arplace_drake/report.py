@@ -42,11 +42,15 @@ def format_table2(summary: dict) -> str:
     lines = [f"| | {head} |", "| --- |" + " --- |" * len(summary["summary"])]
 
     def rates(strategy: str, label: str, paper_key: str | None = None) -> None:
+        if strategy not in summary["summary"][0]:
+            return
         cells = " | ".join(f"{100 * s[strategy]:.0f} %" + (f" (paper {p} %)" if paper_key else "")
                            for s, p in zip(summary["summary"], paper[paper_key] if paper_key else [None] * 3))
         lines.append(f"| {label} | {cells} |")
 
     def test(key: str, label: str, with_paper: bool = False) -> None:
+        if key not in summary["summary"][0]:
+            return
         cells = " | ".join(f"p {_p(s[key])}" + (f" (paper p {p})" if with_paper else "")
                            for s, p in zip(summary["summary"], paper["p"]))
         lines.append(f"| {label} | {cells} |")
@@ -55,8 +59,9 @@ def format_table2(summary: dict) -> str:
     rates("arplace", "ARPLACE", "arplace")
     rates("fixed", f"FIXED, a priori (offset {off[0]:+.3f}, {off[1]:+.3f} m)", "fixed")
     test("p_value", "ARPLACE vs FIXED, Fisher's exact test", with_paper=True)
-    rates("fixed_tuned", f"FIXED tuned on the learnt region (offset {tuned[0]:+.2f}, {tuned[1]:+.2f} m; not a "
-                         f"baseline)")
+    if tuned is not None:
+        rates("fixed_tuned", f"FIXED tuned on the learnt region (offset {tuned[0]:+.2f}, {tuned[1]:+.2f} m; not a "
+                             f"baseline)")
     test("p_value_tuned", "ARPLACE vs FIXED tuned, Fisher's exact test")
     rates("arplace_both_arms", "ARPLACE, both arms (not in the paper)")
     test("p_value_both_arms", "both arms vs one arm, Fisher's exact test")
@@ -66,7 +71,8 @@ def format_table2(summary: dict) -> str:
     lines += ["", f"FIXED a priori: of the {rule['candidates']} base positions (2.5 cm grid, facing the cup) from "
               f"which the capability map reaches the side grasp and its pre-grasp, the one where the grasp lies in the "
               f"most dexterous region (reachability index D = {rule['reachability_index']:.0f} %), then moved back to "
-              f"0.30 m from the table's edge; no trial was used. FIXED tuned is the offset this project first used, "
+              f"{summary.get('fixed_edge_clearance', 0.3):.2f} m from the table's edge; no trial was used. FIXED tuned "
+              f"is the offset this project first used, "
               f"placed after the learnt region had been seen.", ""]
     lines += ["", f"{summary['summary'][0]['trials_per_cell']} trials per strategy and covariance "
               f"({summary['judge']} judge), over the cups {summary['cups']}.", "",

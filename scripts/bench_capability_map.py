@@ -15,7 +15,25 @@ Prints one JSON object. All ratios are against baselines measured in the same ru
   200,000 poses.
 * ``queries_per_s``: interpolated pose queries on 1,000,000 poses (after a warm-up).
 
+With ``--robot models/robots/NAME.yaml`` it measures that robot's first arm (``--arm``) with the
+numeric backend instead (:func:`robot_bench`):
+
+* ``numeric_build_seconds``: the arm's whole 5 cm / 200 points / 12 rolls map, built here with
+  one process per core (``--reuse-map PATH`` reads one built before with the same config and
+  reports its recorded build time, ``numeric_build_measured_here: false``);
+* ``numeric_frames_per_s`` against ``drake_frames_per_s`` on the same frames (runs of voxels
+  drawn at random among those in reach), their ratio ``numeric_speedup_vs_drake`` and the
+  two backends' ``numeric_drake_agreement``;
+* ``oracle_agreement``: the pose query against Drake IK with 30 random starts on random
+  workspace poses in the ball of the arm's sampled reach; ``self_frames_agreement`` the
+  stored bits of random frames of the map itself against the same oracle;
+  ``false_positive_rate`` the share of the oracle's unreachable poses (both sets) the map
+  calls reachable;
+* ``powercube_numeric_vs_closed_form``: on the PowerCube arm, numeric bits against the
+  closed form's on runs of voxels in reach.
+
 Usage: python scripts/bench_capability_map.py [--quick] [--drake-map]
+       python scripts/bench_capability_map.py --robot models/robots/ridgeback_panda.yaml [--reuse-map PATH]
 """
 
 from __future__ import annotations
@@ -23,6 +41,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import pathlib
 import sys
 import time
 
@@ -37,7 +56,14 @@ def main() -> None:
                          "(about 10 minutes) instead of estimating its time")
     ap.add_argument("--oracle-samples", type=int, default=2000)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--robot", help="a robot description: measure its arm with the numeric backend")
+    ap.add_argument("--arm", default="", help="the robot's arm (default: its first)")
+    ap.add_argument("--reuse-map", help="a map of the same config built before (its build time is reported)")
     args = ap.parse_args()
+    if args.robot:
+        json.dump(robot_bench(args), sys.stdout, sort_keys=True)
+        print()
+        return
 
     import logging
     logging.getLogger("drake").setLevel(logging.WARNING)
@@ -148,6 +174,125 @@ def main() -> None:
     out["position_queries_per_s"] = round(1_000_000 / (time.perf_counter() - t))
     json.dump(out, sys.stdout, sort_keys=True)
     print()
+
+
+def _voxel_runs(layout, live: np.ndarray, n_runs: int, run: int, rng) -> list:
+    """n_runs runs of ``run`` adjacent voxels along z, each starting at a voxel in reach."""
+    n = layout.n_side
+    starts = rng.choice(np.flatnonzero(live), 10 * n_runs)
+    out = []
+    for s in starts:
+        i, j, k = np.unravel_index(int(s), (n, n, n))
+        if k + run <= n:
+            out.append(np.array([(i * n + j) * n + k + d for d in range(run)]))
+        if len(out) == n_runs:
+            break
+    return out
+
+
+def robot_bench(args) -> dict:
+    """The --robot measurements (see the module docstring)."""
+    import logging
+    import tempfile
+    logging.getLogger("drake").setLevel(logging.WARNING)
+    from arplace_drake import capability_map as cm
+    from arplace_drake.capability_map import numeric as nm
+    from arplace_drake.robot import load_robot
+
+    rng = np.random.default_rng(args.seed)
+    robot = load_robot(args.robot)
+    arm = robot.default_arm(args.arm)
+    config = cm.config_for_arm(robot, arm)
+    out: dict = {"robot": robot.name, "arm": arm, "backend": config.backend,
+                 "map": {"voxel_size": config.voxel_size, "n_points": config.n_points, "n_rolls": config.n_rolls}}
+    if config.backend != "numeric":
+        raise SystemExit(f"{robot.name}'s arm {arm} has a closed form; run without --robot for it")
+
+    # 1. The whole map.
+    if args.reuse_map:
+        cmap = cm.CapabilityMap.load(args.reuse_map)
+        if cmap.hash != cm.map_hash(config):
+            raise SystemExit(f"{args.reuse_map} is not the map of this arm and config")
+        out["numeric_build_seconds"] = round(cmap.build_seconds, 1)
+        out["numeric_build_measured_here"] = False
+    else:
+        with tempfile.TemporaryDirectory() as tmp:
+            t = time.perf_counter()
+            cmap = cm.build(config, workdir=pathlib.Path(tmp) / "work", quiet=True)
+            out["numeric_build_seconds"] = round(time.perf_counter() - t, 1)
+        out["numeric_build_measured_here"] = True
+    info = cmap.info()
+    out.update(voxels=info["voxels"], voxels_reachable=info["voxels_reachable"], d_max=info["d_max"],
+               d_mean_reachable=round(info["d_mean_reachable"], 1))
+    ik = nm.numeric_ik(config)
+    out["reach_sampled"] = round(nm.reach_of_samples(ik), 3)
+    out["reach_link_lengths"] = round(cm.DrakeIk(dataclasses.replace(config, backend="drake")).reach_bound, 3)
+    L = cmap._layout
+    live = nm.in_reach(L, ik, np.arange(L.n_voxels), config.numeric_margin)
+    out["voxels_in_sampled_reach"] = int(live.sum())
+
+    # 2. Numeric against drake, same frames.
+    runs = _voxel_runs(L, live, 4 if args.quick else 12, 2, rng)
+    cfg = dataclasses.asdict(config)
+    numeric: dict = {}
+    t = time.perf_counter()
+    cm.run_jobs(nm.numeric_chunk, {i: (cfg, L.extent, r) for i, r in enumerate(runs)}, numeric.__setitem__, 0)
+    numeric_seconds = time.perf_counter() - t
+    # The drake backend on the same cube (its own would come from the link lengths), so the same voxels.
+    dconfig = dataclasses.replace(config, backend="drake", extent=L.extent)
+    pool = cm.worker_pool(0, dconfig)
+    drake: dict = {}
+    t = time.perf_counter()
+    cm.run_jobs(cm.drake_chunk, cm.drake_jobs(dconfig, runs, range(len(runs))), drake.__setitem__, 0, pool)
+    drake_seconds = time.perf_counter() - t
+    pool.shutdown()
+    a = np.concatenate([numeric[i] for i in range(len(runs))])
+    b = np.concatenate([drake[i] for i in range(len(runs))])
+    out["speed_sample_frames"] = int(a.size)
+    out["numeric_frames_per_s"] = round(a.size / numeric_seconds)
+    out["drake_frames_per_s"] = round(b.size / drake_seconds, 1)
+    out["numeric_speedup_vs_drake"] = round(out["numeric_frames_per_s"] / out["drake_frames_per_s"], 1)
+    out["numeric_drake_agreement"] = round(float(np.mean(a == b)), 4)
+    out["numeric_drake_confusion"] = {"tp": int(np.sum(a & b)), "tn": int(np.sum(~a & ~b)),
+                                      "fp": int(np.sum(a & ~b)), "fn": int(np.sum(~a & b))}
+
+    # 3. The oracle: random workspace poses, and the map's own frames.
+    n_oracle = 200 if args.quick else args.oracle_samples
+    val = cm.compare_with_ik_oracle(cmap, n_samples=n_oracle, seed=args.seed,
+                                    radius=nm.reach_of_samples(ik) + config.numeric_margin)
+    out["oracle_agreement"] = round(val["pose"]["agreement"], 4)
+    out["oracle_confusion"] = {k: val["pose"][k] for k in ("tp", "tn", "fp", "fn")}
+    out["oracle_position_agreement"] = round(val["position"]["agreement"], 4)
+    out["oracle_samples"] = val["n_samples"]
+    bits = cmap._bits()
+    vox = rng.choice(np.flatnonzero(bits.any(axis=(1, 2))), n_oracle // 2)
+    frames = L.frames(vox)                                      # (V, P, K, 4, 4)
+    j, k = rng.integers(0, config.n_points, len(vox)), rng.integers(0, config.n_rolls, len(vox))
+    own = cm.compare_with_ik_oracle(cmap, poses=frames[np.arange(len(vox)), j, k], seed=args.seed + 1,
+                                    interpolate=False)
+    out["self_frames_agreement"] = round(own["pose"]["agreement"], 4)
+    out["self_frames_confusion"] = {k2: own["pose"][k2] for k2 in ("tp", "tn", "fp", "fn")}
+    fp = val["pose"]["fp"] + own["pose"]["fp"]
+    negatives = fp + val["pose"]["tn"] + own["pose"]["tn"]
+    out["false_positive_rate"] = round(fp / max(negatives, 1), 4)
+    out["false_positives"] = fp
+
+    # 4. The PowerCube arm: numeric against the closed form.
+    pc = dataclasses.replace(cm.CapabilityMapConfig(), backend="numeric", arm_joints=[])
+    ref = cm.build(cm.CapabilityMapConfig())
+    Lp = ref._layout
+    pc_live = nm.in_reach(Lp, nm.numeric_ik(pc), np.arange(Lp.n_voxels), pc.numeric_margin)
+    pruns = _voxel_runs(Lp, pc_live, 6 if args.quick else 40, 3, rng)
+    got: dict = {}
+    cm.run_jobs(nm.numeric_chunk, {i: (dataclasses.asdict(pc), Lp.extent, r) for i, r in enumerate(pruns)},
+                got.__setitem__, 0)
+    mine = np.concatenate([got[i] for i in range(len(pruns))])
+    truth = ref._bits()[np.concatenate(pruns)]
+    out["powercube_frames"] = int(mine.size)
+    out["powercube_numeric_vs_closed_form"] = round(float(np.mean(mine == truth)), 4)
+    out["powercube_confusion"] = {"tp": int(np.sum(mine & truth)), "tn": int(np.sum(~mine & ~truth)),
+                                  "fp": int(np.sum(mine & ~truth)), "fn": int(np.sum(~mine & truth))}
+    return out
 
 
 if __name__ == "__main__":

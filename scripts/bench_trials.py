@@ -15,7 +15,11 @@ Prints one JSON object:
   set, ``wrong_belief_*``, gives the robot a confident but wrong belief (zero covariance,
   the cup up to 4 cm away), so that most trials end at the judges.
 
-Usage: python scripts/bench_trials.py [--quick]
+``--robot models/robots/NAME.yaml`` measures another robot (its first arm): the throughput
+specs are uniform in its exploration rectangle, the agreement specs in the inner part of it
+(:func:`regions`: a rule on the rectangle, set before any trial).
+
+Usage: python scripts/bench_trials.py [--quick] [--robot models/robots/NAME.yaml]
 """
 
 from __future__ import annotations
@@ -30,10 +34,29 @@ import time
 import numpy as np
 
 
-def default_specs(n, rng, cup=(0.0, -0.2), cov=0.0):
+def regions(robot) -> dict:
+    """Base offsets from the cup (dx range, dy range) of the three spec sets, by robot.
+
+    The B21 keeps the ranges its README numbers were measured with; another robot gets its
+    exploration rectangle for throughput, and for the agreement sets its inner part: 40 % of
+    the rectangle's half width either side, and in depth from 5 to 50 cm (natural) or 20 to
+    40 cm (wrong belief) behind the rectangle's near edge.
+    """
+    if robot.is_default:
+        return {"throughput": ((-0.6, 0.6), (-1.0, -0.2)), "natural": ((-0.35, 0.35), (-0.75, -0.45)),
+                "wrong": ((-0.25, 0.3), (-0.7, -0.5))}
+    (x0, y0), (x1, y1) = robot.exploration_box()
+    w = 0.4 * (x1 - x0) / 2
+    return {"throughput": ((x0, x1), (y0, y1)), "natural": ((-w, w), (y1 - 0.5, y1 - 0.05)),
+            "wrong": ((-0.75 * w, 0.75 * w), (y1 - 0.4, y1 - 0.2))}
+
+
+def default_specs(n, rng, robot, cup=(0.0, -0.2), cov=0.0):
     from arplace_drake.trials import specs_around
-    draws = [(rng.uniform(-0.6, 0.6), rng.uniform(-1.0, -0.2), int(rng.integers(1 << 30))) for _ in range(n)]
-    return specs_around(cup, [d[:2] for d in draws], [d[2] for d in draws], cov=cov)
+    (x0, x1), (y0, y1) = regions(robot)["throughput"]
+    draws = [(rng.uniform(x0, x1), rng.uniform(y0, y1), int(rng.integers(1 << 30))) for _ in range(n)]
+    return specs_around(cup, [d[:2] for d in draws], [d[2] for d in draws], cov=cov, arm=robot.default_arm(),
+                        robot=robot.spec_robot)
 
 
 def main() -> None:
@@ -41,16 +64,21 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--agreement-trials", type=int, default=200)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--robot", help="a robot description (default: the B21)")
     args = ap.parse_args()
     import logging
     logging.getLogger("drake").setLevel(logging.WARNING)
     from arplace_drake.frames import X_WO as cup_in_world
+    from arplace_drake.robot import load_robot
     from arplace_drake.trials import TrialRunner, TrialSpec, run_trials
 
+    robot = load_robot(args.robot)
+    arm, name = robot.default_arm(), robot.spec_robot
+    area = regions(robot)
     rng = np.random.default_rng(args.seed)
-    out: dict = {}
+    out: dict = {"robot": robot.name, "regions": area}
     n = 100 if args.quick else 400
-    specs = default_specs(n, rng)
+    specs = default_specs(n, rng, robot)
     t = time.perf_counter()
     serial = run_trials(specs, workers=1)
     out["kinematic_trials_per_s_1_worker"] = round(n / (time.perf_counter() - t), 1)
@@ -60,7 +88,7 @@ def main() -> None:
     out["pool_equals_serial"] = all(a.same_outcome(b) for a, b in zip(serial, pooled))
     out["default_rectangle_outcomes"] = dict(collections.Counter(r.outcome.value for r in serial))
 
-    runner = TrialRunner()
+    runner = TrialRunner(robot=robot)
 
     def agreement(spec_list, prefix):
         pairs = []
@@ -83,18 +111,19 @@ def main() -> None:
         cup = [(-0.2, -0.25), (0.0, -0.2), (0.2, -0.15)][i % 3]
         cov = [0.0, 0.0025, 0.01][(i // 3) % 3]
         o = cup_in_world(TrialSpec().table, cup)[:2, 3]
+        (x0, x1), (y0, y1) = area["natural"]
         natural.append(TrialSpec(cup_mean=list(cup), cup_cov=[cov, 0, 0, cov],
-                                 base_goal=[float(o[0] + rng.uniform(-0.35, 0.35)),
-                                            float(o[1] + rng.uniform(-0.75, -0.45))],
-                                 seed=int(rng.integers(1 << 30))))
+                                 base_goal=[float(o[0] + rng.uniform(x0, x1)), float(o[1] + rng.uniform(y0, y1))],
+                                 seed=int(rng.integers(1 << 30)), arm=arm, robot=name))
     agreement(natural, "kinematic_physics_")
     wrong = []
     for i in range(m // 2):
         off = rng.uniform(-0.04, 0.04, 2)
         o = cup_in_world(TrialSpec().table, (0.0, -0.2))[:2, 3]
+        (x0, x1), (y0, y1) = area["wrong"]
         wrong.append(TrialSpec(cup_mean=[0.0, -0.2], cup_cov=[0.0] * 4, cup_true=[float(off[0]), float(-0.2 + off[1])],
-                               base_goal=[float(o[0] + rng.uniform(-0.25, 0.3)), float(o[1] + rng.uniform(-0.7, -0.5))],
-                               seed=int(rng.integers(1 << 30))))
+                               base_goal=[float(o[0] + rng.uniform(x0, x1)), float(o[1] + rng.uniform(y0, y1))],
+                               seed=int(rng.integers(1 << 30)), arm=arm, robot=name))
     agreement(wrong, "wrong_belief_")
     ph = runner.physics
     out["physics_realtime_factor"] = round(ph.sim_seconds / ph.wall_seconds, 2)

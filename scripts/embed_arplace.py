@@ -56,14 +56,14 @@ def main(argv=None) -> int:
     from arplace_drake.errors import ArplaceError
     from arplace_drake.frames import point_in_world
     from arplace_drake.learning.pdm import PointDistributionModel
-    from arplace_drake.scene import CAMERA_IN_BASE
+    from arplace_drake.robot import load_robot
     from arplace_drake.systems import MakeArplaceDemoDiagram
     from arplace_drake.trials import TrialRunner, TrialSpec
 
     start = TrialSpec().start
     try:
         pdm = PointDistributionModel.load(args.pdm)
-        camera_position = point_in_world(start, CAMERA_IN_BASE)
+        camera_position = point_in_world(start, load_robot().camera_in_base)
         diagram, systems = MakeArplaceDemoDiagram(pdm, true_cup=args.cup, camera_position=camera_position,
                                          prior_mean=args.prior[:2], prior_cov=np.eye(2) * args.prior[2], seed=args.seed)
         simulator = Simulator(diagram)

@@ -13,6 +13,8 @@ from __future__ import annotations
 import pathlib
 import sys
 
+import numpy as np
+
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 
 from arplace_drake.kinematics import POWERCUBE_ARM, ArmGeometry  # noqa: E402
@@ -60,7 +62,7 @@ def _inertial(m, com, diag):
             f'ixy="0" ixz="0" iyz="0"/>\n    </inertial>\n')
 
 
-def _geometry(kind, xyz, size, material, name="", friction=None):
+def _geometry(kind, xyz, size, material, name="", friction=None, rpy=(0, 0, 0)):
     if kind == "cylinder":
         g = f'<cylinder radius="{_f(size[0])}" length="{_f(size[1])}"/>'
     elif kind == "sphere":
@@ -70,7 +72,8 @@ def _geometry(kind, xyz, size, material, name="", friction=None):
     out = ""
     for tag in ("visual", "collision"):
         named = f' name="{name}"' if name and tag == "collision" else ""
-        out += f'    <{tag}{named}>\n      <origin xyz="{_vec(*xyz)}"/>\n      <geometry>{g}</geometry>\n'
+        out += (f'    <{tag}{named}>\n      <origin xyz="{_vec(*xyz)}"'
+                + (f' rpy="{_vec(*rpy)}"' if any(rpy) else "") + f'/>\n      <geometry>{g}</geometry>\n')
         if tag == "visual":
             out += f'      <material name="{material}"/>\n'
         elif friction is not None:
@@ -81,7 +84,8 @@ def _geometry(kind, xyz, size, material, name="", friction=None):
 
 
 def _link(name, inertial="", shapes=()):
-    body = inertial + "".join(_geometry(*s[:4], name=f"{name}_{i}", friction=s[4] if len(s) > 4 else None)
+    body = inertial + "".join(_geometry(*s[:4], name=f"{name}_{i}", friction=s[4] if len(s) > 4 else None,
+                                        rpy=s[5] if len(s) > 5 else (0, 0, 0))
                               for i, s in enumerate(shapes))
     return f'  <link name="{name}">\n{body}  </link>\n'
 
@@ -227,8 +231,126 @@ def arm_urdf() -> str:
     return out + "</robot>\n"
 
 
+# ---------------------------------------------------------------------------------------
+# The second robot: a rectangular omnidirectional base (Clearpath Ridgeback class) carrying
+# one 7-DOF arm with a parallel-jaw hand (Franka Emika Panda class). Two model files: the
+# robot description (models/robots/ridgeback_panda.yaml) mounts the arm on the base.
+
+# Base: 0.96 x 0.793 x 0.296 m, 135 kg (Clearpath Ridgeback data sheet); a camera mast at the back.
+RB_SIZE = (0.96, 0.793, 0.296)
+RB_MASS = 135.0
+# The arm's base sits on the deck, towards the front: a Panda-class arm reaches a horizontal
+# side grasp only with its shoulder well below the grasp (at the table's height, 0.8 m, the
+# grasp is 0.5 m above the arm's base plate here).
+RB_ARM_MOUNT = (0.25, 0.0, 0.30)
+RB_CAMERA = (-0.30, 0.0, 1.35)           # on the mast, looking forward and down
+# Panda kinematics (Franka Emika, FCI documentation, "Robot and interface specifications":
+# the joint frames' offsets in metres and the joint limits in radians).
+PANDA_JOINTS = (  # (xyz, rpy) of joint i in link i-1
+    ((0, 0, 0.333), (0, 0, 0)), ((0, 0, 0), (-1.5707963267948966, 0, 0)), ((0, -0.316, 0), (1.5707963267948966, 0, 0)),
+    ((0.0825, 0, 0), (1.5707963267948966, 0, 0)), ((-0.0825, 0.384, 0), (-1.5707963267948966, 0, 0)),
+    ((0, 0, 0), (1.5707963267948966, 0, 0)), ((0.088, 0, 0), (1.5707963267948966, 0, 0)))
+PANDA_LIMITS = ((-2.8973, 2.8973), (-1.7628, 1.7628), (-2.8973, 2.8973), (-3.0718, -0.0698),
+                (-2.8973, 2.8973), (-0.0175, 3.7525), (-2.8973, 2.8973))
+PANDA_EFFORTS = (87, 87, 87, 87, 12, 12, 12)           # N m
+PANDA_SPEEDS = (2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61)   # rad/s
+PANDA_MASSES = (2.9, 2.7, 2.0, 2.5, 3.0, 1.4, 0.5, 0.45)  # links 0-7, kg (about 18 kg in all)
+PANDA_FLANGE = 0.107                      # link 7 to the flange
+HAND_MASS, HAND_TCP = 0.73, 0.1034        # the hand, and its TCP beyond the flange
+HAND_FINGER_Z, FINGER_TRAVEL_PANDA, FINGER_LENGTH_PANDA = 0.0584, 0.04, 0.065
+# Collision radii of the links' capsules: shoulder to elbow, and the slimmer wrist (links 5-7).
+PANDA_RADIUS, PANDA_WRIST_RADIUS = 0.055, 0.042
+
+
+def _segment(a, b, radius, material):
+    """A cylinder from point a to point b (in the link frame), as a _link shape."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    d = b - a
+    length = float(np.linalg.norm(d))
+    u = d / length
+    pitch = float(np.arccos(np.clip(u[2], -1, 1)))
+    yaw = float(np.arctan2(u[1], u[0]))
+    # A cylinder's axis is z; rotate z onto u: Rz(yaw) Ry(pitch), as fixed-axis roll-pitch-yaw.
+    return ("cylinder", tuple((a + b) / 2), (radius, length), material, None, (0.0, pitch, yaw))
+
+
+def ridgeback_urdf() -> str:
+    """The rectangular omnidirectional base with its camera mast; the arm mounts at ``arm_mount``."""
+    out = HEADER.replace("arplace_drake/kinematics.py", "scripts/generate_models.py") \
+        + '<robot name="ridgeback" xmlns:drake="http://drake.mit.edu">\n' + MATERIALS \
+        + '  <material name="rb_yellow"><color rgba="0.9 0.7 0.1 1"/></material>\n'
+    out += _link("base_x_slider", _inertial(0.1, (0, 0, 0), (1e-4, 1e-4, 1e-4)))
+    out += _link("base_y_slider", _inertial(0.1, (0, 0, 0), (1e-4, 1e-4, 1e-4)))
+    out += _joint("base_x", "prismatic", "world", "base_x_slider", axis=(1, 0, 0), limit=(-20, 20, 4000, 1.1))
+    out += _joint("base_y", "prismatic", "base_x_slider", "base_y_slider", axis=(0, 1, 0), limit=(-20, 20, 4000, 1.1))
+    x, y, z = RB_SIZE
+    shapes = [("box", (0, 0, z / 2), RB_SIZE, "rb_yellow"),
+              ("box", (RB_ARM_MOUNT[0], 0, (z + RB_ARM_MOUNT[2]) / 2), (0.16, 0.16, RB_ARM_MOUNT[2] - z),
+               "deck_black"),                                                                   # the mounting plate
+              ("cylinder", (RB_CAMERA[0], 0, (z + RB_CAMERA[2]) / 2), (0.03, RB_CAMERA[2] - z), "deck_black")]
+    out += _link("base", _inertial(RB_MASS, (0, 0, 0.15), _box_inertia(RB_MASS, *RB_SIZE)), shapes)
+    out += _joint("base_theta", "continuous", "base_y_slider", "base", axis=(0, 0, 1))
+    out += ('  <transmission type="SimpleTransmission" name="base_theta_tr">\n'
+            '    <actuator name="base_theta_motor"/>\n    <joint name="base_theta"/>\n'
+            '    <mechanicalReduction>1</mechanicalReduction>\n  </transmission>\n')
+    out += _link("camera")
+    out += _joint("camera_weld", "fixed", "base", "camera", xyz=RB_CAMERA, rpy=(0, 0.7, 0))
+    out += _link("arm_mount")
+    out += _joint("arm_mount_weld", "fixed", "base", "arm_mount", xyz=RB_ARM_MOUNT)
+    return out + "</robot>\n"
+
+
+def panda_urdf() -> str:
+    """The 7-DOF arm and its hand, rooted at ``panda_link0`` (the mount frame A)."""
+    out = HEADER.replace("arplace_drake/kinematics.py", "scripts/generate_models.py") \
+        + '<robot name="panda" xmlns:drake="http://drake.mit.edu">\n' + MATERIALS \
+        + '  <material name="panda_white"><color rgba="0.92 0.92 0.92 1"/></material>\n'
+    for i in range(8):
+        r = PANDA_RADIUS if i < 5 else PANDA_WRIST_RADIUS
+        # Each link: a sphere at its joint and a capsule-like cylinder to the next joint.
+        shapes = [("sphere", (0, 0, 0), (r,), "panda_white")]
+        nxt = PANDA_JOINTS[i][0] if i < 7 else (0, 0, PANDA_FLANGE)
+        if i == 0:
+            shapes = [("cylinder", (0, 0, 0.07), (0.06, 0.14), "panda_white")]
+        elif np.linalg.norm(nxt) > 1e-9:
+            shapes.append(_segment((0, 0, 0), nxt, r * 0.9, "panda_white"))
+        out += _link(f"panda_link{i}", _inertial(PANDA_MASSES[i], (0, 0, 0), (0.01, 0.01, 0.01)), shapes)
+        if i < 7:
+            xyz, rpy = PANDA_JOINTS[i]
+            out += _joint(f"panda_joint{i + 1}", "revolute", f"panda_link{i}", f"panda_link{i + 1}", xyz=xyz, rpy=rpy,
+                          axis=(0, 0, 1), limit=(*PANDA_LIMITS[i], PANDA_EFFORTS[i], PANDA_SPEEDS[i]))
+    # The hand, turned -45 degrees about the flange's z; fingers slide along its y.
+    out += _link("panda_hand", _inertial(HAND_MASS, (0, 0, 0.03), _box_inertia(HAND_MASS, 0.05, 0.20, 0.06)),
+                 [("box", (0, 0, 0.03), (0.05, 0.20, 0.06), "gripper_dark")])
+    out += _joint("panda_hand_weld", "fixed", "panda_link7", "panda_hand", xyz=(0, 0, PANDA_FLANGE),
+                  rpy=(0, 0, -0.7853981633974483))
+    # Simplified fingers: 6.5 cm pads whose inner faces are the jaws (the description's
+    # gripper.pad_center and pad_half_length say where they lie about the TCP).
+    finger = (0.02, 0.012, FINGER_LENGTH_PANDA)
+    for k, (side, sgn) in enumerate((("left", 1.0), ("right", -1.0))):
+        name = f"panda_{side}_finger"
+        c = (0, sgn * 0.006, finger[2] / 2)
+        out += _link(name, _inertial(0.015, c, _box_inertia(0.015, *finger)), [("box", c, finger, "finger_steel", 1.0)])
+        out += _joint(f"panda_finger_joint{k + 1}", "prismatic", "panda_hand", name, xyz=(0, 0, HAND_FINGER_Z),
+                      axis=(0, sgn, 0), limit=(0.0, FINGER_TRAVEL_PANDA, 70.0, 0.2))
+    out += _link("panda_tcp")
+    out += _joint("panda_tcp_weld", "fixed", "panda_hand", "panda_tcp", xyz=(0, 0, HAND_TCP))
+    # Links two joints apart touch at the joint between them whatever the angles (the capsules'
+    # ends overlap there), as in any capsule model of this arm: their pairs are filtered, and
+    # the wrist, hand and fingers are one group.
+    groups = {f"panda_links{i}": [f"panda_link{i}", f"panda_link{i + 1}", f"panda_link{i + 2}"] for i in range(5)}
+    groups["panda_wrist"] = ["panda_link5", "panda_link6", "panda_link7", "panda_hand", "panda_left_finger",
+                             "panda_right_finger"]
+    for name, links in groups.items():
+        members = "".join(f'    <drake:member link="{x}"/>\n' for x in links)
+        out += (f'  <drake:collision_filter_group name="{name}">\n{members}'
+                f'    <drake:ignored_collision_filter_group name="{name}"/>\n  </drake:collision_filter_group>\n')
+    return out + "</robot>\n"
+
+
 def write_all(models: pathlib.Path = MODELS) -> list[pathlib.Path]:
-    files = {models / "b21.urdf": b21_urdf(), models / "powercube_arm.urdf": arm_urdf()}
+    files = {models / "b21.urdf": b21_urdf(), models / "powercube_arm.urdf": arm_urdf(),
+             models / "ridgeback.urdf": ridgeback_urdf(), models / "panda_arm.urdf": panda_urdf()}
     for path, text in files.items():
         path.write_text(text)
     return list(files)

@@ -176,3 +176,18 @@ def test_no_package_hides_a_submodule_behind_a_name_it_exports():
         for sub in (m for m in mods if m.rpartition(".")[0] == name):
             attr = getattr(package, sub.rpartition(".")[2], None)
             assert attr is None or getattr(attr, "__name__", None) == sub, (name, sub, attr)
+
+
+def test_every_package_and_model_folder_is_in_the_wheel():
+    """pyproject's package list names every package folder, its package data every model file kind."""
+    import tomllib
+    conf = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    packages = set(conf["packages"])
+    found = {"arplace_drake." + ".".join(p.parent.relative_to(ROOT / "arplace_drake").parts)
+             for p in (ROOT / "arplace_drake").rglob("__init__.py") if p.parent != ROOT / "arplace_drake"}
+    assert found - {"arplace_drake.models"} <= packages and "arplace_drake" in packages
+    patterns = conf["package-data"]["arplace_drake.models"]
+    models = ROOT / "models"
+    files = [p.relative_to(models) for p in models.rglob("*") if p.is_file() and p.suffix != ".py"]
+    assert files and all(any(f.match(pat) for pat in patterns) for f in files), \
+        [str(f) for f in files if not any(f.match(pat) for pat in patterns)]

@@ -160,12 +160,12 @@ def test_base_placements_transform_chain_matches_drake(default_map, scenario):
     ctx = plant.CreateDefaultContext()
     X_WO = plant.EvalBodyPoseInWorld(ctx, plant.GetBodyByName("cup", models.cup)).GetAsMatrix4()   # Drake's
     X_OT = SideGrasp().X_OT()
-    grid = default_map.base_placements(X_WO, scene.X_BA("right"), X_OT)
+    grid = default_map.base_placements(X_WO, models.robot.arm("right").X_BA, X_OT)
     xy = grid.centres().reshape(-1, 2)
     rng = np.random.default_rng(5)
     pick = np.concatenate([rng.choice(np.flatnonzero(grid.values.reshape(-1) > 0), 20),
                            rng.choice(np.flatnonzero(grid.values.reshape(-1) == 0), 20)])
-    A = plant.GetFrameByName("right_arm_mount", models.robot)
+    A = plant.GetFrameByName("right_arm_mount")
     for i in pick:
         d = X_WO[:2, 3] - xy[i]
         q = models.robot_positions(base=(xy[i, 0], xy[i, 1], math.atan2(d[1], d[0])))
@@ -226,7 +226,7 @@ def test_bad_config_is_refused(field, value, match):
 
 
 def test_arm_model_without_the_named_frames_is_refused():
-    from arplace_drake.scene import ModelError
+    from arplace_drake.packages import ModelError
     with pytest.raises(ModelError, match="no frame named 'wrist_tcp'"):
         dut.DrakeIk(dataclasses.replace(SMALL, backend="drake", tcp_frame="wrist_tcp"))
 

@@ -9,7 +9,7 @@ from arplace_drake import config as dut
 
 def test_defaults_load_and_validate():
     s = dut.load_scenario(data="{}")
-    assert s.cup.y == -0.2 and s.arm == "right"
+    assert s.cup.y == -0.2 and s.arm == ""          # "": the robot's first arm (the B21's right)
 
 
 def test_yaml_round_trip_of_a_full_scenario(tmp_path):
@@ -47,8 +47,12 @@ def test_non_finite_numbers_are_named(text, where):
 def test_wrong_type_and_bad_arm():
     with pytest.raises(dut.ConfigError, match=r"cup\.x must be a number, not .abc."):
         dut.load_scenario(data="cup: {x: abc}")
-    with pytest.raises(dut.ConfigError, match="arm must be"):
-        dut.load_scenario(data="arm: middle")
+    with pytest.raises(dut.ConfigError, match="arm must"):
+        dut.load_scenario(data="arm: 'mid dle'")
+    from arplace_drake.robot import load_robot
+    with pytest.raises(dut.ConfigError, match="arm 'middle' is not an arm of robot b21 .its arms: right, left."):
+        dut.load_scenario(data="arm: middle", robot=load_robot())
+    assert dut.load_scenario(data="arm: left", robot=load_robot()).arm == "left"
 
 
 def test_missing_file_and_bad_yaml(tmp_path):

@@ -80,12 +80,12 @@ def test_valid_edits_of_the_default_scenario_load_and_carry_their_values(key, va
     lines = [line for line in SCENARIO.splitlines() if not line.startswith(f"{key}:")]
     assert read(load_scenario(data="\n".join(lines + [f"{key}: {value}"])))
     default = load_scenario(data=SCENARIO)
-    assert (default.table, default.cup, default.arm) == (load_scenario().table, load_scenario().cup, "right")
+    assert (default.table, default.cup, default.arm) == (load_scenario().table, load_scenario().cup, "")
 
 
 @pytest.mark.parametrize("text, names", [
     ("table: {x: .nan, y: 0.0, yaw: 0.0}", "table"), ("cup: {x: 0.0, y: .inf}", "cup"),
-    ("cup: {x: 0.0, y: -0.2, z: 1.0}", "z"), ("colour: red", "colour"), ("arm: middle", "arm"),
+    ("cup: {x: 0.0, y: -0.2, z: 1.0}", "z"), ("colour: red", "colour"), ("arm: 'mid dle'", "arm"),
     ("cup: [0.0, -0.2]", "cup"), ("table: {x: 'a', y: 0.0, yaw: 0.0}", "x"),
     ("cup: {x: 0.9, y: 0.0}", "off the table")])
 def test_bad_scenarios_name_the_problem(text, names):

@@ -7,8 +7,10 @@ import numpy as np
 import pytest
 from pydrake.multibody.plant import MultibodyPlant
 
+from arplace_drake import packages
 from arplace_drake import scene as dut
 from arplace_drake.config import CUP_HEIGHT, CUP_RADIUS, TABLE_HEIGHT, TABLE_SIZE
+from arplace_drake.robot import MakeArmPlant, load_robot
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -31,9 +33,9 @@ def test_generated_urdfs_are_current(tmp_path):
 
 
 def test_package_url_resolves_from_installed_package():
-    assert (dut.models_dir() / "package.xml").is_file()
+    assert (packages.models_dir() / "package.xml").is_file()
     plant = MultibodyPlant(0.0)
-    (robot,) = dut.MakeParser(plant).AddModels(url="package://arplace/b21.urdf")
+    (robot,) = packages.MakeParser(plant).AddModels(url="package://arplace/b21.urdf")
     assert plant.HasBodyNamed("right_tcp", robot) or plant.HasFrameNamed("right_tcp", robot)
 
 
@@ -41,7 +43,8 @@ def test_degrees_of_freedom(scenario):
     _, models = dut.MakeSceneDiagram(scenario)
     plant = models.plant
     # 3 base + 2 x 6 arm + 2 x 2 fingers.
-    assert plant.num_positions(models.robot) == 3 + 12 + 4
+    (robot,) = models.robot_instances.all()
+    assert plant.num_positions(robot) == 3 + 12 + 4
     assert plant.num_actuators() == 19
     # The cup is a free body.
     assert plant.num_positions(models.cup) == 7
@@ -56,16 +59,16 @@ def test_joint_limits_are_as_documented(scenario, arm):
     _, models = dut.MakeSceneDiagram(scenario)
     plant = models.plant
     for i, lim in enumerate(DOCUMENTED_LIMITS):
-        j = plant.GetJointByName(f"{arm}_joint{i + 1}", models.robot)
+        j = plant.GetJointByName(f"{arm}_joint{i + 1}")
         assert np.rad2deg(j.position_upper_limits()[0]) == pytest.approx(lim)
         assert np.rad2deg(j.position_lower_limits()[0]) == pytest.approx(-lim)
     for side in ("left", "right"):
-        j = plant.GetJointByName(f"{arm}_{side}_finger_joint", models.robot)
+        j = plant.GetJointByName(f"{arm}_{side}_finger_joint")
         assert (j.position_lower_limits()[0], j.position_upper_limits()[0]) == (0.0, pytest.approx(0.04))
 
 
 def test_reach_of_the_tcp_from_the_shoulder_matches_documentation():
-    arm = dut.MakeArmPlant()
+    arm = MakeArmPlant()
     plant = arm.plant
     ctx = plant.CreateDefaultContext()
     rng = np.random.default_rng(7)
@@ -96,12 +99,11 @@ def test_table_and_cup_constants_match_model_files(scenario):
     assert plant.GetBodyByName("cup").default_mass() == pytest.approx(0.2)
 
 
-def test_camera_and_arm_mounts_match_the_constants_the_code_uses():
-    from arplace_drake.scene import CAMERA_IN_BASE
-    plant = MultibodyPlant(0.0)
-    dut.MakeParser(plant).AddModels(url="package://arplace/b21.urdf")
-    plant.Finalize()
-    ctx = plant.CreateDefaultContext()
-    X = plant.CalcRelativeTransform(ctx, plant.GetFrameByName("base"), plant.GetFrameByName("camera"))
-    np.testing.assert_allclose(X.translation(), CAMERA_IN_BASE)
-    np.testing.assert_allclose(dut.X_BA("right")[:3, 3], [0.15, -0.19, 1.04])
+def test_camera_and_arm_mounts_are_where_models_readme_says():
+    b21 = load_robot("b21")
+    np.testing.assert_allclose(b21.camera_in_base, [0.2, 0.0, 1.12])
+    np.testing.assert_allclose(b21.arm("right").X_BA[:3, 3], [0.15, -0.19, 1.04])
+    np.testing.assert_allclose(b21.arm("left").X_BA[:3, 3], [0.15, 0.19, 1.04])
+    rp = load_robot("ridgeback_panda")
+    np.testing.assert_allclose(rp.camera_in_base, [-0.30, 0.0, 1.35])
+    np.testing.assert_allclose(rp.arm("arm").X_BA[:3, 3], [0.25, 0.0, 0.30])

@@ -273,7 +273,8 @@ def test_a_calibrated_pdm_maps_shares_to_rates_and_its_goal_by_the_goal_calibrat
 def test_fixed_a_priori_is_the_feasible_position_of_highest_reachability_index():
     """Against a brute force over the same grid with a fake map whose D is known everywhere."""
     from arplace_drake.grasp import SideGrasp
-    from arplace_drake.scene import X_BA
+    from arplace_drake.robot import load_robot
+    X_BA_right = load_robot().arm("right").X_BA
 
     class FakeMap:
         """Reaches everything within 0.7 m of the mount; D peaks 0.45 m ahead, 0.1 m to the left."""
@@ -284,14 +285,14 @@ def test_fixed_a_priori_is_the_feasible_position_of_highest_reachability_index()
         def index_at(self, p):
             return 100.0 * np.exp(-np.sum((p[:, :2] - [0.45, 0.1]) ** 2, axis=1) / 0.02)
 
-    offset, info = goals.fixed_offset_a_priori(FakeMap(), X_BA("right"), SideGrasp().X_OT(), (-0.6, -0.95), (0.6, -0.3))
+    offset, info = goals.fixed_offset_a_priori(FakeMap(), X_BA_right, SideGrasp().X_OT(), (-0.6, -0.95), (0.6, -0.3))
     grid = Grid2D.covering((-0.6, -0.95), (0.6, -0.3), 0.025)
     best, best_score = None, -1.0
     for xy in grid.centres().reshape(-1, 2):                # the cup at the table's centre: world = table frame
         if np.linalg.norm(xy) >= 0.7:
             continue
         theta = np.arctan2(-xy[1], -xy[0])
-        X_WA = frames.X_WB([*xy, theta]) @ X_BA("right")
+        X_WA = frames.X_WB([*xy, theta]) @ X_BA_right
         p_A = np.linalg.inv(X_WA) @ np.array([0.0, 0.0, 0.75 + SideGrasp().height, 1.0])
         score = FakeMap().index_at(p_A[None, :3])[0]
         if score > best_score + 1e-9:

@@ -6,6 +6,8 @@ from pydrake.systems.analysis import Simulator
 
 from arplace_drake import scene as dut
 from arplace_drake.kinematics import forward_kinematics
+from arplace_drake.packages import ModelError
+from arplace_drake.robot import MakeArmPlant
 
 
 def test_tuck_is_collision_free(checker):
@@ -26,9 +28,9 @@ def test_plant_tcp_matches_closed_form_forward_kinematics(scenario):
     plant = models.plant
     ctx = plant.CreateDefaultContext()
     rng = np.random.default_rng(1)
-    for arm in dut.ARMS:
-        A = plant.GetFrameByName(f"{arm}_arm_mount", models.robot)
-        T = plant.GetFrameByName(f"{arm}_tcp", models.robot)
+    for arm in models.robot.arm_names():
+        A = plant.GetFrameByName(f"{arm}_arm_mount")
+        T = plant.GetFrameByName(f"{arm}_tcp")
         for _ in range(50):
             q = plant.GetDefaultPositions()
             qa = rng.uniform(-2.0, 2.0, 6)
@@ -50,12 +52,12 @@ def test_cup_on_the_table_stays_put(scenario):
 
 
 def test_arm_model_without_named_frame_is_refused():
-    with pytest.raises(dut.ModelError, match="no frame named 'nope'"):
-        dut.MakeArmPlant(tcp_frame="nope")
+    with pytest.raises(ModelError, match="no frame named 'nope'"):
+        MakeArmPlant(tcp_frame="nope")
 
 
 def test_arm_model_that_does_not_parse_is_refused(tmp_path):
     bad = tmp_path / "bad.urdf"
     bad.write_text("<robot name='x'><link name='a'></robot")
-    with pytest.raises(dut.ModelError, match="cannot parse arm model"):
-        dut.MakeArmPlant(str(bad))
+    with pytest.raises(ModelError, match="cannot parse arm model"):
+        MakeArmPlant(str(bad))

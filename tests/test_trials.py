@@ -9,7 +9,6 @@ import pytest
 from arplace_drake import frames
 from arplace_drake import trials as dut
 from arplace_drake.config import ConfigError
-from arplace_drake.scene import TUCK
 
 
 @pytest.fixture(scope="module")
@@ -28,7 +27,8 @@ GOOD_GOAL = [0.05, -0.8]        # 0.6 m in front of the default cup, facing it
     (dict(base_goal=[4.0, 0.0]), "off the map"),
     (dict(cup_mean=[0.0, -0.39]), "off the table top"),
     (dict(cup_true=[0.9, 0.0]), "off the table top"),
-    (dict(arm="middle"), "arm must be"),
+    (dict(arm="mid dle"), "arm must"),
+    (dict(arm="middle"), "robot b21 has no arm 'middle'"),
     (dict(judge="dream"), "judge must be"),
 ])
 def test_bad_specs_are_refused(runner, change, match):
@@ -98,9 +98,9 @@ def test_arm_path_starts_tucked_and_ends_at_the_grasp(runner):
     from arplace_drake import kinematics
     r = runner.run(dut.TrialSpec(base_goal=GOOD_GOAL))
     path = np.array(r.arm_path)
-    np.testing.assert_allclose(path[0], TUCK)
+    np.testing.assert_allclose(path[0], runner.robot.arm("right").tuck)
     X_WB = frames.X_WB(r.base_pose)
-    p_WT = (X_WB @ runner.X_BA["right"] @ kinematics.forward_kinematics(path[-1]))[:3, 3]
+    p_WT = (X_WB @ runner.robot.arm("right").X_BA @ kinematics.forward_kinematics(path[-1]))[:3, 3]
     p_WO = frames.X_WO(dut.TrialSpec().table, r.cup_estimate)[:3, 3]
     np.testing.assert_allclose(p_WT, p_WO + [0, 0, 0.05], atol=1e-6)
 
@@ -136,5 +136,5 @@ def test_either_arm_uses_the_right_arm_when_it_can_and_the_left_when_only_it_can
     # The hand-checked geometry: the right arm reaches from the left of the cup, the left arm from its right.
     assert runner.run(dut.TrialSpec(base_goal=[-0.3, -0.78], arm="either", seed=1)).arm == "right"
     assert runner.run(dut.TrialSpec(base_goal=[0.3, -0.78], arm="either", seed=1)).arm == "left"
-    with pytest.raises(ConfigError, match="either"):
-        dut.TrialSpec(arm="both").validate()
+    with pytest.raises(ConfigError, match="no arm 'both'"):
+        runner.run(dut.TrialSpec(arm="both"))

@@ -31,6 +31,7 @@ from arplace_drake.capability_map.config import (
                                                  FORMAT_VERSION,
                                                  CapabilityMapConfig,
                                                  CapabilityMapError,
+                                                 config_for_arm,
                                                  map_hash,
                                                  model_path,
 )
@@ -41,6 +42,7 @@ from arplace_drake.capability_map.oracle import compare_with_ik_oracle, confusio
 from arplace_drake.capability_map.pool import run_jobs, worker_pool
 
 __all__ = ["FORMAT_VERSION", "CapabilityMap", "CapabilityMapConfig", "CapabilityMapError", "DrakeIk", "Layout",
-           "arm_reach", "build", "build_or_load", "compare_with_ik_oracle", "confusion", "drake_chunk", "drake_jobs",
+           "arm_reach", "build", "build_or_load", "compare_with_ik_oracle", "config_for_arm", "confusion",
+           "drake_chunk", "drake_jobs",
            "map_hash", "model_path", "point_frames", "random_workspace_poses", "resolve_extent", "run_jobs",
            "sphere_points", "worker_pool"]

@@ -17,14 +17,24 @@ from arplace_drake.capability_map.config import CapabilityMapConfig, CapabilityM
 from arplace_drake.capability_map.drake_ik import DrakeIk, drake_chunk
 from arplace_drake.capability_map.layout import Layout, resolve_extent
 from arplace_drake.capability_map.map import CapabilityMap
+from arplace_drake.capability_map.numeric import in_reach, numeric_bits, numeric_chunk, numeric_ik, reach_of_samples
 from arplace_drake.capability_map.pool import run_jobs
 from arplace_drake.config import ConfigError
 from arplace_drake.progress import Progress
 
 
 def arm_reach(config: CapabilityMapConfig) -> float:
-    """The arm's reach: the closed form's, or the Drake chain's proven bound."""
-    return kinematics.POWERCUBE_ARM.reach if config.backend == "analytic" else DrakeIk(config).reach_bound
+    """The arm's reach, metres.
+
+    The arm's reach: the closed form's; for the numeric backend the farthest of its
+    forward-kinematics samples plus ``numeric_margin``; for the drake backend the chain's
+    proven bound (its link lengths summed).
+    """
+    if config.backend == "analytic":
+        return kinematics.POWERCUBE_ARM.reach
+    if config.backend == "numeric":
+        return reach_of_samples(numeric_ik(config)) + config.numeric_margin
+    return DrakeIk(config).reach_bound
 
 
 def available_memory() -> int:
@@ -73,7 +83,8 @@ def build(config: CapabilityMapConfig | None = None, *, workdir: str | os.PathLi
         config: what to build (defaults: 5 cm voxels, 200 points, 12 rolls, analytic).
         workdir: a folder for finished chunks; a build killed and started again with the
             same folder and config continues where it stopped.
-        workers: processes for the drake backend (0: one per core).
+        workers: processes for the drake and numeric backends (0: one per core; 1: this process,
+            the numeric backend on numba's threads).
         chunk_voxels: voxels per chunk (0: automatic).
         quiet: no progress bar.
     """
@@ -85,7 +96,7 @@ def build(config: CapabilityMapConfig | None = None, *, workdir: str | os.PathLi
     check_memory(layout)
     t0 = time.perf_counter()
     if not chunk_voxels:
-        # drake: a row of voxels along z, so that each voxel warm-starts the next.
+        # numeric and drake: a row of voxels along z, so that each voxel warm-starts the next.
         chunk_voxels = 4000 if config.backend == "analytic" else layout.n_side
     P, K = config.n_points, config.n_rolls
     bits = np.zeros((layout.n_voxels, P, K), bool)
@@ -97,25 +108,32 @@ def build(config: CapabilityMapConfig | None = None, *, workdir: str | os.PathLi
             done[first:first + len(chunk)] = True
     starts = [s for s in range(0, layout.n_voxels, chunk_voxels) if not done[s:s + chunk_voxels].all()]
     chunks = [np.arange(s, min(s + chunk_voxels, layout.n_voxels)) for s in starts]
-    # Voxels whose sphere lies wholly beyond reach need no IK.
-    far = [i for i, c in enumerate(chunks)
-           if np.all(np.linalg.norm(layout.centres(c), axis=1) > reach + layout.radius)]
-    with Progress(f"capability map ({config.backend})", layout.n_voxels,
-                  unit="voxels", quiet=quiet) as bar:
-        bar.update(int(done.sum()))
+    # The work of a chunk: its voxels in reach (those whose sphere lies wholly beyond need no
+    # IK). The progress counts it, so that the time left is estimated from the work left.
+    if config.backend == "numeric":
+        weights = [int(in_reach(layout, numeric_ik(config), c, config.numeric_margin).sum()) for c in chunks]
+    else:
+        weights = [int(np.sum(np.linalg.norm(layout.centres(c), axis=1) <= reach + layout.radius)) for c in chunks]
+    with Progress(f"capability map ({config.backend})", sum(weights), unit="voxels in reach", quiet=quiet) as bar:
 
         def finish(i, chunk_bits):
             bits[chunks[i]] = chunk_bits
             if work is not None:
                 work.save(int(chunks[i][0]), chunk_bits)
-            bar.update(len(chunks[i]))
+            bar.update(weights[i])
 
-        for i in far:
+        for i in (i for i in range(len(chunks)) if weights[i] == 0):
             finish(i, np.zeros((len(chunks[i]), P, K), bool))
-        todo = [i for i in range(len(chunks)) if i not in set(far)]
+        todo = [i for i in range(len(chunks)) if weights[i] > 0]
         if config.backend == "analytic":
             for i in todo:
                 finish(i, analytic_bits(layout, chunks[i]))
+        elif config.backend == "numeric" and (workers or os.cpu_count() or 1) == 1:
+            for i in todo:
+                finish(i, numeric_bits(config, layout, chunks[i]))
+        elif config.backend == "numeric":
+            cfg = dataclasses.asdict(config)
+            run_jobs(numeric_chunk, {i: (cfg, extent, chunks[i]) for i in todo}, finish, workers)
         else:
             run_jobs(drake_chunk, drake_jobs(config, chunks, todo), finish, workers)
         bar.summary = f"D_max {100.0 * bits.any(axis=2).mean(axis=1).max():.1f} %"

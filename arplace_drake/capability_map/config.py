@@ -16,10 +16,10 @@ from arplace_drake import kinematics
 from arplace_drake.config import ConfigError, check_finite
 from arplace_drake.errors import ArplaceError, shown
 from arplace_drake.files import FileError, check_regular_file
-from arplace_drake.scene import MakeParser, models_dir
+from arplace_drake.packages import MakeParser, models_dir
 
 FORMAT_VERSION = 1
-BACKENDS = ("analytic", "drake")
+BACKENDS = ("analytic", "numeric", "drake")
 # Sane bounds of a map: voxels of 5 mm to 5 m, at most 10,000 sphere points and 16 rolls.
 MIN_VOXEL, MAX_EXTENT, MAX_POINTS, MAX_ROLLS = 0.005, 5.0, 10_000, 16
 # The largest arm model file read for the hash, bytes.
@@ -42,7 +42,8 @@ class CapabilityMapConfig:
     n_rolls: int = 12
     # Half the edge of the cube around the mount, metres; 0 means the arm's reach plus a voxel.
     extent: float = 0.0
-    # IK backend: "analytic" (this project's arm only) or "drake" (any arm model).
+    # IK backend: "analytic" (this project's arm only), "numeric" (any arm: batched numeric IK
+    # on the chain read from Drake) or "drake" (any arm: Drake's InverseKinematics per frame).
     backend: str = "analytic"
     # The arm model: a package:// URL or a file path, and its frames and joints.
     arm_model: str = "package://arplace/powercube_arm.urdf"
@@ -57,7 +58,16 @@ class CapabilityMapConfig:
     # drake backend: position tolerance of the IK constraints, metres (on the TCP origin and
     # on points 0.1 m along its x and z axes, so about 2 mrad in orientation).
     drake_tolerance: float = 2e-4
-    # Random seed (drake backend restarts).
+    # numeric backend: forward-kinematics samples (starts, and the bound of the workspace).
+    numeric_samples: int = 300_000
+    # numeric backend: sample starts per target after the previous voxel's solution.
+    numeric_starts: int = 6
+    # numeric backend: a voxel is in reach when a sample lies within its sphere's radius plus this, metres.
+    numeric_margin: float = 0.05
+    # numeric backend: frames left within this many metres of their target (and ten times as
+    # many radians) go to Drake's InverseKinematics (0.8 mm: measured, farther ones do not settle).
+    numeric_unsettled: float = 0.0008
+    # Random seed (drake backend restarts, numeric backend samples).
     random_seed: int = 0
 
     def validate(self) -> "CapabilityMapConfig":
@@ -77,14 +87,22 @@ class CapabilityMapConfig:
         if self.drake_restarts < 0 or not self.drake_tolerance > 0 or not 0 < self.drake_seed_fraction <= 1:
             raise ConfigError("drake_restarts must be >= 0, drake_tolerance positive and "
                               "drake_seed_fraction in (0, 1]")
+        if not 1000 <= self.numeric_samples <= 10_000_000 or not 1 <= self.numeric_starts <= 64 \
+                or not 0 <= self.numeric_margin <= 1 or not 0 <= self.numeric_unsettled <= 0.1:
+            raise ConfigError("numeric_samples must be from 1000 to 10 million, numeric_starts from 1 to 64, "
+                              "numeric_margin in [0, 1] m and numeric_unsettled in [0, 0.1] m")
         return self
 
     def map_key(self) -> dict:
         """The fields that determine the map's content (not how it is computed)."""
         d = dataclasses.asdict(self)
-        if self.backend == "analytic":
-            for k in ("drake_restarts", "drake_tolerance", "drake_seed_fraction", "random_seed"):
-                d.pop(k)
+        numeric = [k for k in d if k.startswith("numeric_")]
+        drake = ["drake_restarts", "drake_tolerance", "drake_seed_fraction"]
+        # The numeric backend settles its last frames with Drake IK, at drake_tolerance.
+        unused = {"analytic": drake + numeric + ["random_seed"], "drake": numeric,
+                  "numeric": ["drake_restarts", "drake_seed_fraction"]}
+        for k in unused[self.backend]:
+            d.pop(k)
         return d
 
 
@@ -145,3 +163,20 @@ def map_hash(config: CapabilityMapConfig, *, trusted: bool = True) -> str:
     h.update(json.dumps(config.map_key(), sort_keys=True).encode())
     h.update(str(FORMAT_VERSION).encode())
     return h.hexdigest()
+
+
+def config_for_arm(robot, arm: str = "", **fields) -> CapabilityMapConfig:
+    """The map config of a robot's arm (a :class:`arplace_drake.robot.Robot`; the first arm by default).
+
+    The PowerCube arm's closed form gets the defaults; any other arm the numeric backend on its
+    own model file, frames and joints, from the robot's description. ``fields`` override the rest
+    (voxel size, points, rolls, ...).
+    """
+    a = robot.arm(robot.default_arm(arm))
+    if a.closed_form:
+        return CapabilityMapConfig(**fields)
+    d = robot.description
+    model = next(m for m in d.models if m.name == a.description.model)
+    return CapabilityMapConfig(**{"backend": "numeric", "arm_model": d.model_url(model),
+                                  "mount_frame": a.description.mount_frame, "tcp_frame": a.description.tcp_frame,
+                                  "arm_joints": list(a.description.joints), **fields})

@@ -15,7 +15,7 @@ from scipy.spatial import cKDTree
 from arplace_drake.capability_map.config import CapabilityMapConfig
 from arplace_drake.capability_map.layout import Layout, resolve_extent
 from arplace_drake.config import ConfigError
-from arplace_drake.scene import MakeArmPlant
+from arplace_drake.robot.plant import MakeArmPlant
 
 
 class DrakeIk:

@@ -54,21 +54,27 @@ def oracle_chunk(config_dict: dict, X: np.ndarray, restarts: int, seed: int):
 
 
 def compare_with_ik_oracle(cmap: CapabilityMap, *, n_samples: int = 2000, restarts: int = 30, seed: int = 0,
-                           workers: int = 0, quiet: bool = True) -> dict:
+                           workers: int = 0, quiet: bool = True, radius: float | None = None,
+                           poses: np.ndarray | None = None, interpolate: bool = True) -> dict:
     """Compares the map's pose and position queries with Drake IK on random poses.
 
-    The oracle solves each random workspace pose (positions uniform in the ball of the
-    arm's reach bound, orientations uniform on SO(3)) with :class:`DrakeIk` from
-    ``restarts`` random starts; for the position query, a position-only IK from as many
-    starts. With 30 starts the oracle itself agrees with the closed form on 99.7 % of
-    poses (10 starts: 97.8 %), so it is the default.
+    The oracle solves each random workspace pose (positions uniform in the ball of
+    ``radius``, by default the arm's reach bound from its link lengths; orientations uniform
+    on SO(3)) with :class:`DrakeIk` from ``restarts`` random starts; for the position query,
+    a position-only IK from as many starts. With 30 starts the oracle itself agrees with the
+    closed form on 99.7 % of poses (10 starts: 97.8 %), so it is the default. ``poses``
+    (N, 4, 4) replaces the random ones (the map's own frames, say, with ``interpolate=False``).
 
     Returns:
         ``{"pose": {tp, tn, fp, fn, agreement}, "position": {...}, "n_samples": ...}``.
     """
     rng = np.random.default_rng(seed)
     config = dataclasses.replace(cmap.config, backend="drake")
-    X = random_workspace_poses(n_samples, DrakeIk(config).reach_bound, rng)
+    if poses is not None:
+        X = np.asarray(poses, float).reshape(-1, 4, 4)
+        n_samples = len(X)
+    else:
+        X = random_workspace_poses(n_samples, radius or DrakeIk(config).reach_bound, rng)
     cfg = dataclasses.asdict(config)
     parts = np.array_split(np.arange(n_samples), max(1, min(n_samples // 50, 64)))
     pose, position = np.zeros(n_samples, bool), np.zeros(n_samples, bool)
@@ -81,5 +87,5 @@ def compare_with_ik_oracle(cmap: CapabilityMap, *, n_samples: int = 2000, restar
         run_jobs(oracle_chunk, {i: (cfg, X[idx], restarts, seed * 1000 + i) for i, idx in enumerate(parts)},
                  finish, workers)
     return {"n_samples": n_samples, "restarts": restarts,
-            "pose": confusion(pose, cmap.is_reachable(X)),
+            "pose": confusion(pose, cmap.is_reachable(X, interpolate=interpolate)),
             "position": confusion(position, cmap.is_position_reachable(X[:, :3, 3]))}

@@ -6,7 +6,16 @@ import argparse
 import dataclasses
 import pathlib
 
-from arplace_drake.cli.common import add_meshcat_host, positive_float, positive_int, print_json, seed, workers
+from arplace_drake.cli.common import (
+    add_meshcat_host,
+    add_robot_arg,
+    load_robot_arg,
+    positive_float,
+    positive_int,
+    print_json,
+    seed,
+    workers,
+)
 
 DEFAULT_MAP = pathlib.Path("out/capmap.npz")
 
@@ -14,7 +23,12 @@ EPILOG = """examples:
   arplace capmap build                                   default map (5 cm, 200 points, 12 rolls) to out/capmap.npz
   arplace capmap build --voxel-size 0.025 --out out/capmap_fine.npz
   arplace capmap build --backend drake --voxel-size 0.1 --points 50 --rolls 8 --out out/capmap_drake.npz
-  arplace capmap build --config my_arm.yaml              a user's arm (drake backend, named frames)
+  arplace capmap build --robot models/robots/ridgeback_panda.yaml
+                                                         a robot's first arm (numeric backend), to
+                                                         out/capmap-ridgeback_panda-arm.npz
+  arplace capmap build --arm-model my_arm.urdf --mount-frame base_link --tcp-frame tool0 --backend numeric
+                                                         an arm model of your own, named frames
+  arplace capmap build --config my_arm.yaml              a CapabilityMapConfig YAML (flags override it)
   arplace capmap info out/capmap.npz --json
   arplace capmap validate out/capmap.npz --samples 2000 --json
   arplace capmap show out/capmap.npz --out-dir out/      Meshcat HTML (Fig. 5/6) and PNGs (Fig. 6, Fig. 7)
@@ -31,12 +45,24 @@ def add_parser(sub) -> None:
 
     b = cs.add_parser("build", help="build a map (resumable)", epilog=EPILOG,
                       formatter_class=argparse.RawDescriptionHelpFormatter)
-    b.add_argument("--out", type=pathlib.Path, default=DEFAULT_MAP, help=f"map file (default {DEFAULT_MAP})")
+    b.add_argument("--out", type=pathlib.Path, default=None,
+                   help=f"map file (default {DEFAULT_MAP}; with --robot other than b21, "
+                        f"out/capmap-ROBOT-ARM.npz)")
     b.add_argument("--config", type=pathlib.Path, help="CapabilityMapConfig YAML (flags override it)")
+    add_robot_arg(b)
+    b.add_argument("--arm", default="", help="the robot's arm (default: its first)")
+    b.add_argument("--arm-model", metavar="URDF", help="an arm model file (URDF/SDF) or package:// URL")
+    b.add_argument("--mount-frame", help="the arm model's mount frame A (the map's frame)")
+    b.add_argument("--tcp-frame", help="the arm model's TCP frame T (z along the approach)")
+    b.add_argument("--joints", nargs="+", metavar="JOINT", help="the arm's joints in chain order (default: every "
+                                                                "revolute joint of the model)")
     b.add_argument("--voxel-size", type=positive_float, help="voxel edge, metres (default 0.05)")
     b.add_argument("--points", type=positive_int, help="points per sphere (default 200)")
     b.add_argument("--rolls", type=positive_int, help="rolls per point (default 12)")
-    b.add_argument("--backend", choices=["analytic", "drake"], help="IK backend (default analytic)")
+    b.add_argument("--backend", choices=["analytic", "numeric", "drake"],
+                   help="IK backend: analytic (the PowerCube arm's closed form), numeric (any arm: batched numeric "
+                        "IK, minutes), drake (any arm: Drake InverseKinematics per frame, hours); default analytic, "
+                        "numeric for a --robot arm without a closed form")
     b.add_argument("--workers", type=workers, default=0, help="processes for the drake backend (default: cores)")
     b.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     b.add_argument("--json", action="store_true", help="print the map's info as one JSON object")
@@ -60,22 +86,51 @@ def add_parser(sub) -> None:
     s.add_argument("map", type=pathlib.Path, nargs="?", default=DEFAULT_MAP)
     s.add_argument("--out-dir", type=pathlib.Path, default=pathlib.Path("out"))
     s.add_argument("--scenario", type=pathlib.Path, help="scenario YAML for the inverse map's cup")
+    add_robot_arg(s)
     add_meshcat_host(s)
     s.set_defaults(func=_show)
 
 
 def _load_config(args):
-    from arplace_drake.capability_map import CapabilityMapConfig
-    from arplace_drake.config import load_yaml
-    config = load_yaml(CapabilityMapConfig, args.config) if args.config else CapabilityMapConfig()
+    """The config: the YAML's, or the robot's arm's, or the default; then the flags."""
+    from arplace_drake.capability_map import CapabilityMapConfig, config_for_arm
+    from arplace_drake.config import ConfigError, load_yaml
+    if args.config and args.robot:
+        raise ConfigError("give --config or --robot, not both (a config names its arm model itself)")
+    if args.config:
+        config = load_yaml(CapabilityMapConfig, args.config)
+    elif args.robot:
+        config = config_for_arm(load_robot_arg(args), args.arm)
+    else:
+        config = CapabilityMapConfig()
+    named = {"arm_model": args.arm_model, "mount_frame": args.mount_frame, "tcp_frame": args.tcp_frame,
+             "arm_joints": args.joints}
+    if args.arm_model and args.backend is None and config.backend == "analytic":
+        named["backend"] = "numeric"                   # another arm has no closed form
     overrides = {k: v for k, v in (("voxel_size", args.voxel_size), ("n_points", args.points),
-                                   ("n_rolls", args.rolls), ("backend", args.backend)) if v is not None}
-    return dataclasses.replace(config, **overrides).validate()
+                                   ("n_rolls", args.rolls), ("backend", args.backend), *named.items())
+                 if v is not None}
+    config = dataclasses.replace(config, **overrides).validate()
+    if config.backend == "analytic" and config.arm_model != CapabilityMapConfig().arm_model:
+        raise ConfigError(f"--backend analytic is the PowerCube arm's closed form; {config.arm_model} needs "
+                          f"--backend numeric or drake")
+    return config
+
+
+def _default_out(args) -> pathlib.Path:
+    if args.out is not None:
+        return args.out
+    if args.robot:
+        robot = load_robot_arg(args)
+        if not robot.is_default:
+            return DEFAULT_MAP.with_name(f"capmap-{robot.name}-{robot.default_arm(args.arm)}.npz")
+    return DEFAULT_MAP
 
 
 def _build(args) -> int:
     from arplace_drake import capability_map as cm
     config = _load_config(args)
+    args.out = _default_out(args)
     m = cm.build_or_load(args.out, config, quiet=args.quiet or args.json, workers=args.workers)
     if args.json:
         print_json({**m.info(), "path": str(args.out)})
@@ -119,7 +174,6 @@ def _show(args) -> int:
     from arplace_drake.config import load_scenario
     from arplace_drake.files import atomic_write_text
     from arplace_drake.grasp import SideGrasp
-    from arplace_drake.scene import X_BA
     from arplace_drake.viz import plots
     from arplace_drake.viz.meshcat import AddCapabilityMapToMeshcat, MakeMeshcat
     m = CapabilityMap.load(args.map)
@@ -129,9 +183,10 @@ def _show(args) -> int:
     AddCapabilityMapToMeshcat(meshcat, m)
     atomic_write_text(out / "capmap_spheres.html", meshcat.StaticHtml())
     plots.plot_capability_slices(m, out / "fig6_capability_slices.png")
-    sc = load_scenario(args.scenario)
+    robot = load_robot_arg(args)
+    sc = load_scenario(args.scenario, robot=robot)
     X_WO, X_WS = frames.X_WO(sc.table, (sc.cup.x, sc.cup.y)), frames.X_WS(sc.table)
-    grid = m.base_placements(X_WO, X_BA(sc.arm), SideGrasp().X_OT())
+    grid = m.base_placements(X_WO, robot.arm(robot.default_arm(sc.arm)).X_BA, SideGrasp().X_OT())
     plots.plot_base_placements(grid, X_WO, X_WS, out / "fig7_base_placements.png",
                                title="Base positions, facing the cup, from which the side grasp is "
                                      "reachable\n(capability map, arm kinematics only)")

@@ -20,13 +20,27 @@ def add_scenario_arg(p: argparse.ArgumentParser) -> None:
                    help="scenario YAML (default: the built-in kitchen scene)")
 
 
+def add_robot_arg(p: argparse.ArgumentParser) -> None:
+    """The --robot option."""
+    p.add_argument("--robot", default=None, metavar="YAML",
+                   help="robot description: a models/robots/NAME.yaml file of your own, or a built-in's name "
+                        "(b21, ridgeback_panda); default: b21, the paper's robot")
+
+
+def load_robot_arg(args):
+    """The robot the --robot option names (a ConfigError naming the file and field when it does not load)."""
+    from arplace_drake.robot import load_robot
+    return load_robot(args.robot)
+
+
 def add_run_options(p: argparse.ArgumentParser) -> None:
-    """The options of every experiment run: profile, seed, output folder, workers, output."""
+    """The options of every experiment run: profile, seed, output folder, workers, robot, output."""
     p.add_argument("--profile", choices=["tiny", "demo", "full"], default="demo",
                    help="scale: tiny (tests), demo (the main job), full (the paper's)")
     p.add_argument("--seed", type=seed, default=0, help="seed of samples, trials and human data")
     p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("out"), help="artefact folder")
     p.add_argument("--workers", type=workers, default=0, help="trial processes (0: one per core; 1: this process)")
+    add_robot_arg(p)
     p.add_argument("-q", "--quiet", action="store_true", help="no progress output")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     add_meshcat_host(p)
@@ -40,7 +54,7 @@ def run_settings(args):
     """
     from arplace_drake.experiments.common import RunSettings
     return RunSettings(profile=args.profile, seed=args.seed, out_dir=args.out, workers=args.workers,
-                       quiet=args.quiet or args.json, meshcat_host=args.meshcat_host)
+                       quiet=args.quiet or args.json, meshcat_host=args.meshcat_host, robot=load_robot_arg(args))
 
 
 def _number(text: str, kind, what: str):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import pathlib
 
-from arplace_drake.cli.common import add_meshcat_host, add_scenario_arg
+from arplace_drake.cli.common import add_meshcat_host, add_robot_arg, add_scenario_arg, load_robot_arg
 
 
 def add_parser(sub) -> None:
@@ -14,6 +14,7 @@ def add_parser(sub) -> None:
                        epilog="example:\n  arplace scene --scenario my.yaml --html out/scene.html",
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     add_scenario_arg(p)
+    add_robot_arg(p)
     p.add_argument("--html", type=pathlib.Path, default=pathlib.Path("out/scene.html"))
     add_meshcat_host(p)
     p.set_defaults(func=_scene)
@@ -25,9 +26,10 @@ def _scene(args) -> int:
     from arplace_drake.scene import MakeSceneDiagram
     from arplace_drake.viz.meshcat import MakeMeshcat
 
-    scenario = load_scenario(args.scenario)
+    robot = load_robot_arg(args)
+    scenario = load_scenario(args.scenario, robot=robot)
     meshcat = MakeMeshcat(args.meshcat_host)
-    diagram, _ = MakeSceneDiagram(scenario, meshcat=meshcat)
+    diagram, _ = MakeSceneDiagram(scenario, robot=robot, meshcat=meshcat)
     ctx = diagram.CreateDefaultContext()
     diagram.ForcedPublish(ctx)
     atomic_write_text(args.html, meshcat.StaticHtml())

@@ -8,7 +8,9 @@ import pathlib
 
 from arplace_drake.cli.common import (
     add_meshcat_host,
+    add_robot_arg,
     finite_float,
+    load_robot_arg,
     non_negative_float,
     positive_int,
     print_json,
@@ -22,6 +24,9 @@ TRIAL_EPILOG = """examples:
   arplace trial --goal 0.05 -0.8 --cup 0.1 -0.2 --cov 0.01 --seed 3 --json
   arplace trial --goal 0.05 -0.8 --judge physics --show out/trial.html
 """
+
+# collect --random's rectangle for the B21 (dx0, dx1, dy0, dy1), metres.
+B21_COLLECT_RECT = (-0.6, 0.6, -1.0, -0.2)
 
 COLLECT_EPILOG = """examples:
   arplace collect --random 300 --store out/trials.sqlite            300 uniform base goals around the cup
@@ -43,8 +48,10 @@ def add_parser(sub) -> None:
     t.add_argument("--cup-true", type=finite_float, nargs=2, metavar=("X", "Y"),
                    help="the true cup on the table top (default: drawn from the belief)")
     t.add_argument("--heading-offset", type=finite_float, default=0.0, help="base heading off facing the cup, rad")
-    t.add_argument("--arm", choices=["right", "left", "either"], default="right",
-                   help="the grasping arm; either: the right if it can reach, else the left")
+    t.add_argument("--arm", default="",
+                   help="the grasping arm (the B21's: right, left); either: the first that can reach; default: the "
+                        "robot's first arm")
+    add_robot_arg(t)
     t.add_argument("--judge", choices=["kinematic", "physics"], default="kinematic")
     t.add_argument("--seed", type=seed, default=0)
     t.add_argument("--show", type=pathlib.Path, help="save a Meshcat recording of the trial as HTML")
@@ -58,8 +65,12 @@ def add_parser(sub) -> None:
     src.add_argument("--specs", type=pathlib.Path, help="JSON lines, one TrialSpec object each")
     src.add_argument("--random", type=positive_int, metavar="N", help="N base goals uniform in --rect around the cup")
     _belief_args(c)
-    c.add_argument("--rect", type=finite_float, nargs=4, default=[-0.6, 0.6, -1.0, -0.2],
-                   metavar=("DX0", "DX1", "DY0", "DY1"), help="base goals relative to the believed cup, m")
+    c.add_argument("--rect", type=finite_float, nargs=4, default=None,
+                   metavar=("DX0", "DX1", "DY0", "DY1"),
+                   help="base goals relative to the believed cup, m (default: -0.6 0.6 -1.0 -0.2 for the B21, "
+                        "another robot's exploration rectangle)")
+    c.add_argument("--arm", default="", help="the grasping arm (default: the robot's first)")
+    add_robot_arg(c)
     c.add_argument("--judge", choices=["kinematic", "physics"], default="kinematic")
     c.add_argument("--seed", type=seed, default=0)
     c.add_argument("--store", type=pathlib.Path, default=pathlib.Path("out/trials.sqlite"))
@@ -85,10 +96,13 @@ def _belief_args(p) -> None:
 
 def _trial(args) -> int:
     from arplace_drake.trials import TrialRunner, TrialSpec
+    robot = load_robot_arg(args)
+    arm = args.arm if args.arm == "either" else robot.default_arm(args.arm)
     spec = TrialSpec(cup_mean=list(args.cup), cup_cov=[args.cov, 0.0, 0.0, args.cov],
                      cup_true=list(args.cup_true or []), base_goal=list(args.goal),
-                     heading_offset=args.heading_offset, arm=args.arm, judge=args.judge, seed=args.seed)
-    result = TrialRunner().run(spec)
+                     heading_offset=args.heading_offset, arm=arm, judge=args.judge, seed=args.seed,
+                     robot=robot.spec_robot)
+    result = TrialRunner(robot=robot, table=spec.table).run(spec)
     if args.show:
         from arplace_drake.viz.meshcat import RecordTrialHtml
         RecordTrialHtml(spec, result, args.show, host=args.meshcat_host)
@@ -121,13 +135,17 @@ def _collect(args) -> int:
                 except (TypeError, KeyError) as e:
                     raise ConfigError(f"{args.specs}:{i}: not a TrialSpec ({shown(str(e))})") from None
     else:
+        robot = load_robot_arg(args)
         rng = np.random.default_rng(args.seed)
-        dx0, dx1, dy0, dy1 = args.rect
+        lower, upper = robot.exploration_box()
+        # The B21 keeps the rectangle this command always had (its trial ids depend on it).
+        default = B21_COLLECT_RECT if robot.is_default else (lower[0], upper[0], lower[1], upper[1])
+        dx0, dx1, dy0, dy1 = args.rect or default
         if not (dx0 < dx1 and dy0 < dy1):
             raise ConfigError(f"--rect {dx0:g} {dx1:g} {dy0:g} {dy1:g}: give DX0 < DX1 and DY0 < DY1")
         offsets = rng.uniform([dx0, dy0], [dx1, dy1], size=(args.random, 2))
         specs = specs_around(args.cup, offsets, trial_seeds("collect", args.seed, args.random),
-                             cov=args.cov, judge=args.judge)
+                             cov=args.cov, judge=args.judge, arm=robot.default_arm(args.arm), robot=robot.spec_robot)
     with TrialStore(args.store) as store:
         results = run_trials(specs, store=store, tag=args.tag, workers=args.workers, dask=args.dask,
                              quiet=args.quiet or args.json, stage=f"collect {args.tag or 'trials'}",

@@ -102,9 +102,10 @@ def _table2_cells(pdm, run: RunSettings, configs: dict, per_cell: int, tag: str)
                 row[f"{name}_reported"] = round(goal_probability(grid, goal), 4)
                 row[f"{name}_clipped_share"] = round(float(grid.clipped_share), 3)
                 specs += specs_at(cup, var, goal, trial_seeds("calibration", run.seed, per_cell,
-                                                               block=10 + 2 * cell + k))
+                                                               block=10 + 2 * cell + k), run.robot)
             plans.append(row)
-    ok = np.array([r.success for r in run_stored(specs, run, tag)], float).reshape(len(plans), len(MAPS), per_cell)
+    ok = np.array([r.success for r in run_stored(specs, run, run.tag(tag))], float)
+    ok = ok.reshape(len(plans), len(MAPS), per_cell)
     for row, cell_ok in zip(plans, ok):
         for k, name in enumerate(MAPS):
             row[f"{name}_realized"] = round(float(cell_ok[k].mean()), 4)

@@ -7,8 +7,11 @@ import pathlib
 
 from scipy.stats import fisher_exact
 
+from arplace_drake.capability_map import CapabilityMap, build_or_load, config_for_arm
 from arplace_drake.config import ConfigError
 from arplace_drake.errors import ArplaceError
+from arplace_drake.exploration import ExplorationConfig
+from arplace_drake.robot import Robot, load_robot
 from arplace_drake.trials.executor import run_trials
 from arplace_drake.trials.spec import Outcome, TrialResult, TrialSpec
 from arplace_drake.trials.store import TrialStore
@@ -36,9 +39,35 @@ class RunSettings:
     store: TrialStore | None = None
     # The interface Meshcat servers listen on ("localhost": this machine only; "*": all).
     meshcat_host: str = "localhost"
+    # The robot (anything arplace_drake.robot.load_robot takes; None: the paper's B21).
+    robot: Robot | str | None = None
 
     def __post_init__(self):
         self.out_dir = pathlib.Path(self.out_dir)
+        self.robot = load_robot(self.robot)
+
+    def tag(self, name: str) -> str:
+        """A store tag for the run's robot: the name itself for the B21, else with the robot's name."""
+        return name if self.robot.is_default else f"{name}-{self.robot.name}"
+
+    def capmap_path(self, arm: str = "") -> pathlib.Path:
+        """Where the capability map of the robot's arm lives in the output folder.
+
+        ``capmap.npz`` for the B21 (its two arms are alike), else ``capmap-<robot>-<arm>.npz``.
+        """
+        if self.robot.is_default:
+            return self.out_dir / "capmap.npz"
+        return self.out_dir / f"capmap-{self.robot.name}-{self.robot.default_arm(arm)}.npz"
+
+    def capmap(self, arm: str = "") -> CapabilityMap:
+        """The capability map of the robot's arm (first arm by default), built or loaded."""
+        return build_or_load(self.capmap_path(arm), config_for_arm(self.robot, arm), quiet=self.quiet,
+                             workers=self.workers)
+
+    def exploration(self, **fields) -> ExplorationConfig:
+        """The exploration config of the robot: its rectangle (:meth:`Robot.exploration_box`), and fields."""
+        lower, upper = self.robot.exploration_box()
+        return ExplorationConfig(lower=lower, upper=upper, **fields)
 
     def check_profile(self, profiles: dict) -> None:
         """Refuses a profile the experiment does not have."""

@@ -56,6 +56,9 @@ def run_fixed_sweep(run: RunSettings, pdm: PointDistributionModel, *, fixed_offs
     """
     run.check_profile(SWEEP_PROFILES)
     depths, laterals, n = SWEEP_PROFILES[run.profile]
+    if not run.robot.is_default:            # the profile's depths are the B21's; another robot's span its rectangle
+        lower, upper = run.exploration().lower, run.exploration().upper
+        depths = np.linspace(-upper[1], -lower[1], len(depths))
     table = TablePose()
     specs, arplace_goals = [], {}
     for ci, cup in enumerate(TABLE2_CUPS):
@@ -63,12 +66,12 @@ def run_fixed_sweep(run: RunSettings, pdm: PointDistributionModel, *, fixed_offs
             seeds = trial_seeds("sweep", run.seed, n, block=ci * len(SWEEP_VARIANCES) + vi)
             grid = probability_map(pdm, cup, np.diag([var, var]), ArplaceConfig(random_seed=run.seed), table)
             arplace_goals[(ci, vi)] = arplace_goal(grid)
-            specs += specs_at(cup, var, arplace_goals[(ci, vi)], seeds)
+            specs += specs_at(cup, var, arplace_goals[(ci, vi)], seeds, run.robot)
             for depth in depths:
                 for lateral in laterals:
                     goal = frames.X_WO(table, (cup[0] + lateral, cup[1] - depth))[:2, 3]
-                    specs += specs_at(cup, var, goal, seeds)
-    ok = np.array([r.success for r in run_stored(specs, run, f"sweep-{run.profile}")], float)
+                    specs += specs_at(cup, var, goal, seeds, run.robot)
+    ok = np.array([r.success for r in run_stored(specs, run, run.tag(f"sweep-{run.profile}"))], float)
     ok = ok.reshape(len(TABLE2_CUPS), len(SWEEP_VARIANCES), 1 + len(depths) * len(laterals), n)
     rates = ok.mean(axis=(0, 3))                    # over the cups and trials: (covariances, 1 + offsets)
     rows, summary_by_var, grids = [], [], {}
@@ -91,8 +94,9 @@ def run_fixed_sweep(run: RunSettings, pdm: PointDistributionModel, *, fixed_offs
                "fixed_offset": None if fixed_offset is None else [round(float(v), 4) for v in fixed_offset],
                # The a-priori FIXED's depth at each cup once moved back from the table (fixed_goal).
                "fixed_offset_depths": [] if fixed_offset is None else [
-                   round(float(cup[1] - frames.world_to_table(table, fixed_goal(cup, table, fixed_offset)[None])[0, 1]),
-                         3) for cup in TABLE2_CUPS],
+                   round(float(cup[1] - frames.world_to_table(
+                       table, fixed_goal(cup, table, fixed_offset, run.robot.edge_clearance)[None])[0, 1]), 3)
+                   for cup in TABLE2_CUPS],
                "fixed_tuned_offset": None if fixed_tuned_offset is None else [float(v) for v in fixed_tuned_offset],
                "arplace_goals": {f"{TABLE2_CUPS[c]} C={SWEEP_VARIANCES[v]}": [round(float(x), 4) for x in g]
                                  for (c, v), g in arplace_goals.items()}}

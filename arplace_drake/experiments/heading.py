@@ -20,7 +20,7 @@ from arplace_drake.experiments.common import RunSettings, fisher, run_stored, tr
 from arplace_drake.goals import fixed_goal
 from arplace_drake.learning.pose_svm import PoseSvm
 from arplace_drake.learning.rbf import BoundaryError
-from arplace_drake.scene import models_dir
+from arplace_drake.packages import models_dir
 from arplace_drake.trials.spec import TrialSpec, specs_around
 
 # Training trials per model and evaluation trials per goal, by profile.
@@ -53,19 +53,20 @@ def run_heading(run: RunSettings, *, scenario: Scenario | None = None) -> Headin
     """
     run.check_profile(HEADING_PROFILES)
     if scenario is None:
-        scenario = load_scenario(models_dir() / "scenarios" / "far_cup.yaml")
+        scenario = load_scenario(models_dir() / "scenarios" / "far_cup.yaml", robot=run.robot)
     n_train, n_eval = HEADING_PROFILES[run.profile]
     cup, table = [scenario.cup.x, scenario.cup.y], scenario.table
-    config = exploration.ExplorationConfig()
+    config = run.exploration()
+    arm, robot = run.robot.default_arm(scenario.arm), run.robot.spec_robot
     rng = np.random.default_rng(run.seed + 77)
     rel = {"facing": exploration.uniform(n_train, config, rng), "free": exploration.uniform(n_train, config, rng)}
     heading = {"facing": np.zeros(n_train), "free": rng.uniform(*HEADING_RANGE, n_train)}
     specs = []
     for k, name in enumerate(MODELS):
         base = specs_around(cup, rel[name], trial_seeds("heading", run.seed, n_train, block=k, part=0),
-                            table=table, arm=scenario.arm)
+                            table=table, arm=arm, robot=robot)
         specs += [dataclasses.replace(s, heading_offset=float(h)) for s, h in zip(base, heading[name])]
-    results = run_stored(specs, run, f"heading-{run.profile}")
+    results = run_stored(specs, run, run.tag(f"heading-{run.profile}"))
     ok = {"facing": np.array([r.success for r in results[:n_train]]),
           "free": np.array([r.success for r in results[n_train:]])}
     o = frames.X_WO(table, cup)[:2, 3]
@@ -86,9 +87,10 @@ def run_heading(run: RunSettings, *, scenario: Scenario | None = None) -> Headin
     for k, name in enumerate(MODELS):
         g = goals[name]
         ev = [TrialSpec(cup_mean=list(cup), cup_cov=[HEADING_EVAL_VARIANCE, 0.0, 0.0, HEADING_EVAL_VARIANCE],
-                        base_goal=g["goal"], heading_offset=g["heading_offset"], table=table, arm=scenario.arm, seed=s)
+                        base_goal=g["goal"], heading_offset=g["heading_offset"], table=table, arm=arm, seed=s,
+                        robot=robot)
               for s in trial_seeds("heading", run.seed, n_eval, block=k, part=1)]
-        res = run_stored(ev, run, f"heading-{run.profile}-eval")
+        res = run_stored(ev, run, run.tag(f"heading-{run.profile}-eval"))
         s = int(sum(r.success for r in res))
         rows.append({"strategy": name, **g, "training_trials": n_train,
                      "training_success_rate": round(float(ok[name].mean()), 3),

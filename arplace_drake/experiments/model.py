@@ -21,6 +21,7 @@ from arplace_drake.grid import Grid2D
 from arplace_drake.learning.calibration import MapCalibration
 from arplace_drake.learning.pdm import PointDistributionModel
 from arplace_drake.probability_map import ArplaceConfig, probability_map
+from arplace_drake.robot import Robot, load_robot
 from arplace_drake.trials.spec import TrialSpec
 
 # Beliefs of the calibration: the largest isotropic variance (m^2), and the share of certain cups.
@@ -63,10 +64,12 @@ def random_goal(grid: Grid2D, cup, rng: np.random.Generator, rect: exploration.E
     return support[rng.integers(len(support))] + rng.uniform(-0.5, 0.5, 2) * grid.cell_size
 
 
-def specs_at(cup, var: float, goal, seeds) -> list[TrialSpec]:
-    """Trial specs of one belief and goal, one per seed (kinematic judge, right arm)."""
+def specs_at(cup, var: float, goal, seeds, robot: Robot | None = None) -> list[TrialSpec]:
+    """Trial specs of one belief and goal, one per seed (kinematic judge, the robot's first arm; None: the B21)."""
+    robot = robot or load_robot()
     return [TrialSpec(cup_mean=[float(cup[0]), float(cup[1])], cup_cov=[var, 0.0, 0.0, var],
-                      base_goal=[round(float(goal[0]), 4), round(float(goal[1]), 4)], seed=s) for s in seeds]
+                      base_goal=[round(float(goal[0]), 4), round(float(goal[1]), 4)], seed=s,
+                      arm=robot.default_arm(), robot=robot.spec_robot) for s in seeds]
 
 
 def calibration_trials(pdm, run: RunSettings, n_cells: int, n_beliefs: int, per_goal: int, *, part: int,
@@ -90,7 +93,7 @@ def calibration_trials(pdm, run: RunSettings, n_cells: int, n_beliefs: int, per_
     """
     config = config or ArplaceConfig(calibrated=False)
     rng = np.random.default_rng([run.seed, 17, part])
-    rect = exploration.ExplorationConfig()
+    rect = run.exploration()
     cell_beliefs, goal_beliefs = random_beliefs(pdm, n_cells, rng), random_beliefs(pdm, n_beliefs, rng)
     cells, goals, specs = [], [], []
     cell_seeds = trial_seeds("calibration", run.seed, n_cells, block=2 * part)
@@ -98,14 +101,14 @@ def calibration_trials(pdm, run: RunSettings, n_cells: int, n_beliefs: int, per_
         grid = belief_map(pdm, cup, var, config)
         goal = random_goal(grid, cup, rng, rect)
         cells.append((grid, goal, cup, var))
-        specs += specs_at(cup, var, goal, [seed])
+        specs += specs_at(cup, var, goal, [seed], run.robot)
     goal_seeds = trial_seeds("calibration", run.seed, n_beliefs * per_goal, block=2 * part + 1)
     for b, (cup, var) in enumerate(goal_beliefs):
         grid = belief_map(pdm, cup, var, config)
         goal = arplace_goal(grid)
         goals.append((grid, goal, cup, var))
-        specs += specs_at(cup, var, goal, goal_seeds[b * per_goal:(b + 1) * per_goal])
-    ok = np.array([r.success for r in run_stored(specs, run, tag)], float)
+        specs += specs_at(cup, var, goal, goal_seeds[b * per_goal:(b + 1) * per_goal], run.robot)
+    ok = np.array([r.success for r in run_stored(specs, run, run.tag(tag))], float)
     rates = ok[n_cells:].reshape(n_beliefs, per_goal).mean(axis=1) if n_beliefs else []
     return {"cells": [(g, goal, bool(o), cup, var) for (g, goal, cup, var), o in zip(cells, ok[:n_cells])],
             "goals": [(g, goal, float(r), cup, var) for (g, goal, cup, var), r in zip(goals, rates)]}

@@ -14,14 +14,13 @@ import dataclasses
 import numpy as np
 
 from arplace_drake import exploration, frames
-from arplace_drake.capability_map import CapabilityMap, build_or_load
+from arplace_drake.capability_map import CapabilityMap
 from arplace_drake.config import TablePose, training_tasks
 from arplace_drake.experiments.common import RunSettings, run_stored, trial_seeds
 from arplace_drake.grasp import SideGrasp
 from arplace_drake.humans import DemonstrationConfig, HumanPlaceModel, simulate
 from arplace_drake.learning.rbf import fit_or_constant
 from arplace_drake.learning.svm_boundary import PAPER, SvmBoundary
-from arplace_drake.scene import X_BA
 from arplace_drake.trials.spec import TrialSpec, specs_around
 
 # Training / test samples per cup position.
@@ -57,13 +56,14 @@ class Table1Result:
         return self.summary["tasks"]
 
 
-def task_specs(rel, cup, seeds, *, arm: str = "right", heading_offset: float = 0.0) -> list[TrialSpec]:
+def task_specs(rel, cup, seeds, *, arm: str = "right", heading_offset: float = 0.0,
+               robot: str = "") -> list[TrialSpec]:
     """Trial specs around a cup.
 
     Trial specs at base positions rel (N, 2) relative to the believed cup, facing it
-    (turned by heading_offset), one seed each.
+    (turned by heading_offset), one seed each, for the arm of the robot (a spec's ``robot``).
     """
-    specs = specs_around(cup, rel, seeds, arm=arm)
+    specs = specs_around(cup, rel, seeds, arm=arm, robot=robot)
     return [dataclasses.replace(s, heading_offset=heading_offset) for s in specs] if heading_offset else specs
 
 
@@ -83,24 +83,26 @@ def cross_validate_sigma(data, C=PAPER["C"], folds=5, seed=0) -> dict:
 
 
 def run_table1(run: RunSettings, *, sigma: float | None = None, capmap: CapabilityMap | None = None,
-           human_model: HumanPlaceModel | None = None, arm: str = "right",
+           human_model: HumanPlaceModel | None = None, arm: str = "",
            heading_offset: float = 0.0) -> Table1Result:
     """Runs the Table I experiment; returns rows, learning curves and the checks.
 
     Args:
         run: profile ("tiny", "demo" or "full": the paper's 12 x 300 training and 12 x 150
-            test trials), seed (of samples, trials and the human demonstrations), folders.
+            test trials), seed (of samples, trials and the human demonstrations), folders, robot.
         sigma: the SVM kernel width; None chooses it by cross-validation on the Default data.
-        capmap: the capability map (default: built or loaded in the output folder).
+        capmap: the capability map of the arm (default: built or loaded in the output folder).
         human_model: the human place model (default: learnt from simulated demonstrations).
-        arm: the arm of every trial ("right", the paper's, or "left"; the same base samples).
+        arm: the arm of every trial ("": the robot's first, the B21's right arm as in the paper;
+            another arm gets the same base samples).
         heading_offset: the base's heading off facing the cup in every trial, radians (the
             paper's: 0).
     """
     run.check_profile(PROFILES)
     n_train, n_test = PROFILES[run.profile]
-    config = exploration.ExplorationConfig(n_train=n_train, n_test=n_test)
-    cmap = capmap or build_or_load(run.out_dir / "capmap.npz", quiet=run.quiet)
+    config = run.exploration(n_train=n_train, n_test=n_test)
+    arm = run.robot.default_arm(arm)
+    cmap = capmap or run.capmap(arm)
     if human_model is None:
         demos = simulate(DemonstrationConfig(random_seed=run.seed))
         human_model = HumanPlaceModel().fit(demos.tracks, demos.events)
@@ -112,16 +114,16 @@ def run_table1(run: RunSettings, *, sigma: float | None = None, capmap: Capabili
     for k, cup in enumerate(tasks):
         for part, rel in ((1, train_rel[k]), (2, test_rel[k])):
             specs += task_specs(rel, cup, trial_seeds("table1", run.seed, len(rel), block=k, part=part),
-                                arm=arm, heading_offset=heading_offset)
-    tag = f"table1-{run.profile}" + ("" if arm == "right" else f"-{arm}") \
-        + (f"-h{heading_offset:g}" if heading_offset else "")
+                                arm=arm, heading_offset=heading_offset, robot=run.robot.spec_robot)
+    tag = run.tag(f"table1-{run.profile}" + ("" if arm == run.robot.arm_names()[0] else f"-{arm}")
+                  + (f"-h{heading_offset:g}" if heading_offset else ""))
     results = run_stored(specs, run, tag)
     per_task = n_train + n_test
     train_ok = [np.array([r.success for r in results[k * per_task:k * per_task + n_train]]) for k in range(len(tasks))]
     test_ok = [np.array([r.success for r in results[k * per_task + n_train:(k + 1) * per_task]])
                for k in range(len(tasks))]
     grasp = SideGrasp()
-    X_BA_arm = X_BA(arm)
+    X_BA_arm = run.robot.arm(arm).X_BA
 
     def reachable_for(cup):
         X_WO = frames.X_WO(TablePose(), cup)

@@ -15,6 +15,9 @@ covariance:
 * two-arm ARPLACE to the best cell of the map of either arm succeeding, turned ARPLACE to
   the best cell of its own map.
 
+For a robot other than the B21, FIXED tuned is left out (its offset was tuned on the B21) and
+so is two-arm ARPLACE when the robot has one arm; "the right arm" below is the robot's first.
+
 The true cup is drawn from the belief in every trial, and the robot looks again on arrival
 (and turns to face the cup) before it reaches.
 """
@@ -28,7 +31,7 @@ import numpy as np
 from matplotlib.path import Path
 
 from arplace_drake import exploration
-from arplace_drake.capability_map import CapabilityMap, build_or_load
+from arplace_drake.capability_map import CapabilityMap
 from arplace_drake.config import TablePose, training_tasks
 from arplace_drake.experiments.common import RunSettings, fisher, run_stored, trial_seeds
 from arplace_drake.experiments.model import fit_arplace_model, share_at
@@ -47,7 +50,6 @@ from arplace_drake.learning.pdm import PointDistributionModel
 from arplace_drake.learning.rbf import fit_or_constant
 from arplace_drake.learning.svm_boundary import SvmBoundary
 from arplace_drake.probability_map import ArplaceConfig, probability_map
-from arplace_drake.scene import X_BA
 from arplace_drake.trials.spec import TrialSpec
 
 # Table II: trials per cell (cup x covariance x strategy) and the judge, by profile.
@@ -72,9 +74,9 @@ class Table2Result:
 
     # rows, pairs, summary, paper, generalisation, turn, pdm, ... (see :func:`table2`).
     summary: dict
-    # The PDMs of the right arm (the paper's) and of the left arm.
+    # The PDMs of the right arm (the paper's) and of the left arm (None: a one-armed robot).
     pdm: PointDistributionModel
-    pdm_left: PointDistributionModel
+    pdm_left: PointDistributionModel | None
     # The Default strategy's 12 boundaries the PDM was fitted to, and their cups.
     boundaries: list
     tasks: list
@@ -102,21 +104,29 @@ def choose_turn(run: RunSettings) -> dict:
     """
     n_train, _ = PROFILES[run.profile]
     cup = training_tasks()[5]
-    rel = exploration.uniform(n_train, exploration.ExplorationConfig(), np.random.default_rng(run.seed + 5))
+    rel = exploration.uniform(n_train, run.exploration(), np.random.default_rng(run.seed + 5))
     specs = []
     for j, h in enumerate(TURN_CANDIDATES):
-        specs += task_specs(rel, cup, trial_seeds("turn", run.seed, n_train, block=j), heading_offset=h)
-    ok = np.array([r.success for r in run_stored(specs, run, f"turn-{run.profile}")])
+        specs += task_specs(rel, cup, trial_seeds("turn", run.seed, n_train, block=j), heading_offset=h,
+                            arm=run.robot.default_arm(), robot=run.robot.spec_robot)
+    ok = np.array([r.success for r in run_stored(specs, run, run.tag(f"turn-{run.profile}"))])
     share = ok.reshape(len(TURN_CANDIDATES), n_train).mean(axis=1)
     return {"cup": cup, "candidates": list(TURN_CANDIDATES), "success_share": np.round(share, 3).tolist(),
             "chosen": float(TURN_CANDIDATES[int(np.argmax(share))])}
 
 
-def a_priori_fixed_offset(cmap: CapabilityMap, arm: str = "right") -> tuple[np.ndarray, dict]:
-    """FIXED's a-priori offset for this robot's arm and the side grasp (no trial is used)."""
-    rect = exploration.ExplorationConfig()
-    return fixed_offset_a_priori(cmap, X_BA(arm), SideGrasp().X_OT(), rect.lower, rect.upper,
-                                 standoff=SideGrasp().standoff)
+def a_priori_fixed_offset(cmap: CapabilityMap, run: RunSettings, arm: str = "") -> tuple[np.ndarray, dict]:
+    """FIXED's a-priori offset for the run's robot's arm and the side grasp (no trial is used)."""
+    rect = run.exploration()
+    return fixed_offset_a_priori(cmap, run.robot.arm(run.robot.default_arm(arm)).X_BA, SideGrasp().X_OT(),
+                                 rect.lower, rect.upper, standoff=SideGrasp().standoff)
+
+
+def strategies_for(run: RunSettings) -> tuple[str, ...]:
+    """The Table II strategies of the run's robot (see the module docstring)."""
+    return tuple(s for s in TABLE2_STRATEGIES
+                 if (s != "fixed_tuned" or run.robot.is_default)
+                 and (s != "arplace_both_arms" or len(run.robot.arm_names()) > 1))
 
 
 def run_table2(run: RunSettings, *, table1_result: Table1Result | None = None, judge: str | None = None,
@@ -134,12 +144,14 @@ def run_table2(run: RunSettings, *, table1_result: Table1Result | None = None, j
     n, profile_judge = TABLE2_PROFILES[run.profile]
     judge = judge or profile_judge
     t1 = table1_result or run_table1(run)
-    t1_left = run_table1(run, human_model=t1.human_model, arm="left")
+    strategies, arms = strategies_for(run), run.robot.arm_names()
     boundaries = boundaries_from_table1(t1)
     pdm = pdm or fit_arplace_model(run, t1)
-    fixed_offset, fixed_info = a_priori_fixed_offset(capmap or build_or_load(run.out_dir / "capmap.npz",
-                                                                             quiet=run.quiet))
-    pdm_left = PointDistributionModel().fit(boundaries_from_table1(t1_left), t1.tasks)
+    fixed_offset, fixed_info = a_priori_fixed_offset(capmap or run.capmap(), run)
+    pdm_left = None
+    if "arplace_both_arms" in strategies:
+        t1_left = run_table1(run, human_model=t1.human_model, arm=arms[1])
+        pdm_left = PointDistributionModel().fit(boundaries_from_table1(t1_left), t1.tasks)
     turn = choose_turn(run)
     t1_turned = run_table1(run, human_model=t1.human_model, heading_offset=turn["chosen"])
     pdm_turned = PointDistributionModel().fit(boundaries_from_table1(t1_turned), t1.tasks)
@@ -151,19 +163,21 @@ def run_table2(run: RunSettings, *, table1_result: Table1Result | None = None, j
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")         # far draws are clipped to the training range
                 grid = probability_map(pdm, cup, cov, config, table)
-                both = probability_map([pdm, pdm_left], cup, cov, config, table)
+                both = probability_map([pdm, pdm_left], cup, cov, config, table) if pdm_left else None
                 turned = probability_map(pdm_turned, cup, cov, config, table)
             maps[(tuple(cup), float(var))] = grid
-            maps_both[(tuple(cup), float(var))] = both
-            h = turn["chosen"]
+            if both is not None:
+                maps_both[(tuple(cup), float(var))] = both
+            h, first = turn["chosen"], arms[0]
             # (map, goal, arm, heading, chosen by that map's selector)
-            plans = {"arplace": (grid, arplace_goal(grid), "right", 0.0, True),
-                     "fixed": (grid, fixed_goal(cup, table, fixed_offset), "right", 0.0, False),
-                     "fixed_tuned": (grid, fixed_goal(cup, table, FIXED_TUNED_OFFSET), "right", 0.0, False),
-                     "arplace_both_arms": (both, arplace_goal(both), "either", 0.0, True),
-                     "arplace_turned": (turned, arplace_goal(turned), "right", h, True)}
+            plans = {"arplace": (grid, arplace_goal(grid), first, 0.0, True),
+                     "fixed": (grid, fixed_goal(cup, table, fixed_offset, run.robot.edge_clearance), first, 0.0,
+                               False),
+                     "fixed_tuned": (grid, fixed_goal(cup, table, FIXED_TUNED_OFFSET), first, 0.0, False),
+                     "arplace_both_arms": (both, arplace_goal(both) if both else None, "either", 0.0, True),
+                     "arplace_turned": (turned, arplace_goal(turned), first, h, True)}
             seeds = trial_seeds("table2", run.seed, n, block=ci * 3 + vi)
-            for strategy in TABLE2_STRATEGIES:
+            for strategy in strategies:
                 m, goal, arm, heading, chosen = plans[strategy]
                 probability = goal_probability(m, goal) if chosen else float(m.value_at(goal[None])[0])
                 cell = {"cup": cup, "covariance": var, "strategy": strategy, "arm": arm, "heading_offset": heading,
@@ -171,49 +185,54 @@ def run_table2(run: RunSettings, *, table1_result: Table1Result | None = None, j
                         "map_share": round(share_at(m, goal), 4), "map_calibrated": m.calibration is not None,
                         "map_clipped_share": round(float(m.clipped_share), 3)}
                 if m.arm_values is not None:
-                    cell["map_arm"] = ("right", "left")[int(arm_to_use(m, goal[None])[0])]
+                    cell["map_arm"] = arms[int(arm_to_use(m, goal[None])[0])]
                 cell["specs"] = [TrialSpec(cup_mean=list(cup), cup_cov=[var, 0.0, 0.0, var],
                                            base_goal=[float(goal[0]), float(goal[1])], judge=judge, table=table,
-                                           arm=arm, heading_offset=heading, seed=s) for s in seeds]
+                                           arm=arm, heading_offset=heading, seed=s, robot=run.robot.spec_robot)
+                                 for s in seeds]
                 cells.append(cell)
                 specs += cell["specs"]
-    results = run_stored(specs, run, f"table2-{run.profile}")
+    results = run_stored(specs, run, run.tag(f"table2-{run.profile}"))
     by_id = {r.trial_id: r for r in results}
     rows = []
     for cell in cells:
         ok = [by_id[s.trial_id].success for s in cell.pop("specs")]
         rows.append({**cell, "trials": len(ok), "successes": int(sum(ok)),
                      "success_rate": round(float(np.mean(ok)), 3)})
-    pairs, summary = _tests(rows)
+    pairs, summary = _tests(rows, strategies)
     gen = generalisation(t1, run)
-    result = {"profile": run.profile, "judge": judge, "seed": run.seed, "cups": TABLE2_CUPS, "rows": rows,
+    result = {"profile": run.profile, "judge": judge, "seed": run.seed, "robot": run.robot.name,
+              "strategies": list(strategies), "cups": TABLE2_CUPS, "rows": rows,
               "pairs": pairs, "summary": summary, "paper": PAPER_TABLE2, "generalisation": gen, "turn": turn,
               "fixed_offset": [round(float(v), 4) for v in fixed_offset], "fixed_offset_rule": fixed_info,
-              "fixed_tuned_offset": list(FIXED_TUNED_OFFSET),
+              "fixed_edge_clearance": run.robot.edge_clearance,
+              "fixed_tuned_offset": list(FIXED_TUNED_OFFSET) if "fixed_tuned" in strategies else None,
               "pdm": {"n_modes": int(pdm.n_modes_),
                       "explained_variance": [round(float(v), 4) for v in pdm.explained_variance_ratio_[:4]],
-                      "correlations": np.round(pdm.correlations_, 3).tolist(), "n_modes_left": int(pdm_left.n_modes_)}}
+                      "correlations": np.round(pdm.correlations_, 3).tolist(),
+                      "n_modes_left": int(pdm_left.n_modes_) if pdm_left else None}}
     return Table2Result(summary=result, pdm=pdm, pdm_left=pdm_left, boundaries=boundaries, tasks=t1.tasks, maps=maps,
                         maps_both_arms=maps_both, arplace_config=config, table=table)
 
 
-def _tests(rows: list) -> tuple[list, list]:
+def _tests(rows: list, strategies=TABLE2_STRATEGIES) -> tuple[list, list]:
     """Fisher's exact tests of Table II.
 
-    Fisher's exact tests of Table II (TABLE2_TESTS) per (cup, covariance) and per covariance
-    over the cups.
+    Fisher's exact tests of Table II (those of TABLE2_TESTS whose strategies were run) per
+    (cup, covariance) and per covariance over the cups.
     """
+    tests = [(key, a, b) for key, a, b in TABLE2_TESTS if a in strategies and b in strategies]
     pairs, summary = [], []
     for var in TABLE2_VARIANCES:
-        agg = {k: (0, 0) for k in TABLE2_STRATEGIES}
+        agg = {k: (0, 0) for k in strategies}
         for cup in TABLE2_CUPS:
             r = {x["strategy"]: x for x in rows if x["cup"] == cup and x["covariance"] == var}
-            st = {k: (r[k]["successes"], r[k]["trials"]) for k in TABLE2_STRATEGIES}
-            pairs.append({"cup": cup, "covariance": var, **{key: fisher(st[a], st[b]) for key, a, b in TABLE2_TESTS}})
-            agg = {k: (agg[k][0] + st[k][0], agg[k][1] + st[k][1]) for k in TABLE2_STRATEGIES}
-        summary.append({"covariance": var, **{k: round(agg[k][0] / agg[k][1], 3) for k in TABLE2_STRATEGIES},
+            st = {k: (r[k]["successes"], r[k]["trials"]) for k in strategies}
+            pairs.append({"cup": cup, "covariance": var, **{key: fisher(st[a], st[b]) for key, a, b in tests}})
+            agg = {k: (agg[k][0] + st[k][0], agg[k][1] + st[k][1]) for k in strategies}
+        summary.append({"covariance": var, **{k: round(agg[k][0] / agg[k][1], 3) for k in strategies},
                         "trials_per_cell": agg["arplace"][1],
-                        **{key: fisher(agg[a], agg[b]) for key, a, b in TABLE2_TESTS}})
+                        **{key: fisher(agg[a], agg[b]) for key, a, b in tests}})
     return pairs, summary
 
 
@@ -249,15 +268,16 @@ def generalisation(t1: Table1Result, run: RunSettings, off_grid=None) -> dict:
     pdm = PointDistributionModel().fit(boundaries, tasks)
     cups = off_grid if off_grid is not None else TABLE2_CUPS
     n_train, n_test = PROFILES[t1.summary["profile"]]
-    config = exploration.ExplorationConfig(n_train=n_train, n_test=n_test)
+    config = run.exploration(n_train=n_train, n_test=n_test)
     rng = np.random.default_rng(run.seed + 1)
     rel = [(exploration.uniform(n_train, config, rng), exploration.uniform(n_test, config, rng)) for _ in cups]
     specs = []
     for k, cup in enumerate(cups):
         for part in (1, 2):
             specs += task_specs(rel[k][part - 1], cup,
-                                trial_seeds("offgrid", run.seed, len(rel[k][part - 1]), block=k, part=part))
-    results = run_stored(specs, run, f"offgrid-{t1.summary['profile']}")
+                                trial_seeds("offgrid", run.seed, len(rel[k][part - 1]), block=k, part=part),
+                                arm=run.robot.default_arm(), robot=run.robot.spec_robot)
+    results = run_stored(specs, run, run.tag(f"offgrid-{t1.summary['profile']}"))
     off = []
     for k, cup in enumerate(cups):
         part = results[k * (n_train + n_test):(k + 1) * (n_train + n_test)]

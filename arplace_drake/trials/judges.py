@@ -13,18 +13,11 @@ import math
 
 import numpy as np
 
-from arplace_drake import frames, kinematics
+from arplace_drake import frames
 from arplace_drake.config import CUP_RADIUS, TablePose
 from arplace_drake.grasp import SideGrasp
 from arplace_drake.scene import SceneChecker
 from arplace_drake.trials.spec import Outcome
-
-# Friction between finger pads and the cup (models/cup.sdf): a pinch holds while the
-# contact normals lie within the friction cone.
-FRICTION = 0.8
-# Finger pads: 8 cm long along the approach, centred on the TCP; each jaw opens 4 cm.
-PAD_HALF_LENGTH = 0.04
-JAW_OPEN = 0.04
 
 
 class KinematicJudge:
@@ -33,27 +26,30 @@ class KinematicJudge:
     The arm path is swept against the scene with the cup at its true position; a contact
     with the table or the robot is ``collision_during_execution``, one with the cup on the
     way to the pre-grasp knocks it over, one on the approach pushes it away. At the grasp the
-    cup's axis must lie between the jaws and within the pads' reach along the approach, and
-    the pinch within the friction cone.
+    cup's axis must lie between the jaws (each opens ``gripper.open``) and within the pads'
+    reach along the approach (``pad_half_length`` about ``pad_center``), and the pinch within
+    the friction cone (``gripper.friction``); the gripper is the arm's, from the robot's
+    description.
 
     Args:
-        checker: collision checks of the scene (the cup sliding on the table).
+        checker: collision checks of the scene (the cup sliding on the table) and its robot.
         grasp: the grasp (its height above the cup's bottom).
-        X_BA: 4x4 pose of each arm's mount in the base frame, by arm name.
     """
 
-    def __init__(self, checker: SceneChecker, grasp: SideGrasp, X_BA: dict):
-        self.checker, self.grasp, self.X_BA = checker, grasp, X_BA
+    def __init__(self, checker: SceneChecker, grasp: SideGrasp):
+        self.checker, self.grasp = checker, grasp
 
     def judge(self, base_path, arm: str, arm_path, i_pregrasp: int, cup_xy, table: TablePose):
         """Returns (Outcome, detail) of executing arm_path from the last pose of base_path."""
         base = np.asarray(base_path, float)[-1]
         check = self.checker
         # Where is the true cup's axis in the TCP frame at the grasp pose?
-        X_WT = frames.X_WB(base) @ self.X_BA[arm] @ kinematics.forward_kinematics(arm_path[-1])
+        limb = check.robot.arms[arm]
+        gripper = limb.gripper
+        X_WT = frames.X_WB(base) @ limb.X_BA @ limb.fk(arm_path[-1])
         X_WO = frames.X_WO(table, cup_xy)
         c_T = np.linalg.inv(X_WT) @ np.append(X_WO[:3, 3] + [0.0, 0.0, self.grasp.height], 1.0)
-        lateral, depth = abs(c_T[1]), abs(c_T[2])
+        lateral, depth = abs(c_T[1]), abs(c_T[2] - gripper.pad_center)
         qs = [check.q(base, arm, qa, cup_xy=cup_xy) for qa in arm_path]
         for i, (a, b) in enumerate(zip(qs, qs[1:])):
             if not check.edge_free(a, b):
@@ -67,11 +63,11 @@ class KinematicJudge:
                 # contact simulation agrees: it slides rather than tips).
                 return Outcome.GRASP_MISSED, "a jaw or the palm pushed the cup away on the approach"
         # The pinch.
-        if lateral + CUP_RADIUS > JAW_OPEN:
+        if lateral + CUP_RADIUS > gripper.open:
             return Outcome.GRASP_MISSED, f"the cup is {lateral * 100:.1f} cm off the jaws' centre"
-        beyond = depth - PAD_HALF_LENGTH          # how far the cup's axis lies beyond a pad's end
+        beyond = depth - gripper.pad_half_length          # how far the cup's axis lies beyond a pad's end
         if beyond >= CUP_RADIUS:
             return Outcome.GRASP_MISSED, f"the jaws close {depth * 100:.1f} cm from the cup's axis"
-        if beyond > CUP_RADIUS * math.sin(math.atan(FRICTION)):
+        if beyond > CUP_RADIUS * math.sin(math.atan(gripper.friction)):
             return Outcome.CUP_DROPPED, "the pads pinch the cup outside the friction cone"
         return Outcome.SUCCESS, "grasped and lifted"

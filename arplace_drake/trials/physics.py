@@ -6,8 +6,10 @@ Drake requires); the desired state comes from a trajectory source whose trajecto
 replaced for each trial, so the diagram is built once per process. The base follows the
 planned path under PD control of its x, y and theta joints (a path-following controller:
 the path timed at the base speed), the arms tucked; then the arm tracks its path, the jaws
-close and the arm lifts. The other arm is locked. Where the base comes to rest is where
-the arm reaches from, tracking error included.
+close and the arm lifts. The other arms are locked. Where the base comes to rest is where
+the arm reaches from, tracking error included. Joints, speeds and the gripper come from the
+robot's description; a robot of several model instances gets one desired-state input each,
+all cut from one trajectory.
 
 Success: after the lift the cup's bottom is at least 5 cm above the table and the cup is
 between the fingers. Otherwise the cause is ``cup_knocked_over`` (tilted by more than 30
@@ -26,12 +28,14 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, DiscreteContact
 from pydrake.multibody.tree import PdControllerGains
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import TrajectorySource
+from pydrake.systems.primitives import MatrixGain, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from arplace_drake import frames, kinematics
+from arplace_drake import frames
 from arplace_drake.config import TABLE_HEIGHT, Scenario, TablePose
-from arplace_drake.scene import ARM_SPEED, BASE_SPEED, FINGER_OPEN, X_BA, AddScene
+from arplace_drake.packages import ModelError
+from arplace_drake.robot import Robot, load_robot
+from arplace_drake.scene import AddScene
 from arplace_drake.trials.spec import Outcome
 
 STEP = 0.002
@@ -49,26 +53,49 @@ class PhysicsJudge:
     Args:
         table: the table's pose.
         meshcat: draw (and record) the simulation here when given.
+        robot: the robot (anything :func:`arplace_drake.robot.load_robot` takes; None: the B21).
+
+    Raises:
+        ModelError: a robot joint the judge must move has no actuator in the model.
     """
 
-    def __init__(self, table: TablePose | None = None, meshcat=None):
+    def __init__(self, table: TablePose | None = None, meshcat=None, robot: Robot | str | None = None):
         builder = DiagramBuilder()
         plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=STEP)
         plant.set_discrete_contact_approximation(DiscreteContactApproximation.kSap)
         self.table = table or TablePose()
-        self.models = AddScene(plant, Scenario(table=self.table))
+        self.robot = load_robot(robot)
+        self.models = AddScene(plant, Scenario(table=self.table), robot=self.robot)
         plant.Finalize()
-        for ind in plant.GetJointActuatorIndices(self.models.robot):
-            act = plant.get_joint_actuator(ind)
-            name = act.joint().name()
-            kp, kd = ((FINGER_KP, FINGER_KD) if "finger" in name else
-                      (BASE_KP, BASE_KD) if name.startswith("base") else (ARM_KP, ARM_KD))
-            act.set_controller_gains(PdControllerGains(p=kp, d=kd))
-        n = plant.num_positions(self.models.robot)
-        q0 = plant.GetPositions(plant.CreateDefaultContext(), self.models.robot)
+        desc = self.robot.description
+        fingers = {j for a in desc.arms for j in a.gripper.finger_joints}
+        instances = self.models.robot_instances.all()
+        # The robot's position vector here: its one-DOF joints, in the plant's position order.
+        joints = sorted((plant.get_joint(j) for m in instances for j in plant.GetJointIndices(m)
+                         if plant.get_joint(j).num_positions() == 1), key=lambda j: j.position_start())
+        starts = [j.position_start() for j in joints]
+        n = len(joints)
+        q0 = plant.GetDefaultPositions()[starts]
         self._source = builder.AddSystem(TrajectorySource(
             PiecewisePolynomial.FirstOrderHold([0.0, 1.0], np.column_stack([q0, q0])), output_derivative_order=1))
-        builder.Connect(self._source.get_output_port(), plant.get_desired_state_input_port(self.models.robot))
+        actuated = set()
+        for m in instances:
+            acts = [plant.get_joint_actuator(i) for i in plant.GetJointActuatorIndices(m)]
+            if not acts:
+                continue
+            # Desired state of the instance's actuated joints, in actuator order, cut from [q; v].
+            D = np.zeros((2 * len(acts), 2 * n))
+            for r, act in enumerate(acts):
+                name = act.joint().name()
+                kp, kd = ((FINGER_KP, FINGER_KD) if name in fingers else
+                          (BASE_KP, BASE_KD) if name in desc.base.joints else (ARM_KP, ARM_KD))
+                act.set_controller_gains(PdControllerGains(p=kp, d=kd))
+                c = starts.index(act.joint().position_start())
+                D[r, c] = D[len(acts) + r, n + c] = 1.0
+                actuated.add(act.joint().position_start())
+            cut = builder.AddSystem(MatrixGain(D))
+            builder.Connect(self._source.get_output_port(), cut.get_input_port())
+            builder.Connect(cut.get_output_port(), plant.get_desired_state_input_port(m))
         self.meshcat = meshcat
         if meshcat is not None:
             self._viz = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat,
@@ -80,11 +107,15 @@ class PhysicsJudge:
         self.sim_seconds = 0.0
         self.wall_seconds = 0.0
         # The robot's default positions, and where the base, each arm and its fingers sit in
-        # the robot's own position vector (the desired-state port is per model instance).
+        # the robot's position vector.
         self._q_default = q0
-        starts = sorted(plant.get_joint(j).position_start() for j in plant.GetJointIndices(self.models.robot)
-                        if plant.get_joint(j).num_positions() == 1)
+        self._starts = starts
         m = self.models
+        for what, idx in (("base", m.base_q), *((f"arm {a}", q) for a, q in m.arm_q.items()),
+                          *((f"fingers of arm {a}", q) for a, q in m.finger_q.items())):
+            if not {int(i) for i in idx} <= actuated:
+                raise ModelError(f"robot {self.robot.name}: the {what} joints need actuators (a <transmission> in "
+                                 f"URDF) for the physics judge's PD control")
         self._local = {arm: {"base": [starts.index(int(i)) for i in m.base_q],
                              "arm": [starts.index(int(i)) for i in m.arm_q[arm]],
                              "fingers": [starts.index(int(i)) for i in m.finger_q[arm]]}
@@ -94,6 +125,8 @@ class PhysicsJudge:
         """Knots (times, (n, K) robot positions): drive, reach, close, lift."""
         local = self._local[arm]
         base = base_path[-1]
+        limb, base_desc = self.robot.arms[arm], self.robot.description.base
+        g = limb.gripper
 
         def robot_q(qa, fingers, b=base):
             q = self._q_default.copy()
@@ -102,30 +135,26 @@ class PhysicsJudge:
             q[local["fingers"]] = fingers
             return q
 
-        times, knots = [0.0], [robot_q(arm_path[0], FINGER_OPEN, base_path[0])]
+        times, knots = [0.0], [robot_q(arm_path[0], g.open, base_path[0])]
         for a, b in zip(base_path, base_path[1:]):
-            dt = max(np.linalg.norm(b[:2] - a[:2]) / BASE_SPEED, abs(b[2] - a[2]) / 0.8, 0.05)
+            dt = max(np.linalg.norm(b[:2] - a[:2]) / base_desc.speed, abs(b[2] - a[2]) / base_desc.turn_speed, 0.05)
             times.append(times[-1] + dt)
-            knots.append(robot_q(arm_path[0], FINGER_OPEN, b))
+            knots.append(robot_q(arm_path[0], g.open, b))
         times.append(times[-1] + 0.5)                          # come to rest
-        knots.append(robot_q(arm_path[0], FINGER_OPEN))
+        knots.append(robot_q(arm_path[0], g.open))
         for a, b in zip(arm_path, arm_path[1:]):
-            times.append(times[-1] + max(np.abs(b - a).max() / ARM_SPEED, 0.05))
-            knots.append(robot_q(b, FINGER_OPEN))
+            times.append(times[-1] + max(np.abs(b - a).max() / limb.speed, 0.05))
+            knots.append(robot_q(b, g.open))
         q_grasp = arm_path[-1]
         times += [times[-1] + 0.4, times[-1] + 1.2, times[-1] + 1.6]        # settle, close, squeeze
-        knots += [robot_q(q_grasp, FINGER_OPEN), robot_q(q_grasp, 0.0), robot_q(q_grasp, 0.0)]
-        # Lift: the grasp pose raised by LIFT, in the same IK branch (nearest solution).
-        X_AT = kinematics.forward_kinematics(q_grasp)
-        X_AT[:3, 3] += X_BA(arm)[:3, :3].T @ np.array([0.0, 0.0, LIFT])      # up in the world
-        q_lift, ok = kinematics.inverse_kinematics(X_AT[None])
-        if ok[0].any():
-            cand = q_lift[0][ok[0]]
-            q_up = cand[np.argmin(np.abs(cand - q_grasp).sum(axis=1))]
-        else:
-            q_up = q_grasp
+        knots += [robot_q(q_grasp, g.open), robot_q(q_grasp, g.closed), robot_q(q_grasp, g.closed)]
+        # Lift: the grasp pose raised by LIFT, in the same IK solution family (nearest solution).
+        X_AT = limb.fk(q_grasp)
+        X_AT[:3, 3] += limb.X_BA[:3, :3].T @ np.array([0.0, 0.0, LIFT])      # up in the world
+        q_up = limb.ik_near(X_AT, q_grasp)
+        q_up = q_grasp if q_up is None else q_up
         times += [times[-1] + 1.0, times[-1] + 1.6]
-        knots += [robot_q(q_up, 0.0), robot_q(q_up, 0.0)]
+        knots += [robot_q(q_up, g.closed), robot_q(q_up, g.closed)]
         return np.array(times), np.column_stack(knots), local
 
     def judge(self, base_path, arm: str, arm_path, i_pregrasp: int, cup_xy, table: TablePose):
@@ -141,14 +170,17 @@ class PhysicsJudge:
         ctx.SetTime(0.0)
         self.diagram.SetDefaultContext(ctx)
         pc = self.plant.GetMyMutableContextFromRoot(ctx)
-        self.plant.SetPositions(pc, self.models.robot, knots[:, 0])
-        self.plant.SetVelocities(pc, self.models.robot, np.zeros(self.plant.num_velocities(self.models.robot)))
+        q = self.plant.GetPositions(pc).copy()
+        q[self._starts] = knots[:, 0]
+        self.plant.SetPositions(pc, q)
+        self.plant.SetVelocities(pc, np.zeros(self.plant.num_velocities()))
         cup = self.plant.GetBodyByName("cup", self.models.cup)
         self.plant.SetFreeBodyPose(pc, cup, frames.rigid(frames.X_WO(table, cup_xy)))
         self.plant.SetFreeBodySpatialVelocity(pc, cup, _zero_velocity())
-        other = "left" if arm == "right" else "right"
-        for j in [f"{other}_joint{i}" for i in range(1, 7)]:
-            self.plant.GetJointByName(j, self.models.robot).Lock(pc)
+        locked = [self.plant.GetJointByName(j) for a in self.robot.description.arms if a.name != arm
+                  for j in a.joints]
+        for j in locked:
+            j.Lock(pc)
         self._simulator.Initialize()
         t_wall = time.perf_counter()
         lifted_once = False
@@ -161,14 +193,16 @@ class PhysicsJudge:
             lifted_once |= z > 0.03
         self.wall_seconds += time.perf_counter() - t_wall
         self.sim_seconds += t_end
-        for j in [f"{other}_joint{i}" for i in range(1, 7)]:
-            self.plant.GetJointByName(j, self.models.robot).Unlock(pc)
+        for j in locked:
+            j.Unlock(pc)
         X_WO = cup.EvalPoseInWorld(pc)
         height = X_WO.translation()[2] - TABLE_HEIGHT
         tilt = math.degrees(math.acos(np.clip(X_WO.rotation().matrix()[2, 2], -1.0, 1.0)))
-        X_WT = self.plant.GetFrameByName(f"{arm}_tcp", self.models.robot).CalcPoseInWorld(pc)
+        g = self.robot.arms[arm].gripper
+        X_WT = self.plant.GetFrameByName(self.robot.arms[arm].description.tcp_frame).CalcPoseInWorld(pc)
         p_T = X_WT.inverse() @ (X_WO.translation() + [0.0, 0.0, 0.05])
-        between = abs(p_T[1]) < 0.045 and abs(p_T[2]) < 0.07
+        # The cup's axis between the jaws (5 mm of play) and along the pads (3 cm of play).
+        between = abs(p_T[1]) < g.open + 0.005 and abs(p_T[2] - g.pad_center) < g.pad_half_length + 0.03
         if height >= 0.05 and between:
             return Outcome.SUCCESS, f"lifted {height * 100:.1f} cm"
         if tilt > 30.0:

@@ -14,8 +14,9 @@ stages, each a method, in order:
    range and the Kalman filter tightens the belief; the base turns in place to face the
    estimate (``turn_on_arrival``), so what the arm meets depends on where the base stands,
    not on how wrong the belief was when it chose the goal;
-5. :meth:`~TrialRunner.reach`: closed-form IK of the pre-grasp and grasp poses at the
-   *estimated* cup, in one IK branch, collision free with the table (``unreachable``), and
+5. :meth:`~TrialRunner.reach`: IK of the pre-grasp and grasp poses at the *estimated* cup
+   (closed form for the PowerCube arm, numeric and warm-started along the approach for any
+   other), in one IK solution family, collision free with the table (``unreachable``), and
    an OMPL joint-space path from the tuck configuration to the pre-grasp (``no_arm_path``);
 6. :meth:`~TrialRunner.judge`: against the *true* cup, by the
    :class:`~arplace_drake.trials.judges.KinematicJudge` or the
@@ -30,12 +31,13 @@ import time
 
 import numpy as np
 
-from arplace_drake import frames, kinematics
+from arplace_drake import frames
 from arplace_drake.config import CUP_HEIGHT, ConfigError, Scenario, TablePose
 from arplace_drake.grasp import SideGrasp
 from arplace_drake.localization import CameraConfig, estimate_on_arrival
 from arplace_drake.planning import ArmPlanner, BasePlanner
-from arplace_drake.scene import ARM_SPEED, BASE_SPEED, CAMERA_IN_BASE, TUCK, X_BA, SceneChecker
+from arplace_drake.robot import Robot, load_robot
+from arplace_drake.scene import SceneChecker
 from arplace_drake.trials.judges import KinematicJudge
 from arplace_drake.trials.physics import PhysicsJudge
 from arplace_drake.trials.spec import MAP_HALF_SIZE, Outcome, TrialResult, TrialSpec, draw_true_cup
@@ -72,23 +74,25 @@ class TrialRunner:
         camera: the cup detector used on arrival.
         grasp: the grasp.
         table: the table's pose (a runner serves one table).
+        robot: the robot (anything :func:`arplace_drake.robot.load_robot` takes; None: the
+            B21); a runner serves one robot, and a spec naming another is refused.
     """
 
     def __init__(self, camera: CameraConfig | None = None, grasp: SideGrasp | None = None,
-                 table: TablePose | None = None):
+                 table: TablePose | None = None, robot: Robot | str | None = None):
         self.camera = camera or CameraConfig()
         self.grasp = grasp or SideGrasp()
         self.table = table or TablePose()
-        self.checker = SceneChecker(Scenario(table=self.table))
-        self.X_BA = {arm: X_BA(arm) for arm in ("left", "right")}
-        self.kinematic_judge = KinematicJudge(self.checker, self.grasp, self.X_BA)
+        self.robot = load_robot(robot)
+        self.checker = SceneChecker(Scenario(table=self.table), self.robot)
+        self.kinematic_judge = KinematicJudge(self.checker, self.grasp)
         self._physics = None
 
     @property
     def physics(self) -> PhysicsJudge:
         """The contact-simulation judge, built on first use (it is a whole Drake diagram)."""
         if self._physics is None:
-            self._physics = PhysicsJudge(self.table)
+            self._physics = PhysicsJudge(self.table, robot=self.robot)
         return self._physics
 
     # -- the trial ----------------------------------------------------------------------
@@ -98,6 +102,12 @@ class TrialRunner:
         spec.validate()
         if (spec.table.x, spec.table.y, spec.table.yaw) != (self.table.x, self.table.y, self.table.yaw):
             raise ConfigError("this runner was built for another table pose; make one per table")
+        if (spec.robot or "b21") != self.robot.spec_name:
+            raise ConfigError(f"this runner was built for robot {self.robot.spec_name}, not {spec.robot or 'b21'}; "
+                              f"make one per robot")
+        if spec.arm != "either":
+            self.robot.arm(spec.arm)
+        self.robot.check_start(spec.table, spec.start, "trial spec start")
         t0 = time.perf_counter()
         trial = _Trial(spec=spec, rng=np.random.default_rng(spec.seed), timings={}, result={})
         try:
@@ -143,7 +153,7 @@ class TrialRunner:
         if base_path is None:
             raise _Stop(Outcome.NO_BASE_PATH, "OMPL found no collision-free base path")
         trial.timings["base_exec_sim"] = float(
-            np.sum(np.linalg.norm(np.diff(base_path[:, :2], axis=0), axis=1))) / BASE_SPEED
+            np.sum(np.linalg.norm(np.diff(base_path[:, :2], axis=0), axis=1))) / self.robot.description.base.speed
         trial.base_path, trial.goal = base_path, base_path[-1]
         trial.result["base_pose"] = trial.goal.tolist()
 
@@ -166,7 +176,8 @@ class TrialRunner:
     def reach(self, trial: _Trial) -> tuple[str, np.ndarray, int]:
         """Stage 5: IK at the estimated cup and an arm path to the pre-grasp.
 
-        With ``arm: either``, the right arm is tried first, then the left.
+        With ``arm: either``, the robot's arms are tried in its description's order (the B21:
+        right, then left).
 
         Returns:
             (the arm, its whole joint path from the tuck to the grasp, the pre-grasp's index).
@@ -174,7 +185,7 @@ class TrialRunner:
         spec, timings = trial.spec, trial.timings
         X_WO_est = frames.X_WO(spec.table, trial.estimate)
         failure = None
-        for arm in ("right", "left") if spec.arm == "either" else (spec.arm,):
+        for arm in self.robot.arm_names() if spec.arm == "either" else (spec.arm,):
             t = time.perf_counter()
             plan = self.plan_reach(trial.goal, arm, X_WO_est, trial.estimate)
             timings["ik_wall"] = timings.get("ik_wall", 0.0) + time.perf_counter() - t
@@ -184,7 +195,8 @@ class TrialRunner:
                 continue
             q_pre, approach = plan
             t = time.perf_counter()
-            arm_path = self.arm_planner(trial.goal, arm, trial.estimate).plan(TUCK, q_pre, seed=spec.seed)
+            arm_path = self.arm_planner(trial.goal, arm, trial.estimate).plan(self.robot.arms[arm].tuck, q_pre,
+                                                                             seed=spec.seed)
             timings["arm_plan_wall"] = timings.get("arm_plan_wall", 0.0) + time.perf_counter() - t
             if arm_path is not None:
                 break
@@ -193,7 +205,8 @@ class TrialRunner:
             raise _Stop(*failure, base_path=trial.base_path.tolist())
         trial.result["arm"] = arm
         full_arm = np.concatenate([arm_path, approach[1:]])
-        timings["arm_exec_sim"] = float(np.sum(np.abs(np.diff(full_arm, axis=0)).max(axis=1))) / ARM_SPEED
+        timings["arm_exec_sim"] = float(np.sum(np.abs(np.diff(full_arm, axis=0)).max(axis=1))) / \
+            self.robot.arms[arm].speed
         return arm, full_arm, len(arm_path) - 1
 
     def judge(self, trial: _Trial, arm: str, arm_path: np.ndarray, i_pregrasp: int):
@@ -206,10 +219,9 @@ class TrialRunner:
 
     # -- helpers ------------------------------------------------------------------------
 
-    @staticmethod
-    def camera_distance(base, table: TablePose, cup_xy) -> float:
-        """Distance from the head camera (at base pose (x, y, theta)) to the cup's centre."""
-        p_camera = frames.point_in_world(base, CAMERA_IN_BASE)
+    def camera_distance(self, base, table: TablePose, cup_xy) -> float:
+        """Distance from the robot's camera (at base pose (x, y, theta)) to the cup's centre."""
+        p_camera = frames.point_in_world(base, self.robot.camera_in_base)
         p_cup = frames.X_WO(table, cup_xy)[:3, 3] + [0.0, 0.0, CUP_HEIGHT / 2]
         return float(np.linalg.norm(p_cup - p_camera))
 
@@ -223,37 +235,31 @@ class TrialRunner:
 
     def arm_planner(self, base, arm: str, cup_xy) -> ArmPlanner:
         """Joint-space planner of one arm avoiding the table and the cup where it is believed."""
-        check = self.checker
+        check, limits = self.checker, self.robot.arms[arm]
         return ArmPlanner(
             lambda qa: check.free(check.q(base, arm, qa, cup_xy)),
             lambda a, b: check.edge_free(check.q(base, arm, a, cup_xy), check.q(base, arm, b, cup_xy)),
-            kinematics.POWERCUBE_ARM.lower, kinematics.POWERCUBE_ARM.upper)
+            limits.lower, limits.upper)
 
     def plan_reach(self, base, arm: str, X_WO: np.ndarray, cup_xy, n_approach: int = 6):
-        """Pre-grasp joint angles and the approach (n_approach, 6) to the grasp, or None.
+        """Pre-grasp joint angles and the approach (n_approach, dof) to the grasp, or None.
 
         The approach is a straight line of the TCP from the pre-grasp to the grasp pose,
-        solved by closed-form IK at n_approach points in one IK branch (branches are
-        continuous away from singularities); the solution whose pre-grasp is nearest the
-        tuck configuration in joint space, among those collision free with the table and
-        with the cup at cup_xy (where it is believed to be), wins.
+        solved at n_approach points in one IK solution family (:meth:`Arm.approach_paths`:
+        the closed form's branches, or numeric solutions continued along the line); the
+        solution whose pre-grasp is nearest the tuck configuration in joint space, among those
+        collision free with the table and with the cup at cup_xy (where it is believed to be),
+        wins.
         """
-        check = self.checker
-        X_AW = np.linalg.inv(frames.X_WB(base) @ self.X_BA[arm])
+        check, limb = self.checker, self.robot.arms[arm]
+        X_AW = np.linalg.inv(frames.X_WB(base) @ limb.X_BA)
         s = np.linspace(0.0, 1.0, n_approach)
         candidates = []
         for X_OT in self.grasp.X_OT():
             X_AT = X_AW @ X_WO @ X_OT
             poses = np.repeat(X_AT[None], n_approach, axis=0)
             poses[:, :3, 3] -= ((1.0 - s) * self.grasp.standoff)[:, None] * X_AT[:3, 2]
-            q, ok = kinematics.inverse_kinematics(poses)              # (n, 8, 6)
-            for b in range(8):
-                if not ok[:, b].all():
-                    continue
-                path = q[:, b]
-                if np.abs(np.diff(path, axis=0)).max() > 0.5:          # a branch jump: not straight
-                    continue
-                candidates.append((float(np.abs(path[0] - TUCK).sum()), b, path))
+            candidates += limb.approach_paths(poses)
         for _, _, path in sorted(candidates, key=lambda c: (c[0], c[1])):
             qs = [check.q(base, arm, qa, cup_xy) for qa in path]
             if all(check.free(qq) for qq in qs) and all(check.edge_free(a, b) for a, b in zip(qs, qs[1:])):
@@ -265,9 +271,9 @@ _RUNNER: dict = {}
 
 
 def run_trial(spec: TrialSpec) -> TrialResult:
-    """Runs a trial with this process's runner (built on first use for the spec's table)."""
-    key = (spec.table.x, spec.table.y, spec.table.yaw)
+    """Runs a trial with this process's runner (built on first use for the spec's table and robot)."""
+    key = (spec.table.x, spec.table.y, spec.table.yaw, spec.robot or "b21")
     if key not in _RUNNER:
         _RUNNER.clear()
-        _RUNNER[key] = TrialRunner(table=spec.table)
+        _RUNNER[key] = TrialRunner(table=spec.table, robot=spec.robot or None)
     return _RUNNER[key].run(spec)

@@ -16,7 +16,15 @@ import math
 import numpy as np
 
 from arplace_drake import frames
-from arplace_drake.config import ConfigError, TablePose, check_cup_on_table, check_finite, check_types, on_table
+from arplace_drake.config import (
+    ConfigError,
+    TablePose,
+    check_cup_on_table,
+    check_finite,
+    check_types,
+    is_name,
+    on_table,
+)
 from arplace_drake.errors import shown
 from arplace_drake.localization import check_covariance
 
@@ -62,8 +70,9 @@ class TrialSpec:
     # offset). The round base turns without sweeping new floor; the turn is skipped when
     # the tucked arms would touch the table during it.
     turn_on_arrival: bool = True
-    # The arm that grasps: "right", "left", or "either" (on arrival, the first of right and
-    # left for which a collision-free reach and arm path are found).
+    # The arm that grasps: one of the robot's arms (the B21's: "right", "left"), or "either"
+    # (on arrival, the first of the robot's arms for which a collision-free reach and arm path
+    # are found).
     arm: str = "right"
     # Start pose of the base (x, y, theta) in the world.
     start: list[float] = dataclasses.field(default_factory=lambda: [0.0, -1.6, math.pi / 2])
@@ -73,6 +82,10 @@ class TrialSpec:
     judge: str = "kinematic"
     # Seed of every random choice of the trial.
     seed: int = 0
+    # The robot: "" (the paper's B21), a built-in's name ("ridgeback_panda") or a robot
+    # description file's absolute path. Left out of the id when "", so that the B21's ids
+    # stay those stored before robots could be named.
+    robot: str = ""
 
     def validate(self) -> "TrialSpec":
         """Refuses specs that cannot describe a trial; returns self."""
@@ -94,8 +107,11 @@ class TrialSpec:
             if max(abs(p[0] - self.table.x), abs(p[1] - self.table.y)) > MAP_HALF_SIZE:
                 raise ConfigError(f"trial spec {name} ({p[0]:.3f}, {p[1]:.3f}) is off the map: it must lie "
                                   f"within {MAP_HALF_SIZE} m of the table's centre")
-        if self.arm not in ("left", "right", "either"):
-            raise ConfigError(f"trial spec arm must be 'left', 'right' or 'either', not {shown(self.arm)}")
+        if not is_name(self.arm):
+            raise ConfigError(f"trial spec arm must name one of the robot's arms or be 'either', not {shown(self.arm)}")
+        if not isinstance(self.robot, str) or self.robot == "b21":
+            raise ConfigError(f"trial spec robot must be '' (the B21), a built-in's name or a description's path, "
+                              f"not {shown(self.robot)}")
         if self.belief not in ("given", "localizer"):
             raise ConfigError(f"trial spec belief must be 'given' or 'localizer', not {shown(self.belief)}")
         if self.judge not in ("kinematic", "physics"):
@@ -103,8 +119,11 @@ class TrialSpec:
         return self
 
     def to_json(self) -> str:
-        """Canonical JSON of the spec (sorted keys), the basis of its id."""
-        return json.dumps(dataclasses.asdict(self), sort_keys=True, separators=(",", ":"))
+        """Canonical JSON of the spec (sorted keys; no robot key for the B21), the basis of its id."""
+        d = dataclasses.asdict(self)
+        if not d["robot"]:
+            del d["robot"]
+        return json.dumps(d, sort_keys=True, separators=(",", ":"))
 
     @classmethod
     def from_json(cls, text: str, what: str = "trial spec") -> "TrialSpec":
@@ -171,18 +190,20 @@ class TrialResult:
 
 
 def specs_around(cup, offsets, seeds, *, cov: float = 0.0, judge: str = "kinematic",
-                 table: TablePose | None = None, arm: str = "right") -> list[TrialSpec]:
+                 table: TablePose | None = None, arm: str = "right", robot: str = "") -> list[TrialSpec]:
     """Trial specs at offsets from a believed cup.
 
     Trial specs whose base goals are offsets (N, 2) from a believed cup (x, y) on the table
-    top, with an isotropic belief variance cov (m^2), one seed per spec, and the arm.
+    top, with an isotropic belief variance cov (m^2), one seed per spec, the arm and the robot
+    (a spec's ``robot`` field).
     """
     table = table or TablePose()
     o = frames.X_WO(table, cup)[:2, 3]
     R = frames.X_WS(table)[:2, :2]
     goals = o + np.asarray(offsets, float).reshape(-1, 2) @ R.T
     return [TrialSpec(cup_mean=[float(cup[0]), float(cup[1])], cup_cov=[cov, 0.0, 0.0, cov],
-                      base_goal=[float(g[0]), float(g[1])], judge=judge, table=table, arm=arm, seed=int(s))
+                      base_goal=[float(g[0]), float(g[1])], judge=judge, table=table, arm=arm, seed=int(s),
+                      robot=robot)
             for g, s in zip(goals, seeds, strict=True)]
 
 

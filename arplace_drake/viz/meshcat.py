@@ -10,7 +10,8 @@ from pydrake.perception import BaseField, Fields, PointCloud
 
 from arplace_drake.config import CupOnTable, Scenario
 from arplace_drake.files import atomic_write_text
-from arplace_drake.scene import ARM_SPEED, BASE_SPEED, MakeSceneDiagram
+from arplace_drake.robot import load_robot
+from arplace_drake.scene import MakeSceneDiagram
 
 # Where Meshcat servers listen unless the user asks otherwise: this machine only.
 DEFAULT_HOST = "localhost"
@@ -101,24 +102,26 @@ def RecordTrialHtml(spec, result, path, *, fps: int = 20, probability_map=None, 
     its true position.
     """
     meshcat = MakeMeshcat(host)
+    robot = load_robot(spec.robot or None)
+    arm = result.arm or (robot.arm_names()[0] if spec.arm == "either" else spec.arm)       # the arm that moved
     scenario = Scenario(table=spec.table, cup=CupOnTable(*result.cup_true))
-    diagram, models = MakeSceneDiagram(scenario, meshcat=meshcat)
+    diagram, models = MakeSceneDiagram(scenario, robot=robot, meshcat=meshcat)
     viz = diagram.GetSubsystemByName("meshcat_visualizer(visualizer)")
     ctx = diagram.CreateDefaultContext()
     plant, pc = models.plant, models.plant.GetMyMutableContextFromRoot(ctx)
     base_path = np.asarray(result.base_path or [result.base_pose], float)
-    arm_path = np.asarray(result.arm_path, float).reshape(-1, 6)
+    arm_path = np.asarray(result.arm_path, float).reshape(-1, robot.arms[arm].dof)
+    base_speed, arm_speed = robot.description.base.speed, robot.arms[arm].speed
     frames = []
     for a, b in zip(base_path, base_path[1:]):
-        n = max(2, int(np.linalg.norm(b[:2] - a[:2]) / BASE_SPEED * fps))
+        n = max(2, int(np.linalg.norm(b[:2] - a[:2]) / base_speed * fps))
         frames += [(a + (b - a) * s, None) for s in np.linspace(0, 1, n, endpoint=False)]
     frames.append((base_path[-1], None))
     for a, b in zip(arm_path, arm_path[1:]):
-        n = max(2, int(np.abs(b - a).max() / ARM_SPEED * fps))
+        n = max(2, int(np.abs(b - a).max() / arm_speed * fps))
         frames += [(base_path[-1], a + (b - a) * s) for s in np.linspace(0, 1, n, endpoint=False)]
     if len(arm_path):
         frames.append((base_path[-1], arm_path[-1]))
-    arm = result.arm or ("right" if spec.arm == "either" else spec.arm)       # the arm that moved
     line = np.column_stack([base_path[:, 0], base_path[:, 1], np.full(len(base_path), 0.01)]).T
     meshcat.SetLine("trial/base_path", line, 3.0, Rgba(0.1, 0.3, 0.9, 1))
     colour = Rgba(0.1, 0.8, 0.2, 1) if result.success else Rgba(0.9, 0.1, 0.1, 1)

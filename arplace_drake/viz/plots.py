@@ -202,14 +202,20 @@ def plot_arplace(result: Table2Result, out_dir, *, cup=(-0.2, -0.25), variance: 
         warnings.simplefilter("ignore")             # the map's draws beyond the training range, as in table2
         _, polys = sample_boundaries(pdm, mean, np.diag([var, var]), result.arplace_config)
     X_WS = X_WS_of(result.table)
+    run_strategies = {r["strategy"] for r in result.summary["rows"]}
     goals = {s: result.row(mean.tolist(), var, s)["goal"]
-             for s in ("arplace", "fixed", "fixed_tuned", "arplace_both_arms")}
-    fig, axes = plt.subplots(1, 3, figsize=(19, 5.5))
+             for s in ("arplace", "fixed", "fixed_tuned", "arplace_both_arms") if s in run_strategies}
+    both_arms = "arplace_both_arms" in goals
+    fig, axes = plt.subplots(1, 3 if both_arms else 2, figsize=(19 if both_arms else 13, 5.5))
     for poly in polys[:30]:
         axes[0].plot(*np.vstack([poly, poly[:1]]).T, "-", lw=0.8, alpha=0.7)
-    one, both = result.map_of(mean, var), result.map_of(mean, var, both_arms=True)
-    for ax, grid, title in ((axes[1], one, "(b) the map, right arm: P(success)"),
-                            (axes[2], both, "(c) either arm (beyond the paper): share of draws")):
+    one = result.map_of(mean, var)
+    arm = result.summary.get("rows", [{}])[0].get("arm", "right")
+    panels = [(axes[1], one, f"(b) the map, {arm} arm: P(success)")]
+    if both_arms:
+        panels.append((axes[2], result.map_of(mean, var, both_arms=True),
+                       "(c) either arm (beyond the paper): share of draws"))
+    for ax, grid, title in panels:
         (x0, y0), c = grid.origin, grid.cell_size
         nx, ny = grid.shape
         im = ax.imshow(grid.values.T, origin="lower", extent=[x0, x0 + nx * c, y0, y0 + ny * c],
@@ -226,7 +232,7 @@ def plot_arplace(result: Table2Result, out_dir, *, cup=(-0.2, -0.25), variance: 
         _draw_table(ax, X_WS)
         ax.add_patch(plt.Circle(X_WS[:2, :2] @ mean + X_WS[:2, 3], CUP_RADIUS, color="k"))
         shown_goals = ("fixed_tuned", "fixed", "arplace") if k < 2 else ("arplace_both_arms",)
-        for name in shown_goals:
+        for name in (g for g in shown_goals if g in goals):
             marker, label, style = markers[name]
             ax.plot(*goals[name], marker, label=label, linestyle="none", **style)
         ax.set_xlim(x0, x0 + nx * c)
@@ -235,7 +241,8 @@ def plot_arplace(result: Table2Result, out_dir, *, cup=(-0.2, -0.25), variance: 
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
     axes[0].legend(loc="lower left", fontsize=8)
-    axes[2].legend(loc="lower left", fontsize=8)
+    if both_arms:
+        axes[2].legend(loc="lower left", fontsize=8)
     axes[0].set_title(f"(a) 30 of {len(polys)} boundaries sampled: cup {mean.tolist()}, C = {var} I m^2")
     paths.append(_save(fig, out_dir / "fig12_arplace.png"))
     return paths

@@ -3,4 +3,3 @@
 table: {x: 0.0, y: 0.0, yaw: 0.0}
 cup: {x: 0.0, y: -0.2}
 robot_start: {x: 0.0, y: -1.5, theta: 1.5707963}
-arm: right

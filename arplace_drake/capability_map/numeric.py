@@ -1,0 +1,227 @@
+"""The numeric backend: batched numeric IK on the arm's chain read from Drake, for any arm.
+
+For a run of adjacent voxels (a row along z), voxel by voxel:
+
+1. voxels whose sphere has no forward-kinematics sample within ``numeric_margin`` are out of
+   reach (the samples bound the workspace tightly; see :func:`reach_of_samples`);
+2. each sphere point's TCP position and approach (the frame's z axis) is solved in
+   APPROACH mode, from the same point's solution in the previous voxel of the row (5 cm away:
+   a close start) and then from the forward-kinematics samples nearest the target; a target
+   still far off after two starts is out of reach, one that ends near (within
+   ``numeric_near``) gets ``numeric_starts`` more starts;
+3. when the last joint turns about the TCP's z axis (the PowerCube and Panda arms), every roll
+   of a solved point only moves that joint: a roll is reachable when the joint angle it needs
+   lies within the limits; rolls that do not are solved in POSE mode from the point's solution
+   and from samples (another solution of the redundant arm may allow them);
+4. frames the numeric solver leaves within ``numeric_unsettled`` of their target (a local
+   minimum near a joint limit, not a frame out of reach) go to Drake's InverseKinematics.
+
+Otherwise (the last joint is not the tool's axis) every frame is solved in POSE mode, each roll
+from the previous roll's solution.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numba
+import numpy as np
+from scipy.spatial import cKDTree
+
+from arplace_drake.capability_map.config import CapabilityMapConfig
+from arplace_drake.capability_map.drake_ik import worker_ik
+from arplace_drake.capability_map.layout import Layout, point_frames
+from arplace_drake.ik import APPROACH, POSE, NumericIk, chain_from_plant
+from arplace_drake.robot.plant import MakeArmPlant
+
+_WORKER: dict = {}
+
+
+def numeric_ik(config: CapabilityMapConfig) -> NumericIk:
+    """The arm's numeric IK for a config (built once per process)."""
+    key = (config.arm_model, config.mount_frame, config.tcp_frame, tuple(config.arm_joints),
+           config.numeric_samples, config.random_seed)
+    if key not in _WORKER:
+        _WORKER.clear()
+        arm = MakeArmPlant(config.arm_model, mount_frame=config.mount_frame, tcp_frame=config.tcp_frame,
+                           joint_names=tuple(config.arm_joints) or None)
+        chain = chain_from_plant(arm.plant, arm.mount_frame, arm.tcp_frame, tuple(config.arm_joints) or None)
+        _WORKER[key] = NumericIk(chain, config.numeric_samples, seed=config.random_seed)
+    return _WORKER[key]
+
+
+def numeric_chunk(config_dict: dict, extent: float, idx: np.ndarray) -> np.ndarray:
+    """Bits (V, P, K) of the adjacent voxels idx with the numeric backend, in a worker process.
+
+    Each worker runs numba on one thread: the build's processes share the cores, and Drake's
+    settling of the last frames (single-threaded) runs in every worker at once.
+    """
+    numba.set_num_threads(1)
+    config = CapabilityMapConfig(**config_dict)
+    return numeric_bits(config, Layout(config, extent), idx)
+
+
+def reach_of_samples(ik: NumericIk) -> float:
+    """The farthest forward-kinematics sample of the TCP from the mount, metres."""
+    return float(np.linalg.norm(ik.sample_positions, axis=1).max())
+
+
+def in_reach(layout: Layout, ik: NumericIk, idx: np.ndarray, margin: float) -> np.ndarray:
+    """Which voxels idx have a forward-kinematics sample within their sphere's radius plus margin."""
+    if not hasattr(ik, "_position_tree"):
+        ik._position_tree = cKDTree(ik.sample_positions)
+    d, _ = ik._position_tree.query(layout.centres(idx), k=1, distance_upper_bound=layout.radius + margin)
+    return np.isfinite(d)
+
+
+def numeric_bits(config: CapabilityMapConfig, layout: Layout, idx: np.ndarray, drake_ik=None) -> np.ndarray:
+    """(V, P, K) reachability bits of the adjacent voxels idx.
+
+    Args:
+        config: the map's config (the numeric_* fields).
+        layout: the map's layout.
+        idx: flat indices of voxels in a row.
+        drake_ik: a :class:`~arplace_drake.capability_map.drake_ik.DrakeIk` for unsettled
+            frames (built on first need when None).
+    """
+    ik = numeric_ik(config)
+    chain = ik.chain
+    P, K = config.n_points, config.n_rolls
+    bits = np.zeros((len(idx), P, K), bool)
+    live = in_reach(layout, ik, idx, config.numeric_margin)
+    normals = layout.normals
+    R0 = point_frames(normals)                                   # (P, 3, 3): roll 0 of each point
+    rolls = layout.rolls
+    tool_roll = chain.last_axis_is_tool_axis()
+    sign = float(np.sign((chain.X_post[:3, :3].T @ chain.axes[-1])[2])) if tool_roll else 1.0
+    lo, hi = chain.lower[-1], chain.upper[-1]
+    previous = None                                              # (P, n) solutions of the last voxel, NaN if none
+    unsettled = []                                               # (voxel, point, roll, start)
+    for v, voxel in enumerate(idx):
+        if not live[v]:
+            previous = None
+            continue
+        centre = layout.centres(np.array([voxel]))[0]
+        targets = np.zeros((P, 4, 4))
+        targets[:, :3, :3] = R0
+        targets[:, :3, 3] = centre + layout.radius * normals
+        targets[:, 3, 3] = 1.0
+        starts = _starts(ik, targets, previous, config.numeric_starts)
+        if not tool_roll:
+            previous = _all_rolls(ik, targets, rolls, starts, bits[v], unsettled, v, config)
+            continue
+        Q, errs, ok = _solve(ik, targets, starts, APPROACH, config)
+        previous = np.where(ok[:, None], Q, np.nan)
+        # Each roll of a solved point: the last joint turned by the roll, within its limits?
+        X = ik.fk(Q[ok])
+        x_now, z_now = X[:, :3, 0], X[:, :3, 2]
+        xr, yr = R0[ok][:, :, 0], R0[ok][:, :, 1]
+        want = np.cos(rolls)[None, :, None] * xr[:, None] + np.sin(rolls)[None, :, None] * yr[:, None]   # (L, K, 3)
+        phi = np.arctan2(np.einsum("lj,lkj->lk", z_now, np.cross(x_now[:, None], want)),
+                         np.einsum("lj,lkj->lk", x_now, want))
+        need = Q[ok][:, -1:] + sign * phi
+        fits = np.zeros(need.shape, bool)
+        for m in (-2, -1, 0, 1, 2):
+            shifted = need + 2 * math.pi * m
+            fits |= (shifted >= lo) & (shifted <= hi)
+        bits[v, ok] = fits
+        # Rolls the first solution cannot turn to: another solution may.
+        pts, ks = np.nonzero(~fits)
+        if len(pts):
+            which = np.flatnonzero(ok)[pts]
+            pose = targets[which].copy()
+            pose[:, :3, :3] = R0[which] @ _rz(rolls[ks])
+            start = Q[which].copy()
+            start[:, -1] = np.clip(need[pts, ks] + 2 * math.pi * np.round((0.5 * (lo + hi) - need[pts, ks])
+                                                                         / (2 * math.pi)), lo, hi)
+            s = np.concatenate([start[:, None], ik.sample_starts(pose, config.numeric_starts)], axis=1)
+            _, e2, ok2 = _solve(ik, pose, s, POSE, config)
+            bits[v, which, ks] = ok2
+            _collect(unsettled, v, which, ks, pose, e2, ok2, config)
+        # Points not solved at all: every roll in POSE mode would fail alike; those near
+        # their target are left for Drake's IK.
+        bad = np.flatnonzero(~ok)
+        near = bad[(errs[bad, 0] < config.numeric_unsettled) & (errs[bad, 1] < 10 * config.numeric_unsettled)]
+        for j in near:
+            for k, roll in enumerate(rolls):
+                pose = targets[j].copy()
+                pose[:3, :3] = R0[j] @ _rz(roll)
+                unsettled.append((v, j, k, pose, Q[j]))
+    if unsettled:
+        _settle(unsettled, bits, config, drake_ik)
+    return bits
+
+
+# Starts before a target still this far off (metres, plus ANGLE_WEIGHT metres per radian) is
+# taken to be out of reach, and how near a target must end to get more starts.
+FIRST_STARTS, HOPELESS, NEAR = 2, 0.1, 0.01
+
+
+def _solve(ik: NumericIk, targets, starts, mode: int, config: CapabilityMapConfig):
+    """Solves from the starts, giving up early on hopeless targets; near misses get more starts."""
+    Q, errs, ok = ik.solve(targets, starts, mode, give_up_after=FIRST_STARTS, give_up_cost=HOPELESS)
+    near = np.flatnonzero(~ok & (errs[:, 0] + 0.2 * errs[:, 1] < NEAR))
+    if len(near):
+        more = ik.sample_starts(targets[near], 4 * config.numeric_starts)[:, starts.shape[1] - 1:]
+        Q2, e2, ok2 = ik.solve(targets[near], more, mode)
+        better = ok2 | (e2[:, 0] + 0.2 * e2[:, 1] < errs[near, 0] + 0.2 * errs[near, 1])
+        Q[near[better]], errs[near[better]], ok[near[better]] = Q2[better], e2[better], ok2[better]
+    return Q, errs, ok
+
+
+def _rz(a) -> np.ndarray:
+    a = np.asarray(a, float)
+    c, s = np.cos(a), np.sin(a)
+    R = np.zeros(a.shape + (3, 3))
+    R[..., 0, 0], R[..., 0, 1], R[..., 1, 0], R[..., 1, 1], R[..., 2, 2] = c, -s, s, c, 1.0
+    return R
+
+
+def _starts(ik: NumericIk, targets: np.ndarray, previous, k: int) -> np.ndarray:
+    """(P, k + 1, n) starts: the previous voxel's solution (or the nearest sample), then samples."""
+    samples = ik.sample_starts(targets, k)
+    first = samples[:, 0] if previous is None else np.where(np.isnan(previous), samples[:, 0], previous)
+    return np.concatenate([first[:, None], samples], axis=1)
+
+
+def _all_rolls(ik, targets, rolls, starts, bits_v, unsettled, v, config):
+    """Every roll of every point in POSE mode, each from the previous roll's solution."""
+    P = len(targets)
+    previous = np.full((P, ik.chain.n), np.nan)
+    last = starts
+    for k, roll in enumerate(rolls):
+        pose = targets.copy()
+        pose[:, :3, :3] = targets[:, :3, :3] @ _rz(roll)
+        Q, errs, ok = _solve(ik, pose, last, POSE, config)
+        bits_v[:, k] = ok
+        if k == 0:
+            previous = np.where(ok[:, None], Q, np.nan)
+        last = np.concatenate([Q[:, None], starts[:, 1:]], axis=1)
+        _collect(unsettled, v, np.arange(P), np.full(P, k), pose, errs, ok, config, Q)
+    return previous
+
+
+def _collect(unsettled, v, points, ks, poses, errs, ok, config, Q=None) -> None:
+    near = ~ok & (errs[:, 0] < config.numeric_unsettled) & (errs[:, 1] < 10 * config.numeric_unsettled)
+    for i in np.flatnonzero(near):
+        unsettled.append((v, int(points[i]), int(ks[i]), poses[i], None if Q is None else Q[i]))
+
+
+def _settle(unsettled: list, bits: np.ndarray, config: CapabilityMapConfig, drake_ik) -> None:
+    """Drake's InverseKinematics for the frames the numeric solver could not settle.
+
+    From the numeric solver's near solution (a sample's when it has none) and one random start.
+    Measured on the Panda arm: such frames settle only when the numeric run ended within about
+    0.8 mm of the target (hence the default ``numeric_unsettled``); farther ones are out of reach.
+    """
+    if drake_ik is None:
+        _, drake_ik = worker_ik(dataclasses.asdict(dataclasses.replace(config, backend="drake")))
+    rng = np.random.default_rng([config.random_seed, len(unsettled)])
+    for v, j, k, pose, q in unsettled:
+        guesses = [rng.uniform(drake_ik.lower, drake_ik.upper)]
+        if q is not None:
+            full = drake_ik.lower * 0.0
+            full[drake_ik.arm.arm_q] = q
+            guesses.insert(0, full)
+        bits[v, j, k] = any(drake_ik.solve(pose, g)[0] for g in guesses)

@@ -1,0 +1,29 @@
+"""The project's model package (``package://arplace/...``) and a Parser that resolves it."""
+
+from __future__ import annotations
+
+import functools
+import importlib.resources
+import pathlib
+
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
+
+from arplace_drake.errors import ArplaceError
+
+
+class ModelError(ArplaceError, RuntimeError):
+    """A model file that does not parse or lacks what the project needs."""
+
+
+@functools.cache
+def models_dir() -> pathlib.Path:
+    """The folder holding the models and package.xml, in a checkout or an installed wheel."""
+    return pathlib.Path(str(importlib.resources.files("arplace_drake.models")))
+
+
+def MakeParser(plant: MultibodyPlant) -> Parser:
+    """A Parser that resolves ``package://arplace/...``."""
+    parser = Parser(plant)
+    parser.package_map().AddPackageXml(str(models_dir() / "package.xml"))
+    return parser

@@ -1,0 +1,217 @@
+"""The robot description: one YAML per robot (``models/robots/NAME.yaml``) says which robot it is.
+
+No ``from __future__ import annotations`` here: pydrake's YAML loader needs the field types
+as real types, not strings.
+
+A description names model files (URDF or SDF, by ``package://`` URL or a path relative to the
+description), each but the first welded to a frame of one loaded before it, so that a user's
+arm and base, which usually come as separate files, are mounted by the description alone. It
+says which joints move the base in the plane, the base's footprint and speeds, each arm's
+joints, mount and TCP frames, tuck configuration and IK, each gripper's fingers, pads and
+friction, and the camera's frame. :func:`arplace_drake.robot.load_robot` checks it all against
+the models and refuses, naming the file and the field, a missing frame or joint, a model that
+does not parse, a gripper without finger joints, or an arm that cannot reach the table top.
+
+Built-in robots: ``b21`` (the paper's: a round base with two 6-DOF PowerCube-style arms) and
+``ridgeback_panda`` (a rectangular omnidirectional base with one 7-DOF Panda-style arm).
+"""
+
+import dataclasses
+import hashlib
+import json
+import math
+import pathlib
+
+from arplace_drake.config import ConfigError
+from arplace_drake.errors import shown
+from arplace_drake.packages import models_dir
+
+BUILTIN = ("b21", "ridgeback_panda")
+
+
+@dataclasses.dataclass
+class ModelFile:
+    """One model file of the robot."""
+
+    # A package://arplace/... URL, or a path (relative to the description's folder).
+    url: str = ""
+    # Its model instance's name (unique in the robot).
+    name: str = ""
+    # Where it is welded: "<model name>::<frame>" of a model listed before it; empty for the first.
+    parent: str = ""
+    # Its own frame that is welded there (empty: its root body's frame).
+    child: str = ""
+
+
+@dataclasses.dataclass
+class Footprint:
+    """The base's outline on the floor, in the base frame."""
+
+    # "circle" (radius) or "rectangle" (size, centred on the base frame).
+    kind: str = "circle"
+    radius: float = 0.26
+    size: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0])
+
+    def half_extent(self) -> float:
+        """The farthest point of the footprint from the base frame's origin, metres."""
+        return self.radius if self.kind == "circle" else 0.5 * math.hypot(*self.size)
+
+    def front(self) -> float:
+        """How far the footprint reaches ahead of the base frame's origin along x, metres."""
+        return self.radius if self.kind == "circle" else 0.5 * self.size[0]
+
+
+@dataclasses.dataclass
+class BaseDescription:
+    """The mobile base: three single-DOF joints move it in the plane (Drake can drive those)."""
+
+    # Prismatic x, prismatic y and revolute theta joints, in that order.
+    joints: list[str] = dataclasses.field(default_factory=lambda: ["base_x", "base_y", "base_theta"])
+    # The base's body frame (its origin on the floor at the base's centre, x forward).
+    frame: str = "base"
+    footprint: Footprint = dataclasses.field(default_factory=Footprint)
+    # Speed along a path (m/s) and turning speed (rad/s).
+    speed: float = 0.4
+    turn_speed: float = 0.8
+
+
+@dataclasses.dataclass
+class GripperDescription:
+    """A parallel-jaw gripper."""
+
+    # The finger joints (prismatic; their positions open the jaws).
+    finger_joints: list[str] = dataclasses.field(default_factory=list)
+    # Each finger joint's position when open and when closed, metres.
+    open: float = 0.04
+    closed: float = 0.0
+    # The pads' half length along the approach, metres, and where their centre lies along the
+    # approach from the TCP (negative: towards the palm).
+    pad_half_length: float = 0.04
+    pad_center: float = 0.0
+    # Friction between pads and cup (the pinch holds inside this friction cone).
+    friction: float = 0.8
+
+
+@dataclasses.dataclass
+class ArmDescription:
+    """One arm and its gripper."""
+
+    # The arm's name in trial specs and scenarios ("right", "left", "arm", ...).
+    name: str = "arm"
+    # The model file (by its name) holding the arm; its file alone is the arm's model for the
+    # capability map and IK.
+    model: str = ""
+    # The arm's joints in chain order.
+    joints: list[str] = dataclasses.field(default_factory=list)
+    mount_frame: str = ""
+    tcp_frame: str = ""
+    # The joints' tuck configuration (driving around, clear of the table).
+    tuck: list[float] = dataclasses.field(default_factory=list)
+    # "closed_form" (this project's PowerCube arm only) or "numeric".
+    ik: str = "numeric"
+    # Joint speed when moving along a path, rad/s.
+    speed: float = 0.8
+    gripper: GripperDescription = dataclasses.field(default_factory=GripperDescription)
+
+
+@dataclasses.dataclass
+class Rectangle:
+    """Base positions relative to the cup (the table's robot-side edge along x), metres."""
+
+    lower: list[float] = dataclasses.field(default_factory=list)
+    upper: list[float] = dataclasses.field(default_factory=list)
+
+
+@dataclasses.dataclass
+class RobotDescription:
+    """A mobile manipulator (see the module docstring)."""
+
+    name: str = ""
+    models: list[ModelFile] = dataclasses.field(default_factory=list)
+    base: BaseDescription = dataclasses.field(default_factory=BaseDescription)
+    arms: list[ArmDescription] = dataclasses.field(default_factory=list)
+    # The camera's frame (its position is where the cup is observed from).
+    camera_frame: str = "camera"
+    # The exploration rectangle of Table I; empty: from the arm's reach (exploration_box).
+    exploration: Rectangle = dataclasses.field(default_factory=Rectangle)
+    # Where the description was read from (set by load_robot; a package:// URL for built-ins).
+    source: str = ""
+    # Its folder, for relative model paths (set by load_robot).
+    folder: str = ""
+
+    def key(self) -> str:
+        """A hash of the description's content (not of where it was read from)."""
+        d = dataclasses.asdict(self)
+        d.pop("source"), d.pop("folder")
+        return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+
+    def arm(self, name: str) -> ArmDescription:
+        """The arm of that name."""
+        for a in self.arms:
+            if a.name == name:
+                return a
+        raise ConfigError(f"robot {self.name} has no arm {shown(name)} (its arms: "
+                          f"{', '.join(a.name for a in self.arms)})")
+
+    def arm_names(self) -> list[str]:
+        """The arms' names, in order (the order 'either' tries them in)."""
+        return [a.name for a in self.arms]
+
+    def model_url(self, model: ModelFile) -> str:
+        """A model file's URL or absolute path."""
+        if "://" in model.url:
+            return model.url
+        return str((pathlib.Path(self.folder) / model.url).resolve())
+
+    def validate(self) -> "RobotDescription":
+        """Checks what the YAML types cannot (the models are checked by load_robot); returns self."""
+        where = self.source or self.name or "robot description"
+        if not self.name:
+            raise ConfigError(f"{where}: name is empty")
+        if not self.models:
+            raise ConfigError(f"{where}: models is empty; name at least the robot's model file")
+        names = [m.name for m in self.models]
+        if len(set(names)) != len(names) or not all(names):
+            raise ConfigError(f"{where}: models need unique, non-empty names, not {names}")
+        for k, m in enumerate(self.models):
+            if k and "::" not in m.parent:
+                raise ConfigError(f"{where}: models[{k}].parent must be '<model name>::<frame>' of a model listed "
+                                  f"before it, not {shown(m.parent)}")
+            if k and m.parent.split("::")[0] not in names[:k]:
+                raise ConfigError(f"{where}: models[{k}].parent {shown(m.parent)} names no model listed before it")
+        if len(self.base.joints) != 3:
+            raise ConfigError(f"{where}: base.joints must be three (x, y, theta), not {self.base.joints}")
+        fp = self.base.footprint
+        if fp.kind not in ("circle", "rectangle") or (fp.kind == "circle" and not fp.radius > 0) or \
+                (fp.kind == "rectangle" and not (len(fp.size) == 2 and min(fp.size) > 0)):
+            raise ConfigError(f"{where}: base.footprint must be a circle with a positive radius or a rectangle with "
+                              f"two positive sizes, not {shown(dataclasses.asdict(fp))}")
+        if not self.arms:
+            raise ConfigError(f"{where}: arms is empty")
+        if len({a.name for a in self.arms}) != len(self.arms) or "either" in self.arm_names():
+            raise ConfigError(f"{where}: arm names must be unique and not 'either', not {self.arm_names()}")
+        for k, a in enumerate(self.arms):
+            here = f"{where}: arms[{k}]"
+            if a.model not in names:
+                raise ConfigError(f"{here}.model {shown(a.model)} is not one of the models {names}")
+            if a.ik not in ("closed_form", "numeric"):
+                raise ConfigError(f"{here}.ik must be 'closed_form' or 'numeric', not {shown(a.ik)}")
+            if not a.joints or len(a.tuck) != len(a.joints):
+                raise ConfigError(f"{here}: joints must be listed, and tuck give one angle per joint "
+                                  f"({len(a.joints)} joints, {len(a.tuck)} tuck angles)")
+            if not a.gripper.finger_joints:
+                raise ConfigError(f"{here}.gripper.finger_joints is empty: a gripper needs its finger joints")
+            g = a.gripper
+            if not (g.pad_half_length > 0 and g.friction > 0 and g.open > g.closed):
+                raise ConfigError(f"{here}.gripper: pad_half_length and friction must be positive and open more "
+                                  f"than closed")
+        ex = self.exploration
+        if (ex.lower or ex.upper) and not (len(ex.lower) == len(ex.upper) == 2
+                                           and all(a < b for a, b in zip(ex.lower, ex.upper))):
+            raise ConfigError(f"{where}: exploration needs lower and upper (dx, dy) with lower < upper, or neither")
+        return self
+
+
+def builtin_path(name: str) -> pathlib.Path:
+    """The description file of a built-in robot."""
+    return models_dir() / "robots" / f"{name}.yaml"

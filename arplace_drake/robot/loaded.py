@@ -1,0 +1,227 @@
+"""A loaded robot: its description checked against its models, with each arm's kinematics."""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import pathlib
+
+import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import PrismaticJoint, RevoluteJoint
+
+from arplace_drake import kinematics
+from arplace_drake.config import ConfigError, TablePose, distance_to_table, load_yaml
+from arplace_drake.errors import shown
+from arplace_drake.ik import ChainError, chain_from_plant
+from arplace_drake.robot.arm import Arm
+from arplace_drake.robot.description import BUILTIN, RobotDescription, builtin_path
+from arplace_drake.robot.plant import AddRobot
+
+# The grasp's height above the floor an arm must reach (the table top plus half a cup), metres.
+GRASP_HEIGHT = 0.80
+
+
+@dataclasses.dataclass
+class Robot:
+    """A robot description checked against its models, with its arms' kinematics.
+
+    Built by :func:`load_robot`; the description stays the data, this adds what the models say.
+    """
+
+    description: RobotDescription
+    # Each arm, by name, in the description's order.
+    arms: dict
+    # The camera frame's origin in the base frame, metres.
+    camera_in_base: tuple
+
+    @property
+    def name(self) -> str:
+        """The robot's name."""
+        return self.description.name
+
+    @property
+    def spec_name(self) -> str:
+        """How trial specs name the robot: a built-in's name, else its description's absolute path."""
+        src = self.description.source
+        return pathlib.Path(src).stem if src.startswith("package://arplace/robots/") else src
+
+    @property
+    def spec_robot(self) -> str:
+        """The trial specs' ``robot`` field for this robot ("" for the B21: its ids predate the field)."""
+        return "" if self.is_default else self.spec_name
+
+    @property
+    def is_default(self) -> bool:
+        """Is this the paper's B21 (whose trial specs do not name their robot)?"""
+        return self.spec_name == "b21"
+
+    def arm(self, name: str) -> Arm:
+        """The arm of that name (a ConfigError naming the robot's arms otherwise)."""
+        self.description.arm(name)
+        return self.arms[name]
+
+    def arm_names(self) -> list[str]:
+        """The arms' names, in order (the order 'either' tries them in)."""
+        return list(self.arms)
+
+    def default_arm(self, name: str = "") -> str:
+        """An arm's name: the given one (checked), or the robot's first."""
+        return self.arm(name).name if name else self.arm_names()[0]
+
+    def grasp_reach(self, arm: str = "") -> float:
+        """How far from the base's centre, horizontally, an arm's TCP gets at the grasp height, metres.
+
+        The largest horizontal distance among the arm's forward-kinematics samples whose TCP lies
+        within 5 cm of GRASP_HEIGHT, in the base frame.
+        """
+        a = self.arm(self.default_arm(arm))
+        p_A = a.numeric.sample_positions if not a.closed_form else \
+            a.fk(np.random.default_rng(0).uniform(a.lower, a.upper, (20_000, a.dof)))[:, :3, 3]
+        p_B = p_A @ a.X_BA[:3, :3].T + a.X_BA[:3, 3]
+        near = np.abs(p_B[:, 2] - GRASP_HEIGHT) < 0.05
+        return float(np.hypot(p_B[near, 0], p_B[near, 1]).max())
+
+    def exploration_box(self) -> tuple[list, list]:
+        """The Table I rectangle of base positions relative to the cup (dx, dy), metres.
+
+        The description's; without one, a rule fixed before any trial: laterally and in depth as
+        far as the first arm's :meth:`grasp_reach` (rounded up to 5 cm), and no nearer the cup
+        than the base's front plus 5 cm (nearer, the base meets the table's edge).
+        """
+        ex = self.description.exploration
+        if ex.lower:
+            return list(ex.lower), list(ex.upper)
+        r = round(float(np.ceil(self.grasp_reach() / 0.05)) * 0.05, 2)
+        front = round(float(np.ceil((self.description.base.footprint.front() + 0.05) / 0.05)) * 0.05, 2)
+        return [-r, -r], [r, -front]
+
+    @property
+    def edge_clearance(self) -> float:
+        """How far FIXED keeps the base's centre from the table's edge: its front plus 4 cm, metres."""
+        return round(self.description.base.footprint.front() + 0.04, 3)
+
+    def check_start(self, table: TablePose, start, where: str = "robot start") -> None:
+        """Refuses a start pose (x, y, theta) whose footprint (its enclosing circle) overlaps the table."""
+        gap = distance_to_table(table, start[0], start[1])
+        need = self.description.base.footprint.half_extent()
+        if gap < need:
+            raise ConfigError(f"{where} ({start[0]:g}, {start[1]:g}) is {gap:.2f} m from the table, but robot "
+                              f"{self.name}'s footprint reaches {need:.2f} m from its centre: it would start in "
+                              f"the table")
+
+
+def _joint(plant, robot: RobotDescription, name: str, kinds, field: str):
+    if not plant.HasJointNamed(name):
+        raise ConfigError(f"{robot.source}: {field}: the models have no joint {shown(name)}")
+    joint = plant.GetJointByName(name)
+    if not isinstance(joint, kinds):
+        raise ConfigError(f"{robot.source}: {field}: joint {name} is a {joint.type_name()} joint")
+    return joint
+
+
+def _frame(plant, robot: RobotDescription, name: str, field: str):
+    if not plant.HasFrameNamed(name):
+        raise ConfigError(f"{robot.source}: {field}: the models have no frame {shown(name)}")
+    return plant.GetFrameByName(name)
+
+
+def _check_closed_form(arm: Arm, where: str) -> None:
+    """The closed form must be this arm's: equal forward kinematics on random configurations."""
+    q = np.random.default_rng(0).uniform(arm.lower, arm.upper, (200, arm.dof)) if arm.dof == 6 else None
+    if q is None or np.abs(kinematics.forward_kinematics(q) - arm.fk_of_chain(q)).max() > 1e-9:
+        raise ConfigError(f"{where}.ik: closed_form is only for the project's PowerCube arm, and this arm's "
+                          f"kinematics differ from it; use ik: numeric")
+
+
+def make_robot(robot: RobotDescription) -> Robot:
+    """Checks a description against its models and builds its arms (see :func:`load_robot`)."""
+    plant = MultibodyPlant(0.0)
+    AddRobot(plant, robot)
+    plant.Finalize()
+    for k, (name, kind) in enumerate(zip(robot.base.joints, (PrismaticJoint, PrismaticJoint, RevoluteJoint))):
+        _joint(plant, robot, name, kind, f"base.joints[{k}]")
+    base = _frame(plant, robot, robot.base.frame, "base.frame")
+    camera = _frame(plant, robot, robot.camera_frame, "camera_frame")
+    ctx = plant.CreateDefaultContext()
+    arms = {}
+    for i, desc in enumerate(robot.arms):
+        here = f"{robot.source}: arms[{i}]"
+        for k, j in enumerate(desc.joints):
+            joint = _joint(plant, robot, j, (RevoluteJoint, PrismaticJoint), f"arms[{i}].joints[{k}]")
+            lo, hi = joint.position_lower_limits()[0], joint.position_upper_limits()[0]
+            if not lo - 1e-9 <= desc.tuck[k] <= hi + 1e-9:
+                raise ConfigError(f"{here}.tuck[{k}] = {desc.tuck[k]} is outside joint {j}'s limits "
+                                  f"[{lo:.3f}, {hi:.3f}]")
+        for k, j in enumerate(desc.gripper.finger_joints):
+            joint = _joint(plant, robot, j, PrismaticJoint, f"arms[{i}].gripper.finger_joints[{k}]")
+            lo, hi = joint.position_lower_limits()[0], joint.position_upper_limits()[0]
+            g = desc.gripper
+            if not (lo - 1e-9 <= g.closed and g.open <= hi + 1e-9):
+                raise ConfigError(f"{here}.gripper: open {g.open} and closed {g.closed} must lie within finger "
+                                  f"joint {j}'s limits [{lo:.3f}, {hi:.3f}]")
+        mount = _frame(plant, robot, desc.mount_frame, f"arms[{i}].mount_frame")
+        tcp = _frame(plant, robot, desc.tcp_frame, f"arms[{i}].tcp_frame")
+        try:
+            chain = chain_from_plant(plant, mount, tcp, desc.joints)
+        except ChainError as e:
+            raise ConfigError(f"{here}: {e}") from None
+        arm = Arm(desc, chain, plant.CalcRelativeTransform(ctx, base, mount).GetAsMatrix4())
+        if arm.closed_form:
+            _check_closed_form(arm, here)
+        _check_reaches_table_top(robot, arm, here)
+        arms[desc.name] = arm
+    p = plant.CalcRelativeTransform(ctx, base, camera).translation()
+    return Robot(robot, arms, tuple(float(x) for x in p))
+
+
+def _check_reaches_table_top(robot: RobotDescription, arm: Arm, where: str) -> None:
+    """Refuses an arm whose TCP never comes to the grasp height ahead of its base's front."""
+    q = np.random.default_rng(0).uniform(arm.lower, arm.upper, (20_000, arm.dof))
+    p_B = arm.fk_of_chain(q)[:, :3, 3] @ arm.X_BA[:3, :3].T + arm.X_BA[:3, 3]
+    ok = (np.abs(p_B[:, 2] - GRASP_HEIGHT) < 0.05) & (p_B[:, 0] > robot.base.footprint.front() + 0.02)
+    if not ok.any():
+        raise ConfigError(f"{where}: the arm cannot reach the table top: its TCP never comes within 5 cm of "
+                          f"{GRASP_HEIGHT} m above the floor ahead of the base's front")
+
+
+@functools.cache
+def _load_file(path: str) -> Robot:
+    p = pathlib.Path(path)
+    description = load_yaml(RobotDescription, p)
+    description.folder = str(p.parent.resolve())
+    builtin = p.parent.resolve() == builtin_path("b21").parent.resolve()
+    description.source = f"package://arplace/robots/{p.name}" if builtin else str(p.resolve())
+    return make_robot(description.validate())
+
+
+_BY_KEY: dict = {}
+
+
+def load_robot(robot: "str | pathlib.Path | RobotDescription | Robot | None" = None) -> Robot:
+    """A robot, checked against its models.
+
+    Args:
+        robot: a built-in's name (``b21``, ``ridgeback_panda``), a description file's path, a
+            ``package://arplace/robots/NAME.yaml`` URL, a description, a Robot, or None (the B21).
+
+    Raises:
+        ConfigError: the file does not fit the schema, or names frames, joints or files its
+            models do not have; the message names the file and the field.
+    """
+    if isinstance(robot, Robot):
+        return robot
+    if isinstance(robot, RobotDescription):
+        key = robot.key()
+        if key not in _BY_KEY:
+            _BY_KEY[key] = make_robot(robot.validate())
+        return _BY_KEY[key]
+    text = str(robot) if robot is not None else "b21"
+    if text in BUILTIN:
+        return _load_file(str(builtin_path(text).resolve()))
+    if text.startswith("package://arplace/robots/"):
+        return _load_file(str(builtin_path(pathlib.Path(text).stem).resolve()))
+    path = pathlib.Path(text).expanduser()
+    if not path.is_file():
+        raise ConfigError(f"robot {shown(text)}: no such description file (the built-ins: {', '.join(BUILTIN)})")
+    return _load_file(str(path.resolve()))

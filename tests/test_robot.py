@@ -1,0 +1,205 @@
+"""Robot descriptions: the built-ins load and match their models; bad descriptions are refused.
+
+Every refusal is one line naming the file and the field, and the command that was given the
+description writes nothing.
+"""
+
+import dataclasses
+import json
+import pathlib
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from pydrake.multibody.plant import MultibodyPlant
+
+from arplace_drake import frames, kinematics
+from arplace_drake.config import ConfigError, TablePose
+from arplace_drake.grasp import SideGrasp
+from arplace_drake.robot import AddRobot, load_robot
+from arplace_drake.robot.description import builtin_path
+from arplace_drake.trials import TrialRunner, TrialSpec
+
+PANDA = builtin_path("ridgeback_panda")
+
+
+def test_b21_description_is_the_paper_robot():
+    """The B21's arms, tuck, gripper and camera are the values the first round hard-coded."""
+    r = load_robot("b21")
+    assert r.arm_names() == ["right", "left"] and r.is_default and r.spec_robot == ""
+    np.testing.assert_array_equal(r.arms["right"].tuck, [0.0, -0.35, 2.4, 0.0, 1.1, 0.0])
+    np.testing.assert_allclose(r.arms["right"].X_BA[:3, 3], [0.15, -0.19, 1.04])
+    assert r.camera_in_base == (0.2, 0.0, 1.12)
+    g = r.arms["left"].gripper
+    assert (g.open, g.closed, g.pad_half_length, g.pad_center, g.friction) == (0.04, 0.0, 0.04, 0.0, 0.8)
+    assert r.exploration_box() == ([-0.6, -0.95], [0.6, -0.3])
+    assert r.edge_clearance == 0.3
+    # The closed form is the arm's: equal forward kinematics through the model's chain.
+    q = np.random.default_rng(1).uniform(r.arms["right"].lower, r.arms["right"].upper, (50, 6))
+    np.testing.assert_allclose(r.arms["right"].fk_of_chain(q), kinematics.forward_kinematics(q), atol=1e-9)
+
+
+def test_second_robot_is_different_on_purpose():
+    r = load_robot(PANDA)
+    assert r is load_robot("ridgeback_panda") is load_robot("package://arplace/robots/ridgeback_panda.yaml")
+    arm = r.arm("arm")
+    assert arm.dof == 7 and not arm.closed_form and len(r.description.models) == 2
+    assert r.description.base.footprint.kind == "rectangle"
+    assert r.spec_robot == "ridgeback_panda"
+    lower, upper = r.exploration_box()
+    # The rule: as far as the arm's horizontal reach at the grasp height, from the base's front.
+    assert lower[0] == -upper[0] and lower[1] <= -r.grasp_reach() and upper[1] == -0.55
+
+
+def test_model_instances_weld_where_the_description_says():
+    r = load_robot(PANDA)
+    plant = MultibodyPlant(0.0)
+    models = AddRobot(plant, r.description)
+    plant.Finalize()
+    assert sorted(plant.GetModelInstanceName(m) for m in models.all()) == ["panda", "ridgeback"]
+    ctx = plant.CreateDefaultContext()
+    X = plant.CalcRelativeTransform(ctx, plant.GetFrameByName("arm_mount"), plant.GetFrameByName("panda_link0"))
+    np.testing.assert_allclose(X.GetAsMatrix4(), np.eye(4), atol=1e-12)
+
+
+def test_b21_trial_ids_do_not_name_the_robot():
+    """A B21 spec's JSON has no robot key: ids stored before robots could be named stay valid."""
+    spec = TrialSpec(base_goal=[0.05, -0.8], seed=3)
+    assert "robot" not in json.loads(spec.to_json())
+    other = dataclasses.replace(spec, robot="ridgeback_panda", arm="arm")
+    assert json.loads(other.to_json())["robot"] == "ridgeback_panda" and other.trial_id != spec.trial_id
+    with pytest.raises(ConfigError, match="robot"):
+        dataclasses.replace(spec, robot="b21").validate()       # one name for the B21: ""
+
+
+def test_second_robot_grasps_from_a_reachable_place_and_not_from_afar():
+    r = load_robot(PANDA)
+    runner = TrialRunner(robot=r)
+    cup = (0.0, -0.2)
+    o = frames.X_WO(TablePose(), cup)[:2, 3]
+    near = runner.run(TrialSpec(cup_mean=list(cup), base_goal=[o[0] + 0.06, o[1] - 1.0], arm="arm",
+                                robot="ridgeback_panda", seed=6))
+    assert near.success, near.detail
+    assert len(near.arm_path[0]) == 7
+    # The grasp pose is where the kinematic judge says: the TCP at the cup, by the arm's chain.
+    X_WT = frames.X_WB(near.base_pose) @ r.arms["arm"].X_BA @ r.arms["arm"].fk(near.arm_path[-1])
+    X_OT = np.linalg.inv(frames.X_WO(TablePose(), near.cup_estimate)) @ X_WT
+    assert min(np.abs(X_OT[:3, 3] - g[:3, 3]).max() for g in SideGrasp().X_OT()) < 1e-3
+    far = runner.run(TrialSpec(cup_mean=list(cup), base_goal=[o[0], o[1] - 1.6], arm="arm",
+                               robot="ridgeback_panda", seed=6))
+    assert far.outcome.value == "unreachable"
+    with pytest.raises(ConfigError, match="robot b21, not ridgeback_panda"):
+        TrialRunner().run(TrialSpec(robot="ridgeback_panda", arm="arm"))
+    with pytest.raises(ConfigError, match="no arm 'right'"):
+        runner.run(TrialSpec(robot="ridgeback_panda"))
+
+
+# -- bad descriptions ---------------------------------------------------------------------
+
+TINY_ARM = """<?xml version="1.0"?>
+<robot name="tiny">
+  <link name="base_x_slider"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/>
+  </inertial></link>
+  <link name="base_y_slider"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/>
+  </inertial></link>
+  <link name="base"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/>
+  </inertial></link>
+  <link name="camera"/>
+  <link name="upper"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/>
+  </inertial></link>
+  <link name="finger"><inertial><mass value="0.1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/>
+  </inertial></link>
+  <link name="tcp"/>
+  <joint name="base_x" type="prismatic"><parent link="world"/><child link="base_x_slider"/><axis xyz="1 0 0"/>
+    <limit lower="-20" upper="20" effort="1" velocity="1"/></joint>
+  <joint name="base_y" type="prismatic"><parent link="base_x_slider"/><child link="base_y_slider"/>
+    <axis xyz="0 1 0"/><limit lower="-20" upper="20" effort="1" velocity="1"/></joint>
+  <joint name="base_theta" type="continuous"><parent link="base_y_slider"/><child link="base"/>
+    <axis xyz="0 0 1"/></joint>
+  <joint name="camera_weld" type="fixed"><parent link="base"/><child link="camera"/>
+    <origin xyz="0 0 1.0"/></joint>
+  <joint name="shoulder" type="revolute"><parent link="base"/><child link="upper"/><origin xyz="0 0 0.3"/>
+    <axis xyz="0 1 0"/><limit lower="-1.5" upper="1.5" effort="1" velocity="1"/></joint>
+  <joint name="finger_joint" type="prismatic"><parent link="upper"/><child link="finger"/>
+    <axis xyz="0 1 0"/><limit lower="0" upper="0.04" effort="1" velocity="1"/></joint>
+  <joint name="tcp_weld" type="fixed"><parent link="upper"/><child link="tcp"/><origin xyz="0.2 0 0"/></joint>
+</robot>
+"""
+
+TINY_ROBOT = """name: tiny
+models:
+  - {url: tiny.urdf, name: tiny}
+base: {footprint: {kind: circle, radius: 0.2}}
+arms:
+  - name: arm
+    model: tiny
+    joints: [shoulder]
+    mount_frame: base
+    tcp_frame: tcp
+    tuck: [0.0]
+    ik: numeric
+    gripper: {finger_joints: [finger_joint], open: 0.04, closed: 0.0}
+"""
+
+
+def _panda_with(tmp_path, old: str, new: str) -> pathlib.Path:
+    text = PANDA.read_text()
+    assert old in text
+    path = tmp_path / "odd name (robot).yaml"
+    path.write_text(text.replace(old, new).replace("package://arplace/", f"{PANDA.parent.parent}/"))
+    return path
+
+
+@pytest.mark.parametrize(("old", "new", "field"), [
+    ("tcp_frame: panda_tcp", "tcp_frame: panda_nope", "arms[0].tcp_frame"),
+    ("panda_joint3,", "panda_joint33,", "arms[0].joints[2]"),
+    ("finger_joints: [panda_finger_joint1, panda_finger_joint2]", "finger_joints: []", "gripper.finger_joints"),
+    ("parent: ridgeback::arm_mount", "parent: ridgeback::nowhere", "models[1].parent"),
+    ("child: panda_link0", "child: panda_link99", "models[1].child"),
+    ("url: package://arplace/panda_arm.urdf", "url: missing_arm.urdf", "models[1]"),
+    ("tuck: [0.0, -1.65,", "tuck: [0.0, -2.65,", "arms[0].tuck[1]"),
+    ("kind: rectangle", "kind: hexagon", "base.footprint"),
+    ("ik: numeric", "ik: closed_form", "arms[0]"),
+    ("  speed: 0.4\n", "  speed: 0.4\n  sped: 1\n", "sped"),
+])
+def test_bad_description_is_one_line_naming_file_and_field(tmp_path, old, new, field):
+    path = _panda_with(tmp_path, old, new)
+    with pytest.raises(ConfigError) as e:
+        load_robot(path)
+    msg = str(e.value)
+    assert str(path) in msg and field in msg and "\n" not in msg, msg
+    # The same file without the change loads: the error is the change's.
+    assert load_robot(_panda_with(tmp_path, old, old)).name == "ridgeback_panda"
+
+
+def test_model_that_does_not_parse_and_arm_that_cannot_reach_the_table(tmp_path):
+    (tmp_path / "tiny.urdf").write_text(TINY_ARM)
+    (tmp_path / "tiny.yaml").write_text(TINY_ROBOT)
+    with pytest.raises(ConfigError, match=r"tiny\.yaml: arms\[0\]: the arm cannot reach the table top"):
+        load_robot(tmp_path / "tiny.yaml")
+    (tmp_path / "tiny.urdf").write_text(TINY_ARM.replace("</robot>", ""))
+    with pytest.raises(ConfigError, match=r"tiny\.yaml: models\[0\] \(tiny\.urdf\) does not parse"):
+        load_robot(tmp_path / "tiny.yaml")
+
+
+def test_footprint_in_the_table_at_the_start_is_refused():
+    r = load_robot(PANDA)
+    r.check_start(TablePose(), (0.0, -1.5, 0.0))
+    with pytest.raises(ConfigError, match="footprint reaches 0.62 m"):
+        r.check_start(TablePose(), (0.0, -0.9, 0.0))
+    with pytest.raises(ConfigError, match="trial spec start"):
+        TrialRunner(robot=r).run(TrialSpec(robot="ridgeback_panda", arm="arm", start=[0.0, -0.9, 1.57]))
+
+
+def test_bad_robot_on_the_command_line_writes_nothing(tmp_path):
+    bad = _panda_with(tmp_path, "tcp_frame: panda_tcp", "tcp_frame: panda_nope")
+    out = tmp_path / "out"
+    for cmd in (["demo", "--profile", "tiny", "--out", str(out)], ["capmap", "build", "--out", str(out / "m.npz")],
+                ["collect", "--random", "3", "--store", str(out / "t.sqlite")]):
+        p = subprocess.run([sys.executable, "-m", "arplace_drake.cli", *cmd, "--robot", str(bad)],
+                           capture_output=True, text=True, timeout=120)
+        assert p.returncode == 2, p.stderr
+        lines = [x for x in p.stderr.splitlines() if x.startswith("arplace: error:")]
+        assert len(lines) == 1 and "arms[0].tcp_frame" in lines[0], p.stderr
+        assert not out.exists()
