@@ -4,7 +4,11 @@ For each of the 12 training cups the Default strategy's uniform base samples are
 (training and test trials); each strategy then picks, from the training samples in their
 order, those it would have tried, and an SVM boundary fitted to its picks classifies the
 test trials. The strategies: Default, CapabilityMap, HumanData (the paper's) and Active
-(beyond the paper).
+(beyond the paper). The two that filter by the capability map predict failure where the map
+says the cup is out of reach (§V-A: "the discarded positions do not influence the
+classification boundary"); the SVM never saw a sample there. For the B21 this changes no
+prediction (the SVM already predicts failure there); for a robot whose rectangle is large
+against its success region it keeps the SVM from extrapolating success into the discarded area.
 """
 
 from __future__ import annotations
@@ -27,6 +31,8 @@ from arplace_drake.trials.spec import TrialSpec, specs_around
 PROFILES = {"tiny": (40, 20), "demo": (150, 75), "full": (300, 150)}
 # Kernel widths tried by cross-validation (metres).
 SIGMAS = (0.03, 0.05, 0.08, 0.12)
+# The strategies whose model includes the capability map (see run_table1).
+MAP_STRATEGIES = ("capability_map", "active")
 PAPER_TABLE1 = [
     {"strategy": "default", "training_set_size": 3600, "percent_less": 0.0, "percent_correct": 94.0},
     {"strategy": "capability_map", "training_set_size": 2213, "percent_less": 38.5, "percent_correct": 93.8},
@@ -143,6 +149,10 @@ def run_table1(run: RunSettings, *, sigma: float | None = None, capmap: Capabili
     }
     rows, curves, selections = [], {}, {}
     sizes = np.unique(np.linspace(10, n_train, 8).astype(int))
+    # The strategies that filter by the capability map keep that knowledge in their model: where
+    # the map says the cup is out of reach, they predict failure (no trial was needed to know it;
+    # the SVM, which never saw a sample there, would otherwise extrapolate).
+    test_reachable = [reachable_for(cup)(test_rel[k]) for k, cup in enumerate(tasks)]
     for name, make in strategies.items():
         chosen_idx = [make(cup).select(train_rel[k], train_ok[k]) for k, cup in enumerate(tasks)]
         selections[name] = chosen_idx
@@ -150,13 +160,14 @@ def run_table1(run: RunSettings, *, sigma: float | None = None, capmap: Capabili
         curve = np.zeros(len(sizes))
         for k in range(len(tasks)):
             idx = chosen_idx[k]
+            known = test_reachable[k] if name in MAP_STRATEGIES else np.ones(n_test, bool)
             model = fit_or_constant(SvmBoundary(chosen, PAPER["C"]), train_rel[k][idx], train_ok[k][idx])
-            correct += int(np.sum(model.predict(test_rel[k]) == test_ok[k]))
+            correct += int(np.sum((model.predict(test_rel[k]) & known) == test_ok[k]))
             total += n_test
             for j, n in enumerate(sizes):
                 sub = idx[:n]
                 m = fit_or_constant(SvmBoundary(chosen, PAPER["C"]), train_rel[k][sub], train_ok[k][sub])
-                curve[j] += np.mean(m.predict(test_rel[k]) == test_ok[k]) / len(tasks)
+                curve[j] += np.mean((m.predict(test_rel[k]) & known) == test_ok[k]) / len(tasks)
         size = int(sum(len(i) for i in chosen_idx))
         rows.append({"strategy": name, "training_set_size": size, "percent_correct": round(100.0 * correct / total, 1)})
         curves[name] = {"sizes": sizes.tolist(), "percent_correct": [round(100 * c, 2) for c in curve]}
