@@ -1,1 +1,5 @@
 """arplace-drake: a mobile manipulator learns where to stand to grasp (Stulp et al., Humanoids 2009)."""
+
+from arplace_drake._version import __version__
+
+__all__ = ["__version__"]

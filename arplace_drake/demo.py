@@ -33,7 +33,7 @@ from arplace_drake.experiments import (
     run_table1,
     run_table2,
 )
-from arplace_drake.files import atomic_write, atomic_write_text
+from arplace_drake.files import atomic_write
 from arplace_drake.grasp import SideGrasp
 from arplace_drake.report import (
     format_calibration,
@@ -45,7 +45,7 @@ from arplace_drake.report import (
 )
 from arplace_drake.trials import TrialRunner, TrialSpec
 from arplace_drake.viz import plots
-from arplace_drake.viz.meshcat import AddCapabilityMapToMeshcat, MakeMeshcat, RecordTrialHtml
+from arplace_drake.viz.meshcat import RecordCapabilityMapHtml, RecordTrialHtml
 
 # The recorded ARPLACE trial: the middle Table II cup at this belief variance (m^2).
 RECORDED_CUP, RECORDED_VARIANCE = (0.0, -0.2), 0.01
@@ -67,10 +67,10 @@ def run_demo(run: RunSettings) -> dict:
     sc = load_scenario(robot=run.robot)
     X_WO, X_WS = frames.X_WO(sc.table, (sc.cup.x, sc.cup.y)), frames.X_WS(sc.table)
     grid = cmap.base_placements(X_WO, run.robot.arm(run.robot.default_arm(sc.arm)).X_BA, SideGrasp().X_OT())
-    figures["fig7"] = plots.plot_base_placements(grid, X_WO, X_WS, out / "fig7_base_placements.png")
-    meshcat = MakeMeshcat(run.meshcat_host)
-    AddCapabilityMapToMeshcat(meshcat, cmap)
-    atomic_write_text(out / "capmap_spheres.html", meshcat.StaticHtml())
+    figures["fig7"] = plots.plot_base_placements(grid, X_WO, X_WS, out / "fig7_base_placements.png",
+                                                 clearance=run.robot.description.base.footprint.front())
+    RecordCapabilityMapHtml(cmap, sc, out / "capmap_spheres.html", robot=run.robot, arm=sc.arm,
+                            host=run.meshcat_host)
 
     # 2. Human demonstrations.
     tracks, events = humans.load_or_simulate(out / "humans" / f"seed-{run.seed}",

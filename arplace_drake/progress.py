@@ -20,6 +20,8 @@ class Progress:
     def __init__(self, stage: str, total: int, *, unit: str = "items", quiet: bool = False,
                  stream=None):
         self.stage, self.total, self.unit, self.quiet = stage, max(int(total), 0), unit, quiet
+        # Items done before this run (trials already stored): reported apart, not in the rate.
+        self.already = 0
         self.stream = stream or sys.stderr
         self.done = 0
         self.start = time.perf_counter()
@@ -38,9 +40,10 @@ class Progress:
             return
         self._last = now
         elapsed = now - self.start
-        rate = self.done / elapsed if elapsed > 0 else 0.0
+        rate = (self.done - self.already) / elapsed if elapsed > 0 else 0.0
         frac = self.done / self.total if self.total else 1.0
         eta = (self.total - self.done) / rate if rate > 0 else float("inf")
+        eta = 0.0 if self.done >= self.total else eta
         bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
         self.stream.write(f"\r{self.stage}: [{bar}] {self.done}/{self.total} {self.unit} "
                           f"{rate:,.0f}/s ETA {_fmt(eta)}   ")
@@ -51,8 +54,13 @@ class Progress:
             return
         elapsed = time.perf_counter() - self.start
         end = "interrupted" if exc_type else "done"
-        line = (f"{self.stage}: {end}, {self.done} {self.unit} in {_fmt(elapsed)}"
-                f"{'; ' + self.summary if self.summary else ''}")
+        if self.already and self.already == self.done:
+            count = f"{self.done} {self.unit}, all already stored"
+        elif self.already:
+            count = f"{self.done} {self.unit} ({self.already} already stored, {self.done - self.already} new)"
+        else:
+            count = f"{self.done} {self.unit}"
+        line = f"{self.stage}: {end}, {count} in {_fmt(elapsed)}{'; ' + self.summary if self.summary else ''}"
         self.stream.write(("\r" + line + " " * 30 if self._tty else line) + "\n")
         self.stream.flush()
 

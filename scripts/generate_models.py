@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Writes models/b21.urdf and models/powercube_arm.urdf from arplace_drake.kinematics.
+"""Writes the robot URDFs and package.xml under models/ from the project's own descriptions.
 
 The two arms of the B21 and the standalone arm used for inverse kinematics share one
 description, so they cannot drift apart; `tests/test_models.py` checks that the committed
@@ -17,6 +17,7 @@ import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 
+from arplace_drake._version import __version__  # noqa: E402
 from arplace_drake.kinematics import POWERCUBE_ARM, ArmGeometry  # noqa: E402
 
 MODELS = pathlib.Path(__file__).resolve().parents[1] / "models"
@@ -348,9 +349,27 @@ def panda_urdf() -> str:
     return out + "</robot>\n"
 
 
+def package_xml() -> str:
+    """The ROS-style package manifest that `package://arplace/` resolves through.
+
+    Its version is the package's one version, `arplace_drake._version.__version__`.
+    """
+    return f"""<?xml version="1.0"?>
+<package format="2">
+  <name>arplace</name>
+  <version>{__version__}</version>
+  <description>Models of arplace-drake: a B21-style mobile manipulator with two PowerCube-style arms, \
+a Ridgeback-class base with a Panda-class 7-DOF arm, a kitchen table and a cup.</description>
+  <maintainer email="dev@arplace-drake.invalid">arplace-drake developers</maintainer>
+  <license>BSD-3-Clause</license>
+</package>
+"""
+
+
 def write_all(models: pathlib.Path = MODELS) -> list[pathlib.Path]:
     files = {models / "b21.urdf": b21_urdf(), models / "powercube_arm.urdf": arm_urdf(),
-             models / "ridgeback.urdf": ridgeback_urdf(), models / "panda_arm.urdf": panda_urdf()}
+             models / "ridgeback.urdf": ridgeback_urdf(), models / "panda_arm.urdf": panda_urdf(),
+             models / "package.xml": package_xml()}
     for path, text in files.items():
         path.write_text(text)
     return list(files)

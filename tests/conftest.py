@@ -1,8 +1,13 @@
 import logging
+import os
+import tempfile
 
 import pytest
 
 logging.getLogger("drake").setLevel(logging.WARNING)
+# The suite's capability maps are cached in a folder of its own, never in the user's cache
+# (the commands the tests start inherit it).
+os.environ["ARPLACE_CACHE_DIR"] = tempfile.mkdtemp(prefix="arplace-test-cache-")
 
 
 @pytest.fixture(scope="session")

@@ -186,8 +186,11 @@ def test_every_package_and_model_folder_is_in_the_wheel():
     found = {"arplace_drake." + ".".join(p.parent.relative_to(ROOT / "arplace_drake").parts)
              for p in (ROOT / "arplace_drake").rglob("__init__.py") if p.parent != ROOT / "arplace_drake"}
     assert found - {"arplace_drake.models"} <= packages and "arplace_drake" in packages
-    patterns = conf["package-data"]["arplace_drake.models"]
     models = ROOT / "models"
     files = [p.relative_to(models) for p in models.rglob("*") if p.is_file() and p.suffix != ".py"]
-    assert files and all(any(f.match(pat) for pat in patterns) for f in files), \
-        [str(f) for f in files if not any(f.match(pat) for pat in patterns)]
+
+    def shipped(f):
+        package = ".".join(("arplace_drake.models", *f.parent.parts))
+        return package in packages and any(f.name == pat or pathlib.PurePath(f.name).match(pat)
+                                           for pat in conf["package-data"].get(package, []))
+    assert files and all(shipped(f) for f in files), [str(f) for f in files if not shipped(f)]

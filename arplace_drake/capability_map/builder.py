@@ -11,6 +11,7 @@ import time
 import numpy as np
 
 from arplace_drake import kinematics
+from arplace_drake.cache import cached_map_path
 from arplace_drake.capability_map.analytic import analytic_bits
 from arplace_drake.capability_map.chunks import ChunkStore
 from arplace_drake.capability_map.config import CapabilityMapConfig, CapabilityMapError, map_hash
@@ -76,7 +77,7 @@ def drake_jobs(config: CapabilityMapConfig, chunks: list, todo) -> dict:
 
 
 def build(config: CapabilityMapConfig | None = None, *, workdir: str | os.PathLike | None = None,
-          workers: int = 0, chunk_voxels: int = 0, quiet: bool = True) -> CapabilityMap:
+          workers: int = 0, chunk_voxels: int = 0, quiet: bool = True, stage: str = "") -> CapabilityMap:
     """Builds a map.
 
     Args:
@@ -87,6 +88,7 @@ def build(config: CapabilityMapConfig | None = None, *, workdir: str | os.PathLi
             the numeric backend on numba's threads).
         chunk_voxels: voxels per chunk (0: automatic).
         quiet: no progress bar.
+        stage: the progress line's label (default: "capability map (<backend>)").
     """
     config = (config or CapabilityMapConfig()).validate()
     digest = map_hash(config)
@@ -114,7 +116,8 @@ def build(config: CapabilityMapConfig | None = None, *, workdir: str | os.PathLi
         weights = [int(in_reach(layout, numeric_ik(config), c, config.numeric_margin).sum()) for c in chunks]
     else:
         weights = [int(np.sum(np.linalg.norm(layout.centres(c), axis=1) <= reach + layout.radius)) for c in chunks]
-    with Progress(f"capability map ({config.backend})", sum(weights), unit="voxels in reach", quiet=quiet) as bar:
+    label = f"{stage} ({config.backend})" if stage else f"capability map ({config.backend})"
+    with Progress(label, sum(weights), unit="voxels in reach", quiet=quiet) as bar:
 
         def finish(i, chunk_bits):
             bits[chunks[i]] = chunk_bits
@@ -145,23 +148,40 @@ def build(config: CapabilityMapConfig | None = None, *, workdir: str | os.PathLi
 
 
 def build_or_load(path: str | os.PathLike, config: CapabilityMapConfig | None = None, *,
-                  quiet: bool = True, workers: int = 0, chunk_voxels: int = 0) -> CapabilityMap:
-    """The map at path if it matches config and the model files; else builds and saves it.
+                  quiet: bool = True, workers: int = 0, chunk_voxels: int = 0,
+                  cache_dir: str | os.PathLike | None = None, stage: str = "") -> CapabilityMap:
+    """The map at path if it matches config and the model files; else the cache's, else builds it.
 
-    A killed build resumes from ``<path>.partial/``.
+    With ``cache_dir`` (:mod:`arplace_drake.cache`), a map of the same hash built for another
+    output folder is copied to path instead of being built again, and a map built here is kept
+    there too. A killed build resumes from ``<path>.partial/`` (or the cache's partial folder).
     """
     config = (config or CapabilityMapConfig()).validate()
     path = pathlib.Path(path)
     check_output(path)
+    digest = map_hash(config)
     if path.exists():
         try:
             m = CapabilityMap.load(path)
-            if m.hash == map_hash(config):
+            if m.hash == digest:
                 return m
         except CapabilityMapError:
             pass     # rebuilt below; the old file is replaced only when the new one is done
-    work = path.with_name(path.name + ".partial")
-    m = build(config, workdir=work, quiet=quiet, workers=workers, chunk_voxels=chunk_voxels)
-    m.save(path)
+    cached = cached_map_path(cache_dir, digest) if cache_dir is not None else None
+    if cached is not None and cached.exists():
+        try:
+            m = CapabilityMap.load(cached)
+            if m.hash == digest:
+                m.save(path)
+                return m
+        except CapabilityMapError:
+            pass     # a damaged cache entry is rebuilt
+    target = cached if cached is not None else path
+    target.parent.mkdir(parents=True, exist_ok=True)
+    work = target.with_name(target.name + ".partial")
+    m = build(config, workdir=work, quiet=quiet, workers=workers, chunk_voxels=chunk_voxels, stage=stage)
+    m.save(target)
+    if target != path:
+        m.save(path)
     shutil.rmtree(work, ignore_errors=True)
     return m

@@ -1,7 +1,10 @@
 """The ``arplace`` command line.
 
-Every subcommand has ``--help`` with examples. Errors print one line to stderr and exit
-with status 2; ``--debug`` shows the traceback instead.
+Every subcommand has ``--help`` with its defaults and examples. Output is quiet by default
+(progress lines and one summary per stage); ``-v`` lets Drake's and the libraries' INFO logs
+through, ``-vv`` DEBUG. Errors print one line to stderr and exit with status 2; ``--debug``
+shows the traceback instead. Ctrl-C or SIGTERM stop a run with status 130 and say what was
+kept (every finished trial and capability-map chunk is stored; run the same command again).
 
 The command modules import the library inside their command functions: pydrake,
 scikit-learn and matplotlib take seconds to import, and ``arplace --help`` should not wait.
@@ -11,20 +14,25 @@ from __future__ import annotations
 
 import argparse
 import logging
+import signal
 import sys
 
+from arplace_drake._version import __version__
 from arplace_drake.cli import capmap, demo, experiment, humans, scene, trials
+from arplace_drake.cli.common import HelpFormatter
 from arplace_drake.errors import ArplaceError
 
 EPILOG = """examples:
   arplace demo                                  the main job; writes out/report.md and out/report.html
-  arplace scene --html out/scene.html          draw the default scene to a static HTML file
+  arplace demo --robot ridgeback_panda --out out/rp    the same for the second robot
+  arplace scene --html out/scene.html           draw the default scene to a static HTML file
   arplace capmap build --out out/capmap.npz     build the arm's capability map
   arplace capmap info out/capmap.npz --json     size, D_max and build time of a map
   arplace trial --goal 0.05 -0.8 --show out/trial.html
   arplace collect --random 300 --store out/trials.sqlite
   arplace humans simulate && arplace humans learn --figure out/fig8_places.png
   arplace experiment table1 --profile demo
+  arplace -v demo --profile tiny                show Drake's and the libraries' INFO logs too
 """
 
 
@@ -32,7 +40,10 @@ def build_parser() -> argparse.ArgumentParser:
     """The parser of every command."""
     parser = argparse.ArgumentParser(
         prog="arplace", description="Learn where a mobile manipulator should stand to grasp.",
-        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+        epilog=EPILOG, formatter_class=HelpFormatter)
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    parser.add_argument("-v", "--verbose", action="count", default=0,
+                        help="more output: -v Drake's and the libraries' INFO logs, -vv DEBUG")
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = parser.add_subparsers(dest="command", required=True)
     for module in (demo, scene, capmap, trials, humans, experiment):
@@ -44,12 +55,13 @@ def main(argv: list[str] | None = None) -> int:
     """Runs the command line; returns the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format="%(message)s")
-    logging.getLogger("drake").setLevel(logging.WARNING)
+    configure_logging(args.verbose)
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         return args.func(args)
     except KeyboardInterrupt:
-        print("arplace: interrupted", file=sys.stderr)
+        print("arplace: interrupted; everything finished so far is stored (trials, map chunks): run the same "
+              "command again to go on from there", file=sys.stderr)
         return 130
     except Exception as e:  # one clear line unless --debug
         if args.debug:
@@ -57,3 +69,25 @@ def main(argv: list[str] | None = None) -> int:
         kind = "" if isinstance(e, ArplaceError) else f"{type(e).__name__}: "
         print(f"arplace: error: {kind}{e}".splitlines()[0], file=sys.stderr)
         return 2
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _terminate(signum, frame):
+    """SIGTERM ends a run as Ctrl-C does: the same clean stop and the same message."""
+    raise KeyboardInterrupt
+
+
+def configure_logging(verbose: int) -> None:
+    """Quiet by default, -v for INFO, -vv for DEBUG.
+
+    By default warnings only: Drake's INFO lines ("Allocating contexts", "Meshcat listening")
+    and Dask's are silenced.
+
+    pydrake sets its logger's level when first imported, so it is imported here first.
+    """
+    import pydrake.common  # noqa: F401  (configures the "drake" logger; it is set below)
+    level = (logging.WARNING, logging.INFO, logging.DEBUG)[min(verbose, 2)]
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    for name in ("drake", "distributed", "numba", "matplotlib"):
+        logging.getLogger(name).setLevel(level if verbose else logging.WARNING)

@@ -9,6 +9,20 @@ import os
 import pathlib
 
 
+class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
+    """Every command's help: each option's default shown, the examples epilog as written.
+
+    Options without a default (None, empty, a flag that is off) say what happens then in
+    their own help text, as do those whose help already names their default.
+    """
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if action.default in (None, "", False, argparse.SUPPRESS) or action.required or "default" in text:
+            return text
+        return super()._get_help_string(action)
+
+
 def print_json(obj) -> None:
     """Prints one JSON object on stdout."""
     print(json.dumps(obj, sort_keys=True))
@@ -17,14 +31,15 @@ def print_json(obj) -> None:
 def add_scenario_arg(p: argparse.ArgumentParser) -> None:
     """The --scenario option."""
     p.add_argument("--scenario", type=pathlib.Path, default=None,
-                   help="scenario YAML (default: the built-in kitchen scene)")
+                   help="scenario YAML: the table's pose, the cup and the robot's start (default: the built-in "
+                        "kitchen scene, models/scenarios/default.yaml)")
 
 
 def add_robot_arg(p: argparse.ArgumentParser) -> None:
     """The --robot option."""
-    p.add_argument("--robot", default=None, metavar="YAML",
+    p.add_argument("--robot", default="b21", metavar="YAML",
                    help="robot description: a models/robots/NAME.yaml file of your own, or a built-in's name "
-                        "(b21, ridgeback_panda); default: b21, the paper's robot")
+                        "(b21, the paper's robot; ridgeback_panda)")
 
 
 def load_robot_arg(args):
@@ -36,10 +51,12 @@ def load_robot_arg(args):
 def add_run_options(p: argparse.ArgumentParser) -> None:
     """The options of every experiment run: profile, seed, output folder, workers, robot, output."""
     p.add_argument("--profile", choices=["tiny", "demo", "full"], default="demo",
-                   help="scale: tiny (tests), demo (the main job), full (the paper's)")
-    p.add_argument("--seed", type=seed, default=0, help="seed of samples, trials and human data")
-    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("out"), help="artefact folder")
+                   help="scale: tiny (tests, about a minute), demo (the main job), full (the paper's: hours)")
+    p.add_argument("--seed", type=seed, default=0, help="seed of the samples, the trials and the human data")
+    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("out"),
+                   help="artefact folder (trials.sqlite, figures, report; created if missing)")
     p.add_argument("--workers", type=workers, default=0, help="trial processes (0: one per core; 1: this process)")
+    add_cache_dir(p)
     add_robot_arg(p)
     p.add_argument("-q", "--quiet", action="store_true", help="no progress output")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -52,9 +69,19 @@ def run_settings(args):
     The :class:`~arplace_drake.experiments.common.RunSettings` of parsed run options
     (quiet when JSON is printed).
     """
-    from arplace_drake.experiments.common import RunSettings
+    from arplace_drake.experiments.common import RunSettings, planned_stages
+    robot = load_robot_arg(args)
+    command = getattr(args, "experiment", None) or args.command
     return RunSettings(profile=args.profile, seed=args.seed, out_dir=args.out, workers=args.workers,
-                       quiet=args.quiet or args.json, meshcat_host=args.meshcat_host, robot=load_robot_arg(args))
+                       quiet=args.quiet or args.json, meshcat_host=args.meshcat_host, robot=robot,
+                       cache_dir=args.cache_dir, stages=planned_stages(command, robot))
+
+
+def add_cache_dir(p: argparse.ArgumentParser) -> None:
+    """The --cache-dir option: where capability maps are kept by their hash, shared by every output folder."""
+    from arplace_drake.cache import default_cache_dir
+    p.add_argument("--cache-dir", type=pathlib.Path, default=default_cache_dir(),
+                   help="capability maps by their hash, shared by all output folders (env ARPLACE_CACHE_DIR)")
 
 
 def _number(text: str, kind, what: str):

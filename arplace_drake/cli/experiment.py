@@ -6,7 +6,7 @@ import argparse
 import json
 import pathlib
 
-from arplace_drake.cli.common import add_run_options, print_json, run_settings
+from arplace_drake.cli.common import HelpFormatter, add_run_options, print_json, run_settings
 
 EPILOG = """examples:
   arplace experiment table1                       demo profile (12 x 150 training, 12 x 75 test trials)
@@ -24,7 +24,7 @@ EPILOG = """examples:
 def _add(es, name: str, help: str, func, description: str | None = None) -> argparse.ArgumentParser:
     """An experiment subcommand with the options every experiment has."""
     p = es.add_parser(name, help=help, description=description, epilog=EPILOG,
-                      formatter_class=argparse.RawDescriptionHelpFormatter)
+                      formatter_class=HelpFormatter)
     add_run_options(p)
     p.set_defaults(func=func)
     return p
@@ -33,17 +33,17 @@ def _add(es, name: str, help: str, func, description: str | None = None) -> argp
 def add_parser(sub) -> None:
     """Adds the ``experiment`` commands."""
     e = sub.add_parser("experiment", help="the paper's experiments (Tables I and II) and beyond", epilog=EPILOG,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)
+                       formatter_class=HelpFormatter)
     es = e.add_subparsers(dest="experiment", required=True)
     t = _add(es, "table1", "exploration strategies: training set size and accuracy", _table1)
-    t.add_argument("--sigma", type=float, help="SVM kernel width, m (default: cross-validated)")
+    t.add_argument("--sigma", type=float, help="SVM kernel width, m (none given: cross-validated)")
     t2 = _add(es, "table2", "ARPLACE against FIXED under cup uncertainty", _table2,
               "Fits the PDM to the Default strategy's Table I boundaries (same profile and seed; run or reused "
               "from the store) and calibrates its map on trials of its own, writes it to <out>/pdm.npz, then runs "
               "the 3 cups x 3 covariances x {ARPLACE, FIXED a priori, FIXED tuned, two-arm ARPLACE, turned "
-              "ARPLACE} trials.")
+              "ARPLACE} trials (FIXED tuned and two-arm ARPLACE for the B21 only).")
     t2.add_argument("--judge", choices=["kinematic", "physics"],
-                    help="judge of the trials (default: the profile's; physics for full)")
+                    help="judge of the trials (none given: the profile's; physics for full)")
     _add(es, "calibration", "the ARPLACE map's probabilities against held-out trials", _calibration,
          "Fits (or reuses) the calibrated PDM as table2 does, then measures the map on fresh trials at random "
          "cells, at the goals the selector picks and at Table II's cells, beside the paper's uncalibrated map.")
@@ -53,7 +53,8 @@ def add_parser(sub) -> None:
     h = _add(es, "heading", "free base heading against facing the cup (beyond the paper)", _heading,
              "Learns where to stand with the heading free and with the base facing the cup, from the same "
              "number of trials, and compares the goals each picks.")
-    h.add_argument("--scenario", type=pathlib.Path, help="scenario YAML (default: models/scenarios/far_cup.yaml)")
+    h.add_argument("--scenario", type=pathlib.Path,
+                   help="scenario YAML (none given: models/scenarios/far_cup.yaml)")
 
 
 def _finish(args, result, figures, name: str, fmt) -> int:
@@ -108,15 +109,15 @@ def _calibration(args) -> int:
 
 
 def _fixed_sweep(args) -> int:
-    from arplace_drake.capability_map import build_or_load
     from arplace_drake.experiments import run_fixed_sweep
     from arplace_drake.experiments.table2 import a_priori_fixed_offset
     from arplace_drake.goals import FIXED_TUNED_OFFSET
     from arplace_drake.report import format_fixed_sweep
     from arplace_drake.viz.plots import plot_fixed_sweep
     run, pdm = _model(args)
-    offset, _ = a_priori_fixed_offset(build_or_load(run.out_dir / "capmap.npz", quiet=run.quiet))
-    result = run_fixed_sweep(run, pdm, fixed_offset=offset, fixed_tuned_offset=FIXED_TUNED_OFFSET)
+    offset, _ = a_priori_fixed_offset(run.capmap(), run)
+    result = run_fixed_sweep(run, pdm, fixed_offset=offset,
+                             fixed_tuned_offset=FIXED_TUNED_OFFSET if run.robot.is_default else None)
     return _finish(args, result, [plot_fixed_sweep(result, args.out / "fig_fixed_sweep.png")],
                    f"fixed_sweep_{args.profile}", format_fixed_sweep)
 
@@ -126,6 +127,7 @@ def _heading(args) -> int:
     from arplace_drake.experiments import run_heading
     from arplace_drake.report import format_heading
     from arplace_drake.viz.plots import plot_heading
-    result = run_heading(run_settings(args), scenario=load_scenario(args.scenario) if args.scenario else None)
+    run = run_settings(args)
+    result = run_heading(run, scenario=load_scenario(args.scenario, robot=run.robot) if args.scenario else None)
     return _finish(args, result, [plot_heading(result, args.out / "fig_heading.png")], f"heading_{args.profile}",
                    format_heading)

@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-import argparse
 import pathlib
 
-from arplace_drake.cli.common import positive_int, print_json, seed
+from arplace_drake.cli.common import HelpFormatter, positive_int, print_json, seed
 
 EPILOG = """examples:
   arplace humans simulate --out-dir out/humans            writes tracks.csv and events.csv
@@ -18,16 +17,17 @@ EPILOG = """examples:
 def add_parser(sub) -> None:
     """Adds the ``humans`` commands."""
     h = sub.add_parser("humans", help="human demonstrations (paper §IV)", epilog=EPILOG,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)
+                       formatter_class=HelpFormatter)
     hs = h.add_subparsers(dest="humans_command", required=True)
     s = hs.add_parser("simulate", help="simulate a tracked kitchen stream", epilog=EPILOG,
-                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    s.add_argument("--out-dir", type=pathlib.Path, default=pathlib.Path("out/humans"))
-    s.add_argument("--seed", type=seed, default=0)
-    s.add_argument("--demos", type=positive_int, default=8, help="demonstrations per cup position (default 8)")
+                      formatter_class=HelpFormatter)
+    s.add_argument("--out-dir", type=pathlib.Path, default=pathlib.Path("out/humans"),
+                   help="where tracks.csv and events.csv go")
+    s.add_argument("--seed", type=seed, default=0, help="seed of the simulated people")
+    s.add_argument("--demos", type=positive_int, default=8, help="demonstrations per cup position")
     s.set_defaults(func=_simulate)
     learn = hs.add_parser("learn", help="learn places from tracks.csv and events.csv", epilog=EPILOG,
-                          formatter_class=argparse.RawDescriptionHelpFormatter)
+                          formatter_class=HelpFormatter)
     learn.add_argument("--data", type=pathlib.Path, default=pathlib.Path("out/humans"),
                        help="folder with tracks.csv and events.csv")
     learn.add_argument("--figure", type=pathlib.Path, help="write Fig. 8 (places) as PNG")

@@ -2,20 +2,21 @@
 
 from __future__ import annotations
 
-import argparse
 import pathlib
 
-from arplace_drake.cli.common import add_meshcat_host, add_robot_arg, add_scenario_arg, load_robot_arg
+from arplace_drake.cli.common import HelpFormatter, add_meshcat_host, add_robot_arg, add_scenario_arg, load_robot_arg
 
 
 def add_parser(sub) -> None:
     """Adds the ``scene`` command."""
     p = sub.add_parser("scene", help="draw a scenario in Meshcat and save it as static HTML",
-                       epilog="example:\n  arplace scene --scenario my.yaml --html out/scene.html",
-                       formatter_class=argparse.RawDescriptionHelpFormatter)
+                       epilog="examples:\n  arplace scene                                   the built-in kitchen "
+                              "scene and the B21\n  arplace scene --scenario my.yaml --robot ridgeback_panda "
+                              "--html out/rp_scene.html",
+                       formatter_class=HelpFormatter)
     add_scenario_arg(p)
     add_robot_arg(p)
-    p.add_argument("--html", type=pathlib.Path, default=pathlib.Path("out/scene.html"))
+    p.add_argument("--html", type=pathlib.Path, default=pathlib.Path("out/scene.html"), help="the HTML file written")
     add_meshcat_host(p)
     p.set_defaults(func=_scene)
 

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-import argparse
-import json
+import dataclasses
 import pathlib
 
 from arplace_drake.cli.common import (
+    HelpFormatter,
     add_meshcat_host,
     add_robot_arg,
+    add_scenario_arg,
     finite_float,
     load_robot_arg,
     non_negative_float,
@@ -41,67 +42,93 @@ A killed collection keeps every finished trial; run the same command again and i
 def add_parser(sub) -> None:
     """Adds the ``trial`` and ``collect`` commands."""
     t = sub.add_parser("trial", help="run one navigate-reach-grasp trial", epilog=TRIAL_EPILOG,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)
+                       description="Runs one trial: drive to --goal facing the believed cup, look again, reach, "
+                                   "grasp, lift. Positions: the base goal is in the world frame W (the floor), the "
+                                   "cup in the table-top frame S (x along the table's long edge, y into the "
+                                   "table, origin at its centre); with the default scene the two coincide in x "
+                                   "and y.", formatter_class=HelpFormatter)
     t.add_argument("--goal", type=finite_float, nargs=2, required=True, metavar=("X", "Y"),
-                   help="base goal in the world frame W, m")
+                   help="base goal (x, y) in the world frame W, m")
     _belief_args(t)
     t.add_argument("--cup-true", type=finite_float, nargs=2, metavar=("X", "Y"),
-                   help="the true cup on the table top (default: drawn from the belief)")
+                   help="the true cup (x, y) in the table-top frame S, m (none given: drawn from the belief)")
     t.add_argument("--heading-offset", type=finite_float, default=0.0, help="base heading off facing the cup, rad")
     t.add_argument("--arm", default="",
-                   help="the grasping arm (the B21's: right, left); either: the first that can reach; default: the "
-                        "robot's first arm")
+                   help="the grasping arm (the B21's: right, left; 'either': the first that can reach; empty: the "
+                        "robot's first arm)")
     add_robot_arg(t)
-    t.add_argument("--judge", choices=["kinematic", "physics"], default="kinematic")
-    t.add_argument("--seed", type=seed, default=0)
+    add_scenario_arg(t)
+    t.add_argument("--judge", choices=["kinematic", "physics"], default="kinematic",
+                   help="kinematic (geometric, milliseconds) or physics (contact simulation, about a second)")
+    t.add_argument("--seed", type=seed, default=0, help="seed of the trial's random choices")
     t.add_argument("--show", type=pathlib.Path, help="save a Meshcat recording of the trial as HTML")
     add_meshcat_host(t)
     t.add_argument("--json", action="store_true", help="print the result as one JSON object")
     t.set_defaults(func=_trial)
 
     c = sub.add_parser("collect", help="run a batch of trials into a store", epilog=COLLECT_EPILOG,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)
+                       description="Runs a batch of trials into a SQLite store, in parallel; trials already "
+                                   "stored are read back, not run again.", formatter_class=HelpFormatter)
     src = c.add_mutually_exclusive_group(required=True)
     src.add_argument("--specs", type=pathlib.Path, help="JSON lines, one TrialSpec object each")
     src.add_argument("--random", type=positive_int, metavar="N", help="N base goals uniform in --rect around the cup")
     _belief_args(c)
     c.add_argument("--rect", type=finite_float, nargs=4, default=None,
                    metavar=("DX0", "DX1", "DY0", "DY1"),
-                   help="base goals relative to the believed cup, m (default: -0.6 0.6 -1.0 -0.2 for the B21, "
-                        "another robot's exploration rectangle)")
-    c.add_argument("--arm", default="", help="the grasping arm (default: the robot's first)")
+                   help="base goals relative to the believed cup in the table-top frame, m (none given: "
+                        "-0.6 0.6 -1.0 -0.2 for the B21, another robot's exploration rectangle)")
+    c.add_argument("--arm", default="", help="the grasping arm (empty: the robot's first)")
     add_robot_arg(c)
-    c.add_argument("--judge", choices=["kinematic", "physics"], default="kinematic")
-    c.add_argument("--seed", type=seed, default=0)
-    c.add_argument("--store", type=pathlib.Path, default=pathlib.Path("out/trials.sqlite"))
+    add_scenario_arg(c)
+    c.add_argument("--judge", choices=["kinematic", "physics"], default="kinematic",
+                   help="kinematic (geometric) or physics (contact simulation)")
+    c.add_argument("--seed", type=seed, default=0, help="seed of the base goals and the trials")
+    c.add_argument("--store", type=pathlib.Path, default=pathlib.Path("out/trials.sqlite"), help="the trial store")
     c.add_argument("--tag", default="", help="label of these trials in the store")
-    c.add_argument("--workers", type=workers, default=0, help="processes (default: one per core; 1: this process)")
-    c.add_argument("--dask", help="Dask scheduler address, or 'local' for a LocalCluster")
+    c.add_argument("--workers", type=workers, default=0, help="processes (0: one per core; 1: this process)")
+    c.add_argument("--dask", help="Dask scheduler address, or 'local' for a LocalCluster (none given: local "
+                                  "processes)")
     c.add_argument("--timeout", type=timeout, default=300.0,
                    help="seconds a trial may take in a worker before it is stopped and stored as 'timeout', to be "
                         "retried by the next run (0: no limit)")
     c.add_argument("--keep-timeouts", action="store_true",
                    help="treat trials stored as 'timeout' as done instead of trying them again")
-    c.add_argument("-q", "--quiet", action="store_true")
+    c.add_argument("-q", "--quiet", action="store_true", help="no progress output")
     c.add_argument("--json", action="store_true", help="print a summary as one JSON object")
     c.set_defaults(func=_collect)
 
 
 def _belief_args(p) -> None:
-    p.add_argument("--cup", type=finite_float, nargs=2, default=[0.0, -0.2], metavar=("X", "Y"),
-                   help="believed cup position on the table top (table frame), m")
+    p.add_argument("--cup", type=finite_float, nargs=2, default=None, metavar=("X", "Y"),
+                   help="believed cup (x, y) in the table-top frame S, m (none given: the scenario's cup, "
+                        "0 -0.2 in the built-in scene)")
     p.add_argument("--cov", type=non_negative_float, default=0.0,
                    help="isotropic variance of the belief, m^2 (e.g. 0.01)")
+
+
+def _scene_of(args, robot) -> tuple[list, dict]:
+    """The believed cup and the spec fields a --scenario sets (its table and the robot's start).
+
+    Without --scenario the specs keep their defaults (and so the ids of trials stored before).
+    """
+    from arplace_drake.config import load_scenario
+    if args.scenario is None:
+        return list(args.cup or (0.0, -0.2)), {}
+    sc = load_scenario(args.scenario, robot=robot)
+    cup = list(args.cup) if args.cup else [sc.cup.x, sc.cup.y]
+    s = sc.robot_start
+    return cup, {"table": sc.table, "start": [s.x, s.y, s.theta]}
 
 
 def _trial(args) -> int:
     from arplace_drake.trials import TrialRunner, TrialSpec
     robot = load_robot_arg(args)
     arm = args.arm if args.arm == "either" else robot.default_arm(args.arm)
-    spec = TrialSpec(cup_mean=list(args.cup), cup_cov=[args.cov, 0.0, 0.0, args.cov],
+    cup, where = _scene_of(args, robot)
+    spec = TrialSpec(cup_mean=cup, cup_cov=[args.cov, 0.0, 0.0, args.cov],
                      cup_true=list(args.cup_true or []), base_goal=list(args.goal),
                      heading_offset=args.heading_offset, arm=arm, judge=args.judge, seed=args.seed,
-                     robot=robot.spec_robot)
+                     robot=robot.spec_robot, **where)
     result = TrialRunner(robot=robot, table=spec.table).run(spec)
     if args.show:
         from arplace_drake.viz.meshcat import RecordTrialHtml
@@ -144,8 +171,12 @@ def _collect(args) -> int:
         if not (dx0 < dx1 and dy0 < dy1):
             raise ConfigError(f"--rect {dx0:g} {dx1:g} {dy0:g} {dy1:g}: give DX0 < DX1 and DY0 < DY1")
         offsets = rng.uniform([dx0, dy0], [dx1, dy1], size=(args.random, 2))
-        specs = specs_around(args.cup, offsets, trial_seeds("collect", args.seed, args.random),
-                             cov=args.cov, judge=args.judge, arm=robot.default_arm(args.arm), robot=robot.spec_robot)
+        cup, where = _scene_of(args, robot)
+        specs = specs_around(cup, offsets, trial_seeds("collect", args.seed, args.random),
+                             cov=args.cov, judge=args.judge, arm=robot.default_arm(args.arm), robot=robot.spec_robot,
+                             table=where.get("table"))
+        if "start" in where:
+            specs = [dataclasses.replace(s, start=where["start"]) for s in specs]
     with TrialStore(args.store) as store:
         results = run_trials(specs, store=store, tag=args.tag, workers=args.workers, dask=args.dask,
                              quiet=args.quiet or args.json, stage=f"collect {args.tag or 'trials'}",
@@ -159,5 +190,7 @@ def _collect(args) -> int:
     if args.json:
         print_json(summary)
     elif not args.quiet:
-        print(json.dumps(summary))
+        outcomes = ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))
+        print(f"{summary['trials']} trials ({outcomes}); success rate {summary['success_rate']:.2f}; "
+              f"{args.store} holds {summary['stored']} trials")
     return 0

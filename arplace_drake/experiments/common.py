@@ -41,10 +41,20 @@ class RunSettings:
     meshcat_host: str = "localhost"
     # The robot (anything arplace_drake.robot.load_robot takes; None: the paper's B21).
     robot: Robot | str | None = None
+    # Capability maps by their hash, shared by every output folder (None: only the output folder's).
+    cache_dir: pathlib.Path | None = None
+    # The stages the command runs (planned_stages), for "[k/n]" on each progress line; 0: uncounted.
+    stages: int = 0
 
     def __post_init__(self):
         self.out_dir = pathlib.Path(self.out_dir)
         self.robot = load_robot(self.robot)
+        self._stage, self._map_stage = 0, None
+
+    def stage(self, name: str) -> str:
+        """The next stage's progress label: "[k/n] name" when the stages are counted."""
+        self._stage += 1
+        return f"[{self._stage}/{self.stages}] {name}" if self.stages else name
 
     def tag(self, name: str) -> str:
         """A store tag for the run's robot: the name itself for the B21, else with the robot's name."""
@@ -61,8 +71,10 @@ class RunSettings:
 
     def capmap(self, arm: str = "") -> CapabilityMap:
         """The capability map of the robot's arm (first arm by default), built or loaded."""
+        if self._map_stage is None:              # one stage, however many experiments ask for the map
+            self._map_stage = self.stage("capability map")
         return build_or_load(self.capmap_path(arm), config_for_arm(self.robot, arm), quiet=self.quiet,
-                             workers=self.workers)
+                             workers=self.workers, cache_dir=self.cache_dir, stage=self._map_stage)
 
     def exploration(self, **fields) -> ExplorationConfig:
         """The exploration config of the robot: its rectangle (:meth:`Robot.exploration_box`), and fields."""
@@ -85,18 +97,26 @@ def run_stored(specs: list[TrialSpec], run: RunSettings, tag: str) -> list[Trial
         ExperimentError: some trials gave no result within the executor's timeout; they are
             stored as retryable, and learning from them as failures would be wrong.
     """
+    stage = run.stage(f"{tag} trials")
     if run.store is not None:
-        results = run_trials(specs, store=run.store, tag=tag, workers=run.workers, quiet=run.quiet,
-                             stage=f"{tag} trials")
+        results = run_trials(specs, store=run.store, tag=tag, workers=run.workers, quiet=run.quiet, stage=stage)
     else:
         with TrialStore(pathlib.Path(run.out_dir) / "trials.sqlite") as own:
-            results = run_trials(specs, store=own, tag=tag, workers=run.workers, quiet=run.quiet,
-                                 stage=f"{tag} trials")
+            results = run_trials(specs, store=own, tag=tag, workers=run.workers, quiet=run.quiet, stage=stage)
     timeouts = sum(r.outcome == Outcome.TIMEOUT for r in results)
     if timeouts:
         raise ExperimentError(f"{timeouts} of {len(results)} {tag} trials gave no result within the timeout (a "
                               f"loaded machine?); the others are stored: run the same command again to retry them")
     return results
+
+
+def planned_stages(command: str, robot: Robot) -> int:
+    """How many stages (the map, each batch of trials) a command runs, for the "[k/n]" labels."""
+    two_arms = len(robot.arm_names()) > 1
+    table2 = 1 + 1 + 1 + int(two_arms) + 1 + 1 + 1 + 1     # map, table1, fit, [left], turn, turned, table2, offgrid
+    counts = {"table1": 2, "table2": table2, "calibration": 3 + 3, "fixed-sweep": 3 + 1, "heading": 3,
+              "demo": table2 + 3 + 1 + 3}
+    return counts[command]
 
 
 # The bases of each experiment's seed formula (see trial_seeds).

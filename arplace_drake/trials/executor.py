@@ -132,7 +132,8 @@ def run_trials(specs: list[TrialSpec], *, store=None, tag: str = "", workers: in
     batches = [todo[i:i + batch] for i in range(0, len(todo), batch)]
     by_id = {s.trial_id: s for s in todo}
     with Progress(stage, len(specs), unit="trials", quiet=quiet) as bar:
-        bar.update(len(specs) - len(todo))
+        bar.already = len(specs) - len(todo)
+        bar.update(bar.already)
 
         def finish(batch_results):
             for r in batch_results:

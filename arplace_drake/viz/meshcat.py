@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import matplotlib
+import matplotlib.colors
 import numpy as np
 from pydrake.geometry import Cylinder, Meshcat, MeshcatParams, Rgba, Sphere
 from pydrake.math import RigidTransform
 from pydrake.perception import BaseField, Fields, PointCloud
 
+from arplace_drake import frames
 from arplace_drake.config import CupOnTable, Scenario
 from arplace_drake.files import atomic_write_text
+from arplace_drake.frames import X_WB, rigid
 from arplace_drake.robot import load_robot
 from arplace_drake.scene import MakeSceneDiagram
 
@@ -31,7 +34,7 @@ def MakeMeshcat(host: str = DEFAULT_HOST, port: int | None = None) -> Meshcat:
 
 def AddCapabilityMapToMeshcat(meshcat: Meshcat, cmap, *, X_WA: RigidTransform | None = None,
                               path: str = "capability_map", min_index: float = 1e-9,
-                              point_size: float = 0.03) -> None:
+                              point_size: float = 0.03, min_z: float | None = None, cut_towards=None) -> int:
     """Draws the reachability spheres of a capability map.
 
     Draws the reachability spheres as points coloured by D (Fig. 5/6), as the PNG
@@ -44,17 +47,62 @@ def AddCapabilityMapToMeshcat(meshcat: Meshcat, cmap, *, X_WA: RigidTransform | 
         path: the Meshcat path.
         min_index: leave out voxels with D below this (percent).
         point_size: drawn size of a sphere, metres.
+        min_z: leave out spheres whose centre is below this height in the world (None: keep all).
+        cut_towards: a world point (a viewer): leave out the spheres on its side of the
+            vertical plane through the mount that faces it (None: keep all).
+
+    Returns:
+        How many spheres are drawn.
     """
     D = cmap.reachability_index
     keep = D >= min_index
     p = cmap.voxel_centres()[keep]
+    D = D[keep]
     if X_WA is not None:
         p = p @ X_WA.rotation().matrix().T + X_WA.translation()
-    colours = matplotlib.colormaps["jet"](D[keep] / 100.0)[:, :3]
+    if min_z is not None:
+        above = p[:, 2] >= min_z + point_size / 2
+        p, D = p[above], D[above]
+    if cut_towards is not None:
+        origin = X_WA.translation() if X_WA is not None else np.zeros(3)
+        towards = (np.asarray(cut_towards, float) - origin) * [1.0, 1.0, 0.0]
+        far = (p - origin) @ towards <= 0.0
+        p, D = p[far], D[far]
+    colours = matplotlib.colormaps["jet"](D / 100.0)[:, :3]
     cloud = PointCloud(len(p), Fields(BaseField.kXYZs | BaseField.kRGBs))
     cloud.mutable_xyzs()[:] = p.T
     cloud.mutable_rgbs()[:] = (255 * colours.T).astype(np.uint8)
     meshcat.SetObject(path, cloud, point_size=point_size)
+    return len(p)
+
+
+def RecordCapabilityMapHtml(cmap, scenario: Scenario, path, *, robot=None, arm: str = "",
+                            host: str = DEFAULT_HOST) -> int:
+    """Saves an HTML page of the robot in its scene with one arm's capability map around its mount.
+
+    The map's spheres are drawn where they are for the robot standing at the scenario's start
+    pose, so the arm, the base, the table and the floor give them scale. Spheres below the
+    floor are left out (no base position can use them), and so is the half of the map on the
+    viewer's side of the vertical plane through the arm's mount, so the arm stays in sight
+    in front of a cut through its map.
+
+    Returns:
+        How many spheres are drawn.
+    """
+    meshcat = MakeMeshcat(host)
+    robot = load_robot(robot)
+    diagram, _ = MakeSceneDiagram(scenario, robot=robot, meshcat=meshcat)
+    s = scenario.robot_start
+    X_WA = rigid(X_WB((s.x, s.y, s.theta)) @ robot.arm(robot.default_arm(arm)).X_BA)
+    p_WA = X_WA.translation()
+    # Looking at the arm from its side, a little above its mount.
+    side = X_WA.rotation().matrix()[:, 1] * (1.0 if robot.arm(robot.default_arm(arm)).X_BA[1, 3] >= 0 else -1.0)
+    camera = p_WA + 2.4 * side + [0.0, 0.0, 0.6] - 0.8 * X_WA.rotation().matrix()[:, 0]
+    drawn = AddCapabilityMapToMeshcat(meshcat, cmap, X_WA=X_WA, min_z=0.0, point_size=0.02, cut_towards=camera)
+    diagram.ForcedPublish(diagram.CreateDefaultContext())
+    meshcat.SetCameraPose(camera, p_WA - [0.0, 0.0, 0.2])
+    atomic_write_text(path, meshcat.StaticHtml())
+    return drawn
 
 
 def AddProbabilityMapToMeshcat(meshcat: Meshcat, grid, *, goal=None, path: str = "arplace",
@@ -83,12 +131,53 @@ def AddProbabilityMapToMeshcat(meshcat: Meshcat, grid, *, goal=None, path: str =
         vertices = np.column_stack([corners.reshape(-1, 2), np.full(4 * len(i), z)])
         k = 4 * np.arange(len(i))[:, None]
         faces = np.vstack([k + [0, 1, 2], k + [0, 2, 3]])
-        rgb = matplotlib.colormaps["viridis"](np.clip(values[i, j], 0.0, 1.0))[:, :3]
+        rgb = srgb_to_linear(matplotlib.colormaps["viridis"](np.clip(values[i, j], 0.0, 1.0))[:, :3])
         meshcat.SetTriangleColorMesh(f"{path}/map", vertices.T.astype(float), faces.T.astype(np.int32),
                                      np.repeat(rgb, 4, axis=0).T.astype(float))
     if goal is not None:
         meshcat.SetObject(f"{path}/goal", Cylinder(0.05, 0.01), Rgba(0.9, 0.1, 0.1, 1.0))
         meshcat.SetTransform(f"{path}/goal", RigidTransform([float(goal[0]), float(goal[1]), z + 0.005]))
+
+
+def srgb_to_linear(rgb) -> np.ndarray:
+    """Colours as matplotlib gives them (sRGB) in the linear space Meshcat's vertex colours are in.
+
+    three.js treats vertex colours as linear and converts the rendered image to sRGB, so
+    matplotlib's colours sent unchanged come out washed towards white (viridis' dark purple
+    as magenta, its green as cyan).
+    """
+    rgb = np.asarray(rgb, float)
+    return np.where(rgb <= 0.04045, rgb / 12.92, ((rgb + 0.055) / 1.055) ** 2.4)
+
+
+def SetSceneCamera(meshcat: Meshcat, table, focus) -> None:
+    """Places Meshcat's camera in front of the table's robot side, looking at ``focus`` (x, y).
+
+    The table, the cup, a base goal near the table and the heat map under it are all in
+    view (Meshcat's default camera sits behind a robot at the origin and hides them).
+    """
+    focus = np.asarray(focus, float)
+    R = frames.rotz(table.yaw)[:2, :2]
+    camera = focus + R @ np.array([1.6, -2.2])
+    meshcat.SetCameraPose([camera[0], camera[1], 2.2], [focus[0], focus[1], 0.5])
+
+
+# A colour key for the heat map, pasted into saved HTML pages (Meshcat draws no legends).
+_LEGEND = """<div style="position:fixed;left:12px;bottom:12px;z-index:10;background:rgba(255,255,255,0.88);
+padding:8px 12px;border-radius:6px;font:13px sans-serif;color:#222">
+<div>{title}</div>
+<div style="width:240px;height:14px;margin:4px 0;background:linear-gradient(to right,{stops})"></div>
+<div style="display:flex;justify-content:space-between;width:240px"><span>0</span><span>0.5</span><span>1</span></div>
+<div style="margin-top:4px">{notes}</div></div>"""
+
+
+def with_map_legend(html: str, title: str = "ARPLACE map: P(success)",
+                    notes: str = "red disc: the base goal") -> str:
+    """A saved Meshcat page with the heat map's colour key (viridis, 0 to 1) in a corner."""
+    stops = ",".join(matplotlib.colors.to_hex(matplotlib.colormaps["viridis"](v)) for v in np.linspace(0, 1, 9))
+    legend = _LEGEND.format(title=title, stops=stops, notes=notes)
+    k = html.rfind("</body>")
+    return html[:k] + legend + html[k:] if k >= 0 else html + legend
 
 
 def RecordTrialHtml(spec, result, path, *, fps: int = 20, probability_map=None, host: str = DEFAULT_HOST) -> None:
@@ -112,28 +201,32 @@ def RecordTrialHtml(spec, result, path, *, fps: int = 20, probability_map=None, 
     base_path = np.asarray(result.base_path or [result.base_pose], float)
     arm_path = np.asarray(result.arm_path, float).reshape(-1, robot.arms[arm].dof)
     base_speed, arm_speed = robot.description.base.speed, robot.arms[arm].speed
-    frames = []
+    knots = []
     for a, b in zip(base_path, base_path[1:]):
         n = max(2, int(np.linalg.norm(b[:2] - a[:2]) / base_speed * fps))
-        frames += [(a + (b - a) * s, None) for s in np.linspace(0, 1, n, endpoint=False)]
-    frames.append((base_path[-1], None))
+        knots += [(a + (b - a) * s, None) for s in np.linspace(0, 1, n, endpoint=False)]
+    knots.append((base_path[-1], None))
     for a, b in zip(arm_path, arm_path[1:]):
         n = max(2, int(np.abs(b - a).max() / arm_speed * fps))
-        frames += [(base_path[-1], a + (b - a) * s) for s in np.linspace(0, 1, n, endpoint=False)]
+        knots += [(base_path[-1], a + (b - a) * s) for s in np.linspace(0, 1, n, endpoint=False)]
     if len(arm_path):
-        frames.append((base_path[-1], arm_path[-1]))
+        knots.append((base_path[-1], arm_path[-1]))
     line = np.column_stack([base_path[:, 0], base_path[:, 1], np.full(len(base_path), 0.01)]).T
     meshcat.SetLine("trial/base_path", line, 3.0, Rgba(0.1, 0.3, 0.9, 1))
     colour = Rgba(0.1, 0.8, 0.2, 1) if result.success else Rgba(0.9, 0.1, 0.1, 1)
     meshcat.SetObject("trial/outcome", Sphere(0.05), colour)
     if probability_map is not None:
         AddProbabilityMapToMeshcat(meshcat, probability_map, goal=spec.base_goal)
+    SetSceneCamera(meshcat, spec.table, (np.asarray(spec.base_goal) + frames.X_WO(spec.table, result.cup_true)[:2, 3])
+                   / 2)
     viz.StartRecording(set_transforms_while_recording=False)
-    for i, (base, qa) in enumerate(frames):
+    for i, (base, qa) in enumerate(knots):
         ctx.SetTime(i / fps)
         plant.SetPositions(pc, models.robot_positions(base=base, arms={arm: qa} if qa is not None else None))
         meshcat.SetTransform("trial/outcome", RigidTransform([base[0], base[1], 1.9]), i / fps)
         diagram.ForcedPublish(ctx)
     viz.StopRecording()
     viz.PublishRecording()
-    atomic_write_text(path, meshcat.StaticHtml())
+    html = meshcat.StaticHtml()
+    notes = "red disc: the base goal; sphere over the robot: the outcome (green success, red failure)"
+    atomic_write_text(path, with_map_legend(html, notes=notes) if probability_map is not None else html)

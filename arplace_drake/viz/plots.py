@@ -10,6 +10,8 @@ from typing import TYPE_CHECKING
 import matplotlib
 
 matplotlib.use("Agg")
+import matplotlib.lines  # noqa: E402
+import matplotlib.patches  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
@@ -58,21 +60,47 @@ def plot_capability_slices(cmap, path) -> pathlib.Path:
     return _save(fig, path)
 
 
-def plot_base_placements(grid, X_WO, X_WS, path, *, title: str = "") -> pathlib.Path:
-    """Fig. 7: base positions from which the cup can be grasped (facing the cup)."""
+def plot_base_placements(grid, X_WO, X_WS, path, *, clearance: float = 0.0, title: str = "") -> pathlib.Path:
+    """Fig. 7: base positions from which the cup can be grasped (facing the cup).
+
+    Args:
+        grid: the capability map's base placements (1 where the grasp is reachable).
+        X_WO: the cup's pose in the world.
+        X_WS: the table top's pose in the world.
+        path: the PNG to write.
+        clearance: how far the base reaches ahead of its centre (the footprint's front),
+            metres; positions whose base would stand in the table are drawn grey, not valid.
+        title: the figure's title (a default says what green means).
+    """
     fig, ax = plt.subplots(figsize=(6.5, 6))
     (x0, y0), c = grid.origin, grid.cell_size
     nx, ny = grid.shape
-    ax.imshow(grid.values.T, origin="lower", extent=[x0, x0 + nx * c, y0, y0 + ny * c],
-              cmap="Greens", vmin=0, vmax=1.3, alpha=0.9)
+    xy = grid.centres().reshape(-1, 2)
+    blocked = (_distance_to_table(xy, X_WS) < clearance).reshape(grid.shape)
+    shown = np.where(blocked, np.nan, grid.values)
+    extent = [x0, x0 + nx * c, y0, y0 + ny * c]
+    ax.imshow(np.where(blocked, 1.0, np.nan).T, origin="lower", extent=extent, cmap="Greys", vmin=0, vmax=4)
+    ax.imshow(shown.T, origin="lower", extent=extent, cmap="Greens", vmin=0, vmax=1.3, alpha=0.9)
     _draw_table(ax, X_WS)
     o = np.asarray(X_WO)[:2, 3]
     ax.add_patch(plt.Circle(o, CUP_RADIUS, color="k"))
+    ax.legend(handles=[matplotlib.patches.Patch(color=plt.cm.Greens(1 / 1.3), label="grasp reachable"),
+                       matplotlib.patches.Patch(color=plt.cm.Greys(0.25), label="base would stand in the table"),
+                       matplotlib.lines.Line2D([], [], color="saddlebrown", lw=2, label="table top")],
+              loc="lower left", fontsize=8)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_aspect("equal")
     ax.set_title(title or "Valid base positions for grasping the cup (green)")
     return _save(fig, path)
+
+
+def _distance_to_table(xy, X_WS) -> np.ndarray:
+    """Distance of world points to the table top's rectangle (0 inside it), metres."""
+    X_WS = np.asarray(X_WS)
+    p = (np.asarray(xy, float) - X_WS[:2, 3]) @ X_WS[:2, :2]          # in the table-top frame
+    half = np.array(TABLE_SIZE[:2]) / 2
+    return np.linalg.norm(np.maximum(np.abs(p) - half, 0.0), axis=1)
 
 
 def _draw_table(ax, X_WS) -> None:
@@ -89,13 +117,20 @@ def plot_human_places(model, X_WS, path, *, cups=None, action: str = "picked_up"
     Fig. 8 (right): the places learnt from the stream, the table and the cups, with the
     standing positions and hull of the human place for each cup.
     """
-    fig, ax = plt.subplots(figsize=(7.5, 6))
+    fig, ax = plt.subplots(figsize=(10, 6))
     _draw_table(ax, X_WS)
-    for p in model.places_:
+    key = []
+    for n, p in enumerate(model.places_, 1):
         colour = "tab:green" if p.actions else "tab:grey"
         ax.add_patch(plt.Circle(p.centre, 0.25, fill=False, color=colour, lw=2))
-        label = ", ".join(f"{k} {v}" for k, v in sorted(p.actions.items())) or "no object event"
-        ax.annotate(label, p.centre + [0.0, 0.3], ha="center", fontsize=8, color=colour)
+        # A number at the place and its events in a list beside the plot: places closer than
+        # a label's width apart stay readable.
+        ax.text(p.centre[0], p.centre[1] - 0.25, str(n), ha="center", va="top", fontsize=10, weight="bold",
+                color=colour, bbox=dict(boxstyle="circle,pad=0.2", fc="white", ec=colour))
+        key.append(f"{n}: " + (", ".join(f"{k.replace('_', ' ')} {v}" for k, v in sorted(p.actions.items()))
+                               or "no object event"))
+    ax.text(1.03, 1.0, "places (object events)\n" + "\n".join(key), transform=ax.transAxes, va="top",
+            fontsize=8, family="monospace")
     for s in model.segments_:
         ax.plot(*s.xy, ".", color="k", ms=3)
     for c in cups or []:
@@ -109,6 +144,12 @@ def plot_human_places(model, X_WS, path, *, cups=None, action: str = "picked_up"
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
+    ax.legend(handles=[matplotlib.lines.Line2D([], [], color="tab:green", lw=2, label="place with object events"),
+                       matplotlib.lines.Line2D([], [], color="tab:grey", lw=2, label="place without"),
+                       matplotlib.lines.Line2D([], [], color="k", marker=".", ls="none", label="standing positions"),
+                       matplotlib.lines.Line2D([], [], color="tab:blue", lw=1, label="human place of a cup (hull)"),
+                       matplotlib.lines.Line2D([], [], color="k", marker="o", ls="none", label="cup")],
+              loc="upper right", fontsize=8)
     ax.set_title("Places learnt from the human stream (green: where objects were handled)")
     return _save(fig, path)
 
@@ -159,14 +200,22 @@ def plot_exploration(result: Table1Result, out_dir, task: int = 5) -> list[pathl
         dist.append(model.place_for("picked_up", cup).distance(result.train_rel[k]))
         succ.append(result.train_ok[k])
     dist, succ = np.concatenate(dist), np.concatenate(succ)
-    fig, ax = plt.subplots(figsize=(6, 4.2))
+    fig, (ax, rate) = plt.subplots(2, 1, figsize=(6.5, 6), sharex=True, height_ratios=(2, 1))
     bins = np.arange(0, dist.max() + 0.05, 0.05)
     ax.hist([dist[succ], dist[~succ]], bins=bins, color=["tab:green", "tab:red"], label=["success", "failure"],
-            stacked=True)
-    ax.set_xlabel("distance to the convex hull of the human place [m]")
+            rwidth=0.9)                                           # side by side: no bar hides another
     ax.set_ylabel("default trials")
     ax.set_title("Fig. 10: successes and failures by distance to the human data")
     ax.legend()
+    n_all, _ = np.histogram(dist, bins)
+    n_ok, _ = np.histogram(dist[succ], bins)
+    centres = (bins[:-1] + bins[1:]) / 2
+    has = n_all > 0
+    rate.plot(centres[has], 100 * n_ok[has] / n_all[has], "-o", color="tab:green", ms=4)
+    rate.set_ylim(0, 100)
+    rate.set_ylabel("success [%]")
+    rate.set_xlabel("distance to the convex hull of the human place [m]")
+    rate.grid(alpha=0.3)
     paths.append(_save(fig, out_dir / "fig10_human_distance.png"))
     return paths
 
@@ -193,8 +242,9 @@ def plot_arplace(result: Table2Result, out_dir, *, cup=(-0.2, -0.25), variance: 
         ax.axhline(-TABLE_SIZE[1] / 2, color="saddlebrown", lw=2)
         ax.set_title(f"cup ({task[0]:+.1f}, {task[1]:+.2f})", fontsize=9)
         ax.set_aspect("equal")
-    fig.suptitle(f"Fig. 11: SVM boundaries of the 12 cups (black) and the PDM's, {pdm.n_modes_} modes (dashed); "
-                 "table-top frame [m]")
+    fig.suptitle(f"Fig. 11: SVM boundaries of the 12 cups (black) and the PDM's, {pdm.n_modes_} modes (dashed)")
+    fig.supxlabel("x in the table-top frame [m]")
+    fig.supylabel("y in the table-top frame [m]")
     paths = [_save(fig, out_dir / "fig11_boundaries.png")]
 
     mean, var = np.asarray(cup, float), float(variance)
@@ -206,7 +256,8 @@ def plot_arplace(result: Table2Result, out_dir, *, cup=(-0.2, -0.25), variance: 
     goals = {s: result.row(mean.tolist(), var, s)["goal"]
              for s in ("arplace", "fixed", "fixed_tuned", "arplace_both_arms") if s in run_strategies}
     both_arms = "arplace_both_arms" in goals
-    fig, axes = plt.subplots(1, 3 if both_arms else 2, figsize=(19 if both_arms else 13, 5.5))
+    fig, axes = plt.subplots(1, 3 if both_arms else 2, figsize=(20 if both_arms else 13.5, 5.5))
+    fig.subplots_adjust(wspace=0.3)
     for poly in polys[:30]:
         axes[0].plot(*np.vstack([poly, poly[:1]]).T, "-", lw=0.8, alpha=0.7)
     one = result.map_of(mean, var)
