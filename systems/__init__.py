@@ -7,8 +7,19 @@ systems' outputs equal them. :mod:`arplace_drake.systems.diagrams` wires them.
 
 from arplace_drake.systems.arplace_system import ArplaceSystem
 from arplace_drake.systems.cup_localizer import CupCamera, CupLocalizer
-from arplace_drake.systems.diagrams import AddArplaceChain, ArplaceChain, MakeArplaceDemoDiagram
+from arplace_drake.systems.diagrams import (
+    AddArplaceChain,
+    ArplaceChain,
+    ArplaceEpisode,
+    MakeArplaceDemoDiagram,
+    MakeArplaceEpisode,
+    run_episode,
+)
+from arplace_drake.systems.episode import EpisodeConfig, EpisodeSupervisor, Phase
 from arplace_drake.systems.goal_selector import ArplaceGoalSelector, FixedGoalSelector, PoseGoalSelector
+from arplace_drake.systems.perception import ProbabilityMapVisualizer, ScenePerception
 
-__all__ = ["AddArplaceChain", "ArplaceChain", "ArplaceGoalSelector", "ArplaceSystem", "CupCamera", "CupLocalizer",
-           "FixedGoalSelector", "MakeArplaceDemoDiagram", "PoseGoalSelector"]
+__all__ = ["AddArplaceChain", "ArplaceChain", "ArplaceEpisode", "ArplaceGoalSelector", "ArplaceSystem", "CupCamera",
+           "CupLocalizer", "EpisodeConfig", "EpisodeSupervisor", "FixedGoalSelector", "MakeArplaceDemoDiagram",
+           "MakeArplaceEpisode", "Phase", "PoseGoalSelector", "ProbabilityMapVisualizer", "ScenePerception",
+           "run_episode"]

@@ -6,6 +6,8 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from arplace_drake import frames
+from arplace_drake.config import CUP_HEIGHT, TABLE_HEIGHT, TablePose
 from arplace_drake.localization import CameraConfig, make_filter, observation_sigma, observe
 
 
@@ -14,6 +16,12 @@ class CupCamera(LeafSystem):
 
     The noise is an input (standard normal, e.g. from a ``RandomSource``), so the system is
     deterministic and Drake's random-source seeding decides the draws.
+
+    Ports and their frames: ``true_cup`` (2) is the cup's (x, y) in the **table-top frame**,
+    ``camera_position`` (3) the camera's position in the **world frame**, ``noise`` (2)
+    standard normal; ``observation`` (2) is in the table-top frame and ``observation_sigma``
+    (1) its standard deviation, metres. The distance between the two is taken in the world,
+    with the table's pose given here.
 
     .. pydrake_system::
         name: CupCamera
@@ -26,10 +34,12 @@ class CupCamera(LeafSystem):
         - observation_sigma
     """
 
-    def __init__(self, camera: CameraConfig | None = None, cup_height: float = 0.80):
+    def __init__(self, camera: CameraConfig | None = None, cup_height: float = TABLE_HEIGHT + CUP_HEIGHT / 2,
+                 table: TablePose | None = None):
         super().__init__()
         self._camera = camera or CameraConfig()
         self._cup_height = cup_height
+        self._table = table or TablePose()
         self._true = self.DeclareVectorInputPort("true_cup", 2)
         self._cam = self.DeclareVectorInputPort("camera_position", 3)
         self._noise = self.DeclareVectorInputPort("noise", 2)
@@ -37,7 +47,7 @@ class CupCamera(LeafSystem):
         self.DeclareVectorOutputPort("observation_sigma", 1, self._CalcSigma)
 
     def _sigma(self, context) -> float:
-        p = np.append(self._true.Eval(context), self._cup_height)
+        p = np.append(frames.table_to_world(self._table, self._true.Eval(context)), self._cup_height)
         return observation_sigma(self._camera, np.linalg.norm(p - self._cam.Eval(context)))
 
     def _CalcObservation(self, context, output: BasicVector) -> None:
@@ -58,6 +68,9 @@ class CupLocalizer(LeafSystem):
         output_ports:
         - cup_mean
         - cup_covariance
+
+    All in the **table-top frame**: ``observation`` (2) and ``cup_mean`` (2) are (x, y)
+    there, ``observation_sigma`` (1) metres, ``cup_covariance`` (4) a row-major 2x2, m^2.
 
     Args:
         prior_mean, prior_cov: the belief before any observation.

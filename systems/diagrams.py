@@ -1,4 +1,4 @@
-"""Diagram builders: the ARPLACE chain wired in a Drake diagram, in Drake's builder style.
+"""Diagram builders in Drake's builder style: the ARPLACE chain, its demo, and a whole fetch episode.
 
 :func:`AddArplaceChain` adds ``CupCamera`` -> ``CupLocalizer`` -> ``ArplaceSystem`` ->
 ``ArplaceGoalSelector`` (and ``FixedGoalSelector`` for comparison) to a user's builder;
@@ -6,24 +6,47 @@
 the chain fed by a constant true cup, a constant camera position and a Gaussian
 ``RandomSource`` for the camera noise.
 
+:func:`MakeArplaceEpisode` builds a closed-loop fetch episode: the robot, the table and the
+cup in contact simulation (the physics judge's plant: SAP contact, PD control of every
+actuated joint); :class:`~arplace_drake.systems.perception.ScenePerception` gives the
+camera's position and the true cup from the plant's state; ``CupCamera`` ->
+``CupLocalizer`` -> ``ArplaceSystem`` -> a goal selector (ARPLACE, FIXED, or a given goal);
+and :class:`~arplace_drake.systems.episode.EpisodeSupervisor` plans with the trial runner's
+planners and sends the desired state to the PD controllers. :func:`run_episode` runs one
+with a single ``Simulator.AdvanceTo``, stopped by a monitor when the outcome is known.
+
 The systems are thin shells over the tested functional core
 (:mod:`arplace_drake.probability_map`, :mod:`arplace_drake.goals`,
-:mod:`arplace_drake.localization`); the tests check that their outputs equal the functions'.
+:mod:`arplace_drake.localization`, the trial runner's stages); the tests check that their
+outputs equal the functions'.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import time
 
 import numpy as np
-from pydrake.common import RandomDistribution
-from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.common import RandomDistribution, RandomGenerator
+from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, DiscreteContactApproximation
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import ConstantVectorSource, RandomSource
 
+from arplace_drake.config import CupOnTable, Scenario
+from arplace_drake.localization import CameraConfig
 from arplace_drake.probability_map import ArplaceConfig
+from arplace_drake.robot import load_robot
+from arplace_drake.scene import AddScene
 from arplace_drake.systems.arplace_system import ArplaceSystem
 from arplace_drake.systems.cup_localizer import CupCamera, CupLocalizer
+from arplace_drake.systems.episode import EpisodeConfig, EpisodeSupervisor
 from arplace_drake.systems.goal_selector import ArplaceGoalSelector, FixedGoalSelector
+from arplace_drake.systems.perception import ProbabilityMapVisualizer, ScenePerception
+from arplace_drake.trials.physics import STEP, AddRobotPdControl
+from arplace_drake.trials.runner import TrialRunner
+from arplace_drake.trials.spec import Outcome
 
 
 @dataclasses.dataclass
@@ -80,3 +103,168 @@ def MakeArplaceDemoDiagram(pdm, *, true_cup, camera_position, prior_mean, prior_
     builder.ExportOutput(chain.localizer.GetOutputPort("cup_mean"), "cup_mean")
     builder.ExportOutput(chain.localizer.GetOutputPort("cup_covariance"), "cup_covariance")
     return builder.Build(), dict(camera=chain.camera, localizer=chain.localizer, arplace=chain.arplace, noise=noise)
+
+
+@dataclasses.dataclass
+class ArplaceEpisode:
+    """What :func:`MakeArplaceEpisode` built: the diagram and its systems by role."""
+
+    diagram: object
+    plant: object
+    models: object
+    supervisor: EpisodeSupervisor
+    localizer: object
+    arplace: object = None
+    selector: object = None
+    noise: object = None
+    visualizer: object = None
+    map_visualizer: object = None
+
+
+def MakeArplaceEpisode(robot, scenario: Scenario, pdm=None, strategy: str = "arplace", *, prior_mean=None,
+                       prior_cov=None, goal=None, fixed_offset=None, config: EpisodeConfig | None = None,
+                       arplace_config: ArplaceConfig | None = None, camera: CameraConfig | None = None,
+                       meshcat=None, runner: TrialRunner | None = None) -> ArplaceEpisode:
+    """A closed-loop fetch episode in one diagram.
+
+    Args:
+        robot: the robot (anything :func:`arplace_drake.robot.load_robot` takes).
+        scenario: the table, the *true* cup (table-top frame) and the robot's start.
+        pdm: the fitted PDM (or one per arm) for ``strategy="arplace"``.
+        strategy: "arplace" (the map's best cell), "fixed" (FIXED at ``fixed_offset`` from the
+            belief) or "goal" (the given ``goal`` (x, y) in the world).
+        prior_mean: the belief before any observation (table-top frame; default: the true cup).
+        prior_cov: its 2x2 covariance, m^2 (default 0.01 I).
+        goal: the base goal of ``strategy="goal"``.
+        fixed_offset: FIXED's offset (table-top frame) from the believed cup, needed for
+            "fixed" (:func:`arplace_drake.experiments.table2.a_priori_fixed_offset` gives the
+            a-priori rule's from the robot's capability map).
+        config: the episode's timing, arm, heading and least-commitment settings.
+        arplace_config: the map's settings.
+        camera: the camera's noise model.
+        meshcat: draw the simulation, the map and the goal here when given.
+        runner: a trial runner for the robot and table to plan with (built when None).
+
+    Returns:
+        An :class:`ArplaceEpisode`; :func:`run_episode` runs it.
+    """
+    robot = load_robot(robot)
+    config = config or EpisodeConfig()
+    table = scenario.table
+    runner = runner or TrialRunner(table=table, robot=robot, camera=camera)
+    if (runner.table.x, runner.table.y, runner.table.yaw) != (table.x, table.y, table.yaw):
+        raise ValueError("the runner was built for another table pose")
+    prior_mean = np.asarray([scenario.cup.x, scenario.cup.y] if prior_mean is None else prior_mean, float)
+    prior_cov = np.asarray(np.diag([0.01, 0.01]) if prior_cov is None else prior_cov, float).reshape(2, 2)
+
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=STEP)
+    plant.set_discrete_contact_approximation(DiscreteContactApproximation.kSap)
+    models = AddScene(plant, scenario, robot=robot)
+    plant.Finalize()
+    pd = AddRobotPdControl(builder, plant, models)
+    perception = builder.AddNamedSystem("perception", ScenePerception(plant, models, table))
+    builder.Connect(plant.get_state_output_port(), perception.GetInputPort("plant_state"))
+    cam = builder.AddNamedSystem("camera", CupCamera(runner.camera, table=table))
+    noise = builder.AddNamedSystem("camera_noise", RandomSource(RandomDistribution.kGaussian, 2,
+                                                                config.observe_period))
+    localizer = builder.AddNamedSystem("localizer", CupLocalizer(prior_mean, prior_cov, period=config.observe_period))
+    builder.Connect(perception.GetOutputPort("true_cup"), cam.GetInputPort("true_cup"))
+    builder.Connect(perception.GetOutputPort("camera_position"), cam.GetInputPort("camera_position"))
+    builder.Connect(noise.get_output_port(), cam.GetInputPort("noise"))
+    builder.Connect(cam.GetOutputPort("observation"), localizer.GetInputPort("observation"))
+    builder.Connect(cam.GetOutputPort("observation_sigma"), localizer.GetInputPort("observation_sigma"))
+
+    arplace = None
+    if strategy == "arplace":
+        if pdm is None:
+            raise ValueError("strategy 'arplace' needs a fitted PDM")
+        arplace = builder.AddNamedSystem("arplace", ArplaceSystem(pdm, arplace_config or ArplaceConfig(), table))
+        selector = builder.AddNamedSystem("arplace_goal", ArplaceGoalSelector(period=0.5))
+        builder.Connect(localizer.GetOutputPort("cup_mean"), arplace.GetInputPort("cup_mean"))
+        builder.Connect(localizer.GetOutputPort("cup_covariance"), arplace.GetInputPort("cup_covariance"))
+        builder.Connect(arplace.GetOutputPort("probability_map"), selector.GetInputPort("probability_map"))
+        builder.Connect(arplace.GetOutputPort("valid"), selector.GetInputPort("valid"))
+        goal_port, valid_port = selector.GetOutputPort("base_goal"), arplace.GetOutputPort("valid")
+    elif strategy == "fixed":
+        if fixed_offset is None:
+            raise ValueError("strategy 'fixed' needs fixed_offset (table2.a_priori_fixed_offset gives the rule's)")
+        selector = builder.AddNamedSystem("fixed_goal", FixedGoalSelector(table, fixed_offset, robot.edge_clearance,
+                                                                          period=0.5))
+        builder.Connect(localizer.GetOutputPort("cup_mean"), selector.GetInputPort("cup_mean"))
+        goal_port = selector.GetOutputPort("base_goal")
+        valid_port = builder.AddNamedSystem("fixed_goal_valid", ConstantVectorSource([1.0])).get_output_port()
+    elif strategy == "goal":
+        if goal is None:
+            raise ValueError("strategy 'goal' needs goal (x, y) in the world frame")
+        selector = builder.AddNamedSystem("given_goal", ConstantVectorSource(np.asarray(goal, float)))
+        goal_port = selector.get_output_port()
+        valid_port = builder.AddNamedSystem("given_goal_valid", ConstantVectorSource([1.0])).get_output_port()
+    else:
+        raise ValueError(f"strategy must be 'arplace', 'fixed' or 'goal', not {strategy!r}")
+
+    supervisor = builder.AddNamedSystem("supervisor", EpisodeSupervisor(runner, plant, models, pd, config))
+    builder.Connect(plant.get_state_output_port(), supervisor.GetInputPort("plant_state"))
+    builder.Connect(localizer.GetOutputPort("cup_mean"), supervisor.GetInputPort("cup_mean"))
+    builder.Connect(goal_port, supervisor.GetInputPort("base_goal"))
+    builder.Connect(valid_port, supervisor.GetInputPort("goal_valid"))
+    builder.Connect(supervisor.GetOutputPort("desired_state"), pd.desired_state)
+    builder.ExportOutput(supervisor.GetOutputPort("outcome"), "outcome")
+    builder.ExportOutput(supervisor.GetOutputPort("phase"), "phase")
+    builder.ExportOutput(goal_port, "base_goal")
+    builder.ExportOutput(localizer.GetOutputPort("cup_mean"), "cup_mean")
+    viz = map_viz = None
+    if meshcat is not None:
+        viz = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat,
+                                             MeshcatVisualizerParams(role=Role.kIllustration))
+        if arplace is not None:
+            map_viz = builder.AddNamedSystem("map_visualizer", ProbabilityMapVisualizer(meshcat))
+            builder.Connect(arplace.GetOutputPort("probability_map"), map_viz.GetInputPort("probability_map"))
+            builder.Connect(goal_port, map_viz.GetInputPort("base_goal"))
+    diagram = builder.Build()
+    diagram.set_name("arplace_episode")
+    return ArplaceEpisode(diagram, plant, models, supervisor, localizer, arplace, selector, noise, viz, map_viz)
+
+
+def run_episode(episode: ArplaceEpisode, *, seed: int = 0, max_time: float = 90.0, realtime_rate: float = 0.0,
+                simulator=None) -> dict:
+    """Runs an episode to its outcome (or ``max_time``) with one ``AdvanceTo``; returns its result.
+
+    Args:
+        episode: from :func:`MakeArplaceEpisode`.
+        seed: the camera noise's seed (Drake's random context).
+        max_time: simulated seconds after which an unfinished episode is a ``timeout``.
+        realtime_rate: 1 paces the simulation at real time (for a live Meshcat); 0 as fast
+            as it goes.
+        simulator: a Simulator of ``episode.diagram`` to reuse (built when None).
+
+    Returns:
+        The supervisor's :meth:`~EpisodeSupervisor.result`, with ``sim_seconds``.
+    """
+    sim = simulator or Simulator(episode.diagram)
+    ctx = sim.get_mutable_context()
+    ctx.SetTime(0.0)
+    episode.diagram.SetDefaultContext(ctx)
+    episode.diagram.SetRandomContext(ctx, RandomGenerator(seed))
+    # SetRandomContext may place free bodies; the cup starts where the scenario puts it.
+    plant_ctx = episode.plant.GetMyMutableContextFromRoot(ctx)
+    episode.plant.SetPositions(plant_ctx, episode.plant.GetDefaultPositions())
+    episode.plant.SetVelocities(plant_ctx, np.zeros(episode.plant.num_velocities()))
+    sup_ctx = episode.supervisor.GetMyContextFromRoot(ctx)
+    outcome = episode.supervisor.GetOutputPort("outcome")
+    sim.set_monitor(lambda c: EventStatus.ReachedTermination(episode.supervisor, "episode over")
+                    if outcome.Eval(sup_ctx)[0] >= 0 else EventStatus.DidNothing())
+    sim.set_target_realtime_rate(realtime_rate)
+    sim.Initialize()
+    wall = time.perf_counter()
+    sim.AdvanceTo(max_time)
+    result = episode.supervisor.result(sup_ctx)
+    if result["outcome"] is None:
+        result.update(outcome=Outcome.TIMEOUT.value, detail=f"no outcome after {max_time:g} simulated seconds")
+    result.update(sim_seconds=float(ctx.get_time()), wall_seconds=time.perf_counter() - wall)
+    return result
+
+
+def episode_scenario(scenario: Scenario, true_cup) -> Scenario:
+    """The scenario with the true cup at (x, y) of the table-top frame."""
+    return dataclasses.replace(scenario, cup=CupOnTable(float(true_cup[0]), float(true_cup[1])))

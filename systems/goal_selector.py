@@ -4,63 +4,119 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from arplace_drake import frames
 from arplace_drake.config import TablePose
 from arplace_drake.exploration import ExplorationConfig
-from arplace_drake.goals import FIXED_TUNED_OFFSET, arm_to_use, arplace_goal, fixed_goal, goal_probability
+from arplace_drake.goals import (
+    FIXED_EDGE_CLEARANCE,
+    FIXED_TUNED_OFFSET,
+    arm_to_use,
+    arplace_goal,
+    fixed_goal,
+    goal_probability,
+)
 from arplace_drake.grid import Grid2D
 
 
-class ArplaceGoalSelector(LeafSystem):
+class _HeldGoal(LeafSystem):
+    """A selector whose goal holds its last good value while its input cannot give one.
+
+    The goal is refreshed every ``period`` seconds into discrete state (the goal, then 1 once
+    a good goal was seen); in between and while the input is unusable, the outputs read the
+    held goal. ``goal_valid`` (1) is 0 until the first good goal.
+    """
+
+    def __init__(self, period: float):
+        super().__init__()
+        self._held = self.DeclareDiscreteState(3)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._Refresh)
+        self.DeclareVectorOutputPort("goal_valid", 1, lambda c, o: o.SetFromVector(c.get_discrete_state(
+            self._held).get_value()[2:]), prerequisites_of_calc={self.discrete_state_ticket(self._held)})
+
+    def _goal_now(self, context):
+        """The goal (x, y) from the inputs now, or None when they cannot give one."""
+        raise NotImplementedError
+
+    def _Refresh(self, context, state) -> None:
+        goal = self._goal_now(context)
+        if goal is not None and np.all(np.isfinite(goal)):
+            state.get_mutable_vector(self._held).SetFromVector([*goal, 1.0])
+
+    def _goal(self, context) -> np.ndarray:
+        goal = self._goal_now(context)
+        if goal is not None and np.all(np.isfinite(goal)):
+            return np.asarray(goal, float)
+        return context.get_discrete_state(self._held).get_value()[:2].copy()
+
+
+class ArplaceGoalSelector(_HeldGoal):
     """The ARPLACE goal selector.
 
     The most probable cell of the probability map (ties: the deepest inside the tied
     region, then the lowest flat index), and for a map of several arms the arm to use there
     (the index of the arm most likely to succeed alone; 0 for a one-arm map).
 
-    The base faces the believed cup at the goal, as the trial's controller does.
-
     .. pydrake_system::
         name: ArplaceGoalSelector
         input_ports:
         - probability_map
+        - valid
         output_ports:
         - base_goal
         - arm
         - goal_probability
+        - goal_valid
 
-    ``goal_probability`` is the success probability the map reports for the goal (with a
-    calibrated map, the goal calibration's: :func:`arplace_drake.goals.goal_probability`).
+    Ports and their frames: ``probability_map`` a Grid2D in the **world frame**; ``valid``
+    (1, optional: unconnected means valid) the map's validity, as
+    :class:`~arplace_drake.systems.ArplaceSystem` outputs it; ``base_goal`` (2) the goal's
+    (x, y) in the **world frame** (the base should face the believed cup there);
+    ``goal_probability`` (1) the success probability the map reports for the goal (with a
+    calibrated map, the goal calibration's: :func:`arplace_drake.goals.goal_probability`);
+    ``goal_valid`` (1) 0 until a valid map gave a goal. While the map is not valid the goal,
+    the arm and the probability hold their last values (refreshed every ``period`` s).
     """
 
-    def __init__(self):
-        super().__init__()
+    def __init__(self, period: float = 0.05):
+        super().__init__(period)
         self._map = self.DeclareAbstractInputPort("probability_map", AbstractValue.Make(Grid2D((0.0, 0.0), 1.0, None)))
-        depends = {self.input_port_ticket(self._map.get_index())}
-        self.DeclareVectorOutputPort("base_goal", 2, self._CalcGoal, prerequisites_of_calc=depends)
-        self.DeclareVectorOutputPort("arm", 1, self._CalcArm, prerequisites_of_calc=depends)
-        self.DeclareVectorOutputPort("goal_probability", 1, self._CalcProbability, prerequisites_of_calc=depends)
+        self._valid = self.DeclareVectorInputPort("valid", 1)
+        self._extra = self.DeclareDiscreteState(2)           # arm, goal probability
+        self.DeclareVectorOutputPort("base_goal", 2, lambda c, o: o.SetFromVector(self._goal(c)))
+        self.DeclareVectorOutputPort("arm", 1, lambda c, o: o.SetFromVector(self._arm_and_p(c)[:1]))
+        self.DeclareVectorOutputPort("goal_probability", 1, lambda c, o: o.SetFromVector(self._arm_and_p(c)[1:]))
 
-    def _CalcGoal(self, context, output: BasicVector) -> None:
-        output.SetFromVector(arplace_goal(self._map.Eval(context)))
+    def _map_usable(self, context) -> bool:
+        if self._valid.HasValue(context) and self._valid.Eval(context)[0] < 0.5:
+            return False
+        return self._map.Eval(context).values is not None
 
-    def _CalcArm(self, context, output: BasicVector) -> None:
+    def _goal_now(self, context):
+        return arplace_goal(self._map.Eval(context)) if self._map_usable(context) else None
+
+    def _Refresh(self, context, state) -> None:
+        super()._Refresh(context, state)
+        if self._map_usable(context):
+            state.get_mutable_vector(self._extra).SetFromVector(self._arm_and_p(context))
+
+    def _arm_and_p(self, context) -> np.ndarray:
+        if not self._map_usable(context):
+            return context.get_discrete_state(self._extra).get_value().copy()
         grid = self._map.Eval(context)
-        output.SetFromVector(arm_to_use(grid, arplace_goal(grid)[None]).astype(float))
-
-    def _CalcProbability(self, context, output: BasicVector) -> None:
-        grid = self._map.Eval(context)
-        output.SetFromVector([goal_probability(grid, arplace_goal(grid))])
+        goal = arplace_goal(grid)
+        return np.array([float(arm_to_use(grid, goal[None])[0]), goal_probability(grid, goal)])
 
 
-class FixedGoalSelector(LeafSystem):
+class FixedGoalSelector(_HeldGoal):
     """The paper's FIXED: always the same offset from the believed cup, clear of the table.
 
     Give your robot's a-priori offset
-    (:func:`arplace_drake.experiments.table2.a_priori_fixed_offset` of its capability map);
-    the default is the offset this project first used for the B21, tuned on its learnt region.
+    (:func:`arplace_drake.experiments.table2.a_priori_fixed_offset` of its capability map)
+    and its edge clearance (:attr:`arplace_drake.robot.Robot.edge_clearance`); the defaults
+    are the offset this project first used for the B21, tuned on its learnt region, and the
+    B21's clearance.
 
     .. pydrake_system::
         name: FixedGoalSelector
@@ -68,17 +124,22 @@ class FixedGoalSelector(LeafSystem):
         - cup_mean
         output_ports:
         - base_goal
+        - goal_valid
+
+    Ports and their frames: ``cup_mean`` (2) the believed cup in the **table-top frame**;
+    ``base_goal`` (2) in the **world frame**. A NaN belief holds the last goal.
     """
 
-    def __init__(self, table: TablePose | None = None, offset=FIXED_TUNED_OFFSET):
-        super().__init__()
-        self._table, self._offset = table or TablePose(), np.asarray(offset, float)
+    def __init__(self, table: TablePose | None = None, offset=FIXED_TUNED_OFFSET,
+                 clearance: float = FIXED_EDGE_CLEARANCE, period: float = 0.05):
+        super().__init__(period)
+        self._table, self._offset, self._clearance = table or TablePose(), np.asarray(offset, float), clearance
         self._mean = self.DeclareVectorInputPort("cup_mean", 2)
-        self.DeclareVectorOutputPort("base_goal", 2, self._CalcGoal,
-                                     prerequisites_of_calc={self.input_port_ticket(self._mean.get_index())})
+        self.DeclareVectorOutputPort("base_goal", 2, lambda c, o: o.SetFromVector(self._goal(c)))
 
-    def _CalcGoal(self, context, output: BasicVector) -> None:
-        output.SetFromVector(fixed_goal(self._mean.Eval(context), self._table, self._offset))
+    def _goal_now(self, context):
+        mean = self._mean.Eval(context)
+        return fixed_goal(mean, self._table, self._offset, self._clearance) if np.all(np.isfinite(mean)) else None
 
 
 class PoseGoalSelector(LeafSystem):

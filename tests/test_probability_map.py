@@ -299,3 +299,68 @@ def test_fixed_a_priori_is_the_feasible_position_of_highest_reachability_index()
             best, best_score = xy, score
     np.testing.assert_allclose(offset, best)
     assert info["reachability_index"] == pytest.approx(best_score, abs=0.01)
+
+
+def test_arplace_system_never_raises_and_the_selector_holds_its_goal(pdm):
+    """A belief off the table top: an empty map, valid 0, and the last good goal held; the simulator runs on."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    from arplace_drake.systems import ArplaceGoalSelector, ArplaceSystem
+    b = DiagramBuilder()
+    mean = b.AddSystem(ConstantVectorSource([0.0, -0.2]))
+    cov = b.AddSystem(ConstantVectorSource([0.0025, 0.0, 0.0, 0.0025]))
+    arplace, select = b.AddSystem(ArplaceSystem(pdm)), b.AddSystem(ArplaceGoalSelector())
+    b.Connect(mean.get_output_port(), arplace.GetInputPort("cup_mean"))
+    b.Connect(cov.get_output_port(), arplace.GetInputPort("cup_covariance"))
+    b.Connect(arplace.GetOutputPort("probability_map"), select.GetInputPort("probability_map"))
+    b.Connect(arplace.GetOutputPort("valid"), select.GetInputPort("valid"))
+    diagram = b.Build()
+    sim = Simulator(diagram)
+    ctx = sim.get_mutable_context()
+    sim.AdvanceTo(0.2)
+    good = select.GetOutputPort("base_goal").Eval(select.GetMyContextFromRoot(ctx)).copy()
+    ref = goals.arplace_goal(dut.probability_map(pdm, [0.0, -0.2], np.diag([0.0025, 0.0025])))
+    np.testing.assert_allclose(good, ref)
+    assert arplace.GetOutputPort("valid").Eval(arplace.GetMyContextFromRoot(ctx))[0] == 1.0
+    for bad_mean, bad_cov in (([3.0, 0.0], [0.0025, 0, 0, 0.0025]), ([0.0, -0.2], [0.01, 0.02, 0.02, 0.01]),
+                              ([np.nan, 0.0], [0.0025, 0, 0, 0.0025])):
+        mean.get_mutable_source_value(mean.GetMyMutableContextFromRoot(ctx)).SetFromVector(bad_mean)
+        cov.get_mutable_source_value(cov.GetMyMutableContextFromRoot(ctx)).SetFromVector(bad_cov)
+        sim.AdvanceTo(ctx.get_time() + 0.2)                                    # no exception
+        a_ctx = arplace.GetMyContextFromRoot(ctx)
+        assert arplace.GetOutputPort("valid").Eval(a_ctx)[0] == 0.0
+        assert not np.any(arplace.GetOutputPort("probability_map").Eval(a_ctx).values)
+        np.testing.assert_allclose(select.GetOutputPort("base_goal").Eval(select.GetMyContextFromRoot(ctx)), good)
+        assert select.GetOutputPort("goal_valid").Eval(select.GetMyContextFromRoot(ctx))[0] == 1.0
+
+
+def test_a_table_away_from_the_origin_gives_the_same_goal_relative_to_the_table(pdm):
+    from arplace_drake import frames
+    from arplace_drake.config import TablePose
+    from arplace_drake.systems import ArplaceGoalSelector, ArplaceSystem, CupCamera, FixedGoalSelector
+    relative = []
+    for table in (TablePose(), TablePose(2.0, 1.0, 0.5)):
+        arplace, select = ArplaceSystem(pdm, table=table), ArplaceGoalSelector()
+        ctx = arplace.CreateDefaultContext()
+        arplace.GetInputPort("cup_mean").FixValue(ctx, [0.1, -0.2])
+        arplace.GetInputPort("cup_covariance").FixValue(ctx, [0.0025, 0.0, 0.0, 0.0025])
+        s_ctx = select.CreateDefaultContext()
+        select.GetInputPort("probability_map").FixValue(s_ctx, arplace.GetOutputPort("probability_map").Eval(ctx))
+        fixed = FixedGoalSelector(table=table)
+        f_ctx = fixed.CreateDefaultContext()
+        fixed.GetInputPort("cup_mean").FixValue(f_ctx, [0.1, -0.2])
+        camera = CupCamera(table=table)
+        c_ctx = camera.CreateDefaultContext()
+        camera.GetInputPort("true_cup").FixValue(c_ctx, [0.1, -0.2])
+        camera.GetInputPort("camera_position").FixValue(c_ctx, frames.point_in_world(
+            [*frames.table_to_world(table, [0.1, -1.0]), 0.0], [0.0, 0.0, 1.5]))
+        camera.GetInputPort("noise").FixValue(c_ctx, [0.0, 0.0])
+        relative.append((frames.world_to_table(table, select.GetOutputPort("base_goal").Eval(s_ctx)),
+                         frames.world_to_table(table, fixed.GetOutputPort("base_goal").Eval(f_ctx)),
+                         camera.GetOutputPort("observation_sigma").Eval(c_ctx)[0]))
+    (a0, f0, s0), (a1, f1, s1) = relative
+    assert np.linalg.norm(a1 - a0) <= 0.025 * np.sqrt(2)     # the same place, up to one cell of the world grid
+    np.testing.assert_allclose(f1, f0, atol=1e-9)
+    assert s1 == pytest.approx(s0, rel=1e-9)                   # the camera 0.8 m in front of the cup either way

@@ -18,7 +18,7 @@ import signal
 import sys
 
 from arplace_drake._version import __version__
-from arplace_drake.cli import capmap, demo, experiment, humans, scene, trials
+from arplace_drake.cli import capmap, demo, episode, experiment, humans, scene, trials
 from arplace_drake.cli.common import HelpFormatter
 from arplace_drake.errors import ArplaceError
 
@@ -29,6 +29,7 @@ EPILOG = """examples:
   arplace capmap build --out out/capmap.npz     build the arm's capability map
   arplace capmap info out/capmap.npz --json     size, D_max and build time of a map
   arplace trial --goal 0.05 -0.8 --show out/trial.html
+  arplace episode --meshcat                     one closed-loop fetch, live in Meshcat
   arplace collect --random 300 --store out/trials.sqlite
   arplace humans simulate && arplace humans learn --figure out/fig8_places.png
   arplace experiment table1 --profile demo
@@ -46,7 +47,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help="more output: -v Drake's and the libraries' INFO logs, -vv DEBUG")
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = parser.add_subparsers(dest="command", required=True)
-    for module in (demo, scene, capmap, trials, humans, experiment):
+    for module in (demo, scene, capmap, trials, episode, humans, experiment):
         module.add_parser(sub)
     return parser
 

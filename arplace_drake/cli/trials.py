@@ -24,6 +24,7 @@ TRIAL_EPILOG = """examples:
   arplace trial --goal 0.05 -0.8                       grasp the default cup from (0.05, -0.8)
   arplace trial --goal 0.05 -0.8 --cup 0.1 -0.2 --cov 0.01 --seed 3 --json
   arplace trial --goal 0.05 -0.8 --judge physics --show out/trial.html
+  arplace trial --goal -0.2 -0.75 --cov 0.01 --show out/trial.html --pdm out/pdm.npz   the map underneath
 """
 
 # collect --random's rectangle for the B21 (dx0, dx1, dy0, dy1), metres.
@@ -62,6 +63,8 @@ def add_parser(sub) -> None:
                    help="kinematic (geometric, milliseconds) or physics (contact simulation, about a second)")
     t.add_argument("--seed", type=seed, default=0, help="seed of the trial's random choices")
     t.add_argument("--show", type=pathlib.Path, help="save a Meshcat recording of the trial as HTML")
+    t.add_argument("--pdm", type=pathlib.Path,
+                   help="with --show: draw this PDM's ARPLACE map of the belief under the recording (e.g. out/pdm.npz)")
     add_meshcat_host(t)
     t.add_argument("--json", action="store_true", help="print the result as one JSON object")
     t.set_defaults(func=_trial)
@@ -132,7 +135,15 @@ def _trial(args) -> int:
     result = TrialRunner(robot=robot, table=spec.table).run(spec)
     if args.show:
         from arplace_drake.viz.meshcat import RecordTrialHtml
-        RecordTrialHtml(spec, result, args.show, host=args.meshcat_host)
+        grid = None
+        if args.pdm:
+            import numpy as np
+
+            from arplace_drake.learning.pdm import PointDistributionModel
+            from arplace_drake.probability_map import probability_map
+            grid = probability_map(PointDistributionModel.load(args.pdm), spec.cup_mean,
+                                   np.reshape(spec.cup_cov, (2, 2)), table=spec.table)
+        RecordTrialHtml(spec, result, args.show, host=args.meshcat_host, probability_map=grid)
     if args.json:
         d = result.to_dict()
         d.pop("base_path")

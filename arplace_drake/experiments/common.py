@@ -143,7 +143,9 @@ def trial_seeds(experiment: str, seed: int, n: int, *, block: int = 0, part: int
     * ``calibration`` (the map's calibration and its measurement): ``block`` is the set:
       ``100_000_007 seed + 20_000_000 + 100_000 block + i``;
     * ``sweep`` (FIXED at a grid of offsets): ``block`` is the (cup, covariance) cell:
-      ``100_000_007 seed + 40_000_000 + 100_000 block + i``.
+      ``100_000_007 seed + 40_000_000 + 100_000 block + i``;
+    * ``episode`` (closed-loop episodes, scripts/bench_episode.py's online row): ``block`` is
+      the (cup, covariance) cell: ``100_000_007 seed + 60_000_000 + 100_000 block + i``.
     """
     if experiment == "table1":
         first = _TASK_STRIDE * block + seed + _PART_STRIDE * part
@@ -161,6 +163,8 @@ def trial_seeds(experiment: str, seed: int, n: int, *, block: int = 0, part: int
         first = seed * 100_000_007 + 20_000_000 + 100_000 * block
     elif experiment == "sweep":
         first = seed * 100_000_007 + 40_000_000 + 100_000 * block
+    elif experiment == "episode":
+        first = seed * 100_000_007 + 60_000_000 + 100_000 * block
     else:
         raise ValueError(f"no seed formula for experiment {experiment!r}")
     return [first + i for i in range(n)]

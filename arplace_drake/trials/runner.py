@@ -182,12 +182,34 @@ class TrialRunner:
         Returns:
             (the arm, its whole joint path from the tuck to the grasp, the pre-grasp's index).
         """
-        spec, timings = trial.spec, trial.timings
-        X_WO_est = frames.X_WO(spec.table, trial.estimate)
+        spec = trial.spec
+        arms = self.robot.arm_names() if spec.arm == "either" else (spec.arm,)
+        reached = self.plan_arm(trial.goal, trial.estimate, arms, spec.seed, trial.timings)
+        if isinstance(reached[0], Outcome):
+            raise _Stop(*reached, base_path=trial.base_path.tolist())
+        trial.result["arm"] = reached[0]
+        return reached
+
+    def plan_arm(self, goal, estimate, arms, seed: int, timings: dict | None = None):
+        """IK at the estimated cup and an arm path to the pre-grasp, for the first arm that has both.
+
+        Args:
+            goal: the base pose (x, y, theta) the arm reaches from.
+            estimate: the cup (x, y) in the table-top frame the reach aims at.
+            arms: the arms to try, in order.
+            seed: the OMPL arm planner's seed.
+            timings: where to add ``ik_wall``, ``arm_plan_wall`` and ``arm_exec_sim`` (None: nowhere).
+
+        Returns:
+            (the arm, its whole joint path from the tuck to the grasp, the pre-grasp's index),
+            or (Outcome, detail) of the last failure (``unreachable``, ``no_arm_path``).
+        """
+        timings = {} if timings is None else timings
+        X_WO_est = frames.X_WO(self.table, estimate)
         failure = None
-        for arm in self.robot.arm_names() if spec.arm == "either" else (spec.arm,):
+        for arm in arms:
             t = time.perf_counter()
-            plan = self.plan_reach(trial.goal, arm, X_WO_est, trial.estimate)
+            plan = self.plan_reach(goal, arm, X_WO_est, estimate)
             timings["ik_wall"] = timings.get("ik_wall", 0.0) + time.perf_counter() - t
             if plan is None:
                 failure = failure or (Outcome.UNREACHABLE, "no collision-free IK solution for pre-grasp, "
@@ -195,15 +217,13 @@ class TrialRunner:
                 continue
             q_pre, approach = plan
             t = time.perf_counter()
-            arm_path = self.arm_planner(trial.goal, arm, trial.estimate).plan(self.robot.arms[arm].tuck, q_pre,
-                                                                             seed=spec.seed)
+            arm_path = self.arm_planner(goal, arm, estimate).plan(self.robot.arms[arm].tuck, q_pre, seed=seed)
             timings["arm_plan_wall"] = timings.get("arm_plan_wall", 0.0) + time.perf_counter() - t
             if arm_path is not None:
                 break
             failure = (Outcome.NO_ARM_PATH, "OMPL found no collision-free arm path to the pre-grasp")
         else:
-            raise _Stop(*failure, base_path=trial.base_path.tolist())
-        trial.result["arm"] = arm
+            return failure
         full_arm = np.concatenate([arm_path, approach[1:]])
         timings["arm_exec_sim"] = float(np.sum(np.abs(np.diff(full_arm, axis=0)).max(axis=1))) / \
             self.robot.arms[arm].speed

@@ -15,6 +15,7 @@ from arplace_drake.files import atomic_write_text
 from arplace_drake.frames import X_WB, rigid
 from arplace_drake.robot import load_robot
 from arplace_drake.scene import MakeSceneDiagram
+from arplace_drake.trials.physics import PhysicsJudge
 
 # Where Meshcat servers listen unless the user asks otherwise: this machine only.
 DEFAULT_HOST = "localhost"
@@ -106,7 +107,7 @@ def RecordCapabilityMapHtml(cmap, scenario: Scenario, path, *, robot=None, arm: 
 
 
 def AddProbabilityMapToMeshcat(meshcat: Meshcat, grid, *, goal=None, path: str = "arplace",
-                               min_value: float = 0.005, z: float = 0.003) -> None:
+                               min_value: float = 0.03, z: float = 0.003) -> None:
     """Draws an ARPLACE probability map on the floor as a heat map (Fig. 12 b), and the goal.
 
     Every cell whose probability is at least ``min_value`` becomes a coloured square
@@ -187,19 +188,31 @@ def RecordTrialHtml(spec, result, path, *, fps: int = 20, probability_map=None, 
     a sphere over the robot coloured by the outcome (green success, red failure); with a
     ``probability_map``, the ARPLACE heat map on the floor and the trial's goal.
 
-    The motion is replayed kinematically from the result's planned paths, with the cup at
-    its true position.
+    A trial the physics judge decided is recorded from its contact simulation, run again
+    (it is deterministic), so the grasp and the lift are what the judge saw; any other trial
+    is replayed kinematically from the result's planned paths, with the cup at its true
+    position.
     """
     meshcat = MakeMeshcat(host)
     robot = load_robot(spec.robot or None)
     arm = result.arm or (robot.arm_names()[0] if spec.arm == "either" else spec.arm)       # the arm that moved
+    base_path = np.asarray(result.base_path or [result.base_pose], float)
+    arm_path = np.asarray(result.arm_path, float).reshape(-1, robot.arms[arm].dof)
+    _draw_trial_markers(meshcat, spec, result, base_path, probability_map)
+    if spec.judge == "physics" and len(arm_path):
+        judge = PhysicsJudge(spec.table, meshcat=meshcat, robot=robot)
+        judge.visualizer.StartRecording(set_transforms_while_recording=False)
+        judge.judge(base_path, arm, arm_path, 0, result.cup_true, spec.table)
+        judge.visualizer.StopRecording()
+        judge.visualizer.PublishRecording()
+        meshcat.SetTransform("trial/outcome", RigidTransform([base_path[-1][0], base_path[-1][1], 1.9]))
+        _save_trial_html(meshcat, path, probability_map)
+        return
     scenario = Scenario(table=spec.table, cup=CupOnTable(*result.cup_true))
     diagram, models = MakeSceneDiagram(scenario, robot=robot, meshcat=meshcat)
     viz = diagram.GetSubsystemByName("meshcat_visualizer(visualizer)")
     ctx = diagram.CreateDefaultContext()
     plant, pc = models.plant, models.plant.GetMyMutableContextFromRoot(ctx)
-    base_path = np.asarray(result.base_path or [result.base_pose], float)
-    arm_path = np.asarray(result.arm_path, float).reshape(-1, robot.arms[arm].dof)
     base_speed, arm_speed = robot.description.base.speed, robot.arms[arm].speed
     knots = []
     for a, b in zip(base_path, base_path[1:]):
@@ -211,14 +224,6 @@ def RecordTrialHtml(spec, result, path, *, fps: int = 20, probability_map=None, 
         knots += [(base_path[-1], a + (b - a) * s) for s in np.linspace(0, 1, n, endpoint=False)]
     if len(arm_path):
         knots.append((base_path[-1], arm_path[-1]))
-    line = np.column_stack([base_path[:, 0], base_path[:, 1], np.full(len(base_path), 0.01)]).T
-    meshcat.SetLine("trial/base_path", line, 3.0, Rgba(0.1, 0.3, 0.9, 1))
-    colour = Rgba(0.1, 0.8, 0.2, 1) if result.success else Rgba(0.9, 0.1, 0.1, 1)
-    meshcat.SetObject("trial/outcome", Sphere(0.05), colour)
-    if probability_map is not None:
-        AddProbabilityMapToMeshcat(meshcat, probability_map, goal=spec.base_goal)
-    SetSceneCamera(meshcat, spec.table, (np.asarray(spec.base_goal) + frames.X_WO(spec.table, result.cup_true)[:2, 3])
-                   / 2)
     viz.StartRecording(set_transforms_while_recording=False)
     for i, (base, qa) in enumerate(knots):
         ctx.SetTime(i / fps)
@@ -227,6 +232,22 @@ def RecordTrialHtml(spec, result, path, *, fps: int = 20, probability_map=None, 
         diagram.ForcedPublish(ctx)
     viz.StopRecording()
     viz.PublishRecording()
+    _save_trial_html(meshcat, path, probability_map)
+
+
+def _draw_trial_markers(meshcat, spec, result, base_path, probability_map) -> None:
+    """The base path on the floor, the outcome sphere, the map and goal, and the camera of a trial page."""
+    line = np.column_stack([base_path[:, 0], base_path[:, 1], np.full(len(base_path), 0.01)]).T
+    meshcat.SetLine("trial/base_path", line, 3.0, Rgba(0.1, 0.3, 0.9, 1))
+    colour = Rgba(0.1, 0.8, 0.2, 1) if result.success else Rgba(0.9, 0.1, 0.1, 1)
+    meshcat.SetObject("trial/outcome", Sphere(0.05), colour)
+    if probability_map is not None:
+        AddProbabilityMapToMeshcat(meshcat, probability_map, goal=spec.base_goal)
+    SetSceneCamera(meshcat, spec.table, (np.asarray(spec.base_goal) + frames.X_WO(spec.table, result.cup_true)[:2, 3])
+                   / 2)
+
+
+def _save_trial_html(meshcat, path, probability_map) -> None:
     html = meshcat.StaticHtml()
     notes = "red disc: the base goal; sphere over the robot: the outcome (green success, red failure)"
     atomic_write_text(path, with_map_legend(html, notes=notes) if probability_map is not None else html)

@@ -1,0 +1,146 @@
+"""``arplace episode``: one closed-loop fetch in one Drake diagram, live in Meshcat or recorded."""
+
+from __future__ import annotations
+
+import pathlib
+
+from arplace_drake.cli.common import (
+    HelpFormatter,
+    add_cache_dir,
+    add_meshcat_host,
+    add_robot_arg,
+    add_scenario_arg,
+    finite_float,
+    load_robot_arg,
+    non_negative_float,
+    positive_float,
+    print_json,
+    seed,
+)
+
+EPILOG = """examples:
+  arplace episode --pdm out/pdm.npz --html out/episode.html     an ARPLACE episode, recorded
+  arplace episode --meshcat                                     live in Meshcat at real time; Ctrl-C ends
+  arplace episode --cup 0.2 -0.15 --cov 0.04 --online --json    least commitment: replan while driving
+  arplace episode --strategy fixed --cov 0.01 --seed 4          FIXED at its a-priori offset
+  arplace episode --strategy goal --goal 0.05 -0.8              a given base goal (world frame)
+"""
+
+
+def add_parser(sub) -> None:
+    """Adds the ``episode`` command."""
+    e = sub.add_parser("episode", help="one closed-loop fetch in one Drake diagram, live in Meshcat or recorded",
+                       epilog=EPILOG, formatter_class=HelpFormatter,
+                       description="Runs one fetch episode in one Drake diagram (systems/episode.py): the contact "
+                                   "simulation of the robot, the table and the cup; the camera, the Kalman "
+                                   "localiser, the ARPLACE map and a goal selector in the loop; a supervisor that "
+                                   "looks, drives along an OMPL path, looks again and turns, reaches, closes and "
+                                   "lifts. The true cup is drawn from the belief (--cup, --cov) with --seed unless "
+                                   "--cup-true is given. Positions: the cup in the table-top frame S, a base goal "
+                                   "in the world frame W.")
+    e.add_argument("--strategy", choices=["arplace", "fixed", "goal"], default="arplace",
+                   help="arplace: the map's best cell; fixed: FIXED at the robot's a-priori offset from the "
+                        "belief; goal: --goal")
+    e.add_argument("--pdm", type=pathlib.Path, default=pathlib.Path("out/pdm.npz"),
+                   help="the PDM the ARPLACE map comes from (arplace demo or arplace experiment table2 write it)")
+    e.add_argument("--cup", type=finite_float, nargs=2, default=None, metavar=("X", "Y"),
+                   help="believed cup (x, y) in the table-top frame S, m (none given: the scenario's cup)")
+    e.add_argument("--cov", type=non_negative_float, default=0.01, help="isotropic variance of the belief, m^2")
+    e.add_argument("--cup-true", type=finite_float, nargs=2, metavar=("X", "Y"),
+                   help="the true cup (x, y) in the table-top frame S, m (none given: drawn from the belief)")
+    e.add_argument("--goal", type=finite_float, nargs=2, metavar=("X", "Y"),
+                   help="the base goal (x, y) in the world frame W of --strategy goal, m")
+    e.add_argument("--online", action="store_true",
+                   help="least commitment: keep observing while driving and replan when the goal moves")
+    e.add_argument("--replan-threshold", type=positive_float, default=0.10,
+                   help="with --online: replan when the goal moved more than this, m")
+    e.add_argument("--commit-distance", type=positive_float, default=0.5,
+                   help="with --online: no replanning closer to the goal than this, m")
+    e.add_argument("--look", type=non_negative_float, default=0.0,
+                   help="seconds the camera watches from the start before the goal is chosen")
+    e.add_argument("--heading-offset", type=finite_float, default=0.0, help="base heading off facing the cup, rad")
+    e.add_argument("--arm", default="", help="the grasping arm (empty: the robot's first; 'either')")
+    add_robot_arg(e)
+    add_scenario_arg(e)
+    e.add_argument("--seed", type=seed, default=0, help="seed of the true cup, the camera noise and the planners")
+    e.add_argument("--meshcat", action="store_true",
+                   help="serve a live Meshcat at real-time rate, print its URL, and stay until Ctrl-C")
+    e.add_argument("--html", type=pathlib.Path, help="save a recording of the contact simulation as HTML")
+    add_meshcat_host(e)
+    add_cache_dir(e)
+    e.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    e.set_defaults(func=_episode)
+
+
+def _episode(args) -> int:
+    import numpy as np
+
+    from arplace_drake.config import ConfigError, load_scenario
+    from arplace_drake.learning.pdm import PointDistributionModel
+    from arplace_drake.systems.diagrams import MakeArplaceEpisode, episode_scenario, run_episode
+    from arplace_drake.systems.episode import EpisodeConfig
+    from arplace_drake.trials.spec import TrialSpec, draw_true_cup
+    robot = load_robot_arg(args)
+    sc = load_scenario(args.scenario, robot=robot)
+    cup = np.asarray(args.cup if args.cup else (sc.cup.x, sc.cup.y), float)
+    cov = np.diag([args.cov, args.cov])
+    spec = TrialSpec(cup_mean=cup.tolist(), cup_cov=cov.reshape(4).tolist(), cup_true=list(args.cup_true or []),
+                     table=sc.table, seed=args.seed)
+    true_cup = draw_true_cup(spec, np.random.default_rng(args.seed))
+    pdm = fixed_offset = None
+    if args.strategy == "arplace":
+        if not args.pdm.is_file():
+            raise ConfigError(f"{args.pdm}: no such PDM; fit one with `arplace demo` or `arplace experiment table2` "
+                              f"(they write OUT/pdm.npz), or give --pdm")
+        pdm = PointDistributionModel.load(args.pdm)
+    elif args.strategy == "fixed":
+        from arplace_drake.experiments.common import RunSettings
+        from arplace_drake.experiments.table2 import a_priori_fixed_offset
+        run = RunSettings(robot=robot, cache_dir=args.cache_dir, out_dir=args.cache_dir / "episode")
+        fixed_offset, _ = a_priori_fixed_offset(run.capmap(), run, args.arm)
+    elif args.goal is None:
+        raise ConfigError("--strategy goal needs --goal X Y (world frame)")
+    meshcat = None
+    if args.meshcat or args.html:
+        from arplace_drake.viz.meshcat import MakeMeshcat, SetSceneCamera
+        meshcat = MakeMeshcat(args.meshcat_host)
+    config = EpisodeConfig(look_at_start=args.look, heading_offset=args.heading_offset, arm=args.arm,
+                           online=args.online, replan_threshold=args.replan_threshold,
+                           commit_distance=args.commit_distance, seed=args.seed)
+    ep = MakeArplaceEpisode(robot, episode_scenario(sc, true_cup), pdm, args.strategy, prior_mean=cup, prior_cov=cov,
+                            goal=args.goal, fixed_offset=fixed_offset, config=config, meshcat=meshcat)
+    if meshcat is not None:
+        from arplace_drake import frames
+        focus = frames.X_WO(sc.table, cup)[:2, 3] + frames.rotz(sc.table.yaw)[:2, :2] @ [0.0, -0.5]
+        SetSceneCamera(meshcat, sc.table, focus)
+        if args.html:
+            ep.visualizer.StartRecording(set_transforms_while_recording=False)
+        if args.meshcat:
+            print(f"Meshcat: {meshcat.web_url()} (open it now: the episode runs at real time)", flush=True)
+    result = run_episode(ep, seed=args.seed, realtime_rate=1.0 if args.meshcat else 0.0)
+    result["true_cup"] = true_cup.tolist()
+    if args.html:
+        from arplace_drake.files import atomic_write_text
+        from arplace_drake.viz.meshcat import with_map_legend
+        ep.visualizer.StopRecording()
+        ep.visualizer.PublishRecording()
+        html = meshcat.StaticHtml()
+        atomic_write_text(args.html, with_map_legend(html, notes="red disc: the base goal") if pdm is not None
+                          else html)
+    if args.json:
+        print_json({k: v for k, v in result.items() if k != "base_path"})
+    else:
+        replans = f", {result['replans']} replans" if args.online else ""
+        print(f"{result['outcome']}: {result['detail']} ({result['sim_seconds']:.1f} s simulated in "
+              f"{result['wall_seconds']:.1f} s{replans}; goal {np.round(result['goal'] or [], 3).tolist()})")
+        if args.html:
+            print(f"wrote {args.html}")
+    if args.meshcat:
+        import time
+        print(f"Meshcat stays at {meshcat.web_url()}; Ctrl-C ends", flush=True)
+        try:
+            while True:
+                time.sleep(1.0)
+        except KeyboardInterrupt:
+            return 0
+    return 0

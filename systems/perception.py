@@ -1,0 +1,81 @@
+"""Systems that read the plant for the ARPLACE chain (camera position, true cup) and draw its map in Meshcat."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+
+from arplace_drake import frames
+from arplace_drake.grid import Grid2D
+from arplace_drake.viz.meshcat import AddProbabilityMapToMeshcat
+
+
+class ScenePerception(LeafSystem):
+    """The camera's position and the true cup, read from the plant's state.
+
+    .. pydrake_system::
+        name: ScenePerception
+        input_ports:
+        - plant_state
+        output_ports:
+        - camera_position
+        - true_cup
+        - base_pose
+
+    ``camera_position`` (3) is the robot's camera in the **world frame**; ``true_cup`` (2)
+    the cup's (x, y) in the **table-top frame**; ``base_pose`` (3) the base's (x, y, theta) in
+    the world.
+    """
+
+    def __init__(self, plant, models, table):
+        super().__init__()
+        self._plant, self._models, self._table = plant, models, table
+        self._pc = plant.CreateDefaultContext()
+        self._cup = plant.GetBodyByName("cup", models.cup)
+        self._base_q = models.base_q
+        self._camera = np.asarray(models.robot.camera_in_base, float)
+        self._state = self.DeclareVectorInputPort("plant_state", plant.num_multibody_states())
+        self.DeclareVectorOutputPort("camera_position", 3, self._CalcCamera)
+        self.DeclareVectorOutputPort("true_cup", 2, self._CalcCup)
+        self.DeclareVectorOutputPort("base_pose", 3, self._CalcBase)
+
+    def _CalcBase(self, context, output: BasicVector) -> None:
+        output.SetFromVector(self._state.Eval(context)[self._base_q])
+
+    def _CalcCamera(self, context, output: BasicVector) -> None:
+        output.SetFromVector(frames.point_in_world(self._state.Eval(context)[self._base_q], self._camera))
+
+    def _CalcCup(self, context, output: BasicVector) -> None:
+        self._plant.SetPositionsAndVelocities(self._pc, self._state.Eval(context))
+        p = self._cup.EvalPoseInWorld(self._pc).translation()
+        output.SetFromVector(frames.world_to_table(self._table, p[:2]))
+
+
+class ProbabilityMapVisualizer(LeafSystem):
+    """Draws the ARPLACE map on Meshcat's floor and the goal, when either changes.
+
+    .. pydrake_system::
+        name: ProbabilityMapVisualizer
+        input_ports:
+        - probability_map
+        - base_goal
+    """
+
+    def __init__(self, meshcat, period: float = 0.25):
+        super().__init__()
+        self._meshcat, self._drawn = meshcat, None
+        self._map = self.DeclareAbstractInputPort("probability_map", AbstractValue.Make(Grid2D((0.0, 0.0), 1.0, None)))
+        self._goal = self.DeclareVectorInputPort("base_goal", 2)
+        self.DeclarePeriodicPublishEvent(period, 0.0, self._Draw)
+        self.DeclareForcedPublishEvent(self._Draw)
+
+    def _Draw(self, context) -> EventStatus:
+        grid = self._map.Eval(context) if self._map.HasValue(context) else None
+        goal = self._goal.Eval(context).copy()
+        key = (None if grid is None or grid.values is None else (grid.origin, grid.values.tobytes()),
+               tuple(np.round(goal, 4)))
+        if key != self._drawn and grid is not None and grid.values is not None:
+            AddProbabilityMapToMeshcat(self._meshcat, grid, goal=goal)
+            self._drawn = key
+        return EventStatus.Succeeded()

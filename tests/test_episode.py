@@ -1,0 +1,102 @@
+"""The closed-loop episode diagram: one AdvanceTo runs a whole fetch, in contact simulation."""
+
+import numpy as np
+import pytest
+
+from arplace_drake import frames, goals
+from arplace_drake.config import TablePose, load_scenario, training_tasks
+from arplace_drake.learning.pdm import PointDistributionModel
+from arplace_drake.probability_map import ArplaceConfig, probability_map
+from arplace_drake.systems.diagrams import MakeArplaceEpisode, episode_scenario, run_episode
+from arplace_drake.systems.episode import OUTCOMES, EpisodeConfig
+from arplace_drake.trials import Outcome, TrialRunner
+
+ANG = np.linspace(0, 2 * np.pi, 40, endpoint=False)
+
+
+def _boundary(t):
+    """Success regions in front of each cup, where the B21's right arm reaches (as in test_probability_map)."""
+    x, y = t
+    return np.column_stack([-0.1 + (0.3 + 0.2 * x) * np.cos(ANG), -0.55 + (0.1 + 0.5 * (-0.1 - y)) * np.sin(ANG)])
+
+
+def meshcat_commands(html: str) -> bytes:
+    """The Meshcat commands a static page replays (base64 msgpack payloads), concatenated."""
+    import base64
+    import re
+    return b"".join(base64.b64decode(m) for m in re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)",
+                                                               html))
+
+
+@pytest.fixture(scope="module")
+def pdm():
+    tasks = np.array(training_tasks())
+    return PointDistributionModel().fit([_boundary(t) for t in tasks], tasks)
+
+
+@pytest.fixture(scope="module")
+def runner():
+    return TrialRunner()
+
+
+def test_an_arplace_episode_goes_to_the_maps_best_cell_and_ends_with_an_outcome(pdm, runner):
+    cup, cov = np.array([0.0, -0.2]), np.diag([0.0025, 0.0025])
+    ep = MakeArplaceEpisode("b21", episode_scenario(load_scenario(), cup), pdm, "arplace", prior_mean=cup,
+                            prior_cov=cov, config=EpisodeConfig(arm="right"), runner=runner)
+    result = run_episode(ep, seed=1)
+    # The goal is chosen from the prior (look_at_start 0): the map's best cell, computed independently.
+    np.testing.assert_allclose(result["goals"][0], goals.arplace_goal(probability_map(pdm, cup, cov)))
+    assert result["phase"] == "DONE" and result["outcome"] == "success", result
+    assert result["replans"] == 0 and result["arm"] == "right"
+    # The arm reached from the base turned to face the estimate, which the camera saw from close range.
+    assert np.linalg.norm(np.subtract(result["estimate"], cup)) < 0.01
+    facing = frames.facing(result["goal"][:2], frames.X_WO(TablePose(), result["estimate"])[:2, 3])
+    assert result["goal"][2] == pytest.approx(facing[2], abs=1e-9)
+    assert 5.0 < result["sim_seconds"] < 40.0
+
+
+def test_a_goal_in_the_table_ends_the_episode_at_once_as_the_trials_do(runner):
+    ep = MakeArplaceEpisode("b21", load_scenario(), strategy="goal", goal=[0.0, -0.1], runner=runner)
+    result = run_episode(ep)
+    assert result["outcome"] == Outcome.BASE_GOAL_IN_COLLISION.value and result["sim_seconds"] < 0.5
+    ctx = ep.diagram.CreateDefaultContext()
+    assert ep.diagram.GetOutputPort("outcome").Eval(ctx)[0] == -1.0            # running, before any tick
+    assert OUTCOMES[OUTCOMES.index(Outcome.SUCCESS)] is Outcome.SUCCESS
+
+
+def test_online_episodes_replan_when_the_goal_moves_and_one_shot_ones_do_not(pdm, runner):
+    true_cup, believed = np.array([0.25, -0.15]), np.array([-0.25, -0.3])   # a confident, wrong belief
+    cov = np.diag([0.04, 0.04])
+    results = {}
+    for online in (False, True):
+        ep = MakeArplaceEpisode("b21", episode_scenario(load_scenario(), true_cup), pdm, "arplace",
+                                prior_mean=believed, prior_cov=cov, runner=runner,
+                                config=EpisodeConfig(arm="right", online=online, replan_threshold=0.1,
+                                                     commit_distance=0.3))
+        results[online] = run_episode(ep, seed=2)
+    one_shot, online = results[False], results[True]
+    assert one_shot["replans"] == 0 and len(one_shot["goals"]) == 1
+    assert online["replans"] >= 1 and len(online["goals"]) == online["replans"] + 1
+    # The last goal is where the map of the sharpened belief puts it: near the true cup's best cell.
+    best_for_true = goals.arplace_goal(probability_map(pdm, true_cup, np.diag([1e-4, 1e-4])))
+    assert np.linalg.norm(np.subtract(online["goals"][-1], best_for_true)) < \
+        np.linalg.norm(np.subtract(one_shot["goals"][-1], best_for_true)) - 0.2
+
+
+def test_a_recording_of_the_episode_holds_the_robot_table_cup_and_map(pdm, runner, tmp_path):
+    from arplace_drake.viz.meshcat import MakeMeshcat
+    meshcat = MakeMeshcat()
+    cup = np.array([0.0, -0.2])
+    ep = MakeArplaceEpisode("b21", episode_scenario(load_scenario(), cup), pdm, "arplace", prior_mean=cup,
+                            prior_cov=np.diag([0.0025, 0.0025]), runner=runner, meshcat=meshcat,
+                            arplace_config=ArplaceConfig(n_samples=32))
+    ep.visualizer.StartRecording(set_transforms_while_recording=False)
+    result = run_episode(ep, seed=1)
+    ep.visualizer.StopRecording()
+    ep.visualizer.PublishRecording()
+    commands = meshcat_commands(meshcat.StaticHtml())
+    for path in (b"/drake/visualizer/b21/", b"/drake/visualizer/table/", b"/drake/visualizer/cup/",
+                 b"/drake/arplace/map", b"/drake/arplace/goal", b"animation"):
+        assert path in commands, path
+    assert b"/drake/visualizer/nothing_of_the_kind" not in commands
+    assert result["outcome"] is not None
