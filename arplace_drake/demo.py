@@ -2,7 +2,8 @@
 
 Stages (each cached under the output folder, keyed by what made it):
 
-1. the capability map (out/capmap.npz; rebuilt when the arm model or config changes);
+1. the capability map (out/capmap.npz; built once per arm model and config, kept by its hash
+   in the cache folder and copied from there);
 2. human demonstrations (out/humans/seed-N/*.csv; simulated once) and their places;
 3. Table I: trials of the exploration strategies (out/trials.sqlite; a trial is never run
    twice), SVM boundaries and learning curves;
@@ -11,7 +12,8 @@ Stages (each cached under the output folder, keyed by what made it):
    covariances (trials in the same store);
 5. the map's calibration measured on held-out trials (reliability diagram);
 6. FIXED at a grid of offsets against ARPLACE;
-7. one recorded ARPLACE trial over its probability map, as a Meshcat HTML file;
+7. one recorded ARPLACE trial over its probability map, as a Meshcat HTML file, and the same
+   cup as one closed-loop episode in contact simulation (out/episode.html);
 8. beyond the paper: free base heading against facing the cup (the far-cup scenario);
 
 then out/report.md, out/report.html and out/summary.json.
@@ -21,6 +23,8 @@ from __future__ import annotations
 
 import json
 import time
+
+import numpy as np
 
 from arplace_drake import frames, humans
 from arplace_drake.config import TablePose, load_scenario, training_tasks
@@ -33,7 +37,7 @@ from arplace_drake.experiments import (
     run_table1,
     run_table2,
 )
-from arplace_drake.files import atomic_write
+from arplace_drake.files import atomic_write, atomic_write_text
 from arplace_drake.grasp import SideGrasp
 from arplace_drake.report import (
     format_calibration,
@@ -43,9 +47,17 @@ from arplace_drake.report import (
     format_table2,
     write_report,
 )
+from arplace_drake.systems import EpisodeConfig, MakeArplaceEpisode, run_episode
+from arplace_drake.systems.diagrams import episode_scenario
 from arplace_drake.trials import TrialRunner, TrialSpec
 from arplace_drake.viz import plots
-from arplace_drake.viz.meshcat import RecordCapabilityMapHtml, RecordTrialHtml
+from arplace_drake.viz.meshcat import (
+    MakeMeshcat,
+    RecordCapabilityMapHtml,
+    RecordTrialHtml,
+    SetSceneCamera,
+    with_map_legend,
+)
 
 # The recorded ARPLACE trial: the middle Table II cup at this belief variance (m^2).
 RECORDED_CUP, RECORDED_VARIANCE = (0.0, -0.2), 0.01
@@ -117,6 +129,8 @@ def run_demo(run: RunSettings) -> dict:
     RecordTrialHtml(spec, trial, out / "trial.html", probability_map=second.map_of(RECORDED_CUP, RECORDED_VARIANCE),
                     host=run.meshcat_host)
     say(f"recorded ARPLACE trial: {trial.outcome.value} ({trial.detail}) -> {out / 'trial.html'}")
+    episode = record_episode(run, pdm, trial.cup_true, row["arm"], out / "episode.html")
+    say(f"recorded closed-loop episode: {episode['outcome']} ({episode['detail']}) -> {out / 'episode.html'}")
 
     # 8. Free heading.
     free = run_heading(run)
@@ -136,7 +150,25 @@ def run_demo(run: RunSettings) -> dict:
                "heading": heading,
                "trial": {"outcome": trial.outcome.value, "detail": trial.detail, "html": str(out / "trial.html"),
                          "cup": row["cup"], "covariance": var, "goal": row["goal"]},
+               "episode": {k: episode[k] for k in ("outcome", "detail", "goal", "estimate", "sim_seconds")} |
+                          {"html": str(out / "episode.html"), "true_cup": list(trial.cup_true)},
                "figures": {k: str(v) for k, v in figures.items()}}
     write_report(summary, out)
     atomic_write(out / "summary.json", json.dumps(summary, indent=1, sort_keys=True).encode())
     return summary
+
+
+def record_episode(run, pdm, true_cup, arm: str, path) -> dict:
+    """The recorded trial's cup and belief as one closed-loop episode (systems/diagrams.py), saved as HTML."""
+    meshcat = MakeMeshcat(run.meshcat_host)
+    sc = load_scenario(robot=run.robot)
+    cov = np.diag([RECORDED_VARIANCE, RECORDED_VARIANCE])
+    ep = MakeArplaceEpisode(run.robot, episode_scenario(sc, true_cup), pdm, "arplace", prior_mean=RECORDED_CUP,
+                            prior_cov=cov, config=EpisodeConfig(arm=arm, seed=run.seed), meshcat=meshcat)
+    SetSceneCamera(meshcat, sc.table, frames.X_WO(sc.table, RECORDED_CUP)[:2, 3] + [0.0, -0.5])
+    ep.visualizer.StartRecording(set_transforms_while_recording=False)
+    result = run_episode(ep, seed=run.seed)
+    ep.visualizer.StopRecording()
+    ep.visualizer.PublishRecording()
+    atomic_write_text(path, with_map_legend(meshcat.StaticHtml()))
+    return result

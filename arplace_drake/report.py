@@ -197,6 +197,14 @@ def write_report(summary: dict, out: pathlib.Path) -> None:
         f"[trial.html](trial.html): cup {summary['trial']['cup']} believed with C = {summary['trial']['covariance']} "
         f"m^2, the base goes to {summary['trial']['goal']} (the map's best cell, drawn on the floor): "
         f"{summary['trial']['outcome']} ({summary['trial']['detail']}).", ""]
+    if "episode" in summary:
+        e = summary["episode"]
+        lines += ["## The same cup as one closed-loop episode", "",
+                  f"[episode.html](episode.html): one Drake diagram (`MakeArplaceEpisode`): the contact simulation, "
+                  f"the camera and the Kalman localiser in the loop, the ARPLACE map and its goal selector, and a "
+                  f"supervisor that drives, looks again, turns, reaches, closes and lifts. The goal "
+                  f"{[round(v, 3) for v in e['goal'] or []]}; after {e['sim_seconds']:.1f} simulated seconds: "
+                  f"{e['outcome']} ({e['detail']}).", ""]
     md = "\n".join(lines)
     atomic_write(out / "report.md", md.encode())
     atomic_write(out / "report.html", markdown_to_html(md).encode())

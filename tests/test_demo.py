@@ -4,13 +4,16 @@ import json
 import subprocess
 import sys
 
+from arplace_drake.trials import Outcome
+
 
 def test_demo_tiny_profile_writes_report_and_figures(tmp_path):
     out = tmp_path / "out"
     p = subprocess.run([sys.executable, "-m", "arplace_drake.cli", "demo", "--profile", "tiny", "--out", str(out),
                         "--json"], capture_output=True, text=True, check=True)
     summary = json.loads(p.stdout)
-    for name in ("report.md", "report.html", "trial.html", "capmap_spheres.html", "fig6_capability_slices.png",
+    for name in ("report.md", "report.html", "trial.html", "episode.html", "capmap_spheres.html",
+                 "fig6_capability_slices.png",
                  "fig7_base_placements.png", "fig8_human_places.png", "fig9abc_exploration.png",
                  "fig9d_learning_curves.png", "fig10_human_distance.png", "fig11_boundaries.png", "fig12_arplace.png",
                  "fig_heading.png", "fig_calibration.png", "fig_fixed_sweep.png",
@@ -51,3 +54,6 @@ def test_demo_tiny_profile_writes_report_and_figures(tmp_path):
     assert "Beyond the paper: free base heading" in report
     assert "<table" in (out / "report.html").read_text()
     assert summary["trial"]["outcome"] in {"success", "unreachable", "no_arm_path", "grasp_missed"}
+    # The closed-loop episode of the recorded trial's cup ended with an outcome, reported as it ended.
+    assert summary["episode"]["outcome"] in {o.value for o in Outcome}
+    assert f"{summary['episode']['outcome']} ({summary['episode']['detail']})" in report
