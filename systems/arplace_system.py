@@ -48,6 +48,7 @@ class ArplaceSystem(LeafSystem):
 
     def __init__(self, pdm, config: ArplaceConfig | None = None, table: TablePose | None = None):
         super().__init__()
+        self.set_name("arplace")           # a readable default name, as Drake's own systems have
         self._pdm, self._config, self._table = pdm, config or ArplaceConfig(), table or TablePose()
         self._mean = self.DeclareVectorInputPort("cup_mean", 2)
         self._cov = self.DeclareVectorInputPort("cup_covariance", 4)

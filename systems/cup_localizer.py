@@ -37,6 +37,7 @@ class CupCamera(LeafSystem):
     def __init__(self, camera: CameraConfig | None = None, cup_height: float = TABLE_HEIGHT + CUP_HEIGHT / 2,
                  table: TablePose | None = None):
         super().__init__()
+        self.set_name("cup_camera")           # a readable default name, as Drake's own systems have
         self._camera = camera or CameraConfig()
         self._cup_height = cup_height
         self._table = table or TablePose()
@@ -79,6 +80,7 @@ class CupLocalizer(LeafSystem):
 
     def __init__(self, prior_mean=(0.0, 0.0), prior_cov=((0.25, 0.0), (0.0, 0.25)), period: float = 0.1):
         super().__init__()
+        self.set_name("cup_localizer")           # a readable default name, as Drake's own systems have
         self._obs = self.DeclareVectorInputPort("observation", 2)
         self._sigma = self.DeclareVectorInputPort("observation_sigma", 1)
         self._kf = self.DeclareAbstractState(AbstractValue.Make(make_filter(prior_mean, prior_cov)))

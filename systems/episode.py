@@ -114,6 +114,7 @@ class EpisodeSupervisor(LeafSystem):
 
     def __init__(self, runner: TrialRunner, plant, models, pd, config: EpisodeConfig):
         super().__init__()
+        self.set_name("episode_supervisor")           # a readable default name, as Drake's own systems have
         self._runner, self._plant, self._models, self._pd, self._config = runner, plant, models, pd, config
         self._robot = runner.robot
         self._table = runner.table

@@ -81,6 +81,7 @@ class ArplaceGoalSelector(_HeldGoal):
 
     def __init__(self, period: float = 0.05):
         super().__init__(period)
+        self.set_name("arplace_goal_selector")           # a readable default name, as Drake's own systems have
         self._map = self.DeclareAbstractInputPort("probability_map", AbstractValue.Make(Grid2D((0.0, 0.0), 1.0, None)))
         self._valid = self.DeclareVectorInputPort("valid", 1)
         self._extra = self.DeclareDiscreteState(2)           # arm, goal probability
@@ -133,6 +134,7 @@ class FixedGoalSelector(_HeldGoal):
     def __init__(self, table: TablePose | None = None, offset=FIXED_TUNED_OFFSET,
                  clearance: float = FIXED_EDGE_CLEARANCE, period: float = 0.05):
         super().__init__(period)
+        self.set_name("fixed_goal_selector")           # a readable default name, as Drake's own systems have
         self._table, self._offset, self._clearance = table or TablePose(), np.asarray(offset, float), clearance
         self._mean = self.DeclareVectorInputPort("cup_mean", 2)
         self.DeclareVectorOutputPort("base_goal", 2, lambda c, o: o.SetFromVector(self._goal(c)))
@@ -166,6 +168,7 @@ class PoseGoalSelector(LeafSystem):
 
     def __init__(self, model, headings, table: TablePose | None = None):
         super().__init__()
+        self.set_name("pose_goal_selector")           # a readable default name, as Drake's own systems have
         self._model, self._headings = model, np.asarray(headings, float)
         self._table, self._rect = table or TablePose(), ExplorationConfig()
         self._mean = self.DeclareVectorInputPort("cup_mean", 2)

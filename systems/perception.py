@@ -30,6 +30,7 @@ class ScenePerception(LeafSystem):
 
     def __init__(self, plant, models, table):
         super().__init__()
+        self.set_name("scene_perception")           # a readable default name, as Drake's own systems have
         self._plant, self._models, self._table = plant, models, table
         self._pc = plant.CreateDefaultContext()
         self._cup = plant.GetBodyByName("cup", models.cup)
@@ -64,6 +65,7 @@ class ProbabilityMapVisualizer(LeafSystem):
 
     def __init__(self, meshcat, period: float = 0.25):
         super().__init__()
+        self.set_name("probability_map_visualizer")           # a readable default name, as Drake's own systems have
         self._meshcat, self._drawn = meshcat, None
         self._map = self.DeclareAbstractInputPort("probability_map", AbstractValue.Make(Grid2D((0.0, 0.0), 1.0, None)))
         self._goal = self.DeclareVectorInputPort("base_goal", 2)

@@ -100,3 +100,14 @@ def test_a_recording_of_the_episode_holds_the_robot_table_cup_and_map(pdm, runne
         assert path in commands, path
     assert b"/drake/visualizer/nothing_of_the_kind" not in commands
     assert result["outcome"] is not None
+
+
+def test_the_systems_have_readable_default_names_and_the_episode_names_its_parts(pdm, runner):
+    from arplace_drake.systems import ArplaceGoalSelector, ArplaceSystem, CupCamera, CupLocalizer, FixedGoalSelector
+    assert [s.get_name() for s in (ArplaceSystem(pdm), CupCamera(), CupLocalizer(), ArplaceGoalSelector(),
+                                   FixedGoalSelector())] == \
+        ["arplace", "cup_camera", "cup_localizer", "arplace_goal_selector", "fixed_goal_selector"]
+    ep = MakeArplaceEpisode("b21", load_scenario(), pdm, "arplace", runner=runner)
+    names = {s.get_name() for s in ep.diagram.GetSystems()}
+    assert {"plant", "scene_graph", "perception", "camera", "camera_noise", "localizer", "arplace", "arplace_goal",
+            "supervisor", "robot_desired_state"} <= names
