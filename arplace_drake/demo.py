@@ -39,6 +39,7 @@ from arplace_drake.experiments import (
 )
 from arplace_drake.files import atomic_write, atomic_write_text
 from arplace_drake.grasp import SideGrasp
+from arplace_drake.probability_map import probability_map
 from arplace_drake.report import (
     format_calibration,
     format_fixed_sweep,
@@ -52,6 +53,7 @@ from arplace_drake.systems.diagrams import episode_scenario
 from arplace_drake.trials import TrialRunner, TrialSpec
 from arplace_drake.viz import plots
 from arplace_drake.viz.meshcat import (
+    AddProbabilityMapToMeshcat,
     MakeMeshcat,
     RecordCapabilityMapHtml,
     RecordTrialHtml,
@@ -170,5 +172,8 @@ def record_episode(run, pdm, true_cup, arm: str, path) -> dict:
     result = run_episode(ep, seed=run.seed)
     ep.visualizer.StopRecording()
     ep.visualizer.PublishRecording()
-    atomic_write_text(path, with_map_legend(meshcat.StaticHtml()))
+    # A page shows the last map drawn; show the one the goal was chosen from (the prior belief's).
+    AddProbabilityMapToMeshcat(meshcat, probability_map(pdm, RECORDED_CUP, cov), goal=result["goals"][0])
+    atomic_write_text(path, with_map_legend(meshcat.StaticHtml(), title="ARPLACE map the goal was chosen from: "
+                                            "P(success)"))
     return result

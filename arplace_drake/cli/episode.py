@@ -124,9 +124,14 @@ def _episode(args) -> int:
         from arplace_drake.viz.meshcat import with_map_legend
         ep.visualizer.StopRecording()
         ep.visualizer.PublishRecording()
+        if pdm is not None and result["goals"]:
+            # A page shows the last map drawn; show the one the (first) goal was chosen from.
+            from arplace_drake.probability_map import probability_map
+            from arplace_drake.viz.meshcat import AddProbabilityMapToMeshcat
+            AddProbabilityMapToMeshcat(meshcat, probability_map(pdm, cup, cov, table=sc.table), goal=result["goals"][0])
         html = meshcat.StaticHtml()
-        atomic_write_text(args.html, with_map_legend(html, notes="red disc: the base goal") if pdm is not None
-                          else html)
+        atomic_write_text(args.html, with_map_legend(html, title="ARPLACE map the goal was chosen from: P(success)",
+                                                     notes="red disc: the base goal") if pdm is not None else html)
     if args.json:
         print_json({k: v for k, v in result.items() if k != "base_path"})
     else:

@@ -159,8 +159,8 @@ def SetSceneCamera(meshcat: Meshcat, table, focus) -> None:
     """
     focus = np.asarray(focus, float)
     R = frames.rotz(table.yaw)[:2, :2]
-    camera = focus + R @ np.array([1.6, -2.2])
-    meshcat.SetCameraPose([camera[0], camera[1], 2.2], [focus[0], focus[1], 0.5])
+    camera = focus + R @ np.array([1.8, -1.6])
+    meshcat.SetCameraPose([camera[0], camera[1], 3.0], [focus[0], focus[1], 0.3])
 
 
 # A colour key for the heat map, pasted into saved HTML pages (Meshcat draws no legends).
