@@ -80,6 +80,12 @@ def main() -> None:
         pairs.append((judged.outcome.value, r["outcome"], "judge_wall" in judged.timings and r["arm"] != ""))
         print(f"\r{i + 1}/{args.trials} episodes", end="", file=sys.stderr, flush=True)
     print(file=sys.stderr)
+    if not pairs:                                   # --trials 0: the online row only
+        if args.pdm and args.online_trials:
+            out["online"] = online_row(args, robot, runner, sc)
+        json.dump(out, sys.stdout, sort_keys=True)
+        print()
+        return
     both = [(a, b) for a, b, j in pairs if j]
     out["episode_physics_agreement"] = round(float(np.mean([a == b for a, b, _ in pairs])), 3)
     out["episode_physics_agreement_on_judged"] = round(float(np.mean([a == b for a, b in both])), 3) if both else None

@@ -82,6 +82,7 @@ class _Memory:
     base_path: list = dataclasses.field(default_factory=list)
     goals: list = dataclasses.field(default_factory=list)   # every goal chosen (x, y), replans included
     replans: int = 0
+    considered: np.ndarray = None      # the last goal input a replan was decided on
     estimate: np.ndarray = None
     arm: str = ""
     lifted_once: bool = False
@@ -210,6 +211,7 @@ class EpisodeSupervisor(LeafSystem):
         m.goal, m.phase = path[-1], Phase.DRIVE
         m.base_path = m.base_path[:_driven(m.base_path, start)] + [list(p) for p in path]
         m.goals = m.goals + [self._goal.Eval(context).copy()]      # a new list: the old state keeps its own
+        m.considered = m.goals[-1]
 
     @property
     def _local(self) -> dict:
@@ -220,11 +222,17 @@ class EpisodeSupervisor(LeafSystem):
         c = self._config
         if c.online and t < m.until - 0.5:
             here = _first_order_hold(m, t)[0][self._local["base"]]
-            moved = np.linalg.norm(self._goal.Eval(context) - m.goals[-1])
+            goal_now = self._goal.Eval(context).copy()
+            moved = np.linalg.norm(goal_now - m.considered)
             if moved > c.replan_threshold and np.linalg.norm(here[:2] - m.goal[:2]) > c.commit_distance \
                     and self._valid.Eval(context)[0] > 0.5:
-                m.replans += 1
-                self._plan_drive(context, m, t, None)
+                m.considered = goal_now
+                trial = dataclasses.replace(m, replans=m.replans + 1)
+                try:
+                    self._plan_drive(context, trial, t, None)
+                except _Failure:
+                    return                # a new goal it cannot reach (in collision, no path): keep the old plan
+                vars(m).update(vars(trial))
                 return
         if t >= m.until - 1e-9:
             m.phase, m.until = Phase.LOOK_AGAIN, t + c.look_on_arrival
