@@ -71,9 +71,9 @@ def format_table2(summary: dict) -> str:
     lines += ["", f"FIXED a priori: of the {rule['candidates']} base positions (2.5 cm grid, facing the cup) from "
               f"which the capability map reaches the side grasp and its pre-grasp, the one where the grasp lies in the "
               f"most dexterous region (reachability index D = {rule['reachability_index']:.0f} %), then moved back to "
-              f"{summary.get('fixed_edge_clearance', 0.3):.2f} m from the table's edge; no trial was used. FIXED tuned "
-              f"is the offset this project first used, "
-              f"placed after the learnt region had been seen.", ""]
+              f"{summary.get('fixed_edge_clearance', 0.3):.2f} m from the table's edge; no trial was used."
+              + (" FIXED tuned is the offset this project first used, placed after the learnt region had been seen."
+                 if "fixed_tuned" in summary["strategies"] else ""), ""]
     lines += ["", f"{summary['summary'][0]['trials_per_cell']} trials per strategy and covariance "
               f"({summary['judge']} judge), over the cups {summary['cups']}.", "",
               f"The turn was chosen as the heading offset with the largest success region for the cup "

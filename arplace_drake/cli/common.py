@@ -51,7 +51,7 @@ def load_robot_arg(args):
 def add_run_options(p: argparse.ArgumentParser) -> None:
     """The options of every experiment run: profile, seed, output folder, workers, robot, output."""
     p.add_argument("--profile", choices=["tiny", "demo", "full"], default="demo",
-                   help="scale: tiny (tests, about a minute), demo (the main job), full (the paper's: hours)")
+                   help="scale: tiny (tests, about 2 minutes), demo (the main job), full (the paper's: hours)")
     p.add_argument("--seed", type=seed, default=0, help="seed of the samples, the trials and the human data")
     p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("out"),
                    help="artefact folder (trials.sqlite, figures, report; created if missing)")

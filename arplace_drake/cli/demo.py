@@ -17,9 +17,9 @@ def add_parser(sub) -> None:
                               "  arplace demo                         the B21, demo profile: about 9 minutes "
                               "on 2 cores\n"
                               "  arplace demo --robot ridgeback_panda --out out/rp\n"
-                              "                                       the second robot: about 30 minutes, its map "
+                              "                                       the second robot: about 42 minutes, its map "
                               "included\n"
-                              "  arplace demo --profile tiny -q --json --out /tmp/out     about a minute\n"
+                              "  arplace demo --profile tiny -q --json --out /tmp/out     about 2 minutes\n"
                               "  arplace demo --profile full          the paper's scale (hours)",
                        formatter_class=HelpFormatter)
     add_run_options(d)

@@ -262,7 +262,7 @@ def plot_arplace(result: Table2Result, out_dir, *, cup=(-0.2, -0.25), variance: 
         axes[0].plot(*np.vstack([poly, poly[:1]]).T, "-", lw=0.8, alpha=0.7)
     one = result.map_of(mean, var)
     arm = result.summary.get("rows", [{}])[0].get("arm", "right")
-    panels = [(axes[1], one, f"(b) the map, {arm} arm: P(success)")]
+    panels = [(axes[1], one, "(b) the map: P(success)" if arm == "arm" else f"(b) the map, {arm} arm: P(success)")]
     if both_arms:
         panels.append((axes[2], result.map_of(mean, var, both_arms=True),
                        "(c) either arm (beyond the paper): share of draws"))
