@@ -32,6 +32,7 @@ from scipy.spatial import cKDTree
 from arplace_drake.capability_map.config import CapabilityMapConfig
 from arplace_drake.capability_map.drake_ik import worker_ik
 from arplace_drake.capability_map.layout import Layout, point_frames
+from arplace_drake.frames import rotz
 from arplace_drake.ik import APPROACH, POSE, NumericIk, chain_from_plant
 from arplace_drake.robot.plant import MakeArmPlant
 
@@ -131,7 +132,7 @@ def numeric_bits(config: CapabilityMapConfig, layout: Layout, idx: np.ndarray, d
         if len(pts):
             which = np.flatnonzero(ok)[pts]
             pose = targets[which].copy()
-            pose[:, :3, :3] = R0[which] @ _rz(rolls[ks])
+            pose[:, :3, :3] = R0[which] @ rotz(rolls[ks])
             start = Q[which].copy()
             start[:, -1] = np.clip(need[pts, ks] + 2 * math.pi * np.round((0.5 * (lo + hi) - need[pts, ks])
                                                                          / (2 * math.pi)), lo, hi)
@@ -146,7 +147,7 @@ def numeric_bits(config: CapabilityMapConfig, layout: Layout, idx: np.ndarray, d
         for j in near:
             for k, roll in enumerate(rolls):
                 pose = targets[j].copy()
-                pose[:3, :3] = R0[j] @ _rz(roll)
+                pose[:3, :3] = R0[j] @ rotz(roll)
                 unsettled.append((v, j, k, pose, Q[j]))
     if unsettled:
         _settle(unsettled, bits, config, drake_ik)
@@ -170,14 +171,6 @@ def _solve(ik: NumericIk, targets, starts, mode: int, config: CapabilityMapConfi
     return Q, errs, ok
 
 
-def _rz(a) -> np.ndarray:
-    a = np.asarray(a, float)
-    c, s = np.cos(a), np.sin(a)
-    R = np.zeros(a.shape + (3, 3))
-    R[..., 0, 0], R[..., 0, 1], R[..., 1, 0], R[..., 1, 1], R[..., 2, 2] = c, -s, s, c, 1.0
-    return R
-
-
 def _starts(ik: NumericIk, targets: np.ndarray, previous, k: int) -> np.ndarray:
     """(P, k + 1, n) starts: the previous voxel's solution (or the nearest sample), then samples."""
     samples = ik.sample_starts(targets, k)
@@ -192,7 +185,7 @@ def _all_rolls(ik, targets, rolls, starts, bits_v, unsettled, v, config):
     last = starts
     for k, roll in enumerate(rolls):
         pose = targets.copy()
-        pose[:, :3, :3] = targets[:, :3, :3] @ _rz(roll)
+        pose[:, :3, :3] = targets[:, :3, :3] @ rotz(roll)
         Q, errs, ok = _solve(ik, pose, last, POSE, config)
         bits_v[:, k] = ok
         if k == 0:
