@@ -37,9 +37,8 @@ from arplace_drake.experiments import (
     run_table1,
     run_table2,
 )
-from arplace_drake.files import atomic_write, atomic_write_text
+from arplace_drake.files import atomic_write
 from arplace_drake.grasp import SideGrasp
-from arplace_drake.probability_map import probability_map
 from arplace_drake.report import (
     format_calibration,
     format_fixed_sweep,
@@ -49,16 +48,14 @@ from arplace_drake.report import (
     write_report,
 )
 from arplace_drake.systems import EpisodeConfig, MakeArplaceEpisode, run_episode
-from arplace_drake.systems.diagrams import episode_scenario
+from arplace_drake.systems.diagrams import SaveEpisodeRecording, episode_scenario
 from arplace_drake.trials import TrialRunner, TrialSpec
 from arplace_drake.viz import plots
 from arplace_drake.viz.meshcat import (
-    AddProbabilityMapToMeshcat,
     MakeMeshcat,
     RecordCapabilityMapHtml,
     RecordTrialHtml,
-    SetSceneCamera,
-    with_map_legend,
+    SetEpisodeCamera,
 )
 
 # The recorded ARPLACE trial: the middle Table II cup at this belief variance (m^2).
@@ -167,13 +164,8 @@ def record_episode(run, pdm, true_cup, arm: str, path) -> dict:
     cov = np.diag([RECORDED_VARIANCE, RECORDED_VARIANCE])
     ep = MakeArplaceEpisode(run.robot, episode_scenario(sc, true_cup), pdm, "arplace", prior_mean=RECORDED_CUP,
                             prior_cov=cov, config=EpisodeConfig(arm=arm, seed=run.seed), meshcat=meshcat)
-    SetSceneCamera(meshcat, sc.table, frames.X_WO(sc.table, RECORDED_CUP)[:2, 3] + [0.0, -0.5])
+    SetEpisodeCamera(meshcat, sc.table, RECORDED_CUP)
     ep.visualizer.StartRecording(set_transforms_while_recording=False)
     result = run_episode(ep, seed=run.seed)
-    ep.visualizer.StopRecording()
-    ep.visualizer.PublishRecording()
-    # A page shows the last map drawn; show the one the goal was chosen from (the prior belief's).
-    AddProbabilityMapToMeshcat(meshcat, probability_map(pdm, RECORDED_CUP, cov), goal=result["goals"][0])
-    atomic_write_text(path, with_map_legend(meshcat.StaticHtml(), title="ARPLACE map the goal was chosen from: "
-                                            "P(success)"))
+    SaveEpisodeRecording(ep, meshcat, path, result, pdm=pdm, prior_mean=RECORDED_CUP, prior_cov=cov, table=sc.table)
     return result

@@ -35,8 +35,9 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import ConstantVectorSource, RandomSource
 
 from arplace_drake.config import CupOnTable, Scenario
+from arplace_drake.files import atomic_write_text
 from arplace_drake.localization import CameraConfig
-from arplace_drake.probability_map import ArplaceConfig
+from arplace_drake.probability_map import ArplaceConfig, probability_map
 from arplace_drake.robot import load_robot
 from arplace_drake.scene import AddScene
 from arplace_drake.systems.arplace_system import ArplaceSystem
@@ -47,6 +48,7 @@ from arplace_drake.systems.perception import ProbabilityMapVisualizer, ScenePerc
 from arplace_drake.trials.physics import STEP, AddRobotPdControl
 from arplace_drake.trials.runner import TrialRunner
 from arplace_drake.trials.spec import Outcome
+from arplace_drake.viz.meshcat import AddProbabilityMapToMeshcat, with_map_legend
 
 
 @dataclasses.dataclass
@@ -263,6 +265,24 @@ def run_episode(episode: ArplaceEpisode, *, seed: int = 0, max_time: float = 90.
         result.update(outcome=Outcome.TIMEOUT.value, detail=f"no outcome after {max_time:g} simulated seconds")
     result.update(sim_seconds=float(ctx.get_time()), wall_seconds=time.perf_counter() - wall)
     return result
+
+
+def SaveEpisodeRecording(episode: ArplaceEpisode, meshcat, path, result: dict, *, pdm=None, prior_mean=None,
+                         prior_cov=None, table=None) -> None:
+    """Ends the recording ``episode.visualizer`` started and saves the Meshcat page to ``path``.
+
+    A page shows the last map drawn; with a ``pdm`` it draws the map the (first) goal was
+    chosen from, that of the prior belief (``prior_mean``, ``prior_cov``, the ``table``), and
+    the page gets the map's colour key.
+    """
+    episode.visualizer.StopRecording()
+    episode.visualizer.PublishRecording()
+    if pdm is not None and result["goals"]:
+        AddProbabilityMapToMeshcat(meshcat, probability_map(pdm, prior_mean, prior_cov, table=table),
+                                   goal=result["goals"][0])
+    html = meshcat.StaticHtml()
+    atomic_write_text(path, with_map_legend(html, title="ARPLACE map the goal was chosen from: P(success)")
+                      if pdm is not None else html)
 
 
 def episode_scenario(scenario: Scenario, true_cup) -> Scenario:

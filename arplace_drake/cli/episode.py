@@ -77,7 +77,7 @@ def _episode(args) -> int:
 
     from arplace_drake.config import ConfigError, load_scenario
     from arplace_drake.learning.pdm import PointDistributionModel
-    from arplace_drake.systems.diagrams import MakeArplaceEpisode, episode_scenario, run_episode
+    from arplace_drake.systems.diagrams import MakeArplaceEpisode, SaveEpisodeRecording, episode_scenario, run_episode
     from arplace_drake.systems.episode import EpisodeConfig
     from arplace_drake.trials.spec import TrialSpec, draw_true_cup
     robot = load_robot_arg(args)
@@ -102,7 +102,7 @@ def _episode(args) -> int:
         raise ConfigError("--strategy goal needs --goal X Y (world frame)")
     meshcat = None
     if args.meshcat or args.html:
-        from arplace_drake.viz.meshcat import MakeMeshcat, SetSceneCamera
+        from arplace_drake.viz.meshcat import MakeMeshcat, SetEpisodeCamera
         meshcat = MakeMeshcat(args.meshcat_host)
     config = EpisodeConfig(look_at_start=args.look, heading_offset=args.heading_offset, arm=args.arm,
                            online=args.online, replan_threshold=args.replan_threshold,
@@ -110,9 +110,7 @@ def _episode(args) -> int:
     ep = MakeArplaceEpisode(robot, episode_scenario(sc, true_cup), pdm, args.strategy, prior_mean=cup, prior_cov=cov,
                             goal=args.goal, fixed_offset=fixed_offset, config=config, meshcat=meshcat)
     if meshcat is not None:
-        from arplace_drake import frames
-        focus = frames.X_WO(sc.table, cup)[:2, 3] + frames.rotz(sc.table.yaw)[:2, :2] @ [0.0, -0.5]
-        SetSceneCamera(meshcat, sc.table, focus)
+        SetEpisodeCamera(meshcat, sc.table, cup)
         if args.html:
             ep.visualizer.StartRecording(set_transforms_while_recording=False)
         if args.meshcat:
@@ -120,18 +118,7 @@ def _episode(args) -> int:
     result = run_episode(ep, seed=args.seed, realtime_rate=1.0 if args.meshcat else 0.0)
     result["true_cup"] = true_cup.tolist()
     if args.html:
-        from arplace_drake.files import atomic_write_text
-        from arplace_drake.viz.meshcat import with_map_legend
-        ep.visualizer.StopRecording()
-        ep.visualizer.PublishRecording()
-        if pdm is not None and result["goals"]:
-            # A page shows the last map drawn; show the one the (first) goal was chosen from.
-            from arplace_drake.probability_map import probability_map
-            from arplace_drake.viz.meshcat import AddProbabilityMapToMeshcat
-            AddProbabilityMapToMeshcat(meshcat, probability_map(pdm, cup, cov, table=sc.table), goal=result["goals"][0])
-        html = meshcat.StaticHtml()
-        atomic_write_text(args.html, with_map_legend(html, title="ARPLACE map the goal was chosen from: P(success)",
-                                                     notes="red disc: the base goal") if pdm is not None else html)
+        SaveEpisodeRecording(ep, meshcat, args.html, result, pdm=pdm, prior_mean=cup, prior_cov=cov, table=sc.table)
     if args.json:
         print_json({k: v for k, v in result.items() if k != "base_path"})
     else:

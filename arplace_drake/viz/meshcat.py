@@ -163,6 +163,11 @@ def SetSceneCamera(meshcat: Meshcat, table, focus) -> None:
     meshcat.SetCameraPose([camera[0], camera[1], 3.0], [focus[0], focus[1], 0.3])
 
 
+def SetEpisodeCamera(meshcat: Meshcat, table, cup_mean) -> None:
+    """The scene camera for an episode: focused half a metre in front of the believed cup (S frame)."""
+    SetSceneCamera(meshcat, table, frames.X_WO(table, cup_mean)[:2, 3] + frames.rotz(table.yaw)[:2, :2] @ [0.0, -0.5])
+
+
 # A colour key for the heat map, pasted into saved HTML pages (Meshcat draws no legends).
 _LEGEND = """<div style="position:fixed;left:12px;bottom:12px;z-index:10;background:rgba(255,255,255,0.88);
 padding:8px 12px;border-radius:6px;font:13px sans-serif;color:#222">
