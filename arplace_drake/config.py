@@ -35,6 +35,8 @@ WORLD_HALF_SIZE = 100.0
 ROBOT_RADIUS = 0.26
 # A YAML document may hold at most this many values once its aliases are expanded.
 MAX_YAML_NODES = 100_000
+# ... nested at most this deep (a configuration needs a few levels; deeper ones overflow parsers).
+MAX_YAML_DEPTH = 40
 # At most this many trial worker processes per core (each holds a Drake scene, about 175 MB).
 WORKERS_PER_CORE = 4
 
@@ -163,18 +165,23 @@ def check_yaml_nodes(text: str, what: str) -> None:
     """
     try:
         root = yaml.compose(text, Loader=yaml.SafeLoader)
+    except RecursionError:
+        raise ConfigError(f"{what}: its values are nested more than {MAX_YAML_DEPTH} levels deep") from None
     except yaml.YAMLError as e:
         msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         raise ConfigError(f"{what}: not YAML: {msg}") from None
     sizes: dict = {}
 
-    def size(node) -> int:
+    def size(node, depth: int = 0) -> int:
         if id(node) in sizes:
             return sizes[id(node)]
+        if depth > MAX_YAML_DEPTH:
+            raise ConfigError(f"{what}: line {node.start_mark.line + 1}: values are nested more than "
+                              f"{MAX_YAML_DEPTH} levels deep")
         sizes[id(node)] = 1                       # a node reached again while counting: a cycle
         n = 1
         if isinstance(node, yaml.SequenceNode):
-            n += sum(size(c) for c in node.value)
+            n += sum(size(c, depth + 1) for c in node.value)
         elif isinstance(node, yaml.MappingNode):
             seen = set()
             for k, v in node.value:
@@ -183,7 +190,7 @@ def check_yaml_nodes(text: str, what: str) -> None:
                         raise ConfigError(f"{what}: line {k.start_mark.line + 1}: key {shown(k.value)} is given "
                                           f"twice in one mapping")
                     seen.add(k.value)
-                n += size(k) + size(v)
+                n += size(k, depth + 1) + size(v, depth + 1)
         sizes[id(node)] = min(n, MAX_YAML_NODES + 1)
         return sizes[id(node)]
 
@@ -282,6 +289,13 @@ def _check_value(t, value, what: str, here: str) -> None:
     elif t is str:
         if not isinstance(value, str):
             raise ConfigError(f"{what}: {here} must be a string, not {shown(value)}")
+    elif origin is dict:
+        if not isinstance(value, dict):
+            raise ConfigError(f"{what}: {here} must be a mapping, not {shown(value)}")
+        key_type, item = typing.get_args(t) or (typing.Any, typing.Any)
+        for k, v in value.items():
+            _check_value(key_type, k, what, f"{here} key")
+            _check_value(item, v, what, f"{here}.{k}")
     elif origin in (list, tuple):
         if not isinstance(value, list):
             raise ConfigError(f"{what}: {here} must be a list, not {shown(value)}")

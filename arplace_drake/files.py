@@ -70,7 +70,10 @@ def atomic_write(path: str | os.PathLike, data: bytes) -> None:
     except OSError as e:
         raise FileError(f"cannot write {path}: {e.strerror or e}") from None
     finally:
-        tmp.unlink(missing_ok=True)
+        try:
+            tmp.unlink(missing_ok=True)
+        except OSError:
+            pass            # no temporary was made (its folder is missing or not one): the error above stands
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
@@ -149,6 +152,40 @@ def read_npz(path: str | os.PathLike, what: str, limits: dict, *, max_file_bytes
                 raise ValueError(f"member {name!r} inflates to more than {limit} bytes")
             out[name] = np.load(io.BytesIO(raw), allow_pickle=False)
     return out
+
+
+def check_output_file(path: str | os.PathLike, what: str) -> pathlib.Path:
+    """Refuses, before any work, an output file that could not be written at the end of it.
+
+    The path must not be a folder, and its nearest existing folder must be a writable folder
+    (a missing folder below it is created when the file is written).
+
+    Raises:
+        FileError: naming what the file is and why it cannot be written.
+    """
+    path = pathlib.Path(path)
+    if path.is_dir():
+        raise FileError(f"{what} {path} is a folder; give a file name")
+    existing = next((d for d in (path.parent, *path.parent.parents) if d.exists()), pathlib.Path("."))
+    if not existing.is_dir():
+        raise FileError(f"cannot write {what} {path}: {existing} is not a folder")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise FileError(f"cannot write {what} {path}: the folder {existing} is not writable")
+    return path
+
+
+def child_path(folder: str | os.PathLike, name: str) -> pathlib.Path:
+    """``folder / name`` for a file name built from names (a robot's, an arm's), checked to stay in folder.
+
+    Raises:
+        FileError: the name holds a separator, is ``.``/``..``, or otherwise leaves the folder.
+    """
+    folder = pathlib.Path(folder)
+    path = folder / name
+    if not name or name in (".", "..") or "/" in name or "\\" in name or "\0" in name \
+            or path.resolve().parent != folder.resolve():
+        raise FileError(f"{name[:60]!r} is not a file name in {folder}: output names may not leave their folder")
+    return path
 
 
 def sqlite_uri(path: str | os.PathLike, mode: str) -> str:

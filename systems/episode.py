@@ -24,12 +24,17 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from arplace_drake import frames
-from arplace_drake.config import TABLE_HEIGHT
+from arplace_drake.config import TABLE_HEIGHT, ConfigError
+from arplace_drake.errors import shown
 from arplace_drake.trials.physics import drive_knots, grasp_outcome, manipulation_knots
 from arplace_drake.trials.runner import TrialRunner
 from arplace_drake.trials.spec import Outcome
 
 OUTCOMES = list(Outcome)
+# The longest look an episode takes, seconds (a look of 1e9 s would simulate for ever).
+MAX_LOOK_SECONDS = 120.0
+# Seeds are unsigned 32-bit integers (Drake's RandomGenerator).
+MAX_SEED = 2**32 - 1
 
 
 class Phase(enum.IntEnum):
@@ -68,6 +73,19 @@ class EpisodeConfig:
     observe_period: float = 0.1
     # The OMPL planners' seed.
     seed: int = 0
+
+    def validate(self) -> "EpisodeConfig":
+        """Refuses values an episode cannot run with (naming the field); returns self."""
+        for name, lo, hi in (("look_at_start", 0.0, MAX_LOOK_SECONDS), ("look_on_arrival", 0.0, MAX_LOOK_SECONDS),
+                             ("heading_offset", -2 * np.pi, 2 * np.pi), ("replan_threshold", 1e-3, 10.0),
+                             ("commit_distance", 0.0, 10.0), ("tick", 1e-3, 1.0), ("observe_period", 1e-3, 10.0)):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and np.isfinite(v) and lo <= v <= hi):
+                raise ConfigError(f"episode {name} must be a finite number from {lo:g} to {hi:g}, not {shown(v)}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) \
+                or not 0 <= self.seed <= MAX_SEED:
+            raise ConfigError(f"episode seed must be an integer from 0 to {MAX_SEED}, not {shown(self.seed)}")
+        return self
 
 
 @dataclasses.dataclass

@@ -140,7 +140,7 @@ def test_a_huge_value_is_not_echoed_whole_into_the_error():
 # 4. Human data with equal timestamps does not hang.
 
 def test_equal_timestamps_are_refused_naming_the_row(tmp_path):
-    rows = "".join(f"5.0,1,{i * 0.01},0,0,0,0,1\n" for i in range(200_000))
+    rows = "".join(f"5.0,1,{i * 1e-4},0,0,0,0,1\n" for i in range(200_000))
     (tmp_path / "tracks.csv").write_text(",".join(humans.TRACK_COLUMNS) + "\n" + rows)
     p = subprocess.run([PY, "-c", "import sys\nfrom arplace_drake.humans import load_tracks\n"
                         "try:\n    load_tracks(sys.argv[1])\nexcept Exception as e:\n    print(e)\n",

@@ -21,6 +21,7 @@ from arplace_drake.capability_map.map import CapabilityMap
 from arplace_drake.capability_map.numeric import in_reach, numeric_bits, numeric_chunk, numeric_ik, reach_of_samples
 from arplace_drake.capability_map.pool import run_jobs
 from arplace_drake.config import ConfigError
+from arplace_drake.files import FileError, check_output_file
 from arplace_drake.progress import Progress
 
 
@@ -38,15 +39,21 @@ def arm_reach(config: CapabilityMapConfig) -> float:
     return DrakeIk(config).reach_bound
 
 
+# The most memory a build's bits may take, bytes, however much the machine has: the bits are
+# one byte per frame while building, workers and the packed copy come on top, and a map this
+# large (4 G frames) is far beyond any useful resolution (a 5 cm map of a 1.3 m arm: 0.4 G).
+MAX_BUILD_BYTES = 4 << 30
+
+
 def available_memory() -> int:
-    """Bytes of memory available to a build: half of what the system has free (4 GiB when unknown)."""
+    """Bytes of memory a build may use: a quarter of what the system has free, at most MAX_BUILD_BYTES."""
     try:
         for line in pathlib.Path("/proc/meminfo").read_text().splitlines():
             if line.startswith("MemAvailable:"):
-                return int(line.split()[1]) * 1024 // 2
+                return min(int(line.split()[1]) * 1024 // 4, MAX_BUILD_BYTES)
     except (OSError, ValueError, IndexError):
         pass
-    return 4 << 30
+    return 2 << 30
 
 
 def check_memory(layout: Layout) -> None:
@@ -63,11 +70,10 @@ def check_memory(layout: Layout) -> None:
 
 def check_output(path: pathlib.Path) -> None:
     """Refuses a map file path that cannot be written, before any work is done."""
-    if path.is_dir():
-        raise ConfigError(f"{path} is a folder; give the map's file name (e.g. {path / 'capmap.npz'})")
-    existing = next((d for d in (path.parent, *path.parent.parents) if d.exists()), pathlib.Path("."))
-    if not existing.is_dir() or not os.access(existing, os.W_OK):
-        raise ConfigError(f"cannot write the map {path}: {existing} is not a writable folder")
+    try:
+        check_output_file(path, "the map")
+    except FileError as e:
+        raise ConfigError(f"{e} (e.g. {path / 'capmap.npz'})" if path.is_dir() else str(e)) from None
 
 
 def drake_jobs(config: CapabilityMapConfig, chunks: list, todo) -> dict:
@@ -147,7 +153,7 @@ def build(config: CapabilityMapConfig | None = None, *, workdir: str | os.PathLi
     return m
 
 
-def build_or_load(path: str | os.PathLike, config: CapabilityMapConfig | None = None, *,
+def build_or_load(path: str | os.PathLike | None, config: CapabilityMapConfig | None = None, *,
                   quiet: bool = True, workers: int = 0, chunk_voxels: int = 0,
                   cache_dir: str | os.PathLike | None = None, stage: str = "") -> CapabilityMap:
     """The map at path if it matches config and the model files; else the cache's, else builds it.
@@ -155,11 +161,14 @@ def build_or_load(path: str | os.PathLike, config: CapabilityMapConfig | None = 
     With ``cache_dir`` (:mod:`arplace_drake.cache`), a map of the same hash built for another
     output folder is copied to path instead of being built again, and a map built here is kept
     there too. A killed build resumes from ``<path>.partial/`` (or the cache's partial folder).
+    With no path the map lives in the cache alone (nothing is written elsewhere).
     """
     config = (config or CapabilityMapConfig()).validate()
-    path = pathlib.Path(path)
-    check_output(path)
+    if path is None and cache_dir is None:
+        raise ValueError("build_or_load needs a path, a cache_dir or both")
     digest = map_hash(config)
+    path = pathlib.Path(path) if path is not None else cached_map_path(cache_dir, digest)
+    check_output(path)
     if path.exists():
         try:
             m = CapabilityMap.load(path)

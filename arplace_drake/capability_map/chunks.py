@@ -1,7 +1,14 @@
-"""Finished chunks of a map build on disk, so that a killed build resumes where it stopped."""
+"""Finished chunks of a map build on disk, so that a killed build resumes where it stopped.
+
+Each chunk carries a SHA-256 checksum over the build's hash (the arm model and the map's
+config), its first voxel, its shape and its packed bits, written by the builder; a chunk
+whose checksum does not match (damaged, left by another build, or written by hand) is deleted
+and built again, so a resumed build never takes bits it did not compute for this config.
+"""
 
 from __future__ import annotations
 
+import hashlib
 import io
 import json
 import pathlib
@@ -46,7 +53,10 @@ class ChunkStore:
                     if len(shape) != 3 or shape[1] * shape[2] != frames_per_voxel \
                             or not 0 <= first < first + shape[0] <= n_voxels:
                         raise ValueError("shape")
-                    bits = np.unpackbits(z["packed"], count=int(np.prod(shape))).astype(bool).reshape(shape)
+                    packed = z["packed"]
+                    if str(z["checksum"]) != self.checksum(first, shape, packed):
+                        raise ValueError("checksum")
+                    bits = np.unpackbits(packed, count=int(np.prod(shape))).astype(bool).reshape(shape)
                 out.append((first, bits))
             except (ValueError, OSError, EOFError, KeyError, zipfile.BadZipFile):
                 p.unlink()
@@ -55,8 +65,17 @@ class ChunkStore:
     def save(self, first: int, bits: np.ndarray) -> None:
         """Stores the bits of the chunk starting at voxel ``first`` (packed, compressed)."""
         buf = io.BytesIO()
-        np.savez_compressed(buf, packed=np.packbits(bits.reshape(-1)), shape=np.array(bits.shape))
+        packed = np.packbits(bits.reshape(-1))
+        np.savez_compressed(buf, packed=packed, shape=np.array(bits.shape),
+                            checksum=np.array(self.checksum(first, bits.shape, packed)))
         atomic_write(self.folder / f"chunk_{first:08d}.npz", buf.getvalue())
+
+    def checksum(self, first: int, shape, packed: np.ndarray) -> str:
+        """The checksum of a chunk of this build: over the build's hash, first voxel, shape and bits."""
+        h = hashlib.sha256(self.digest.encode())
+        h.update(f"{first}:{tuple(int(v) for v in shape)}".encode())
+        h.update(np.ascontiguousarray(packed, dtype=np.uint8).tobytes())
+        return h.hexdigest()
 
     def previous_seconds(self) -> float:
         """Seconds the earlier, interrupted runs of this build took."""

@@ -7,7 +7,6 @@ types as real types, not strings.
 import dataclasses
 import hashlib
 import json
-import os
 import pathlib
 
 from pydrake.multibody.plant import MultibodyPlant
@@ -16,7 +15,8 @@ from arplace_drake import kinematics
 from arplace_drake.config import ConfigError, check_finite
 from arplace_drake.errors import ArplaceError, shown
 from arplace_drake.files import FileError, check_regular_file
-from arplace_drake.packages import MakeParser, models_dir
+from arplace_drake.model_files import trusted_dirs
+from arplace_drake.packages import MakeParser
 
 FORMAT_VERSION = 1
 BACKENDS = ("analytic", "numeric", "drake")
@@ -123,10 +123,11 @@ def model_path(url: str, *, trusted: bool = True) -> pathlib.Path:
         pkg, _, rel = rest.partition("/")
         if scheme != "package" or not pkg or not rel:
             raise ConfigError(f"arm_model {shown(url)}: only package://<package>/<file> URLs and file paths are read")
-        try:
-            root = pathlib.Path(MakeParser(MultibodyPlant(0.0)).package_map().GetPath(pkg)).resolve()
-        except RuntimeError:
-            raise ConfigError(f"arm_model {shown(url)}: no package {shown(pkg)} is known") from None
+        packages = MakeParser(MultibodyPlant(0.0)).package_map()
+        if not packages.Contains(pkg):       # GetPath of an unknown package aborts inside Drake
+            raise ConfigError(f"arm_model {shown(url)}: no package {shown(pkg)} is known (the known: "
+                              f"{', '.join(sorted(packages.GetPackageNames()))}); give the model file's path")
+        root = pathlib.Path(packages.GetPath(pkg)).resolve()
         path = (root / rel).resolve()
         if not path.is_relative_to(root):
             raise ConfigError(f"arm_model {shown(url)} leaves its package {pkg}")
@@ -139,9 +140,8 @@ def model_path(url: str, *, trusted: bool = True) -> pathlib.Path:
 
 
 def allowed_model_dirs() -> list[pathlib.Path]:
-    """The folders a map's metadata may name a model file in."""
-    extra = [pathlib.Path(d).resolve() for d in os.environ.get("ARPLACE_MODEL_PATH", "").split(os.pathsep) if d]
-    return [models_dir().resolve(), pathlib.Path.cwd().resolve(), *extra]
+    """The folders a map's metadata may name a model file in (:func:`arplace_drake.model_files.trusted_dirs`)."""
+    return trusted_dirs()
 
 
 def map_hash(config: CapabilityMapConfig, *, trusted: bool = True) -> str:

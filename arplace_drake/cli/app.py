@@ -19,7 +19,7 @@ import sys
 
 from arplace_drake._version import __version__
 from arplace_drake.cli import capmap, demo, episode, experiment, humans, scene, trials
-from arplace_drake.cli.common import HelpFormatter
+from arplace_drake.cli.common import HelpFormatter, resolve_cache_dir
 from arplace_drake.errors import ArplaceError
 
 EPILOG = """examples:
@@ -59,6 +59,7 @@ def main(argv: list[str] | None = None) -> int:
     configure_logging(args.verbose)
     previous = signal.signal(signal.SIGTERM, _terminate)
     try:
+        resolve_cache_dir(args)
         return args.func(args)
     except KeyboardInterrupt:
         print("arplace: interrupted; everything finished so far is stored (trials, map chunks): run the same "

@@ -137,9 +137,10 @@ def _load_config(args):
 def _default_out(args) -> pathlib.Path:
     if args.out is not None:
         return args.out
+    from arplace_drake.files import child_path
     robot = load_robot_arg(args)
     if not robot.is_default:
-        return DEFAULT_MAP.with_name(f"capmap-{robot.name}-{robot.default_arm(args.arm)}.npz")
+        return child_path(DEFAULT_MAP.parent, f"capmap-{robot.name}-{robot.default_arm(args.arm)}.npz")
     return DEFAULT_MAP
 
 

@@ -8,6 +8,8 @@ import math
 import os
 import pathlib
 
+from arplace_drake.errors import ArplaceError, shown
+
 
 class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
     """Every command's help: each option's default shown, the examples epilog as written.
@@ -79,9 +81,37 @@ def run_settings(args):
 
 def add_cache_dir(p: argparse.ArgumentParser) -> None:
     """The --cache-dir option: where capability maps are kept by their hash, shared by every output folder."""
-    from arplace_drake.cache import default_cache_dir
-    p.add_argument("--cache-dir", type=pathlib.Path, default=default_cache_dir(),
-                   help="capability maps by their hash, shared by all output folders (env ARPLACE_CACHE_DIR)")
+    p.add_argument("--cache-dir", type=cache_dir, default=None,
+                   help="capability maps by their hash, shared by all output folders (default: $ARPLACE_CACHE_DIR, "
+                        "else $XDG_CACHE_HOME/arplace, else ~/.cache/arplace)")
+
+
+def cache_dir(text: str) -> pathlib.Path:
+    """An argparse type: a folder that is, or can be made, a writable cache folder."""
+    path = pathlib.Path(text).expanduser()
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{shown(text)} is not a folder")
+    existing = next((d for d in (path, *path.parents) if d.exists()), pathlib.Path("."))
+    if not existing.is_dir():
+        raise argparse.ArgumentTypeError(f"{shown(text)}: {existing} is not a folder")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise argparse.ArgumentTypeError(f"{shown(text)}: the folder {existing} is not writable")
+    return path
+
+
+def resolve_cache_dir(args) -> None:
+    """Fills in --cache-dir's default (the environment's cache folder, checked like a given one)."""
+    if getattr(args, "cache_dir", False) is None:
+        from arplace_drake.cache import default_cache_dir
+        try:
+            args.cache_dir = cache_dir(str(default_cache_dir()))
+        except argparse.ArgumentTypeError as e:
+            raise CliError(f"the cache folder (ARPLACE_CACHE_DIR, XDG_CACHE_HOME or ~/.cache/arplace) {e}; give "
+                           f"--cache-dir") from None
+
+
+class CliError(ArplaceError, ValueError):
+    """A command line that cannot run; the message names the option."""
 
 
 def _number(text: str, kind, what: str):
@@ -123,12 +153,27 @@ def positive_int(text: str) -> int:
     return value
 
 
+# Seeds are unsigned 32-bit integers (Drake's RandomGenerator takes no more).
+MAX_SEED = 2**32 - 1
+
+
 def seed(text: str) -> int:
-    """An argparse type: a seed, an integer >= 0."""
-    value = _number(text, int, "an integer")
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"{text!r} is negative; seeds are integers from 0")
+    """An argparse type: a seed, an integer from 0 to MAX_SEED."""
+    value = _number(text[:40], int, "an integer")
+    if not 0 <= value <= MAX_SEED:
+        raise argparse.ArgumentTypeError(f"{text[:40]!r}: seeds are integers from 0 to {MAX_SEED}")
     return value
+
+
+def bounded_float(lo: float, hi: float):
+    """An argparse type: a finite number from lo to hi."""
+    def parse(text: str) -> float:
+        value = _number(text, float, "a number")
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"{text!r} must be from {lo:g} to {hi:g}")
+        return value
+    parse.__name__ = f"number from {lo:g} to {hi:g}"
+    return parse
 
 
 def workers(text: str) -> int:
@@ -152,6 +197,16 @@ def timeout(text: str) -> float | None:
 
 def add_meshcat_host(p: argparse.ArgumentParser) -> None:
     """The --meshcat-host option of commands that start a Meshcat server."""
-    p.add_argument("--meshcat-host", default="localhost", metavar="HOST",
+    p.add_argument("--meshcat-host", type=meshcat_host, default="localhost", metavar="HOST",
                    help="interface the Meshcat server listens on: localhost (this machine only) or '*' (every "
                         "interface, reachable from other machines)")
+
+
+def meshcat_host(text: str) -> str:
+    """An argparse type: a host Meshcat can listen on, resolved now (a typo must not hang Drake later)."""
+    from arplace_drake.hosts import HostError, check_host
+    try:
+        return check_host(text)
+    except HostError as e:
+        raise argparse.ArgumentTypeError(str(e).removeprefix(f"--meshcat-host {shown(text)}").lstrip(" :")
+                                         or str(e)) from None

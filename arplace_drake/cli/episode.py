@@ -10,6 +10,7 @@ from arplace_drake.cli.common import (
     add_meshcat_host,
     add_robot_arg,
     add_scenario_arg,
+    bounded_float,
     finite_float,
     load_robot_arg,
     non_negative_float,
@@ -56,7 +57,7 @@ def add_parser(sub) -> None:
                    help="with --online: replan when the goal moved more than this, m")
     e.add_argument("--commit-distance", type=positive_float, default=0.5,
                    help="with --online: no replanning closer to the goal than this, m")
-    e.add_argument("--look", type=non_negative_float, default=0.0,
+    e.add_argument("--look", type=bounded_float(0.0, 120.0), default=0.0,
                    help="seconds the camera watches from the start before the goal is chosen")
     e.add_argument("--heading-offset", type=finite_float, default=0.0, help="base heading off facing the cup, rad")
     e.add_argument("--arm", default="", help="the grasping arm (empty: the robot's first; 'either')")
@@ -76,6 +77,7 @@ def _episode(args) -> int:
     import numpy as np
 
     from arplace_drake.config import ConfigError, load_scenario
+    from arplace_drake.files import check_output_file
     from arplace_drake.learning.pdm import PointDistributionModel
     from arplace_drake.systems.diagrams import MakeArplaceEpisode, SaveEpisodeRecording, episode_scenario, run_episode
     from arplace_drake.systems.episode import EpisodeConfig
@@ -84,29 +86,41 @@ def _episode(args) -> int:
     sc = load_scenario(args.scenario, robot=robot)
     cup = np.asarray(args.cup if args.cup else (sc.cup.x, sc.cup.y), float)
     cov = np.diag([args.cov, args.cov])
+    # The episode's spec is checked exactly as a trial's (cup and true cup on the table, the goal
+    # on the map, the arm's name) before any Drake system is built.
+    start = [sc.robot_start.x, sc.robot_start.y, sc.robot_start.theta]
     spec = TrialSpec(cup_mean=cup.tolist(), cup_cov=cov.reshape(4).tolist(), cup_true=list(args.cup_true or []),
-                     table=sc.table, seed=args.seed)
+                     table=sc.table, seed=args.seed, start=start, heading_offset=args.heading_offset,
+                     arm=robot.default_arm(args.arm) if args.arm != "either" else "either",
+                     base_goal=list(args.goal) if args.goal else TrialSpec().base_goal).validate()
     true_cup = draw_true_cup(spec, np.random.default_rng(args.seed))
+    config = EpisodeConfig(look_at_start=args.look, heading_offset=args.heading_offset, arm=args.arm,
+                           online=args.online, replan_threshold=args.replan_threshold,
+                           commit_distance=args.commit_distance, seed=args.seed).validate()
     pdm = fixed_offset = None
     if args.strategy == "arplace":
-        if not args.pdm.is_file():
+        if not args.pdm.exists():
             raise ConfigError(f"{args.pdm}: no such PDM; fit one with `arplace demo` or `arplace experiment table2` "
                               f"(they write OUT/pdm.npz), or give --pdm")
         pdm = PointDistributionModel.load(args.pdm)
     elif args.strategy == "fixed":
+        from arplace_drake.capability_map import build_or_load, config_for_arm
         from arplace_drake.experiments.common import RunSettings
         from arplace_drake.experiments.table2 import a_priori_fixed_offset
-        run = RunSettings(robot=robot, cache_dir=args.cache_dir, out_dir=args.cache_dir / "episode")
-        fixed_offset, _ = a_priori_fixed_offset(run.capmap(), run, args.arm)
+        # FIXED's map is the arm's map from the cache (built there on first use); nothing is written
+        # into an output folder.
+        run = RunSettings(robot=robot, cache_dir=args.cache_dir, out_dir=args.cache_dir)
+        cmap = build_or_load(None, config_for_arm(robot, args.arm if args.arm != "either" else ""),
+                             cache_dir=args.cache_dir, quiet=args.json)
+        fixed_offset, _ = a_priori_fixed_offset(cmap, run, args.arm)
     elif args.goal is None:
         raise ConfigError("--strategy goal needs --goal X Y (world frame)")
+    if args.html:
+        check_output_file(args.html, "--html recording")
     meshcat = None
     if args.meshcat or args.html:
         from arplace_drake.viz.meshcat import MakeMeshcat, SetEpisodeCamera
         meshcat = MakeMeshcat(args.meshcat_host)
-    config = EpisodeConfig(look_at_start=args.look, heading_offset=args.heading_offset, arm=args.arm,
-                           online=args.online, replan_threshold=args.replan_threshold,
-                           commit_distance=args.commit_distance, seed=args.seed)
     ep = MakeArplaceEpisode(robot, episode_scenario(sc, true_cup), pdm, args.strategy, prior_mean=cup, prior_cov=cov,
                             goal=args.goal, fixed_offset=fixed_offset, config=config, meshcat=meshcat)
     if meshcat is not None:

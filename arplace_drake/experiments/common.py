@@ -11,6 +11,7 @@ from arplace_drake.capability_map import CapabilityMap, build_or_load, config_fo
 from arplace_drake.config import ConfigError
 from arplace_drake.errors import ArplaceError
 from arplace_drake.exploration import ExplorationConfig
+from arplace_drake.files import child_path
 from arplace_drake.robot import Robot, load_robot
 from arplace_drake.trials.executor import run_trials
 from arplace_drake.trials.spec import Outcome, TrialResult, TrialSpec
@@ -67,7 +68,7 @@ class RunSettings:
         """
         if self.robot.is_default:
             return self.out_dir / "capmap.npz"
-        return self.out_dir / f"capmap-{self.robot.name}-{self.robot.default_arm(arm)}.npz"
+        return child_path(self.out_dir, f"capmap-{self.robot.name}-{self.robot.default_arm(arm)}.npz")
 
     def capmap(self, arm: str = "") -> CapabilityMap:
         """The capability map of the robot's arm (first arm by default), built or loaded."""

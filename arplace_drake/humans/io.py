@@ -26,12 +26,15 @@ import pathlib
 
 import numpy as np
 
+from arplace_drake.config import WORLD_HALF_SIZE
 from arplace_drake.errors import ArplaceError, shown
 from arplace_drake.files import FileError, atomic_write_text, check_regular_file
 from arplace_drake.humans.simulation import DemonstrationConfig, Demonstrations, simulate
 
 TRACK_COLUMNS = ("time", "person_id", "x", "y", "heading", "hand_x", "hand_y", "hand_z")
 EVENT_COLUMNS = ("time", "object_id", "event", "x", "y")
+# Columns that are positions in the world, metres: they lie within WORLD_HALF_SIZE of its origin.
+POSITION_COLUMNS = ("x", "y", "hand_x", "hand_y", "hand_z")
 EVENTS = ("picked_up", "put_down")
 # The largest human-data file read, bytes (an hour at 25 Hz of 20 people is about 100 MB).
 MAX_CSV_BYTES = 500_000_000
@@ -105,6 +108,9 @@ def _read_csv(path, columns, numeric):
                             raise HumanDataError(f"{path}: row {r}, column {c}: {shown(v)} is not a number") from None
                         if not math.isfinite(x):
                             raise HumanDataError(f"{path}: row {r}, column {c}: {shown(v)} is not finite")
+                        if c in POSITION_COLUMNS and abs(x) > WORLD_HALF_SIZE:
+                            raise HumanDataError(f"{path}: row {r}, column {c}: {shown(v)} m is more than "
+                                                 f"{WORLD_HALF_SIZE:g} m from the world's origin")
                         vals.append(x)
                     else:
                         vals.append(v)

@@ -204,4 +204,41 @@ class PointDistributionModel(BaseEstimator):
                                f"expected {shape}")
         if pdm.explained_variance_ratio_.ndim != 1 or not n >= 1 or not 1 <= m <= 2 * n:
             raise PdmError(f"{path} holds arrays of inconsistent shapes")
+        check_fitted_values(pdm, str(path))
         return pdm
+
+
+# The largest magnitude of a PDM's positions (metres from the cup or the table's frame) and of
+# its mode coefficients: fitted models are far inside these; a file beyond them is forged or broken.
+MAX_PDM_POSITION = 100.0
+MAX_PDM_COEFFICIENT = 1e6
+
+
+def check_fitted_values(pdm: PointDistributionModel, where: str) -> None:
+    """Refuses a loaded model whose values cannot come from :meth:`PointDistributionModel.fit`.
+
+    The training range must be ordered (``T_min_ <= T_max_``), the margin and the variance kept in
+    range, the modes orthonormal, positions and coefficients of a plausible size: a model with
+    ``W_ = 1e300`` or ``T_min_ > T_max_`` would give a degenerate map and a wrong goal silently.
+
+    Raises:
+        PdmError: naming the file and the array or field.
+    """
+    if not 0.0 <= pdm.extrapolation_margin <= 1.0:
+        raise PdmError(f"{where}: extrapolation_margin must be from 0 to 1 m, not {pdm.extrapolation_margin:g}")
+    if not 0.0 < pdm.variance_kept <= 1.0:
+        raise PdmError(f"{where}: variance_kept must be in (0, 1], not {pdm.variance_kept:g}")
+    if np.any(pdm.T_min_ > pdm.T_max_):
+        raise PdmError(f"{where}: T_min_ {pdm.T_min_.tolist()} exceeds T_max_ {pdm.T_max_.tolist()} (the training "
+                       f"range of cup positions is empty)")
+    for k in ("points_", "mean_", "T_min_", "T_max_"):
+        if np.abs(getattr(pdm, k)).max() > MAX_PDM_POSITION:
+            raise PdmError(f"{where}: array {k} holds positions beyond {MAX_PDM_POSITION:g} m")
+    for k in ("B_", "W_"):
+        if np.abs(getattr(pdm, k)).max() > MAX_PDM_COEFFICIENT:
+            raise PdmError(f"{where}: array {k} holds coefficients beyond {MAX_PDM_COEFFICIENT:g}")
+    if not np.allclose(pdm.P_.T @ pdm.P_, np.eye(pdm.n_modes_), atol=1e-6):
+        raise PdmError(f"{where}: array P_ is not a set of orthonormal modes")
+    ratio = pdm.explained_variance_ratio_
+    if np.any(ratio < -1e-9) or ratio.sum() > 1 + 1e-6:
+        raise PdmError(f"{where}: explained_variance_ratio_ must be shares (non-negative, summing to at most 1)")

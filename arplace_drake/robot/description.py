@@ -22,8 +22,9 @@ import json
 import math
 import pathlib
 
-from arplace_drake.config import ConfigError
+from arplace_drake.config import ConfigError, is_name
 from arplace_drake.errors import shown
+from arplace_drake.model_files import ModelRoots, check_model_tree, resolve_reference
 from arplace_drake.packages import models_dir
 
 BUILTIN = ("b21", "ridgeback_panda")
@@ -128,6 +129,10 @@ class RobotDescription:
 
     name: str = ""
     models: list[ModelFile] = dataclasses.field(default_factory=list)
+    # Packages the model files name as package://NAME/... (name -> folder, relative to the
+    # description's folder). Every file a model names must lie in the description's folder, one of
+    # these packages, the project's model package or a folder of ARPLACE_MODEL_PATH.
+    packages: dict[str, str] = dataclasses.field(default_factory=dict)
     base: BaseDescription = dataclasses.field(default_factory=BaseDescription)
     arms: list[ArmDescription] = dataclasses.field(default_factory=list)
     # The camera's frame (its position is where the cup is observed from).
@@ -150,8 +155,8 @@ class RobotDescription:
         for a in self.arms:
             if a.name == name:
                 return a
-        raise ConfigError(f"robot {self.name} has no arm {shown(name)} (its arms: "
-                          f"{', '.join(a.name for a in self.arms)})")
+        raise ConfigError(f"robot {shown(self.name)} has no arm {shown(name)} (its arms: "
+                          f"{shown(', '.join(a.name for a in self.arms))})")
 
     def arm_names(self) -> list[str]:
         """The arms' names, in order (the order 'either' tries them in)."""
@@ -163,53 +168,105 @@ class RobotDescription:
             return model.url
         return str((pathlib.Path(self.folder) / model.url).resolve())
 
+    def model_roots(self) -> ModelRoots:
+        """Where the files its models name may lie (see :mod:`arplace_drake.model_files`)."""
+        return ModelRoots.for_description(self.folder or pathlib.Path.cwd(), self.packages)
+
+    def model_file(self, k: int) -> pathlib.Path:
+        """The checked file of ``models[k]``: it and every file it names lie where they may.
+
+        Raises:
+            ModelFileError: naming the description, the field and the file.
+        """
+        where = f"{self.source or 'robot description'}: models[{k}].url"
+        roots = self.model_roots()
+        base = pathlib.Path(self.folder or pathlib.Path.cwd()) / "robot.yaml"
+        path = resolve_reference(self.models[k].url, base, roots, where)
+        check_model_tree(path, roots, where)
+        return path
+
     def validate(self) -> "RobotDescription":
-        """Checks what the YAML types cannot (the models are checked by load_robot); returns self."""
-        where = self.source or self.name or "robot description"
-        if not self.name:
-            raise ConfigError(f"{where}: name is empty")
+        """Checks what the YAML types cannot (the models are checked by load_robot); returns self.
+
+        The messages name the field, not the file: :func:`arplace_drake.config.load_yaml` and
+        :func:`arplace_drake.robot.load_robot` put the file in front.
+        """
+        if not is_name(self.name):
+            raise ConfigError(f"name must be 1 to 64 letters, digits, '_' or '-' (it names output files), "
+                              f"not {shown(self.name)}")
+        for pkg, folder in self.packages.items():
+            if not is_name(pkg) or not isinstance(folder, str) or not folder:
+                raise ConfigError(f"packages: {shown(pkg)}: a package needs a name (letters, digits, '_', '-') "
+                                  f"and a folder")
         if not self.models:
-            raise ConfigError(f"{where}: models is empty; name at least the robot's model file")
+            raise ConfigError("models is empty; name at least the robot's model file")
         names = [m.name for m in self.models]
-        if len(set(names)) != len(names) or not all(names):
-            raise ConfigError(f"{where}: models need unique, non-empty names, not {names}")
         for k, m in enumerate(self.models):
+            if not is_name(m.name) or names.count(m.name) > 1:
+                raise ConfigError(f"models[{k}].name must be a unique name (letters, digits, '_', '-'), "
+                                  f"not {shown(m.name)}")
+            if not m.url:
+                raise ConfigError(f"models[{k}].url is empty")
             if k and "::" not in m.parent:
-                raise ConfigError(f"{where}: models[{k}].parent must be '<model name>::<frame>' of a model listed "
+                raise ConfigError(f"models[{k}].parent must be '<model name>::<frame>' of a model listed "
                                   f"before it, not {shown(m.parent)}")
             if k and m.parent.split("::")[0] not in names[:k]:
-                raise ConfigError(f"{where}: models[{k}].parent {shown(m.parent)} names no model listed before it")
-        if len(self.base.joints) != 3:
-            raise ConfigError(f"{where}: base.joints must be three (x, y, theta), not {self.base.joints}")
-        fp = self.base.footprint
-        if fp.kind not in ("circle", "rectangle") or (fp.kind == "circle" and not fp.radius > 0) or \
-                (fp.kind == "rectangle" and not (len(fp.size) == 2 and min(fp.size) > 0)):
-            raise ConfigError(f"{where}: base.footprint must be a circle with a positive radius or a rectangle with "
-                              f"two positive sizes, not {shown(dataclasses.asdict(fp))}")
+                raise ConfigError(f"models[{k}].parent {shown(m.parent)} names no model listed before it")
+        b = self.base
+        if len(b.joints) != 3:
+            raise ConfigError(f"base.joints must be three (x, y, theta), not {shown(b.joints)}")
+        _check_range("base.speed", b.speed, 0.01, 10.0, "m/s")
+        _check_range("base.turn_speed", b.turn_speed, 0.01, 20.0, "rad/s")
+        fp = b.footprint
+        if fp.kind == "circle":
+            _check_range("base.footprint.radius", fp.radius, 0.01, 5.0, "m")
+        elif fp.kind == "rectangle":
+            if len(fp.size) != 2:
+                raise ConfigError(f"base.footprint.size must be two sizes (x, y), not {shown(fp.size)}")
+            for i, v in enumerate(fp.size):
+                _check_range(f"base.footprint.size[{i}]", v, 0.01, 10.0, "m")
+        else:
+            raise ConfigError(f"base.footprint.kind must be 'circle' or 'rectangle', not {shown(fp.kind)}")
         if not self.arms:
-            raise ConfigError(f"{where}: arms is empty")
-        if len({a.name for a in self.arms}) != len(self.arms) or "either" in self.arm_names():
-            raise ConfigError(f"{where}: arm names must be unique and not 'either', not {self.arm_names()}")
+            raise ConfigError("arms is empty")
         for k, a in enumerate(self.arms):
-            here = f"{where}: arms[{k}]"
+            here = f"arms[{k}]"
+            if not is_name(a.name) or a.name == "either" or self.arm_names().count(a.name) > 1:
+                raise ConfigError(f"{here}.name must be a unique name (letters, digits, '_', '-'; not 'either'; it "
+                                  f"names output files), not {shown(a.name)}")
             if a.model not in names:
-                raise ConfigError(f"{here}.model {shown(a.model)} is not one of the models {names}")
+                raise ConfigError(f"{here}.model {shown(a.model)} is not one of the models {shown(names)}")
             if a.ik not in ("closed_form", "numeric"):
                 raise ConfigError(f"{here}.ik must be 'closed_form' or 'numeric', not {shown(a.ik)}")
             if not a.joints or len(a.tuck) != len(a.joints):
                 raise ConfigError(f"{here}: joints must be listed, and tuck give one angle per joint "
                                   f"({len(a.joints)} joints, {len(a.tuck)} tuck angles)")
-            if not a.gripper.finger_joints:
-                raise ConfigError(f"{here}.gripper.finger_joints is empty: a gripper needs its finger joints")
+            for i, v in enumerate(a.tuck):
+                _check_range(f"{here}.tuck[{i}]", v, -100.0, 100.0, "")
+            _check_range(f"{here}.speed", a.speed, 0.01, 20.0, "rad/s")
             g = a.gripper
-            if not (g.pad_half_length > 0 and g.friction > 0 and g.open > g.closed):
-                raise ConfigError(f"{here}.gripper: pad_half_length and friction must be positive and open more "
-                                  f"than closed")
+            if not g.finger_joints:
+                raise ConfigError(f"{here}.gripper.finger_joints is empty: a gripper needs its finger joints")
+            _check_range(f"{here}.gripper.open", g.open, -1.0, 1.0, "m")
+            _check_range(f"{here}.gripper.closed", g.closed, -1.0, 1.0, "m")
+            _check_range(f"{here}.gripper.pad_half_length", g.pad_half_length, 1e-4, 0.5, "m")
+            _check_range(f"{here}.gripper.pad_center", g.pad_center, -0.5, 0.5, "m")
+            _check_range(f"{here}.gripper.friction", g.friction, 0.01, 10.0, "")
+            if not g.open > g.closed:
+                raise ConfigError(f"{here}.gripper: open ({g.open:g}) must be more than closed ({g.closed:g})")
         ex = self.exploration
         if (ex.lower or ex.upper) and not (len(ex.lower) == len(ex.upper) == 2
+                                           and all(math.isfinite(v) for v in [*ex.lower, *ex.upper])
                                            and all(a < b for a, b in zip(ex.lower, ex.upper))):
-            raise ConfigError(f"{where}: exploration needs lower and upper (dx, dy) with lower < upper, or neither")
+            raise ConfigError("exploration needs lower and upper (dx, dy) with lower < upper, or neither")
         return self
+
+
+def _check_range(field: str, value, lo: float, hi: float, unit: str) -> None:
+    """Refuses a number that is not finite or lies outside [lo, hi], naming the field."""
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and lo <= value <= hi):
+        raise ConfigError(f"{field} must be a finite number from {lo:g} to {hi:g}{' ' + unit if unit else ''}, "
+                          f"not {shown(value)}")
 
 
 def builtin_path(name: str) -> pathlib.Path:

@@ -14,6 +14,7 @@ from arplace_drake import kinematics
 from arplace_drake.config import ConfigError, TablePose, distance_to_table, load_yaml
 from arplace_drake.errors import shown
 from arplace_drake.ik import ChainError, chain_from_plant
+from arplace_drake.model_files import trust_folder
 from arplace_drake.robot.arm import Arm
 from arplace_drake.robot.description import BUILTIN, RobotDescription, builtin_path
 from arplace_drake.robot.plant import AddRobot
@@ -192,7 +193,9 @@ def _load_file(path: str) -> Robot:
     description.folder = str(p.parent.resolve())
     builtin = p.parent.resolve() == builtin_path("b21").parent.resolve()
     description.source = f"package://arplace/robots/{p.name}" if builtin else str(p.resolve())
-    return make_robot(description.validate())
+    if not builtin:
+        trust_folder(p.parent)              # so that this process's workers accept specs naming it
+    return make_robot(description)         # load_yaml validated it
 
 
 _BY_KEY: dict = {}
@@ -214,7 +217,11 @@ def load_robot(robot: "str | pathlib.Path | RobotDescription | Robot | None" = N
     if isinstance(robot, RobotDescription):
         key = robot.key()
         if key not in _BY_KEY:
-            _BY_KEY[key] = make_robot(robot.validate())
+            try:
+                robot.validate()
+            except ConfigError as e:
+                raise ConfigError(f"{robot.source or 'robot description'}: {e}") from None
+            _BY_KEY[key] = make_robot(robot)
         return _BY_KEY[key]
     text = str(robot) if robot is not None else "b21"
     if text in BUILTIN:

@@ -9,6 +9,7 @@ from pydrake.multibody.plant import MultibodyPlant
 
 from arplace_drake.config import ConfigError
 from arplace_drake.errors import reason, shown
+from arplace_drake.model_files import ModelFileError
 from arplace_drake.packages import MakeParser, ModelError
 from arplace_drake.robot.description import RobotDescription
 
@@ -32,14 +33,20 @@ def AddRobot(plant: MultibodyPlant, robot: RobotDescription) -> RobotModels:
             named by the description's field.
     """
     parser = MakeParser(plant)
+    for name, folder in robot.model_roots().packages.items():
+        if not parser.package_map().Contains(name):
+            parser.package_map().Add(name, str(folder))
     instances = {}
     where = robot.source or robot.name
     for k, m in enumerate(robot.models):
-        url = robot.model_url(m)
         try:
-            (instance,) = parser.AddModels(url=url) if "://" in url else parser.AddModels(file_name=url)
+            path = robot.model_file(k)
+        except ModelFileError as e:
+            raise ConfigError(str(e)) from None
+        try:
+            (instance,) = parser.AddModels(file_name=str(path))
         except Exception as e:
-            raise ConfigError(f"{where}: models[{k}] ({m.url}) does not parse: {reason(e)}") from None
+            raise ConfigError(f"{where}: models[{k}] ({shown(m.url)}) does not parse: {reason(e)}") from None
         if plant.GetModelInstanceName(instance) != m.name:
             plant.RenameModelInstance(instance, m.name)
         instances[m.name] = instance

@@ -32,6 +32,7 @@ from arplace_drake.errors import ArplaceError, shown
 from arplace_drake.progress import Progress
 from arplace_drake.trials.runner import run_trial
 from arplace_drake.trials.spec import TrialResult, TrialSpec, timed_out
+from arplace_drake.trials.store import lease_owner
 
 # Seconds a trial may take in a local worker before it is stopped (physics trials take
 # about 2 to 10 s on this project's machines).
@@ -142,22 +143,35 @@ def run_trials(specs: list[TrialSpec], *, store=None, tag: str = "", workers: in
                 results[r.trial_id] = r
             bar.update(len(batch_results))
 
-        def stored_since(spec: TrialSpec) -> bool:
-            """Did another process store this trial since the run started? Then take its result."""
-            if store is None or not store.done([spec.trial_id], timeouts=keep_timeouts):
-                return False
-            results[spec.trial_id] = store.get(spec.trial_id)
-            bar.update(1)
-            return True
+        owner = lease_owner()
+        lease = 2 * (timeout or DEFAULT_TIMEOUT) + 60.0
 
-        if batches and dask is not None:
-            _run_dask(batches, finish, dask, workers, trial_fn)
-        elif workers == 1:
-            for s in todo:
-                if not stored_since(s):
-                    finish([trial_fn(s)])
-        elif todo:
-            _run_local(todo, finish, workers, timeout, trial_fn, stored_since)
+        def claim(spec: TrialSpec) -> str:
+            """Whose a trial is: "run" (this run's), "done" or "wait".
+
+            "done": another process stored it (its result is taken); "wait": another live
+            collector on the store runs it now.
+            """"run" (this run's to do), "done" (another process stored it: its result is taken) or
+            "wait" (another live collector on the store runs it now).
+            """
+            if store is None:
+                return "run"
+            state = store.claim(spec.trial_id, owner, lease, timeouts=keep_timeouts)
+            if state == "done":
+                results[spec.trial_id] = store.get(spec.trial_id)
+                bar.update(1)
+            return state
+
+        try:
+            if batches and dask is not None:
+                _run_dask(batches, finish, dask, workers, trial_fn)
+            elif workers == 1:
+                _run_here(todo, finish, trial_fn, claim)
+            elif todo:
+                _run_local(todo, finish, workers, timeout, trial_fn, claim)
+        finally:
+            if store is not None:
+                store.release(owner)
         counts: dict = {}
         for s in specs:
             counts[results[s.trial_id].outcome.value] = counts.get(results[s.trial_id].outcome.value, 0) + 1
@@ -165,10 +179,37 @@ def run_trials(specs: list[TrialSpec], *, store=None, tag: str = "", workers: in
     return [results[s.trial_id] for s in specs]
 
 
-def _run_local(todo: list[TrialSpec], finish, workers: int, timeout: float | None, trial_fn, stored_since) -> None:
-    """Supervised worker processes, one trial at a time each (see the module docstring)."""
+# How often a collector looks again at trials another collector holds, seconds.
+WAIT_POLL_SECONDS = 0.5
+
+
+def _run_here(todo: list[TrialSpec], finish, trial_fn, claim) -> None:
+    """Runs the trials in this process, those another collector holds last (waiting for them)."""
+    queue = collections.deque(todo)
+    waiting: list = []
+    while queue or waiting:
+        if not queue:
+            time.sleep(WAIT_POLL_SECONDS)
+            queue.extend(waiting)
+            waiting.clear()
+        spec = queue.popleft()
+        state = claim(spec)
+        if state == "run":
+            finish([trial_fn(spec)])
+        elif state == "wait":
+            waiting.append(spec)
+
+
+def _run_local(todo: list[TrialSpec], finish, workers: int, timeout: float | None, trial_fn, claim) -> None:
+    """Supervised worker processes, one trial at a time each (see the module docstring).
+
+    A trial another collector on the same store holds (``claim`` says "wait") is set aside and
+    looked at again every WAIT_POLL_SECONDS: its result is taken when stored, or it is run here
+    when the other collector's lease ends.
+    """
     ctx = multiprocessing.get_context("spawn")
     queue = collections.deque(todo)
+    waiting: list = []
     crashes: dict[str, int] = {}
     busy: dict = {}                    # connection -> (process, spec, start time)
     idle: list = []
@@ -181,14 +222,16 @@ def _run_local(todo: list[TrialSpec], finish, workers: int, timeout: float | Non
         return parent, proc
 
     def give(conn, proc):
-        while queue and stored_since(queue[0]):
-            queue.popleft()
-        if queue:
+        while queue:
             spec = queue.popleft()
-            conn.send(spec)
-            busy[conn] = (proc, spec, time.monotonic())
-        else:
-            idle.append((conn, proc))
+            state = claim(spec)
+            if state == "run":
+                conn.send(spec)
+                busy[conn] = (proc, spec, time.monotonic())
+                return
+            if state == "wait":
+                waiting.append(spec)
+        idle.append((conn, proc))
 
     def stop(conn, proc):
         proc.kill()
@@ -198,9 +241,19 @@ def _run_local(todo: list[TrialSpec], finish, workers: int, timeout: float | Non
     try:
         for _ in range(min(workers, len(todo))):
             give(*start())
-        while busy:
-            wait = None if timeout is None else max(0.0, min(t0 + timeout for _, _, t0 in busy.values())
-                                                    - time.monotonic())
+        while busy or waiting:
+            if waiting and not queue:               # look again at what others hold, with the idle workers
+                if not busy:
+                    time.sleep(WAIT_POLL_SECONDS)
+                queue.extend(waiting)
+                waiting.clear()
+                while idle and queue:
+                    give(*idle.pop())
+            wait = None
+            if timeout is not None and busy:
+                wait = max(0.0, min(t0 + timeout for _, _, t0 in busy.values()) - time.monotonic())
+            if waiting:
+                wait = WAIT_POLL_SECONDS if wait is None else min(wait, WAIT_POLL_SECONDS)
             for conn in multiprocessing.connection.wait(list(busy), timeout=wait):
                 proc, spec, _ = busy.pop(conn)
                 try:
@@ -216,8 +269,9 @@ def _run_local(todo: list[TrialSpec], finish, workers: int, timeout: float | Non
                     continue
                 if kind == "error":
                     idle.append((conn, proc))               # shut down with the others below
-                    raise ExecutorError(f"trial {spec.trial_id} raised an error; finished trials are stored:\n"
-                                        f"{payload}")
+                    cause = payload.strip().splitlines()[-1] if payload.strip() else "no message"
+                    raise ExecutorError(f"trial {spec.trial_id} raised {shown(cause, 300)}; finished trials are "
+                                        f"stored (traceback below, or run it with arplace trial):\n{payload}")
                 finish([payload])
                 give(conn, proc)
             if timeout is not None:

@@ -292,6 +292,7 @@ _RUNNER: dict = {}
 
 def run_trial(spec: TrialSpec) -> TrialResult:
     """Runs a trial with this process's runner (built on first use for the spec's table and robot)."""
+    spec.validate()                         # before its robot is loaded: the spec may be someone else's
     key = (spec.table.x, spec.table.y, spec.table.yaw, spec.robot or "b21")
     if key not in _RUNNER:
         _RUNNER.clear()

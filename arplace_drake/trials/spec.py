@@ -27,6 +27,8 @@ from arplace_drake.config import (
 )
 from arplace_drake.errors import shown
 from arplace_drake.localization import check_covariance
+from arplace_drake.model_files import ModelFileError, check_trusted_path
+from arplace_drake.robot.description import BUILTIN
 
 # How far from the table's centre a base goal may be, metres.
 MAP_HALF_SIZE = 3.0
@@ -112,6 +114,16 @@ class TrialSpec:
         if not isinstance(self.robot, str) or self.robot == "b21":
             raise ConfigError(f"trial spec robot must be '' (the B21), a built-in's name or a description's path, "
                               f"not {shown(self.robot)}")
+        if self.robot and self.robot not in BUILTIN:
+            # A spec may come from someone else's file (collect --specs, a Dask client): the path it
+            # names is confined before anything reads it.
+            if not self.robot.endswith(".yaml"):
+                raise ConfigError(f"trial spec robot must be a built-in's name or a robot description's absolute "
+                                  f"path (.yaml), not {shown(self.robot)}")
+            try:
+                check_trusted_path(self.robot, "trial spec robot")
+            except ModelFileError as e:
+                raise ConfigError(str(e)) from None
         if self.belief not in ("given", "localizer"):
             raise ConfigError(f"trial spec belief must be 'given' or 'localizer', not {shown(self.belief)}")
         if self.judge not in ("kinematic", "physics"):
@@ -132,6 +144,8 @@ class TrialSpec:
             d = json.loads(text)
         except json.JSONDecodeError as e:
             raise ConfigError(f"{what}: not JSON ({e.msg} at column {e.colno})") from None
+        except RecursionError:
+            raise ConfigError(f"{what}: its values are nested too deeply") from None
         check_types(cls, d, what)
         if "table" in d:
             d["table"] = TablePose(**d["table"])

@@ -19,6 +19,8 @@ from __future__ import annotations
 import json
 import os
 import pathlib
+import secrets
+import socket
 import sqlite3
 import time
 from importlib.metadata import PackageNotFoundError, version
@@ -47,6 +49,26 @@ def code_version() -> str:
         return version("arplace-drake")
     except PackageNotFoundError:
         return "unknown"
+
+
+def lease_owner() -> str:
+    """This process as a lease owner: host, process id and a random part (a reused pid is another owner)."""
+    return f"{socket.gethostname()}:{os.getpid()}:{secrets.token_hex(4)}"
+
+
+def _owner_alive(owner: str) -> bool:
+    """Is the lease owner alive? Processes of this machine are checked; others are trusted until expiry."""
+    host, _, rest = owner.partition(":")
+    pid = rest.partition(":")[0]
+    if host != socket.gethostname() or not pid.isdigit():
+        return True
+    try:
+        os.kill(int(pid), 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 class TrialStoreError(ArplaceError, RuntimeError):
@@ -159,6 +181,48 @@ class TrialStore:
             raise TrialStoreError(f"cannot write trial {spec.trial_id} to {self.path} ({e}); the trials stored "
                                   f"before are kept; {hint}") from None
         return cur.rowcount == 1
+
+    def claim(self, trial_id: str, owner: str, seconds: float, *, timeouts: bool = False) -> str:
+        """Claims a trial for one collector, so that two collectors on one store do the work once.
+
+        A lease (table ``leases``: trial id, owner, expiry) says who runs a trial; it ends when the
+        trial is stored, when it expires, or when its owner is a process of this machine that is no
+        longer alive (a killed collector's leases do not hold up the next run).
+
+        Args:
+            trial_id: the trial.
+            owner: this collector (:func:`lease_owner`).
+            seconds: how long the lease holds without a result.
+            timeouts: a trial stored as ``timeout`` counts as done.
+
+        Returns:
+            "run" (the lease is this owner's), "done" (the trial is stored: read it) or "wait"
+            (another live collector holds it).
+        """
+        now = time.time()
+        try:
+            self._db.execute("BEGIN IMMEDIATE")
+            try:
+                self._db.execute("CREATE TABLE IF NOT EXISTS leases (trial_id TEXT PRIMARY KEY, owner TEXT NOT NULL, "
+                                 "expires REAL NOT NULL)")
+                if self.done([trial_id], timeouts=timeouts):
+                    return "done"
+                row = self._db.execute("SELECT owner, expires FROM leases WHERE trial_id = ?", (trial_id,)).fetchone()
+                if row and row[0] != owner and row[1] > now and _owner_alive(row[0]):
+                    return "wait"
+                self._db.execute("INSERT OR REPLACE INTO leases VALUES (?, ?, ?)", (trial_id, owner, now + seconds))
+                return "run"
+            finally:
+                self._db.execute("COMMIT")
+        except sqlite3.OperationalError as e:
+            raise TrialStoreError(f"cannot claim trial {trial_id} in {self.path} ({e})") from None
+
+    def release(self, owner: str) -> None:
+        """Ends every lease of an owner (its collection is over, finished or not)."""
+        try:
+            self._db.execute("DELETE FROM leases WHERE owner = ?", (owner,))
+        except sqlite3.OperationalError:
+            pass                                # no leases table (nothing was claimed), or a read-only store
 
     def done(self, trial_ids, *, timeouts: bool = False) -> set:
         """The ids among trial_ids that are stored (those stored as ``timeout`` only when asked)."""

@@ -13,6 +13,7 @@ from arplace_drake import frames
 from arplace_drake.config import CupOnTable, Scenario
 from arplace_drake.files import atomic_write_text
 from arplace_drake.frames import X_WB, rigid
+from arplace_drake.hosts import check_host
 from arplace_drake.robot import load_robot
 from arplace_drake.scene import MakeSceneDiagram
 from arplace_drake.trials.physics import PhysicsJudge
@@ -27,7 +28,7 @@ def MakeMeshcat(host: str = DEFAULT_HOST, port: int | None = None) -> Meshcat:
     A Meshcat server listening on ``host`` (this machine only by default; ``"*"`` for every
     interface) at ``port`` (None: the first free one from 7000).
     """
-    params = MeshcatParams(host=host)
+    params = MeshcatParams(host=check_host(host))
     if port is not None:
         params.port = port
     return Meshcat(params)

@@ -1,0 +1,237 @@
+"""Which files a robot's model may make the program read: one confinement rule, checked before Drake reads.
+
+A robot description, its model files, the meshes those name, and the files the meshes name in
+turn (an OBJ's material libraries, a material's textures, a glTF's buffers and images) may all
+come from someone else. Drake reads whatever they name and Meshcat pages embed it, so a URDF
+whose visual is a glTF with a buffer ``/etc/passwd`` would copy that file into a
+"self-contained" HTML page. :func:`check_model_tree` walks every file a model names and refuses,
+in one line naming the file, the element and the path, any that:
+
+* lies outside the allowed folders (:class:`ModelRoots`: the description's folder, its declared
+  packages, the project's model package and the folders of ``ARPLACE_MODEL_PATH``), including a
+  ``package://`` URL that leaves its package with ``..``;
+* is not a regular file (a FIFO would block the parser for ever) or is larger than its bound;
+* uses a URL scheme other than ``package://``, ``model://`` or ``file://``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import pathlib
+import struct
+import urllib.parse
+import xml.etree.ElementTree as ET
+
+from arplace_drake.errors import ArplaceError, shown
+from arplace_drake.files import FileError, check_regular_file
+from arplace_drake.packages import models_dir
+
+# The largest model file (URDF, SDF) and mesh or texture file read, bytes.
+MAX_MODEL_FILE_BYTES = 20_000_000
+MAX_MESH_FILE_BYTES = 200_000_000
+# At most this many files in one model's tree (a model naming itself a million times stops here).
+MAX_MODEL_TREE_FILES = 10_000
+
+
+class ModelFileError(ArplaceError, ValueError):
+    """A model names a file the program will not read; the message names the file, element and path."""
+
+
+def model_path_dirs() -> list[pathlib.Path]:
+    """The folders of ``ARPLACE_MODEL_PATH`` (``os.pathsep``-separated), resolved."""
+    return [pathlib.Path(d).resolve() for d in os.environ.get("ARPLACE_MODEL_PATH", "").split(os.pathsep) if d]
+
+
+def trusted_dirs() -> list[pathlib.Path]:
+    """Where a path read from someone else's file (a map's metadata, a trial spec) may point.
+
+    The project's model package, the working folder, and the folders of ``ARPLACE_MODEL_PATH``
+    (which :func:`trust_folder` extends with the folders of the user's own robots).
+    """
+    return [models_dir().resolve(), pathlib.Path.cwd().resolve(), *model_path_dirs()]
+
+
+def trust_folder(folder: str | os.PathLike) -> None:
+    """Adds a folder the user named themselves to ``ARPLACE_MODEL_PATH`` of this process.
+
+    Worker processes started afterwards inherit it, so that trial specs naming a robot
+    description in that folder are accepted there too.
+    """
+    folder = pathlib.Path(folder).resolve()
+    if not any(folder.is_relative_to(d) for d in trusted_dirs()):
+        dirs = [d for d in os.environ.get("ARPLACE_MODEL_PATH", "").split(os.pathsep) if d]
+        os.environ["ARPLACE_MODEL_PATH"] = os.pathsep.join([*dirs, str(folder)])
+
+
+def check_trusted_path(text: str, what: str) -> pathlib.Path:
+    """A path read from someone else's file, resolved, if it lies in :func:`trusted_dirs`.
+
+    Raises:
+        ModelFileError: naming what it is and the path, before the file is read.
+    """
+    path = pathlib.Path(text)
+    if not path.is_absolute():
+        raise ModelFileError(f"{what} {shown(text)} is a relative path; it must be absolute (each process would "
+                             f"resolve it against its own folder)")
+    path = path.resolve()
+    if not any(path.is_relative_to(d) for d in trusted_dirs()):
+        raise ModelFileError(f"{what} {shown(text)} is outside the folders it may name (the model package, the "
+                             f"working folder, ARPLACE_MODEL_PATH); add its folder to ARPLACE_MODEL_PATH to use it")
+    return path
+
+
+@dataclasses.dataclass
+class ModelRoots:
+    """Where a model's files may lie: folders, and packages by name (each a folder)."""
+
+    folders: list
+    packages: dict
+
+    @classmethod
+    def for_description(cls, folder: str | os.PathLike | None, packages: dict | None = None) -> "ModelRoots":
+        """The roots of a robot description: its folder, its packages, the model package, ARPLACE_MODEL_PATH."""
+        pkgs = {"arplace": models_dir().resolve()}
+        for name, d in (packages or {}).items():
+            pkgs[name] = (pathlib.Path(folder or ".") / d).resolve()
+        own = [pathlib.Path(folder).resolve()] if folder else []
+        return cls(folders=[*own, *pkgs.values(), *model_path_dirs()], packages=pkgs)
+
+    def allows(self, path: pathlib.Path) -> bool:
+        """Does the (resolved) path lie in one of the folders?"""
+        return any(path.is_relative_to(d) for d in self.folders)
+
+    def describe(self) -> str:
+        """The allowed places, for messages."""
+        return "the description's folder, its packages (" + ", ".join(sorted(self.packages)) + \
+            "), or a folder of ARPLACE_MODEL_PATH"
+
+
+def resolve_reference(ref: str, base: pathlib.Path, roots: ModelRoots, where: str) -> pathlib.Path:
+    """The file a reference in a model names (a URL or a path relative to ``base``'s folder), checked.
+
+    Raises:
+        ModelFileError: an unknown scheme or package, a path out of its package or of the roots,
+            not a regular file, or too large.
+    """
+    text = ref.strip()
+    if "://" in text:
+        scheme, rest = text.split("://", 1)
+        if scheme in ("package", "model"):
+            pkg, _, rel = rest.partition("/")
+            if pkg not in roots.packages:
+                raise ModelFileError(f"{where}: {shown(text)} names package {shown(pkg)}, which is not known (the "
+                                     f"known: {', '.join(sorted(roots.packages))}; declare it under packages:)")
+            root = roots.packages[pkg]
+            path = (root / urllib.parse.unquote(rel)).resolve()
+            if not path.is_relative_to(root):
+                raise ModelFileError(f"{where}: {shown(text)} leaves its package {pkg}")
+        elif scheme == "file":
+            path = pathlib.Path(urllib.parse.unquote(urllib.parse.urlparse(text).path)).resolve()
+        else:
+            raise ModelFileError(f"{where}: {shown(text)}: only package://, model:// and file:// URLs and paths "
+                                 f"are read")
+    else:
+        path = (base.parent / text).resolve()
+    if not roots.allows(path):
+        raise ModelFileError(f"{where}: {shown(text)} resolves to {shown(str(path))}, outside the folders a model "
+                             f"may read ({roots.describe()})")
+    return path
+
+
+def check_model_tree(path: pathlib.Path, roots: ModelRoots, where: str) -> list[pathlib.Path]:
+    """Checks a model file and every file it names, recursively; returns them all.
+
+    Args:
+        path: the model file (URDF or SDF), resolved.
+        roots: where its files may lie.
+        where: the description field that named it, for messages ("robot.yaml: models[1]").
+
+    Raises:
+        ModelFileError: a file out of the roots, not regular, too large, or a model that is
+            not XML; the message names the file and the element.
+    """
+    if not roots.allows(path):
+        raise ModelFileError(f"{where}: {shown(str(path))} is outside the folders a model may read "
+                             f"({roots.describe()})")
+    seen: dict = {}
+    todo = [(path, where)]
+    while todo:
+        p, here = todo.pop()
+        if p in seen:
+            continue
+        if len(seen) >= MAX_MODEL_TREE_FILES:
+            raise ModelFileError(f"{where}: the model names more than {MAX_MODEL_TREE_FILES} files")
+        suffix = p.suffix.lower()
+        limit = MAX_MODEL_FILE_BYTES if suffix in (".urdf", ".sdf", ".xml", ".mtl", ".gltf") else MAX_MESH_FILE_BYTES
+        try:
+            check_regular_file(p, "model file", limit)
+        except FileError as e:
+            raise ModelFileError(f"{here}: {e}") from None
+        seen[p] = here
+        for ref, element in _references(p, here):
+            todo.append((resolve_reference(ref, p, roots, f"{p.name}: {element}"), f"{p.name}: {element}"))
+    return list(seen)
+
+
+def _references(path: pathlib.Path, where: str):
+    """(reference, element) pairs of the files a model, mesh or material file names."""
+    suffix = path.suffix.lower()
+    if suffix in (".urdf", ".sdf", ".xml"):
+        yield from _xml_references(path, where)
+    elif suffix == ".obj":
+        for line in _lines(path):
+            if line.startswith("mtllib"):
+                for name in line.split()[1:]:
+                    yield name, "mtllib"
+    elif suffix == ".mtl":
+        for line in _lines(path):
+            words = line.split()
+            if words and (words[0].lower().startswith("map_") or words[0].lower() in ("bump", "disp", "decal",
+                                                                                        "refl", "norm")):
+                if len(words) > 1:
+                    yield words[-1], words[0]
+    elif suffix in (".gltf", ".glb"):
+        doc = _gltf_json(path, where)
+        for kind in ("buffers", "images"):
+            items = doc.get(kind, []) if isinstance(doc, dict) else []
+            for k, item in enumerate(items if isinstance(items, list) else []):
+                uri = item.get("uri") if isinstance(item, dict) else None
+                if isinstance(uri, str) and not uri.startswith("data:"):
+                    yield urllib.parse.unquote(uri), f"{kind}[{k}].uri"
+
+
+def _xml_references(path: pathlib.Path, where: str):
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as e:
+        raise ModelFileError(f"{where}: {path.name} is not XML: {e}") from None
+    for element in root.iter():
+        tag = element.tag.rsplit("}", 1)[-1] if isinstance(element.tag, str) else ""
+        for attribute in ("filename", "file"):
+            if attribute in element.attrib:
+                yield element.attrib[attribute], f"<{tag} {attribute}>"
+        if tag == "uri" and element.text and element.text.strip():
+            yield element.text.strip(), "<uri>"
+
+
+def _lines(path: pathlib.Path):
+    with open(path, encoding="utf-8", errors="replace") as f:
+        for line in f:
+            yield line.strip()
+
+
+def _gltf_json(path: pathlib.Path, where: str):
+    data = path.read_bytes()
+    if path.suffix.lower() == ".glb":
+        if len(data) < 20 or data[:4] != b"glTF":
+            raise ModelFileError(f"{where}: {path.name} is not a binary glTF file")
+        length, kind = struct.unpack_from("<II", data, 12)
+        if kind != 0x4E4F534A:  # "JSON"
+            raise ModelFileError(f"{where}: {path.name}: its first chunk is not JSON")
+        data = data[20:20 + length]
+    try:
+        return json.loads(data.decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        raise ModelFileError(f"{where}: {path.name} is not a glTF file (not JSON)") from None
