@@ -151,8 +151,6 @@ def run_trials(specs: list[TrialSpec], *, store=None, tag: str = "", workers: in
 
             "done": another process stored it (its result is taken); "wait": another live
             collector on the store runs it now.
-            """"run" (this run's to do), "done" (another process stored it: its result is taken) or
-            "wait" (another live collector on the store runs it now).
             """
             if store is None:
                 return "run"
