@@ -29,6 +29,8 @@ class Grid2D:
     share: np.ndarray | None = None
     calibration: object = None
     clipped_share: float | None = None
+    # An ARPLACE map's believed cup (x, y) in the world, metres: a base at a cell faces it.
+    belief: tuple[float, float] | None = None
 
     @classmethod
     def covering(cls, lower, upper, cell_size: float, fill=0.0, dtype=float) -> "Grid2D":

@@ -171,7 +171,9 @@ def check_model_tree(path: pathlib.Path, roots: ModelRoots, where: str) -> list[
             raise ModelFileError(f"{here}: {e}") from None
         seen[p] = here
         for ref, element in _references(p, here):
-            todo.append((resolve_reference(ref, p, roots, f"{p.name}: {element}"), f"{p.name}: {element}"))
+            # Messages name the chain: the description's field, then each file and element on the way.
+            there = f"{here}: {p.name} {element}"
+            todo.append((resolve_reference(ref, p, roots, there), there))
     return list(seen)
 
 

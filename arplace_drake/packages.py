@@ -27,3 +27,14 @@ def MakeParser(plant: MultibodyPlant) -> Parser:
     parser = Parser(plant)
     parser.package_map().AddPackageXml(str(models_dir() / "package.xml"))
     return parser
+
+
+def shipped_model(robot_name: str) -> pathlib.Path | None:
+    """The fitted, calibrated ARPLACE model that ships for a built-in robot, or None.
+
+    ``models/arplace/<robot>.npz``: exactly what ``arplace demo --robot <robot>`` fits at the demo
+    profile, seed 0 (``scripts/make_default_models.py`` writes them; ``models/arplace/README.md``
+    says from which commit), so that a fresh install runs an ARPLACE episode before any demo.
+    """
+    path = models_dir() / "arplace" / f"{robot_name}.npz"
+    return path if path.is_file() else None

@@ -205,7 +205,8 @@ def probability_map(pdm, mean, cov, config: ArplaceConfig | None = None, table: 
     when none), and :func:`arplace_drake.goals.goal_probability` reads the chosen goal's
     rate with it. ``clipped_share`` is the share of draws whose cup lies beyond the PDM's
     training range (their boundaries are the nearest trained cup's, so where it is large
-    the map extrapolates).
+    the map extrapolates); ``belief`` the believed cup's (x, y) in the world, which a base at
+    any cell faces.
 
     With a list of PDMs (one per arm), a cell's share is that of draws for which at least
     one arm's boundary contains it: the chance that some arm succeeds from there; the grid
@@ -221,6 +222,7 @@ def probability_map(pdm, mean, cov, config: ArplaceConfig | None = None, table: 
     T, polys = sample_boundaries(pdm, mean, cov, config, table)
     o = frames.X_WO(table, np.asarray(mean, float).reshape(2))[:2, 3]
     grid = Grid2D.covering(o + np.asarray(config.lower), o + np.asarray(config.upper), config.cell_size)
+    grid.belief = (float(o[0]), float(o[1]))
     several = isinstance(polys, list)
     calibration = getattr(pdm, "calibration_", None) if config.calibrated and not several else None
     blur = calibration.blur if calibration is not None else config.blur

@@ -24,8 +24,10 @@ def format_table1(summary: dict) -> str:
                   else "not in the paper | | ")
         lines.append(f"| {r['strategy']} | {r['training_set_size']} | {r['percent_less']:.1f} | "
                      f"{r['percent_correct']:.1f} | {theirs} |")
-    lines.append(f"\nSVM: sigma = {summary['sigma']} m (cross-validated accuracy by sigma: "
-                 f"{summary['cv_accuracy_by_sigma']}), C = {summary['C']}. Capability map: "
+    lines.append(f"\nSVM: sigma = {summary['sigma']} m, chosen by 5-fold cross-validation on this profile's "
+                 f"Default trials (accuracy by sigma: {summary['cv_accuracy_by_sigma']}; the width that fits "
+                 f"depends on how densely a profile samples, so the full profile's differs), C = {summary['C']}. "
+                 f"Capability map: "
                  f"{summary['capability_map_discarded_successes']} of {summary['capability_map_discarded']} "
                  f"discarded samples would have succeeded.")
     return "\n".join(lines)
@@ -162,7 +164,8 @@ def write_report(summary: dict, out: pathlib.Path) -> None:
         f"`arplace demo --profile {summary['profile']}` "
         f"in {summary['seconds']} s.", "",
         "## Capability map (§III)", "",
-        f"{cmap['voxels']} voxels of 5 cm, {cmap['voxels_reachable']} with a reachable sphere point; "
+        f"{cmap['voxels']} voxels of {cmap['voxel_size'] * 100:g} cm, {cmap['voxels_reachable']} with a reachable "
+        f"sphere point; "
         f"D_max = {cmap['d_max']:.0f} % (the paper's arm: 52 %). Built in {cmap['build_seconds']} s.", "",
         "![Fig. 6](fig6_capability_slices.png)", "", "![Fig. 7](fig7_base_placements.png)", "",
         "Reachability spheres in Meshcat: [capmap_spheres.html](capmap_spheres.html).", "",

@@ -25,10 +25,12 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from html import escape as html_escape
 
 import numpy as np
 from pydrake.common import RandomDistribution, RandomGenerator
-from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
+from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Rgba, Role, Sphere
+from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, DiscreteContactApproximation
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
@@ -48,7 +50,13 @@ from arplace_drake.systems.perception import ProbabilityMapVisualizer, ScenePerc
 from arplace_drake.trials.physics import STEP, AddRobotPdControl
 from arplace_drake.trials.runner import TrialRunner
 from arplace_drake.trials.spec import Outcome
-from arplace_drake.viz.meshcat import AddProbabilityMapToMeshcat, with_map_legend
+from arplace_drake.viz.meshcat import (
+    GOAL_RING_HEIGHT,
+    AddGoalToMeshcat,
+    AddProbabilityMapToMeshcat,
+    goal_radius_of,
+    with_map_legend,
+)
 
 
 @dataclasses.dataclass
@@ -121,6 +129,7 @@ class ArplaceEpisode:
     noise: object = None
     visualizer: object = None
     map_visualizer: object = None
+    robot: object = None
 
 
 def MakeArplaceEpisode(robot, scenario: Scenario, pdm=None, strategy: str = "arplace", *, prior_mean=None,
@@ -220,12 +229,14 @@ def MakeArplaceEpisode(robot, scenario: Scenario, pdm=None, strategy: str = "arp
         viz = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat,
                                              MeshcatVisualizerParams(role=Role.kIllustration))
         if arplace is not None:
-            map_viz = builder.AddNamedSystem("map_visualizer", ProbabilityMapVisualizer(meshcat))
+            map_viz = builder.AddNamedSystem("map_visualizer", ProbabilityMapVisualizer(
+                meshcat, goal_radius=goal_radius_of(robot)))
             builder.Connect(arplace.GetOutputPort("probability_map"), map_viz.GetInputPort("probability_map"))
             builder.Connect(goal_port, map_viz.GetInputPort("base_goal"))
     diagram = builder.Build()
     diagram.set_name("arplace_episode")
-    return ArplaceEpisode(diagram, plant, models, supervisor, localizer, arplace, selector, noise, viz, map_viz)
+    return ArplaceEpisode(diagram, plant, models, supervisor, localizer, arplace, selector, noise, viz, map_viz,
+                          robot)
 
 
 def run_episode(episode: ArplaceEpisode, *, seed: int = 0, max_time: float = 90.0, realtime_rate: float = 0.0,
@@ -277,12 +288,22 @@ def SaveEpisodeRecording(episode: ArplaceEpisode, meshcat, path, result: dict, *
     """
     episode.visualizer.StopRecording()
     episode.visualizer.PublishRecording()
+    radius = goal_radius_of(episode.robot)
     if pdm is not None and result["goals"]:
         AddProbabilityMapToMeshcat(meshcat, probability_map(pdm, prior_mean, prior_cov, table=table),
-                                   goal=result["goals"][0])
-    html = meshcat.StaticHtml()
-    atomic_write_text(path, with_map_legend(html, title="ARPLACE map the goal was chosen from: P(success)")
-                      if pdm is not None else html)
+                                   goal=result["goals"][0], goal_radius=radius)
+    elif result.get("goal") is not None:
+        AddGoalToMeshcat(meshcat, result["goal"], radius)
+    # The outcome: a sphere over where the base ended (green success, red failure) and a line of text.
+    success = result["outcome"] == Outcome.SUCCESS.value
+    end = (result.get("base_path") or [result.get("goal") or [0.0, 0.0]])[-1]
+    meshcat.SetObject("episode/outcome", Sphere(0.08), Rgba(0.1, 0.8, 0.2, 1) if success else Rgba(0.9, 0.1, 0.1, 1))
+    meshcat.SetTransform("episode/outcome", RigidTransform([float(end[0]), float(end[1]), GOAL_RING_HEIGHT + 0.3]))
+    notes = (f"red rings: the base goal; sphere over them: the outcome, <b>{html_escape(result['outcome'])}</b> "
+             f"({html_escape(str(result.get('detail', '')))})")
+    title = "ARPLACE map the goal was chosen from: P(success)" if pdm is not None else "episode"
+    atomic_write_text(path, with_map_legend(meshcat.StaticHtml(), title=title, notes=notes,
+                                            colour_key=pdm is not None))
 
 
 def episode_scenario(scenario: Scenario, true_cup) -> Scenario:

@@ -25,15 +25,22 @@ class _HeldGoal(LeafSystem):
 
     The goal is refreshed every ``period`` seconds into discrete state (the goal, then 1 once
     a good goal was seen); in between and while the input is unusable, the outputs read the
-    held goal. ``goal_valid`` (1) is 0 until the first good goal.
+    held goal. ``goal_valid`` (1) is 1 whenever ``base_goal`` holds a goal that came from a good
+    input (now, or held from an earlier one), from the first evaluation on: 0 only until the
+    first good goal.
     """
 
     def __init__(self, period: float):
         super().__init__()
         self._held = self.DeclareDiscreteState(3)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._Refresh)
-        self.DeclareVectorOutputPort("goal_valid", 1, lambda c, o: o.SetFromVector(c.get_discrete_state(
-            self._held).get_value()[2:]), prerequisites_of_calc={self.discrete_state_ticket(self._held)})
+        self.DeclareVectorOutputPort("goal_valid", 1, lambda c, o: o.SetAtIndex(0, self._valid_now(c)))
+
+    def _valid_now(self, context) -> float:
+        goal = self._goal_now(context)
+        if goal is not None and np.all(np.isfinite(goal)):
+            return 1.0
+        return float(context.get_discrete_state(self._held).get_value()[2])
 
     def _goal_now(self, context):
         """The goal (x, y) from the inputs now, or None when they cannot give one."""
@@ -65,6 +72,7 @@ class ArplaceGoalSelector(_HeldGoal):
         - valid
         output_ports:
         - base_goal
+        - goal_pose
         - arm
         - goal_probability
         - goal_valid
@@ -72,11 +80,14 @@ class ArplaceGoalSelector(_HeldGoal):
     Ports and their frames: ``probability_map`` a Grid2D in the **world frame**; ``valid``
     (1, optional: unconnected means valid) the map's validity, as
     :class:`~arplace_drake.systems.ArplaceSystem` outputs it; ``base_goal`` (2) the goal's
-    (x, y) in the **world frame** (the base should face the believed cup there);
-    ``goal_probability`` (1) the success probability the map reports for the goal (with a
-    calibrated map, the goal calibration's: :func:`arplace_drake.goals.goal_probability`);
-    ``goal_valid`` (1) 0 until a valid map gave a goal. While the map is not valid the goal,
-    the arm and the probability hold their last values (refreshed every ``period`` s).
+    (x, y) in the **world frame**; ``goal_pose`` (3) the base pose (x, y, heading) in the
+    **world frame** there, facing the believed cup (the pose a base controller drives to);
+    ``goal_probability`` (1) the success probability the map reports for the goal: with a
+    calibrated map, the goal calibration's (:func:`arplace_drake.goals.goal_probability`),
+    which corrects the best-of-many-cells bias and so can differ from, even exceed, the
+    goal cell's own value in the map; ``goal_valid`` (1) 0 until a valid map gave a goal.
+    While the map is not valid the goal, the arm and the probability hold their last values
+    (refreshed every ``period`` s).
     """
 
     def __init__(self, period: float = 0.05):
@@ -84,8 +95,10 @@ class ArplaceGoalSelector(_HeldGoal):
         self.set_name("arplace_goal_selector")           # a readable default name, as Drake's own systems have
         self._map = self.DeclareAbstractInputPort("probability_map", AbstractValue.Make(Grid2D((0.0, 0.0), 1.0, None)))
         self._valid = self.DeclareVectorInputPort("valid", 1)
-        self._extra = self.DeclareDiscreteState(2)           # arm, goal probability
+        self._extra = self.DeclareDiscreteState(3)           # arm, goal probability, heading
         self.DeclareVectorOutputPort("base_goal", 2, lambda c, o: o.SetFromVector(self._goal(c)))
+        self.DeclareVectorOutputPort("goal_pose", 3, lambda c, o: o.SetFromVector(
+            [*self._goal(c), self._arm_and_p(c)[2]]))
         self.DeclareVectorOutputPort("arm", 1, lambda c, o: o.SetFromVector(self._arm_and_p(c)[:1]))
         self.DeclareVectorOutputPort("goal_probability", 1, lambda c, o: o.SetFromVector(self._arm_and_p(c)[1:]))
 
@@ -103,11 +116,13 @@ class ArplaceGoalSelector(_HeldGoal):
             state.get_mutable_vector(self._extra).SetFromVector(self._arm_and_p(context))
 
     def _arm_and_p(self, context) -> np.ndarray:
+        """(arm, goal probability, heading facing the believed cup) at the goal."""
         if not self._map_usable(context):
             return context.get_discrete_state(self._extra).get_value().copy()
         grid = self._map.Eval(context)
         goal = arplace_goal(grid)
-        return np.array([float(arm_to_use(grid, goal[None])[0]), goal_probability(grid, goal)])
+        heading = frames.facing(goal, grid.belief)[2] if grid.belief is not None else 0.0
+        return np.array([float(arm_to_use(grid, goal[None])[0]), goal_probability(grid, goal), heading])
 
 
 class FixedGoalSelector(_HeldGoal):

@@ -63,10 +63,10 @@ class ProbabilityMapVisualizer(LeafSystem):
         - base_goal
     """
 
-    def __init__(self, meshcat, period: float = 0.25):
+    def __init__(self, meshcat, period: float = 0.25, goal_radius: float = 0.35):
         super().__init__()
         self.set_name("probability_map_visualizer")           # a readable default name, as Drake's own systems have
-        self._meshcat, self._drawn = meshcat, None
+        self._meshcat, self._drawn, self._goal_radius = meshcat, None, goal_radius
         self._map = self.DeclareAbstractInputPort("probability_map", AbstractValue.Make(Grid2D((0.0, 0.0), 1.0, None)))
         self._goal = self.DeclareVectorInputPort("base_goal", 2)
         self.DeclarePeriodicPublishEvent(period, 0.0, self._Draw)
@@ -78,6 +78,6 @@ class ProbabilityMapVisualizer(LeafSystem):
         key = (None if grid is None or grid.values is None else (grid.origin, grid.values.tobytes()),
                tuple(np.round(goal, 4)))
         if key != self._drawn and grid is not None and grid.values is not None:
-            AddProbabilityMapToMeshcat(self._meshcat, grid, goal=goal)
+            AddProbabilityMapToMeshcat(self._meshcat, grid, goal=goal, goal_radius=self._goal_radius)
             self._drawn = key
         return EventStatus.Succeeded()

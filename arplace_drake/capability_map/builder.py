@@ -186,7 +186,6 @@ def build_or_load(path: str | os.PathLike | None, config: CapabilityMapConfig | 
         except CapabilityMapError:
             pass     # a damaged cache entry is rebuilt
     target = cached if cached is not None else path
-    target.parent.mkdir(parents=True, exist_ok=True)
     work = target.with_name(target.name + ".partial")
     m = build(config, workdir=work, quiet=quiet, workers=workers, chunk_voxels=chunk_voxels, stage=stage)
     m.save(target)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import re
 import signal
 import sys
 
@@ -49,7 +50,20 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     for module in (demo, scene, capmap, trials, episode, humans, experiment):
         module.add_parser(sub)
+    _describe(parser)
     return parser
+
+
+def _describe(parser: argparse.ArgumentParser) -> None:
+    """Gives every command without a description of its own its one-line help, as a sentence."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            helps = {a.dest: a.help for a in action._choices_actions}
+            for name, sub in action.choices.items():
+                if not sub.description and helps.get(name):
+                    text = helps[name]
+                    sub.description = text[0].upper() + text[1:] + ("" if text.endswith(".") else ".")
+                _describe(sub)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -93,3 +107,36 @@ def configure_logging(verbose: int) -> None:
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
     for name in ("drake", "distributed", "numba", "matplotlib"):
         logging.getLogger(name).setLevel(level if verbose else logging.WARNING)
+    drake = logging.getLogger("drake")
+    for f in [f for f in drake.filters if isinstance(f, ParserWarnings)]:
+        drake.removeFilter(f)
+    if not verbose:
+        drake.addFilter(ParserWarnings())
+
+
+class ParserWarnings(logging.Filter):
+    """One line per model file for Drake's parser warnings ("FILE:LINE: warning: ..."), not one per element.
+
+    A third-party URDF can carry dozens of elements Drake ignores (``safety_controller``,
+    ``calibration``, zero masses); the first warning of a file is replaced by one line saying
+    how to see them all (``-v``), the rest of that file's are dropped.
+    """
+
+    _WARNING = re.compile(r"^(?P<file>.+?):\d+: warning: (?P<text>.*)$", re.S)
+
+    def __init__(self):
+        super().__init__()
+        self._seen: set = set()
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        """Keeps a record that is not a parser warning, and the first of each file (rewritten)."""
+        m = self._WARNING.match(record.getMessage())
+        if m is None:
+            return True
+        if m["file"] in self._seen:
+            return False
+        self._seen.add(m["file"])
+        first = m["text"].strip().splitlines()[0][:160]
+        record.msg, record.args = (f"{m['file']}: Drake ignores parts of this model (first: {first}); "
+                                   f"`arplace -v ...` lists every parser warning"), ()
+        return True

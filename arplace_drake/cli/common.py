@@ -14,15 +14,17 @@ from arplace_drake.errors import ArplaceError, shown
 class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
     """Every command's help: each option's default shown, the examples epilog as written.
 
-    Options without a default (None, empty, a flag that is off) say what happens then in
-    their own help text, as do those whose help already names their default.
+    Every default is shown, 0 and False included (an empty string reads "empty"); options
+    without one (None) say what happens then in their own help text, as do those whose help
+    already names their default.
     """
 
     def _get_help_string(self, action):
         text = action.help or ""
-        if action.default in (None, "", False, argparse.SUPPRESS) or action.required or "default" in text:
+        if action.default is None or action.default is argparse.SUPPRESS or action.required or "default" in text:
             return text
-        return super()._get_help_string(action)
+        value = "empty" if action.default == "" else "%(default)s"
+        return f"{text} (default: {value})"
 
 
 def print_json(obj) -> None:
@@ -35,6 +37,49 @@ def add_scenario_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenario", type=pathlib.Path, default=None,
                    help="scenario YAML: the table's pose, the cup and the robot's start (default: the built-in "
                         "kitchen scene, models/scenarios/default.yaml)")
+
+
+def add_cov_arg(p: argparse.ArgumentParser) -> None:
+    """The --cov option (the same default in every command)."""
+    p.add_argument("--cov", type=non_negative_float, default=0.0,
+                   help="isotropic variance of the belief about the cup, m^2 (0: its position is known; 0.01: a "
+                        "standard deviation of 10 cm)")
+
+
+# Where arplace demo and arplace experiment table2 write their model by default.
+DEFAULT_PDM = pathlib.Path("out/pdm.npz")
+
+
+def add_pdm_arg(p: argparse.ArgumentParser, use: str) -> None:
+    """The --pdm option: the ARPLACE model; by default the output folder's, else the one shipped for the robot."""
+    p.add_argument("--pdm", type=pathlib.Path, default=None,
+                   help=f"{use} (none given: {DEFAULT_PDM} if it exists, as arplace demo and arplace experiment "
+                        f"table2 write it, else the model shipped for a built-in robot)")
+
+
+def pdm_of(args, robot, *, quiet: bool = False):
+    """The PointDistributionModel that --pdm names, or the default, saying which it used (on stderr).
+
+    Raises:
+        CliError: no --pdm, no out/pdm.npz and no model shipped for the robot.
+    """
+    import sys
+
+    from arplace_drake.learning.pdm import PointDistributionModel
+    from arplace_drake.packages import shipped_model
+    if args.pdm is not None:
+        path, how = args.pdm, "given"
+    elif DEFAULT_PDM.exists():
+        path, how = DEFAULT_PDM, "the output folder's"
+    else:
+        path = shipped_model(robot.name) if robot.spec_name == robot.name else None
+        how = f"the model shipped for {robot.name} (demo profile, seed 0)"
+        if path is None:
+            raise CliError(f"no ARPLACE model for robot {robot.name}: fit one with `arplace demo --robot ...` "
+                           f"(it writes OUT/pdm.npz) and give --pdm")
+    if not quiet and how != "given":
+        print(f"ARPLACE model: {path} ({how}; --pdm chooses another)", file=sys.stderr)
+    return PointDistributionModel.load(path)
 
 
 def add_robot_arg(p: argparse.ArgumentParser) -> None:

@@ -7,21 +7,24 @@ import pathlib
 from arplace_drake.cli.common import (
     HelpFormatter,
     add_cache_dir,
+    add_cov_arg,
     add_meshcat_host,
+    add_pdm_arg,
     add_robot_arg,
     add_scenario_arg,
     bounded_float,
     finite_float,
     load_robot_arg,
-    non_negative_float,
+    pdm_of,
     positive_float,
     print_json,
     seed,
 )
 
 EPILOG = """examples:
-  arplace episode --pdm out/pdm.npz --html out/episode.html     an ARPLACE episode, recorded
+  arplace episode --cup 0 -0.2 --cov 0.01 --html out/episode.html   an ARPLACE episode (the shipped model), recorded
   arplace episode --meshcat                                     live in Meshcat at real time; Ctrl-C ends
+  arplace episode --pdm out/pdm.npz --cov 0.04                  with the model your demo fitted
   arplace episode --cup 0.2 -0.15 --cov 0.04 --online --json    least commitment: replan while driving
   arplace episode --strategy fixed --cov 0.01 --seed 4          FIXED at its a-priori offset
   arplace episode --strategy goal --goal 0.05 -0.8              a given base goal (world frame)
@@ -42,11 +45,10 @@ def add_parser(sub) -> None:
     e.add_argument("--strategy", choices=["arplace", "fixed", "goal"], default="arplace",
                    help="arplace: the map's best cell; fixed: FIXED at the robot's a-priori offset from the "
                         "belief; goal: --goal")
-    e.add_argument("--pdm", type=pathlib.Path, default=pathlib.Path("out/pdm.npz"),
-                   help="the PDM the ARPLACE map comes from (arplace demo or arplace experiment table2 write it)")
+    add_pdm_arg(e, "the ARPLACE model (a PDM file) the map comes from")
     e.add_argument("--cup", type=finite_float, nargs=2, default=None, metavar=("X", "Y"),
                    help="believed cup (x, y) in the table-top frame S, m (none given: the scenario's cup)")
-    e.add_argument("--cov", type=non_negative_float, default=0.01, help="isotropic variance of the belief, m^2")
+    add_cov_arg(e)
     e.add_argument("--cup-true", type=finite_float, nargs=2, metavar=("X", "Y"),
                    help="the true cup (x, y) in the table-top frame S, m (none given: drawn from the belief)")
     e.add_argument("--goal", type=finite_float, nargs=2, metavar=("X", "Y"),
@@ -78,7 +80,6 @@ def _episode(args) -> int:
 
     from arplace_drake.config import ConfigError, load_scenario
     from arplace_drake.files import check_output_file
-    from arplace_drake.learning.pdm import PointDistributionModel
     from arplace_drake.systems.diagrams import MakeArplaceEpisode, SaveEpisodeRecording, episode_scenario, run_episode
     from arplace_drake.systems.episode import EpisodeConfig
     from arplace_drake.trials.spec import TrialSpec, draw_true_cup
@@ -99,10 +100,7 @@ def _episode(args) -> int:
                            commit_distance=args.commit_distance, seed=args.seed).validate()
     pdm = fixed_offset = None
     if args.strategy == "arplace":
-        if not args.pdm.exists():
-            raise ConfigError(f"{args.pdm}: no such PDM; fit one with `arplace demo` or `arplace experiment table2` "
-                              f"(they write OUT/pdm.npz), or give --pdm")
-        pdm = PointDistributionModel.load(args.pdm)
+        pdm = pdm_of(args, robot, quiet=args.json)
     elif args.strategy == "fixed":
         from arplace_drake.capability_map import build_or_load, config_for_arm
         from arplace_drake.experiments.common import RunSettings

@@ -7,9 +7,9 @@ import pathlib
 from arplace_drake.cli.common import HelpFormatter, positive_int, print_json, seed
 
 EPILOG = """examples:
-  arplace humans simulate --out-dir out/humans            writes tracks.csv and events.csv
-  arplace humans simulate --seed 3 --demos 20 --out-dir out/humans
-  arplace humans learn --data out/humans --json            places and their actions
+  arplace humans simulate                    writes out/humans/seed-0/tracks.csv and events.csv (as arplace demo)
+  arplace humans simulate --seed 3 --demos 20 --out-dir out/my-humans
+  arplace humans learn --json                 places and their actions, from out/humans/seed-0 (arplace demo's)
   arplace humans learn --data my_kitchen/ --figure out/fig8_places.png
 """
 
@@ -21,15 +21,17 @@ def add_parser(sub) -> None:
     hs = h.add_subparsers(dest="humans_command", required=True)
     s = hs.add_parser("simulate", help="simulate a tracked kitchen stream", epilog=EPILOG,
                       formatter_class=HelpFormatter)
-    s.add_argument("--out-dir", type=pathlib.Path, default=pathlib.Path("out/humans"),
-                   help="where tracks.csv and events.csv go")
+    s.add_argument("--out-dir", type=pathlib.Path, default=None,
+                   help="where tracks.csv and events.csv go (none given: out/humans/seed-SEED, where arplace demo "
+                        "keeps them)")
     s.add_argument("--seed", type=seed, default=0, help="seed of the simulated people")
     s.add_argument("--demos", type=positive_int, default=8, help="demonstrations per cup position")
     s.set_defaults(func=_simulate)
     learn = hs.add_parser("learn", help="learn places from tracks.csv and events.csv", epilog=EPILOG,
                           formatter_class=HelpFormatter)
-    learn.add_argument("--data", type=pathlib.Path, default=pathlib.Path("out/humans"),
-                       help="folder with tracks.csv and events.csv")
+    learn.add_argument("--data", type=pathlib.Path, default=pathlib.Path("out/humans/seed-0"),
+                       help="folder with tracks.csv and events.csv (the default is where arplace demo and arplace "
+                            "humans simulate write seed 0's)")
     learn.add_argument("--figure", type=pathlib.Path, help="write Fig. 8 (places) as PNG")
     learn.add_argument("--json", action="store_true", help="print the places as one JSON object")
     learn.set_defaults(func=_learn)
@@ -38,7 +40,7 @@ def add_parser(sub) -> None:
 def _simulate(args) -> int:
     from arplace_drake.humans import DemonstrationConfig, simulate, write_demonstrations
     demos = simulate(DemonstrationConfig(random_seed=args.seed, demos_per_position=args.demos))
-    tp, ep = write_demonstrations(demos, args.out_dir)
+    tp, ep = write_demonstrations(demos, args.out_dir or pathlib.Path("out/humans") / f"seed-{args.seed}")
     print(f"wrote {tp} ({len(demos.tracks)} rows) and {ep} ({len(demos.events)} events)")
     return 0
 

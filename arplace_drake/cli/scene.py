@@ -25,7 +25,7 @@ def _scene(args) -> int:
     from arplace_drake.config import load_scenario
     from arplace_drake.files import atomic_write_text
     from arplace_drake.scene import MakeSceneDiagram
-    from arplace_drake.viz.meshcat import MakeMeshcat
+    from arplace_drake.viz.meshcat import MakeMeshcat, SetSceneCamera, scene_focus
 
     robot = load_robot_arg(args)
     scenario = load_scenario(args.scenario, robot=robot)
@@ -33,6 +33,9 @@ def _scene(args) -> int:
     diagram, _ = MakeSceneDiagram(scenario, robot=robot, meshcat=meshcat)
     ctx = diagram.CreateDefaultContext()
     diagram.ForcedPublish(ctx)
+    start = scenario.robot_start
+    SetSceneCamera(meshcat, scenario.table, scene_focus(scenario.table, (scenario.cup.x, scenario.cup.y),
+                                                        (start.x, start.y)))
     atomic_write_text(args.html, meshcat.StaticHtml())
     print(f"wrote {args.html}")
     return 0

@@ -7,12 +7,14 @@ import pathlib
 
 from arplace_drake.cli.common import (
     HelpFormatter,
+    add_cov_arg,
     add_meshcat_host,
+    add_pdm_arg,
     add_robot_arg,
     add_scenario_arg,
     finite_float,
     load_robot_arg,
-    non_negative_float,
+    pdm_of,
     positive_int,
     print_json,
     seed,
@@ -63,8 +65,7 @@ def add_parser(sub) -> None:
                    help="kinematic (geometric, milliseconds) or physics (contact simulation, about a second)")
     t.add_argument("--seed", type=seed, default=0, help="seed of the trial's random choices")
     t.add_argument("--show", type=pathlib.Path, help="save a Meshcat recording of the trial as HTML")
-    t.add_argument("--pdm", type=pathlib.Path,
-                   help="with --show: draw this PDM's ARPLACE map of the belief under the recording (e.g. out/pdm.npz)")
+    add_pdm_arg(t, "with --show: the ARPLACE model whose map of the belief is drawn under the recording")
     add_meshcat_host(t)
     t.add_argument("--json", action="store_true", help="print the result as one JSON object")
     t.set_defaults(func=_trial)
@@ -105,8 +106,7 @@ def _belief_args(p) -> None:
     p.add_argument("--cup", type=finite_float, nargs=2, default=None, metavar=("X", "Y"),
                    help="believed cup (x, y) in the table-top frame S, m (none given: the scenario's cup, "
                         "0 -0.2 in the built-in scene)")
-    p.add_argument("--cov", type=non_negative_float, default=0.0,
-                   help="isotropic variance of the belief, m^2 (e.g. 0.01)")
+    add_cov_arg(p)
 
 
 def _scene_of(args, robot) -> tuple[list, dict]:
@@ -124,6 +124,7 @@ def _scene_of(args, robot) -> tuple[list, dict]:
 
 
 def _trial(args) -> int:
+    from arplace_drake.files import check_output_file
     from arplace_drake.trials import TrialRunner, TrialSpec
     robot = load_robot_arg(args)
     arm = args.arm if args.arm == "either" else robot.default_arm(args.arm)
@@ -132,17 +133,16 @@ def _trial(args) -> int:
                      cup_true=list(args.cup_true or []), base_goal=list(args.goal),
                      heading_offset=args.heading_offset, arm=arm, judge=args.judge, seed=args.seed,
                      robot=robot.spec_robot, **where)
+    if args.show:
+        check_output_file(args.show, "--show recording")
     result = TrialRunner(robot=robot, table=spec.table).run(spec)
     if args.show:
-        from arplace_drake.viz.meshcat import RecordTrialHtml
-        grid = None
-        if args.pdm:
-            import numpy as np
+        import numpy as np
 
-            from arplace_drake.learning.pdm import PointDistributionModel
-            from arplace_drake.probability_map import probability_map
-            grid = probability_map(PointDistributionModel.load(args.pdm), spec.cup_mean,
-                                   np.reshape(spec.cup_cov, (2, 2)), table=spec.table)
+        from arplace_drake.probability_map import probability_map
+        from arplace_drake.viz.meshcat import RecordTrialHtml
+        grid = probability_map(pdm_of(args, robot, quiet=args.json), spec.cup_mean,
+                               np.reshape(spec.cup_cov, (2, 2)), table=spec.table)
         RecordTrialHtml(spec, result, args.show, host=args.meshcat_host, probability_map=grid)
     if args.json:
         d = result.to_dict()

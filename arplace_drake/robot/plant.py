@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import dataclasses
+import pathlib
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 
 from arplace_drake.config import ConfigError
 from arplace_drake.errors import reason, shown
-from arplace_drake.model_files import ModelFileError
+from arplace_drake.model_files import ModelFileError, ModelRoots, check_model_tree
 from arplace_drake.packages import MakeParser, ModelError
 from arplace_drake.robot.description import RobotDescription
 
@@ -88,6 +89,13 @@ def MakeArmPlant(model_url: str = "package://arplace/powercube_arm.urdf", *,
     Raises:
         ModelError: the file does not parse or lacks the named frames or joints.
     """
+    if "://" not in str(model_url):
+        # The arm's file and every file it names lie in its folder (or a package, ARPLACE_MODEL_PATH).
+        path = pathlib.Path(model_url).resolve()
+        try:
+            check_model_tree(path, ModelRoots.for_description(path.parent), f"arm model {path}")
+        except ModelFileError as e:
+            raise ModelError(str(e)) from None
     plant = MultibodyPlant(time_step=0.0)
     parser = MakeParser(plant)
     try:

@@ -70,4 +70,6 @@ class KinematicJudge:
             return Outcome.GRASP_MISSED, f"the jaws close {depth * 100:.1f} cm from the cup's axis"
         if beyond > CUP_RADIUS * math.sin(math.atan(gripper.friction)):
             return Outcome.CUP_DROPPED, "the pads pinch the cup outside the friction cone"
-        return Outcome.SUCCESS, "grasped and lifted"
+        return Outcome.SUCCESS, (f"kinematic check passed: a collision-free path, the cup's axis "
+                                 f"{lateral * 100:.1f} cm off the jaws' centre and within the pads, the pinch "
+                                 f"inside the friction cone (no contact simulated)")

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from html import escape as html_escape
+
 import matplotlib
 import matplotlib.colors
 import numpy as np
-from pydrake.geometry import Cylinder, Meshcat, MeshcatParams, Rgba, Sphere
+from pydrake.geometry import Meshcat, MeshcatParams, Rgba, Sphere
 from pydrake.math import RigidTransform
 from pydrake.perception import BaseField, Fields, PointCloud
 
@@ -70,7 +72,7 @@ def AddCapabilityMapToMeshcat(meshcat: Meshcat, cmap, *, X_WA: RigidTransform | 
         towards = (np.asarray(cut_towards, float) - origin) * [1.0, 1.0, 0.0]
         far = (p - origin) @ towards <= 0.0
         p, D = p[far], D[far]
-    colours = matplotlib.colormaps["jet"](D / 100.0)[:, :3]
+    colours = srgb_to_linear(matplotlib.colormaps["jet"](D / 100.0)[:, :3])     # as the colour key shows them
     cloud = PointCloud(len(p), Fields(BaseField.kXYZs | BaseField.kRGBs))
     cloud.mutable_xyzs()[:] = p.T
     cloud.mutable_rgbs()[:] = (255 * colours.T).astype(np.uint8)
@@ -103,21 +105,27 @@ def RecordCapabilityMapHtml(cmap, scenario: Scenario, path, *, robot=None, arm: 
     drawn = AddCapabilityMapToMeshcat(meshcat, cmap, X_WA=X_WA, min_z=0.0, point_size=0.02, cut_towards=camera)
     diagram.ForcedPublish(diagram.CreateDefaultContext())
     meshcat.SetCameraPose(camera, p_WA - [0.0, 0.0, 0.2])
-    atomic_write_text(path, meshcat.StaticHtml())
+    name = html_escape(robot.default_arm(arm))
+    notes = (f"each point: a {cmap.config.voxel_size * 100:g} cm voxel around arm {name}'s mount, coloured by the share of its {cmap.config.n_points} x {cmap.config.n_rolls} tool frames the arm "
+             f"reaches; the half facing you is cut away")
+    atomic_write_text(path, with_map_legend(meshcat.StaticHtml(), title="reachability index D [%]", notes=notes,
+                                            colormap="jet", ticks=("0", "50", "100")))
     return drawn
 
 
-def AddProbabilityMapToMeshcat(meshcat: Meshcat, grid, *, goal=None, path: str = "arplace",
-                               min_value: float = 0.03, z: float = 0.003) -> None:
+def AddProbabilityMapToMeshcat(meshcat: Meshcat, grid, *, goal=None, goal_radius: float = 0.35,
+                               path: str = "arplace", min_value: float = 0.03, z: float = 0.003) -> None:
     """Draws an ARPLACE probability map on the floor as a heat map (Fig. 12 b), and the goal.
 
     Every cell whose probability is at least ``min_value`` becomes a coloured square
-    (matplotlib's "viridis": dark low, yellow high); the goal, when given, a red disc.
+    (matplotlib's "viridis": dark low, yellow high); the goal, when given, red rings of
+    ``goal_radius`` (:func:`AddGoalToMeshcat`; :func:`goal_radius_of` a robot).
 
     Args:
         meshcat: where to draw.
         grid: a :class:`arplace_drake.grid.Grid2D` with values in [0, 1] (world frame).
         goal: the chosen base position (x, y), or None.
+        goal_radius: the goal rings' inner radius, metres (wider than the robot's footprint).
         path: the Meshcat path; the map is ``path/map``, the goal ``path/goal``.
         min_value: cells below this are left out, so the floor shows through.
         z: height above the floor, metres.
@@ -137,8 +145,39 @@ def AddProbabilityMapToMeshcat(meshcat: Meshcat, grid, *, goal=None, path: str =
         meshcat.SetTriangleColorMesh(f"{path}/map", vertices.T.astype(float), faces.T.astype(np.int32),
                                      np.repeat(rgb, 4, axis=0).T.astype(float))
     if goal is not None:
-        meshcat.SetObject(f"{path}/goal", Cylinder(0.05, 0.01), Rgba(0.9, 0.1, 0.1, 1.0))
-        meshcat.SetTransform(f"{path}/goal", RigidTransform([float(goal[0]), float(goal[1]), z + 0.005]))
+        AddGoalToMeshcat(meshcat, goal, goal_radius, path=f"{path}/goal")
+
+
+# The goal's ring above the robot, metres above the floor: higher than the built-in robots' heads.
+GOAL_RING_HEIGHT = 2.0
+GOAL_RED = Rgba(0.9, 0.1, 0.1, 1.0)
+
+
+def AddGoalToMeshcat(meshcat: Meshcat, goal, radius: float, *, path: str = "arplace/goal") -> None:
+    """Marks a base goal (x, y in W): a red ring of ``radius`` on the floor around it and one above it.
+
+    The rings are wider than the robot's footprint (give its half extent plus a margin), so the
+    robot standing at its goal never hides them: the floor ring shows around the base, the upper
+    one (at GOAL_RING_HEIGHT, with a red dot at its centre) above any part of the robot.
+    """
+    x, y = float(goal[0]), float(goal[1])
+    ang = np.linspace(0.0, 2 * np.pi, 49)[:-1]
+    n = len(ang)
+    inner, outer = radius, radius + 0.04
+    ring = np.column_stack([np.concatenate([inner * np.cos(ang), outer * np.cos(ang)]),
+                            np.concatenate([inner * np.sin(ang), outer * np.sin(ang)]), np.zeros(2 * n)])
+    k, k1 = np.arange(n), (np.arange(n) + 1) % n
+    faces = np.vstack([np.column_stack([k, k1, n + k]), np.column_stack([k1, n + k1, n + k])])
+    for name, height in (("floor", 0.012), ("above", GOAL_RING_HEIGHT)):
+        meshcat.SetTriangleMesh(f"{path}/{name}", ring.T.astype(float), faces.T.astype(np.int32), GOAL_RED)
+        meshcat.SetTransform(f"{path}/{name}", RigidTransform([x, y, height]))
+    meshcat.SetObject(f"{path}/dot", Sphere(0.04), GOAL_RED)
+    meshcat.SetTransform(f"{path}/dot", RigidTransform([x, y, GOAL_RING_HEIGHT]))
+
+
+def goal_radius_of(robot) -> float:
+    """The goal rings' radius for a robot: its footprint's half extent plus 5 cm, metres."""
+    return robot.description.base.footprint.half_extent() + 0.05
 
 
 def srgb_to_linear(rgb) -> np.ndarray:
@@ -152,16 +191,30 @@ def srgb_to_linear(rgb) -> np.ndarray:
     return np.where(rgb <= 0.04045, rgb / 12.92, ((rgb + 0.055) / 1.055) ** 2.4)
 
 
+# Where every view's camera sits relative to its focus, in the table's frame (x along the
+# table's long edge, y from the robot's side towards the table), metres: on the robot's side,
+# off to one side, and high, so that the robot standing at its goal hides neither the goal's
+# ring nor the table and cup behind it.
+CAMERA_OFFSET = (1.3, -1.5, 2.6)
+CAMERA_TARGET_HEIGHT = 0.4
+
+
 def SetSceneCamera(meshcat: Meshcat, table, focus) -> None:
-    """Places Meshcat's camera in front of the table's robot side, looking at ``focus`` (x, y).
+    """Places Meshcat's camera on the table's robot side, high, looking down at ``focus`` (x, y in W).
 
     The table, the cup, a base goal near the table and the heat map under it are all in
     view (Meshcat's default camera sits behind a robot at the origin and hides them).
+    Every view calls this with a focus between the cup and where the robot is or goes.
     """
     focus = np.asarray(focus, float)
     R = frames.rotz(table.yaw)[:2, :2]
-    camera = focus + R @ np.array([1.8, -1.6])
-    meshcat.SetCameraPose([camera[0], camera[1], 3.0], [focus[0], focus[1], 0.3])
+    camera = focus + R @ np.array(CAMERA_OFFSET[:2])
+    meshcat.SetCameraPose([camera[0], camera[1], CAMERA_OFFSET[2]], [focus[0], focus[1], CAMERA_TARGET_HEIGHT])
+
+
+def scene_focus(table, cup, near_xy) -> np.ndarray:
+    """The point every view looks at: midway between the cup (S frame) and a robot position (x, y in W)."""
+    return (frames.X_WO(table, cup)[:2, 3] + np.asarray(near_xy, float)[:2]) / 2
 
 
 def SetEpisodeCamera(meshcat: Meshcat, table, cup_mean) -> None:
@@ -169,20 +222,28 @@ def SetEpisodeCamera(meshcat: Meshcat, table, cup_mean) -> None:
     SetSceneCamera(meshcat, table, frames.X_WO(table, cup_mean)[:2, 3] + frames.rotz(table.yaw)[:2, :2] @ [0.0, -0.5])
 
 
-# A colour key for the heat map, pasted into saved HTML pages (Meshcat draws no legends).
+# A colour key and notes, pasted into saved HTML pages (Meshcat draws no legends).
 _LEGEND = """<div style="position:fixed;left:12px;bottom:12px;z-index:10;background:rgba(255,255,255,0.88);
-padding:8px 12px;border-radius:6px;font:13px sans-serif;color:#222">
-<div>{title}</div>
-<div style="width:240px;height:14px;margin:4px 0;background:linear-gradient(to right,{stops})"></div>
-<div style="display:flex;justify-content:space-between;width:240px"><span>0</span><span>0.5</span><span>1</span></div>
+padding:8px 12px;border-radius:6px;font:13px sans-serif;color:#222;max-width:420px">
+<div>{title}</div>{key}
 <div style="margin-top:4px">{notes}</div></div>"""
+_KEY = """
+<div style="width:240px;height:14px;margin:4px 0;background:linear-gradient(to right,{stops})"></div>
+<div style="display:flex;justify-content:space-between;width:240px">{ticks}</div>"""
 
 
 def with_map_legend(html: str, title: str = "ARPLACE map: P(success)",
-                    notes: str = "red disc: the base goal") -> str:
-    """A saved Meshcat page with the heat map's colour key (viridis, 0 to 1) in a corner."""
-    stops = ",".join(matplotlib.colors.to_hex(matplotlib.colormaps["viridis"](v)) for v in np.linspace(0, 1, 9))
-    legend = _LEGEND.format(title=title, stops=stops, notes=notes)
+                    notes: str = "red rings: the base goal", *, colormap: str = "viridis",
+                    ticks=("0", "0.5", "1"), colour_key: bool = True) -> str:
+    """A saved Meshcat page with a colour key (``colormap`` from its low to its high end) and notes.
+
+    ``notes`` is HTML (escape what comes from data); ``colour_key=False`` leaves the bar out.
+    """
+    key = ""
+    if colour_key:
+        stops = ",".join(matplotlib.colors.to_hex(matplotlib.colormaps[colormap](v)) for v in np.linspace(0, 1, 9))
+        key = _KEY.format(stops=stops, ticks="".join(f"<span>{t}</span>" for t in ticks))
+    legend = _LEGEND.format(title=title, key=key, notes=notes)
     k = html.rfind("</body>")
     return html[:k] + legend + html[k:] if k >= 0 else html + legend
 
@@ -248,12 +309,12 @@ def _draw_trial_markers(meshcat, spec, result, base_path, probability_map) -> No
     colour = Rgba(0.1, 0.8, 0.2, 1) if result.success else Rgba(0.9, 0.1, 0.1, 1)
     meshcat.SetObject("trial/outcome", Sphere(0.05), colour)
     if probability_map is not None:
-        AddProbabilityMapToMeshcat(meshcat, probability_map, goal=spec.base_goal)
-    SetSceneCamera(meshcat, spec.table, (np.asarray(spec.base_goal) + frames.X_WO(spec.table, result.cup_true)[:2, 3])
-                   / 2)
+        AddProbabilityMapToMeshcat(meshcat, probability_map, goal=spec.base_goal,
+                                   goal_radius=goal_radius_of(load_robot(spec.robot or None)))
+    SetSceneCamera(meshcat, spec.table, scene_focus(spec.table, result.cup_true, spec.base_goal))
 
 
 def _save_trial_html(meshcat, path, probability_map) -> None:
     html = meshcat.StaticHtml()
-    notes = "red disc: the base goal; sphere over the robot: the outcome (green success, red failure)"
+    notes = "red rings: the base goal; sphere over the robot: the outcome (green success, red failure)"
     atomic_write_text(path, with_map_legend(html, notes=notes) if probability_map is not None else html)

@@ -37,7 +37,11 @@ def _save(fig, path) -> pathlib.Path:
 
 
 def plot_capability_slices(cmap, path) -> pathlib.Path:
-    """Fig. 6: the reachability index D on the planes y = 0 and z = 0 through the shoulder."""
+    """Fig. 6: the reachability index D on the planes y = 0 and z = 0 through the arm mount frame A's origin.
+
+    For the PowerCube arm that origin is its shoulder; for another arm it is wherever its mount
+    frame lies (often the base plate).
+    """
     L = cmap._layout
     n = L.n_side
     D = cmap.reachability_index.reshape(n, n, n)
@@ -47,7 +51,7 @@ def plot_capability_slices(cmap, path) -> pathlib.Path:
     ext = [ticks[0], ticks[-1], ticks[0], ticks[-1]]
     for ax, img, (xl, yl), title in (
             (axes[0], D[:, mid, :].T, ("x_A [m]", "z_A [m]"), "plane y = 0 (x forward, z up)"),
-            (axes[1], D[:, :, mid].T, ("x_A [m]", "y_A [m]"), "plane z = 0 (through the shoulder)")):
+            (axes[1], D[:, :, mid].T, ("x_A [m]", "y_A [m]"), "plane z = 0 (through the mount frame A)")):
         im = ax.imshow(np.ma.masked_equal(img, 0.0), origin="lower", extent=ext, cmap="jet", vmin=0, vmax=100)
         ax.set_xlabel(xl)
         ax.set_ylabel(yl)
@@ -191,7 +195,8 @@ def plot_exploration(result: Table1Result, out_dir, task: int = 5) -> list[pathl
         ax.plot(c["sizes"], c["percent_correct"], "-o", label=name)
     ax.set_xlabel("training trials per cup position")
     ax.set_ylabel("correctly classified test trials [%]")
-    ax.set_title(f"Learning curves (Fig. 9d), sigma = {summary['sigma']} m, C = {summary['C']}")
+    ax.set_title(f"Learning curves (Fig. 9d), sigma = {summary['sigma']} m (5-fold cross-validated for this "
+                 f"profile's sampling), C = {summary['C']}", fontsize=9)
     ax.legend()
     paths.append(_save(fig, out_dir / "fig9d_learning_curves.png"))
     model = result.human_model
