@@ -106,8 +106,9 @@ def RecordCapabilityMapHtml(cmap, scenario: Scenario, path, *, robot=None, arm: 
     diagram.ForcedPublish(diagram.CreateDefaultContext())
     meshcat.SetCameraPose(camera, p_WA - [0.0, 0.0, 0.2])
     name = html_escape(robot.default_arm(arm))
-    notes = (f"each point: a {cmap.config.voxel_size * 100:g} cm voxel around arm {name}'s mount, coloured by the share of its {cmap.config.n_points} x {cmap.config.n_rolls} tool frames the arm "
-             f"reaches; the half facing you is cut away")
+    notes = (f"each point: a {cmap.config.voxel_size * 100:g} cm voxel around arm {name}'s mount, coloured by "
+             f"the share of its {cmap.config.n_points} x {cmap.config.n_rolls} tool frames the arm reaches; the "
+             f"half facing you is cut away")
     atomic_write_text(path, with_map_legend(meshcat.StaticHtml(), title="reachability index D [%]", notes=notes,
                                             colormap="jet", ticks=("0", "50", "100")))
     return drawn
