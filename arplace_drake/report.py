@@ -154,6 +154,12 @@ def format_heading(summary: dict) -> str:
     return "\n".join(lines)
 
 
+def capability_map_lines(cmap: dict) -> list[str]:
+    """The report's lines on the capability map, from its ``info()``."""
+    return [f"{cmap['voxels']} voxels of {cmap['voxel_size'] * 100:g} cm, {cmap['voxels_reachable']} with a reachable "
+            f"sphere point; D_max = {cmap['d_max']:.0f} % (the paper's arm: 52 %). Built in {cmap['build_seconds']} s."]
+
+
 def write_report(summary: dict, out: pathlib.Path) -> None:
     """Writes out/report.md and out/report.html from the main job's summary."""
     t1 = summary["table1"]
@@ -164,9 +170,7 @@ def write_report(summary: dict, out: pathlib.Path) -> None:
         f"`arplace demo --profile {summary['profile']}` "
         f"in {summary['seconds']} s.", "",
         "## Capability map (§III)", "",
-        f"{cmap['voxels']} voxels of {cmap['voxel_size'] * 100:g} cm, {cmap['voxels_reachable']} with a reachable "
-        f"sphere point; "
-        f"D_max = {cmap['d_max']:.0f} % (the paper's arm: 52 %). Built in {cmap['build_seconds']} s.", "",
+        *capability_map_lines(cmap), "",
         "![Fig. 6](fig6_capability_slices.png)", "", "![Fig. 7](fig7_base_placements.png)", "",
         "Reachability spheres in Meshcat: [capmap_spheres.html](capmap_spheres.html).", "",
         "## Human demonstrations (§IV)", "",

@@ -11,7 +11,6 @@ from arplace_drake.systems.diagrams import (
     AddArplaceChain,
     ArplaceChain,
     ArplaceEpisode,
-    MakeArplaceDemoDiagram,
     MakeArplaceEpisode,
     run_episode,
 )

@@ -1,10 +1,10 @@
-"""Diagram builders in Drake's builder style: the ARPLACE chain, its demo, and a whole fetch episode.
+"""Diagram builders in Drake's builder style: the ARPLACE chain and a whole fetch episode.
 
 :func:`AddArplaceChain` adds ``CupCamera`` -> ``CupLocalizer`` -> ``ArplaceSystem`` ->
 ``ArplaceGoalSelector`` (and ``FixedGoalSelector`` for comparison) to a user's builder;
-:func:`MakeArplaceDemoDiagram` is the small closed diagram of ``scripts/embed_arplace.py``:
-the chain fed by a constant true cup, a constant camera position and a Gaussian
-``RandomSource`` for the camera noise.
+``arplace_drake.examples.embed`` is a small closed diagram around it to copy: the chain fed by
+a constant true cup, a constant camera position and a Gaussian ``RandomSource`` for the
+camera noise.
 
 :func:`MakeArplaceEpisode` builds a closed-loop fetch episode: the robot, the table and the
 cup in contact simulation (the physics judge's plant: SAP contact, PD control of every
@@ -33,10 +33,10 @@ from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Rgba, R
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, DiscreteContactApproximation
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
+from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import ConstantVectorSource, RandomSource
 
-from arplace_drake.config import CupOnTable, Scenario
+from arplace_drake.config import CupOnTable, Scenario, TablePose
 from arplace_drake.files import atomic_write_text
 from arplace_drake.localization import CameraConfig
 from arplace_drake.probability_map import ArplaceConfig, probability_map
@@ -51,7 +51,7 @@ from arplace_drake.trials.physics import STEP, AddRobotPdControl
 from arplace_drake.trials.runner import TrialRunner
 from arplace_drake.trials.spec import Outcome
 from arplace_drake.viz.meshcat import (
-    GOAL_RING_HEIGHT,
+    OUTCOME_HEIGHT,
     AddGoalToMeshcat,
     AddProbabilityMapToMeshcat,
     goal_radius_of,
@@ -71,48 +71,43 @@ class ArplaceChain:
 
 
 def AddArplaceChain(builder: DiagramBuilder, pdm, *, prior_mean, prior_cov, config: ArplaceConfig | None = None,
-                    period: float = 0.1) -> ArplaceChain:
+                    table: TablePose | None = None, camera: CameraConfig | None = None, fixed_offset=None,
+                    fixed_clearance: float | None = None, period: float = 0.1) -> ArplaceChain:
     """Adds the camera, the localiser, the map and both goal selectors, connected, to a builder.
 
     The camera's inputs (``true_cup``, ``camera_position``, ``noise``) are left for the caller
-    to connect.
+    to connect; the map's ``valid`` feeds the ARPLACE selector.
+
+    Args:
+        builder: your diagram's builder.
+        pdm: the ARPLACE model (a fitted PDM; ``arplace_drake.packages.shipped_model`` has one per
+            built-in robot).
+        prior_mean: the localiser's prior mean of the cup (x, y), table-top frame.
+        prior_cov: its 2x2 covariance, m^2.
+        config: the map's config.
+        table: the table's pose (None: at the world's origin).
+        camera: the camera's noise model.
+        fixed_offset: FIXED's offset from the believed cup (your robot's a-priori rule:
+            :func:`arplace_drake.experiments.table2.a_priori_fixed_offset`; None: the selector's default).
+        fixed_clearance: FIXED's edge clearance (:attr:`arplace_drake.robot.Robot.edge_clearance`;
+            None: the selector's default).
+        period: the localiser's observation period, seconds.
     """
-    camera = builder.AddNamedSystem("camera", CupCamera())
+    table = table or TablePose()
+    fixed_args = {k: v for k, v in (("offset", fixed_offset), ("clearance", fixed_clearance)) if v is not None}
+    camera = builder.AddNamedSystem("camera", CupCamera(camera, table=table))
     localizer = builder.AddNamedSystem("localizer", CupLocalizer(prior_mean, prior_cov, period=period))
-    arplace = builder.AddNamedSystem("arplace", ArplaceSystem(pdm, config or ArplaceConfig()))
+    arplace = builder.AddNamedSystem("arplace", ArplaceSystem(pdm, config or ArplaceConfig(), table))
     select = builder.AddNamedSystem("arplace_goal", ArplaceGoalSelector())
-    fixed = builder.AddNamedSystem("fixed_goal", FixedGoalSelector())
+    fixed = builder.AddNamedSystem("fixed_goal", FixedGoalSelector(table, **fixed_args))
     builder.Connect(camera.GetOutputPort("observation"), localizer.GetInputPort("observation"))
     builder.Connect(camera.GetOutputPort("observation_sigma"), localizer.GetInputPort("observation_sigma"))
     builder.Connect(localizer.GetOutputPort("cup_mean"), arplace.GetInputPort("cup_mean"))
     builder.Connect(localizer.GetOutputPort("cup_covariance"), arplace.GetInputPort("cup_covariance"))
     builder.Connect(arplace.GetOutputPort("probability_map"), select.GetInputPort("probability_map"))
+    builder.Connect(arplace.GetOutputPort("valid"), select.GetInputPort("valid"))
     builder.Connect(localizer.GetOutputPort("cup_mean"), fixed.GetInputPort("cup_mean"))
     return ArplaceChain(camera, localizer, arplace, select, fixed)
-
-
-def MakeArplaceDemoDiagram(pdm, *, true_cup, camera_position, prior_mean, prior_cov,
-                           seed: int = 0) -> tuple[Diagram, dict]:
-    """The chain fed by constant sources and a Gaussian noise source; returns (diagram, systems).
-
-    Exported outputs: ``base_goal`` (ARPLACE), ``fixed_base_goal``, ``probability_map``,
-    ``cup_mean``, ``cup_covariance``.
-    """
-    builder = DiagramBuilder()
-    cup = builder.AddNamedSystem("true_cup", ConstantVectorSource(np.asarray(true_cup, float)))
-    cam_pos = builder.AddNamedSystem("camera_position", ConstantVectorSource(np.asarray(camera_position, float)))
-    noise = builder.AddNamedSystem("noise", RandomSource(RandomDistribution.kGaussian, 2, 0.1))
-    chain = AddArplaceChain(builder, pdm, prior_mean=prior_mean, prior_cov=prior_cov,
-                            config=ArplaceConfig(random_seed=seed))
-    builder.Connect(cup.get_output_port(), chain.camera.GetInputPort("true_cup"))
-    builder.Connect(cam_pos.get_output_port(), chain.camera.GetInputPort("camera_position"))
-    builder.Connect(noise.get_output_port(), chain.camera.GetInputPort("noise"))
-    builder.ExportOutput(chain.arplace_goal.GetOutputPort("base_goal"), "base_goal")
-    builder.ExportOutput(chain.fixed_goal.GetOutputPort("base_goal"), "fixed_base_goal")
-    builder.ExportOutput(chain.arplace.GetOutputPort("probability_map"), "probability_map")
-    builder.ExportOutput(chain.localizer.GetOutputPort("cup_mean"), "cup_mean")
-    builder.ExportOutput(chain.localizer.GetOutputPort("cup_covariance"), "cup_covariance")
-    return builder.Build(), dict(camera=chain.camera, localizer=chain.localizer, arplace=chain.arplace, noise=noise)
 
 
 @dataclasses.dataclass
@@ -298,8 +293,8 @@ def SaveEpisodeRecording(episode: ArplaceEpisode, meshcat, path, result: dict, *
     success = result["outcome"] == Outcome.SUCCESS.value
     end = (result.get("base_path") or [result.get("goal") or [0.0, 0.0]])[-1]
     meshcat.SetObject("episode/outcome", Sphere(0.08), Rgba(0.1, 0.8, 0.2, 1) if success else Rgba(0.9, 0.1, 0.1, 1))
-    meshcat.SetTransform("episode/outcome", RigidTransform([float(end[0]), float(end[1]), GOAL_RING_HEIGHT + 0.3]))
-    notes = (f"red rings: the base goal; sphere over them: the outcome, <b>{html_escape(result['outcome'])}</b> "
+    meshcat.SetTransform("episode/outcome", RigidTransform([float(end[0]), float(end[1]), OUTCOME_HEIGHT]))
+    notes = (f"red ring: the base goal; sphere over the robot: the outcome, <b>{html_escape(result['outcome'])}</b> "
              f"({html_escape(str(result.get('detail', '')))})")
     title = "ARPLACE map the goal was chosen from: P(success)" if pdm is not None else "episode"
     atomic_write_text(path, with_map_legend(meshcat.StaticHtml(), title=title, notes=notes,

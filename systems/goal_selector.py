@@ -100,7 +100,7 @@ class ArplaceGoalSelector(_HeldGoal):
         self.DeclareVectorOutputPort("goal_pose", 3, lambda c, o: o.SetFromVector(
             [*self._goal(c), self._arm_and_p(c)[2]]))
         self.DeclareVectorOutputPort("arm", 1, lambda c, o: o.SetFromVector(self._arm_and_p(c)[:1]))
-        self.DeclareVectorOutputPort("goal_probability", 1, lambda c, o: o.SetFromVector(self._arm_and_p(c)[1:]))
+        self.DeclareVectorOutputPort("goal_probability", 1, lambda c, o: o.SetFromVector(self._arm_and_p(c)[1:2]))
 
     def _map_usable(self, context) -> bool:
         if self._valid.HasValue(context) and self._valid.Eval(context)[0] < 0.5:

@@ -1,7 +1,6 @@
-"""scripts/embed_arplace.py: CupLocalizer, ArplaceSystem and the goal selectors in a user's diagram."""
+"""arplace_drake.examples.embed: CupLocalizer, ArplaceSystem and the goal selectors in a user's diagram."""
 
 import json
-import pathlib
 import subprocess
 import sys
 
@@ -11,7 +10,7 @@ from arplace_drake import goals, probability_map
 from arplace_drake.config import training_tasks
 from arplace_drake.learning.pdm import PointDistributionModel
 
-SCRIPT = pathlib.Path(__file__).resolve().parents[1] / "scripts" / "embed_arplace.py"
+EXAMPLE = [sys.executable, "-m", "arplace_drake.examples.embed"]
 ANG = np.linspace(0, 2 * np.pi, 40, endpoint=False)
 
 
@@ -26,7 +25,7 @@ def test_example_diagram_localises_the_cup_and_picks_the_maps_best_cell(tmp_path
     pdm = _synthetic_pdm()
     pdm.save(tmp_path / "pdm.npz")
     html = tmp_path / "arplace.html"
-    p = subprocess.run([sys.executable, str(SCRIPT), "--pdm", str(tmp_path / "pdm.npz"), "--cup", "0.1", "-0.2",
+    p = subprocess.run([*EXAMPLE, "--pdm", str(tmp_path / "pdm.npz"), "--cup", "0.1", "-0.2",
                         "--trial", "--html", str(html)], capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stderr
     out = json.loads(p.stdout)
@@ -44,6 +43,6 @@ def test_example_diagram_localises_the_cup_and_picks_the_maps_best_cell(tmp_path
 
 
 def test_example_reports_a_missing_model_in_one_line(tmp_path):
-    p = subprocess.run([sys.executable, str(SCRIPT), "--pdm", str(tmp_path / "none.npz")],
+    p = subprocess.run([*EXAMPLE, "--pdm", str(tmp_path / "none.npz")],
                        capture_output=True, text=True, timeout=300)
     assert p.returncode == 2 and "no PDM file" in p.stderr and "Traceback" not in p.stderr

@@ -7,7 +7,7 @@ from html import escape as html_escape
 import matplotlib
 import matplotlib.colors
 import numpy as np
-from pydrake.geometry import Meshcat, MeshcatParams, Rgba, Sphere
+from pydrake.geometry import Cylinder, Meshcat, MeshcatParams, Rgba, Sphere
 from pydrake.math import RigidTransform
 from pydrake.perception import BaseField, Fields, PointCloud
 
@@ -119,14 +119,14 @@ def AddProbabilityMapToMeshcat(meshcat: Meshcat, grid, *, goal=None, goal_radius
     """Draws an ARPLACE probability map on the floor as a heat map (Fig. 12 b), and the goal.
 
     Every cell whose probability is at least ``min_value`` becomes a coloured square
-    (matplotlib's "viridis": dark low, yellow high); the goal, when given, red rings of
+    (matplotlib's "viridis": dark low, yellow high); the goal, when given, a red ring of
     ``goal_radius`` (:func:`AddGoalToMeshcat`; :func:`goal_radius_of` a robot).
 
     Args:
         meshcat: where to draw.
         grid: a :class:`arplace_drake.grid.Grid2D` with values in [0, 1] (world frame).
         goal: the chosen base position (x, y), or None.
-        goal_radius: the goal rings' inner radius, metres (wider than the robot's footprint).
+        goal_radius: the goal ring's inner radius, metres (wider than the robot's footprint).
         path: the Meshcat path; the map is ``path/map``, the goal ``path/goal``.
         min_value: cells below this are left out, so the floor shows through.
         z: height above the floor, metres.
@@ -149,17 +149,16 @@ def AddProbabilityMapToMeshcat(meshcat: Meshcat, grid, *, goal=None, goal_radius
         AddGoalToMeshcat(meshcat, goal, goal_radius, path=f"{path}/goal")
 
 
-# The goal's ring above the robot, metres above the floor: higher than the built-in robots' heads.
-GOAL_RING_HEIGHT = 2.0
 GOAL_RED = Rgba(0.9, 0.1, 0.1, 1.0)
+# The outcome sphere of trial and episode pages, metres above the floor (over the robot).
+OUTCOME_HEIGHT = 1.9
 
 
 def AddGoalToMeshcat(meshcat: Meshcat, goal, radius: float, *, path: str = "arplace/goal") -> None:
-    """Marks a base goal (x, y in W): a red ring of ``radius`` on the floor around it and one above it.
+    """Marks a base goal (x, y in W): a red ring of ``radius`` on the floor around it, and a dot at its centre.
 
-    The rings are wider than the robot's footprint (give its half extent plus a margin), so the
-    robot standing at its goal never hides them: the floor ring shows around the base, the upper
-    one (at GOAL_RING_HEIGHT, with a red dot at its centre) above any part of the robot.
+    The ring is wider than the robot's footprint (give its half extent plus a margin), so the
+    robot standing at its goal never hides it: it shows around the base.
     """
     x, y = float(goal[0]), float(goal[1])
     ang = np.linspace(0.0, 2 * np.pi, 49)[:-1]
@@ -169,15 +168,14 @@ def AddGoalToMeshcat(meshcat: Meshcat, goal, radius: float, *, path: str = "arpl
                             np.concatenate([inner * np.sin(ang), outer * np.sin(ang)]), np.zeros(2 * n)])
     k, k1 = np.arange(n), (np.arange(n) + 1) % n
     faces = np.vstack([np.column_stack([k, k1, n + k]), np.column_stack([k1, n + k1, n + k])])
-    for name, height in (("floor", 0.012), ("above", GOAL_RING_HEIGHT)):
-        meshcat.SetTriangleMesh(f"{path}/{name}", ring.T.astype(float), faces.T.astype(np.int32), GOAL_RED)
-        meshcat.SetTransform(f"{path}/{name}", RigidTransform([x, y, height]))
-    meshcat.SetObject(f"{path}/dot", Sphere(0.04), GOAL_RED)
-    meshcat.SetTransform(f"{path}/dot", RigidTransform([x, y, GOAL_RING_HEIGHT]))
+    meshcat.SetTriangleMesh(f"{path}/ring", ring.T.astype(float), faces.T.astype(np.int32), GOAL_RED)
+    meshcat.SetTransform(f"{path}/ring", RigidTransform([x, y, 0.012]))
+    meshcat.SetObject(f"{path}/dot", Cylinder(0.03, 0.01), GOAL_RED)
+    meshcat.SetTransform(f"{path}/dot", RigidTransform([x, y, 0.012]))
 
 
 def goal_radius_of(robot) -> float:
-    """The goal rings' radius for a robot: its footprint's half extent plus 5 cm, metres."""
+    """The goal ring's radius for a robot: its footprint's half extent plus 5 cm, metres."""
     return robot.description.base.footprint.half_extent() + 0.05
 
 
@@ -194,9 +192,10 @@ def srgb_to_linear(rgb) -> np.ndarray:
 
 # Where every view's camera sits relative to its focus, in the table's frame (x along the
 # table's long edge, y from the robot's side towards the table), metres: on the robot's side,
-# off to one side, and high, so that the robot standing at its goal hides neither the goal's
-# ring nor the table and cup behind it.
-CAMERA_OFFSET = (1.3, -1.5, 2.6)
+# well off to one side along the table's edge, and high. The robot standing at its goal then
+# hides floor beside it, not the cells between it and the table where the map's best lie,
+# nor its goal ring, the table or the cup.
+CAMERA_OFFSET = (1.2, -0.6, 3.6)
 CAMERA_TARGET_HEIGHT = 0.4
 
 
@@ -234,7 +233,7 @@ _KEY = """
 
 
 def with_map_legend(html: str, title: str = "ARPLACE map: P(success)",
-                    notes: str = "red rings: the base goal", *, colormap: str = "viridis",
+                    notes: str = "red ring: the base goal", *, colormap: str = "viridis",
                     ticks=("0", "0.5", "1"), colour_key: bool = True) -> str:
     """A saved Meshcat page with a colour key (``colormap`` from its low to its high end) and notes.
 
@@ -273,7 +272,7 @@ def RecordTrialHtml(spec, result, path, *, fps: int = 20, probability_map=None, 
         judge.judge(base_path, arm, arm_path, 0, result.cup_true, spec.table)
         judge.visualizer.StopRecording()
         judge.visualizer.PublishRecording()
-        meshcat.SetTransform("trial/outcome", RigidTransform([base_path[-1][0], base_path[-1][1], 1.9]))
+        meshcat.SetTransform("trial/outcome", RigidTransform([base_path[-1][0], base_path[-1][1], OUTCOME_HEIGHT]))
         _save_trial_html(meshcat, path, probability_map)
         return
     scenario = Scenario(table=spec.table, cup=CupOnTable(*result.cup_true))
@@ -296,7 +295,7 @@ def RecordTrialHtml(spec, result, path, *, fps: int = 20, probability_map=None, 
     for i, (base, qa) in enumerate(knots):
         ctx.SetTime(i / fps)
         plant.SetPositions(pc, models.robot_positions(base=base, arms={arm: qa} if qa is not None else None))
-        meshcat.SetTransform("trial/outcome", RigidTransform([base[0], base[1], 1.9]), i / fps)
+        meshcat.SetTransform("trial/outcome", RigidTransform([base[0], base[1], OUTCOME_HEIGHT]), i / fps)
         diagram.ForcedPublish(ctx)
     viz.StopRecording()
     viz.PublishRecording()
@@ -317,5 +316,5 @@ def _draw_trial_markers(meshcat, spec, result, base_path, probability_map) -> No
 
 def _save_trial_html(meshcat, path, probability_map) -> None:
     html = meshcat.StaticHtml()
-    notes = "red rings: the base goal; sphere over the robot: the outcome (green success, red failure)"
+    notes = "red ring: the base goal; sphere over the robot: the outcome (green success, red failure)"
     atomic_write_text(path, with_map_legend(html, notes=notes) if probability_map is not None else html)
