@@ -54,7 +54,9 @@ from arplace_drake.viz.meshcat import (
     OUTCOME_HEIGHT,
     AddGoalToMeshcat,
     AddProbabilityMapToMeshcat,
+    SetSceneCamera,
     goal_radius_of,
+    scene_focus,
     with_map_legend,
 )
 
@@ -289,6 +291,9 @@ def SaveEpisodeRecording(episode: ArplaceEpisode, meshcat, path, result: dict, *
                                    goal=result["goals"][0], goal_radius=radius)
     elif result.get("goal") is not None:
         AddGoalToMeshcat(meshcat, result["goal"], radius)
+    if result["goals"] and prior_mean is not None and table is not None:
+        # The page opens on the goal the map chose and the cup it was chosen for.
+        SetSceneCamera(meshcat, table, scene_focus(table, prior_mean, result["goals"][0]))
     # The outcome: a sphere over where the base ended (green success, red failure) and a line of text.
     success = result["outcome"] == Outcome.SUCCESS.value
     end = (result.get("base_path") or [result.get("goal") or [0.0, 0.0]])[-1]

@@ -72,7 +72,7 @@ def test_an_episode_runs_in_a_fresh_folder_with_the_shipped_model(tmp_path):
     (target,) = [c["value"] for c in commands if c.get("type") == "set_target"][-1:]
     t_W = np.array([target[0], -target[2]])
     goal = np.array(out["goals"][0][:2])
-    cup = np.array(out["true_cup"]) + [0.0, 0.0]                  # the built-in table sits at the origin
+    cup = np.array([0.0, -0.2])                       # the believed cup; the built-in table sits at the origin
     along = np.dot(t_W - goal, cup - goal) / np.dot(cup - goal, cup - goal)
     off = np.linalg.norm(goal + along * (cup - goal) - t_W)
     assert 0.2 < along < 0.8 and off < 0.05
@@ -146,24 +146,29 @@ def test_the_cov_flag_has_one_default_everywhere():
 
 
 def test_parser_warnings_of_a_model_are_one_line(tmp_path, caplog):
-    from pydrake.multibody.plant import MultibodyPlant
+    from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+    from pydrake.systems.framework import DiagramBuilder
 
     from arplace_drake.cli.app import configure_logging
     from arplace_drake.packages import MakeParser
     urdf = (models_dir() / "panda_arm.urdf").read_text()
-    urdf = urdf.replace('<joint name="panda_joint1" type="revolute">', '<joint name="panda_joint1" type="revolute">'
-                        + '<safety_controller k_velocity="1"/><calibration rising="0"/>' * 5)
+    for j in (1, 2, 3):
+        urdf = urdf.replace(f'<joint name="panda_joint{j}" type="revolute">', f'<joint name="panda_joint{j}" '
+                            f'type="revolute"><safety_controller k_velocity="1"/><calibration rising="0"/>')
     (tmp_path / "arm.urdf").write_text(urdf)
     configure_logging(0)
     with caplog.at_level(logging.WARNING, logger="drake"):
-        MakeParser(MultibodyPlant(0.0)).AddModels(file_name=str(tmp_path / "arm.urdf"))
+        plant, _ = AddMultibodyPlantSceneGraph(DiagramBuilder(), 0.0)
+        MakeParser(plant).AddModels(file_name=str(tmp_path / "arm.urdf"))
     lines = [r.getMessage() for r in caplog.records if "arm.urdf" in r.getMessage()]
-    assert len(lines) == 1 and "-v" in lines[0] and "safety_controller" in lines[0] + "calibration"
+    assert len(lines) == 1 and "-v" in lines[0]
+    assert "'safety_controller'" in lines[0] or "'calibration'" in lines[0]
     configure_logging(1)                                                     # -v: every warning
     caplog.clear()
     with caplog.at_level(logging.WARNING, logger="drake"):
-        MakeParser(MultibodyPlant(0.0)).AddModels(file_name=str(tmp_path / "arm.urdf"))
-    assert len([r for r in caplog.records if "arm.urdf" in r.getMessage()]) == 10
+        plant, _ = AddMultibodyPlantSceneGraph(DiagramBuilder(), 0.0)
+        MakeParser(plant).AddModels(file_name=str(tmp_path / "arm.urdf"))
+    assert len([r for r in caplog.records if "arm.urdf" in r.getMessage()]) == 6          # 2 tags x 3 joints
     configure_logging(0)
 
 
