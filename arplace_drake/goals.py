@@ -132,3 +132,24 @@ def fixed_offset_a_priori(cmap, X_BA: np.ndarray, X_OT: np.ndarray, lower, upper
     i, j = _deepest_best(score)
     offset = grid.centres()[i, j] - X_WO[:2, 3]
     return offset, {"reachability_index": round(float(score[i, j]), 2), "candidates": int(feasible.sum())}
+
+
+def robot_fixed_offset(cmap, robot, arm: str = "") -> tuple[np.ndarray, dict]:
+    """FIXED's a-priori offset for a robot's arm and the side grasp (no trial is used).
+
+    :func:`fixed_offset_a_priori` over the robot's exploration rectangle
+    (:meth:`arplace_drake.robot.Robot.exploration_box`), for its arm's mount and the side grasp.
+
+    Args:
+        cmap: the arm's capability map.
+        robot: an :class:`arplace_drake.robot.Robot`.
+        arm: the arm ("": the robot's first).
+
+    Returns:
+        (offset (dx, dy) from the believed cup in the table-top frame, what the rule found).
+    """
+    from arplace_drake.grasp import SideGrasp
+    lower, upper = robot.exploration_box()
+    grasp = SideGrasp()
+    return fixed_offset_a_priori(cmap, robot.arm(robot.default_arm(arm)).X_BA, grasp.X_OT(), lower, upper,
+                                 standoff=grasp.standoff)

@@ -90,7 +90,7 @@ def AddArplaceChain(builder: DiagramBuilder, pdm, *, prior_mean, prior_cov, conf
         table: the table's pose (None: at the world's origin).
         camera: the camera's noise model.
         fixed_offset: FIXED's offset from the believed cup (your robot's a-priori rule:
-            :func:`arplace_drake.experiments.table2.a_priori_fixed_offset`; None: the selector's default).
+            :func:`arplace_drake.goals.robot_fixed_offset`; None: the selector's default).
         fixed_clearance: FIXED's edge clearance (:attr:`arplace_drake.robot.Robot.edge_clearance`;
             None: the selector's default).
         period: the localiser's observation period, seconds.
@@ -145,7 +145,7 @@ def MakeArplaceEpisode(robot, scenario: Scenario, pdm=None, strategy: str = "arp
         prior_cov: its 2x2 covariance, m^2 (default 0.01 I).
         goal: the base goal of ``strategy="goal"``.
         fixed_offset: FIXED's offset (table-top frame) from the believed cup, needed for
-            "fixed" (:func:`arplace_drake.experiments.table2.a_priori_fixed_offset` gives the
+            "fixed" (:func:`arplace_drake.goals.robot_fixed_offset` gives the
             a-priori rule's from the robot's capability map).
         config: the episode's timing, arm, heading and least-commitment settings.
         arplace_config: the map's settings.
@@ -196,7 +196,7 @@ def MakeArplaceEpisode(robot, scenario: Scenario, pdm=None, strategy: str = "arp
         goal_port, valid_port = selector.GetOutputPort("base_goal"), arplace.GetOutputPort("valid")
     elif strategy == "fixed":
         if fixed_offset is None:
-            raise ValueError("strategy 'fixed' needs fixed_offset (table2.a_priori_fixed_offset gives the rule's)")
+            raise ValueError("strategy 'fixed' needs fixed_offset (goals.robot_fixed_offset gives the rule's)")
         selector = builder.AddNamedSystem("fixed_goal", FixedGoalSelector(table, fixed_offset, robot.edge_clearance,
                                                                           period=0.5))
         builder.Connect(localizer.GetOutputPort("cup_mean"), selector.GetInputPort("cup_mean"))

@@ -129,7 +129,7 @@ class FixedGoalSelector(_HeldGoal):
     """The paper's FIXED: always the same offset from the believed cup, clear of the table.
 
     Give your robot's a-priori offset
-    (:func:`arplace_drake.experiments.table2.a_priori_fixed_offset` of its capability map)
+    (:func:`arplace_drake.goals.robot_fixed_offset` of its capability map)
     and its edge clearance (:attr:`arplace_drake.robot.Robot.edge_clearance`); the defaults
     are the offset this project first used for the B21, tuned on its learnt region, and the
     B21's clearance.

@@ -103,14 +103,12 @@ def _episode(args) -> int:
         pdm = pdm_of(args, robot, quiet=args.json)
     elif args.strategy == "fixed":
         from arplace_drake.capability_map import build_or_load, config_for_arm
-        from arplace_drake.experiments.common import RunSettings
-        from arplace_drake.experiments.table2 import a_priori_fixed_offset
+        from arplace_drake.goals import robot_fixed_offset
         # FIXED's map is the arm's map from the cache (built there on first use); nothing is written
         # into an output folder.
-        run = RunSettings(robot=robot, cache_dir=args.cache_dir, out_dir=args.cache_dir)
-        cmap = build_or_load(None, config_for_arm(robot, args.arm if args.arm != "either" else ""),
-                             cache_dir=args.cache_dir, quiet=args.json)
-        fixed_offset, _ = a_priori_fixed_offset(cmap, run, args.arm)
+        arm = args.arm if args.arm != "either" else ""
+        cmap = build_or_load(None, config_for_arm(robot, arm), cache_dir=args.cache_dir, quiet=args.json)
+        fixed_offset, _ = robot_fixed_offset(cmap, robot, arm)
     elif args.goal is None:
         raise ConfigError("--strategy goal needs --goal X Y (world frame)")
     if args.html:

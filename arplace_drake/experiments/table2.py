@@ -41,10 +41,9 @@ from arplace_drake.goals import (
     arm_to_use,
     arplace_goal,
     fixed_goal,
-    fixed_offset_a_priori,
     goal_probability,
+    robot_fixed_offset,
 )
-from arplace_drake.grasp import SideGrasp
 from arplace_drake.grid import Grid2D
 from arplace_drake.learning.pdm import PointDistributionModel
 from arplace_drake.learning.rbf import fit_or_constant
@@ -116,10 +115,8 @@ def choose_turn(run: RunSettings) -> dict:
 
 
 def a_priori_fixed_offset(cmap: CapabilityMap, run: RunSettings, arm: str = "") -> tuple[np.ndarray, dict]:
-    """FIXED's a-priori offset for the run's robot's arm and the side grasp (no trial is used)."""
-    rect = run.exploration()
-    return fixed_offset_a_priori(cmap, run.robot.arm(run.robot.default_arm(arm)).X_BA, SideGrasp().X_OT(),
-                                 rect.lower, rect.upper, standoff=SideGrasp().standoff)
+    """FIXED's a-priori offset for the run's robot's arm (:func:`arplace_drake.goals.robot_fixed_offset`)."""
+    return robot_fixed_offset(cmap, run.robot, arm)
 
 
 def strategies_for(run: RunSettings) -> tuple[str, ...]:
