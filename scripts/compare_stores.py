@@ -8,8 +8,10 @@ folders, before and after, then
     python scripts/compare_stores.py before/trials.sqlite after/trials.sqlite
 
 Prints one JSON object: the row counts, ``same_ids``, ``same_outcomes`` (outcome and the
-whole result but its wall-clock timings, trial by trial), ``identical`` (both), and up to
-ten differences. Exits 1 when the stores differ.
+whole result but its wall-clock timings and its ``detail`` sentence, trial by trial),
+``identical`` (both), ``changed_details`` (trials whose sentence alone was reworded: the
+kinematic judge's success sentence was in round 3), and up to ten differences. Exits 1 when
+the stores differ.
 """
 
 from __future__ import annotations
@@ -28,7 +30,8 @@ def _rows(path: str) -> dict:
         for trial_id, tag, outcome, result in db.execute("SELECT trial_id, tag, outcome, result FROM trials"):
             r = json.loads(result)
             r.pop("timings", None)
-            out[trial_id] = (tag, outcome, r)
+            detail = r.pop("detail", "")
+            out[trial_id] = (tag, outcome, r, detail)
         return out
     finally:
         db.close()
@@ -38,10 +41,12 @@ def compare(a_path: str, b_path: str) -> dict:
     """The comparison of two stores as a JSON-able dict."""
     a, b = _rows(a_path), _rows(b_path)
     only_a, only_b = sorted(set(a) - set(b)), sorted(set(b) - set(a))
-    changed = [t for t in sorted(set(a) & set(b)) if a[t] != b[t]]
+    common = sorted(set(a) & set(b))
+    changed = [t for t in common if a[t][:3] != b[t][:3]]
+    details = sum(a[t][3] != b[t][3] for t in common if a[t][:3] == b[t][:3])
     diffs = [{"trial_id": t, "before": a[t][:2], "after": b[t][:2]} for t in changed[:10]]
     return {"before": a_path, "after": b_path, "trials_before": len(a), "trials_after": len(b),
-            "only_before": len(only_a), "only_after": len(only_b), "changed": len(changed),
+            "only_before": len(only_a), "only_after": len(only_b), "changed": len(changed), "changed_details": details,
             "same_ids": not only_a and not only_b, "same_outcomes": not changed,
             "identical": not only_a and not only_b and not changed, "differences": diffs}
 

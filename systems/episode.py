@@ -8,8 +8,9 @@ replans when the goal has moved more than ``replan_threshold`` while the base is
 than ``commit_distance`` from it); ``LOOK_AGAIN`` (``look_on_arrival`` seconds of close-range
 observations, then the base turns to face the estimate); ``REACH`` (IK and an OMPL arm path
 to the estimated cup, close, lift); ``DONE``. It plans with a
-:class:`~arplace_drake.trials.TrialRunner`'s planners and judges the grasp as the physics
-judge does (:func:`arplace_drake.trials.physics.grasp_outcome`).
+:class:`~arplace_drake.trials.TrialRunner`'s :class:`~arplace_drake.trials.planner.FetchPlanner`
+(the goal pose, its check, the base path, the turn and the reach decided exactly as in a trial) and
+judges the grasp as the physics judge does (:func:`arplace_drake.trials.physics.grasp_outcome`).
 :func:`arplace_drake.systems.diagrams.MakeArplaceEpisode` builds the diagram around it.
 """
 
@@ -17,7 +18,6 @@ from __future__ import annotations
 
 import dataclasses
 import enum
-import math
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -27,6 +27,7 @@ from arplace_drake import frames
 from arplace_drake.config import TABLE_HEIGHT, ConfigError
 from arplace_drake.errors import shown
 from arplace_drake.trials.physics import drive_knots, grasp_outcome, manipulation_knots
+from arplace_drake.trials.planner import Failure
 from arplace_drake.trials.runner import TrialRunner
 from arplace_drake.trials.spec import Outcome
 
@@ -134,7 +135,7 @@ class EpisodeSupervisor(LeafSystem):
     def __init__(self, runner: TrialRunner, plant, models, pd, config: EpisodeConfig):
         super().__init__()
         self.set_name("episode_supervisor")           # a readable default name, as Drake's own systems have
-        self._runner, self._plant, self._models, self._pd, self._config = runner, plant, models, pd, config
+        self._planner, self._plant, self._models, self._pd, self._config = runner.planner, plant, models, pd, config
         self._robot = runner.robot
         self._table = runner.table
         self._arms = (tuple(self._robot.arm_names()) if config.arm == "either"
@@ -203,25 +204,18 @@ class EpisodeSupervisor(LeafSystem):
             m.times, m.knots = _hold(_first_order_hold(m, t)[0], t)
         state.get_mutable_abstract_state(self._memory).set_value(m)
 
-    def _goal_pose(self, context) -> np.ndarray:
-        belief = frames.X_WO(self._table, self._mean.Eval(context))[:2, 3]
-        return frames.facing(self._goal.Eval(context), belief, self._config.heading_offset)
-
     def _plan_drive(self, context, m: _Memory, t: float, x) -> None:
         """Reads the goal and plans the base path from where the base is (LOOK -> DRIVE)."""
         if self._valid.Eval(context)[0] < 0.5:
             return                                               # no goal yet: keep looking
-        checker = self._runner.checker
-        goal = self._goal_pose(context)
+        planner = self._planner
+        goal = planner.goal_pose(self._goal.Eval(context), self._mean.Eval(context), self._config.heading_offset)
         cup_xy = frames.world_to_table(self._table, self._cup.EvalPoseInWorld(self._pc).translation()[:2])
-        if not checker.free(checker.q(goal, cup_xy=cup_xy)):
-            m.goal = goal
-            raise _Failure(Outcome.BASE_GOAL_IN_COLLISION, "the base or tucked arms overlap the table at the goal")
         start = x[self._models.base_q] if m.phase == Phase.LOOK else _first_order_hold(m, t)[0][self._local["base"]]
-        path = self._runner.base_planner.plan(start, goal, seed=self._config.seed + m.replans)
-        if path is None:
+        path = planner.check_goal(goal, cup_xy) or planner.plan_base(start, goal, seed=self._config.seed + m.replans)
+        if isinstance(path, Failure):
             m.goal = goal
-            raise _Failure(Outcome.NO_BASE_PATH, "OMPL found no collision-free base path")
+            raise _Failure(path.outcome, path.detail)
         q_now = _first_order_hold(m, t)[0]
         times, knots = drive_knots(self._robot, self._arms[0], self._local, q_now, path,
                                    self._robot.arms[self._arms[0]].tuck)
@@ -257,24 +251,22 @@ class EpisodeSupervisor(LeafSystem):
 
     def _reach(self, context, m: _Memory, t: float) -> None:
         """Turns to face the estimate, plans the reach and its grasp and lift (LOOK_AGAIN -> REACH)."""
-        c, checker = self._config, self._runner.checker
+        c = self._config
         m.estimate = self._mean.Eval(context).copy()
         goal, q_now = m.goal, _first_order_hold(m, t)[0]
         times, knots = np.array([t]), q_now[:, None]
-        if c.turn_on_arrival:
-            turned = frames.facing(goal[:2], frames.X_WO(self._table, m.estimate)[:2, 3], c.heading_offset)
-            turned[2] = goal[2] + math.remainder(turned[2] - goal[2], 2 * math.pi)
-            if abs(turned[2] - goal[2]) > 1e-9 and checker.edge_free(checker.q(goal), checker.q(turned)):
-                dt, dq = drive_knots(self._robot, self._arms[0], self._local, q_now, np.stack([goal, turned]),
-                                     self._robot.arms[self._arms[0]].tuck)
-                times, knots = t + dt[1:], dq[:, 1:]
-                m.base_path = m.base_path + [list(turned)]
-                m.goal = goal = turned
-        reached = self._runner.plan_arm(goal, m.estimate, self._arms, c.seed)
-        if isinstance(reached[0], Outcome):
+        turned = self._planner.turn_to_face(goal, m.estimate, c.heading_offset) if c.turn_on_arrival else None
+        if turned is not None:
+            dt, dq = drive_knots(self._robot, self._arms[0], self._local, q_now, np.stack([goal, turned]),
+                                 self._robot.arms[self._arms[0]].tuck)
+            times, knots = t + dt[1:], dq[:, 1:]
+            m.base_path = m.base_path + [list(turned)]
+            m.goal = goal = turned
+        reached = self._planner.plan_reach(goal, m.estimate, self._arms, c.seed)
+        if isinstance(reached, Failure):
             m.times, m.knots = _hold(knots[:, -1], times[-1])
-            raise _Failure(*reached)
-        m.arm, arm_path, _ = reached
+            raise _Failure(reached.outcome, reached.detail)
+        m.arm, arm_path = reached.arm, reached.path
         local = self._pd.local[m.arm]
         more_t, more_q = manipulation_knots(self._robot, m.arm, local, knots[:, -1], goal, arm_path, t0=times[-1])
         if times[0] > t:
