@@ -208,7 +208,7 @@ def _xml_references(path: pathlib.Path, where: str):
     try:
         root = ET.parse(path).getroot()
     except ET.ParseError as e:
-        raise ModelFileError(f"{where}: {path.name} is not XML: {e}") from None
+        raise ModelFileError(f"{where}: {path.name} does not parse (not XML: {e})") from None
     for element in root.iter():
         tag = element.tag.rsplit("}", 1)[-1] if isinstance(element.tag, str) else ""
         for attribute in ("filename", "file"):

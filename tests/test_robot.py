@@ -179,7 +179,7 @@ def test_model_that_does_not_parse_and_arm_that_cannot_reach_the_table(tmp_path)
     with pytest.raises(ConfigError, match=r"tiny\.yaml: arms\[0\]: the arm cannot reach the table top"):
         load_robot(tmp_path / "tiny.yaml")
     (tmp_path / "tiny.urdf").write_text(TINY_ARM.replace("</robot>", ""))
-    with pytest.raises(ConfigError, match=r"tiny\.yaml: models\[0\] \(tiny\.urdf\) does not parse"):
+    with pytest.raises(ConfigError, match=r"tiny\.yaml: models\[0\]\.url: tiny\.urdf does not parse"):
         load_robot(tmp_path / "tiny.yaml")
 
 

@@ -155,8 +155,8 @@ class RobotDescription:
         for a in self.arms:
             if a.name == name:
                 return a
-        raise ConfigError(f"robot {shown(self.name)} has no arm {shown(name)} (its arms: "
-                          f"{shown(', '.join(a.name for a in self.arms))})")
+        raise ConfigError(f"robot {self.name} has no arm {shown(name)} (its arms: "
+                          f"{', '.join(a.name for a in self.arms)})")
 
     def arm_names(self) -> list[str]:
         """The arms' names, in order (the order 'either' tries them in)."""
