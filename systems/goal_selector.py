@@ -21,41 +21,54 @@ from arplace_drake.grid import Grid2D
 
 
 class _HeldGoal(LeafSystem):
-    """A selector whose goal holds its last good value while its input cannot give one.
+    """A selector whose answer holds its last good value while its inputs cannot give one.
 
-    The goal is refreshed every ``period`` seconds into discrete state (the goal, then 1 once
-    a good goal was seen); in between and while the input is unusable, the outputs read the
-    held goal. ``goal_valid`` (1) is 1 whenever ``base_goal`` holds a goal that came from a good
+    The answer (a vector whose first two entries are the goal (x, y)) is computed once per
+    input change into a cache entry (:meth:`_Answer`: the answer, or NaN when the inputs
+    cannot give one). Every ``period`` seconds a good answer is copied into discrete state,
+    with a flag that one was seen; the outputs read the cached answer when it is good, else
+    the held one. ``goal_valid`` (1) is 1 whenever ``base_goal`` holds a goal from a good
     input (now, or held from an earlier one), from the first evaluation on: 0 only until the
     first good goal.
     """
 
-    def __init__(self, period: float):
-        super().__init__()
-        self._held = self.DeclareDiscreteState(3)
+    def _DeclareHeldAnswer(self, period: float, width: int, inputs) -> None:
+        """Declares the answer's cache entry (depending on ``inputs``), the held state and ``goal_valid``."""
+        self._width = width
+        self._held = self.DeclareDiscreteState(width + 1)
+        self._now = self.DeclareCacheEntry(
+            "answer", ValueProducer(allocate=AbstractValue.Make(np.full(width, np.nan)).Clone, calc=self._CalcNow),
+            prerequisites_of_calc={self.input_port_ticket(p.get_index()) for p in inputs})
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._Refresh)
-        self.DeclareVectorOutputPort("goal_valid", 1, lambda c, o: o.SetAtIndex(0, self._valid_now(c)))
+        self.DeclareVectorOutputPort("goal_valid", 1, lambda c, o: o.SetAtIndex(0, self._answer(c)[1]),
+                                     prerequisites_of_calc={self._now.ticket(), self.discrete_state_ticket(self._held)})
 
-    def _valid_now(self, context) -> float:
-        goal = self._goal_now(context)
-        if goal is not None and np.all(np.isfinite(goal)):
-            return 1.0
-        return float(context.get_discrete_state(self._held).get_value()[2])
-
-    def _goal_now(self, context):
-        """The goal (x, y) from the inputs now, or None when they cannot give one."""
+    def _Answer(self, context) -> np.ndarray | None:
+        """The answer from the inputs now, or None when they cannot give one."""
         raise NotImplementedError
 
-    def _Refresh(self, context, state) -> None:
-        goal = self._goal_now(context)
-        if goal is not None and np.all(np.isfinite(goal)):
-            state.get_mutable_vector(self._held).SetFromVector([*goal, 1.0])
+    def _CalcNow(self, context, value) -> None:
+        answer = self._Answer(context)
+        ok = answer is not None and np.all(np.isfinite(answer[:2]))
+        value.set_value(np.asarray(answer, float) if ok else np.full(self._width, np.nan))
 
-    def _goal(self, context) -> np.ndarray:
-        goal = self._goal_now(context)
-        if goal is not None and np.all(np.isfinite(goal)):
-            return np.asarray(goal, float)
-        return context.get_discrete_state(self._held).get_value()[:2].copy()
+    def _Refresh(self, context, state) -> None:
+        now = self._now.Eval(context)
+        if np.all(np.isfinite(now[:2])):
+            state.get_mutable_vector(self._held).SetFromVector([*now, 1.0])
+
+    def _answer(self, context) -> tuple[np.ndarray, float]:
+        """(the answer the outputs give, 1.0 if it comes from a good input now or before)."""
+        now = self._now.Eval(context)
+        if np.all(np.isfinite(now[:2])):
+            return now, 1.0
+        held = context.get_discrete_state(self._held).get_value()
+        return held[:-1].copy(), float(held[-1])
+
+    def _DeclareAnswerOutput(self, name: str, indices) -> None:
+        self.DeclareVectorOutputPort(name, len(indices),
+                                     lambda c, o: o.SetFromVector(self._answer(c)[0][list(indices)]),
+                                     prerequisites_of_calc={self._now.ticket(), self.discrete_state_ticket(self._held)})
 
 
 class ArplaceGoalSelector(_HeldGoal):
@@ -87,42 +100,31 @@ class ArplaceGoalSelector(_HeldGoal):
     which corrects the best-of-many-cells bias and so can differ from, even exceed, the
     goal cell's own value in the map; ``goal_valid`` (1) 0 until a valid map gave a goal.
     While the map is not valid the goal, the arm and the probability hold their last values
-    (refreshed every ``period`` s).
+    (refreshed every ``period`` s). The map is read once per change of its inputs (a cache
+    entry), however many outputs are evaluated.
     """
 
     def __init__(self, period: float = 0.05):
-        super().__init__(period)
-        self.set_name("arplace_goal_selector")           # a readable default name, as Drake's own systems have
+        super().__init__()
         self._map = self.DeclareAbstractInputPort("probability_map", AbstractValue.Make(Grid2D((0.0, 0.0), 1.0, None)))
         self._valid = self.DeclareVectorInputPort("valid", 1)
-        self._extra = self.DeclareDiscreteState(3)           # arm, goal probability, heading
-        self.DeclareVectorOutputPort("base_goal", 2, lambda c, o: o.SetFromVector(self._goal(c)))
-        self.DeclareVectorOutputPort("goal_pose", 3, lambda c, o: o.SetFromVector(
-            [*self._goal(c), self._arm_and_p(c)[2]]))
-        self.DeclareVectorOutputPort("arm", 1, lambda c, o: o.SetFromVector(self._arm_and_p(c)[:1]))
-        self.DeclareVectorOutputPort("goal_probability", 1, lambda c, o: o.SetFromVector(self._arm_and_p(c)[1:2]))
+        # The answer: goal x, y, heading facing the believed cup, arm, goal probability.
+        self._DeclareHeldAnswer(period, 5, (self._map, self._valid))
+        self.set_name("arplace_goal_selector")           # a readable default name, as Drake's own systems have
+        self._DeclareAnswerOutput("base_goal", (0, 1))
+        self._DeclareAnswerOutput("goal_pose", (0, 1, 2))
+        self._DeclareAnswerOutput("arm", (3,))
+        self._DeclareAnswerOutput("goal_probability", (4,))
 
-    def _map_usable(self, context) -> bool:
+    def _Answer(self, context) -> np.ndarray | None:
         if self._valid.HasValue(context) and self._valid.Eval(context)[0] < 0.5:
-            return False
-        return self._map.Eval(context).values is not None
-
-    def _goal_now(self, context):
-        return arplace_goal(self._map.Eval(context)) if self._map_usable(context) else None
-
-    def _Refresh(self, context, state) -> None:
-        super()._Refresh(context, state)
-        if self._map_usable(context):
-            state.get_mutable_vector(self._extra).SetFromVector(self._arm_and_p(context))
-
-    def _arm_and_p(self, context) -> np.ndarray:
-        """(arm, goal probability, heading facing the believed cup) at the goal."""
-        if not self._map_usable(context):
-            return context.get_discrete_state(self._extra).get_value().copy()
+            return None
         grid = self._map.Eval(context)
+        if grid.values is None:
+            return None
         goal = arplace_goal(grid)
         heading = frames.facing(goal, grid.belief)[2] if grid.belief is not None else 0.0
-        return np.array([float(arm_to_use(grid, goal[None])[0]), goal_probability(grid, goal), heading])
+        return np.array([*goal, heading, float(arm_to_use(grid, goal[None])[0]), goal_probability(grid, goal)])
 
 
 class FixedGoalSelector(_HeldGoal):
@@ -148,13 +150,14 @@ class FixedGoalSelector(_HeldGoal):
 
     def __init__(self, table: TablePose | None = None, offset=FIXED_TUNED_OFFSET,
                  clearance: float = FIXED_EDGE_CLEARANCE, period: float = 0.05):
-        super().__init__(period)
+        super().__init__()
+        self._mean = self.DeclareVectorInputPort("cup_mean", 2)
+        self._DeclareHeldAnswer(period, 2, (self._mean,))
         self.set_name("fixed_goal_selector")           # a readable default name, as Drake's own systems have
         self._table, self._offset, self._clearance = table or TablePose(), np.asarray(offset, float), clearance
-        self._mean = self.DeclareVectorInputPort("cup_mean", 2)
-        self.DeclareVectorOutputPort("base_goal", 2, lambda c, o: o.SetFromVector(self._goal(c)))
+        self._DeclareAnswerOutput("base_goal", (0, 1))
 
-    def _goal_now(self, context):
+    def _Answer(self, context) -> np.ndarray | None:
         mean = self._mean.Eval(context)
         return fixed_goal(mean, self._table, self._offset, self._clearance) if np.all(np.isfinite(mean)) else None
 

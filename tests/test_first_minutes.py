@@ -228,3 +228,18 @@ def test_the_report_names_the_maps_voxel_size():
     text = "\n".join(capability_map_lines({"voxels": 10, "voxel_size": 0.1, "voxels_reachable": 5, "d_max": 50.0,
                                            "build_seconds": 1.0}))
     assert "voxels of 10 cm" in text
+
+
+def test_the_selector_reads_the_map_once_however_many_outputs_are_evaluated(monkeypatch):
+    from arplace_drake.systems import ArplaceGoalSelector, goal_selector
+    calls = []
+    real = goal_selector.arplace_goal
+    monkeypatch.setattr(goal_selector, "arplace_goal", lambda grid: calls.append(1) or real(grid))
+    v = np.zeros((9, 9))
+    v[3:6, 2:5] = 0.8
+    sel = ArplaceGoalSelector()
+    ctx = sel.CreateDefaultContext()
+    sel.GetInputPort("probability_map").FixValue(ctx, Grid2D((0.0, 0.0), 0.1, v, belief=(1.0, 1.5)))
+    for port in ("base_goal", "goal_pose", "arm", "goal_probability", "goal_valid", "base_goal"):
+        sel.GetOutputPort(port).Eval(ctx)
+    assert len(calls) == 1
