@@ -12,6 +12,7 @@ from arplace_drake.systems.diagrams import (
     ArplaceChain,
     ArplaceEpisode,
     MakeArplaceEpisode,
+    PrepareEpisodeSimulator,
     run_episode,
 )
 from arplace_drake.systems.episode import EpisodeConfig, EpisodeSupervisor, Phase
@@ -19,6 +20,6 @@ from arplace_drake.systems.goal_selector import ArplaceGoalSelector, FixedGoalSe
 from arplace_drake.systems.perception import ProbabilityMapVisualizer, ScenePerception
 
 __all__ = ["AddArplaceChain", "ArplaceChain", "ArplaceEpisode", "ArplaceGoalSelector", "ArplaceSystem", "CupCamera",
-           "CupLocalizer", "EpisodeConfig", "EpisodeSupervisor", "FixedGoalSelector", "MakeArplaceDemoDiagram",
-           "MakeArplaceEpisode", "Phase", "PoseGoalSelector", "ProbabilityMapVisualizer", "ScenePerception",
-           "run_episode"]
+           "CupLocalizer", "EpisodeConfig", "EpisodeSupervisor", "FixedGoalSelector", "MakeArplaceEpisode",
+           "Phase", "PoseGoalSelector", "ProbabilityMapVisualizer", "ScenePerception",
+           "PrepareEpisodeSimulator", "run_episode"]

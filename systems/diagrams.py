@@ -173,6 +173,7 @@ def MakeArplaceEpisode(robot, scenario: Scenario, pdm=None, strategy: str = "arp
     pd = AddRobotPdControl(builder, plant, models)
     perception = builder.AddNamedSystem("perception", ScenePerception(plant, models, table))
     builder.Connect(plant.get_state_output_port(), perception.GetInputPort("plant_state"))
+    builder.Connect(plant.get_body_poses_output_port(), perception.GetInputPort("body_poses"))
     cam = builder.AddNamedSystem("camera", CupCamera(runner.camera, table=table))
     noise = builder.AddNamedSystem("camera_noise", RandomSource(RandomDistribution.kGaussian, 2,
                                                                 config.observe_period))
@@ -213,6 +214,7 @@ def MakeArplaceEpisode(robot, scenario: Scenario, pdm=None, strategy: str = "arp
 
     supervisor = builder.AddNamedSystem("supervisor", EpisodeSupervisor(runner, plant, models, pd, config))
     builder.Connect(plant.get_state_output_port(), supervisor.GetInputPort("plant_state"))
+    builder.Connect(plant.get_body_poses_output_port(), supervisor.GetInputPort("body_poses"))
     builder.Connect(localizer.GetOutputPort("cup_mean"), supervisor.GetInputPort("cup_mean"))
     builder.Connect(goal_port, supervisor.GetInputPort("base_goal"))
     builder.Connect(valid_port, supervisor.GetInputPort("goal_valid"))
@@ -236,6 +238,29 @@ def MakeArplaceEpisode(robot, scenario: Scenario, pdm=None, strategy: str = "arp
                           robot)
 
 
+def PrepareEpisodeSimulator(episode: ArplaceEpisode, *, seed: int = 0, simulator=None) -> Simulator:
+    """A Simulator of the episode's diagram at its start (its own context), stopped when the outcome is set.
+
+    The camera noise comes from ``seed``; the plant starts in its default state (the cup where the
+    scenario puts it). Several simulators of one episode's diagram run independently: no system
+    of the episode keeps state outside its context.
+    """
+    sim = simulator or Simulator(episode.diagram)
+    ctx = sim.get_mutable_context()
+    ctx.SetTime(0.0)
+    episode.diagram.SetDefaultContext(ctx)
+    episode.diagram.SetRandomContext(ctx, RandomGenerator(seed))
+    # SetRandomContext may place free bodies; the cup starts where the scenario puts it.
+    plant_ctx = episode.plant.GetMyMutableContextFromRoot(ctx)
+    episode.plant.SetPositions(plant_ctx, episode.plant.GetDefaultPositions())
+    episode.plant.SetVelocities(plant_ctx, np.zeros(episode.plant.num_velocities()))
+    sup_ctx = episode.supervisor.GetMyContextFromRoot(ctx)
+    outcome = episode.supervisor.GetOutputPort("outcome")
+    sim.set_monitor(lambda c: EventStatus.ReachedTermination(episode.supervisor, "episode over")
+                    if outcome.Eval(sup_ctx)[0] >= 0 else EventStatus.DidNothing())
+    return sim
+
+
 def run_episode(episode: ArplaceEpisode, *, seed: int = 0, max_time: float = 90.0, realtime_rate: float = 0.0,
                 simulator=None) -> dict:
     """Runs an episode to its outcome (or ``max_time``) with one ``AdvanceTo``; returns its result.
@@ -251,19 +276,9 @@ def run_episode(episode: ArplaceEpisode, *, seed: int = 0, max_time: float = 90.
     Returns:
         The supervisor's :meth:`~EpisodeSupervisor.result`, with ``sim_seconds``.
     """
-    sim = simulator or Simulator(episode.diagram)
+    sim = PrepareEpisodeSimulator(episode, seed=seed, simulator=simulator)
     ctx = sim.get_mutable_context()
-    ctx.SetTime(0.0)
-    episode.diagram.SetDefaultContext(ctx)
-    episode.diagram.SetRandomContext(ctx, RandomGenerator(seed))
-    # SetRandomContext may place free bodies; the cup starts where the scenario puts it.
-    plant_ctx = episode.plant.GetMyMutableContextFromRoot(ctx)
-    episode.plant.SetPositions(plant_ctx, episode.plant.GetDefaultPositions())
-    episode.plant.SetVelocities(plant_ctx, np.zeros(episode.plant.num_velocities()))
     sup_ctx = episode.supervisor.GetMyContextFromRoot(ctx)
-    outcome = episode.supervisor.GetOutputPort("outcome")
-    sim.set_monitor(lambda c: EventStatus.ReachedTermination(episode.supervisor, "episode over")
-                    if outcome.Eval(sup_ctx)[0] >= 0 else EventStatus.DidNothing())
     sim.set_target_realtime_rate(realtime_rate)
     sim.Initialize()
     wall = time.perf_counter()

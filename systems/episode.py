@@ -21,12 +21,13 @@ import enum
 
 import numpy as np
 from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from arplace_drake import frames
 from arplace_drake.config import TABLE_HEIGHT, ConfigError
 from arplace_drake.errors import shown
-from arplace_drake.trials.physics import drive_knots, grasp_outcome, manipulation_knots
+from arplace_drake.trials.physics import drive_knots, grasp_outcome_of_poses, manipulation_knots
 from arplace_drake.trials.planner import Failure
 from arplace_drake.trials.runner import TrialRunner
 from arplace_drake.trials.spec import Outcome
@@ -116,6 +117,7 @@ class EpisodeSupervisor(LeafSystem):
         name: EpisodeSupervisor
         input_ports:
         - plant_state
+        - body_poses
         - cup_mean
         - base_goal
         - goal_valid
@@ -140,9 +142,13 @@ class EpisodeSupervisor(LeafSystem):
         self._table = runner.table
         self._arms = (tuple(self._robot.arm_names()) if config.arm == "either"
                       else (self._robot.default_arm(config.arm),))
-        self._pc = plant.CreateDefaultContext()
-        self._cup = plant.GetBodyByName("cup", models.cup)
+        self._cup = plant.GetBodyByName("cup", models.cup).index()
+        # Each arm's TCP: its body and its pose on that body (poses come from the plant's body_poses port).
+        self._tcp = {a: (plant.GetFrameByName(self._robot.arms[a].description.tcp_frame).body().index(),
+                         plant.GetFrameByName(self._robot.arms[a].description.tcp_frame).GetFixedPoseInBodyFrame())
+                     for a in self._arms}
         self._state = self.DeclareVectorInputPort("plant_state", plant.num_multibody_states())
+        self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
         self._mean = self.DeclareVectorInputPort("cup_mean", 2)
         self._goal = self.DeclareVectorInputPort("base_goal", 2)
         self._valid = self.DeclareVectorInputPort("goal_valid", 1)
@@ -185,7 +191,7 @@ class EpisodeSupervisor(LeafSystem):
         m = dataclasses.replace(self._mem(context))
         t = context.get_time()
         x = self._state.Eval(context)
-        self._plant.SetPositionsAndVelocities(self._pc, x)
+        X_WO = self._poses.Eval(context)[self._cup]
         try:
             if m.phase == Phase.LOOK and t >= self._config.look_at_start - 1e-9:
                 self._plan_drive(context, m, t, x)
@@ -194,10 +200,12 @@ class EpisodeSupervisor(LeafSystem):
             elif m.phase == Phase.LOOK_AGAIN and t >= m.until - 1e-9:
                 self._reach(context, m, t)
             elif m.phase == Phase.REACH:
-                m.lifted_once |= self._cup.EvalPoseInWorld(self._pc).translation()[2] - TABLE_HEIGHT > 0.03
+                m.lifted_once |= X_WO.translation()[2] - TABLE_HEIGHT > 0.03
                 if t >= m.until - 1e-9:
-                    m.outcome, m.detail = grasp_outcome(self._plant, self._pc, self._models.cup, self._robot, m.arm,
-                                                        m.lifted_once)
+                    body, X_BT = self._tcp[m.arm]
+                    X_WT = self._poses.Eval(context)[body] @ X_BT
+                    m.outcome, m.detail = grasp_outcome_of_poses(X_WO, X_WT, self._robot.arms[m.arm].gripper,
+                                                                 m.lifted_once)
                     m.phase = Phase.DONE
         except _Failure as f:
             m.outcome, m.detail, m.phase = f.outcome, f.detail, Phase.DONE
@@ -210,7 +218,7 @@ class EpisodeSupervisor(LeafSystem):
             return                                               # no goal yet: keep looking
         planner = self._planner
         goal = planner.goal_pose(self._goal.Eval(context), self._mean.Eval(context), self._config.heading_offset)
-        cup_xy = frames.world_to_table(self._table, self._cup.EvalPoseInWorld(self._pc).translation()[:2])
+        cup_xy = frames.world_to_table(self._table, self._poses.Eval(context)[self._cup].translation()[:2])
         start = x[self._models.base_q] if m.phase == Phase.LOOK else _first_order_hold(m, t)[0][self._local["base"]]
         path = planner.check_goal(goal, cup_xy) or planner.plan_base(start, goal, seed=self._config.seed + m.replans)
         if isinstance(path, Failure):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
 from arplace_drake import frames
@@ -18,12 +19,15 @@ class ScenePerception(LeafSystem):
         name: ScenePerception
         input_ports:
         - plant_state
+        - body_poses
         output_ports:
         - camera_position
         - true_cup
         - base_pose
 
-    ``camera_position`` (3) is the robot's camera in the **world frame**; ``true_cup`` (2)
+    ``plant_state`` is the plant's state and ``body_poses`` its body poses in the world (connect
+    the plant's ports of those names; no private plant context is kept, so one diagram may run
+    in several contexts). ``camera_position`` (3) is the robot's camera in the **world frame**; ``true_cup`` (2)
     the cup's (x, y) in the **table-top frame**; ``base_pose`` (3) the base's (x, y, theta) in
     the world.
     """
@@ -32,11 +36,11 @@ class ScenePerception(LeafSystem):
         super().__init__()
         self.set_name("scene_perception")           # a readable default name, as Drake's own systems have
         self._plant, self._models, self._table = plant, models, table
-        self._pc = plant.CreateDefaultContext()
-        self._cup = plant.GetBodyByName("cup", models.cup)
+        self._cup = plant.GetBodyByName("cup", models.cup).index()
         self._base_q = models.base_q
         self._camera = np.asarray(models.robot.camera_in_base, float)
         self._state = self.DeclareVectorInputPort("plant_state", plant.num_multibody_states())
+        self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
         self.DeclareVectorOutputPort("camera_position", 3, self._CalcCamera)
         self.DeclareVectorOutputPort("true_cup", 2, self._CalcCup)
         self.DeclareVectorOutputPort("base_pose", 3, self._CalcBase)
@@ -48,8 +52,7 @@ class ScenePerception(LeafSystem):
         output.SetFromVector(frames.point_in_world(self._state.Eval(context)[self._base_q], self._camera))
 
     def _CalcCup(self, context, output: BasicVector) -> None:
-        self._plant.SetPositionsAndVelocities(self._pc, self._state.Eval(context))
-        p = self._cup.EvalPoseInWorld(self._pc).translation()
+        p = self._poses.Eval(context)[self._cup].translation()
         output.SetFromVector(frames.world_to_table(self._table, p[:2]))
 
 

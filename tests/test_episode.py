@@ -111,3 +111,34 @@ def test_the_systems_have_readable_default_names_and_the_episode_names_its_parts
     names = {s.get_name() for s in ep.diagram.GetSystems()}
     assert {"plant", "scene_graph", "perception", "camera", "camera_noise", "localizer", "arplace", "arplace_goal",
             "supervisor", "robot_desired_state"} <= names
+
+
+def test_one_episode_diagram_runs_in_two_contexts_interleaved_as_it_does_serially(pdm, runner):
+    """No system of the episode keeps state outside its context (no private plant context, no memo)."""
+    from arplace_drake.systems import PrepareEpisodeSimulator
+    cup, cov = np.array([0.05, -0.2]), np.diag([0.01, 0.01])
+
+    def make():
+        return MakeArplaceEpisode("b21", episode_scenario(load_scenario(), cup + [0.03, -0.02]), pdm, "arplace",
+                                  prior_mean=cup, prior_cov=cov, config=EpisodeConfig(arm="right"), runner=runner)
+
+    serial = [run_episode(make(), seed=s) for s in (3, 4)]
+    ep = make()
+    sims = [PrepareEpisodeSimulator(ep, seed=s) for s in (3, 4)]
+    for sim in sims:
+        sim.Initialize()
+    done = [False, False]
+    t = 0.0
+    while not all(done) and t < 60.0:
+        t += 0.25
+        for k, sim in enumerate(sims):
+            if not done[k]:
+                sim.AdvanceTo(t)
+                ctx = ep.supervisor.GetMyContextFromRoot(sim.get_context())
+                done[k] = ep.supervisor.GetOutputPort("outcome").Eval(ctx)[0] >= 0
+    both = [ep.supervisor.result(ep.supervisor.GetMyContextFromRoot(sim.get_context())) for sim in sims]
+    for a, b in zip(serial, both):
+        for key in ("outcome", "detail", "goals", "arm", "replans"):
+            assert a[key] == b[key], key
+        np.testing.assert_allclose(a["estimate"], b["estimate"])
+    assert {r["outcome"] for r in serial} <= set(o.value for o in OUTCOMES)

@@ -269,10 +269,15 @@ def grasp_outcome(plant, plant_context, cup_instance, robot, arm: str, lifted_on
     lifted at some point, then lost) or ``grasp_missed``.
     """
     X_WO = plant.GetBodyByName("cup", cup_instance).EvalPoseInWorld(plant_context)
+    X_WT = plant.GetFrameByName(robot.arms[arm].description.tcp_frame).CalcPoseInWorld(plant_context)
+    return grasp_outcome_of_poses(X_WO, X_WT, robot.arms[arm].gripper, lifted_once)
+
+
+def grasp_outcome_of_poses(X_WO, X_WT, gripper, lifted_once: bool) -> tuple[Outcome, str]:
+    """:func:`grasp_outcome` from the cup's pose and the arm's TCP pose in the world (RigidTransforms)."""
     height = X_WO.translation()[2] - TABLE_HEIGHT
     tilt = math.degrees(math.acos(np.clip(X_WO.rotation().matrix()[2, 2], -1.0, 1.0)))
-    g = robot.arms[arm].gripper
-    X_WT = plant.GetFrameByName(robot.arms[arm].description.tcp_frame).CalcPoseInWorld(plant_context)
+    g = gripper
     p_T = X_WT.inverse() @ (X_WO.translation() + [0.0, 0.0, 0.05])
     # The cup's axis between the jaws (5 mm of play) and along the pads (3 cm of play).
     between = abs(p_T[1]) < g.open + 0.005 and abs(p_T[2] - g.pad_center) < g.pad_half_length + 0.03
