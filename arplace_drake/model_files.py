@@ -44,25 +44,32 @@ def model_path_dirs() -> list[pathlib.Path]:
     return [pathlib.Path(d).resolve() for d in os.environ.get("ARPLACE_MODEL_PATH", "").split(os.pathsep) if d]
 
 
+# The folders of the robot descriptions this process (or the one that started it) loaded by the
+# user's own choice; set by trust_folder, inherited by worker processes.
+ROBOT_DIRS_VARIABLE = "ARPLACE_ROBOT_DIRS"
+
+
 def trusted_dirs() -> list[pathlib.Path]:
     """Where a path read from someone else's file (a map's metadata, a trial spec) may point.
 
-    The project's model package, the working folder, and the folders of ``ARPLACE_MODEL_PATH``
-    (which :func:`trust_folder` extends with the folders of the user's own robots).
+    The project's model package, the working folder, the folders of ``ARPLACE_MODEL_PATH``, and
+    those of the robot descriptions the user loaded (:func:`trust_folder`).
     """
-    return [models_dir().resolve(), pathlib.Path.cwd().resolve(), *model_path_dirs()]
+    loaded = [pathlib.Path(d) for d in os.environ.get(ROBOT_DIRS_VARIABLE, "").split(os.pathsep) if d]
+    return [models_dir().resolve(), pathlib.Path.cwd().resolve(), *model_path_dirs(), *loaded]
 
 
 def trust_folder(folder: str | os.PathLike) -> None:
-    """Adds a folder the user named themselves to ``ARPLACE_MODEL_PATH`` of this process.
+    """Records a robot description's folder the user named themselves (``ARPLACE_ROBOT_DIRS``).
 
-    Worker processes started afterwards inherit it, so that trial specs naming a robot
-    description in that folder are accepted there too.
+    Worker processes started afterwards inherit it, so that trial specs naming a description in
+    that folder are accepted there too. It does not widen what any robot's model files may read
+    (:class:`ModelRoots`).
     """
     folder = pathlib.Path(folder).resolve()
     if not any(folder.is_relative_to(d) for d in trusted_dirs()):
-        dirs = [d for d in os.environ.get("ARPLACE_MODEL_PATH", "").split(os.pathsep) if d]
-        os.environ["ARPLACE_MODEL_PATH"] = os.pathsep.join([*dirs, str(folder)])
+        dirs = [d for d in os.environ.get(ROBOT_DIRS_VARIABLE, "").split(os.pathsep) if d]
+        os.environ[ROBOT_DIRS_VARIABLE] = os.pathsep.join([*dirs, str(folder)])
 
 
 def check_trusted_path(text: str, what: str) -> pathlib.Path:

@@ -152,6 +152,18 @@ def test_a_package_declared_by_the_description_may_hold_the_models(tmp_path):
         load_robot(undeclared)
 
 
+def test_a_model_by_absolute_path_loads_once_its_folder_is_in_arplace_model_path(tmp_path, monkeypatch):
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    shutil.copy(models_dir() / "panda_arm.urdf", elsewhere / "arm_abs.urdf")
+    desc = make_robot(tmp_path / "r", yaml_edit=lambda t: t.replace("url: panda_arm.urdf",
+                                                                    f"url: {elsewhere / 'arm_abs.urdf'}"))
+    with pytest.raises(ConfigError, match="outside the folders"):
+        load_robot(desc)
+    monkeypatch.setenv("ARPLACE_MODEL_PATH", str(elsewhere))
+    assert load_robot(desc).description.model_file(1) == (elsewhere / "arm_abs.urdf").resolve()
+
+
 # 2. Names that go into file names are names.
 
 @pytest.mark.parametrize("field, value", [("name", "y/../../../../victim/important"),
