@@ -105,8 +105,14 @@ def test_the_scene_camera_looks_at_the_table_from_the_robots_side(tmp_path):
     (target,) = [c["value"] for c in commands if c.get("type") == "set_target"][-1:]
     (position,) = [c["value"] for c in commands if c.get("property") == "position"][-1:]
     t_W, cam_W = np.array([target[0], -target[2], target[1]]), np.array([position[0], -position[2], position[1]])
-    # The built-in scene: the robot starts at (0, -1.6), the cup is at (0, -0.2) on the table at the origin.
-    assert -1.6 < t_W[1] < -0.2 and abs(t_W[0]) < 0.1
+    # The built-in scene: the cup is at (0, -0.2) on the table at the origin; the view looks at the
+    # point midway between it and the ARPLACE goal of the shipped model, which the page draws.
+    from arplace_drake.learning.pdm import PointDistributionModel
+    from arplace_drake.probability_map import probability_map
+    goal = goals.arplace_goal(probability_map(PointDistributionModel.load(shipped_model("b21")), [0.0, -0.2],
+                                              np.zeros((2, 2))))
+    np.testing.assert_allclose(t_W[:2], (goal + [0.0, -0.2]) / 2, atol=1e-6)
+    assert {"/drake/arplace/map", "/drake/arplace/goal/ring"} <= {c.get("path", "") for c in commands}
     assert cam_W[2] > 2.5                                                # high above the robot
     # The camera position is relative to the target in three.js's rotated camera frame; from the
     # robot's side (negative y), whatever its lateral offset.

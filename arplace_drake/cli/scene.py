@@ -4,7 +4,17 @@ from __future__ import annotations
 
 import pathlib
 
-from arplace_drake.cli.common import HelpFormatter, add_meshcat_host, add_robot_arg, add_scenario_arg, load_robot_arg
+from arplace_drake.cli.common import (
+    CliError,
+    HelpFormatter,
+    add_cov_arg,
+    add_meshcat_host,
+    add_pdm_arg,
+    add_robot_arg,
+    add_scenario_arg,
+    load_robot_arg,
+    pdm_of,
+)
 
 
 def add_parser(sub) -> None:
@@ -17,25 +27,58 @@ def add_parser(sub) -> None:
     add_scenario_arg(p)
     add_robot_arg(p)
     p.add_argument("--html", type=pathlib.Path, default=pathlib.Path("out/scene.html"), help="the HTML file written")
+    add_pdm_arg(p, "the ARPLACE model whose map of the scenario's cup (and its goal) is drawn on the floor")
+    add_cov_arg(p)
+    p.add_argument("--no-map", action="store_true", help="draw the scene alone, without the ARPLACE map and goal")
     add_meshcat_host(p)
     p.set_defaults(func=_scene)
 
 
 def _scene(args) -> int:
+    import sys
+
+    import numpy as np
+
     from arplace_drake.config import load_scenario
-    from arplace_drake.files import atomic_write_text
+    from arplace_drake.files import atomic_write_text, check_output_file
+    from arplace_drake.goals import arplace_goal
+    from arplace_drake.probability_map import probability_map
     from arplace_drake.scene import MakeSceneDiagram
-    from arplace_drake.viz.meshcat import MakeMeshcat, SetSceneCamera, scene_focus
+    from arplace_drake.viz.meshcat import (
+        AddProbabilityMapToMeshcat,
+        MakeMeshcat,
+        SetSceneCamera,
+        goal_radius_of,
+        scene_focus,
+        with_map_legend,
+    )
 
     robot = load_robot_arg(args)
     scenario = load_scenario(args.scenario, robot=robot)
+    check_output_file(args.html, "--html page")
+    cup = (scenario.cup.x, scenario.cup.y)
+    grid = None
+    if not args.no_map:
+        try:
+            model = pdm_of(args, robot)
+        except CliError as e:
+            print(f"arplace scene: no map drawn: {e}", file=sys.stderr)
+        else:
+            grid = probability_map(model, cup, np.diag([args.cov, args.cov]), table=scenario.table)
     meshcat = MakeMeshcat(args.meshcat_host)
     diagram, _ = MakeSceneDiagram(scenario, robot=robot, meshcat=meshcat)
     ctx = diagram.CreateDefaultContext()
     diagram.ForcedPublish(ctx)
     start = scenario.robot_start
-    SetSceneCamera(meshcat, scenario.table, scene_focus(scenario.table, (scenario.cup.x, scenario.cup.y),
-                                                        (start.x, start.y)))
-    atomic_write_text(args.html, meshcat.StaticHtml())
+    focus = (start.x, start.y)
+    html_notes = None
+    if grid is not None:
+        goal = arplace_goal(grid)
+        AddProbabilityMapToMeshcat(meshcat, grid, goal=goal, goal_radius=goal_radius_of(robot))
+        focus = goal
+        html_notes = f"red ring: the ARPLACE goal for the scenario's cup (belief variance {args.cov:g} m^2)"
+    SetSceneCamera(meshcat, scenario.table, scene_focus(scenario.table, cup, focus))
+    html = meshcat.StaticHtml()
+    atomic_write_text(args.html, with_map_legend(html, notes=html_notes) if html_notes else html)
     print(f"wrote {args.html}")
     return 0
