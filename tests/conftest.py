@@ -20,3 +20,18 @@ def scenario():
 def checker(scenario):
     from arplace_drake.scene import MakeCollisionChecker
     return MakeCollisionChecker(scenario)
+
+
+@pytest.fixture(scope="module")
+def pdm_file(tmp_path_factory):
+    """A PDM file fitted on synthetic boundaries in front of the 12 training cups."""
+    import numpy as np
+
+    from arplace_drake.config import training_tasks
+    from arplace_drake.learning.pdm import PointDistributionModel
+    tasks = np.array(training_tasks())
+    ang = np.linspace(0, 2 * np.pi, 40, endpoint=False)
+    bounds = [np.column_stack([0.3 * np.cos(ang), -0.55 + (0.1 - 0.3 * y) * np.sin(ang)]) for _, y in tasks]
+    path = tmp_path_factory.mktemp("pdm") / "pdm.npz"
+    PointDistributionModel().fit(bounds, tasks).save(path)
+    return path

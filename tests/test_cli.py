@@ -8,6 +8,7 @@ import sys
 import time
 
 import pytest
+from support import command_parsers
 
 from arplace_drake import __version__
 from arplace_drake.cli import build_parser
@@ -15,18 +16,8 @@ from arplace_drake.cli import build_parser
 EXE = [sys.executable, "-m", "arplace_drake.cli"]
 
 
-def _commands(parser, prefix=()):
-    """Every command path of the parser, with its subparser."""
-    import argparse
-    for action in parser._actions:
-        if isinstance(action, argparse._SubParsersAction):
-            for name, sub in action.choices.items():
-                yield (*prefix, name), sub
-                yield from _commands(sub, (*prefix, name))
-
-
 def test_every_command_shows_its_defaults_and_an_example():
-    commands = list(_commands(build_parser()))
+    commands = list(command_parsers(build_parser()))
     assert len(commands) >= 18
     for path, sub in commands:
         text = sub.format_help()

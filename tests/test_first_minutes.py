@@ -1,8 +1,6 @@
 """The first ten minutes of a new user (issue 27): ARPLACE before any demo, views that show what
 matters, help that shows every default, defaults that agree, systems a controller can use."""
 
-import argparse
-import base64
 import json
 import logging
 import os
@@ -13,6 +11,7 @@ import sys
 
 import numpy as np
 import pytest
+from support import command_parsers, recorded_commands
 
 from arplace_drake import goals
 from arplace_drake.cli import build_parser
@@ -21,23 +20,6 @@ from arplace_drake.packages import models_dir, shipped_model
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 EXE = [sys.executable, "-m", "arplace_drake.cli"]
-
-
-def _commands(parser, prefix=()):
-    for action in parser._actions:
-        if isinstance(action, argparse._SubParsersAction):
-            for name, sub in action.choices.items():
-                yield (*prefix, name), sub
-                yield from _commands(sub, (*prefix, name))
-
-
-def recorded_commands(html: str) -> list[dict]:
-    """The Meshcat commands a saved page replays (its base64 msgpack messages), decoded."""
-    import msgpack
-    out = []
-    for m in re.finditer(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html):
-        out.append(msgpack.unpackb(base64.b64decode(m.group(1)), raw=False, strict_map_key=False))
-    return out
 
 
 # 1. ARPLACE works on a fresh install, before any demo.
@@ -122,7 +104,7 @@ def test_the_scene_camera_looks_at_the_table_from_the_robots_side(tmp_path):
 # 3. Help and messages.
 
 def test_every_option_of_every_command_shows_its_default_including_0_and_false():
-    commands = list(_commands(build_parser()))
+    commands = list(command_parsers(build_parser()))
     shown = 0
     for path, sub in commands:
         assert sub.description, path                                      # every command describes itself
@@ -144,7 +126,7 @@ def test_every_option_of_every_command_shows_its_default_including_0_and_false()
 
 def test_the_cov_flag_has_one_default_everywhere():
     defaults = {}
-    for path, sub in _commands(build_parser()):
+    for path, sub in command_parsers(build_parser()):
         for action in sub._actions:
             if "--cov" in action.option_strings:
                 defaults[path] = action.default

@@ -17,6 +17,7 @@ import zipfile
 
 import numpy as np
 import pytest
+from support import rewrite_npz
 
 from arplace_drake import capability_map as cm
 from arplace_drake import cli, files, humans
@@ -215,24 +216,6 @@ def test_meshcat_listens_on_localhost_only():
 
 # 7. A PDM of NaN, or of the wrong shapes, is refused.
 
-@pytest.fixture(scope="module")
-def pdm_file(tmp_path_factory):
-    from arplace_drake.config import training_tasks
-    tasks = np.array(training_tasks())
-    ang = np.linspace(0, 2 * np.pi, 40, endpoint=False)
-    bounds = [np.column_stack([0.3 * np.cos(ang), -0.55 + (0.1 - 0.3 * y) * np.sin(ang)]) for _, y in tasks]
-    path = tmp_path_factory.mktemp("pdm") / "pdm.npz"
-    PointDistributionModel().fit(bounds, tasks).save(path)
-    return path
-
-
-def _rewrite_npz(src, dst, change):
-    with np.load(src) as z:
-        arrays = {k: z[k] for k in z.files}
-    change(arrays)
-    np.savez(dst, **arrays)
-
-
 @pytest.mark.parametrize("change, match", [
     (lambda a: a["W_"].__setitem__((0, 0), np.nan), "not all finite"),
     (lambda a: a["mean_"].__setitem__(0, np.inf), "not all finite"),
@@ -241,7 +224,7 @@ def _rewrite_npz(src, dst, change):
 ])
 def test_a_pdm_of_nan_or_wrong_shapes_is_refused(pdm_file, tmp_path, change, match):
     assert PointDistributionModel.load(pdm_file).predict([[0.0, -0.2]]).shape == (1, 20, 2)   # the valid one loads
-    _rewrite_npz(pdm_file, tmp_path / "bad.npz", change)
+    rewrite_npz(pdm_file, tmp_path / "bad.npz", change)
     with pytest.raises(PdmError, match=match):
         PointDistributionModel.load(tmp_path / "bad.npz")
 

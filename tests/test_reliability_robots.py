@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 import pytest
-from tests_support_quick import quick
+from support import quick, rewrite_npz
 
 from arplace_drake import cli, files
 from arplace_drake.config import ConfigError
@@ -237,24 +237,6 @@ def test_the_unchanged_copy_loads(tmp_path):
     assert robot.name == "ridgeback_panda" and robot.arm_names() == ["arm"]
 
 
-@pytest.fixture(scope="module")
-def pdm_file(tmp_path_factory):
-    from arplace_drake.config import training_tasks
-    tasks = np.array(training_tasks())
-    ang = np.linspace(0, 2 * np.pi, 40, endpoint=False)
-    bounds = [np.column_stack([0.3 * np.cos(ang), -0.55 + (0.1 - 0.3 * y) * np.sin(ang)]) for _, y in tasks]
-    path = tmp_path_factory.mktemp("pdm") / "pdm.npz"
-    PointDistributionModel().fit(bounds, tasks).save(path)
-    return path
-
-
-def _rewrite(src, dst, change):
-    with np.load(src) as z:
-        arrays = {k: z[k] for k in z.files}
-    change(arrays)
-    np.savez(dst, **arrays)
-
-
 def _meta(change):
     def edit(arrays):
         meta = json.loads(arrays["meta"].tobytes().decode())
@@ -271,7 +253,7 @@ def _meta(change):
 ])
 def test_a_pdm_with_impossible_values_is_refused(pdm_file, tmp_path, change, match):
     assert PointDistributionModel.load(pdm_file).n_modes_ >= 1                 # the valid one loads
-    _rewrite(pdm_file, tmp_path / "bad.npz", change)
+    rewrite_npz(pdm_file, tmp_path / "bad.npz", change)
     with pytest.raises(PdmError, match=match):
         PointDistributionModel.load(tmp_path / "bad.npz")
 
@@ -460,7 +442,7 @@ def test_a_killed_collectors_leases_do_not_hold_up_the_next_run(tmp_path):
 
 def test_a_worker_error_keeps_its_reason_on_the_first_line(tmp_path):
     p = subprocess.run([PY, "-c", "import sys; sys.path.insert(0, sys.argv[1])\n"
-                        "from tests_support_quick import broken\n"
+                        "from support import broken\n"
                         "from arplace_drake.trials import TrialSpec, run_trials\n"
                         "try:\n    run_trials([TrialSpec(seed=1)], workers=2, trial_fn=broken)\n"
                         "except Exception as e:\n    print(str(e).splitlines()[0])\n",

@@ -1,0 +1,44 @@
+"""Helpers the test modules share: trial functions without Drake (importable by spawned worker
+processes), the commands of the CLI, the Meshcat commands of a saved page."""
+
+import argparse
+import base64
+import re
+
+from arplace_drake.trials import Outcome, TrialResult
+
+
+def quick(spec):
+    """Succeeds at once."""
+    return TrialResult(trial_id=spec.trial_id, outcome=Outcome.SUCCESS, cup_true=list(spec.cup_mean),
+                       cup_estimate=list(spec.cup_mean), base_pose=[*spec.base_goal, 0.0], timings={})
+
+
+def broken(spec):
+    """Raises, as a trial whose robot model is wrong would."""
+    raise ValueError("the gripper melted")
+
+
+def command_parsers(parser, prefix=()):
+    """Every command path of an argparse parser, with its subparser."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                yield (*prefix, name), sub
+                yield from command_parsers(sub, (*prefix, name))
+
+
+def recorded_commands(html: str) -> list[dict]:
+    """The Meshcat commands a saved page replays (its base64 msgpack messages), decoded."""
+    import msgpack
+    return [msgpack.unpackb(base64.b64decode(m), raw=False, strict_map_key=False)
+            for m in re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html)]
+
+
+def rewrite_npz(src, dst, change) -> None:
+    """Writes dst: the arrays of the .npz file src after ``change(arrays)`` edits them in place."""
+    import numpy as np
+    with np.load(src) as z:
+        arrays = {k: z[k] for k in z.files}
+    change(arrays)
+    np.savez(dst, **arrays)
