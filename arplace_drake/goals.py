@@ -7,6 +7,7 @@ from scipy.ndimage import distance_transform_edt
 
 from arplace_drake import frames
 from arplace_drake.config import TABLE_SIZE, TablePose
+from arplace_drake.grasp import SideGrasp
 from arplace_drake.grid import Grid2D
 
 
@@ -148,7 +149,6 @@ def robot_fixed_offset(cmap, robot, arm: str = "") -> tuple[np.ndarray, dict]:
     Returns:
         (offset (dx, dy) from the believed cup in the table-top frame, what the rule found).
     """
-    from arplace_drake.grasp import SideGrasp
     lower, upper = robot.exploration_box()
     grasp = SideGrasp()
     return fixed_offset_a_priori(cmap, robot.arm(robot.default_arm(arm)).X_BA, grasp.X_OT(), lower, upper,

@@ -19,6 +19,8 @@ LOCAL_IMPORTS_ALLOWED = {
     # The command modules import the library inside each command: pydrake, scikit-learn and
     # matplotlib take seconds to import, and `arplace --help` should not wait for them.
     "arplace_drake.cli",
+    # The examples are programs too, and keep their imports next to the code a user copies.
+    "arplace_drake.examples",
 }
 MAX_LINES = 500
 
