@@ -3,8 +3,11 @@ processes), the commands of the CLI, the Meshcat commands of a saved page."""
 
 import argparse
 import base64
+import pathlib
 import re
+import shutil
 
+from arplace_drake.packages import models_dir
 from arplace_drake.trials import Outcome, TrialResult
 
 
@@ -42,3 +45,22 @@ def rewrite_npz(src, dst, change) -> None:
         arrays = {k: z[k] for k in z.files}
     change(arrays)
     np.savez(dst, **arrays)
+
+
+def make_robot(folder: pathlib.Path, *, mesh: str | None = None, yaml_edit=None) -> pathlib.Path:
+    """A copy of ridgeback_panda in folder (its URDFs beside it), with a visual mesh on the base if given."""
+    folder.mkdir(parents=True, exist_ok=True)
+    for name in ("ridgeback.urdf", "panda_arm.urdf"):
+        shutil.copy(models_dir() / name, folder / name)
+    if mesh is not None:
+        urdf = (folder / "ridgeback.urdf").read_text()
+        visual = f'<visual><geometry><mesh filename="{mesh}"/></geometry></visual>'
+        urdf = urdf.replace('<link name="base">', f'<link name="base">\n    {visual}', 1)
+        (folder / "ridgeback.urdf").write_text(urdf)
+    text = (models_dir() / "robots" / "ridgeback_panda.yaml").read_text()
+    text = text.replace("package://arplace/ridgeback.urdf", "ridgeback.urdf")
+    text = text.replace("package://arplace/panda_arm.urdf", "panda_arm.urdf")
+    if yaml_edit is not None:
+        text = yaml_edit(text)
+    (folder / "robot.yaml").write_text(text)
+    return folder / "robot.yaml"

@@ -11,7 +11,7 @@ import sys
 
 import numpy as np
 import pytest
-from support import command_parsers, recorded_commands
+from support import command_parsers, make_robot, recorded_commands
 
 from arplace_drake import goals
 from arplace_drake.cli import build_parser
@@ -231,3 +231,13 @@ def test_the_selector_reads_the_map_once_however_many_outputs_are_evaluated(monk
     for port in ("base_goal", "goal_pose", "arm", "goal_probability", "goal_valid", "base_goal"):
         sel.GetOutputPort(port).Eval(ctx)
     assert len(calls) == 1
+
+
+def test_a_robot_without_a_model_still_gets_its_scene_and_trial_pages(tmp_path):
+    desc = make_robot(tmp_path / "r")                    # a user's copy of the second robot: no shipped model
+    p = subprocess.run(EXE + ["scene", "--robot", str(desc), "--html", str(tmp_path / "s.html")], capture_output=True,
+                       text=True, timeout=300, cwd=tmp_path)
+    assert p.returncode == 0 and "no map drawn" in p.stderr and (tmp_path / "s.html").is_file()
+    p = subprocess.run(EXE + ["trial", "--robot", str(desc), "--arm", "arm", "--goal", "0.05", "-1.0", "--show",
+                              str(tmp_path / "t.html")], capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert p.returncode == 0 and "has no map" in p.stderr and (tmp_path / "t.html").is_file()

@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 import pytest
-from support import quick, rewrite_npz
+from support import make_robot, quick, rewrite_npz
 
 from arplace_drake import cli, files
 from arplace_drake.config import ConfigError
@@ -40,25 +40,6 @@ def gltf(uri: str) -> str:
                        "min": [0, 0, 0], "max": [0.1, 0.1, 0]}],
         "bufferViews": [{"buffer": 0, "byteLength": 36}],
         "buffers": [{"uri": uri, "byteLength": 36}]})
-
-
-def make_robot(folder: pathlib.Path, *, mesh: str | None = None, yaml_edit=None) -> pathlib.Path:
-    """A copy of ridgeback_panda in folder (its URDFs beside it), with a visual mesh on the base if given."""
-    folder.mkdir(parents=True, exist_ok=True)
-    for name in ("ridgeback.urdf", "panda_arm.urdf"):
-        shutil.copy(models_dir() / name, folder / name)
-    if mesh is not None:
-        urdf = (folder / "ridgeback.urdf").read_text()
-        visual = f'<visual><geometry><mesh filename="{mesh}"/></geometry></visual>'
-        urdf = urdf.replace('<link name="base">', f'<link name="base">\n    {visual}', 1)
-        (folder / "ridgeback.urdf").write_text(urdf)
-    text = (models_dir() / "robots" / "ridgeback_panda.yaml").read_text()
-    text = text.replace("package://arplace/ridgeback.urdf", "ridgeback.urdf")
-    text = text.replace("package://arplace/panda_arm.urdf", "panda_arm.urdf")
-    if yaml_edit is not None:
-        text = yaml_edit(text)
-    (folder / "robot.yaml").write_text(text)
-    return folder / "robot.yaml"
 
 
 def run_cli(*argv, cwd=None, timeout=240, env=None) -> subprocess.CompletedProcess:

@@ -61,7 +61,7 @@ def _scene(args) -> int:
     if not args.no_map:
         try:
             model = pdm_of(args, robot)
-        except CliError as e:
+        except CliError as e:                    # no --pdm, no out/pdm.npz, no shipped model
             print(f"arplace scene: no map drawn: {e}", file=sys.stderr)
         else:
             grid = probability_map(model, cup, np.diag([args.cov, args.cov]), table=scenario.table)

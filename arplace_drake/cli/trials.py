@@ -6,6 +6,7 @@ import dataclasses
 import pathlib
 
 from arplace_drake.cli.common import (
+    CliError,
     HelpFormatter,
     add_cov_arg,
     add_meshcat_host,
@@ -124,6 +125,8 @@ def _scene_of(args, robot) -> tuple[list, dict]:
 
 
 def _trial(args) -> int:
+    import sys
+
     from arplace_drake.files import check_output_file
     from arplace_drake.trials import TrialRunner, TrialSpec
     robot = load_robot_arg(args)
@@ -133,16 +136,21 @@ def _trial(args) -> int:
                      cup_true=list(args.cup_true or []), base_goal=list(args.goal),
                      heading_offset=args.heading_offset, arm=arm, judge=args.judge, seed=args.seed,
                      robot=robot.spec_robot, **where)
+    model = None
     if args.show:
         check_output_file(args.show, "--show recording")
+        try:
+            model = pdm_of(args, robot, quiet=args.json)
+        except CliError as e:                    # no --pdm, no out/pdm.npz, no shipped model
+            print(f"arplace trial: the recording has no map: {e}", file=sys.stderr)
     result = TrialRunner(robot=robot, table=spec.table).run(spec)
     if args.show:
         import numpy as np
 
         from arplace_drake.probability_map import probability_map
         from arplace_drake.viz.meshcat import RecordTrialHtml
-        grid = probability_map(pdm_of(args, robot, quiet=args.json), spec.cup_mean,
-                               np.reshape(spec.cup_cov, (2, 2)), table=spec.table)
+        grid = None if model is None else probability_map(model, spec.cup_mean, np.reshape(spec.cup_cov, (2, 2)),
+                                                          table=spec.table)
         RecordTrialHtml(spec, result, args.show, host=args.meshcat_host, probability_map=grid)
     if args.json:
         d = result.to_dict()
