@@ -117,7 +117,7 @@ class TrialSpec:
         if self.robot and self.robot not in BUILTIN:
             # A spec may come from someone else's file (collect --specs, a Dask client): the path it
             # names is confined before anything reads it.
-            if not self.robot.endswith(".yaml"):
+            if not self.robot.endswith((".yaml", ".yml")):
                 raise ConfigError(f"trial spec robot must be a built-in's name or a robot description's absolute "
                                   f"path (.yaml), not {shown(self.robot)}")
             try:
