@@ -18,8 +18,9 @@ from arplace_drake.systems.diagrams import (
 from arplace_drake.systems.episode import EpisodeConfig, EpisodeSupervisor, Phase
 from arplace_drake.systems.goal_selector import ArplaceGoalSelector, FixedGoalSelector, PoseGoalSelector
 from arplace_drake.systems.perception import ProbabilityMapVisualizer, ScenePerception
+from arplace_drake.systems.station import ArplaceStation, MakeArplaceStation
 
-__all__ = ["AddArplaceChain", "ArplaceChain", "ArplaceEpisode", "ArplaceGoalSelector", "ArplaceSystem", "CupCamera",
+__all__ = ["AddArplaceChain", "ArplaceChain", "ArplaceEpisode", "ArplaceStation", "MakeArplaceStation", "ArplaceGoalSelector", "ArplaceSystem", "CupCamera",
            "CupLocalizer", "EpisodeConfig", "EpisodeSupervisor", "FixedGoalSelector", "MakeArplaceEpisode",
            "Phase", "PoseGoalSelector", "ProbabilityMapVisualizer", "ScenePerception",
            "PrepareEpisodeSimulator", "run_episode"]

@@ -29,9 +29,8 @@ from html import escape as html_escape
 
 import numpy as np
 from pydrake.common import RandomDistribution, RandomGenerator
-from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Rgba, Role, Sphere
+from pydrake.geometry import Rgba, Sphere
 from pydrake.math import RigidTransform
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, DiscreteContactApproximation
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import ConstantVectorSource, RandomSource
@@ -41,13 +40,12 @@ from arplace_drake.files import atomic_write_text
 from arplace_drake.localization import CameraConfig
 from arplace_drake.probability_map import ArplaceConfig, probability_map
 from arplace_drake.robot import load_robot
-from arplace_drake.scene import AddScene
 from arplace_drake.systems.arplace_system import ArplaceSystem
 from arplace_drake.systems.cup_localizer import CupCamera, CupLocalizer
 from arplace_drake.systems.episode import EpisodeConfig, EpisodeSupervisor
 from arplace_drake.systems.goal_selector import ArplaceGoalSelector, FixedGoalSelector
-from arplace_drake.systems.perception import ProbabilityMapVisualizer, ScenePerception
-from arplace_drake.trials.physics import STEP, AddRobotPdControl
+from arplace_drake.systems.perception import ProbabilityMapVisualizer
+from arplace_drake.systems.station import MakeArplaceStation
 from arplace_drake.trials.runner import TrialRunner
 from arplace_drake.trials.spec import Outcome
 from arplace_drake.viz.meshcat import (
@@ -63,27 +61,33 @@ from arplace_drake.viz.meshcat import (
 
 @dataclasses.dataclass
 class ArplaceChain:
-    """The systems :func:`AddArplaceChain` added, by role."""
+    """The systems :func:`AddArplaceChain` added, by role (None where not added)."""
 
     camera: CupCamera
     localizer: CupLocalizer
-    arplace: ArplaceSystem
-    arplace_goal: ArplaceGoalSelector
+    arplace: ArplaceSystem | None
+    arplace_goal: ArplaceGoalSelector | None
     fixed_goal: FixedGoalSelector
+    # The camera noise source, when the chain was connected to a station.
+    noise: object = None
 
 
 def AddArplaceChain(builder: DiagramBuilder, pdm, *, prior_mean, prior_cov, config: ArplaceConfig | None = None,
                     table: TablePose | None = None, camera: CameraConfig | None = None, fixed_offset=None,
-                    fixed_clearance: float | None = None, period: float = 0.1) -> ArplaceChain:
+                    fixed_clearance: float | None = None, period: float = 0.1, selector_period: float = 0.05,
+                    station=None) -> ArplaceChain:
     """Adds the camera, the localiser, the map and both goal selectors, connected, to a builder.
 
-    The camera's inputs (``true_cup``, ``camera_position``, ``noise``) are left for the caller
-    to connect; the map's ``valid`` feeds the ARPLACE selector.
+    The map's ``valid`` feeds the ARPLACE selector. Without a ``station`` the camera's inputs
+    (``true_cup``, ``camera_position``, ``noise``) are left for the caller to connect; with one
+    (:func:`arplace_drake.systems.station.MakeArplaceStation`, already added to the builder) they
+    come from its ``true_cup`` and ``camera_position`` ports and a Gaussian ``RandomSource``
+    (``camera_noise``, sampled every ``period``).
 
     Args:
         builder: your diagram's builder.
-        pdm: the ARPLACE model (a fitted PDM; ``arplace_drake.packages.shipped_model`` has one per
-            built-in robot).
+        pdm: the ARPLACE model (a fitted PDM, or one per arm; ``arplace_drake.packages.shipped_model``
+            has one per built-in robot); None leaves the map and its selector out.
         prior_mean: the localiser's prior mean of the cup (x, y), table-top frame.
         prior_cov: its 2x2 covariance, m^2.
         config: the map's config.
@@ -94,22 +98,31 @@ def AddArplaceChain(builder: DiagramBuilder, pdm, *, prior_mean, prior_cov, conf
         fixed_clearance: FIXED's edge clearance (:attr:`arplace_drake.robot.Robot.edge_clearance`;
             None: the selector's default).
         period: the localiser's observation period, seconds.
+        selector_period: how often the selectors hold a good goal, seconds.
+        station: an :class:`~arplace_drake.systems.station.ArplaceStation` to connect the camera to.
     """
     table = table or TablePose()
     fixed_args = {k: v for k, v in (("offset", fixed_offset), ("clearance", fixed_clearance)) if v is not None}
-    camera = builder.AddNamedSystem("camera", CupCamera(camera, table=table))
+    cam = builder.AddNamedSystem("camera", CupCamera(camera, table=table))
     localizer = builder.AddNamedSystem("localizer", CupLocalizer(prior_mean, prior_cov, period=period))
-    arplace = builder.AddNamedSystem("arplace", ArplaceSystem(pdm, config or ArplaceConfig(), table))
-    select = builder.AddNamedSystem("arplace_goal", ArplaceGoalSelector())
-    fixed = builder.AddNamedSystem("fixed_goal", FixedGoalSelector(table, **fixed_args))
-    builder.Connect(camera.GetOutputPort("observation"), localizer.GetInputPort("observation"))
-    builder.Connect(camera.GetOutputPort("observation_sigma"), localizer.GetInputPort("observation_sigma"))
-    builder.Connect(localizer.GetOutputPort("cup_mean"), arplace.GetInputPort("cup_mean"))
-    builder.Connect(localizer.GetOutputPort("cup_covariance"), arplace.GetInputPort("cup_covariance"))
-    builder.Connect(arplace.GetOutputPort("probability_map"), select.GetInputPort("probability_map"))
-    builder.Connect(arplace.GetOutputPort("valid"), select.GetInputPort("valid"))
+    fixed = builder.AddNamedSystem("fixed_goal", FixedGoalSelector(table, **fixed_args, period=selector_period))
+    builder.Connect(cam.GetOutputPort("observation"), localizer.GetInputPort("observation"))
+    builder.Connect(cam.GetOutputPort("observation_sigma"), localizer.GetInputPort("observation_sigma"))
     builder.Connect(localizer.GetOutputPort("cup_mean"), fixed.GetInputPort("cup_mean"))
-    return ArplaceChain(camera, localizer, arplace, select, fixed)
+    arplace = select = noise = None
+    if pdm is not None:
+        arplace = builder.AddNamedSystem("arplace", ArplaceSystem(pdm, config or ArplaceConfig(), table))
+        select = builder.AddNamedSystem("arplace_goal", ArplaceGoalSelector(period=selector_period))
+        builder.Connect(localizer.GetOutputPort("cup_mean"), arplace.GetInputPort("cup_mean"))
+        builder.Connect(localizer.GetOutputPort("cup_covariance"), arplace.GetInputPort("cup_covariance"))
+        builder.Connect(arplace.GetOutputPort("probability_map"), select.GetInputPort("probability_map"))
+        builder.Connect(arplace.GetOutputPort("valid"), select.GetInputPort("valid"))
+    if station is not None:
+        noise = builder.AddNamedSystem("camera_noise", RandomSource(RandomDistribution.kGaussian, 2, period))
+        builder.Connect(station.diagram.GetOutputPort("true_cup"), cam.GetInputPort("true_cup"))
+        builder.Connect(station.diagram.GetOutputPort("camera_position"), cam.GetInputPort("camera_position"))
+        builder.Connect(noise.get_output_port(), cam.GetInputPort("noise"))
+    return ArplaceChain(cam, localizer, arplace, select, fixed, noise)
 
 
 @dataclasses.dataclass
@@ -127,6 +140,8 @@ class ArplaceEpisode:
     visualizer: object = None
     map_visualizer: object = None
     robot: object = None
+    # The station the episode's plant, PD control and perception live in.
+    station: object = None
 
 
 def MakeArplaceEpisode(robot, scenario: Scenario, pdm=None, strategy: str = "arplace", *, prior_mean=None,
@@ -165,68 +180,48 @@ def MakeArplaceEpisode(robot, scenario: Scenario, pdm=None, strategy: str = "arp
     prior_mean = np.asarray([scenario.cup.x, scenario.cup.y] if prior_mean is None else prior_mean, float)
     prior_cov = np.asarray(np.diag([0.01, 0.01]) if prior_cov is None else prior_cov, float).reshape(2, 2)
 
+    if strategy not in ("arplace", "fixed", "goal"):
+        raise ValueError(f"strategy must be 'arplace', 'fixed' or 'goal', not {strategy!r}")
+    if strategy == "arplace" and pdm is None:
+        raise ValueError("strategy 'arplace' needs a fitted PDM")
+    if strategy == "fixed" and fixed_offset is None:
+        raise ValueError("strategy 'fixed' needs fixed_offset (goals.robot_fixed_offset gives the rule's)")
+    if strategy == "goal" and goal is None:
+        raise ValueError("strategy 'goal' needs goal (x, y) in the world frame")
     builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=STEP)
-    plant.set_discrete_contact_approximation(DiscreteContactApproximation.kSap)
-    models = AddScene(plant, scenario, robot=robot)
-    plant.Finalize()
-    pd = AddRobotPdControl(builder, plant, models)
-    perception = builder.AddNamedSystem("perception", ScenePerception(plant, models, table))
-    builder.Connect(plant.get_state_output_port(), perception.GetInputPort("plant_state"))
-    builder.Connect(plant.get_body_poses_output_port(), perception.GetInputPort("body_poses"))
-    cam = builder.AddNamedSystem("camera", CupCamera(runner.camera, table=table))
-    noise = builder.AddNamedSystem("camera_noise", RandomSource(RandomDistribution.kGaussian, 2,
-                                                                config.observe_period))
-    localizer = builder.AddNamedSystem("localizer", CupLocalizer(prior_mean, prior_cov, period=config.observe_period))
-    builder.Connect(perception.GetOutputPort("true_cup"), cam.GetInputPort("true_cup"))
-    builder.Connect(perception.GetOutputPort("camera_position"), cam.GetInputPort("camera_position"))
-    builder.Connect(noise.get_output_port(), cam.GetInputPort("noise"))
-    builder.Connect(cam.GetOutputPort("observation"), localizer.GetInputPort("observation"))
-    builder.Connect(cam.GetOutputPort("observation_sigma"), localizer.GetInputPort("observation_sigma"))
-
-    arplace = None
+    station = MakeArplaceStation(scenario, robot, meshcat)
+    builder.AddSystem(station.diagram)
+    plant, models, pd, ports = station.plant, station.models, station.pd, station.diagram
+    chain = AddArplaceChain(builder, pdm if strategy == "arplace" else None, prior_mean=prior_mean,
+                            prior_cov=prior_cov, config=arplace_config, table=table, camera=runner.camera,
+                            fixed_offset=fixed_offset, fixed_clearance=robot.edge_clearance,
+                            period=config.observe_period, selector_period=0.5, station=station)
+    localizer, arplace, noise = chain.localizer, chain.arplace, chain.noise
     if strategy == "arplace":
-        if pdm is None:
-            raise ValueError("strategy 'arplace' needs a fitted PDM")
-        arplace = builder.AddNamedSystem("arplace", ArplaceSystem(pdm, arplace_config or ArplaceConfig(), table))
-        selector = builder.AddNamedSystem("arplace_goal", ArplaceGoalSelector(period=0.5))
-        builder.Connect(localizer.GetOutputPort("cup_mean"), arplace.GetInputPort("cup_mean"))
-        builder.Connect(localizer.GetOutputPort("cup_covariance"), arplace.GetInputPort("cup_covariance"))
-        builder.Connect(arplace.GetOutputPort("probability_map"), selector.GetInputPort("probability_map"))
-        builder.Connect(arplace.GetOutputPort("valid"), selector.GetInputPort("valid"))
+        selector = chain.arplace_goal
         goal_port, valid_port = selector.GetOutputPort("base_goal"), arplace.GetOutputPort("valid")
     elif strategy == "fixed":
-        if fixed_offset is None:
-            raise ValueError("strategy 'fixed' needs fixed_offset (goals.robot_fixed_offset gives the rule's)")
-        selector = builder.AddNamedSystem("fixed_goal", FixedGoalSelector(table, fixed_offset, robot.edge_clearance,
-                                                                          period=0.5))
-        builder.Connect(localizer.GetOutputPort("cup_mean"), selector.GetInputPort("cup_mean"))
+        selector = chain.fixed_goal
         goal_port = selector.GetOutputPort("base_goal")
         valid_port = builder.AddNamedSystem("fixed_goal_valid", ConstantVectorSource([1.0])).get_output_port()
-    elif strategy == "goal":
-        if goal is None:
-            raise ValueError("strategy 'goal' needs goal (x, y) in the world frame")
+    else:
         selector = builder.AddNamedSystem("given_goal", ConstantVectorSource(np.asarray(goal, float)))
         goal_port = selector.get_output_port()
         valid_port = builder.AddNamedSystem("given_goal_valid", ConstantVectorSource([1.0])).get_output_port()
-    else:
-        raise ValueError(f"strategy must be 'arplace', 'fixed' or 'goal', not {strategy!r}")
 
     supervisor = builder.AddNamedSystem("supervisor", EpisodeSupervisor(runner, plant, models, pd, config))
-    builder.Connect(plant.get_state_output_port(), supervisor.GetInputPort("plant_state"))
-    builder.Connect(plant.get_body_poses_output_port(), supervisor.GetInputPort("body_poses"))
+    builder.Connect(ports.GetOutputPort("plant_state"), supervisor.GetInputPort("plant_state"))
+    builder.Connect(ports.GetOutputPort("body_poses"), supervisor.GetInputPort("body_poses"))
     builder.Connect(localizer.GetOutputPort("cup_mean"), supervisor.GetInputPort("cup_mean"))
     builder.Connect(goal_port, supervisor.GetInputPort("base_goal"))
     builder.Connect(valid_port, supervisor.GetInputPort("goal_valid"))
-    builder.Connect(supervisor.GetOutputPort("desired_state"), pd.desired_state)
+    builder.Connect(supervisor.GetOutputPort("desired_state"), ports.GetInputPort("desired_state"))
     builder.ExportOutput(supervisor.GetOutputPort("outcome"), "outcome")
     builder.ExportOutput(supervisor.GetOutputPort("phase"), "phase")
     builder.ExportOutput(goal_port, "base_goal")
     builder.ExportOutput(localizer.GetOutputPort("cup_mean"), "cup_mean")
-    viz = map_viz = None
+    viz, map_viz = station.visualizer, None
     if meshcat is not None:
-        viz = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat,
-                                             MeshcatVisualizerParams(role=Role.kIllustration))
         if arplace is not None:
             map_viz = builder.AddNamedSystem("map_visualizer", ProbabilityMapVisualizer(
                 meshcat, goal_radius=goal_radius_of(robot)))
@@ -235,7 +230,7 @@ def MakeArplaceEpisode(robot, scenario: Scenario, pdm=None, strategy: str = "arp
     diagram = builder.Build()
     diagram.set_name("arplace_episode")
     return ArplaceEpisode(diagram, plant, models, supervisor, localizer, arplace, selector, noise, viz, map_viz,
-                          robot)
+                          robot, station)
 
 
 def PrepareEpisodeSimulator(episode: ArplaceEpisode, *, seed: int = 0, simulator=None) -> Simulator:

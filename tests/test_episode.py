@@ -109,8 +109,9 @@ def test_the_systems_have_readable_default_names_and_the_episode_names_its_parts
         ["arplace", "cup_camera", "cup_localizer", "arplace_goal_selector", "fixed_goal_selector"]
     ep = MakeArplaceEpisode("b21", load_scenario(), pdm, "arplace", runner=runner)
     names = {s.get_name() for s in ep.diagram.GetSystems()}
-    assert {"plant", "scene_graph", "perception", "camera", "camera_noise", "localizer", "arplace", "arplace_goal",
-            "supervisor", "robot_desired_state"} <= names
+    assert {"arplace_station", "camera", "camera_noise", "localizer", "arplace", "arplace_goal", "supervisor"} <= names
+    assert {"plant", "scene_graph", "perception", "robot_desired_state"} <= \
+        {s.get_name() for s in ep.station.diagram.GetSystems()}
 
 
 def test_one_episode_diagram_runs_in_two_contexts_interleaved_as_it_does_serially(pdm, runner):
@@ -142,3 +143,52 @@ def test_one_episode_diagram_runs_in_two_contexts_interleaved_as_it_does_seriall
             assert a[key] == b[key], key
         np.testing.assert_allclose(a["estimate"], b["estimate"])
     assert {r["outcome"] for r in serial} <= set(o.value for o in OUTCOMES)
+
+
+def test_a_users_diagram_of_station_and_chain_picks_the_maps_goal_for_a_table_anywhere():
+    """The second robot at a table at (2, 1, 0.5 rad): the chain's goal is the map's best cell in that table's frame."""
+    import math
+
+    from pydrake.common import RandomGenerator
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    from arplace_drake.config import BasePose, CupOnTable, Scenario
+    from arplace_drake.packages import shipped_model
+    from arplace_drake.robot import load_robot
+    from arplace_drake.systems import AddArplaceChain, MakeArplaceStation
+    robot = load_robot("ridgeback_panda")
+    table = TablePose(2.0, 1.0, 0.5)
+    start_W = frames.X_WS(table)[:2, :2] @ [0.0, -1.5] + [table.x, table.y]
+    scenario = Scenario(table=table, cup=CupOnTable(0.05, -0.2),
+                        robot_start=BasePose(float(start_W[0]), float(start_W[1]), table.yaw + math.pi / 2))
+    model = PointDistributionModel.load(shipped_model("ridgeback_panda"))
+    builder = DiagramBuilder()
+    station = MakeArplaceStation(scenario, robot)
+    builder.AddSystem(station.diagram)
+    hold = builder.AddSystem(ConstantVectorSource(np.concatenate([station.pd.q_default, np.zeros(station.pd.n)])))
+    builder.Connect(hold.get_output_port(), station.diagram.GetInputPort("desired_state"))
+    prior = np.diag([0.01, 0.01])
+    chain = AddArplaceChain(builder, model, prior_mean=[0.0, -0.15], prior_cov=prior, table=table, station=station)
+    diagram = builder.Build()
+    sim = Simulator(diagram)
+    diagram.SetRandomContext(sim.get_mutable_context(), RandomGenerator(2))
+    sim.get_mutable_context().SetTime(0.0)
+    station.plant.SetPositions(station.plant.GetMyMutableContextFromRoot(sim.get_mutable_context()),
+                               station.plant.GetDefaultPositions())
+    sim.AdvanceTo(0.35)
+    root = sim.get_context()
+    loc = chain.localizer.GetMyContextFromRoot(root)
+    mean = chain.localizer.GetOutputPort("cup_mean").Eval(loc)
+    cov = chain.localizer.GetOutputPort("cup_covariance").Eval(loc).reshape(2, 2)
+    assert np.linalg.norm(mean - [0.05, -0.2]) < 0.05 and np.trace(cov) < np.trace(prior)   # the camera saw the cup
+    sel = chain.arplace_goal.GetMyContextFromRoot(root)
+    pose = chain.arplace_goal.GetOutputPort("goal_pose").Eval(sel)
+    ref = probability_map(model, mean, cov, table=table)
+    np.testing.assert_allclose(pose[:2], goals.arplace_goal(ref), atol=1e-9)
+    cup_W = frames.X_WO(table, mean)[:2, 3]
+    assert pose[2] == pytest.approx(math.atan2(cup_W[1] - pose[1], cup_W[0] - pose[0]))
+    # The goal lies on the table's robot side, in its own frame: in front of the edge, near the cup.
+    goal_S = frames.world_to_table(table, pose[:2])
+    assert goal_S[1] < -0.4 and abs(goal_S[0] - mean[0]) < 1.0
