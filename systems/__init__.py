@@ -20,7 +20,7 @@ from arplace_drake.systems.goal_selector import ArplaceGoalSelector, FixedGoalSe
 from arplace_drake.systems.perception import ProbabilityMapVisualizer, ScenePerception
 from arplace_drake.systems.station import ArplaceStation, MakeArplaceStation
 
-__all__ = ["AddArplaceChain", "ArplaceChain", "ArplaceEpisode", "ArplaceGoalSelector", "ArplaceStation", "ArplaceSystem",
-           "CupCamera", "CupLocalizer", "EpisodeConfig", "EpisodeSupervisor", "FixedGoalSelector", "MakeArplaceEpisode",
-           "MakeArplaceStation", "Phase", "PoseGoalSelector", "PrepareEpisodeSimulator", "ProbabilityMapVisualizer",
-           "ScenePerception", "run_episode"]
+__all__ = ["AddArplaceChain", "ArplaceChain", "ArplaceEpisode", "ArplaceGoalSelector", "ArplaceStation",
+           "ArplaceSystem", "CupCamera", "CupLocalizer", "EpisodeConfig", "EpisodeSupervisor", "FixedGoalSelector",
+           "MakeArplaceEpisode", "MakeArplaceStation", "Phase", "PoseGoalSelector", "PrepareEpisodeSimulator",
+           "ProbabilityMapVisualizer", "ScenePerception", "run_episode"]
