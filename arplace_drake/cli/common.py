@@ -104,6 +104,7 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
                    help="artefact folder (trials.sqlite, figures, report; created if missing)")
     p.add_argument("--workers", type=workers, default=0, help="trial processes (0: one per core; 1: this process)")
     add_cache_dir(p)
+    add_trial_cache_arg(p)
     add_robot_arg(p)
     p.add_argument("-q", "--quiet", action="store_true", help="no progress output")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -121,7 +122,8 @@ def run_settings(args):
     command = getattr(args, "experiment", None) or args.command
     return RunSettings(profile=args.profile, seed=args.seed, out_dir=args.out, workers=args.workers,
                        quiet=args.quiet or args.json, meshcat_host=args.meshcat_host, robot=robot,
-                       cache_dir=args.cache_dir, stages=planned_stages(command, robot))
+                       cache_dir=args.cache_dir, trial_cache=not args.no_trial_cache,
+                       stages=planned_stages(command, robot))
 
 
 def add_cache_dir(p: argparse.ArgumentParser) -> None:
@@ -129,6 +131,13 @@ def add_cache_dir(p: argparse.ArgumentParser) -> None:
     p.add_argument("--cache-dir", type=cache_dir, default=None,
                    help="capability maps by their hash, shared by all output folders (default: $ARPLACE_CACHE_DIR, "
                         "else $XDG_CACHE_HOME/arplace, else ~/.cache/arplace)")
+
+
+def add_trial_cache_arg(p: argparse.ArgumentParser) -> None:
+    """The --no-trial-cache option."""
+    p.add_argument("--no-trial-cache", action="store_true",
+                   help="run every trial not in the output folder's store, even those kept in the cache folder by "
+                        "earlier runs of this code (the stores end the same either way)")
 
 
 def cache_dir(text: str) -> pathlib.Path:

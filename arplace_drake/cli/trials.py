@@ -8,11 +8,13 @@ import pathlib
 from arplace_drake.cli.common import (
     CliError,
     HelpFormatter,
+    add_cache_dir,
     add_cov_arg,
     add_meshcat_host,
     add_pdm_arg,
     add_robot_arg,
     add_scenario_arg,
+    add_trial_cache_arg,
     finite_float,
     load_robot_arg,
     pdm_of,
@@ -98,6 +100,8 @@ def add_parser(sub) -> None:
                         "retried by the next run (0: no limit)")
     c.add_argument("--keep-timeouts", action="store_true",
                    help="treat trials stored as 'timeout' as done instead of trying them again")
+    add_cache_dir(c)
+    add_trial_cache_arg(c)
     c.add_argument("-q", "--quiet", action="store_true", help="no progress output")
     c.add_argument("--json", action="store_true", help="print a summary as one JSON object")
     c.set_defaults(func=_collect)
@@ -165,6 +169,8 @@ def _trial(args) -> int:
 
 
 def _collect(args) -> int:
+    import contextlib
+
     import numpy as np
 
     from arplace_drake.config import ConfigError
@@ -172,6 +178,7 @@ def _collect(args) -> int:
     from arplace_drake.experiments.common import trial_seeds
     from arplace_drake.files import read_text
     from arplace_drake.trials import TrialSpec, TrialStore, run_trials, specs_around
+    from arplace_drake.trials.cache import open_trial_cache
     if args.specs:
         specs = []
         for i, line in enumerate(read_text(args.specs, "trial specs file").splitlines(), 1):
@@ -196,8 +203,10 @@ def _collect(args) -> int:
                              table=where.get("table"))
         if "start" in where:
             specs = [dataclasses.replace(s, start=where["start"]) for s in specs]
-    with TrialStore(args.store) as store:
-        results = run_trials(specs, store=store, tag=args.tag, workers=args.workers, dask=args.dask,
+    with contextlib.ExitStack() as stack:
+        store = stack.enter_context(TrialStore(args.store))
+        cache = None if args.no_trial_cache else stack.enter_context(open_trial_cache(args.cache_dir))
+        results = run_trials(specs, store=store, tag=args.tag, workers=args.workers, dask=args.dask, cache=cache,
                              quiet=args.quiet or args.json, stage=f"collect {args.tag or 'trials'}",
                              timeout=args.timeout, keep_timeouts=args.keep_timeouts)
         counts: dict = {}

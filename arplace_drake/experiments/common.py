@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import pathlib
 
@@ -13,6 +14,7 @@ from arplace_drake.errors import ArplaceError
 from arplace_drake.exploration import ExplorationConfig
 from arplace_drake.files import child_path
 from arplace_drake.robot import Robot, load_robot
+from arplace_drake.trials.cache import open_trial_cache
 from arplace_drake.trials.executor import run_trials
 from arplace_drake.trials.spec import Outcome, TrialResult, TrialSpec
 from arplace_drake.trials.store import TrialStore
@@ -44,6 +46,9 @@ class RunSettings:
     robot: Robot | str | None = None
     # Capability maps by their hash, shared by every output folder (None: only the output folder's).
     cache_dir: pathlib.Path | None = None
+    # Reuse trials kept in the cache folder by earlier runs (arplace_drake.trials.cache); new
+    # results go there too. Needs cache_dir.
+    trial_cache: bool = True
     # The stages the command runs (planned_stages), for "[k/n]" on each progress line; 0: uncounted.
     stages: int = 0
 
@@ -99,11 +104,11 @@ def run_stored(specs: list[TrialSpec], run: RunSettings, tag: str) -> list[Trial
             stored as retryable, and learning from them as failures would be wrong.
     """
     stage = run.stage(f"{tag} trials")
-    if run.store is not None:
-        results = run_trials(specs, store=run.store, tag=tag, workers=run.workers, quiet=run.quiet, stage=stage)
-    else:
-        with TrialStore(pathlib.Path(run.out_dir) / "trials.sqlite") as own:
-            results = run_trials(specs, store=own, tag=tag, workers=run.workers, quiet=run.quiet, stage=stage)
+    with contextlib.ExitStack() as stack:
+        store = run.store or stack.enter_context(TrialStore(pathlib.Path(run.out_dir) / "trials.sqlite"))
+        cache = stack.enter_context(open_trial_cache(run.cache_dir)) if run.cache_dir and run.trial_cache else None
+        results = run_trials(specs, store=store, tag=tag, workers=run.workers, quiet=run.quiet, stage=stage,
+                             cache=cache)
     timeouts = sum(r.outcome == Outcome.TIMEOUT for r in results)
     if timeouts:
         raise ExperimentError(f"{timeouts} of {len(results)} {tag} trials gave no result within the timeout (a "

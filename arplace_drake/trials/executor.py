@@ -30,8 +30,9 @@ import traceback
 from arplace_drake.config import WORKERS_PER_CORE, ConfigError
 from arplace_drake.errors import ArplaceError, shown
 from arplace_drake.progress import Progress
+from arplace_drake.trials.cache import cacheable
 from arplace_drake.trials.runner import run_trial
-from arplace_drake.trials.spec import TrialResult, TrialSpec, timed_out
+from arplace_drake.trials.spec import Outcome, TrialResult, TrialSpec, timed_out
 from arplace_drake.trials.store import lease_owner
 
 # Seconds a trial may take in a local worker before it is stopped (physics trials take
@@ -97,7 +98,7 @@ def _worker(conn, trial_fn) -> None:
 def run_trials(specs: list[TrialSpec], *, store=None, tag: str = "", workers: int = 0,
                dask: str | None = None, batch: int = 8, quiet: bool = True,
                stage: str = "trials", timeout: float | None = DEFAULT_TIMEOUT,
-               keep_timeouts: bool = False, trial_fn=run_trial) -> list[TrialResult]:
+               keep_timeouts: bool = False, trial_fn=run_trial, cache=None) -> list[TrialResult]:
     """Runs specs (skipping those already in the store) and returns results in spec order.
 
     Args:
@@ -116,6 +117,9 @@ def run_trials(specs: list[TrialSpec], *, store=None, tag: str = "", workers: in
         keep_timeouts: treat trials stored as ``timeout`` as done (by default they run again).
         trial_fn: the function that runs a trial (an importable top-level function; the
             default builds this project's runner once per process).
+        cache: a trial cache (:func:`arplace_drake.trials.cache.open_trial_cache`): trials it holds
+            are copied into ``store`` instead of being run, new results of cacheable trials go
+            into it too.
 
     Raises:
         ExecutorError: a trial raised an error or crashed its worker twice; every trial
@@ -129,6 +133,12 @@ def run_trials(specs: list[TrialSpec], *, store=None, tag: str = "", workers: in
     if store is not None:
         for tid in store.done([s.trial_id for s in specs], timeouts=keep_timeouts):
             results[tid] = store.get(tid)
+    if cache is not None:
+        unique = {s.trial_id: s for s in specs if s.trial_id not in results and cacheable(s)}
+        for tid in cache.done(list(unique)):
+            results[tid] = cache.get(tid)
+            if store is not None:
+                store.add(unique[tid], results[tid], tag)
     todo = [s for s in dict((s.trial_id, s) for s in specs).values() if s.trial_id not in results]
     batches = [todo[i:i + batch] for i in range(0, len(todo), batch)]
     by_id = {s.trial_id: s for s in todo}
@@ -140,6 +150,8 @@ def run_trials(specs: list[TrialSpec], *, store=None, tag: str = "", workers: in
             for r in batch_results:
                 if store is not None:
                     store.add(by_id[r.trial_id], r, tag)
+                if cache is not None and r.outcome != Outcome.TIMEOUT and cacheable(by_id[r.trial_id]):
+                    cache.add(by_id[r.trial_id], r)
                 results[r.trial_id] = r
             bar.update(len(batch_results))
 

@@ -1,0 +1,77 @@
+"""The trial cache (arplace_drake.trials.cache): trials reused across output folders, stores the same either way."""
+
+import json
+import sqlite3
+import subprocess
+import sys
+
+import pytest
+from support import quick
+
+from arplace_drake.trials import TrialSpec, TrialStore, run_trials
+from arplace_drake.trials import cache as dut
+
+CALLS = []
+
+
+def counted(spec):
+    CALLS.append(spec.trial_id)
+    return quick(spec)
+
+
+def _rows(path):
+    with sqlite3.connect(path) as db:
+        out = {}
+        for tid, tag, outcome, result in db.execute("SELECT trial_id, tag, outcome, result FROM trials"):
+            r = json.loads(result)
+            r.pop("timings")
+            out[tid] = (tag, outcome, r)
+    return out
+
+
+def test_a_second_output_folder_takes_its_trials_from_the_cache_and_ends_with_the_same_store(tmp_path):
+    specs = [TrialSpec(seed=s) for s in range(12)] + [TrialSpec(seed=3)]          # one twice
+    CALLS.clear()
+    with dut.open_trial_cache(tmp_path / "cache") as cache:
+        with TrialStore(tmp_path / "a.sqlite") as a:
+            first = run_trials(specs, store=a, tag="t", workers=1, trial_fn=counted, cache=cache)
+        assert len(CALLS) == 12
+        CALLS.clear()
+        with TrialStore(tmp_path / "b.sqlite") as b:
+            second = run_trials(specs, store=b, tag="t", workers=1, trial_fn=counted, cache=cache)
+        assert CALLS == []                                             # nothing ran again
+    assert [r.same_outcome(s) for r, s in zip(first, second)] == [True] * 13
+    assert _rows(tmp_path / "a.sqlite") == _rows(tmp_path / "b.sqlite")
+    # Without the cache the same store results: the reference.
+    with TrialStore(tmp_path / "c.sqlite") as c:
+        run_trials(specs, store=c, tag="t", workers=1, trial_fn=counted)
+    assert len(CALLS) == 12 and _rows(tmp_path / "c.sqlite") == _rows(tmp_path / "a.sqlite")
+
+
+def test_a_users_robot_and_other_code_are_not_served_from_the_cache(tmp_path, monkeypatch):
+    assert dut.cacheable(TrialSpec()) and dut.cacheable(TrialSpec(robot="ridgeback_panda", arm="arm"))
+    assert not dut.cacheable(TrialSpec(robot=str(tmp_path / "mine.yaml")))
+    first = dut.open_trial_cache(tmp_path)
+    first.close()
+    monkeypatch.setattr(dut, "trial_code_hash", lambda: "f" * 64)           # a change to the code
+    other = dut.open_trial_cache(tmp_path)
+    other.close()
+    assert first.path != other.path and first.path.parent == other.path.parent == tmp_path / "trials"
+
+
+def test_the_code_hash_covers_the_package_and_its_models():
+    h = dut.trial_code_hash()
+    assert len(h) == 64 and h == dut.trial_code_hash()
+
+
+@pytest.mark.parametrize("flag, ran", [([], 0), (["--no-trial-cache"], 6)])
+def test_collect_into_a_new_store_reuses_the_cache_unless_told_not_to(tmp_path, flag, ran):
+    base = ["collect", "--random", "6", "--seed", "11", "--workers", "1", "--cache-dir", str(tmp_path / "cache"),
+            "--json"]
+    exe = [sys.executable, "-m", "arplace_drake.cli"]
+    subprocess.run(exe + base + ["--store", str(tmp_path / "a.sqlite")], check=True, capture_output=True, timeout=600)
+    p = subprocess.run(exe + ["-v"] + base + ["--store", str(tmp_path / "b.sqlite"), *flag], capture_output=True,
+                       text=True, timeout=600, check=True)
+    assert _rows(tmp_path / "a.sqlite") == _rows(tmp_path / "b.sqlite")
+    # The runner is built only when a trial runs ("Allocating contexts" is Drake's first INFO line of it).
+    assert ("Allocating contexts" in p.stderr) == bool(ran)
