@@ -139,7 +139,8 @@ def run_demo(run: RunSettings) -> dict:
 
     summary = {"profile": run.profile, "seed": run.seed, "robot": run.robot.name,
                "seconds": round(time.perf_counter() - t0, 1),
-               "capability_map": {k: info[k] for k in ("voxels", "voxels_reachable", "d_max", "build_seconds")},
+               "capability_map": {k: info[k] for k in ("voxels", "voxel_size", "voxels_reachable", "d_max",
+                                                       "build_seconds")},
                "human_places": len(model.places_), "human_action_places": len(model.action_places),
                "table1": {k: t1[k] for k in ("rows", "paper_rows", "sigma", "C", "capability_map_discarded",
                                               "capability_map_discarded_successes", "cv_accuracy_by_sigma")},

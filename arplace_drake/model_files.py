@@ -39,6 +39,10 @@ class ModelFileError(ArplaceError, ValueError):
     """A model names a file the program will not read; the message names the file, element and path."""
 
 
+class ModelParseError(ModelFileError):
+    """A model file that is not XML (it does not parse)."""
+
+
 def model_path_dirs() -> list[pathlib.Path]:
     """The folders of ``ARPLACE_MODEL_PATH`` (``os.pathsep``-separated), resolved."""
     return [pathlib.Path(d).resolve() for d in os.environ.get("ARPLACE_MODEL_PATH", "").split(os.pathsep) if d]
@@ -215,7 +219,7 @@ def _xml_references(path: pathlib.Path, where: str):
     try:
         root = ET.parse(path).getroot()
     except ET.ParseError as e:
-        raise ModelFileError(f"{where}: {path.name} does not parse (not XML: {e})") from None
+        raise ModelParseError(f"{where}: {path.name} does not parse (not XML: {e})") from None
     for element in root.iter():
         tag = element.tag.rsplit("}", 1)[-1] if isinstance(element.tag, str) else ""
         for attribute in ("filename", "file"):

@@ -10,7 +10,7 @@ from pydrake.multibody.plant import MultibodyPlant
 
 from arplace_drake.config import ConfigError
 from arplace_drake.errors import reason, shown
-from arplace_drake.model_files import ModelFileError, ModelRoots, check_model_tree
+from arplace_drake.model_files import ModelFileError, ModelParseError, ModelRoots, check_model_tree
 from arplace_drake.packages import MakeParser, ModelError
 from arplace_drake.robot.description import RobotDescription
 
@@ -94,6 +94,8 @@ def MakeArmPlant(model_url: str = "package://arplace/powercube_arm.urdf", *,
         path = pathlib.Path(model_url).resolve()
         try:
             check_model_tree(path, ModelRoots.for_description(path.parent), f"arm model {path}")
+        except ModelParseError as e:
+            raise ModelError(f"cannot parse arm model {model_url}: {reason(e)}") from None
         except ModelFileError as e:
             raise ModelError(str(e)) from None
     plant = MultibodyPlant(time_step=0.0)
