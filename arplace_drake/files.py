@@ -166,12 +166,23 @@ def check_output_file(path: str | os.PathLike, what: str) -> pathlib.Path:
     path = pathlib.Path(path)
     if path.is_dir():
         raise FileError(f"{what} {path} is a folder; give a file name")
-    existing = next((d for d in (path.parent, *path.parent.parents) if d.exists()), pathlib.Path("."))
-    if not existing.is_dir():
-        raise FileError(f"cannot write {what} {path}: {existing} is not a folder")
-    if not os.access(existing, os.W_OK | os.X_OK):
-        raise FileError(f"cannot write {what} {path}: the folder {existing} is not writable")
+    check_writable_folder(path.parent, f"{what} {path}")
     return path
+
+
+def check_writable_folder(folder: str | os.PathLike, what: str) -> pathlib.Path:
+    """Refuses a folder that is not, and cannot be made, a writable folder (its nearest existing part decides).
+
+    Raises:
+        FileError: ``cannot write <what>: ...`` naming the part that is not a folder or not writable.
+    """
+    folder = pathlib.Path(folder)
+    existing = next((d for d in (folder, *folder.parents) if d.exists()), pathlib.Path("."))
+    if not existing.is_dir():
+        raise FileError(f"cannot write {what}: {existing} is not a folder")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise FileError(f"cannot write {what}: the folder {existing} is not writable")
+    return folder
 
 
 def child_path(folder: str | os.PathLike, name: str) -> pathlib.Path:

@@ -142,15 +142,11 @@ def add_trial_cache_arg(p: argparse.ArgumentParser) -> None:
 
 def cache_dir(text: str) -> pathlib.Path:
     """An argparse type: a folder that is, or can be made, a writable cache folder."""
-    path = pathlib.Path(text).expanduser()
-    if path.exists() and not path.is_dir():
-        raise argparse.ArgumentTypeError(f"{shown(text)} is not a folder")
-    existing = next((d for d in (path, *path.parents) if d.exists()), pathlib.Path("."))
-    if not existing.is_dir():
-        raise argparse.ArgumentTypeError(f"{shown(text)}: {existing} is not a folder")
-    if not os.access(existing, os.W_OK | os.X_OK):
-        raise argparse.ArgumentTypeError(f"{shown(text)}: the folder {existing} is not writable")
-    return path
+    from arplace_drake.files import FileError, check_writable_folder
+    try:
+        return check_writable_folder(pathlib.Path(text).expanduser(), f"the cache folder {shown(text)}")
+    except FileError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
 
 
 def resolve_cache_dir(args) -> None:
@@ -160,7 +156,7 @@ def resolve_cache_dir(args) -> None:
         try:
             args.cache_dir = cache_dir(str(default_cache_dir()))
         except argparse.ArgumentTypeError as e:
-            raise CliError(f"the cache folder (ARPLACE_CACHE_DIR, XDG_CACHE_HOME or ~/.cache/arplace) {e}; give "
+            raise CliError(f"{e} (the default, from ARPLACE_CACHE_DIR, XDG_CACHE_HOME or ~/.cache/arplace); give "
                            f"--cache-dir") from None
 
 
