@@ -1,4 +1,4 @@
-"""Where work that outlives one output folder is kept: capability maps, by their hash.
+"""Where work that outlives one output folder is kept: capability maps by their hash, trials, numba's code.
 
 The folder is ``$ARPLACE_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/arplace``, else
 ``~/.cache/arplace``; every command that builds a map takes ``--cache-dir`` to override it
@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import os
 import pathlib
+
+from arplace_drake.files import FileError, check_writable_folder
 
 
 def default_cache_dir() -> pathlib.Path:
@@ -23,3 +25,21 @@ def default_cache_dir() -> pathlib.Path:
 def cached_map_path(cache_dir: str | os.PathLike, digest: str) -> pathlib.Path:
     """The cached map of a map hash."""
     return pathlib.Path(cache_dir) / "capmaps" / f"{digest[:24]}.npz"
+
+
+def configure_numba_cache() -> None:
+    """Points numba's compiled-code cache at ``<cache folder>/numba`` (before numba is imported).
+
+    numba writes its cache next to the module by default, which a read-only install (a wheel in
+    system site-packages, a container) does not allow; in the cache folder every later process
+    starts warm. A ``NUMBA_CACHE_DIR`` of the user's own is kept, and so is numba's default when
+    the cache folder cannot be written.
+    """
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return
+    folder = default_cache_dir() / "numba"
+    try:
+        check_writable_folder(folder, "numba's cache")
+    except FileError:
+        return
+    os.environ["NUMBA_CACHE_DIR"] = str(folder)

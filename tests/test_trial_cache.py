@@ -75,3 +75,18 @@ def test_collect_into_a_new_store_reuses_the_cache_unless_told_not_to(tmp_path, 
     assert _rows(tmp_path / "a.sqlite") == _rows(tmp_path / "b.sqlite")
     # The runner is built only when a trial runs ("Allocating contexts" is Drake's first INFO line of it).
     assert ("Allocating contexts" in p.stderr) == bool(ran)
+
+
+def test_numba_caches_into_the_cache_folder_and_keeps_a_users_choice(tmp_path):
+    code = "import os, arplace_drake; print(os.environ.get('NUMBA_CACHE_DIR', ''))"
+    env = {k: v for k, v in __import__("os").environ.items() if k != "NUMBA_CACHE_DIR"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         env={**env, "ARPLACE_CACHE_DIR": str(tmp_path / "c")}).stdout.strip()
+    assert out == str(tmp_path / "c" / "numba")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         env={**env, "ARPLACE_CACHE_DIR": str(tmp_path / "c"), "NUMBA_CACHE_DIR": "/mine"}).stdout
+    assert out.strip() == "/mine"
+    (tmp_path / "file").write_text("x")                    # a cache folder that cannot be: numba's own default
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         env={**env, "ARPLACE_CACHE_DIR": str(tmp_path / "file")}).stdout
+    assert out.strip() == ""
