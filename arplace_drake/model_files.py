@@ -174,6 +174,10 @@ def check_model_tree(path: pathlib.Path, roots: ModelRoots, where: str) -> list[
             continue
         if len(seen) >= MAX_MODEL_TREE_FILES:
             raise ModelFileError(f"{where}: the model names more than {MAX_MODEL_TREE_FILES} files")
+        if p != path and not p.exists():
+            # A file a model names that is missing inside the allowed folders (third-party OBJs name
+            # absent material libraries): nothing to read, so nothing to refuse; Drake decides.
+            continue
         suffix = p.suffix.lower()
         limit = MAX_MODEL_FILE_BYTES if suffix in (".urdf", ".sdf", ".xml", ".mtl", ".gltf") else MAX_MESH_FILE_BYTES
         try:
