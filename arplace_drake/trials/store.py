@@ -16,6 +16,7 @@ code_version, created)``.
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import pathlib
@@ -43,8 +44,9 @@ def _cannot_write(e: sqlite3.OperationalError) -> bool:
     return "readonly" in text or "read-only" in text or "unable to open" in text
 
 
+@functools.cache
 def code_version() -> str:
-    """The installed package's version, recorded with every trial."""
+    """The installed package's version, recorded with every trial (looked up once: it takes milliseconds)."""
     try:
         return version("arplace-drake")
     except PackageNotFoundError:
