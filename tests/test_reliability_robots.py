@@ -61,7 +61,8 @@ def test_a_valid_mesh_robot_loads_and_draws(tmp_path):
     """The rule refuses only what leaves the robot's folders: meshes, materials and buffers inside it load."""
     (tmp_path / "r" / "meshes").mkdir(parents=True)
     # A material library that is missing (as third-party OBJs name) is nothing to read: no error.
-    (tmp_path / "r" / "meshes" / "deck.obj").write_text("mtllib deck.mtl absent.obj.mtl\nv 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nv 0 0 0.1\n"
+    (tmp_path / "r" / "meshes" / "deck.obj").write_text("mtllib deck.mtl absent.obj.mtl\n"
+                                                        "v 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nv 0 0 0.1\n"
                                                         "usemtl m\nf 1 2 3\nf 1 2 4\nf 1 3 4\nf 2 3 4\n")
     (tmp_path / "r" / "meshes" / "deck.mtl").write_text("newmtl m\nKd 0.2 0.3 0.4\n")
     (tmp_path / "r" / "meshes" / "tri.bin").write_bytes(TRIANGLE)
