@@ -130,18 +130,19 @@ def run_trials(specs: list[TrialSpec], *, store=None, tag: str = "", workers: in
     workers = check_workers(workers) or os.cpu_count() or 1
     timeout = check_timeout(timeout)
     results: dict[str, TrialResult] = {}
+    ids = [s.trial_id for s in specs]               # each id once: it hashes the spec's JSON
+    unique = dict(zip(ids, specs))
     if store is not None:
-        for tid in store.done([s.trial_id for s in specs], timeouts=keep_timeouts):
+        for tid in store.done(list(unique), timeouts=keep_timeouts):
             results[tid] = store.get(tid)
     if cache is not None:
-        unique = {s.trial_id: s for s in specs if s.trial_id not in results and cacheable(s)}
-        for tid in cache.done(list(unique)):
+        for tid in cache.done([t for t, s in unique.items() if t not in results and cacheable(s)]):
             results[tid] = cache.get(tid)
             if store is not None:
                 store.add(unique[tid], results[tid], tag)
-    todo = [s for s in dict((s.trial_id, s) for s in specs).values() if s.trial_id not in results]
+    by_id = {t: s for t, s in unique.items() if t not in results}
+    todo = list(by_id.values())
     batches = [todo[i:i + batch] for i in range(0, len(todo), batch)]
-    by_id = {s.trial_id: s for s in todo}
     with Progress(stage, len(specs), unit="trials", quiet=quiet) as bar:
         bar.already = len(specs) - len(todo)
         bar.update(bar.already)
@@ -183,10 +184,10 @@ def run_trials(specs: list[TrialSpec], *, store=None, tag: str = "", workers: in
             if store is not None:
                 store.release(owner)
         counts: dict = {}
-        for s in specs:
-            counts[results[s.trial_id].outcome.value] = counts.get(results[s.trial_id].outcome.value, 0) + 1
+        for t in ids:
+            counts[results[t].outcome.value] = counts.get(results[t].outcome.value, 0) + 1
         bar.summary = ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))
-    return [results[s.trial_id] for s in specs]
+    return [results[t] for t in ids]
 
 
 # How often a collector looks again at trials another collector holds, seconds.
