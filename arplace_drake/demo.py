@@ -138,7 +138,7 @@ def run_demo(run: RunSettings) -> dict:
     say("Free heading:\n" + format_heading(heading))
 
     summary = {"profile": run.profile, "seed": run.seed, "robot": run.robot.name,
-               "seconds": round(time.perf_counter() - t0, 1),
+               "seconds": round(time.perf_counter() - t0, 1), "stages": run.stage_times(),
                "capability_map": {k: info[k] for k in ("voxels", "voxel_size", "voxels_reachable", "d_max",
                                                        "build_seconds")},
                "human_places": len(model.places_), "human_action_places": len(model.action_places),

@@ -5,6 +5,8 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import pathlib
+import resource
+import time
 
 from scipy.stats import fisher_exact
 
@@ -56,11 +58,24 @@ class RunSettings:
         self.out_dir = pathlib.Path(self.out_dir)
         self.robot = load_robot(self.robot)
         self._stage, self._map_stage = 0, None
+        self._marks: list = []                   # (stage label, wall clock, CPU-seconds) at each stage's start
 
     def stage(self, name: str) -> str:
         """The next stage's progress label: "[k/n] name" when the stages are counted."""
         self._stage += 1
-        return f"[{self._stage}/{self.stages}] {name}" if self.stages else name
+        label = f"[{self._stage}/{self.stages}] {name}" if self.stages else name
+        self._marks.append((label, time.perf_counter(), cpu_seconds()))
+        return label
+
+    def stage_times(self) -> list[dict]:
+        """Each stage so far with its wall and CPU-seconds (this process and its finished workers).
+
+        A stage lasts until the next one starts (the last until now), so the fits, figures and
+        recordings after a stage's trials count towards it.
+        """
+        ends = [*self._marks[1:], (None, time.perf_counter(), cpu_seconds())]
+        return [{"stage": label, "wall_seconds": round(t1 - t0, 1), "cpu_seconds": round(c1 - c0, 1)}
+                for (label, t0, c0), (_, t1, c1) in zip(self._marks, ends)]
 
     def tag(self, name: str) -> str:
         """A store tag for the run's robot: the name itself for the B21, else with the robot's name."""
@@ -179,3 +194,9 @@ def trial_seeds(experiment: str, seed: int, n: int, *, block: int = 0, part: int
 def fisher(a: tuple, b: tuple) -> float:
     """Two-sided Fisher's exact test of (successes, trials) a against b."""
     return float(fisher_exact([[a[0], a[1] - a[0]], [b[0], b[1] - b[0]]])[1])
+
+
+def cpu_seconds() -> float:
+    """User and system CPU-seconds of this process and of its children that have ended."""
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
