@@ -127,10 +127,10 @@ def run_settings(args):
 
 
 def add_cache_dir(p: argparse.ArgumentParser) -> None:
-    """The --cache-dir option: where capability maps are kept by their hash, shared by every output folder."""
+    """The --cache-dir option: where maps, trials and compiled code outlive one output folder."""
     p.add_argument("--cache-dir", type=cache_dir, default=None,
-                   help="capability maps by their hash, shared by all output folders (default: $ARPLACE_CACHE_DIR, "
-                        "else $XDG_CACHE_HOME/arplace, else ~/.cache/arplace)")
+                   help="capability maps by their hash and trials by the code's hash, shared by all output folders "
+                        "(default: $ARPLACE_CACHE_DIR, else $XDG_CACHE_HOME/arplace, else ~/.cache/arplace)")
 
 
 def add_trial_cache_arg(p: argparse.ArgumentParser) -> None:
