@@ -40,23 +40,14 @@ def _scene(args) -> int:
     import numpy as np
 
     from arplace_drake.config import load_scenario
-    from arplace_drake.files import atomic_write_text, check_output_file
+    from arplace_drake.files import check_output_file
     from arplace_drake.goals import arplace_goal
     from arplace_drake.probability_map import probability_map
-    from arplace_drake.scene import MakeSceneDiagram
-    from arplace_drake.viz.meshcat import (
-        AddProbabilityMapToMeshcat,
-        MakeMeshcat,
-        SetSceneCamera,
-        goal_radius_of,
-        scene_focus,
-        with_map_legend,
-    )
+    from arplace_drake.viz.meshcat import RecordSceneHtml
 
     robot = load_robot_arg(args)
     scenario = load_scenario(args.scenario, robot=robot)
     check_output_file(args.html, "--html page")
-    cup = (scenario.cup.x, scenario.cup.y)
     grid = None
     if not args.no_map:
         try:
@@ -64,21 +55,10 @@ def _scene(args) -> int:
         except CliError as e:                    # no --pdm, no out/pdm.npz, no shipped model
             print(f"arplace scene: no map drawn: {e}", file=sys.stderr)
         else:
-            grid = probability_map(model, cup, np.diag([args.cov, args.cov]), table=scenario.table)
-    meshcat = MakeMeshcat(args.meshcat_host)
-    diagram, _ = MakeSceneDiagram(scenario, robot=robot, meshcat=meshcat)
-    ctx = diagram.CreateDefaultContext()
-    diagram.ForcedPublish(ctx)
-    start = scenario.robot_start
-    focus = (start.x, start.y)
-    html_notes = None
-    if grid is not None:
-        goal = arplace_goal(grid)
-        AddProbabilityMapToMeshcat(meshcat, grid, goal=goal, goal_radius=goal_radius_of(robot))
-        focus = goal
-        html_notes = f"red ring: the ARPLACE goal for the scenario's cup (belief variance {args.cov:g} m^2)"
-    SetSceneCamera(meshcat, scenario.table, scene_focus(scenario.table, cup, focus))
-    html = meshcat.StaticHtml()
-    atomic_write_text(args.html, with_map_legend(html, notes=html_notes) if html_notes else html)
+            grid = probability_map(model, (scenario.cup.x, scenario.cup.y), np.diag([args.cov, args.cov]),
+                                   table=scenario.table)
+    goal = arplace_goal(grid) if grid is not None else None
+    RecordSceneHtml(scenario, robot, args.html, probability_map=grid, goal=goal, host=args.meshcat_host,
+                    notes=f"red ring: the ARPLACE goal for the scenario's cup (belief variance {args.cov:g} m^2)")
     print(f"wrote {args.html}")
     return 0

@@ -111,23 +111,9 @@ def main(argv=None) -> int:
             out["trial"] = {"outcome": result.outcome.value, "detail": result.detail}
         if args.html:
             from arplace_drake.config import CupOnTable, Scenario
-            from arplace_drake.files import atomic_write_text
-            from arplace_drake.scene import MakeSceneDiagram
-            from arplace_drake.viz.meshcat import (
-                AddProbabilityMapToMeshcat,
-                MakeMeshcat,
-                SetSceneCamera,
-                goal_radius_of,
-                scene_focus,
-                with_map_legend,
-            )
-            scenario = Scenario(cup=CupOnTable(*args.cup))
-            meshcat = MakeMeshcat(args.meshcat_host)
-            scene, _ = MakeSceneDiagram(scenario, robot=robot, meshcat=meshcat)
-            scene.ForcedPublish(scene.CreateDefaultContext())
-            AddProbabilityMapToMeshcat(meshcat, grid, goal=goal, goal_radius=goal_radius_of(robot))
-            SetSceneCamera(meshcat, scenario.table, scene_focus(scenario.table, args.cup, goal))
-            atomic_write_text(args.html, with_map_legend(meshcat.StaticHtml()))
+            from arplace_drake.viz.meshcat import RecordSceneHtml
+            RecordSceneHtml(Scenario(cup=CupOnTable(*args.cup)), robot, args.html, probability_map=grid, goal=goal,
+                            notes="red ring: the ARPLACE goal", host=args.meshcat_host)
             out["html"] = str(args.html)
     except ArplaceError as e:
         print(f"arplace_drake.examples.embed: error: {e}", file=sys.stderr)

@@ -248,6 +248,26 @@ def with_map_legend(html: str, title: str = "ARPLACE map: P(success)",
     return html[:k] + legend + html[k:] if k >= 0 else html + legend
 
 
+def RecordSceneHtml(scenario: Scenario, robot, path, *, probability_map=None, goal=None, notes: str = "",
+                    host: str = DEFAULT_HOST) -> None:
+    """Saves a static page of the scene (the robot at its start), with an ARPLACE map and its goal if given.
+
+    The camera looks from high on the robot's side at the point between the cup and the goal (or
+    the robot's start); a map brings its colour key and ``notes`` (HTML) into the page's corner.
+    """
+    robot = load_robot(robot)
+    meshcat = MakeMeshcat(host)
+    diagram, _ = MakeSceneDiagram(scenario, robot=robot, meshcat=meshcat)
+    diagram.ForcedPublish(diagram.CreateDefaultContext())
+    start = scenario.robot_start
+    focus = (start.x, start.y) if goal is None else goal
+    if probability_map is not None:
+        AddProbabilityMapToMeshcat(meshcat, probability_map, goal=goal, goal_radius=goal_radius_of(robot))
+    SetSceneCamera(meshcat, scenario.table, scene_focus(scenario.table, (scenario.cup.x, scenario.cup.y), focus))
+    html = meshcat.StaticHtml()
+    atomic_write_text(path, with_map_legend(html, notes=notes) if probability_map is not None else html)
+
+
 def RecordTrialHtml(spec, result, path, *, fps: int = 20, probability_map=None, host: str = DEFAULT_HOST) -> None:
     """Saves a self-contained HTML animation of a trial.
 
