@@ -27,7 +27,7 @@ import time
 import numpy as np
 
 from arplace_drake import frames, humans
-from arplace_drake.config import TablePose, load_scenario, training_tasks
+from arplace_drake.config import TablePose
 from arplace_drake.experiments import (
     RunSettings,
     fit_arplace_model,
@@ -47,8 +47,10 @@ from arplace_drake.report import (
     format_table2,
     write_report,
 )
-from arplace_drake.systems import EpisodeConfig, MakeArplaceEpisode, run_episode
-from arplace_drake.systems.diagrams import SaveEpisodeRecording, episode_scenario
+from arplace_drake.scenario import load_scenario
+from arplace_drake.systems import EpisodeConfig, EpisodeResult, MakeArplaceEpisode, run_episode
+from arplace_drake.systems.diagrams import SaveEpisodeRecording
+from arplace_drake.table import training_tasks
 from arplace_drake.trials import TrialRunner, TrialSpec
 from arplace_drake.viz import plots
 from arplace_drake.viz.meshcat import (
@@ -78,20 +80,24 @@ def run_demo(run: RunSettings) -> dict:
     sc = load_scenario(robot=run.robot)
     X_WO, X_WS = frames.X_WO(sc.table, (sc.cup.x, sc.cup.y)), frames.X_WS(sc.table)
     grid = cmap.base_placements(X_WO, run.robot.arm(run.robot.default_arm(sc.arm)).X_BA, SideGrasp().X_OT())
-    figures["fig7"] = plots.plot_base_placements(grid, X_WO, X_WS, out / "fig7_base_placements.png",
-                                                 clearance=run.robot.description.base.footprint.front())
-    RecordCapabilityMapHtml(cmap, sc, out / "capmap_spheres.html", robot=run.robot, arm=sc.arm,
-                            host=run.meshcat_host)
+    figures["fig7"] = plots.plot_base_placements(
+        grid, X_WO, X_WS, out / "fig7_base_placements.png", clearance=run.robot.description.base.footprint.front()
+    )
+    RecordCapabilityMapHtml(cmap, sc, out / "capmap_spheres.html", robot=run.robot, arm=sc.arm, host=run.meshcat_host)
 
     # 2. Human demonstrations.
-    tracks, events = humans.load_or_simulate(out / "humans" / f"seed-{run.seed}",
-                                             humans.DemonstrationConfig(random_seed=run.seed))
+    tracks, events = humans.load_or_simulate(
+        out / "humans" / f"seed-{run.seed}", humans.DemonstrationConfig(random_seed=run.seed)
+    )
     model = humans.HumanPlaceModel().fit(tracks, events)
     attributed = sum(s is not None for _, s in model.attributions_)
-    say(f"human data: {len(model.places_)} places ({len(model.action_places)} with actions), "
-        f"{attributed}/{len(events)} events attributed")
-    figures["fig8"] = plots.plot_human_places(model, frames.X_WS(TablePose()), out / "fig8_human_places.png",
-                                              cups=training_tasks())
+    say(
+        f"human data: {len(model.places_)} places ({len(model.action_places)} with actions), "
+        f"{attributed}/{len(events)} events attributed"
+    )
+    figures["fig8"] = plots.plot_human_places(
+        model, frames.X_WS(TablePose()), out / "fig8_human_places.png", cups=training_tasks()
+    )
 
     # 3. Table I.
     first = run_table1(run, capmap=cmap, human_model=model)
@@ -101,34 +107,47 @@ def run_demo(run: RunSettings) -> dict:
     say("Table I:\n" + format_table1(t1))
 
     # 4. Table II, with the calibrated ARPLACE model.
-    pdm = fit_arplace_model(run, first)
-    second = run_table2(run, table1_result=first, pdm=pdm, capmap=cmap)
-    pdm.save(out / "pdm.npz")
+    arplace_model = fit_arplace_model(run, first)
+    second = run_table2(run, table1_result=first, model=arplace_model, capmap=cmap)
+    arplace_model.save(out / "pdm.npz")
     for p in plots.plot_arplace(second, out):
         figures[p.stem] = p
     t2 = second.summary
     say("Table II:\n" + format_table2(t2))
 
     # 5. The map's calibration, measured.
-    calibration = run_calibration(run, pdm)
+    calibration = run_calibration(run, arplace_model)
     figures["fig_calibration"] = plots.plot_reliability(calibration, out / "fig_calibration.png")
     say("Calibration:\n" + format_calibration(calibration.summary))
 
     # 6. FIXED at a grid of offsets.
-    sweep = run_fixed_sweep(run, pdm, fixed_offset=t2["fixed_offset"], fixed_tuned_offset=t2["fixed_tuned_offset"])
+    sweep = run_fixed_sweep(
+        run, arplace_model, fixed_offset=t2["fixed_offset"], fixed_tuned_offset=t2["fixed_tuned_offset"]
+    )
     figures["fig_fixed_sweep"] = plots.plot_fixed_sweep(sweep, out / "fig_fixed_sweep.png")
     say("FIXED sweep:\n" + format_fixed_sweep(sweep.summary))
 
     # 7. One ARPLACE trial, recorded over its map.
     row = second.row(RECORDED_CUP, RECORDED_VARIANCE, "arplace")
     var = row["covariance"]
-    spec = TrialSpec(cup_mean=list(row["cup"]), cup_cov=[var, 0.0, 0.0, var], base_goal=row["goal"], seed=run.seed,
-                     arm=row["arm"], robot=run.robot.spec_robot)
+    spec = TrialSpec(
+        cup_mean=list(row["cup"]),
+        cup_cov=[var, 0.0, 0.0, var],
+        base_goal=row["goal"],
+        seed=run.seed,
+        arm=row["arm"],
+        robot=run.robot.spec_robot,
+    )
     trial = TrialRunner(robot=run.robot).run(spec)
-    RecordTrialHtml(spec, trial, out / "trial.html", probability_map=second.map_of(RECORDED_CUP, RECORDED_VARIANCE),
-                    host=run.meshcat_host)
+    RecordTrialHtml(
+        spec,
+        trial,
+        out / "trial.html",
+        probability_map=second.map_of(RECORDED_CUP, RECORDED_VARIANCE),
+        host=run.meshcat_host,
+    )
     say(f"recorded ARPLACE trial: {trial.outcome.value} ({trial.detail}) -> {out / 'trial.html'}")
-    episode = record_episode(run, pdm, trial.cup_true, row["arm"], out / "episode.html")
+    episode = record_episode(run, arplace_model, trial.cup_true, row["arm"], out / "episode.html")
     say(f"recorded closed-loop episode: {episode['outcome']} ({episode['detail']}) -> {out / 'episode.html'}")
 
     # 8. Free heading.
@@ -137,36 +156,56 @@ def run_demo(run: RunSettings) -> dict:
     heading = free.summary
     say("Free heading:\n" + format_heading(heading))
 
-    summary = {"profile": run.profile, "seed": run.seed, "robot": run.robot.name,
-               "seconds": round(time.perf_counter() - t0, 1), "stages": run.stage_times(),
-               "capability_map": {k: info[k] for k in ("voxels", "voxel_size", "voxels_reachable", "d_max",
-                                                       "build_seconds")},
-               "human_places": len(model.places_), "human_action_places": len(model.action_places),
-               "table1": {k: t1[k] for k in ("rows", "paper_rows", "sigma", "C", "capability_map_discarded",
-                                              "capability_map_discarded_successes", "cv_accuracy_by_sigma")},
-               "table2": t2,
-               "calibration": calibration.summary,
-               "fixed_sweep": sweep.summary,
-               "heading": heading,
-               "trial": {"outcome": trial.outcome.value, "detail": trial.detail, "html": str(out / "trial.html"),
-                         "cup": row["cup"], "covariance": var, "goal": row["goal"]},
-               "episode": {k: episode[k] for k in ("outcome", "detail", "goal", "estimate", "sim_seconds")} |
-                          {"html": str(out / "episode.html"), "true_cup": list(trial.cup_true)},
-               "figures": {k: str(v) for k, v in figures.items()}}
+    summary = {
+        "profile": run.profile,
+        "seed": run.seed,
+        "robot": run.robot.name,
+        "seconds": round(time.perf_counter() - t0, 1),
+        "stages": run.stage_times(),
+        "capability_map": {k: info[k] for k in ("voxels", "voxel_size", "voxels_reachable", "d_max", "build_seconds")},
+        "human_places": len(model.places_),
+        "human_action_places": len(model.action_places),
+        "table1": {
+            k: t1[k]
+            for k in (
+                "rows",
+                "paper_rows",
+                "sigma",
+                "C",
+                "capability_map_discarded",
+                "capability_map_discarded_successes",
+                "cv_accuracy_by_sigma",
+            )
+        },
+        "table2": t2,
+        "calibration": calibration.summary,
+        "fixed_sweep": sweep.summary,
+        "heading": heading,
+        "trial": {
+            "outcome": trial.outcome.value,
+            "detail": trial.detail,
+            "html": str(out / "trial.html"),
+            "cup": row["cup"],
+            "covariance": var,
+            "goal": row["goal"],
+        },
+        "episode": {k: getattr(episode, k) for k in ("outcome", "detail", "goal", "estimate", "sim_seconds")}
+        | {"html": str(out / "episode.html"), "true_cup": list(trial.cup_true)},
+        "figures": {k: str(v) for k, v in figures.items()},
+    }
     write_report(summary, out)
     atomic_write(out / "summary.json", json.dumps(summary, indent=1, sort_keys=True).encode())
     return summary
 
 
-def record_episode(run, pdm, true_cup, arm: str, path) -> dict:
+def record_episode(run, model, true_cup, arm: str, path) -> EpisodeResult:
     """The recorded trial's cup and belief as one closed-loop episode (systems/diagrams.py), saved as HTML."""
     meshcat = MakeMeshcat(run.meshcat_host)
-    sc = load_scenario(robot=run.robot)
     cov = np.diag([RECORDED_VARIANCE, RECORDED_VARIANCE])
-    ep = MakeArplaceEpisode(run.robot, episode_scenario(sc, true_cup), pdm, "arplace", prior_mean=RECORDED_CUP,
-                            prior_cov=cov, config=EpisodeConfig(arm=arm, seed=run.seed), meshcat=meshcat)
+    sc = load_scenario(robot=run.robot).with_cup(true_cup).with_belief(RECORDED_CUP, cov)
+    ep = MakeArplaceEpisode(sc, model, "arplace", config=EpisodeConfig(arm=arm, seed=run.seed), meshcat=meshcat)
     SetEpisodeCamera(meshcat, sc.table, RECORDED_CUP)
     ep.visualizer.StartRecording(set_transforms_while_recording=False)
     result = run_episode(ep, seed=run.seed)
-    SaveEpisodeRecording(ep, meshcat, path, result, pdm=pdm, prior_mean=RECORDED_CUP, prior_cov=cov, table=sc.table)
+    SaveEpisodeRecording(ep, meshcat, path, result)
     return result

@@ -29,3 +29,7 @@ def reason(e: BaseException, limit: int = 200) -> str:
     """An exception's message for an error line: its first line, at most ``limit`` characters."""
     text = (str(e).strip().splitlines() or [type(e).__name__])[0]
     return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+class ConfigError(ArplaceError, ValueError):
+    """A configuration file or value that cannot be used; the message names the problem."""

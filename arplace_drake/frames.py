@@ -16,7 +16,8 @@ import math
 
 import numpy as np
 
-from arplace_drake.config import TABLE_HEIGHT, TablePose
+from arplace_drake.config import TablePose
+from arplace_drake.table import TABLE_HEIGHT
 
 
 def wrap(a):

@@ -6,12 +6,16 @@ import numpy as np
 from scipy.ndimage import distance_transform_edt
 
 from arplace_drake import frames
-from arplace_drake.config import TABLE_SIZE, TablePose
+from arplace_drake.cache import default_cache_dir
+from arplace_drake.capability_map import build_or_load, config_for_arm
+from arplace_drake.config import TablePose
 from arplace_drake.grasp import SideGrasp
 from arplace_drake.grid import Grid2D
+from arplace_drake.probability_map import ProbabilityMap
+from arplace_drake.table import TABLE_SIZE
 
 
-def arm_to_use(grid: Grid2D, xy) -> np.ndarray:
+def arm_to_use(grid: ProbabilityMap, xy) -> np.ndarray:
     """The arm to use from each position.
 
     For a map of several arms, the index of the arm most likely to succeed alone from
@@ -36,7 +40,7 @@ def _deepest_best(score: np.ndarray) -> tuple[int, int]:
     return int(i), int(j)
 
 
-def arplace_goal(grid: Grid2D) -> np.ndarray:
+def arplace_goal(grid: ProbabilityMap) -> np.ndarray:
     """The most probable cell's centre (x, y).
 
     The cell of the highest (blurred) share, when the map has one, else of the highest
@@ -49,7 +53,7 @@ def arplace_goal(grid: Grid2D) -> np.ndarray:
     return grid.centres()[i, j]
 
 
-def goal_probability(grid: Grid2D, goal) -> float:
+def goal_probability(grid: ProbabilityMap, goal) -> float:
     """The success probability a map reports for a goal its selector chose.
 
     With a calibrated map, the goal calibration of the share there (the best cell's share is
@@ -153,3 +157,22 @@ def robot_fixed_offset(cmap, robot, arm: str = "") -> tuple[np.ndarray, dict]:
     grasp = SideGrasp()
     return fixed_offset_a_priori(cmap, robot.arm(robot.default_arm(arm)).X_BA, grasp.X_OT(), lower, upper,
                                  standoff=grasp.standoff)
+
+
+def scenario_fixed_offset(scenario, robot, *, cache_dir=None, quiet: bool = True) -> np.ndarray:
+    """FIXED's offset for a scenario: its ``fixed_offset`` when given, else the robot's a-priori rule.
+
+    The rule (:func:`robot_fixed_offset`) reads the scenario's arm's capability map from the cache
+    folder (:mod:`arplace_drake.cache`; built there on first use); nothing is written elsewhere.
+
+    Args:
+        scenario: an :class:`arplace_drake.scenario.ArplaceScenario`.
+        robot: its robot (:func:`arplace_drake.scenario.scenario_robot`).
+        cache_dir: the cache folder (None: the default).
+        quiet: no progress output while a map is built.
+    """
+    if scenario.fixed_offset:
+        return np.asarray(scenario.fixed_offset, float)
+    cmap = build_or_load(None, config_for_arm(robot, scenario.arm), cache_dir=cache_dir or default_cache_dir(),
+                         quiet=quiet)
+    return robot_fixed_offset(cmap, robot, scenario.arm)[0]

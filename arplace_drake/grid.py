@@ -22,15 +22,6 @@ class Grid2D:
     cell_size: float
     # (nx, ny) array of values.
     values: np.ndarray
-    # Optional per-arm maps of a several-arm ARPLACE map (same shape as values each).
-    arm_values: list | None = None
-    # An ARPLACE map's blurred Monte-Carlo share (values are its calibration of it), the
-    # calibration applied (None: none), and the share of draws beyond the PDM's range.
-    share: np.ndarray | None = None
-    calibration: object = None
-    clipped_share: float | None = None
-    # An ARPLACE map's believed cup (x, y) in the world, metres: a base at a cell faces it.
-    belief: tuple[float, float] | None = None
 
     @classmethod
     def covering(cls, lower, upper, cell_size: float, fill=0.0, dtype=float) -> "Grid2D":

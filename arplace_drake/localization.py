@@ -5,13 +5,12 @@ an identity transition and no process noise; each observation is the position pl
 Gaussian noise of standard deviation ``sigma0 + sigma_per_m * distance`` per axis.
 """
 
-from __future__ import annotations
 
 import dataclasses
 
 import numpy as np
 
-from arplace_drake.config import ConfigError
+from arplace_drake.errors import ConfigError
 
 
 @dataclasses.dataclass

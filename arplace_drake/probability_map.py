@@ -11,9 +11,10 @@ Beyond the paper, three changes make the map's values the success rates a user s
   sobol``), not pseudo-random ones, so that 128 draws integrate about as well as thousands
   and the best cell does not jump about with the seed;
 * the share is blurred by a Gaussian of ``blur`` metres: a boundary is a soft edge;
-* a calibrated PDM (:class:`~arplace_drake.learning.calibration.MapCalibration`) maps the
-  blurred share to a success rate, one map for any cell and one for the goal the selector
-  picks (which is biased upwards by being the maximum).
+* a calibrated model (:class:`~arplace_drake.learning.arplace_model.ArplaceModel` with a
+  :class:`~arplace_drake.learning.calibration.MapCalibration`) maps the blurred share to a
+  success rate, one map for any cell and one for the goal the selector picks (which is biased
+  upwards by being the maximum).
 
 ``ArplaceConfig.uncalibrated()`` gives the paper's map (100 pseudo-random draws, no blur,
 the raw share) for comparison.
@@ -27,7 +28,6 @@ per-cell point-in-polygon test it is checked and timed against
 (``scripts/bench_arplace.py``).
 """
 
-from __future__ import annotations
 
 import dataclasses
 import warnings
@@ -38,12 +38,47 @@ from scipy.ndimage import gaussian_filter
 from scipy.stats import norm, qmc
 
 from arplace_drake import frames
-from arplace_drake.config import ConfigError, TablePose, check_cup_on_table, check_finite, on_table
-from arplace_drake.errors import shown
+from arplace_drake.config import TablePose, check_finite
+from arplace_drake.errors import ConfigError, shown
 from arplace_drake.grid import Grid2D
+from arplace_drake.learning.arplace_model import ArplaceModel
+from arplace_drake.learning.calibration import MapCalibration
+from arplace_drake.learning.pdm import PointDistributionModel
 from arplace_drake.localization import check_covariance
+from arplace_drake.table import check_cup_on_table, on_table
 
 SAMPLINGS = ("sobol", "random")
+
+
+@dataclasses.dataclass
+class ProbabilityMap(Grid2D):
+    """An ARPLACE map: success rates on floor cells of the world (values in [0, 1]), and their making.
+
+    ``values`` are the calibrated success rates when a calibration was applied, else ``share``
+    itself. :meth:`empty` is the map of no belief (what a system outputs while it cannot use
+    its belief): one cell of value 0 and no ``belief``.
+    """
+
+    # The blurred share of Monte-Carlo draws whose boundary holds each cell (nx, ny).
+    share: np.ndarray | None = None
+    # The calibration applied to the share (None: values are the share).
+    calibration: MapCalibration | None = None
+    # The share of draws whose cup lies beyond the PDM's training range (the map extrapolates there).
+    clipped_share: float = 0.0
+    # The believed cup's (x, y) in the world, metres: a base at any cell faces it (None: no map).
+    belief: tuple[float, float] | None = None
+    # A several-arm map's per-arm shares (each nx by ny), in the model's arm order; None for one arm.
+    arm_values: list[np.ndarray] | None = None
+
+    @classmethod
+    def empty(cls, origin=(0.0, 0.0), cell_size: float = 1.0) -> "ProbabilityMap":
+        """No map: one cell of value 0 at ``origin``, no belief."""
+        return cls((float(origin[0]), float(origin[1])), float(cell_size), np.zeros((1, 1)))
+
+    @property
+    def is_empty(self) -> bool:
+        """Is this the map of no belief (:meth:`empty`)?"""
+        return self.belief is None
 
 
 @dataclasses.dataclass
@@ -133,29 +168,31 @@ def rasterise_reference(polygons: np.ndarray, grid: Grid2D) -> np.ndarray:
     return out.reshape(grid.shape)
 
 
-def sample_boundaries(pdm, mean, cov, config: ArplaceConfig | None = None,
-                      table: TablePose | None = None) -> tuple[np.ndarray, np.ndarray]:
+def sample_boundaries(model: ArplaceModel | PointDistributionModel, mean, cov, config: ArplaceConfig | None = None,
+                      table: TablePose | None = None) -> tuple[np.ndarray, list[np.ndarray]]:
     """The Monte-Carlo step: cup positions drawn from the belief and their boundaries.
 
     Draws that put the cup off the table top are drawn again (the cup stands on the
     table, as the trials' true cups do), unless ``config.on_table`` is False.
 
     Args:
-        pdm: a fitted PDM, or a list of them (one per arm: the same draws for each).
+        model: the ARPLACE model (or a fitted PDM: a one-arm model); each arm's boundaries
+            are of the same draws.
         mean: the believed cup (x, y) on the table top.
         cov: its 2x2 covariance, m^2.
         config: the number of draws and their seed.
         table: the table's pose.
 
     Returns:
-        (T, polygons): the cups (N, 2) in the table frame and their boundaries (N, M, 2)
-        in the world frame (a list of those, one per PDM, for a list of PDMs).
+        (T, polygons): the cups (N, 2) in the table frame and, per arm of the model, their
+        boundaries (N, M, 2) in the world frame.
 
     Raises:
         ConfigError: a covariance that is not symmetric positive semi-definite, a mean
             that is not finite or off the table, or a belief with almost no mass on it.
     """
     config = (config or ArplaceConfig()).validate()
+    model = ArplaceModel.of(model)
     mean = np.asarray(mean, float).reshape(2)
     if not np.all(np.isfinite(mean)):
         raise ConfigError(f"cup mean must be finite, not {mean.tolist()}")
@@ -168,9 +205,7 @@ def sample_boundaries(pdm, mean, cov, config: ArplaceConfig | None = None,
     with warnings.catch_warnings():
         # Draws beyond the PDM's range are clipped to it; the map reports their share instead.
         warnings.filterwarnings("ignore", message="task parameters outside the training range")
-        if isinstance(pdm, (list, tuple)):                                 # one boundary set per arm
-            return T, [(T[:, None, :] + m.predict(T)) @ R.T + p for m in pdm]
-        return T, (T[:, None, :] + pdm.predict(T)) @ R.T + p
+        return T, [(T[:, None, :] + pdm.predict(T)) @ R.T + p for pdm in model.pdms.values()]
 
 
 def draw_cups(mean: np.ndarray, cov: np.ndarray, config: ArplaceConfig) -> np.ndarray:
@@ -196,11 +231,12 @@ def draw_cups(mean: np.ndarray, cov: np.ndarray, config: ArplaceConfig) -> np.nd
                       f"nearly every draw")
 
 
-def probability_map(pdm, mean, cov, config: ArplaceConfig | None = None, table: TablePose | None = None) -> Grid2D:
+def probability_map(model: ArplaceModel | PointDistributionModel, mean, cov, config: ArplaceConfig | None = None,
+                    table: TablePose | None = None) -> ProbabilityMap:
     """The ARPLACE map for a belief about the cup (mean, 2x2 covariance in the table frame).
 
-    The grid's ``share`` is the blurred share of draws whose boundary contains a cell; its
-    ``values`` are the calibrated success rates when the PDM has a calibration (and the
+    The map's ``share`` is the blurred share of draws whose boundary contains a cell; its
+    ``values`` are the calibrated success rates when the model has a calibration (and the
     config asks for it), else the share itself; ``calibration`` is the one applied (None
     when none), and :func:`arplace_drake.goals.goal_probability` reads the chosen goal's
     rate with it. ``clipped_share`` is the share of draws whose cup lies beyond the PDM's
@@ -208,38 +244,35 @@ def probability_map(pdm, mean, cov, config: ArplaceConfig | None = None, table: 
     the map extrapolates); ``belief`` the believed cup's (x, y) in the world, which a base at
     any cell faces.
 
-    With a list of PDMs (one per arm), a cell's share is that of draws for which at least
-    one arm's boundary contains it: the chance that some arm succeeds from there; the grid
-    then also carries ``arm_values``, each arm's own share, and
+    With a model of several arms, a cell's share is that of draws for which at least one
+    arm's boundary contains it: the chance that some arm succeeds from there; the map then
+    also carries ``arm_values``, each arm's own share, and
     :func:`arplace_drake.goals.arm_to_use` says which arm to use from a cell. Such a map is
-    not calibrated (calibrations are fitted per arm).
+    not calibrated (the calibration is fitted for the first arm).
 
     Raises:
         ConfigError: as :func:`sample_boundaries`.
     """
     config = (config or ArplaceConfig()).validate()
+    model = ArplaceModel.of(model)
     table = table or TablePose()
-    T, polys = sample_boundaries(pdm, mean, cov, config, table)
+    T, polys = sample_boundaries(model, mean, cov, config, table)
     o = frames.X_WO(table, np.asarray(mean, float).reshape(2))[:2, 3]
-    grid = Grid2D.covering(o + np.asarray(config.lower), o + np.asarray(config.upper), config.cell_size)
-    grid.belief = (float(o[0]), float(o[1]))
-    several = isinstance(polys, list)
-    calibration = getattr(pdm, "calibration_", None) if config.calibrated and not several else None
+    box = Grid2D.covering(o + np.asarray(config.lower), o + np.asarray(config.upper), config.cell_size)
+    calibration = model.calibration if config.calibrated and not model.several else None
     blur = calibration.blur if calibration is not None else config.blur
 
     def soft(share):
-        return gaussian_filter(share, blur / grid.cell_size, mode="constant") if blur > 0 else share
+        return gaussian_filter(share, blur / box.cell_size, mode="constant") if blur > 0 else share
 
     n = float(len(T))
-    if several:
-        masks = [rasterise_polygons(p, grid, per_polygon=True) for p in polys]
-        share = np.any(masks, axis=0).sum(axis=0) / n
-        grid.arm_values = [soft(m.sum(axis=0) / n) for m in masks]
-        grid.clipped_share = float(np.mean(pdm[0].outside_range(T)))
+    masks = [rasterise_polygons(p, box, per_polygon=model.several) for p in polys]
+    if model.several:
+        share, arm_values = np.any(masks, axis=0).sum(axis=0) / n, [soft(m.sum(axis=0) / n) for m in masks]
     else:
-        share = rasterise_polygons(polys, grid) / n
-        grid.clipped_share = float(np.mean(pdm.outside_range(T)))
-    grid.share = soft(share)
-    grid.calibration = calibration
-    grid.values = calibration.cell(grid.share) if calibration is not None else grid.share
-    return grid
+        share, arm_values = masks[0] / n, None
+    share = soft(share)
+    return ProbabilityMap(box.origin, box.cell_size, calibration.cell(share) if calibration is not None else share,
+                          share=share, calibration=calibration,
+                          clipped_share=float(np.mean(model.first.outside_range(T))),
+                          belief=(float(o[0]), float(o[1])), arm_values=arm_values)

@@ -19,9 +19,9 @@ from pydrake.planning import RobotDiagramBuilder, SceneGraphCollisionChecker
 from pydrake.systems.framework import DiagramBuilder
 
 from arplace_drake import frames
-from arplace_drake.config import Scenario
 from arplace_drake.packages import MakeParser, ModelError
 from arplace_drake.robot import AddRobot, Robot, RobotModels, load_robot
+from arplace_drake.scenario import ArplaceScenario
 
 
 @dataclasses.dataclass
@@ -77,7 +77,7 @@ class SceneModels:
         return q
 
 
-def AddScene(plant: MultibodyPlant, scenario: Scenario, *, robot: Robot | str | None = None,
+def AddScene(plant: MultibodyPlant, scenario: ArplaceScenario, *, robot: Robot | str | None = None,
              cup: str = "free") -> SceneModels:
     """Adds the robot, the table and the cup to a plant (not finalized).
 
@@ -126,7 +126,7 @@ def AddScene(plant: MultibodyPlant, scenario: Scenario, *, robot: Robot | str | 
     return SceneModels(plant=plant, robot=robot, robot_instances=instances, table=table, cup=cup_instance)
 
 
-def MakeSceneDiagram(scenario: Scenario, *, robot: Robot | str | None = None, time_step: float = 0.002,
+def MakeSceneDiagram(scenario: ArplaceScenario, *, robot: Robot | str | None = None, time_step: float = 0.002,
                      meshcat: Meshcat | None = None):
     """A diagram with the plant and scene graph of the scenario and robot (and Meshcat if given).
 
@@ -143,7 +143,7 @@ def MakeSceneDiagram(scenario: Scenario, *, robot: Robot | str | None = None, ti
     return builder.Build(), models
 
 
-def MakeCollisionChecker(scenario: Scenario, *, robot: Robot | str | None = None, cup: str = "weld",
+def MakeCollisionChecker(scenario: ArplaceScenario, *, robot: Robot | str | None = None, cup: str = "weld",
                          env_padding: float = 0.0,
                          edge_step_size: float = 0.02) -> tuple[SceneGraphCollisionChecker, SceneModels]:
     """A collision checker for the robot against the table and the cup.
@@ -191,7 +191,7 @@ class SceneChecker:
     # Where a cup that is not part of a query is parked, in the table-top frame, metres.
     CUP_AWAY = (50.0, 50.0)
 
-    def __init__(self, scenario: Scenario, robot: Robot | str | None = None):
+    def __init__(self, scenario: ArplaceScenario, robot: Robot | str | None = None):
         self.checker, self.models = MakeCollisionChecker(scenario, robot=robot, cup="slide")
         self.robot = self.models.robot
         self._q0 = self.models.robot_positions()

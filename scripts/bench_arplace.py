@@ -23,8 +23,8 @@ import numpy as np
 
 
 def synthetic_pdm():
-    from arplace_drake.config import training_tasks
     from arplace_drake.learning.pdm import PointDistributionModel
+    from arplace_drake.table import training_tasks
     tasks = np.array(training_tasks())
     ang = np.linspace(0, 2 * np.pi, 40, endpoint=False)
     bounds = []

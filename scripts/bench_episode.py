@@ -48,10 +48,10 @@ def main() -> None:
     sys.path.insert(0, __file__.rsplit("/", 1)[0])
     from bench_trials import regions
 
-    from arplace_drake.config import load_scenario
     from arplace_drake.frames import X_WO
     from arplace_drake.robot import load_robot
-    from arplace_drake.systems.diagrams import MakeArplaceEpisode, episode_scenario, run_episode
+    from arplace_drake.scenario import load_scenario
+    from arplace_drake.systems.diagrams import MakeArplaceEpisode, run_episode
     from arplace_drake.systems.episode import EpisodeConfig
     from arplace_drake.trials import TrialRunner, TrialSpec
 
@@ -72,12 +72,11 @@ def main() -> None:
                          base_goal=[float(o[0] + rng.uniform(x0, x1)), float(o[1] + rng.uniform(y0, y1))],
                          seed=int(rng.integers(1 << 30)))
         judged = runner.run(spec)
-        ep = MakeArplaceEpisode(robot, episode_scenario(sc, judged.cup_true), strategy="goal", goal=spec.base_goal,
-                                prior_mean=cup, prior_cov=np.diag([cov, cov]), runner=runner,
-                                config=EpisodeConfig(arm="right", seed=spec.seed))
+        ep = MakeArplaceEpisode(sc.with_cup(judged.cup_true).with_belief(cup, np.diag([cov, cov])), strategy="goal",
+                                goal=spec.base_goal, runner=runner, config=EpisodeConfig(arm="right", seed=spec.seed))
         r = run_episode(ep, seed=spec.seed)
-        sim, wall = sim + r["sim_seconds"], wall + r["wall_seconds"]
-        pairs.append((judged.outcome.value, r["outcome"], "judge_wall" in judged.timings and r["arm"] != ""))
+        sim, wall = sim + r.sim_seconds, wall + r.wall_seconds
+        pairs.append((judged.outcome.value, r.outcome, "judge_wall" in judged.timings and r.arm != ""))
         print(f"\r{i + 1}/{args.trials} episodes", end="", file=sys.stderr, flush=True)
     print(file=sys.stderr)
     if not pairs:                                   # --trials 0: the online row only
@@ -107,11 +106,11 @@ def online_row(args, robot, runner, sc) -> dict:
     """Table II's online row: one-shot ARPLACE, ARPLACE online and FIXED online at C = 0.01 and 0.04."""
     from arplace_drake.experiments.common import RunSettings, fisher, trial_seeds
     from arplace_drake.experiments.table2 import TABLE2_CUPS, a_priori_fixed_offset
-    from arplace_drake.learning.pdm import PointDistributionModel
-    from arplace_drake.systems.diagrams import MakeArplaceEpisode, episode_scenario, run_episode
+    from arplace_drake.learning.arplace_model import ArplaceModel
+    from arplace_drake.systems.diagrams import MakeArplaceEpisode, run_episode
     from arplace_drake.systems.episode import EpisodeConfig
     from arplace_drake.trials.spec import TrialSpec, draw_true_cup
-    pdm = PointDistributionModel.load(args.pdm)
+    model = ArplaceModel.load(args.pdm)
     run = RunSettings(robot=robot)
     offset, _ = a_priori_fixed_offset(run.capmap(), run)
     base = EpisodeConfig(arm="right", online=True, replan_threshold=0.10, commit_distance=0.5)
@@ -129,11 +128,12 @@ def online_row(args, robot, runner, sc) -> dict:
                 for s in trial_seeds("episode", args.seed, args.online_trials, block=3 * k + (var == 0.04)):
                     true_cup = draw_true_cup(TrialSpec(cup_mean=list(cup), cup_cov=[var, 0, 0, var], seed=s),
                                              np.random.default_rng(s))
-                    ep = MakeArplaceEpisode(robot, episode_scenario(sc, true_cup), pdm, strategy, prior_mean=cup,
-                                            prior_cov=cov, fixed_offset=offset, runner=runner,
+                    scenario = dataclasses.replace(sc.with_cup(true_cup).with_belief(cup, cov),
+                                                   fixed_offset=[float(v) for v in offset])
+                    ep = MakeArplaceEpisode(scenario, model, strategy, runner=runner,
                                             config=dataclasses.replace(config, seed=s))
                     r = run_episode(ep, seed=s)
-                    ok, n, replans = ok + (r["outcome"] == "success"), n + 1, replans + r["replans"]
+                    ok, n, replans = ok + (r.outcome == "success"), n + 1, replans + r.replans
             counts[name] = (ok, n)
             row[f"{name}_C{var}"] = {"success_rate": round(ok / n, 3), "trials": n, "replans": replans,
                                      "wall_seconds": round(time.perf_counter() - t, 1)}

@@ -70,7 +70,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
 
     from arplace_drake import exploration
-    from arplace_drake.config import training_tasks
+    from arplace_drake.table import training_tasks
     from arplace_drake.trials import TrialStore, run_trials, specs_around
 
     tasks = training_tasks()

@@ -13,14 +13,34 @@ from arplace_drake.systems.diagrams import (
     ArplaceEpisode,
     MakeArplaceEpisode,
     PrepareEpisodeSimulator,
+    SaveEpisodeRecording,
     run_episode,
 )
-from arplace_drake.systems.episode import EpisodeConfig, EpisodeSupervisor, Phase
+from arplace_drake.systems.episode import EpisodeConfig, EpisodeResult, EpisodeSupervisor, Phase
 from arplace_drake.systems.goal_selector import ArplaceGoalSelector, FixedGoalSelector, PoseGoalSelector
 from arplace_drake.systems.perception import ProbabilityMapVisualizer, ScenePerception
 from arplace_drake.systems.station import ArplaceStation, MakeArplaceStation
 
-__all__ = ["AddArplaceChain", "ArplaceChain", "ArplaceEpisode", "ArplaceGoalSelector", "ArplaceStation",
-           "ArplaceSystem", "CupCamera", "CupLocalizer", "EpisodeConfig", "EpisodeSupervisor", "FixedGoalSelector",
-           "MakeArplaceEpisode", "MakeArplaceStation", "Phase", "PoseGoalSelector", "PrepareEpisodeSimulator",
-           "ProbabilityMapVisualizer", "ScenePerception", "run_episode"]
+__all__ = [
+    "AddArplaceChain",
+    "ArplaceChain",
+    "ArplaceEpisode",
+    "ArplaceGoalSelector",
+    "ArplaceStation",
+    "ArplaceSystem",
+    "CupCamera",
+    "CupLocalizer",
+    "EpisodeConfig",
+    "EpisodeResult",
+    "EpisodeSupervisor",
+    "FixedGoalSelector",
+    "MakeArplaceEpisode",
+    "MakeArplaceStation",
+    "Phase",
+    "PoseGoalSelector",
+    "PrepareEpisodeSimulator",
+    "SaveEpisodeRecording",
+    "ProbabilityMapVisualizer",
+    "ScenePerception",
+    "run_episode",
+]

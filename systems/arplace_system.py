@@ -10,8 +10,8 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from arplace_drake.config import TablePose
 from arplace_drake.errors import ArplaceError
-from arplace_drake.grid import Grid2D
-from arplace_drake.probability_map import ArplaceConfig, probability_map
+from arplace_drake.learning.arplace_model import ArplaceModel
+from arplace_drake.probability_map import ArplaceConfig, ProbabilityMap, probability_map
 
 log = logging.getLogger(__name__)
 
@@ -30,30 +30,30 @@ class ArplaceSystem(LeafSystem):
 
     Ports and their frames: ``cup_mean`` (2) is the believed cup's (x, y) in the **table-top
     frame** and ``cup_covariance`` (4, a row-major 2x2) its covariance in that frame, m^2;
-    ``probability_map`` is a :class:`arplace_drake.grid.Grid2D` in the **world frame** with
+    ``probability_map`` is a :class:`arplace_drake.probability_map.ProbabilityMap` in the **world frame** with
     values in [0, 1]; ``valid`` (1) is 1 when the map was computed from the belief and 0
     when the belief could not be used.
 
     The system never raises in a Calc, so a user's ``Simulator`` keeps running: a belief it
     cannot use (a covariance that is not symmetric positive semi-definite, NaN, a cup off the
-    table top) gives an empty map (all zeros, one cell at the table's centre) and ``valid``
+    table top) gives an empty map (``ProbabilityMap.empty`` at the table's centre) and ``valid``
     0, and the reason is logged once per new reason. The Monte-Carlo draws come from the
     config's seed, so the calc is pure and cached per context.
 
     Args:
-        pdm: a fitted PointDistributionModel (or one per arm).
+        model: the ARPLACE model (or a fitted PDM, a one-arm model).
         config: samples, cell size, extent and seed.
         table: the table's pose in the world (the map's frame depends on it).
     """
 
-    def __init__(self, pdm, config: ArplaceConfig | None = None, table: TablePose | None = None):
+    def __init__(self, model, config: ArplaceConfig | None = None, table: TablePose | None = None):
         super().__init__()
         self.set_name("arplace")           # a readable default name, as Drake's own systems have
-        self._pdm, self._config, self._table = pdm, config or ArplaceConfig(), table or TablePose()
+        self._model, self._config, self._table = ArplaceModel.of(model), config or ArplaceConfig(), table or TablePose()
         self._mean = self.DeclareVectorInputPort("cup_mean", 2)
         self._cov = self.DeclareVectorInputPort("cup_covariance", 4)
         depends = {self.input_port_ticket(self._mean.get_index()), self.input_port_ticket(self._cov.get_index())}
-        self._empty = Grid2D((self._table.x, self._table.y), self._config.cell_size, np.zeros((1, 1)))
+        self._empty = ProbabilityMap.empty((self._table.x, self._table.y), self._config.cell_size)
         self._result = self.DeclareCacheEntry(
             "map_and_validity", ValueProducer(allocate=AbstractValue.Make((self._empty, 0.0)).Clone,
                                               calc=self._CalcResult),
@@ -73,7 +73,7 @@ class ArplaceSystem(LeafSystem):
     def _CalcResult(self, context, value) -> None:
         mean, cov = self._mean.Eval(context), np.reshape(self._cov.Eval(context), (2, 2))
         try:
-            value.set_value((probability_map(self._pdm, mean, cov, self._config, self._table), 1.0))
+            value.set_value((probability_map(self._model, mean, cov, self._config, self._table), 1.0))
         except (ArplaceError, ValueError, np.linalg.LinAlgError) as e:
             reason = str(e)
             if reason != self._last_reason:

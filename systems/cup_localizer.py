@@ -7,8 +7,9 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from arplace_drake import frames
-from arplace_drake.config import CUP_HEIGHT, TABLE_HEIGHT, TablePose
+from arplace_drake.config import TablePose
 from arplace_drake.localization import CameraConfig, make_filter, observation_sigma, observe
+from arplace_drake.table import CUP_HEIGHT, TABLE_HEIGHT
 
 
 class CupCamera(LeafSystem):

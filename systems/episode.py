@@ -25,8 +25,8 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from arplace_drake import frames
-from arplace_drake.config import TABLE_HEIGHT, ConfigError
-from arplace_drake.errors import shown
+from arplace_drake.errors import ConfigError, shown
+from arplace_drake.table import TABLE_HEIGHT
 from arplace_drake.trials.physics import drive_knots, grasp_outcome_of_poses, manipulation_knots
 from arplace_drake.trials.planner import Failure
 from arplace_drake.trials.runner import TrialRunner
@@ -37,6 +37,38 @@ OUTCOMES = list(Outcome)
 MAX_LOOK_SECONDS = 120.0
 # Seeds are unsigned 32-bit integers (Drake's RandomGenerator).
 MAX_SEED = 2**32 - 1
+
+
+@dataclasses.dataclass
+class EpisodeResult:
+    """How an episode went: what it decided, and how it ended (every field JSON-able)."""
+
+    # The outcome (an Outcome's value; None while the episode runs) and its explanation.
+    outcome: str | None
+    detail: str
+    # The phase reached (a Phase's name) and the arm used.
+    phase: str
+    arm: str
+    # The base goal (x, y) in the world driven to last, and every goal planned to, in order.
+    goal: list | None
+    goals: list
+    # How often the base path was replanned while driving (online episodes).
+    replans: int
+    # The localiser's estimate of the cup (x, y, table-top frame) the reach was planned for.
+    estimate: list | None
+    # The base path's (x, y, theta) knots, world frame.
+    base_path: list
+    # The simulated time of the supervisor's context, seconds.
+    time: float
+    # Simulated and wall-clock seconds of the run (set by run_episode).
+    sim_seconds: float = 0.0
+    wall_seconds: float = 0.0
+    # The true cup (x, y, table-top frame), when the caller drew it.
+    true_cup: list | None = None
+
+    def to_dict(self) -> dict:
+        """The result as a dict (for JSON)."""
+        return dataclasses.asdict(self)
 
 
 class Phase(enum.IntEnum):
@@ -176,14 +208,14 @@ class EpisodeSupervisor(LeafSystem):
         m = self._mem(context)
         output.SetFromVector([-1.0 if m.outcome is None else float(OUTCOMES.index(m.outcome))])
 
-    def result(self, context) -> dict:
-        """What the episode decided and how it ended (JSON-able), from the supervisor's context."""
+    def result(self, context) -> "EpisodeResult":
+        """What the episode decided and how it ended, from the supervisor's context."""
         m = self._mem(context)
-        return dict(outcome=None if m.outcome is None else m.outcome.value, detail=m.detail, phase=m.phase.name,
-                    arm=m.arm, goal=None if m.goal is None else m.goal.tolist(),
-                    goals=[list(map(float, g)) for g in m.goals], replans=m.replans,
-                    estimate=None if m.estimate is None else m.estimate.tolist(),
-                    base_path=[list(map(float, b)) for b in m.base_path], time=float(context.get_time()))
+        return EpisodeResult(outcome=None if m.outcome is None else m.outcome.value, detail=m.detail,
+                             phase=m.phase.name, arm=m.arm, goal=None if m.goal is None else m.goal.tolist(),
+                             goals=[list(map(float, g)) for g in m.goals], replans=m.replans,
+                             estimate=None if m.estimate is None else m.estimate.tolist(),
+                             base_path=[list(map(float, b)) for b in m.base_path], time=float(context.get_time()))
 
     # -- the state machine ----------------------------------------------------------------
 

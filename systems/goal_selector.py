@@ -17,7 +17,7 @@ from arplace_drake.goals import (
     fixed_goal,
     goal_probability,
 )
-from arplace_drake.grid import Grid2D
+from arplace_drake.probability_map import ProbabilityMap
 
 
 class _HeldGoal(LeafSystem):
@@ -90,8 +90,8 @@ class ArplaceGoalSelector(_HeldGoal):
         - goal_probability
         - goal_valid
 
-    Ports and their frames: ``probability_map`` a Grid2D in the **world frame**; ``valid``
-    (1, optional: unconnected means valid) the map's validity, as
+    Ports and their frames: ``probability_map`` a ProbabilityMap in the **world frame** (an
+    empty one gives no goal); ``valid`` (1, optional: unconnected means valid) the map's validity, as
     :class:`~arplace_drake.systems.ArplaceSystem` outputs it; ``base_goal`` (2) the goal's
     (x, y) in the **world frame**; ``goal_pose`` (3) the base pose (x, y, heading) in the
     **world frame** there, facing the believed cup (the pose a base controller drives to);
@@ -106,7 +106,7 @@ class ArplaceGoalSelector(_HeldGoal):
 
     def __init__(self, period: float = 0.05):
         super().__init__()
-        self._map = self.DeclareAbstractInputPort("probability_map", AbstractValue.Make(Grid2D((0.0, 0.0), 1.0, None)))
+        self._map = self.DeclareAbstractInputPort("probability_map", AbstractValue.Make(ProbabilityMap.empty()))
         self._valid = self.DeclareVectorInputPort("valid", 1)
         # The answer: goal x, y, heading facing the believed cup, arm, goal probability.
         self._DeclareHeldAnswer(period, 5, (self._map, self._valid))
@@ -120,10 +120,10 @@ class ArplaceGoalSelector(_HeldGoal):
         if self._valid.HasValue(context) and self._valid.Eval(context)[0] < 0.5:
             return None
         grid = self._map.Eval(context)
-        if grid.values is None:
+        if grid.is_empty:
             return None
         goal = arplace_goal(grid)
-        heading = frames.facing(goal, grid.belief)[2] if grid.belief is not None else 0.0
+        heading = frames.facing(goal, grid.belief)[2]
         return np.array([*goal, heading, float(arm_to_use(grid, goal[None])[0]), goal_probability(grid, goal)])
 
 

@@ -8,7 +8,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
 from arplace_drake import frames
-from arplace_drake.grid import Grid2D
+from arplace_drake.probability_map import ProbabilityMap
 from arplace_drake.viz.meshcat import AddProbabilityMapToMeshcat
 
 
@@ -70,7 +70,7 @@ class ProbabilityMapVisualizer(LeafSystem):
         super().__init__()
         self.set_name("probability_map_visualizer")           # a readable default name, as Drake's own systems have
         self._meshcat, self._drawn, self._goal_radius = meshcat, None, goal_radius
-        self._map = self.DeclareAbstractInputPort("probability_map", AbstractValue.Make(Grid2D((0.0, 0.0), 1.0, None)))
+        self._map = self.DeclareAbstractInputPort("probability_map", AbstractValue.Make(ProbabilityMap.empty()))
         self._goal = self.DeclareVectorInputPort("base_goal", 2)
         self.DeclarePeriodicPublishEvent(period, 0.0, self._Draw)
         self.DeclareForcedPublishEvent(self._Draw)
@@ -78,9 +78,10 @@ class ProbabilityMapVisualizer(LeafSystem):
     def _Draw(self, context) -> EventStatus:
         grid = self._map.Eval(context) if self._map.HasValue(context) else None
         goal = self._goal.Eval(context).copy()
-        key = (None if grid is None or grid.values is None else (grid.origin, grid.values.tobytes()),
-               tuple(np.round(goal, 4)))
-        if key != self._drawn and grid is not None and grid.values is not None:
+        if grid is None or grid.is_empty:
+            return EventStatus.DidNothing()
+        key = ((grid.origin, grid.values.tobytes()), tuple(np.round(goal, 4)))
+        if key != self._drawn:
             AddProbabilityMapToMeshcat(self._meshcat, grid, goal=goal, goal_radius=self._goal_radius)
             self._drawn = key
         return EventStatus.Succeeded()

@@ -2,9 +2,9 @@
 
 :func:`MakeArplaceStation` is what ``MakeHardwareStation(scenario, meshcat)`` is in Drake's
 ``examples/hardware_sim`` and the manipulation course's ``station.py``: one builder that takes the
-scenario (and the robot) and returns a Diagram with named, exported ports, which a user's own
-diagram adds and connects to. Inside: the plant (discrete, SAP contact, 2 ms) and scene graph
-with the robot, the table and the cup (:func:`arplace_drake.scene.AddScene`), the robot's PD
+scenario (the robot is the scenario's) and returns a Diagram with named, exported ports, which
+a user's own diagram adds and connects to. Inside: the plant (discrete, SAP contact, 2 ms) and
+scene graph with the robot, the table and the cup (:func:`arplace_drake.scene.AddScene`), the robot's PD
 control of every actuated joint (:func:`arplace_drake.trials.physics.AddRobotPdControl`),
 :class:`~arplace_drake.systems.perception.ScenePerception`, and a MeshcatVisualizer when given a
 Meshcat.
@@ -25,9 +25,8 @@ from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, DiscreteContactApproximation
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
-from arplace_drake.config import Scenario
 from arplace_drake.packages import MakeParser
-from arplace_drake.robot import load_robot
+from arplace_drake.scenario import ArplaceScenario, scenario_robot
 from arplace_drake.scene import AddScene
 from arplace_drake.systems.perception import ScenePerception
 from arplace_drake.trials.physics import STEP, AddRobotPdControl
@@ -51,13 +50,12 @@ class ArplaceStation:
         return self.models.robot
 
 
-def MakeArplaceStation(scenario: Scenario, robot, meshcat=None, *, parser_prefinalize_callback=None,
+def MakeArplaceStation(scenario: ArplaceScenario, meshcat=None, *, parser_prefinalize_callback=None,
                        name: str = "arplace_station") -> ArplaceStation:
-    """The station of a scenario and robot (see the module docstring).
+    """The station of a scenario (see the module docstring).
 
     Args:
-        scenario: the table's pose, the *true* cup (table-top frame) and the robot's start.
-        robot: the robot (anything :func:`arplace_drake.robot.load_robot` takes).
+        scenario: the robot, the table's pose, the *true* cup (table-top frame) and the robot's start.
         meshcat: draw the simulation here when given (illustration geometry).
         parser_prefinalize_callback: called with a Parser of the plant before it is finalized,
             to add models of your own (a shelf, a second cup); it may not move the robot.
@@ -66,7 +64,7 @@ def MakeArplaceStation(scenario: Scenario, robot, meshcat=None, *, parser_prefin
     Returns:
         An :class:`ArplaceStation`; add ``station.diagram`` to your builder.
     """
-    robot = load_robot(robot)
+    robot = scenario_robot(scenario)
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=STEP)
     plant.set_discrete_contact_approximation(DiscreteContactApproximation.kSap)

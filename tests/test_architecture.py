@@ -149,8 +149,8 @@ def test_no_import_cycles():
 
 def test_the_bottom_modules_import_no_project_module_above_them():
     edges, _ = graph()
-    bottom = {"arplace_drake.errors", "arplace_drake.config", "arplace_drake.frames", "arplace_drake.grid",
-              "arplace_drake.files", "arplace_drake.progress"}
+    bottom = {"arplace_drake.errors", "arplace_drake.config", "arplace_drake.table", "arplace_drake.yaml_io",
+              "arplace_drake.frames", "arplace_drake.grid", "arplace_drake.files", "arplace_drake.progress"}
     for m in bottom:
         assert edges[m] <= bottom, (m, edges[m] - bottom)
 

@@ -15,7 +15,7 @@ import pytest
 from arplace_drake import capability_map as dut
 from arplace_drake import kinematics as K
 from arplace_drake.capability_map import builder as build_module
-from arplace_drake.config import ConfigError
+from arplace_drake.errors import ConfigError
 
 SMALL = dut.CapabilityMapConfig(voxel_size=0.1, n_points=50, n_rolls=8)
 

@@ -7,8 +7,8 @@ import sys
 import numpy as np
 
 from arplace_drake import goals, probability_map
-from arplace_drake.config import training_tasks
 from arplace_drake.learning.pdm import PointDistributionModel
+from arplace_drake.table import training_tasks
 
 EXAMPLE = [sys.executable, "-m", "arplace_drake.examples.embed"]
 ANG = np.linspace(0, 2 * np.pi, 40, endpoint=False)

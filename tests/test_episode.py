@@ -4,11 +4,13 @@ import numpy as np
 import pytest
 
 from arplace_drake import frames, goals
-from arplace_drake.config import TablePose, load_scenario, training_tasks
+from arplace_drake.config import TablePose
 from arplace_drake.learning.pdm import PointDistributionModel
 from arplace_drake.probability_map import ArplaceConfig, probability_map
-from arplace_drake.systems.diagrams import MakeArplaceEpisode, episode_scenario, run_episode
+from arplace_drake.scenario import load_scenario
+from arplace_drake.systems.diagrams import MakeArplaceEpisode, run_episode
 from arplace_drake.systems.episode import OUTCOMES, EpisodeConfig
+from arplace_drake.table import training_tasks
 from arplace_drake.trials import Outcome, TrialRunner
 
 ANG = np.linspace(0, 2 * np.pi, 40, endpoint=False)
@@ -28,6 +30,13 @@ def meshcat_commands(html: str) -> bytes:
                                                                html))
 
 
+def scene(true_cup=(0.0, -0.2), mean=None, cov=np.zeros((2, 2)), **changes):
+    """The default scenario (the B21) with the true cup and the belief N(mean (default: the true cup), cov)."""
+    import dataclasses
+    sc = load_scenario().with_cup(true_cup).with_belief(true_cup if mean is None else mean, cov)
+    return dataclasses.replace(sc, **changes)
+
+
 @pytest.fixture(scope="module")
 def pdm():
     tasks = np.array(training_tasks())
@@ -41,24 +50,23 @@ def runner():
 
 def test_an_arplace_episode_goes_to_the_maps_best_cell_and_ends_with_an_outcome(pdm, runner):
     cup, cov = np.array([0.0, -0.2]), np.diag([0.0025, 0.0025])
-    ep = MakeArplaceEpisode("b21", episode_scenario(load_scenario(), cup), pdm, "arplace", prior_mean=cup,
-                            prior_cov=cov, config=EpisodeConfig(arm="right"), runner=runner)
+    ep = MakeArplaceEpisode(scene(cup, cov=cov), pdm, "arplace", config=EpisodeConfig(arm="right"), runner=runner)
     result = run_episode(ep, seed=1)
     # The goal is chosen from the prior (look_at_start 0): the map's best cell, computed independently.
-    np.testing.assert_allclose(result["goals"][0], goals.arplace_goal(probability_map(pdm, cup, cov)))
-    assert result["phase"] == "DONE" and result["outcome"] == "success", result
-    assert result["replans"] == 0 and result["arm"] == "right"
+    np.testing.assert_allclose(result.goals[0], goals.arplace_goal(probability_map(pdm, cup, cov)))
+    assert result.phase == "DONE" and result.outcome == "success", result
+    assert result.replans == 0 and result.arm == "right"
     # The arm reached from the base turned to face the estimate, which the camera saw from close range.
-    assert np.linalg.norm(np.subtract(result["estimate"], cup)) < 0.01
-    facing = frames.facing(result["goal"][:2], frames.X_WO(TablePose(), result["estimate"])[:2, 3])
-    assert result["goal"][2] == pytest.approx(facing[2], abs=1e-9)
-    assert 5.0 < result["sim_seconds"] < 40.0
+    assert np.linalg.norm(np.subtract(result.estimate, cup)) < 0.01
+    facing = frames.facing(result.goal[:2], frames.X_WO(TablePose(), result.estimate)[:2, 3])
+    assert result.goal[2] == pytest.approx(facing[2], abs=1e-9)
+    assert 5.0 < result.sim_seconds < 40.0
 
 
 def test_a_goal_in_the_table_ends_the_episode_at_once_as_the_trials_do(runner):
-    ep = MakeArplaceEpisode("b21", load_scenario(), strategy="goal", goal=[0.0, -0.1], runner=runner)
+    ep = MakeArplaceEpisode(load_scenario(), strategy="goal", goal=[0.0, -0.1], runner=runner)
     result = run_episode(ep)
-    assert result["outcome"] == Outcome.BASE_GOAL_IN_COLLISION.value and result["sim_seconds"] < 0.5
+    assert result.outcome == Outcome.BASE_GOAL_IN_COLLISION.value and result.sim_seconds < 0.5
     ctx = ep.diagram.CreateDefaultContext()
     assert ep.diagram.GetOutputPort("outcome").Eval(ctx)[0] == -1.0            # running, before any tick
     assert OUTCOMES[OUTCOMES.index(Outcome.SUCCESS)] is Outcome.SUCCESS
@@ -69,27 +77,25 @@ def test_online_episodes_replan_when_the_goal_moves_and_one_shot_ones_do_not(pdm
     cov = np.diag([0.04, 0.04])
     results = {}
     for online in (False, True):
-        ep = MakeArplaceEpisode("b21", episode_scenario(load_scenario(), true_cup), pdm, "arplace",
-                                prior_mean=believed, prior_cov=cov, runner=runner,
+        ep = MakeArplaceEpisode(scene(true_cup, believed, cov), pdm, "arplace", runner=runner,
                                 config=EpisodeConfig(arm="right", online=online, replan_threshold=0.1,
                                                      commit_distance=0.3))
         results[online] = run_episode(ep, seed=2)
     one_shot, online = results[False], results[True]
-    assert one_shot["replans"] == 0 and len(one_shot["goals"]) == 1
-    assert online["replans"] >= 1 and len(online["goals"]) == online["replans"] + 1
+    assert one_shot.replans == 0 and len(one_shot.goals) == 1
+    assert online.replans >= 1 and len(online.goals) == online.replans + 1
     # The last goal is where the map of the sharpened belief puts it: near the true cup's best cell.
     best_for_true = goals.arplace_goal(probability_map(pdm, true_cup, np.diag([1e-4, 1e-4])))
-    assert np.linalg.norm(np.subtract(online["goals"][-1], best_for_true)) < \
-        np.linalg.norm(np.subtract(one_shot["goals"][-1], best_for_true)) - 0.2
+    assert np.linalg.norm(np.subtract(online.goals[-1], best_for_true)) < \
+        np.linalg.norm(np.subtract(one_shot.goals[-1], best_for_true)) - 0.2
 
 
 def test_a_recording_of_the_episode_holds_the_robot_table_cup_and_map(pdm, runner, tmp_path):
     from arplace_drake.viz.meshcat import MakeMeshcat
     meshcat = MakeMeshcat()
     cup = np.array([0.0, -0.2])
-    ep = MakeArplaceEpisode("b21", episode_scenario(load_scenario(), cup), pdm, "arplace", prior_mean=cup,
-                            prior_cov=np.diag([0.0025, 0.0025]), runner=runner, meshcat=meshcat,
-                            arplace_config=ArplaceConfig(n_samples=32))
+    ep = MakeArplaceEpisode(scene(cup, cov=np.diag([0.0025, 0.0025]), arplace=ArplaceConfig(n_samples=32)), pdm,
+                            "arplace", runner=runner, meshcat=meshcat)
     ep.visualizer.StartRecording(set_transforms_while_recording=False)
     result = run_episode(ep, seed=1)
     ep.visualizer.StopRecording()
@@ -99,7 +105,7 @@ def test_a_recording_of_the_episode_holds_the_robot_table_cup_and_map(pdm, runne
                  b"/drake/arplace/map", b"/drake/arplace/goal", b"animation"):
         assert path in commands, path
     assert b"/drake/visualizer/nothing_of_the_kind" not in commands
-    assert result["outcome"] is not None
+    assert result.outcome is not None
 
 
 def test_the_systems_have_readable_default_names_and_the_episode_names_its_parts(pdm, runner):
@@ -107,7 +113,7 @@ def test_the_systems_have_readable_default_names_and_the_episode_names_its_parts
     assert [s.get_name() for s in (ArplaceSystem(pdm), CupCamera(), CupLocalizer(), ArplaceGoalSelector(),
                                    FixedGoalSelector())] == \
         ["arplace", "cup_camera", "cup_localizer", "arplace_goal_selector", "fixed_goal_selector"]
-    ep = MakeArplaceEpisode("b21", load_scenario(), pdm, "arplace", runner=runner)
+    ep = MakeArplaceEpisode(load_scenario(), pdm, "arplace", runner=runner)
     names = {s.get_name() for s in ep.diagram.GetSystems()}
     assert {"arplace_station", "camera", "camera_noise", "localizer", "arplace", "arplace_goal", "supervisor"} <= names
     assert {"plant", "scene_graph", "perception", "robot_desired_state"} <= \
@@ -120,8 +126,8 @@ def test_one_episode_diagram_runs_in_two_contexts_interleaved_as_it_does_seriall
     cup, cov = np.array([0.05, -0.2]), np.diag([0.01, 0.01])
 
     def make():
-        return MakeArplaceEpisode("b21", episode_scenario(load_scenario(), cup + [0.03, -0.02]), pdm, "arplace",
-                                  prior_mean=cup, prior_cov=cov, config=EpisodeConfig(arm="right"), runner=runner)
+        return MakeArplaceEpisode(scene(cup + [0.03, -0.02], cup, cov), pdm, "arplace",
+                                  config=EpisodeConfig(arm="right"), runner=runner)
 
     serial = [run_episode(make(), seed=s) for s in (3, 4)]
     ep = make()
@@ -140,9 +146,9 @@ def test_one_episode_diagram_runs_in_two_contexts_interleaved_as_it_does_seriall
     both = [ep.supervisor.result(ep.supervisor.GetMyContextFromRoot(sim.get_context())) for sim in sims]
     for a, b in zip(serial, both):
         for key in ("outcome", "detail", "goals", "arm", "replans"):
-            assert a[key] == b[key], key
-        np.testing.assert_allclose(a["estimate"], b["estimate"])
-    assert {r["outcome"] for r in serial} <= set(o.value for o in OUTCOMES)
+            assert getattr(a, key) == getattr(b, key), key
+        np.testing.assert_allclose(a.estimate, b.estimate)
+    assert {r.outcome for r in serial} <= set(o.value for o in OUTCOMES)
 
 
 def test_a_users_diagram_of_station_and_chain_picks_the_maps_goal_for_a_table_anywhere():
@@ -154,23 +160,25 @@ def test_a_users_diagram_of_station_and_chain_picks_the_maps_goal_for_a_table_an
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import ConstantVectorSource
 
-    from arplace_drake.config import BasePose, CupOnTable, Scenario
+    from arplace_drake.config import BasePose, CupOnTable
+    from arplace_drake.learning.arplace_model import ArplaceModel
     from arplace_drake.packages import shipped_model
-    from arplace_drake.robot import load_robot
+    from arplace_drake.scenario import ArplaceScenario, CupBelief
     from arplace_drake.systems import AddArplaceChain, MakeArplaceStation
-    robot = load_robot("ridgeback_panda")
     table = TablePose(2.0, 1.0, 0.5)
     start_W = frames.X_WS(table)[:2, :2] @ [0.0, -1.5] + [table.x, table.y]
-    scenario = Scenario(table=table, cup=CupOnTable(0.05, -0.2),
-                        robot_start=BasePose(float(start_W[0]), float(start_W[1]), table.yaw + math.pi / 2))
-    model = PointDistributionModel.load(shipped_model("ridgeback_panda"))
+    prior = np.diag([0.01, 0.01])
+    scenario = ArplaceScenario(robot="ridgeback_panda", table=table, cup=CupOnTable(0.05, -0.2),
+                               robot_start=BasePose(float(start_W[0]), float(start_W[1]), table.yaw + math.pi / 2),
+                               belief=CupBelief([0.0, -0.15], prior.reshape(4).tolist()),
+                               fixed_offset=[0.1, -0.6]).validate()
+    model = ArplaceModel.load(shipped_model("ridgeback_panda"))
     builder = DiagramBuilder()
-    station = MakeArplaceStation(scenario, robot)
+    station = MakeArplaceStation(scenario)
     builder.AddSystem(station.diagram)
     hold = builder.AddSystem(ConstantVectorSource(np.concatenate([station.pd.q_default, np.zeros(station.pd.n)])))
     builder.Connect(hold.get_output_port(), station.diagram.GetInputPort("desired_state"))
-    prior = np.diag([0.01, 0.01])
-    chain = AddArplaceChain(builder, model, prior_mean=[0.0, -0.15], prior_cov=prior, table=table, station=station)
+    chain = AddArplaceChain(builder, scenario, model, station=station)
     diagram = builder.Build()
     sim = Simulator(diagram)
     diagram.SetRandomContext(sim.get_mutable_context(), RandomGenerator(2))
@@ -192,3 +200,7 @@ def test_a_users_diagram_of_station_and_chain_picks_the_maps_goal_for_a_table_an
     # The goal lies on the table's robot side, in its own frame: in front of the edge, near the cup.
     goal_S = frames.world_to_table(table, pose[:2])
     assert goal_S[1] < -0.4 and abs(goal_S[0] - mean[0]) < 1.0
+    # FIXED: the scenario's offset from the belief, clear of the table's edge by the robot's clearance.
+    fixed = chain.fixed_goal.GetOutputPort("base_goal").Eval(chain.fixed_goal.GetMyContextFromRoot(root))
+    np.testing.assert_allclose(fixed, goals.fixed_goal(mean, table, [0.1, -0.6], station.robot.edge_clearance))
+    assert chain.arplace.table == table

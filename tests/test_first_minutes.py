@@ -15,8 +15,8 @@ from support import command_parsers, make_robot, recorded_commands
 
 from arplace_drake import goals
 from arplace_drake.cli import build_parser
-from arplace_drake.grid import Grid2D
 from arplace_drake.packages import models_dir, shipped_model
+from arplace_drake.probability_map import ProbabilityMap
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 EXE = [sys.executable, "-m", "arplace_drake.cli"]
@@ -26,11 +26,11 @@ EXE = [sys.executable, "-m", "arplace_drake.cli"]
 
 @pytest.mark.parametrize("robot", ["b21", "ridgeback_panda"])
 def test_every_built_in_robot_ships_a_calibrated_model(robot):
-    from arplace_drake.learning.pdm import PointDistributionModel
+    from arplace_drake.learning.arplace_model import ArplaceModel
     path = shipped_model(robot)
     assert path is not None and path.is_relative_to(models_dir())
-    model = PointDistributionModel.load(path)
-    assert model.calibration_ is not None and model.n_modes_ >= 1
+    model = ArplaceModel.load(path)
+    assert model.calibration is not None and model.first.n_modes_ >= 1 and model.arms == [""]
     assert (models_dir() / "arplace" / "README.md").read_text().count(f"{robot}.npz") >= 1
 
 
@@ -188,7 +188,7 @@ def test_the_selector_gives_a_pose_facing_the_belief_and_is_valid_from_its_first
     from arplace_drake.systems import ArplaceGoalSelector
     v = np.zeros((9, 9))
     v[3:6, 2:5] = 0.8
-    grid = Grid2D((0.0, 0.0), 0.1, v, belief=(1.0, 1.5))
+    grid = ProbabilityMap((0.0, 0.0), 0.1, v, belief=(1.0, 1.5))
     sel = ArplaceGoalSelector()
     ctx = sel.CreateDefaultContext()
     sel.GetInputPort("probability_map").FixValue(ctx, grid)
@@ -199,7 +199,7 @@ def test_the_selector_gives_a_pose_facing_the_belief_and_is_valid_from_its_first
     assert pose[2] == pytest.approx(np.arctan2(1.5 - goal[1], 1.0 - goal[0]))
     assert sel.GetOutputPort("goal_valid").Eval(ctx)[0] == 1.0               # no periodic update has run yet
     empty = sel.CreateDefaultContext()
-    sel.GetInputPort("probability_map").FixValue(empty, Grid2D((0.0, 0.0), 1.0, None))
+    sel.GetInputPort("probability_map").FixValue(empty, ProbabilityMap.empty())
     assert sel.GetOutputPort("goal_valid").Eval(empty)[0] == 0.0
 
 
@@ -227,7 +227,7 @@ def test_the_selector_reads_the_map_once_however_many_outputs_are_evaluated(monk
     v[3:6, 2:5] = 0.8
     sel = ArplaceGoalSelector()
     ctx = sel.CreateDefaultContext()
-    sel.GetInputPort("probability_map").FixValue(ctx, Grid2D((0.0, 0.0), 0.1, v, belief=(1.0, 1.5)))
+    sel.GetInputPort("probability_map").FixValue(ctx, ProbabilityMap((0.0, 0.0), 0.1, v, belief=(1.0, 1.5)))
     for port in ("base_goal", "goal_pose", "arm", "goal_probability", "goal_valid", "base_goal"):
         sel.GetOutputPort(port).Eval(ctx)
     assert len(calls) == 1

@@ -11,8 +11,7 @@ from hypothesis import strategies as st
 
 from arplace_drake import cli
 from arplace_drake.capability_map import CapabilityMap, CapabilityMapConfig, CapabilityMapError, build
-from arplace_drake.config import ConfigError, Scenario, load_scenario, load_yaml
-from arplace_drake.errors import ArplaceError
+from arplace_drake.errors import ArplaceError, ConfigError
 from arplace_drake.humans import (
     DemonstrationConfig,
     HumanDataError,
@@ -21,7 +20,9 @@ from arplace_drake.humans import (
     simulate,
     write_demonstrations,
 )
+from arplace_drake.scenario import ArplaceScenario, load_scenario
 from arplace_drake.trials import TrialStore, TrialStoreError
+from arplace_drake.yaml_io import load_yaml
 
 SETTINGS = settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 SCENARIO = (pathlib.Path(__file__).resolve().parents[1] / "models" / "scenarios" / "default.yaml").read_text()
@@ -66,7 +67,7 @@ def test_fuzzed_scenarios_load_or_fail_with_a_config_error(text):
     except ConfigError as e:
         assert str(e) and "\n" not in str(e).strip()
     else:
-        assert isinstance(scenario, Scenario)
+        assert isinstance(scenario, ArplaceScenario)
         assert all(np.isfinite([scenario.table.x, scenario.table.y, scenario.cup.x, scenario.cup.y]))
 
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from arplace_drake import humans as dut
-from arplace_drake.config import TABLE_HEIGHT, training_tasks
 from arplace_drake.humans import simulation as simulate_module
+from arplace_drake.table import TABLE_HEIGHT, training_tasks
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from arplace_drake import localization as dut
-from arplace_drake.config import ConfigError
+from arplace_drake.errors import ConfigError
 from arplace_drake.systems import CupCamera, CupLocalizer
 
 

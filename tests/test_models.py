@@ -9,8 +9,8 @@ from pydrake.multibody.plant import MultibodyPlant
 
 from arplace_drake import packages
 from arplace_drake import scene as dut
-from arplace_drake.config import CUP_HEIGHT, CUP_RADIUS, TABLE_HEIGHT, TABLE_SIZE
 from arplace_drake.robot import MakeArmPlant, load_robot
+from arplace_drake.table import CUP_HEIGHT, CUP_RADIUS, TABLE_HEIGHT, TABLE_SIZE
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 

@@ -5,9 +5,11 @@ import pytest
 
 from arplace_drake import frames, goals
 from arplace_drake import probability_map as dut
-from arplace_drake.config import ConfigError, training_tasks
+from arplace_drake.errors import ArplaceError, ConfigError
 from arplace_drake.grid import Grid2D
+from arplace_drake.learning.arplace_model import ArplaceModel
 from arplace_drake.learning.pdm import PdmError, PointDistributionModel, align, resample_closed
+from arplace_drake.table import training_tasks
 
 ANG = np.linspace(0, 2 * np.pi, 40, endpoint=False)
 RAW = dut.ArplaceConfig(blur=0.0)                 # the Monte-Carlo share itself, without the blur
@@ -118,7 +120,7 @@ def test_goal_selectors():
     v = np.zeros((9, 9))
     v[1:8, 2:7] = 1.0                        # a tied region: the goal is deep inside it
     v[0, 0] = 1.0                            # a lone tied cell at the lowest flat index loses
-    grid = Grid2D((0.0, 0.0), 0.1, v)
+    grid = dut.ProbabilityMap((0.0, 0.0), 0.1, v, belief=(0.4, 1.5))
     sel = ArplaceGoalSelector()
     ctx = sel.CreateDefaultContext()
     sel.GetInputPort("probability_map").FixValue(ctx, grid)
@@ -151,10 +153,10 @@ def test_pdm_round_trips_through_a_file_and_refuses_others(pdm, tmp_path):
 
 
 def test_map_draws_only_cups_on_the_table(pdm):
-    from arplace_drake.config import on_table
+    from arplace_drake.table import on_table
     cup = [0.0, -0.33]                                    # 3.5 cm from the robot-side edge
     random = dut.ArplaceConfig.uncalibrated()             # pseudo-random draws: those off the table are redrawn
-    T, polys = dut.sample_boundaries(pdm, cup, np.diag([0.01, 0.01]), random)
+    T, (polys,) = dut.sample_boundaries(pdm, cup, np.diag([0.01, 0.01]), random)
     assert len(T) == 100 and on_table(T).all()
     assert T[:, 1].max() > -0.33 and polys.shape == (100, pdm.n_points, 2)
     T_all, _ = dut.sample_boundaries(pdm, cup, np.diag([0.01, 0.01]), dut.ArplaceConfig(on_table=False))
@@ -186,7 +188,8 @@ def test_per_polygon_masks_sum_to_the_counts_and_two_arms_map_their_union(pdm):
     mirrored = PointDistributionModel().fit([_boundary(t) * [-1, 1] for t in np.array(training_tasks())],
                                             training_tasks())
     cov = np.diag([0.004, 0.004])
-    both = dut.probability_map([pdm, mirrored], [0.0, -0.2], cov, RAW)
+    two_arms = ArplaceModel({"right": pdm, "left": mirrored})
+    both = dut.probability_map(two_arms, [0.0, -0.2], cov, RAW)
     right = dut.probability_map(pdm, [0.0, -0.2], cov, RAW)
     left = dut.probability_map(mirrored, [0.0, -0.2], cov, RAW)
     assert np.all(both.values >= np.maximum(right.values, left.values))
@@ -203,7 +206,7 @@ def test_per_polygon_masks_sum_to_the_counts_and_two_arms_map_their_union(pdm):
     sel.GetInputPort("probability_map").FixValue(ctx, both)
     goal = sel.GetOutputPort("base_goal").Eval(ctx)
     assert sel.GetOutputPort("arm").Eval(ctx)[0] == goals.arm_to_use(both, goal[None])[0]
-    _, (pr, pl) = dut.sample_boundaries([pdm, mirrored], [0.0, -0.2], cov, RAW)
+    _, (pr, pl) = dut.sample_boundaries(two_arms, [0.0, -0.2], cov, RAW)
     from matplotlib.path import Path
     brute = np.mean([Path(a).contains_points(c) | Path(b).contains_points(c) for a, b in zip(pr, pl)], axis=0)
     np.testing.assert_allclose(both.values.reshape(-1), brute)
@@ -254,10 +257,14 @@ def test_a_calibrated_pdm_maps_shares_to_rates_and_its_goal_by_the_goal_calibrat
     assert np.all(np.diff(cal.cell(np.linspace(0, 1, 50))) >= 0)              # monotone
     assert cal.cell([0.5])[0] == pytest.approx(0.45, abs=0.04) and cal.goal([0.5])[0] == pytest.approx(0.35, abs=0.04)
     calibrated = PointDistributionModel().fit([_boundary(t) for t in np.array(training_tasks())], training_tasks())
-    calibrated.calibration_ = cal
-    calibrated.save(tmp_path / "pdm.npz")
-    back = PointDistributionModel.load(tmp_path / "pdm.npz")
-    assert back.calibration_ == cal
+    ArplaceModel({"": calibrated}, cal).save(tmp_path / "pdm.npz")
+    back = ArplaceModel.load(tmp_path / "pdm.npz")
+    assert back.calibration == cal and back.arms == [""]
+    np.testing.assert_array_equal(back.first.W_, calibrated.W_)
+    assert PointDistributionModel.load(tmp_path / "pdm.npz").n_modes_ == calibrated.n_modes_   # the PDM file it is
+    with pytest.raises(ArplaceError, match="several arms"):
+        ArplaceModel({"right": calibrated, "left": calibrated}, cal).save(tmp_path / "two.npz")
+    assert not (tmp_path / "two.npz").exists()
     cov = np.diag([0.004, 0.004])
     grid = dut.probability_map(back, [0.0, -0.2], cov)
     np.testing.assert_allclose(grid.values, cal.cell(grid.share))

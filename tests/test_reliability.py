@@ -21,10 +21,12 @@ from support import rewrite_npz
 
 from arplace_drake import capability_map as cm
 from arplace_drake import cli, files, humans
-from arplace_drake.config import ConfigError, load_scenario, load_yaml
+from arplace_drake.errors import ConfigError
 from arplace_drake.learning.pdm import PdmError, PointDistributionModel
+from arplace_drake.scenario import load_scenario
 from arplace_drake.trials import Outcome, TrialResult, TrialSpec, TrialStore, TrialStoreError, run_trials
 from arplace_drake.trials.executor import check_timeout, check_workers
+from arplace_drake.yaml_io import load_yaml
 
 PY = sys.executable
 
@@ -118,7 +120,7 @@ BOMB = "\n".join(["_a: &a [x, x, x, x, x, x, x, x, x, x]"]
 
 def test_an_alias_bomb_is_refused_at_once_in_a_scenario_and_a_map_config(tmp_path):
     assert len(BOMB) < 700
-    code = ("import sys; from arplace_drake.config import load_yaml, Scenario; "
+    code = ("import sys; from arplace_drake.yaml_io import load_yaml; from arplace_drake.scenario import ArplaceScenario as Scenario; "
             "from arplace_drake.capability_map import CapabilityMapConfig\n"
             "for schema in (Scenario, CapabilityMapConfig):\n"
             "    try:\n        load_yaml(schema, data=sys.stdin.read() if schema is Scenario else BOMB)\n"

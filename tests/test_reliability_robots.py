@@ -20,7 +20,7 @@ import pytest
 from support import make_robot, quick, rewrite_npz
 
 from arplace_drake import cli, files
-from arplace_drake.config import ConfigError
+from arplace_drake.errors import ConfigError
 from arplace_drake.learning.pdm import PdmError, PointDistributionModel
 from arplace_drake.packages import models_dir
 from arplace_drake.robot import load_robot

@@ -15,7 +15,8 @@ import pytest
 from pydrake.multibody.plant import MultibodyPlant
 
 from arplace_drake import frames, kinematics
-from arplace_drake.config import ConfigError, TablePose
+from arplace_drake.config import TablePose
+from arplace_drake.errors import ConfigError
 from arplace_drake.grasp import SideGrasp
 from arplace_drake.robot import AddRobot, load_robot
 from arplace_drake.robot.description import builtin_path

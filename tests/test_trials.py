@@ -8,7 +8,7 @@ import pytest
 
 from arplace_drake import frames
 from arplace_drake import trials as dut
-from arplace_drake.config import ConfigError
+from arplace_drake.errors import ConfigError
 
 
 @pytest.fixture(scope="module")

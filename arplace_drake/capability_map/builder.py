@@ -20,7 +20,7 @@ from arplace_drake.capability_map.layout import Layout, resolve_extent
 from arplace_drake.capability_map.map import CapabilityMap
 from arplace_drake.capability_map.numeric import in_reach, numeric_bits, numeric_chunk, numeric_ik, reach_of_samples
 from arplace_drake.capability_map.pool import run_jobs
-from arplace_drake.config import ConfigError
+from arplace_drake.errors import ConfigError
 from arplace_drake.files import FileError, check_output_file
 from arplace_drake.progress import Progress
 

@@ -12,8 +12,8 @@ import pathlib
 from pydrake.multibody.plant import MultibodyPlant
 
 from arplace_drake import kinematics
-from arplace_drake.config import ConfigError, check_finite
-from arplace_drake.errors import ArplaceError, shown
+from arplace_drake.config import check_finite
+from arplace_drake.errors import ArplaceError, ConfigError, shown
 from arplace_drake.files import FileError, check_regular_file
 from arplace_drake.model_files import trusted_dirs
 from arplace_drake.packages import MakeParser

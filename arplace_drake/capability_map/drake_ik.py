@@ -14,7 +14,7 @@ from scipy.spatial import cKDTree
 
 from arplace_drake.capability_map.config import CapabilityMapConfig
 from arplace_drake.capability_map.layout import Layout, resolve_extent
-from arplace_drake.config import ConfigError
+from arplace_drake.errors import ConfigError
 from arplace_drake.robot.plant import MakeArmPlant
 
 

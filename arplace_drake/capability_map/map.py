@@ -20,8 +20,7 @@ from arplace_drake.capability_map.config import (
 )
 from arplace_drake.capability_map.kernel import DirectionLookup, interpolated_kernel
 from arplace_drake.capability_map.layout import Layout, point_frames
-from arplace_drake.config import ConfigError
-from arplace_drake.errors import reason, shown
+from arplace_drake.errors import ConfigError, reason, shown
 from arplace_drake.files import FileError, atomic_write, read_npz
 from arplace_drake.frames import rotz
 from arplace_drake.grid import Grid2D

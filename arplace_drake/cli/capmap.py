@@ -115,7 +115,8 @@ def add_parser(sub) -> None:
 def _load_config(args):
     """The config: the YAML's, or the robot's arm's, or the default; then the flags."""
     from arplace_drake.capability_map import CapabilityMapConfig, config_for_arm
-    from arplace_drake.config import ConfigError, load_yaml
+    from arplace_drake.errors import ConfigError
+    from arplace_drake.yaml_io import load_yaml
     robot = load_robot_arg(args)
     if args.config and not robot.is_default:
         raise ConfigError("give --config or --robot, not both (a config names its arm model itself)")
@@ -161,7 +162,7 @@ def _build(args) -> int:
 
 def _require_map(path: pathlib.Path) -> None:
     """A missing map is a one-line error that says how to make it."""
-    from arplace_drake.config import ConfigError
+    from arplace_drake.errors import ConfigError
     if not path.exists():
         how = "arplace capmap build" + ("" if path == DEFAULT_MAP else f" --out {path}")
         raise ConfigError(f"{path}: no such capability map; build it first with `{how}`")
@@ -199,8 +200,8 @@ def _validate(args) -> int:
 def _show(args) -> int:
     from arplace_drake import frames
     from arplace_drake.capability_map import CapabilityMap
-    from arplace_drake.config import load_scenario
     from arplace_drake.grasp import SideGrasp
+    from arplace_drake.scenario import load_scenario
     from arplace_drake.viz import plots
     from arplace_drake.viz.meshcat import RecordCapabilityMapHtml
     _require_map(args.map)

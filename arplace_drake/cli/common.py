@@ -58,14 +58,14 @@ def add_pdm_arg(p: argparse.ArgumentParser, use: str) -> None:
 
 
 def pdm_of(args, robot, *, quiet: bool = False):
-    """The PointDistributionModel that --pdm names, or the default, saying which it used (on stderr).
+    """The ARPLACE model that --pdm names, or the default, saying which it used (on stderr).
 
     Raises:
         CliError: no --pdm, no out/pdm.npz and no model shipped for the robot.
     """
     import sys
 
-    from arplace_drake.learning.pdm import PointDistributionModel
+    from arplace_drake.learning.arplace_model import ArplaceModel
     from arplace_drake.packages import shipped_model
     if args.pdm is not None:
         path, how = args.pdm, "given"
@@ -79,7 +79,7 @@ def pdm_of(args, robot, *, quiet: bool = False):
                            f"(it writes OUT/pdm.npz) and give --pdm")
     if not quiet and how != "given":
         print(f"ARPLACE model: {path} ({how}; --pdm chooses another)", file=sys.stderr)
-    return PointDistributionModel.load(path)
+    return ArplaceModel.load(path)
 
 
 def add_robot_arg(p: argparse.ArgumentParser) -> None:

@@ -76,11 +76,14 @@ def add_parser(sub) -> None:
 
 
 def _episode(args) -> int:
+    import dataclasses
+
     import numpy as np
 
-    from arplace_drake.config import ConfigError, load_scenario
+    from arplace_drake.errors import ConfigError
     from arplace_drake.files import check_output_file
-    from arplace_drake.systems.diagrams import MakeArplaceEpisode, SaveEpisodeRecording, episode_scenario, run_episode
+    from arplace_drake.scenario import load_scenario
+    from arplace_drake.systems.diagrams import MakeArplaceEpisode, SaveEpisodeRecording, run_episode
     from arplace_drake.systems.episode import EpisodeConfig
     from arplace_drake.trials.spec import TrialSpec, draw_true_cup
     robot = load_robot_arg(args)
@@ -98,43 +101,39 @@ def _episode(args) -> int:
     config = EpisodeConfig(look_at_start=args.look, heading_offset=args.heading_offset, arm=args.arm,
                            online=args.online, replan_threshold=args.replan_threshold,
                            commit_distance=args.commit_distance, seed=args.seed).validate()
-    pdm = fixed_offset = None
+    model = None
     if args.strategy == "arplace":
-        pdm = pdm_of(args, robot, quiet=args.json)
-    elif args.strategy == "fixed":
-        from arplace_drake.capability_map import build_or_load, config_for_arm
-        from arplace_drake.goals import robot_fixed_offset
-        # FIXED's map is the arm's map from the cache (built there on first use); nothing is written
-        # into an output folder.
-        arm = args.arm if args.arm != "either" else ""
-        cmap = build_or_load(None, config_for_arm(robot, arm), cache_dir=args.cache_dir, quiet=args.json)
-        fixed_offset, _ = robot_fixed_offset(cmap, robot, arm)
-    elif args.goal is None:
+        model = pdm_of(args, robot, quiet=args.json)
+    elif args.strategy == "goal" and args.goal is None:
         raise ConfigError("--strategy goal needs --goal X Y (world frame)")
     if args.html:
         check_output_file(args.html, "--html recording")
+    # FIXED's a-priori offset is that of the arm the episode uses (the first for 'either'); its map
+    # comes from the cache (built there on first use), nothing is written into an output folder.
+    scenario = dataclasses.replace(sc.with_cup(true_cup).with_belief(cup, cov),
+                                   arm=args.arm if args.arm != "either" else "")
     meshcat = None
     if args.meshcat or args.html:
         from arplace_drake.viz.meshcat import MakeMeshcat, SetEpisodeCamera
         meshcat = MakeMeshcat(args.meshcat_host)
-    ep = MakeArplaceEpisode(robot, episode_scenario(sc, true_cup), pdm, args.strategy, prior_mean=cup, prior_cov=cov,
-                            goal=args.goal, fixed_offset=fixed_offset, config=config, meshcat=meshcat)
+    ep = MakeArplaceEpisode(scenario, model, args.strategy, goal=args.goal, config=config, meshcat=meshcat,
+                            cache_dir=args.cache_dir)
     if meshcat is not None:
         SetEpisodeCamera(meshcat, sc.table, cup)
         if args.html:
             ep.visualizer.StartRecording(set_transforms_while_recording=False)
         if args.meshcat:
             print(f"Meshcat: {meshcat.web_url()} (open it now: the episode runs at real time)", flush=True)
-    result = run_episode(ep, seed=args.seed, realtime_rate=1.0 if args.meshcat else 0.0)
-    result["true_cup"] = true_cup.tolist()
+    result = dataclasses.replace(run_episode(ep, seed=args.seed, realtime_rate=1.0 if args.meshcat else 0.0),
+                                 true_cup=true_cup.tolist())
     if args.html:
-        SaveEpisodeRecording(ep, meshcat, args.html, result, pdm=pdm, prior_mean=cup, prior_cov=cov, table=sc.table)
+        SaveEpisodeRecording(ep, meshcat, args.html, result)
     if args.json:
-        print_json({k: v for k, v in result.items() if k != "base_path"})
+        print_json({k: v for k, v in result.to_dict().items() if k != "base_path"})
     else:
-        replans = f", {result['replans']} replans" if args.online else ""
-        print(f"{result['outcome']}: {result['detail']} ({result['sim_seconds']:.1f} s simulated in "
-              f"{result['wall_seconds']:.1f} s{replans}; goal {np.round(result['goal'] or [], 3).tolist()})")
+        replans = f", {result.replans} replans" if args.online else ""
+        print(f"{result.outcome}: {result.detail} ({result.sim_seconds:.1f} s simulated in "
+              f"{result.wall_seconds:.1f} s{replans}; goal {np.round(result.goal or [], 3).tolist()})")
         if args.html:
             print(f"wrote {args.html}")
     if args.meshcat:

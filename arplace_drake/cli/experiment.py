@@ -123,9 +123,9 @@ def _fixed_sweep(args) -> int:
 
 
 def _heading(args) -> int:
-    from arplace_drake.config import load_scenario
     from arplace_drake.experiments import run_heading
     from arplace_drake.report import format_heading
+    from arplace_drake.scenario import load_scenario
     from arplace_drake.viz.plots import plot_heading
     run = run_settings(args)
     result = run_heading(run, scenario=load_scenario(args.scenario, robot=run.robot) if args.scenario else None)

@@ -46,8 +46,8 @@ def _simulate(args) -> int:
 
 
 def _learn(args) -> int:
-    from arplace_drake.config import training_tasks
     from arplace_drake.humans import HumanPlaceModel, load_events, load_tracks
+    from arplace_drake.table import training_tasks
     model = HumanPlaceModel().fit(load_tracks(args.data / "tracks.csv"), load_events(args.data / "events.csv"))
     places = [{"centre": [round(float(v), 3) for v in p.centre], "segments": len(p.members), "actions": p.actions}
               for p in model.places_]

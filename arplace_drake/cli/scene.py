@@ -39,10 +39,10 @@ def _scene(args) -> int:
 
     import numpy as np
 
-    from arplace_drake.config import load_scenario
     from arplace_drake.files import check_output_file
     from arplace_drake.goals import arplace_goal
     from arplace_drake.probability_map import probability_map
+    from arplace_drake.scenario import load_scenario
     from arplace_drake.viz.meshcat import RecordSceneHtml
 
     robot = load_robot_arg(args)

@@ -119,7 +119,7 @@ def _scene_of(args, robot) -> tuple[list, dict]:
 
     Without --scenario the specs keep their defaults (and so the ids of trials stored before).
     """
-    from arplace_drake.config import load_scenario
+    from arplace_drake.scenario import load_scenario
     if args.scenario is None:
         return list(args.cup or (0.0, -0.2)), {}
     sc = load_scenario(args.scenario, robot=robot)
@@ -173,8 +173,7 @@ def _collect(args) -> int:
 
     import numpy as np
 
-    from arplace_drake.config import ConfigError
-    from arplace_drake.errors import shown
+    from arplace_drake.errors import ConfigError, shown
     from arplace_drake.experiments.common import trial_seeds
     from arplace_drake.files import read_text
     from arplace_drake.trials import TrialSpec, TrialStore, run_trials, specs_around

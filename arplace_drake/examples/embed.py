@@ -1,9 +1,12 @@
 """Embedding ARPLACE in your own Drake diagram: a builder example to copy.
 
-``AddArplaceChain`` adds a simulated head camera (``CupCamera``), the Kalman localiser
-(``CupLocalizer``), the probability map (``ArplaceSystem``) and both goal selectors to your
-builder, connected; you connect the camera's three inputs (the true cup, where the camera is,
-its noise) from your own systems and read the goal from the selector:
+``AddArplaceChain(builder, scenario, model)`` adds a simulated head camera (``CupCamera``), the
+Kalman localiser (``CupLocalizer``), the probability map (``ArplaceSystem``) and both goal
+selectors to your builder, connected, with the table, the camera, the belief and FIXED's offset
+from the scenario (:class:`arplace_drake.scenario.ArplaceScenario`); you connect the camera's
+three inputs (the true cup, where the camera is, its noise) from your own systems and read the
+goal from the selector (or give ``station=`` a :func:`~arplace_drake.systems.MakeArplaceStation`
+and they are connected to it):
 
     true_cup ─┐                      ┌► cup_mean ──────┬► ArplaceSystem ─► ArplaceGoalSelector ─► goal_pose
     camera ───┼► CupCamera ─► CupLocalizer             │     (probability_map, valid)
@@ -31,18 +34,17 @@ import sys
 import numpy as np
 
 
-def build(model, *, true_cup, camera_position, prior_mean, prior_cov, seed: int = 0):
+def build(scenario, model, *, camera_position):
     """The diagram of the example: constant sources and a noise source feeding AddArplaceChain."""
     from pydrake.common import RandomDistribution
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import ConstantVectorSource, RandomSource
 
-    from arplace_drake.probability_map import ArplaceConfig
     from arplace_drake.systems import AddArplaceChain
 
     builder = DiagramBuilder()
-    chain = AddArplaceChain(builder, model, prior_mean=prior_mean, prior_cov=prior_cov,
-                            config=ArplaceConfig(random_seed=seed))
+    chain = AddArplaceChain(builder, scenario, model)
+    true_cup = (scenario.cup.x, scenario.cup.y)
     cup = builder.AddNamedSystem("true_cup", ConstantVectorSource(np.asarray(true_cup, float)))
     camera = builder.AddNamedSystem("camera_position", ConstantVectorSource(np.asarray(camera_position, float)))
     noise = builder.AddNamedSystem("noise", RandomSource(RandomDistribution.kGaussian, 2, 0.1))
@@ -57,8 +59,10 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m arplace_drake.examples.embed",
                                      description=__doc__.split("\n\n")[0],
                                      formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    parser.add_argument("--scenario", type=pathlib.Path, default=None,
+                        help="a scenario YAML (its robot, table, camera; none given: the B21 at the origin table)")
     parser.add_argument("--pdm", type=pathlib.Path, default=None,
-                        help="an ARPLACE model (a PDM file); none given: the one shipped for the B21")
+                        help="an ARPLACE model (a PDM file); none given: the one shipped for the scenario's robot")
     parser.add_argument("--cup", type=float, nargs=2, default=(0.0, -0.2), help="true cup (x, y) on the table top")
     parser.add_argument("--prior", type=float, nargs=3, default=(0.1, -0.1, 0.04),
                         help="the localiser's prior: mean x, mean y and variance (m^2)")
@@ -75,18 +79,20 @@ def main(argv=None) -> int:
 
     from arplace_drake.errors import ArplaceError
     from arplace_drake.frames import point_in_world
-    from arplace_drake.learning.pdm import PointDistributionModel
+    from arplace_drake.learning.arplace_model import ArplaceModel
     from arplace_drake.packages import shipped_model
-    from arplace_drake.robot import load_robot
+    from arplace_drake.scenario import load_scenario, scenario_robot
     from arplace_drake.trials import TrialRunner, TrialSpec
 
     try:
-        robot = load_robot("b21")
-        model = PointDistributionModel.load(args.pdm or shipped_model(robot.name))
-        start = TrialSpec().start
-        diagram, chain, noise = build(model, true_cup=args.cup, camera_position=point_in_world(start,
-                                                                                               robot.camera_in_base),
-                                      prior_mean=args.prior[:2], prior_cov=np.eye(2) * args.prior[2], seed=args.seed)
+        scenario = load_scenario(args.scenario).with_cup(args.cup).with_belief(args.prior[:2],
+                                                                             np.eye(2) * args.prior[2])
+        scenario.arplace.random_seed = args.seed
+        robot = scenario_robot(scenario)
+        model = ArplaceModel.load(args.pdm or shipped_model(robot.name))
+        s = scenario.robot_start
+        start = [s.x, s.y, s.theta]
+        diagram, chain, noise = build(scenario, model, camera_position=point_in_world(start, robot.camera_in_base))
         simulator = Simulator(diagram)
         noise.SetRandomContext(noise.GetMyMutableContextFromRoot(simulator.get_mutable_context()),
                                RandomGenerator(args.seed))
@@ -106,13 +112,13 @@ def main(argv=None) -> int:
                "fixed_goal": fixed.round(4).tolist(), "fixed_probability": float(grid.value_at(fixed[None])[0])}
         if args.trial:
             spec = TrialSpec(cup_mean=mean.tolist(), cup_cov=cov.reshape(4).tolist(), cup_true=list(args.cup),
-                             base_goal=goal.tolist(), seed=args.seed)
-            result = TrialRunner(robot=robot).run(spec)
+                             base_goal=goal.tolist(), seed=args.seed, table=scenario.table, start=start,
+                             arm=robot.default_arm(scenario.arm), robot=robot.spec_robot)
+            result = TrialRunner(table=scenario.table, robot=robot, camera=scenario.camera).run(spec)
             out["trial"] = {"outcome": result.outcome.value, "detail": result.detail}
         if args.html:
-            from arplace_drake.config import CupOnTable, Scenario
             from arplace_drake.viz.meshcat import RecordSceneHtml
-            RecordSceneHtml(Scenario(cup=CupOnTable(*args.cup)), robot, args.html, probability_map=grid, goal=goal,
+            RecordSceneHtml(scenario, robot, args.html, probability_map=grid, goal=goal,
                             notes="red ring: the ARPLACE goal", host=args.meshcat_host)
             out["html"] = str(args.html)
     except ArplaceError as e:

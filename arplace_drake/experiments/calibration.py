@@ -25,8 +25,8 @@ from arplace_drake.experiments.common import RunSettings, run_stored, trial_seed
 from arplace_drake.experiments.model import belief_map, calibration_trials, specs_at
 from arplace_drake.experiments.table2 import TABLE2_CUPS, TABLE2_VARIANCES
 from arplace_drake.goals import arplace_goal, goal_probability
+from arplace_drake.learning.arplace_model import ArplaceModel
 from arplace_drake.learning.calibration import expected_calibration_error, reliability
-from arplace_drake.learning.pdm import PointDistributionModel
 from arplace_drake.probability_map import ArplaceConfig
 
 # By profile: random-cell trials, beliefs x trials at chosen goals, trials per Table II cell.
@@ -52,33 +52,34 @@ def _scores(predicted, outcome) -> dict:
             "reliability": reliability(p, y)}
 
 
-def run_calibration(run: RunSettings, pdm: PointDistributionModel) -> CalibrationResult:
-    """Measures a calibrated PDM's map against the baseline map on held-out trials.
+def run_calibration(run: RunSettings, model: ArplaceModel) -> CalibrationResult:
+    """Measures a calibrated model's map against the baseline map on held-out trials.
 
     Args:
         run: profile (CALIBRATION_PROFILES), seed, folders.
-        pdm: the PDM with its calibration (``calibration_``).
+        model: the ARPLACE model with its calibration.
     """
     run.check_profile(CALIBRATION_PROFILES)
-    if pdm.calibration_ is None:
-        raise ValueError("the PDM has no calibration to measure; fit one with experiments.model.fit_arplace_model")
+    if model.calibration is None:
+        raise ValueError("the ARPLACE model has no calibration to measure; fit one with "
+                         "experiments.model.fit_arplace_model")
     n_cells, n_beliefs, per_goal, per_cell = CALIBRATION_PROFILES[run.profile]
     tag = f"calibration-test-{run.profile}"
     configs = {"calibrated": ArplaceConfig(random_seed=run.seed), "baseline": ArplaceConfig.uncalibrated(
         random_seed=run.seed)}
-    new = calibration_trials(pdm, run, n_cells, n_beliefs, per_goal, part=1, tag=tag, config=configs["calibrated"])
-    old = calibration_trials(pdm, run, 0, n_beliefs, per_goal, part=2, tag=tag, config=configs["baseline"])
+    new = calibration_trials(model, run, n_cells, n_beliefs, per_goal, part=1, tag=tag, config=configs["calibrated"])
+    old = calibration_trials(model, run, 0, n_beliefs, per_goal, part=2, tag=tag, config=configs["baseline"])
     cells, goals = {}, {}
     y = np.array([ok for _, _, ok, _, _ in new["cells"]], float)
     cells["calibrated"] = (np.array([g.value_at(goal[None])[0] for g, goal, *_ in new["cells"]]), y)
-    cells["baseline"] = (np.array([belief_map(pdm, cup, var, configs["baseline"]).value_at(goal[None])[0]
+    cells["baseline"] = (np.array([belief_map(model, cup, var, configs["baseline"]).value_at(goal[None])[0]
                                    for _, goal, _, cup, var in new["cells"]]), y)      # the same goals
     for name, data in (("calibrated", new), ("baseline", old)):
         goals[name] = (np.repeat([goal_probability(g, goal) for g, goal, *_ in data["goals"]], per_goal),
                        np.repeat([r for _, _, r, *_ in data["goals"]], per_goal))
-    table_cells = _table2_cells(pdm, run, configs, per_cell, tag)
+    table_cells = _table2_cells(model, run, configs, per_cell, tag)
     summary = {"profile": run.profile, "seed": run.seed, "calibration": {
-        k: v for k, v in pdm.calibration_.to_dict().items() if k in ("blur", "n_cell", "n_goal")}}
+        k: v for k, v in model.calibration.to_dict().items() if k in ("blur", "n_cell", "n_goal")}}
     for name in MAPS:
         part = {**_scores(*cells[name]), **{f"goal_{k}": v for k, v in _scores(*goals[name]).items()},
                 "max_cell_gap": round(max(c[f"{name}_gap"] for c in table_cells), 4)}
@@ -88,7 +89,7 @@ def run_calibration(run: RunSettings, pdm: PointDistributionModel) -> Calibratio
     return CalibrationResult(summary=summary, cells=cells, goals=goals)
 
 
-def _table2_cells(pdm, run: RunSettings, configs: dict, per_cell: int, tag: str) -> list[dict]:
+def _table2_cells(model: ArplaceModel, run: RunSettings, configs: dict, per_cell: int, tag: str) -> list[dict]:
     """Each map's goal for Table II's cups and covariances: reported against realized, per_cell trials each."""
     plans, specs = [], []
     for ci, cup in enumerate(TABLE2_CUPS):
@@ -96,7 +97,7 @@ def _table2_cells(pdm, run: RunSettings, configs: dict, per_cell: int, tag: str)
             cell = ci * len(TABLE2_VARIANCES) + vi
             row = {"cup": cup, "covariance": var}
             for k, name in enumerate(MAPS):
-                grid = belief_map(pdm, cup, var, configs[name])
+                grid = belief_map(model, cup, var, configs[name])
                 goal = arplace_goal(grid)
                 row[f"{name}_goal"] = [round(float(v), 4) for v in goal]
                 row[f"{name}_reported"] = round(goal_probability(grid, goal), 4)

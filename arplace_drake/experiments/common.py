@@ -11,8 +11,7 @@ import time
 from scipy.stats import fisher_exact
 
 from arplace_drake.capability_map import CapabilityMap, build_or_load, config_for_arm
-from arplace_drake.config import ConfigError
-from arplace_drake.errors import ArplaceError
+from arplace_drake.errors import ArplaceError, ConfigError
 from arplace_drake.exploration import ExplorationConfig
 from arplace_drake.files import child_path
 from arplace_drake.robot import Robot, load_robot

@@ -22,7 +22,7 @@ from arplace_drake.experiments.common import RunSettings, run_stored, trial_seed
 from arplace_drake.experiments.model import specs_at
 from arplace_drake.experiments.table2 import TABLE2_CUPS
 from arplace_drake.goals import arplace_goal, fixed_goal
-from arplace_drake.learning.pdm import PointDistributionModel
+from arplace_drake.learning.arplace_model import ArplaceModel
 from arplace_drake.probability_map import ArplaceConfig, probability_map
 
 # By profile: depths (metres in front of the cup), lateral shifts (metres), trials per offset and cell.
@@ -44,13 +44,13 @@ class FixedSweepResult:
     grids: dict
 
 
-def run_fixed_sweep(run: RunSettings, pdm: PointDistributionModel, *, fixed_offset=None,
+def run_fixed_sweep(run: RunSettings, model: ArplaceModel, *, fixed_offset=None,
                     fixed_tuned_offset=None) -> FixedSweepResult:
     """FIXED over SWEEP_PROFILES' grid of offsets, ARPLACE at the same cups and seeds.
 
     Args:
         run: profile, seed, folders.
-        pdm: the (calibrated) ARPLACE model.
+        model: the (calibrated) ARPLACE model.
         fixed_offset: the a-priori FIXED offset (dx, dy), to place on the grid.
         fixed_tuned_offset: the tuned FIXED offset, likewise.
     """
@@ -64,7 +64,7 @@ def run_fixed_sweep(run: RunSettings, pdm: PointDistributionModel, *, fixed_offs
     for ci, cup in enumerate(TABLE2_CUPS):
         for vi, var in enumerate(SWEEP_VARIANCES):
             seeds = trial_seeds("sweep", run.seed, n, block=ci * len(SWEEP_VARIANCES) + vi)
-            grid = probability_map(pdm, cup, np.diag([var, var]), ArplaceConfig(random_seed=run.seed), table)
+            grid = probability_map(model, cup, np.diag([var, var]), ArplaceConfig(random_seed=run.seed), table)
             arplace_goals[(ci, vi)] = arplace_goal(grid)
             specs += specs_at(cup, var, arplace_goals[(ci, vi)], seeds, run.robot)
             for depth in depths:

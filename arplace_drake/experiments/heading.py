@@ -15,12 +15,12 @@ import dataclasses
 import numpy as np
 
 from arplace_drake import exploration, frames
-from arplace_drake.config import Scenario, load_scenario
 from arplace_drake.experiments.common import RunSettings, fisher, run_stored, trial_seeds
 from arplace_drake.goals import fixed_goal
 from arplace_drake.learning.pose_svm import PoseSvm
 from arplace_drake.learning.rbf import BoundaryError
 from arplace_drake.packages import models_dir
+from arplace_drake.scenario import ArplaceScenario, load_scenario
 from arplace_drake.trials.spec import TrialSpec, specs_around
 
 # Training trials per model and evaluation trials per goal, by profile.
@@ -44,7 +44,7 @@ class HeadingResult:
     models: dict
 
 
-def run_heading(run: RunSettings, *, scenario: Scenario | None = None) -> HeadingResult:
+def run_heading(run: RunSettings, *, scenario: ArplaceScenario | None = None) -> HeadingResult:
     """Free base heading against facing the cup (see the module docstring).
 
     Args:

@@ -18,9 +18,10 @@ from arplace_drake.experiments.common import RunSettings, run_stored, trial_seed
 from arplace_drake.experiments.table1 import Table1Result, boundaries_from_table1
 from arplace_drake.goals import arplace_goal
 from arplace_drake.grid import Grid2D
+from arplace_drake.learning.arplace_model import ArplaceModel
 from arplace_drake.learning.calibration import MapCalibration
 from arplace_drake.learning.pdm import PointDistributionModel
-from arplace_drake.probability_map import ArplaceConfig, probability_map
+from arplace_drake.probability_map import ArplaceConfig, ProbabilityMap, probability_map
 from arplace_drake.robot import Robot, load_robot
 from arplace_drake.trials.spec import TrialSpec
 
@@ -47,12 +48,12 @@ def random_beliefs(pdm: PointDistributionModel, n: int, rng: np.random.Generator
     return out
 
 
-def belief_map(pdm, cup, var: float, config: ArplaceConfig, table: TablePose | None = None) -> Grid2D:
+def belief_map(model, cup, var: float, config: ArplaceConfig, table: TablePose | None = None) -> ProbabilityMap:
     """The map of a belief (cup mean, isotropic variance)."""
-    return probability_map(pdm, cup, np.diag([var, var]), config, table)
+    return probability_map(model, cup, np.diag([var, var]), config, table)
 
 
-def random_goal(grid: Grid2D, cup, rng: np.random.Generator, rect: exploration.ExplorationConfig) -> np.ndarray:
+def random_goal(grid: ProbabilityMap, cup, rng: np.random.Generator, rect: exploration.ExplorationConfig) -> np.ndarray:
     """A random goal for a belief's map.
 
     Half the time a goal uniform in the exploration rectangle around the cup (the table at
@@ -72,12 +73,12 @@ def specs_at(cup, var: float, goal, seeds, robot: Robot | None = None) -> list[T
                       arm=robot.default_arm(), robot=robot.spec_robot) for s in seeds]
 
 
-def calibration_trials(pdm, run: RunSettings, n_cells: int, n_beliefs: int, per_goal: int, *, part: int,
-                       tag: str, config: ArplaceConfig | None = None) -> dict:
+def calibration_trials(model: ArplaceModel | PointDistributionModel, run: RunSettings, n_cells: int, n_beliefs: int,
+                       per_goal: int, *, part: int, tag: str, config: ArplaceConfig | None = None) -> dict:
     """Trials at random goals and at the selector's goals, for fresh random beliefs.
 
     Args:
-        pdm: the PDM whose maps are calibrated or evaluated.
+        model: the ARPLACE model (or PDM) whose maps are calibrated or evaluated.
         run: seed and folders.
         n_cells: beliefs with one trial each at a random goal.
         n_beliefs: beliefs with ``per_goal`` trials each at the goal the selector picks.
@@ -94,17 +95,18 @@ def calibration_trials(pdm, run: RunSettings, n_cells: int, n_beliefs: int, per_
     config = config or ArplaceConfig(calibrated=False)
     rng = np.random.default_rng([run.seed, 17, part])
     rect = run.exploration()
+    pdm = ArplaceModel.of(model).first
     cell_beliefs, goal_beliefs = random_beliefs(pdm, n_cells, rng), random_beliefs(pdm, n_beliefs, rng)
     cells, goals, specs = [], [], []
     cell_seeds = trial_seeds("calibration", run.seed, n_cells, block=2 * part)
     for (cup, var), seed in zip(cell_beliefs, cell_seeds):
-        grid = belief_map(pdm, cup, var, config)
+        grid = belief_map(model, cup, var, config)
         goal = random_goal(grid, cup, rng, rect)
         cells.append((grid, goal, cup, var))
         specs += specs_at(cup, var, goal, [seed], run.robot)
     goal_seeds = trial_seeds("calibration", run.seed, n_beliefs * per_goal, block=2 * part + 1)
     for b, (cup, var) in enumerate(goal_beliefs):
-        grid = belief_map(pdm, cup, var, config)
+        grid = belief_map(model, cup, var, config)
         goal = arplace_goal(grid)
         goals.append((grid, goal, cup, var))
         specs += specs_at(cup, var, goal, goal_seeds[b * per_goal:(b + 1) * per_goal], run.robot)
@@ -114,7 +116,7 @@ def calibration_trials(pdm, run: RunSettings, n_cells: int, n_beliefs: int, per_
             "goals": [(g, goal, float(r), cup, var) for (g, goal, cup, var), r in zip(goals, rates)]}
 
 
-def share_at(grid: Grid2D, goal) -> float:
+def share_at(grid: ProbabilityMap, goal) -> float:
     """The map's (blurred, uncalibrated) share at a point."""
     return float(Grid2D(grid.origin, grid.cell_size, grid.share).value_at(np.asarray(goal, float)[None])[0])
 
@@ -132,13 +134,11 @@ def fit_calibration(pdm: PointDistributionModel, run: RunSettings,
     return MapCalibration.fit(config.blur, cell_u, [y for _, _, y, *_ in data["cells"]], goal_u, goal_y)
 
 
-def fit_arplace_model(run: RunSettings, t1: Table1Result, *, calibrate: bool = True) -> PointDistributionModel:
-    """The PDM of a Table I result, calibrated.
+def fit_arplace_model(run: RunSettings, t1: Table1Result, *, calibrate: bool = True) -> ArplaceModel:
+    """The ARPLACE model of a Table I result.
 
-    The PDM over the Default strategy's boundaries of a Table I result, with its map
-    calibration fitted on trials of its own (when ``calibrate``).
+    The PDM over the Default strategy's boundaries of a Table I result (of the robot's first
+    arm), with its map calibration fitted on trials of its own (when ``calibrate``).
     """
     pdm = PointDistributionModel().fit(boundaries_from_table1(t1), t1.tasks)
-    if calibrate:
-        pdm.calibration_ = fit_calibration(pdm, run)
-    return pdm
+    return ArplaceModel({"": pdm}, fit_calibration(pdm, run) if calibrate else None)

@@ -32,7 +32,7 @@ from matplotlib.path import Path
 
 from arplace_drake import exploration
 from arplace_drake.capability_map import CapabilityMap
-from arplace_drake.config import TablePose, training_tasks
+from arplace_drake.config import TablePose
 from arplace_drake.experiments.common import RunSettings, fisher, run_stored, trial_seeds
 from arplace_drake.experiments.model import fit_arplace_model, share_at
 from arplace_drake.experiments.table1 import PROFILES, Table1Result, boundaries_from_table1, run_table1, task_specs
@@ -44,11 +44,12 @@ from arplace_drake.goals import (
     goal_probability,
     robot_fixed_offset,
 )
-from arplace_drake.grid import Grid2D
+from arplace_drake.learning.arplace_model import ArplaceModel
 from arplace_drake.learning.pdm import PointDistributionModel
 from arplace_drake.learning.rbf import fit_or_constant
 from arplace_drake.learning.svm_boundary import SvmBoundary
-from arplace_drake.probability_map import ArplaceConfig, probability_map
+from arplace_drake.probability_map import ArplaceConfig, ProbabilityMap, probability_map
+from arplace_drake.table import training_tasks
 from arplace_drake.trials.spec import TrialSpec
 
 # Table II: trials per cell (cup x covariance x strategy) and the judge, by profile.
@@ -73,8 +74,9 @@ class Table2Result:
 
     # rows, pairs, summary, paper, generalisation, turn, pdm, ... (see :func:`table2`).
     summary: dict
-    # The PDMs of the right arm (the paper's) and of the left arm (None: a one-armed robot).
-    pdm: PointDistributionModel
+    # The calibrated ARPLACE model of the first arm (the paper's right), and the second arm's PDM
+    # (None: a one-armed robot).
+    model: ArplaceModel
     pdm_left: PointDistributionModel | None
     # The Default strategy's 12 boundaries the PDM was fitted to, and their cups.
     boundaries: list
@@ -86,7 +88,7 @@ class Table2Result:
     arplace_config: ArplaceConfig
     table: TablePose
 
-    def map_of(self, cup, variance: float, *, both_arms: bool = False) -> Grid2D:
+    def map_of(self, cup, variance: float, *, both_arms: bool = False) -> ProbabilityMap:
         """The probability map of a Table II cup and variance."""
         return (self.maps_both_arms if both_arms else self.maps)[(tuple(float(c) for c in cup), float(variance))]
 
@@ -127,14 +129,14 @@ def strategies_for(run: RunSettings) -> tuple[str, ...]:
 
 
 def run_table2(run: RunSettings, *, table1_result: Table1Result | None = None, judge: str | None = None,
-               pdm: PointDistributionModel | None = None, capmap: CapabilityMap | None = None) -> Table2Result:
+               model: ArplaceModel | None = None, capmap: CapabilityMap | None = None) -> Table2Result:
     """ARPLACE against FIXED (Table II): success rates per cup and belief covariance.
 
     Args:
         run: profile ("tiny", "demo" or "full"), seed, folders (see the module docstring).
         table1_result: the right arm's Table I of the same profile and seed (run when None).
         judge: "kinematic" or "physics"; None takes the profile's (physics for "full").
-        pdm: the calibrated ARPLACE model (fitted and calibrated when None).
+        model: the calibrated ARPLACE model (fitted and calibrated when None).
         capmap: the capability map FIXED's a-priori offset comes from (the output folder's when None).
     """
     run.check_profile(TABLE2_PROFILES)
@@ -143,12 +145,13 @@ def run_table2(run: RunSettings, *, table1_result: Table1Result | None = None, j
     t1 = table1_result or run_table1(run)
     strategies, arms = strategies_for(run), run.robot.arm_names()
     boundaries = boundaries_from_table1(t1)
-    pdm = pdm or fit_arplace_model(run, t1)
+    model = model or fit_arplace_model(run, t1)
     fixed_offset, fixed_info = a_priori_fixed_offset(capmap or run.capmap(), run)
-    pdm_left = None
+    pdm_left = both_arms = None
     if "arplace_both_arms" in strategies:
         t1_left = run_table1(run, human_model=t1.human_model, arm=arms[1])
         pdm_left = PointDistributionModel().fit(boundaries_from_table1(t1_left), t1.tasks)
+        both_arms = ArplaceModel({arms[0]: model.first, arms[1]: pdm_left})
     turn = choose_turn(run)
     t1_turned = run_table1(run, human_model=t1.human_model, heading_offset=turn["chosen"])
     pdm_turned = PointDistributionModel().fit(boundaries_from_table1(t1_turned), t1.tasks)
@@ -159,8 +162,8 @@ def run_table2(run: RunSettings, *, table1_result: Table1Result | None = None, j
             cov = np.diag([var, var])
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")         # far draws are clipped to the training range
-                grid = probability_map(pdm, cup, cov, config, table)
-                both = probability_map([pdm, pdm_left], cup, cov, config, table) if pdm_left else None
+                grid = probability_map(model, cup, cov, config, table)
+                both = probability_map(both_arms, cup, cov, config, table) if both_arms else None
                 turned = probability_map(pdm_turned, cup, cov, config, table)
             maps[(tuple(cup), float(var))] = grid
             if both is not None:
@@ -204,12 +207,12 @@ def run_table2(run: RunSettings, *, table1_result: Table1Result | None = None, j
               "fixed_offset": [round(float(v), 4) for v in fixed_offset], "fixed_offset_rule": fixed_info,
               "fixed_edge_clearance": run.robot.edge_clearance,
               "fixed_tuned_offset": list(FIXED_TUNED_OFFSET) if "fixed_tuned" in strategies else None,
-              "pdm": {"n_modes": int(pdm.n_modes_),
-                      "explained_variance": [round(float(v), 4) for v in pdm.explained_variance_ratio_[:4]],
-                      "correlations": np.round(pdm.correlations_, 3).tolist(),
+              "pdm": {"n_modes": int(model.first.n_modes_),
+                      "explained_variance": [round(float(v), 4) for v in model.first.explained_variance_ratio_[:4]],
+                      "correlations": np.round(model.first.correlations_, 3).tolist(),
                       "n_modes_left": int(pdm_left.n_modes_) if pdm_left else None}}
-    return Table2Result(summary=result, pdm=pdm, pdm_left=pdm_left, boundaries=boundaries, tasks=t1.tasks, maps=maps,
-                        maps_both_arms=maps_both, arplace_config=config, table=table)
+    return Table2Result(summary=result, model=model, pdm_left=pdm_left, boundaries=boundaries, tasks=t1.tasks,
+                        maps=maps, maps_both_arms=maps_both, arplace_config=config, table=table)
 
 
 def _tests(rows: list, strategies=TABLE2_STRATEGIES) -> tuple[list, list]:

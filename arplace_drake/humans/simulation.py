@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from arplace_drake.config import TABLE_HEIGHT, TABLE_SIZE, training_tasks
+from arplace_drake.table import TABLE_HEIGHT, TABLE_SIZE, training_tasks
 
 # Anthropometry and the human reach model.
 # Stature, metres: mean and standard deviation for adult men and women (Pheasant &

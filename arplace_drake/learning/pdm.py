@@ -13,10 +13,9 @@ Task parameters outside the training range (by more than ``extrapolation_margin`
 clipped to it, with a warning: a boundary extrapolated far is not trustworthy.
 
 A fitted model is saved to one ``.npz`` file (:meth:`PointDistributionModel.save`, atomic)
-and read back with :meth:`PointDistributionModel.load`, which refuses other files. The file
-also carries the model's map calibration (``calibration_``, a
-:class:`~arplace_drake.learning.calibration.MapCalibration`) when one was fitted, so that a
-user's embedded ARPLACE map shows success rates, not raw shares.
+and read back with :meth:`PointDistributionModel.read`, which refuses other files. The file's
+metadata may carry more (the map calibration of an
+:class:`~arplace_drake.learning.arplace_model.ArplaceModel`, which is what users load).
 """
 
 from __future__ import annotations
@@ -32,7 +31,6 @@ from sklearn.utils.validation import check_is_fitted
 
 from arplace_drake.errors import ArplaceError, reason, shown
 from arplace_drake.files import FileError, atomic_write, read_npz
-from arplace_drake.learning.calibration import CalibrationError, MapCalibration
 
 
 class PdmError(ArplaceError, ValueError):
@@ -112,7 +110,6 @@ class PointDistributionModel(BaseEstimator):
         A = np.column_stack([np.ones(len(T)), T])
         self.W_, *_ = np.linalg.lstsq(A, self.B_, rcond=None)         # (3, m)
         self.T_min_, self.T_max_ = T.min(axis=0), T.max(axis=0)
-        self.calibration_ = None           # fitted afterwards, on trials (experiments.calibration)
         self.correlations_ = np.array([[abs(np.corrcoef(self.B_[:, j], T[:, i])[0, 1]) if T[:, i].std() > 0 else 0.0
                                         for i in range(2)] for j in range(self.n_modes_)])
         return self
@@ -146,15 +143,13 @@ class PointDistributionModel(BaseEstimator):
 
     # -- persistence ----------------------------------------------------------------------
 
-    def save(self, path: str | os.PathLike) -> None:
-        """Writes the fitted model to one .npz file, atomically."""
+    def save(self, path: str | os.PathLike, *, extra: dict | None = None) -> None:
+        """Writes the fitted model to one .npz file, atomically, with ``extra`` metadata (JSON) beside it."""
         if not hasattr(self, "W_"):
             raise PdmError("only a fitted PointDistributionModel can be saved")
-        meta = {"format": FORMAT, "version": FORMAT_VERSION, "n_points": self.n_points,
+        meta = {**(extra or {}), "format": FORMAT, "version": FORMAT_VERSION, "n_points": self.n_points,
                 "variance_kept": self.variance_kept, "extrapolation_margin": self.extrapolation_margin,
                 "n_modes": self.n_modes_}
-        if getattr(self, "calibration_", None) is not None:
-            meta["calibration"] = self.calibration_.to_dict()
         buf = io.BytesIO()
         np.savez_compressed(buf, meta=np.frombuffer(json.dumps(meta).encode(), np.uint8),
                             **{k: getattr(self, k) for k in _FITTED})
@@ -162,7 +157,12 @@ class PointDistributionModel(BaseEstimator):
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> "PointDistributionModel":
-        """Reads a model written by :meth:`save`.
+        """Reads a model written by :meth:`save` (see :meth:`read`)."""
+        return cls.read(path)[0]
+
+    @classmethod
+    def read(cls, path: str | os.PathLike) -> "tuple[PointDistributionModel, dict]":
+        """Reads a model written by :meth:`save`, and the file's metadata.
 
         Every member's size is checked before it is inflated, and the arrays must be finite
         and of consistent shapes.
@@ -185,9 +185,6 @@ class PointDistributionModel(BaseEstimator):
         try:
             pdm = cls(int(meta["n_points"]), float(meta["variance_kept"]), float(meta["extrapolation_margin"]))
             pdm.n_modes_ = int(meta["n_modes"])
-            pdm.calibration_ = MapCalibration.from_dict(meta["calibration"]) if "calibration" in meta else None
-        except CalibrationError as e:
-            raise PdmError(f"{path}: {e}") from None
         except (KeyError, TypeError, ValueError) as e:
             raise PdmError(f"{path}: its metadata lacks or garbles {shown(str(e))}") from None
         for k, v in arrays.items():
@@ -205,7 +202,7 @@ class PointDistributionModel(BaseEstimator):
         if pdm.explained_variance_ratio_.ndim != 1 or not n >= 1 or not 1 <= m <= 2 * n:
             raise PdmError(f"{path} holds arrays of inconsistent shapes")
         check_fitted_values(pdm, str(path))
-        return pdm
+        return pdm, meta
 
 
 # The largest magnitude of a PDM's positions (metres from the cup or the table's frame) and of

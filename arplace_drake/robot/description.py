@@ -22,8 +22,8 @@ import json
 import math
 import pathlib
 
-from arplace_drake.config import ConfigError, is_name
-from arplace_drake.errors import shown
+from arplace_drake.config import is_name
+from arplace_drake.errors import ConfigError, shown
 from arplace_drake.model_files import ModelRoots, check_model_tree, resolve_reference
 from arplace_drake.packages import models_dir
 

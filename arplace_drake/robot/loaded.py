@@ -11,13 +11,15 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import PrismaticJoint, RevoluteJoint
 
 from arplace_drake import kinematics
-from arplace_drake.config import ConfigError, TablePose, distance_to_table, load_yaml
-from arplace_drake.errors import shown
+from arplace_drake.config import TablePose
+from arplace_drake.errors import ConfigError, shown
 from arplace_drake.ik import ChainError, chain_from_plant
 from arplace_drake.model_files import trust_folder
 from arplace_drake.robot.arm import Arm
 from arplace_drake.robot.description import BUILTIN, RobotDescription, builtin_path
 from arplace_drake.robot.plant import AddRobot
+from arplace_drake.table import distance_to_table
+from arplace_drake.yaml_io import load_yaml
 
 # The grasp's height above the floor an arm must reach (the table top plus half a cup), metres.
 GRASP_HEIGHT = 0.80

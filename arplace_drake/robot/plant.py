@@ -8,8 +8,7 @@ import pathlib
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 
-from arplace_drake.config import ConfigError
-from arplace_drake.errors import reason, shown
+from arplace_drake.errors import ConfigError, reason, shown
 from arplace_drake.model_files import ModelFileError, ModelParseError, ModelRoots, check_model_tree
 from arplace_drake.packages import MakeParser, ModelError
 from arplace_drake.robot.description import RobotDescription

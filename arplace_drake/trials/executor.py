@@ -27,8 +27,8 @@ import os
 import time
 import traceback
 
-from arplace_drake.config import WORKERS_PER_CORE, ConfigError
-from arplace_drake.errors import ArplaceError, shown
+from arplace_drake.config import WORKERS_PER_CORE
+from arplace_drake.errors import ArplaceError, ConfigError, shown
 from arplace_drake.progress import Progress
 from arplace_drake.trials.cache import cacheable
 from arplace_drake.trials.runner import run_trial

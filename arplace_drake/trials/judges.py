@@ -14,9 +14,10 @@ import math
 import numpy as np
 
 from arplace_drake import frames
-from arplace_drake.config import CUP_RADIUS, TablePose
+from arplace_drake.config import TablePose
 from arplace_drake.grasp import SideGrasp
 from arplace_drake.scene import SceneChecker
+from arplace_drake.table import CUP_RADIUS
 from arplace_drake.trials.spec import Outcome
 
 

@@ -33,10 +33,12 @@ from pydrake.systems.primitives import MatrixGain, PassThrough, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from arplace_drake import frames
-from arplace_drake.config import TABLE_HEIGHT, Scenario, TablePose
+from arplace_drake.config import TablePose
 from arplace_drake.packages import ModelError
 from arplace_drake.robot import Robot, load_robot
+from arplace_drake.scenario import ArplaceScenario
 from arplace_drake.scene import AddScene
+from arplace_drake.table import TABLE_HEIGHT
 from arplace_drake.trials.spec import Outcome
 
 STEP = 0.002
@@ -66,7 +68,7 @@ class PhysicsJudge:
         plant.set_discrete_contact_approximation(DiscreteContactApproximation.kSap)
         self.table = table or TablePose()
         self.robot = load_robot(robot)
-        self.models = AddScene(plant, Scenario(table=self.table), robot=self.robot)
+        self.models = AddScene(plant, ArplaceScenario(table=self.table), robot=self.robot)
         plant.Finalize()
         self._pd = AddRobotPdControl(builder, plant, self.models)
         starts, n, q0 = self._pd.starts, self._pd.n, self._pd.q_default

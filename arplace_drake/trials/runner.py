@@ -31,11 +31,14 @@ import time
 import numpy as np
 
 from arplace_drake import frames
-from arplace_drake.config import CUP_HEIGHT, ConfigError, Scenario, TablePose
+from arplace_drake.config import TablePose
+from arplace_drake.errors import ConfigError
 from arplace_drake.grasp import SideGrasp
 from arplace_drake.localization import CameraConfig, estimate_on_arrival
 from arplace_drake.robot import Robot, load_robot
+from arplace_drake.scenario import ArplaceScenario
 from arplace_drake.scene import SceneChecker
+from arplace_drake.table import CUP_HEIGHT
 from arplace_drake.trials.judges import KinematicJudge
 from arplace_drake.trials.physics import PhysicsJudge
 from arplace_drake.trials.planner import Failure, FetchPlanner, Reach
@@ -83,7 +86,7 @@ class TrialRunner:
         self.grasp = grasp or SideGrasp()
         self.table = table or TablePose()
         self.robot = load_robot(robot)
-        self.checker = SceneChecker(Scenario(table=self.table), self.robot)
+        self.checker = SceneChecker(ArplaceScenario(table=self.table), self.robot)
         self.planner = FetchPlanner(self.robot, self.table, self.checker, self.grasp)
         self.kinematic_judge = KinematicJudge(self.checker, self.grasp)
         self._physics = None

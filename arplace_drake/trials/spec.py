@@ -16,19 +16,13 @@ import math
 import numpy as np
 
 from arplace_drake import frames
-from arplace_drake.config import (
-    ConfigError,
-    TablePose,
-    check_cup_on_table,
-    check_finite,
-    check_types,
-    is_name,
-    on_table,
-)
-from arplace_drake.errors import shown
+from arplace_drake.config import TablePose, check_finite, is_name
+from arplace_drake.errors import ConfigError, shown
 from arplace_drake.localization import check_covariance
 from arplace_drake.model_files import ModelFileError, check_trusted_path
 from arplace_drake.robot.description import BUILTIN
+from arplace_drake.table import check_cup_on_table, on_table
+from arplace_drake.yaml_io import check_types
 
 # How far from the table's centre a base goal may be, metres.
 MAP_HALF_SIZE = 3.0

@@ -12,11 +12,12 @@ from pydrake.math import RigidTransform
 from pydrake.perception import BaseField, Fields, PointCloud
 
 from arplace_drake import frames
-from arplace_drake.config import CupOnTable, Scenario
+from arplace_drake.config import CupOnTable
 from arplace_drake.files import atomic_write_text
 from arplace_drake.frames import X_WB, rigid
 from arplace_drake.hosts import check_host
 from arplace_drake.robot import load_robot
+from arplace_drake.scenario import ArplaceScenario
 from arplace_drake.scene import MakeSceneDiagram
 from arplace_drake.trials.physics import PhysicsJudge
 
@@ -80,7 +81,7 @@ def AddCapabilityMapToMeshcat(meshcat: Meshcat, cmap, *, X_WA: RigidTransform | 
     return len(p)
 
 
-def RecordCapabilityMapHtml(cmap, scenario: Scenario, path, *, robot=None, arm: str = "",
+def RecordCapabilityMapHtml(cmap, scenario: ArplaceScenario, path, *, robot=None, arm: str = "",
                             host: str = DEFAULT_HOST) -> int:
     """Saves an HTML page of the robot in its scene with one arm's capability map around its mount.
 
@@ -124,7 +125,7 @@ def AddProbabilityMapToMeshcat(meshcat: Meshcat, grid, *, goal=None, goal_radius
 
     Args:
         meshcat: where to draw.
-        grid: a :class:`arplace_drake.grid.Grid2D` with values in [0, 1] (world frame).
+        grid: an :class:`arplace_drake.probability_map.ProbabilityMap` (values in [0, 1], world frame).
         goal: the chosen base position (x, y), or None.
         goal_radius: the goal ring's inner radius, metres (wider than the robot's footprint).
         path: the Meshcat path; the map is ``path/map``, the goal ``path/goal``.
@@ -248,7 +249,7 @@ def with_map_legend(html: str, title: str = "ARPLACE map: P(success)",
     return html[:k] + legend + html[k:] if k >= 0 else html + legend
 
 
-def RecordSceneHtml(scenario: Scenario, robot, path, *, probability_map=None, goal=None, notes: str = "",
+def RecordSceneHtml(scenario: ArplaceScenario, robot, path, *, probability_map=None, goal=None, notes: str = "",
                     host: str = DEFAULT_HOST) -> None:
     """Saves a static page of the scene (the robot at its start), with an ARPLACE map and its goal if given.
 
@@ -295,7 +296,7 @@ def RecordTrialHtml(spec, result, path, *, fps: int = 20, probability_map=None, 
         meshcat.SetTransform("trial/outcome", RigidTransform([base_path[-1][0], base_path[-1][1], OUTCOME_HEIGHT]))
         _save_trial_html(meshcat, path, probability_map)
         return
-    scenario = Scenario(table=spec.table, cup=CupOnTable(*result.cup_true))
+    scenario = ArplaceScenario(table=spec.table, cup=CupOnTable(*result.cup_true))
     diagram, models = MakeSceneDiagram(scenario, robot=robot, meshcat=meshcat)
     viz = diagram.GetSubsystemByName("meshcat_visualizer(visualizer)")
     ctx = diagram.CreateDefaultContext()

@@ -15,13 +15,13 @@ import matplotlib.patches  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from arplace_drake.config import CUP_RADIUS, TABLE_SIZE  # noqa: E402
 from arplace_drake.files import atomic_write  # noqa: E402
 from arplace_drake.frames import X_WS as X_WS_of  # noqa: E402
 from arplace_drake.learning.calibration import reliability  # noqa: E402
 from arplace_drake.learning.rbf import BoundaryError  # noqa: E402
 from arplace_drake.learning.svm_boundary import SvmBoundary  # noqa: E402
 from arplace_drake.probability_map import sample_boundaries  # noqa: E402
+from arplace_drake.table import CUP_RADIUS, TABLE_SIZE  # noqa: E402
 
 if TYPE_CHECKING:
     from arplace_drake.experiments import CalibrationResult, FixedSweepResult, HeadingResult, Table1Result, Table2Result
@@ -233,7 +233,7 @@ def plot_arplace(result: Table2Result, out_dir, *, cup=(-0.2, -0.25), variance: 
     one cup and covariance of a Table II result.
     """
     out_dir = pathlib.Path(out_dir)
-    pdm, boundaries, tasks = result.pdm, result.boundaries, np.asarray(result.tasks)
+    pdm, boundaries, tasks = result.model.first, result.boundaries, np.asarray(result.tasks)
     xs, ys = np.unique(tasks[:, 0]), np.unique(tasks[:, 1])[::-1]
     fig, axes = plt.subplots(len(ys), len(xs), figsize=(3.2 * len(xs), 2.6 * len(ys)), sharex=True, sharey=True)
     fitted = pdm.predict(tasks)
@@ -255,7 +255,7 @@ def plot_arplace(result: Table2Result, out_dir, *, cup=(-0.2, -0.25), variance: 
     mean, var = np.asarray(cup, float), float(variance)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")             # the map's draws beyond the training range, as in table2
-        _, polys = sample_boundaries(pdm, mean, np.diag([var, var]), result.arplace_config)
+        _, (polys,) = sample_boundaries(pdm, mean, np.diag([var, var]), result.arplace_config)
     X_WS = X_WS_of(result.table)
     run_strategies = {r["strategy"] for r in result.summary["rows"]}
     goals = {s: result.row(mean.tolist(), var, s)["goal"]
