@@ -69,6 +69,22 @@ def compose_checked(text: str, what: str):
     return root
 
 
+class _Loader(yaml.SafeLoader):
+    """PyYAML's safe loader, with Drake's reading of tags: ``!Rpy {deg: [...]}`` is ``{"deg": [...], "_tag": "!Rpy"}``."""
+
+
+def _tagged(loader, suffix, node):
+    tag = "!" + suffix
+    if not isinstance(node, yaml.MappingNode):
+        raise yaml.constructor.ConstructorError(None, None, f"the tag {tag} must mark a mapping", node.start_mark)
+    value = loader.construct_mapping(node, deep=True)
+    value["_tag"] = tag
+    return value
+
+
+_Loader.add_multi_constructor("!", _tagged)
+
+
 def plain_data(root, what: str):
     """The plain values (dicts, lists, numbers, strings) of a composed, checked document.
 
@@ -77,7 +93,7 @@ def plain_data(root, what: str):
     """
     if root is None:
         return {}
-    loader = yaml.SafeLoader("")
+    loader = _Loader("")
     try:
         data = loader.construct_document(root)
         return {k: v for k, v in data.items() if not str(k).startswith("_")} if isinstance(data, dict) else data

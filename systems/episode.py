@@ -26,8 +26,9 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from arplace_drake import frames
 from arplace_drake.errors import ConfigError, shown
+from arplace_drake.robot.control import drive_knots, manipulation_knots
 from arplace_drake.table import TABLE_HEIGHT
-from arplace_drake.trials.physics import drive_knots, grasp_outcome_of_poses, manipulation_knots
+from arplace_drake.trials.physics import grasp_outcome_of_poses
 from arplace_drake.trials.planner import Failure
 from arplace_drake.trials.runner import TrialRunner
 from arplace_drake.trials.spec import Outcome
@@ -161,7 +162,7 @@ class EpisodeSupervisor(LeafSystem):
     ``cup_mean`` (2) is the belief in the **table-top frame**, ``base_goal`` (2) the selector's
     goal in the **world frame**, ``goal_valid`` (1) whether it has one; ``desired_state``
     (2 n) the desired [q; v] of the robot's one-DOF joints (the order of
-    :class:`arplace_drake.trials.physics.RobotPd`); ``outcome`` (1) -1 while running, then
+    :class:`arplace_drake.robot.control.RobotPd`); ``outcome`` (1) -1 while running, then
     the index of the :class:`~arplace_drake.trials.Outcome` in ``list(Outcome)``;
     ``phase`` (1) the :class:`Phase`. :meth:`result` reads everything it decided.
     """

@@ -5,14 +5,14 @@
 scenario (the robot is the scenario's) and returns a Diagram with named, exported ports, which
 a user's own diagram adds and connects to. Inside: the plant (discrete, SAP contact, 2 ms) and
 scene graph with the robot, the table and the cup (:func:`arplace_drake.scene.AddScene`), the robot's PD
-control of every actuated joint (:func:`arplace_drake.trials.physics.AddRobotPdControl`),
+control of every actuated joint (:func:`arplace_drake.robot.control.AddRobotPdControl`),
 :class:`~arplace_drake.systems.perception.ScenePerception`, and a MeshcatVisualizer when given a
 Meshcat.
 
 Exported ports (the frames they are in):
 
 * input ``desired_state``: the desired [q; v] of the robot's one-DOF joints (the order of
-  :class:`arplace_drake.trials.physics.RobotPd`);
+  :class:`arplace_drake.robot.control.RobotPd`);
 * outputs ``plant_state`` (the plant's state), ``body_poses`` (every body's pose in the world),
   ``camera_position`` (3, W), ``true_cup`` (2, the table-top frame S), ``base_pose`` (3, W).
 """
@@ -26,10 +26,11 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, DiscreteContact
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
 from arplace_drake.packages import MakeParser
+from arplace_drake.robot.control import AddRobotPdControl
 from arplace_drake.scenario import ArplaceScenario, scenario_robot
 from arplace_drake.scene import AddScene
 from arplace_drake.systems.perception import ScenePerception
-from arplace_drake.trials.physics import STEP, AddRobotPdControl
+from arplace_drake.trials.physics import STEP
 
 
 @dataclasses.dataclass

@@ -4,6 +4,8 @@ import json
 import subprocess
 import sys
 
+from arplace_drake.experiments.common import planned_stages
+from arplace_drake.robot import load_robot
 from arplace_drake.trials import Outcome
 
 
@@ -12,6 +14,9 @@ def test_demo_tiny_profile_writes_report_and_figures(tmp_path):
     p = subprocess.run([sys.executable, "-m", "arplace_drake.cli", "demo", "--profile", "tiny", "--out", str(out),
                         "--json"], capture_output=True, text=True, check=True)
     summary = json.loads(p.stdout)
+    # Every command's "[k/n]" labels count the stages it ran: the plan is checked against the run.
+    assert len(summary["stages"]) == planned_stages("demo", load_robot("b21"))
+    assert summary["stages"][-1]["stage"].startswith(f"[{len(summary['stages'])}/{len(summary['stages'])}]")
     for name in ("report.md", "report.html", "trial.html", "episode.html", "capmap_spheres.html",
                  "fig6_capability_slices.png",
                  "fig7_base_placements.png", "fig8_human_places.png", "fig9abc_exploration.png",
@@ -25,6 +30,7 @@ def test_demo_tiny_profile_writes_report_and_figures(tmp_path):
                                     "--profile", "tiny", "--out", str(out), "--json"],
                                    capture_output=True, text=True, check=True).stdout)
     assert t1["rows"] == summary["table1"]["rows"]
+    assert len(t1["stages"]) == planned_stages("table1", load_robot("b21"))
     for row in t1["rows"]:
         assert f"| {row['strategy']} | {row['training_set_size']} | {row['percent_less']:.1f} | " \
                f"{row['percent_correct']:.1f} |" in report
@@ -33,6 +39,7 @@ def test_demo_tiny_profile_writes_report_and_figures(tmp_path):
                                     "--profile", "tiny", "--out", str(out), "--json"],
                                    capture_output=True, text=True, check=True).stdout)
     assert t2["rows"] == summary["table2"]["rows"] and t2["summary"] == summary["table2"]["summary"]
+    assert len(t2["stages"]) == planned_stages("table2", load_robot("b21"))
     assert len(t2["rows"]) == 45 and all(r["trials"] == 10 for r in t2["rows"])     # 3 cups x 3 C x 5 strategies
     for s in t2["summary"]:
         assert f"{100 * s['arplace']:.0f} %" in report and f"{100 * s['fixed']:.0f} %" in report
@@ -45,12 +52,19 @@ def test_demo_tiny_profile_writes_report_and_figures(tmp_path):
                                      "--profile", "tiny", "--out", str(out), "--json"],
                                     capture_output=True, text=True, check=True).stdout)
     assert cal["expected_calibration_error"] == summary["calibration"]["expected_calibration_error"]
+    assert len(cal["stages"]) == planned_stages("calibration", load_robot("b21"))
     assert f"| largest gap at Table II's cells | {cal['max_cell_gap']:.3f} |" in report
+    sweep = json.loads(subprocess.run([sys.executable, "-m", "arplace_drake.cli", "experiment", "fixed-sweep",
+                                       "--profile", "tiny", "--out", str(out), "--json"],
+                                      capture_output=True, text=True, check=True).stdout)
+    assert sweep["rows"] == summary["fixed_sweep"]["rows"]
+    assert len(sweep["stages"]) == planned_stages("fixed-sweep", load_robot("b21"))
     # And its free-heading comparison.
     heading = json.loads(subprocess.run([sys.executable, "-m", "arplace_drake.cli", "experiment", "heading",
                                          "--profile", "tiny", "--out", str(out), "--json"],
                                         capture_output=True, text=True, check=True).stdout)
     assert heading["rows"] == summary["heading"]["rows"]
+    assert len(heading["stages"]) == planned_stages("heading", load_robot("b21"))
     assert "Beyond the paper: free base heading" in report
     assert "<table" in (out / "report.html").read_text()
     assert summary["trial"]["outcome"] in {"success", "unreachable", "no_arm_path", "grasp_missed"}

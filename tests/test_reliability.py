@@ -120,7 +120,8 @@ BOMB = "\n".join(["_a: &a [x, x, x, x, x, x, x, x, x, x]"]
 
 def test_an_alias_bomb_is_refused_at_once_in_a_scenario_and_a_map_config(tmp_path):
     assert len(BOMB) < 700
-    code = ("import sys; from arplace_drake.yaml_io import load_yaml; from arplace_drake.scenario import ArplaceScenario as Scenario; "
+    code = ("import sys; from arplace_drake.yaml_io import load_yaml; "
+            "from arplace_drake.scenario import ArplaceScenario as Scenario; "
             "from arplace_drake.capability_map import CapabilityMapConfig\n"
             "for schema in (Scenario, CapabilityMapConfig):\n"
             "    try:\n        load_yaml(schema, data=sys.stdin.read() if schema is Scenario else BOMB)\n"

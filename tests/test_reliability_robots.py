@@ -114,10 +114,10 @@ def test_a_mesh_naming_a_file_outside_the_robot_is_refused_before_drake_reads_it
     ("/etc/passwd", "outside the folders"), ("file:///etc/passwd", "outside the folders"),
     ("package://arplace/../../../../etc/passwd", "leaves its package"), ("http://example.com/r.urdf", "only package")])
 def test_a_model_url_out_of_the_robots_folders_is_refused(tmp_path, url, match):
-    desc = make_robot(tmp_path / "r", yaml_edit=lambda t: t.replace("url: ridgeback.urdf", f"url: {url}"))
+    desc = make_robot(tmp_path / "r", yaml_edit=lambda t: t.replace("file: ridgeback.urdf", f"file: '{url}'"))
     with pytest.raises(ConfigError, match=match) as e:
         load_robot(desc)
-    assert str(desc) in str(e.value) and "models[0].url" in str(e.value)
+    assert str(desc) in str(e.value) and "directives: add_model ridgeback: file" in str(e.value)
 
 
 def test_a_package_declared_by_the_description_may_hold_the_models(tmp_path):
@@ -125,12 +125,12 @@ def test_a_package_declared_by_the_description_may_hold_the_models(tmp_path):
     pkg = tmp_path / "shared_models"
     pkg.mkdir()
     shutil.copy(models_dir() / "panda_arm.urdf", pkg / "panda_arm.urdf")
-    desc = make_robot(tmp_path / "r", yaml_edit=lambda t: t.replace("url: panda_arm.urdf",
-                                                                    "url: package://mine/panda_arm.urdf")
+    desc = make_robot(tmp_path / "r", yaml_edit=lambda t: t.replace("file: panda_arm.urdf",
+                                                                    "file: package://mine/panda_arm.urdf")
                       + f"packages: {{mine: {pkg}}}\n")
     assert load_robot(desc).description.model_file(1) == (pkg / "panda_arm.urdf").resolve()
-    undeclared = make_robot(tmp_path / "r2", yaml_edit=lambda t: t.replace("url: panda_arm.urdf",
-                                                                           "url: package://mine/panda_arm.urdf"))
+    undeclared = make_robot(tmp_path / "r2", yaml_edit=lambda t: t.replace("file: panda_arm.urdf",
+                                                                           "file: package://mine/panda_arm.urdf"))
     with pytest.raises(ConfigError, match="package 'mine', which is not known"):
         load_robot(undeclared)
 
@@ -139,8 +139,8 @@ def test_a_model_by_absolute_path_loads_once_its_folder_is_in_arplace_model_path
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
     shutil.copy(models_dir() / "panda_arm.urdf", elsewhere / "arm_abs.urdf")
-    desc = make_robot(tmp_path / "r", yaml_edit=lambda t: t.replace("url: panda_arm.urdf",
-                                                                    f"url: {elsewhere / 'arm_abs.urdf'}"))
+    desc = make_robot(tmp_path / "r", yaml_edit=lambda t: t.replace("file: panda_arm.urdf",
+                                                                    f"file: {elsewhere / 'arm_abs.urdf'}"))
     with pytest.raises(ConfigError, match="outside the folders"):
         load_robot(desc)
     monkeypatch.setenv("ARPLACE_MODEL_PATH", str(elsewhere))
@@ -176,7 +176,7 @@ def test_a_named_pipe_as_a_model_file_is_refused_at_once(tmp_path):
     os.mkfifo(tmp_path / "r" / "panda_arm.urdf")
     t0 = time.monotonic()
     p = run_cli("scene", "--robot", desc, "--html", tmp_path / "s.html", timeout=120)
-    assert p.returncode == 2 and "not a regular file" in p.stderr and "models[1].url" in p.stderr
+    assert p.returncode == 2 and "not a regular file" in p.stderr and "add_model panda: file" in p.stderr
     assert time.monotonic() - t0 < 60
 
 

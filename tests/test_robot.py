@@ -7,6 +7,7 @@ description writes nothing.
 import dataclasses
 import json
 import pathlib
+import re
 import subprocess
 import sys
 
@@ -45,7 +46,7 @@ def test_second_robot_is_different_on_purpose():
     r = load_robot(PANDA)
     assert r is load_robot("ridgeback_panda") is load_robot("package://arplace/robots/ridgeback_panda.yaml")
     arm = r.arm("arm")
-    assert arm.dof == 7 and not arm.closed_form and len(r.description.models) == 2
+    assert arm.dof == 7 and not arm.closed_form and len(r.description.model_files()) == 2
     assert r.description.base.footprint.kind == "rectangle"
     assert r.spec_robot == "ridgeback_panda"
     lower, upper = r.exploration_box()
@@ -156,9 +157,11 @@ def _panda_with(tmp_path, old: str, new: str) -> pathlib.Path:
     ("tcp_frame: panda_tcp", "tcp_frame: panda_nope", "arms[0].tcp_frame"),
     ("panda_joint3,", "panda_joint33,", "arms[0].joints[2]"),
     ("finger_joints: [panda_finger_joint1, panda_finger_joint2]", "finger_joints: []", "gripper.finger_joints"),
-    ("parent: ridgeback::arm_mount", "parent: ridgeback::nowhere", "models[1].parent"),
-    ("child: panda_link0", "child: panda_link99", "models[1].child"),
-    ("url: package://arplace/panda_arm.urdf", "url: missing_arm.urdf", "models[1]"),
+    ("parent: ridgeback::arm_mount", "parent: ridgeback::nowhere", "directives does not load: .*'nowhere'"),
+    ("child: panda::panda_link0", "child: panda::panda_link99", "directives does not load: .*'panda_link99'"),
+    ("child: panda::panda_link0", "child: pandas::panda_link0", r"directives\[2\].add_weld.child 'pandas::"),
+    ("file: package://arplace/panda_arm.urdf", "file: missing_arm.urdf", "add_model panda: file"),
+    ("  - add_weld:", "  - add_welded:", r"directives\[2\] must be one of add_model"),
     ("tuck: [0.0, -1.65,", "tuck: [0.0, -2.65,", "arms[0].tuck[1]"),
     ("kind: rectangle", "kind: hexagon", "base.footprint"),
     ("ik: numeric", "ik: closed_form", "arms[0]"),
@@ -169,7 +172,7 @@ def test_bad_description_is_one_line_naming_file_and_field(tmp_path, old, new, f
     with pytest.raises(ConfigError) as e:
         load_robot(path)
     msg = str(e.value)
-    assert str(path) in msg and field in msg and "\n" not in msg, msg
+    assert str(path) in msg and (field in msg or re.search(field, msg)) and "\n" not in msg, msg
     # The same file without the change loads: the error is the change's.
     assert load_robot(_panda_with(tmp_path, old, old)).name == "ridgeback_panda"
 
@@ -204,3 +207,67 @@ def test_bad_robot_on_the_command_line_writes_nothing(tmp_path):
         lines = [x for x in p.stderr.splitlines() if x.startswith("arplace: error:")]
         assert len(lines) == 1 and "arms[0].tcp_frame" in lines[0], p.stderr
         assert not out.exists()
+
+
+OLD_MODELS = """models:
+  - url: package://arplace/ridgeback.urdf
+    name: ridgeback
+  - url: package://arplace/panda_arm.urdf
+    name: panda
+    parent: ridgeback::arm_mount
+    child: panda_link0
+"""
+
+
+def _plant_of(robot):
+    from pydrake.multibody.plant import MultibodyPlant
+
+    from arplace_drake.robot import AddRobot
+    plant = MultibodyPlant(0.0)
+    AddRobot(plant, robot.description)
+    plant.Finalize()
+    return plant
+
+
+def test_the_deprecated_models_list_builds_the_plant_the_directives_do_and_says_so(tmp_path, caplog):
+    text = PANDA.read_text()
+    directives = text[text.index("# Drake model directives"):text.index("base:")]
+    old = tmp_path / "old.yaml"
+    old.write_text(text.replace(directives, OLD_MODELS))
+    with caplog.at_level("WARNING"):
+        a, b = _plant_of(load_robot(PANDA)), _plant_of(load_robot(old))
+    assert sum("'models:' is deprecated" in r.getMessage() for r in caplog.records) == 1
+    from pydrake.multibody.tree import BodyIndex
+    assert [b.get_body(BodyIndex(i)).name() for i in range(b.num_bodies())] == \
+        [a.get_body(BodyIndex(i)).name() for i in range(a.num_bodies())]
+    ca, cb = a.CreateDefaultContext(), b.CreateDefaultContext()
+    for name in ("panda_link0", "panda_tcp", "base"):
+        np.testing.assert_allclose(a.GetFrameByName(name).CalcPoseInWorld(ca).GetAsMatrix4(),
+                                   b.GetFrameByName(name).CalcPoseInWorld(cb).GetAsMatrix4(), atol=1e-12)
+    with pytest.raises(ConfigError, match="directives .* or the older models, not both"):
+        bad = tmp_path / "both.yaml"
+        bad.write_text(text.replace("directives:\n", OLD_MODELS + "directives:\n"))
+        load_robot(bad)
+
+
+def test_directives_with_a_frame_of_their_own_mount_the_arm_where_it_says(tmp_path):
+    """add_frame (an !Rpy rotation, as Drake writes it) and add_weld with X_PC: the arm turns 90 degrees on its mount."""
+    text = PANDA.read_text()
+    turned = text.replace("  - add_weld: {parent: ridgeback::arm_mount, child: panda::panda_link0}\n", """  - add_frame:
+      name: ridgeback::turned_mount
+      X_PF:
+        base_frame: ridgeback::arm_mount
+        rotation: !Rpy {deg: [0.0, 0.0, 90.0]}
+  - add_weld:
+      parent: ridgeback::turned_mount
+      child: panda::panda_link0
+      X_PC: {translation: [0.0, 0.0, 0.01]}
+""")
+    assert turned != text
+    (tmp_path / "turned.yaml").write_text(turned)
+    robot = load_robot(tmp_path / "turned.yaml")
+    plant, ref = _plant_of(robot), _plant_of(load_robot(PANDA))
+    X = plant.GetFrameByName("panda_link0").CalcPoseInWorld(plant.CreateDefaultContext()).GetAsMatrix4()
+    X0 = ref.GetFrameByName("panda_link0").CalcPoseInWorld(ref.CreateDefaultContext()).GetAsMatrix4()
+    np.testing.assert_allclose(X[:3, 3], X0[:3, 3] + [0.0, 0.0, 0.01], atol=1e-12)
+    np.testing.assert_allclose(X[:3, :3], X0[:3, :3] @ np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1.0]]), atol=1e-12)

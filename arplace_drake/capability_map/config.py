@@ -176,7 +176,7 @@ def config_for_arm(robot, arm: str = "", **fields) -> CapabilityMapConfig:
     if a.closed_form:
         return CapabilityMapConfig(**fields)
     d = robot.description
-    model = next(m for m in d.models if m.name == a.description.model)
+    model = next(m for m in d.model_files() if m.name == a.description.model)
     return CapabilityMapConfig(**{"backend": "numeric", "arm_model": d.model_url(model),
                                   "mount_frame": a.description.mount_frame, "tcp_frame": a.description.tcp_frame,
                                   "arm_joints": list(a.description.joints), **fields})

@@ -57,10 +57,13 @@ def add_parser(sub) -> None:
                    help="scenario YAML (none given: models/scenarios/far_cup.yaml)")
 
 
-def _finish(args, result, figures, name: str, fmt) -> int:
-    """Writes <out>/<name>.json and prints the result's summary (Markdown, JSON, or nothing)."""
+def _finish(args, run, result, figures, name: str, fmt) -> int:
+    """Writes <out>/<name>.json and prints the result's summary (Markdown, JSON, or nothing).
+
+    The summary also holds the stages the run went through, with their wall and CPU-seconds.
+    """
     from arplace_drake.files import atomic_write
-    summary = {**result.summary, "figures": [str(p) for p in figures]}
+    summary = {**result.summary, "figures": [str(p) for p in figures], "stages": run.stage_times()}
     atomic_write(args.out / f"{name}.json", json.dumps(summary, indent=1, sort_keys=True).encode())
     if args.json:
         print_json(summary)
@@ -73,17 +76,19 @@ def _table1(args) -> int:
     from arplace_drake.experiments import run_table1
     from arplace_drake.report import format_table1
     from arplace_drake.viz.plots import plot_exploration
-    result = run_table1(run_settings(args), sigma=args.sigma)
-    return _finish(args, result, plot_exploration(result, args.out), f"table1_{args.profile}", format_table1)
+    run = run_settings(args)
+    result = run_table1(run, sigma=args.sigma)
+    return _finish(args, run, result, plot_exploration(result, args.out), f"table1_{args.profile}", format_table1)
 
 
 def _table2(args) -> int:
     from arplace_drake.experiments import run_table2
     from arplace_drake.report import format_table2
     from arplace_drake.viz.plots import plot_arplace
-    result = run_table2(run_settings(args), judge=args.judge)
-    result.pdm.save(args.out / "pdm.npz")
-    return _finish(args, result, [args.out / "pdm.npz", *plot_arplace(result, args.out)],
+    run = run_settings(args)
+    result = run_table2(run, judge=args.judge)
+    result.model.save(args.out / "pdm.npz")
+    return _finish(args, run, result, [args.out / "pdm.npz", *plot_arplace(result, args.out)],
                    f"table2_{args.profile}_{result.summary['judge']}", format_table2)
 
 
@@ -102,9 +107,9 @@ def _calibration(args) -> int:
     from arplace_drake.experiments import run_calibration
     from arplace_drake.report import format_calibration
     from arplace_drake.viz.plots import plot_reliability
-    run, pdm = _model(args)
-    result = run_calibration(run, pdm)
-    return _finish(args, result, [plot_reliability(result, args.out / "fig_calibration.png")],
+    run, model = _model(args)
+    result = run_calibration(run, model)
+    return _finish(args, run, result, [plot_reliability(result, args.out / "fig_calibration.png")],
                    f"calibration_{args.profile}", format_calibration)
 
 
@@ -114,11 +119,11 @@ def _fixed_sweep(args) -> int:
     from arplace_drake.goals import FIXED_TUNED_OFFSET
     from arplace_drake.report import format_fixed_sweep
     from arplace_drake.viz.plots import plot_fixed_sweep
-    run, pdm = _model(args)
+    run, model = _model(args)
     offset, _ = a_priori_fixed_offset(run.capmap(), run)
-    result = run_fixed_sweep(run, pdm, fixed_offset=offset,
+    result = run_fixed_sweep(run, model, fixed_offset=offset,
                              fixed_tuned_offset=FIXED_TUNED_OFFSET if run.robot.is_default else None)
-    return _finish(args, result, [plot_fixed_sweep(result, args.out / "fig_fixed_sweep.png")],
+    return _finish(args, run, result, [plot_fixed_sweep(result, args.out / "fig_fixed_sweep.png")],
                    f"fixed_sweep_{args.profile}", format_fixed_sweep)
 
 
@@ -129,5 +134,5 @@ def _heading(args) -> int:
     from arplace_drake.viz.plots import plot_heading
     run = run_settings(args)
     result = run_heading(run, scenario=load_scenario(args.scenario, robot=run.robot) if args.scenario else None)
-    return _finish(args, result, [plot_heading(result, args.out / "fig_heading.png")], f"heading_{args.profile}",
+    return _finish(args, run, result, [plot_heading(result, args.out / "fig_heading.png")], f"heading_{args.profile}",
                    format_heading)

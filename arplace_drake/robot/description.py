@@ -3,9 +3,12 @@
 No ``from __future__ import annotations`` here: pydrake's YAML loader needs the field types
 as real types, not strings.
 
-A description names model files (URDF or SDF, by ``package://`` URL or a path relative to the
-description), each but the first welded to a frame of one loaded before it, so that a user's
-arm and base, which usually come as separate files, are mounted by the description alone. It
+A description puts the robot's model files together with Drake's model directives
+(``directives:``, the ``add_model`` / ``add_weld`` / ``add_frame`` list of
+``pydrake.multibody.parsing.ProcessModelDirectives``; files by ``package://`` URL or a path
+relative to the description), so that a user's arm and base, which usually come as separate
+files, are mounted by the description alone. (The older ``models:`` list, each file but the
+first welded to a frame of one before it, is still read, with a deprecation message.) It
 says which joints move the base in the plane, the base's footprint and speeds, each arm's
 joints, mount and TCP frames, tuck configuration and IK, each gripper's fingers, pads and
 friction, and the camera's frame. :func:`arplace_drake.robot.load_robot` checks it all against
@@ -19,8 +22,10 @@ Built-in robots: ``b21`` (the paper's: a round base with two 6-DOF PowerCube-sty
 import dataclasses
 import hashlib
 import json
+import logging
 import math
 import pathlib
+import typing
 
 from arplace_drake.config import is_name
 from arplace_drake.errors import ConfigError, shown
@@ -28,6 +33,10 @@ from arplace_drake.model_files import ModelRoots, check_model_tree, resolve_refe
 from arplace_drake.packages import models_dir
 
 BUILTIN = ("b21", "ridgeback_panda")
+# The kinds of model directive a description may give (Drake's ModelDirective members it uses).
+DIRECTIVE_KINDS = ("add_model", "add_weld", "add_frame")
+
+log = logging.getLogger(__name__)
 
 
 @dataclasses.dataclass
@@ -128,6 +137,12 @@ class RobotDescription:
     """A mobile manipulator (see the module docstring)."""
 
     name: str = ""
+    # Drake model directives putting the robot together: add_model {name, file}, add_weld
+    # {parent, child[, X_PC]}, add_frame {name, X_PF}; files by package:// URL or a path relative
+    # to the description's folder.
+    directives: list[dict[str, typing.Any]] = dataclasses.field(default_factory=list)
+    # Deprecated (write directives): the model files, each but the first welded to a frame of
+    # one listed before it.
     models: list[ModelFile] = dataclasses.field(default_factory=list)
     # Packages the model files name as package://NAME/... (name -> folder, relative to the
     # description's folder). Every file a model names must lie in the description's folder, one of
@@ -162,6 +177,13 @@ class RobotDescription:
         """The arms' names, in order (the order 'either' tries them in)."""
         return [a.name for a in self.arms]
 
+    def model_files(self) -> list[ModelFile]:
+        """The robot's model files in order, by model name (the ``add_model`` directives, or ``models``)."""
+        if self.models:
+            return list(self.models)
+        return [ModelFile(url=d["add_model"]["file"], name=d["add_model"]["name"])
+                for d in self.directives if "add_model" in d]
+
     def model_url(self, model: ModelFile) -> str:
         """A model file's URL or absolute path."""
         if "://" in model.url:
@@ -173,15 +195,16 @@ class RobotDescription:
         return ModelRoots.for_description(self.folder or pathlib.Path.cwd(), self.packages)
 
     def model_file(self, k: int) -> pathlib.Path:
-        """The checked file of ``models[k]``: it and every file it names lie where they may.
+        """The checked file of the k-th model: it and every file it names lie where they may.
 
         Raises:
             ModelFileError: naming the description, the field and the file.
         """
-        where = f"{self.source or 'robot description'}: models[{k}].url"
+        field = f"models[{k}].url" if self.models else f"directives: add_model {self.model_files()[k].name}: file"
+        where = f"{self.source or 'robot description'}: {field}"
         roots = self.model_roots()
         base = pathlib.Path(self.folder or pathlib.Path.cwd()) / "robot.yaml"
-        path = resolve_reference(self.models[k].url, base, roots, where)
+        path = resolve_reference(self.model_files()[k].url, base, roots, where)
         check_model_tree(path, roots, where)
         return path
 
@@ -198,9 +221,12 @@ class RobotDescription:
             if not is_name(pkg) or not isinstance(folder, str) or not folder:
                 raise ConfigError(f"packages: {shown(pkg)}: a package needs a name (letters, digits, '_', '-') "
                                   f"and a folder")
-        if not self.models:
-            raise ConfigError("models is empty; name at least the robot's model file")
-        names = [m.name for m in self.models]
+        if self.models and self.directives:
+            raise ConfigError("give directives (Drake's model directives) or the older models, not both")
+        if not self.models and not self.directives:
+            raise ConfigError("directives is empty; add_model at least the robot's model file")
+        _check_directives(self.directives)
+        names = [m.name for m in self.model_files()]
         for k, m in enumerate(self.models):
             if not is_name(m.name) or names.count(m.name) > 1:
                 raise ConfigError(f"models[{k}].name must be a unique name (letters, digits, '_', '-'), "
@@ -260,6 +286,39 @@ class RobotDescription:
                                            and all(a < b for a, b in zip(ex.lower, ex.upper))):
             raise ConfigError("exploration needs lower and upper (dx, dy) with lower < upper, or neither")
         return self
+
+
+def _check_directives(directives: list) -> None:
+    """Refuses directives of kinds the robot cannot use, or without the fields each kind needs, naming the entry."""
+    names = []
+    for k, d in enumerate(directives):
+        here = f"directives[{k}]"
+        if not isinstance(d, dict) or len(d) != 1 or next(iter(d)) not in DIRECTIVE_KINDS:
+            raise ConfigError(f"{here} must be one of {', '.join(DIRECTIVE_KINDS)} (a mapping with one key), "
+                              f"not {shown(d)}")
+        kind, body = next(iter(d.items()))
+        need = {"add_model": ("name", "file"), "add_weld": ("parent", "child"), "add_frame": ("name", "X_PF")}[kind]
+        if not isinstance(body, dict) or any(not body.get(f) for f in need):
+            raise ConfigError(f"{here}.{kind} needs {' and '.join(need)}, not {shown(body)}")
+        if kind == "add_model":
+            if not is_name(body["name"]) or body["name"] in names:
+                raise ConfigError(f"{here}.add_model.name must be a unique name (letters, digits, '_', '-'), "
+                                  f"not {shown(body['name'])}")
+            if not isinstance(body["file"], str):
+                raise ConfigError(f"{here}.add_model.file must be a URL or a path, not {shown(body['file'])}")
+            names.append(body["name"])
+        if kind == "add_weld":
+            for end in ("parent", "child"):
+                text = body[end]
+                scoped = isinstance(text, str) and ("::" in text or (end == "parent" and text == "world"))
+                if not scoped:
+                    raise ConfigError(f"{here}.add_weld.{end} must be '<model name>::<frame>', not {shown(body[end])}")
+            # Drake aborts the process on a weld whose child model these directives did not add.
+            if body["child"].split("::")[0] not in names:
+                raise ConfigError(f"{here}.add_weld.child {shown(body['child'])} names no model added before it "
+                                  f"(added: {', '.join(names)})")
+    if directives and "add_model" not in directives[0]:
+        raise ConfigError("directives[0] must add_model the robot's first model (its base)")
 
 
 def _check_range(field: str, value, lo: float, hi: float, unit: str) -> None:

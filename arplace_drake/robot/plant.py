@@ -3,15 +3,20 @@
 from __future__ import annotations
 
 import dataclasses
+import logging
 import pathlib
 
 import numpy as np
+from pydrake.common.yaml import yaml_dump
+from pydrake.multibody.parsing import LoadModelDirectivesFromString, ProcessModelDirectives
 from pydrake.multibody.plant import MultibodyPlant
 
 from arplace_drake.errors import ConfigError, reason, shown
 from arplace_drake.model_files import ModelFileError, ModelParseError, ModelRoots, check_model_tree
 from arplace_drake.packages import MakeParser, ModelError
 from arplace_drake.robot.description import RobotDescription
+
+log = logging.getLogger(__name__)
 
 
 @dataclasses.dataclass
@@ -26,41 +31,80 @@ class RobotModels:
 
 
 def AddRobot(plant: MultibodyPlant, robot: RobotDescription) -> RobotModels:
-    """Adds the robot's model files to a plant (not finalized), each welded where its entry says.
+    """Adds the robot's models to a plant (not finalized) with Drake's ProcessModelDirectives.
+
+    Each ``add_model`` file is checked first (it and every file it names lie where they may:
+    :meth:`RobotDescription.model_file`). The deprecated ``models:`` list is turned into the same
+    directives, one model at a time (a weld without ``child`` takes the model's root body), and
+    a message says so once per description.
 
     Raises:
-        ConfigError: a model file that does not parse, or a weld frame it does not have,
-            named by the description's field.
+        ConfigError: a model file that does not parse, a directive Drake refuses, or a weld frame
+            a model does not have, named by the description's field.
     """
     parser = MakeParser(plant)
     for name, folder in robot.model_roots().packages.items():
         if not parser.package_map().Contains(name):
             parser.package_map().Add(name, str(folder))
-    instances = {}
     where = robot.source or robot.name
-    for k, m in enumerate(robot.models):
+    files = {}
+    for k, m in enumerate(robot.model_files()):
         try:
-            path = robot.model_file(k)
+            files[m.name] = robot.model_file(k).as_uri()
         except ModelFileError as e:
             raise ConfigError(str(e)) from None
-        try:
-            (instance,) = parser.AddModels(file_name=str(path))
-        except Exception as e:
-            raise ConfigError(f"{where}: models[{k}] ({shown(m.url)}) does not parse: {reason(e)}") from None
-        if plant.GetModelInstanceName(instance) != m.name:
-            plant.RenameModelInstance(instance, m.name)
-        instances[m.name] = instance
+    if robot.models:
+        _say_deprecated(where)
+        directives = _directives_of_models(robot, files, where)
+    else:
+        directives = [{"add_model": {**d["add_model"], "file": files[d["add_model"]["name"]]}} if "add_model" in d
+                      else d for d in robot.directives]
+    instances = {}
+    _process(plant, parser, directives, where, "models" if robot.models else "directives", instances)
+    return RobotModels(instances)
+
+
+def _directives_of_models(robot: RobotDescription, files: dict, where: str) -> list:
+    """The deprecated ``models:`` list as model directives (a weld without ``child`` takes the model's root body)."""
+    directives = []
+    for k, m in enumerate(robot.models):
+        directives.append({"add_model": {"name": m.name, "file": files[m.name]}})
         if not k:
             continue
-        parent_model, parent_frame = m.parent.split("::", 1)
-        if not plant.HasFrameNamed(parent_frame, instances[parent_model]):
-            raise ConfigError(f"{where}: models[{k}].parent: model {parent_model} has no frame {shown(parent_frame)}")
-        if m.child and not plant.HasFrameNamed(m.child, instance):
-            raise ConfigError(f"{where}: models[{k}].child: model {m.name} has no frame {shown(m.child)}")
-        child = plant.GetFrameByName(m.child, instance) if m.child else \
-            plant.get_body(plant.GetBodyIndices(instance)[0]).body_frame()
-        plant.WeldFrames(plant.GetFrameByName(parent_frame, instances[parent_model]), child)
-    return RobotModels(instances)
+        child = m.child
+        if not child:                             # its root body: parse the file on its own to find it
+            scratch = MultibodyPlant(0.0)
+            parser = MakeParser(scratch)
+            for name, folder in robot.model_roots().packages.items():
+                if not parser.package_map().Contains(name):
+                    parser.package_map().Add(name, str(folder))
+            try:
+                (instance,) = parser.AddModels(url=files[m.name])
+            except Exception as e:
+                raise ConfigError(f"{where}: models[{k}] ({shown(m.url)}) does not parse: {reason(e)}") from None
+            child = scratch.get_body(scratch.GetBodyIndices(instance)[0]).name()
+        directives.append({"add_weld": {"parent": m.parent, "child": f"{m.name}::{child}"}})
+    return directives
+
+
+def _process(plant, parser, directives: list, where: str, field: str, instances: dict) -> None:
+    """Processes directives with Drake's ProcessModelDirectives, adding the models to ``instances``."""
+    try:
+        parsed = LoadModelDirectivesFromString(yaml_dump({"directives": directives}))
+        for info in ProcessModelDirectives(parsed, plant, parser):
+            instances[info.model_name] = info.model_instance
+    except Exception as e:
+        raise ConfigError(f"{where}: {field} does not load: {reason(e)}") from None
+
+
+_DEPRECATED_SAID: set = set()
+
+
+def _say_deprecated(where: str) -> None:
+    if where not in _DEPRECATED_SAID:
+        _DEPRECATED_SAID.add(where)
+        log.warning("%s: 'models:' is deprecated: write Drake's model directives instead (directives: "
+                    "- add_model: {name, file} ... - add_weld: {parent: 'base::frame', child: 'arm::frame'})", where)
 
 
 @dataclasses.dataclass

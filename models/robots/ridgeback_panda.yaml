@@ -1,15 +1,13 @@
 # The second robot, different from the B21 on purpose: a rectangular omnidirectional base
 # (Clearpath Ridgeback class, models/ridgeback.urdf) with a camera mast, carrying one 7-DOF
 # arm with no closed-form IK (Franka Emika Panda class, models/panda_arm.urdf) and a
-# parallel-jaw hand. Two model files, mounted by this description alone.
+# parallel-jaw hand. Two model files, mounted by this description's directives alone.
 name: ridgeback_panda
-models:
-  - url: package://arplace/ridgeback.urdf
-    name: ridgeback
-  - url: package://arplace/panda_arm.urdf
-    name: panda
-    parent: ridgeback::arm_mount
-    child: panda_link0
+# Drake model directives: the base, the arm, and the arm's base link welded to the mount.
+directives:
+  - add_model: {name: ridgeback, file: package://arplace/ridgeback.urdf}
+  - add_model: {name: panda, file: package://arplace/panda_arm.urdf}
+  - add_weld: {parent: ridgeback::arm_mount, child: panda::panda_link0}
 base:
   joints: [base_x, base_y, base_theta]
   frame: base
