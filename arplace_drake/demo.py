@@ -148,7 +148,7 @@ def run_demo(run: RunSettings) -> dict:
     )
     say(f"recorded ARPLACE trial: {trial.outcome.value} ({trial.detail}) -> {out / 'trial.html'}")
     episode = record_episode(run, arplace_model, trial.cup_true, row["arm"], out / "episode.html")
-    say(f"recorded closed-loop episode: {episode['outcome']} ({episode['detail']}) -> {out / 'episode.html'}")
+    say(f"recorded closed-loop episode: {episode.outcome} ({episode.detail}) -> {out / 'episode.html'}")
 
     # 8. Free heading.
     free = run_heading(run)

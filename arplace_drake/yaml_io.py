@@ -70,7 +70,7 @@ def compose_checked(text: str, what: str):
 
 
 class _Loader(yaml.SafeLoader):
-    """PyYAML's safe loader, with Drake's reading of tags: ``!Rpy {deg: [...]}`` is ``{"deg": [...], "_tag": "!Rpy"}``."""
+    """PyYAML's safe loader, reading tags as Drake does: ``!Rpy {deg: [...]}`` is ``{"deg": [...], "_tag": "!Rpy"}``."""
 
 
 def _tagged(loader, suffix, node):

@@ -251,7 +251,7 @@ def test_the_deprecated_models_list_builds_the_plant_the_directives_do_and_says_
 
 
 def test_directives_with_a_frame_of_their_own_mount_the_arm_where_it_says(tmp_path):
-    """add_frame (an !Rpy rotation, as Drake writes it) and add_weld with X_PC: the arm turns 90 degrees on its mount."""
+    """add_frame (an !Rpy rotation, as Drake writes it) and add_weld with X_PC: the arm turns 90 degrees."""
     text = PANDA.read_text()
     turned = text.replace("  - add_weld: {parent: ridgeback::arm_mount, child: panda::panda_link0}\n", """  - add_frame:
       name: ridgeback::turned_mount
