@@ -48,8 +48,8 @@ from arplace_drake.report import (
     write_report,
 )
 from arplace_drake.scenario import load_scenario
-from arplace_drake.systems import EpisodeConfig, EpisodeResult, MakeArplaceEpisode, run_episode
-from arplace_drake.systems.diagrams import SaveEpisodeRecording
+from arplace_drake.systems import EpisodeConfig, EpisodeResult
+from arplace_drake.systems.diagrams import run as run_fetch
 from arplace_drake.table import training_tasks
 from arplace_drake.trials import TrialRunner, TrialSpec
 from arplace_drake.viz import plots
@@ -57,7 +57,6 @@ from arplace_drake.viz.meshcat import (
     MakeMeshcat,
     RecordCapabilityMapHtml,
     RecordTrialHtml,
-    SetEpisodeCamera,
 )
 
 # The recorded ARPLACE trial: the middle Table II cup at this belief variance (m^2).
@@ -200,12 +199,7 @@ def run_demo(run: RunSettings) -> dict:
 
 def record_episode(run, model, true_cup, arm: str, path) -> EpisodeResult:
     """The recorded trial's cup and belief as one closed-loop episode (systems/diagrams.py), saved as HTML."""
-    meshcat = MakeMeshcat(run.meshcat_host)
     cov = np.diag([RECORDED_VARIANCE, RECORDED_VARIANCE])
     sc = load_scenario(robot=run.robot).with_cup(true_cup).with_belief(RECORDED_CUP, cov)
-    ep = MakeArplaceEpisode(sc, model, "arplace", config=EpisodeConfig(arm=arm, seed=run.seed), meshcat=meshcat)
-    SetEpisodeCamera(meshcat, sc.table, RECORDED_CUP)
-    ep.visualizer.StartRecording(set_transforms_while_recording=False)
-    result = run_episode(ep, seed=run.seed)
-    SaveEpisodeRecording(ep, meshcat, path, result)
-    return result
+    return run_fetch(scenario=sc, model=model, config=EpisodeConfig(arm=arm, seed=run.seed), seed=run.seed,
+                     meshcat=MakeMeshcat(run.meshcat_host), html=path)

@@ -52,6 +52,7 @@ from arplace_drake.viz.meshcat import (
     OUTCOME_HEIGHT,
     AddGoalToMeshcat,
     AddProbabilityMapToMeshcat,
+    SetEpisodeCamera,
     SetSceneCamera,
     goal_radius_of,
     scene_focus,
@@ -281,6 +282,38 @@ def run_episode(episode: ArplaceEpisode, *, seed: int = 0, max_time: float = 90.
         result = dataclasses.replace(result, outcome=Outcome.TIMEOUT.value,
                                      detail=f"no outcome after {max_time:g} simulated seconds")
     return dataclasses.replace(result, sim_seconds=float(ctx.get_time()), wall_seconds=time.perf_counter() - wall)
+
+
+def run(*, scenario: ArplaceScenario, model: ArplaceModel | None = None, strategy: str = "arplace", goal=None,
+        config: EpisodeConfig | None = None, seed: int = 0, meshcat=None, html=None, realtime_rate: float = 0.0,
+        max_time: float = 90.0, cache_dir=None) -> EpisodeResult:
+    """One fetch episode of a scenario, from building its diagram to its result (what ``arplace episode`` runs).
+
+    Args:
+        scenario: the robot, the table, the true cup, the belief, the start, the camera, the map.
+        model: the ARPLACE model (for ``strategy="arplace"``).
+        strategy: "arplace", "fixed" or "goal" (see :func:`MakeArplaceEpisode`).
+        goal: the base goal (x, y) of ``strategy="goal"``.
+        config: the episode's settings.
+        seed: the camera noise's seed.
+        meshcat: draw the episode here (live; and recorded, with ``html``).
+        html: save the recording as a static Meshcat page here (needs ``meshcat``).
+        realtime_rate: 1 paces the simulation at real time, for a live Meshcat.
+        max_time: simulated seconds before an unfinished episode is a ``timeout``.
+        cache_dir: where the robot's capability map is kept (FIXED's a-priori offset).
+    """
+    if html is not None and meshcat is None:
+        raise ValueError("a recording (html) needs a meshcat")
+    episode = MakeArplaceEpisode(scenario, model, strategy, goal=goal, config=config, meshcat=meshcat,
+                                 cache_dir=cache_dir)
+    if meshcat is not None:
+        SetEpisodeCamera(meshcat, scenario.table, scenario.prior_mean)
+        if html is not None:
+            episode.visualizer.StartRecording(set_transforms_while_recording=False)
+    result = run_episode(episode, seed=seed, realtime_rate=realtime_rate, max_time=max_time)
+    if html is not None:
+        SaveEpisodeRecording(episode, meshcat, html, result)
+    return result
 
 
 def SaveEpisodeRecording(episode: ArplaceEpisode, meshcat, path, result: EpisodeResult) -> None:

@@ -83,7 +83,7 @@ def _episode(args) -> int:
     from arplace_drake.errors import ConfigError
     from arplace_drake.files import check_output_file
     from arplace_drake.scenario import load_scenario
-    from arplace_drake.systems.diagrams import MakeArplaceEpisode, SaveEpisodeRecording, run_episode
+    from arplace_drake.systems.diagrams import run
     from arplace_drake.systems.episode import EpisodeConfig
     from arplace_drake.trials.spec import TrialSpec, draw_true_cup
     robot = load_robot_arg(args)
@@ -114,20 +114,13 @@ def _episode(args) -> int:
                                    arm=args.arm if args.arm != "either" else "")
     meshcat = None
     if args.meshcat or args.html:
-        from arplace_drake.viz.meshcat import MakeMeshcat, SetEpisodeCamera
+        from arplace_drake.viz.meshcat import MakeMeshcat
         meshcat = MakeMeshcat(args.meshcat_host)
-    ep = MakeArplaceEpisode(scenario, model, args.strategy, goal=args.goal, config=config, meshcat=meshcat,
-                            cache_dir=args.cache_dir)
-    if meshcat is not None:
-        SetEpisodeCamera(meshcat, sc.table, cup)
-        if args.html:
-            ep.visualizer.StartRecording(set_transforms_while_recording=False)
         if args.meshcat:
             print(f"Meshcat: {meshcat.web_url()} (open it now: the episode runs at real time)", flush=True)
-    result = dataclasses.replace(run_episode(ep, seed=args.seed, realtime_rate=1.0 if args.meshcat else 0.0),
-                                 true_cup=true_cup.tolist())
-    if args.html:
-        SaveEpisodeRecording(ep, meshcat, args.html, result)
+    result = run(scenario=scenario, model=model, strategy=args.strategy, goal=args.goal, config=config, seed=args.seed,
+                 meshcat=meshcat, html=args.html, realtime_rate=1.0 if args.meshcat else 0.0, cache_dir=args.cache_dir)
+    result = dataclasses.replace(result, true_cup=true_cup.tolist())
     if args.json:
         print_json({k: v for k, v in result.to_dict().items() if k != "base_path"})
     else:
