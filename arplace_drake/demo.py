@@ -52,7 +52,7 @@ from arplace_drake.systems import EpisodeConfig, EpisodeResult
 from arplace_drake.systems.diagrams import run as run_fetch
 from arplace_drake.table import training_tasks
 from arplace_drake.trials import TrialRunner, TrialSpec
-from arplace_drake.viz import plots
+from arplace_drake.viz import evaluation, plots
 from arplace_drake.viz.meshcat import (
     MakeMeshcat,
     RecordCapabilityMapHtml,
@@ -116,14 +116,14 @@ def run_demo(run: RunSettings) -> dict:
 
     # 5. The map's calibration, measured.
     calibration = run_calibration(run, arplace_model)
-    figures["fig_calibration"] = plots.plot_reliability(calibration, out / "fig_calibration.png")
+    figures["fig_calibration"] = evaluation.plot_reliability(calibration, out / "fig_calibration.png")
     say("Calibration:\n" + format_calibration(calibration.summary))
 
     # 6. FIXED at a grid of offsets.
     sweep = run_fixed_sweep(
         run, arplace_model, fixed_offset=t2["fixed_offset"], fixed_tuned_offset=t2["fixed_tuned_offset"]
     )
-    figures["fig_fixed_sweep"] = plots.plot_fixed_sweep(sweep, out / "fig_fixed_sweep.png")
+    figures["fig_fixed_sweep"] = evaluation.plot_fixed_sweep(sweep, out / "fig_fixed_sweep.png")
     say("FIXED sweep:\n" + format_fixed_sweep(sweep.summary))
 
     # 7. One ARPLACE trial, recorded over its map.
@@ -151,7 +151,7 @@ def run_demo(run: RunSettings) -> dict:
 
     # 8. Free heading.
     free = run_heading(run)
-    figures["fig_heading"] = plots.plot_heading(free, out / "fig_heading.png")
+    figures["fig_heading"] = evaluation.plot_heading(free, out / "fig_heading.png")
     heading = free.summary
     say("Free heading:\n" + format_heading(heading))
 

@@ -2,14 +2,14 @@
 
 The systems are thin shells over the tested functional core (the map, the goal rules, the
 Kalman filter); their Calc methods call those functions, and the tests check that the
-systems' outputs equal them. :mod:`arplace_drake.systems.diagrams` wires them.
+systems' outputs equal them. :mod:`arplace_drake.systems.chain` wires the ARPLACE chain into a
+user's builder, :mod:`arplace_drake.systems.diagrams` a whole episode.
 """
 
 from arplace_drake.systems.arplace_system import ArplaceSystem
+from arplace_drake.systems.chain import AddArplaceChain, ArplaceChain
 from arplace_drake.systems.cup_localizer import CupCamera, CupLocalizer
 from arplace_drake.systems.diagrams import (
-    AddArplaceChain,
-    ArplaceChain,
     ArplaceEpisode,
     MakeArplaceEpisode,
     PrepareEpisodeSimulator,
@@ -39,8 +39,8 @@ __all__ = [
     "Phase",
     "PoseGoalSelector",
     "PrepareEpisodeSimulator",
-    "SaveEpisodeRecording",
     "ProbabilityMapVisualizer",
+    "SaveEpisodeRecording",
     "ScenePerception",
     "run_episode",
 ]

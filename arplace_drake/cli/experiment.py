@@ -106,7 +106,7 @@ def _model(args):
 def _calibration(args) -> int:
     from arplace_drake.experiments import run_calibration
     from arplace_drake.report import format_calibration
-    from arplace_drake.viz.plots import plot_reliability
+    from arplace_drake.viz.evaluation import plot_reliability
     run, model = _model(args)
     result = run_calibration(run, model)
     return _finish(args, run, result, [plot_reliability(result, args.out / "fig_calibration.png")],
@@ -118,7 +118,7 @@ def _fixed_sweep(args) -> int:
     from arplace_drake.experiments.table2 import a_priori_fixed_offset
     from arplace_drake.goals import FIXED_TUNED_OFFSET
     from arplace_drake.report import format_fixed_sweep
-    from arplace_drake.viz.plots import plot_fixed_sweep
+    from arplace_drake.viz.evaluation import plot_fixed_sweep
     run, model = _model(args)
     offset, _ = a_priori_fixed_offset(run.capmap(), run)
     result = run_fixed_sweep(run, model, fixed_offset=offset,
@@ -131,7 +131,7 @@ def _heading(args) -> int:
     from arplace_drake.experiments import run_heading
     from arplace_drake.report import format_heading
     from arplace_drake.scenario import load_scenario
-    from arplace_drake.viz.plots import plot_heading
+    from arplace_drake.viz.evaluation import plot_heading
     run = run_settings(args)
     result = run_heading(run, scenario=load_scenario(args.scenario, robot=run.robot) if args.scenario else None)
     return _finish(args, run, result, [plot_heading(result, args.out / "fig_heading.png")], f"heading_{args.profile}",
