@@ -201,5 +201,11 @@ def record_episode(run, model, true_cup, arm: str, path) -> EpisodeResult:
     """The recorded trial's cup and belief as one closed-loop episode (systems/diagrams.py), saved as HTML."""
     cov = np.diag([RECORDED_VARIANCE, RECORDED_VARIANCE])
     sc = load_scenario(robot=run.robot).with_cup(true_cup).with_belief(RECORDED_CUP, cov)
-    return run_fetch(scenario=sc, model=model, config=EpisodeConfig(arm=arm, seed=run.seed), seed=run.seed,
-                     meshcat=MakeMeshcat(run.meshcat_host), html=path)
+    return run_fetch(
+        scenario=sc,
+        model=model,
+        config=EpisodeConfig(arm=arm, seed=run.seed),
+        seed=run.seed,
+        meshcat=MakeMeshcat(run.meshcat_host),
+        html=path,
+    )

@@ -22,13 +22,13 @@ def shown(value, limit: int = SHOWN_CHARACTERS) -> str:
     constant time and space.
     """
     text = _REPR.repr(value)
-    return text if len(text) <= limit else text[:limit - 3] + "..."
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def reason(e: BaseException, limit: int = 200) -> str:
     """An exception's message for an error line: its first line, at most ``limit`` characters."""
     text = (str(e).strip().splitlines() or [type(e).__name__])[0]
-    return text if len(text) <= limit else text[:limit - 3] + "..."
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 class ConfigError(ArplaceError, ValueError):

@@ -135,7 +135,7 @@ class HumanDataStrategy:
             n = int(round(density * area * len(in_ring) / len(cand)))
             if n == 0:
                 if k > 0 and len(in_ring) == 0:
-                    break          # the ring lies outside the rectangle
+                    break  # the ring lies outside the rectangle
                 continue
             xy = in_ring[:n]
             ok = np.asarray(run(xy), bool)
@@ -167,9 +167,23 @@ class ActiveStrategy:
 
     name = "active"
 
-    def __init__(self, config: ExplorationConfig, reachable, distance, sigma: float, C: float, *,
-                 n_seed: int = 10, epsilon: float = 0.1, prior_weight: float = 1.0, refit_every: int = 3,
-                 tolerance: float = 0.003, patience: int = 4, min_samples: int = 30, seed: int = 0):
+    def __init__(
+        self,
+        config: ExplorationConfig,
+        reachable,
+        distance,
+        sigma: float,
+        C: float,
+        *,
+        n_seed: int = 10,
+        epsilon: float = 0.1,
+        prior_weight: float = 1.0,
+        refit_every: int = 3,
+        tolerance: float = 0.003,
+        patience: int = 4,
+        min_samples: int = 30,
+        seed: int = 0,
+    ):
         self.config, self.reachable, self.distance = config, reachable, distance
         self.sigma, self.C = sigma, C
         self.n_seed, self.epsilon, self.prior_weight = n_seed, epsilon, prior_weight
@@ -193,7 +207,7 @@ class ActiveStrategy:
         if len(pool) == 0:
             return pool
         prior = self.distance(samples[pool])
-        chosen = list(pool[np.argsort(prior, kind="stable")[:self.n_seed]])
+        chosen = list(pool[np.argsort(prior, kind="stable")[: self.n_seed]])
         grid = self._grid()
         model, labels = self._labels(samples[chosen], success[chosen], grid)
         calm = 0
@@ -205,8 +219,9 @@ class ActiveStrategy:
                 if isinstance(model, ConstantClassifier) or rng.random() < self.epsilon:
                     pick = int(rng.choice(left))
                 else:
-                    score = np.abs(model.decision_function(samples[left])) \
-                        + self.prior_weight * self.distance(samples[left])
+                    score = np.abs(model.decision_function(samples[left])) + self.prior_weight * self.distance(
+                        samples[left]
+                    )
                     pick = int(left[np.argmin(score)])
                 chosen.append(pick)
             model, new = self._labels(samples[chosen], success[chosen], grid)

@@ -73,7 +73,7 @@ def atomic_write(path: str | os.PathLike, data: bytes) -> None:
         try:
             tmp.unlink(missing_ok=True)
         except OSError:
-            pass            # no temporary was made (its folder is missing or not one): the error above stands
+            pass  # no temporary was made (its folder is missing or not one): the error above stands
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
@@ -117,8 +117,9 @@ def read_text(path: str | os.PathLike, what: str, *, max_bytes: int = 10_000_000
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError as e:
-        raise FileError(f"{path} is not UTF-8 text (byte {e.start}: {data[e.start:e.start + 1]!r}); "
-                        f"save the {what} as UTF-8") from None
+        raise FileError(
+            f"{path} is not UTF-8 text (byte {e.start}: {data[e.start : e.start + 1]!r}); save the {what} as UTF-8"
+        ) from None
 
 
 def read_npz(path: str | os.PathLike, what: str, limits: dict, *, max_file_bytes: int = 1_000_000_000) -> dict:
@@ -144,8 +145,9 @@ def read_npz(path: str | os.PathLike, what: str, limits: dict, *, max_file_bytes
             if info is None:
                 raise ValueError(f"no member {name!r}")
             if info.file_size > limit:
-                raise ValueError(f"member {name!r} inflates to {info.file_size} bytes, more than the "
-                                 f"{limit} a {what} can hold")
+                raise ValueError(
+                    f"member {name!r} inflates to {info.file_size} bytes, more than the {limit} a {what} can hold"
+                )
             with z.open(info) as f:
                 raw = f.read(limit + 1)
             if len(raw) > limit:
@@ -193,8 +195,14 @@ def child_path(folder: str | os.PathLike, name: str) -> pathlib.Path:
     """
     folder = pathlib.Path(folder)
     path = folder / name
-    if not name or name in (".", "..") or "/" in name or "\\" in name or "\0" in name \
-            or path.resolve().parent != folder.resolve():
+    if (
+        not name
+        or name in (".", "..")
+        or "/" in name
+        or "\\" in name
+        or "\0" in name
+        or path.resolve().parent != folder.resolve()
+    ):
         raise FileError(f"{name[:60]!r} is not a file name in {folder}: output names may not leave their folder")
     return path
 

@@ -96,4 +96,5 @@ def point_in_world(base, p_B) -> np.ndarray:
 def rigid(X: np.ndarray):
     """A Drake ``RigidTransform`` of a 4x4 pose."""
     from pydrake.math import RigidTransform
+
     return RigidTransform(np.asarray(X, float))

@@ -74,11 +74,12 @@ def goal_probability(grid: ProbabilityMap, goal) -> float:
 #   PDM had been seen (the centre of the learnt success region). It is kept, as "FIXED tuned on
 #   the learnt region", so that the comparison stays transparent; it is not a baseline.
 FIXED_TUNED_OFFSET = (-0.1, -0.55)
-FIXED_EDGE_CLEARANCE = 0.30       # base centre to the robot-side table edge, metres
+FIXED_EDGE_CLEARANCE = 0.30  # base centre to the robot-side table edge, metres
 
 
-def fixed_goal(cup_mean, table: TablePose | None = None, offset=FIXED_TUNED_OFFSET,
-               clearance: float = FIXED_EDGE_CLEARANCE) -> np.ndarray:
+def fixed_goal(
+    cup_mean, table: TablePose | None = None, offset=FIXED_TUNED_OFFSET, clearance: float = FIXED_EDGE_CLEARANCE
+) -> np.ndarray:
     """FIXED's base goal (x, y) in the world.
 
     FIXED's base goal (x, y) in the world: the offset (table-top frame) from the believed cup
@@ -91,8 +92,9 @@ def fixed_goal(cup_mean, table: TablePose | None = None, offset=FIXED_TUNED_OFFS
     return frames.X_WO(table, (x, y))[:2, 3]
 
 
-def fixed_offset_a_priori(cmap, X_BA: np.ndarray, X_OT: np.ndarray, lower, upper, *, standoff: float = 0.10,
-                          step: float = 0.025) -> tuple[np.ndarray, dict]:
+def fixed_offset_a_priori(
+    cmap, X_BA: np.ndarray, X_OT: np.ndarray, lower, upper, *, standoff: float = 0.10, step: float = 0.025
+) -> tuple[np.ndarray, dict]:
     """FIXED's offset from the believed cup by analysis alone: no trial is used.
 
     The rule: among base positions on a ``step`` grid over [lower, upper] (relative to the
@@ -155,8 +157,9 @@ def robot_fixed_offset(cmap, robot, arm: str = "") -> tuple[np.ndarray, dict]:
     """
     lower, upper = robot.exploration_box()
     grasp = SideGrasp()
-    return fixed_offset_a_priori(cmap, robot.arm(robot.default_arm(arm)).X_BA, grasp.X_OT(), lower, upper,
-                                 standoff=grasp.standoff)
+    return fixed_offset_a_priori(
+        cmap, robot.arm(robot.default_arm(arm)).X_BA, grasp.X_OT(), lower, upper, standoff=grasp.standoff
+    )
 
 
 def scenario_fixed_offset(scenario, robot, *, cache_dir=None, quiet: bool = True) -> np.ndarray:
@@ -173,6 +176,7 @@ def scenario_fixed_offset(scenario, robot, *, cache_dir=None, quiet: bool = True
     """
     if scenario.fixed_offset:
         return np.asarray(scenario.fixed_offset, float)
-    cmap = build_or_load(None, config_for_arm(robot, scenario.arm), cache_dir=cache_dir or default_cache_dir(),
-                         quiet=quiet)
+    cmap = build_or_load(
+        None, config_for_arm(robot, scenario.arm), cache_dir=cache_dir or default_cache_dir(), quiet=quiet
+    )
     return robot_fixed_offset(cmap, robot, scenario.arm)[0]

@@ -31,14 +31,16 @@ def check_host(host: str) -> str:
         raise HostError(f"--meshcat-host {shown(host)} is not a host name or address")
     pool = concurrent.futures.ThreadPoolExecutor(max_workers=1)
     try:
-        infos = pool.submit(socket.getaddrinfo, host, None, type=socket.SOCK_STREAM).result(
-            timeout=HOST_LOOKUP_SECONDS)
+        infos = pool.submit(socket.getaddrinfo, host, None, type=socket.SOCK_STREAM).result(timeout=HOST_LOOKUP_SECONDS)
     except concurrent.futures.TimeoutError:
-        raise HostError(f"--meshcat-host {shown(host)}: no answer resolving it within {HOST_LOOKUP_SECONDS:g} s "
-                          f"(use localhost, an address of this machine, or '*')") from None
+        raise HostError(
+            f"--meshcat-host {shown(host)}: no answer resolving it within {HOST_LOOKUP_SECONDS:g} s "
+            f"(use localhost, an address of this machine, or '*')"
+        ) from None
     except (OSError, UnicodeError) as e:
-        raise HostError(f"--meshcat-host {shown(host)} cannot be resolved ({e}); use localhost, an address of "
-                          f"this machine, or '*'") from None
+        raise HostError(
+            f"--meshcat-host {shown(host)} cannot be resolved ({e}); use localhost, an address of this machine, or '*'"
+        ) from None
     finally:
         pool.shutdown(wait=False)
     for family, kind, proto, _, address in infos:
@@ -48,5 +50,7 @@ def check_host(host: str) -> str:
             return host
         except OSError:
             continue
-    raise HostError(f"--meshcat-host {shown(host)} is not an address of this machine; Meshcat can only listen "
-                      f"on one of its own (localhost, or '*' for every interface)")
+    raise HostError(
+        f"--meshcat-host {shown(host)} is not an address of this machine; Meshcat can only listen "
+        f"on one of its own (localhost, or '*' for every interface)"
+    )

@@ -92,7 +92,7 @@ def position_branches(p_W: np.ndarray, arm: ArmGeometry = POWERCUBE_ARM):
     rho = np.hypot(x, y)
     L1, L2 = arm.upper_arm, arm.forearm
     c3 = (rho**2 + h**2 - L1**2 - L2**2) / (2.0 * L1 * L2)
-    exists = np.abs(c3) <= 1.0 + 1e-9   # tolerance: a fully stretched arm is reachable
+    exists = np.abs(c3) <= 1.0 + 1e-9  # tolerance: a fully stretched arm is reachable
     a3 = np.arccos(np.clip(c3, -1.0, 1.0))
     base = np.arctan2(y, x)
     q = np.empty((len(p_W), 4, 3))
@@ -125,12 +125,10 @@ def wrist_branches(R36: np.ndarray):
     singular = s5 < 1e-9
     q4 = np.where(singular, 0.0, np.arctan2(r23, r13))
     # At the singularity R36 = Rz(q4 + q6) (q5 = 0) or Rz(q4 - q6) Ry(pi) (q5 = pi).
-    q6_sing = np.where(r33 > 0, np.arctan2(R36[..., 1, 0], R36[..., 0, 0]),
-                       np.arctan2(R36[..., 1, 0], -R36[..., 0, 0]))
+    q6_sing = np.where(r33 > 0, np.arctan2(R36[..., 1, 0], R36[..., 0, 0]), np.arctan2(R36[..., 1, 0], -R36[..., 0, 0]))
     q6 = np.where(singular, q6_sing, np.arctan2(r32, -r31))
     first = np.stack([q4, q5, q6], -1)
-    second = np.stack([np.where(singular, q4, wrap(q4 + np.pi)), -q5,
-                       np.where(singular, q6, wrap(q6 + np.pi))], -1)
+    second = np.stack([np.where(singular, q4, wrap(q4 + np.pi)), -q5, np.where(singular, q6, wrap(q6 + np.pi))], -1)
     return np.stack([first, second], -2)
 
 
@@ -149,9 +147,9 @@ def inverse_kinematics(X_AT: np.ndarray, arm: ArmGeometry = POWERCUBE_ARM):
     R_AT, p_AT = X_AT[:, :3, :3], X_AT[:, :3, 3]
     p_W = p_AT - R_AT[:, :, 2] * arm.tcp_offset
     q123, ok123 = position_branches(p_W, arm)
-    R03 = rotz(q123[..., 0]) @ roty(q123[..., 1] + q123[..., 2])      # (N, 4, 3, 3)
+    R03 = rotz(q123[..., 0]) @ roty(q123[..., 1] + q123[..., 2])  # (N, 4, 3, 3)
     R36 = np.swapaxes(R03, -1, -2) @ R_AT[:, None]
-    q456 = wrist_branches(R36)                                       # (N, 4, 2, 3)
+    q456 = wrist_branches(R36)  # (N, 4, 2, 3)
     q = np.concatenate([np.broadcast_to(q123[:, :, None], q456.shape), q456], -1)
     lo, hi = np.asarray(arm.lower), np.asarray(arm.upper)
     ok = ok123[:, :, None] & np.all((q >= lo) & (q <= hi), axis=-1)

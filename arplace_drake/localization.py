@@ -5,7 +5,6 @@ an identity transition and no process noise; each observation is the position pl
 Gaussian noise of standard deviation ``sigma0 + sigma_per_m * distance`` per axis.
 """
 
-
 import dataclasses
 
 import numpy as np
@@ -42,14 +41,16 @@ def check_covariance(cov, what: str = "cup covariance") -> np.ndarray:
     if not np.allclose(c, c.T, atol=1e-12):
         raise ConfigError(f"{what} is not symmetric: {c.tolist()}")
     if np.linalg.eigvalsh(c).min() < -1e-12:
-        raise ConfigError(f"{what} is not positive semi-definite (eigenvalues "
-                          f"{np.round(np.linalg.eigvalsh(c), 6).tolist()})")
+        raise ConfigError(
+            f"{what} is not positive semi-definite (eigenvalues {np.round(np.linalg.eigvalsh(c), 6).tolist()})"
+        )
     return c
 
 
 def make_filter(mean, cov):
     """A filterpy KalmanFilter for a static cup, starting from a belief."""
     from filterpy.kalman import KalmanFilter
+
     kf = KalmanFilter(dim_x=2, dim_z=2)
     kf.x = np.asarray(mean, float).reshape(2, 1).copy()
     # A zero prior covariance would make the filter ignore every observation; a belief of
@@ -64,14 +65,14 @@ def make_filter(mean, cov):
 def observe(kf, z, sigma: float):
     """A copy of the filter updated with observation z of standard deviation sigma."""
     import copy
+
     kf = copy.deepcopy(kf)
     kf.predict()
     kf.update(np.asarray(z, float).reshape(2, 1), R=np.eye(2) * sigma**2)
     return kf
 
 
-def estimate_on_arrival(mean, cov, true_xy, distance: float, camera: CameraConfig,
-                        rng: np.random.Generator):
+def estimate_on_arrival(mean, cov, true_xy, distance: float, camera: CameraConfig, rng: np.random.Generator):
     """The belief after the arrival observations of the true cup from a distance.
 
     Returns:

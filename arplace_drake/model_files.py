@@ -84,12 +84,16 @@ def check_trusted_path(text: str, what: str) -> pathlib.Path:
     """
     path = pathlib.Path(text)
     if not path.is_absolute():
-        raise ModelFileError(f"{what} {shown(text)} is a relative path; it must be absolute (each process would "
-                             f"resolve it against its own folder)")
+        raise ModelFileError(
+            f"{what} {shown(text)} is a relative path; it must be absolute (each process would "
+            f"resolve it against its own folder)"
+        )
     path = path.resolve()
     if not any(path.is_relative_to(d) for d in trusted_dirs()):
-        raise ModelFileError(f"{what} {shown(text)} is outside the folders it may name (the model package, the "
-                             f"working folder, ARPLACE_MODEL_PATH); add its folder to ARPLACE_MODEL_PATH to use it")
+        raise ModelFileError(
+            f"{what} {shown(text)} is outside the folders it may name (the model package, the "
+            f"working folder, ARPLACE_MODEL_PATH); add its folder to ARPLACE_MODEL_PATH to use it"
+        )
     return path
 
 
@@ -115,8 +119,11 @@ class ModelRoots:
 
     def describe(self) -> str:
         """The allowed places, for messages."""
-        return "the description's folder, its packages (" + ", ".join(sorted(self.packages)) + \
-            "), or a folder of ARPLACE_MODEL_PATH"
+        return (
+            "the description's folder, its packages ("
+            + ", ".join(sorted(self.packages))
+            + "), or a folder of ARPLACE_MODEL_PATH"
+        )
 
 
 def resolve_reference(ref: str, base: pathlib.Path, roots: ModelRoots, where: str) -> pathlib.Path:
@@ -132,8 +139,10 @@ def resolve_reference(ref: str, base: pathlib.Path, roots: ModelRoots, where: st
         if scheme in ("package", "model"):
             pkg, _, rel = rest.partition("/")
             if pkg not in roots.packages:
-                raise ModelFileError(f"{where}: {shown(text)} names package {shown(pkg)}, which is not known (the "
-                                     f"known: {', '.join(sorted(roots.packages))}; declare it under packages:)")
+                raise ModelFileError(
+                    f"{where}: {shown(text)} names package {shown(pkg)}, which is not known (the "
+                    f"known: {', '.join(sorted(roots.packages))}; declare it under packages:)"
+                )
             root = roots.packages[pkg]
             path = (root / urllib.parse.unquote(rel)).resolve()
             if not path.is_relative_to(root):
@@ -141,13 +150,16 @@ def resolve_reference(ref: str, base: pathlib.Path, roots: ModelRoots, where: st
         elif scheme == "file":
             path = pathlib.Path(urllib.parse.unquote(urllib.parse.urlparse(text).path)).resolve()
         else:
-            raise ModelFileError(f"{where}: {shown(text)}: only package://, model:// and file:// URLs and paths "
-                                 f"are read")
+            raise ModelFileError(
+                f"{where}: {shown(text)}: only package://, model:// and file:// URLs and paths are read"
+            )
     else:
         path = (base.parent / text).resolve()
     if not roots.allows(path):
-        raise ModelFileError(f"{where}: {shown(text)} resolves to {shown(str(path))}, outside the folders a model "
-                             f"may read ({roots.describe()})")
+        raise ModelFileError(
+            f"{where}: {shown(text)} resolves to {shown(str(path))}, outside the folders a model "
+            f"may read ({roots.describe()})"
+        )
     return path
 
 
@@ -164,8 +176,9 @@ def check_model_tree(path: pathlib.Path, roots: ModelRoots, where: str) -> list[
             not XML; the message names the file and the element.
     """
     if not roots.allows(path):
-        raise ModelFileError(f"{where}: {shown(str(path))} is outside the folders a model may read "
-                             f"({roots.describe()})")
+        raise ModelFileError(
+            f"{where}: {shown(str(path))} is outside the folders a model may read ({roots.describe()})"
+        )
     seen: dict = {}
     todo = [(path, where)]
     while todo:
@@ -205,8 +218,9 @@ def _references(path: pathlib.Path, where: str):
     elif suffix == ".mtl":
         for line in _lines(path):
             words = line.split()
-            if words and (words[0].lower().startswith("map_") or words[0].lower() in ("bump", "disp", "decal",
-                                                                                        "refl", "norm")):
+            if words and (
+                words[0].lower().startswith("map_") or words[0].lower() in ("bump", "disp", "decal", "refl", "norm")
+            ):
                 if len(words) > 1:
                     yield words[-1], words[0]
     elif suffix in (".gltf", ".glb"):
@@ -247,7 +261,7 @@ def _gltf_json(path: pathlib.Path, where: str):
         length, kind = struct.unpack_from("<II", data, 12)
         if kind != 0x4E4F534A:  # "JSON"
             raise ModelFileError(f"{where}: {path.name}: its first chunk is not JSON")
-        data = data[20:20 + length]
+        data = data[20 : 20 + length]
     try:
         return json.loads(data.decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError):

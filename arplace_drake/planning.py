@@ -23,6 +23,7 @@ def _ompl():
     from ompl import base as ob
     from ompl import geometric as og
     from ompl import util as ou
+
     if not _OMPL_READY:
         ou.setLogLevel(ou.LOG_WARN)
         _OMPL_READY = True
@@ -77,7 +78,7 @@ class BasePlanner:
         """Returns an (N, 3) path from start to goal, or None when none was found."""
         start = np.array(start, float)
         goal = np.array(goal, float)
-        goal[2] = start[2] + wrap(goal[2] - start[2])          # the short way round
+        goal[2] = start[2] + wrap(goal[2] - start[2])  # the short way round
         if self.edge_valid(start, goal):
             return np.stack([start, goal])
         ob, og, _ = _ompl()
@@ -102,8 +103,12 @@ class BasePlanner:
             return None
         path = ss.getSolutionPath()
         path.interpolate()
-        out = np.array([[path.getState(i).getX(), path.getState(i).getY(), path.getState(i).getYaw()]
-                        for i in range(path.getStateCount())])
+        out = np.array(
+            [
+                [path.getState(i).getX(), path.getState(i).getY(), path.getState(i).getYaw()]
+                for i in range(path.getStateCount())
+            ]
+        )
         out[:, 2] = np.unwrap(out[:, 2])
         out[0] = start
         out[-1, :2] = goal[:2]

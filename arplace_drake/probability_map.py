@@ -28,7 +28,6 @@ per-cell point-in-polygon test it is checked and timed against
 (``scripts/bench_arplace.py``).
 """
 
-
 import dataclasses
 import warnings
 
@@ -116,8 +115,10 @@ class ArplaceConfig:
         if self.sampling not in SAMPLINGS:
             raise ConfigError(f"ARPLACE config sampling must be one of {SAMPLINGS}, not {shown(self.sampling)}")
         if not 1 <= self.n_samples <= 100_000 or (self.sampling == "sobol" and self.n_samples & (self.n_samples - 1)):
-            raise ConfigError(f"ARPLACE config n_samples must be from 1 to 100000 (a power of two for Sobol "
-                              f"draws), not {shown(self.n_samples)}")
+            raise ConfigError(
+                f"ARPLACE config n_samples must be from 1 to 100000 (a power of two for Sobol "
+                f"draws), not {shown(self.n_samples)}"
+            )
         if not 0 <= self.blur <= 0.5 or not 0.001 <= self.cell_size <= 0.5:
             raise ConfigError("ARPLACE config blur must be in [0, 0.5] m and cell_size in [0.001, 0.5] m")
         return self
@@ -133,29 +134,31 @@ def rasterise_polygons(polygons: np.ndarray, grid: Grid2D, *, per_polygon: bool 
     nx, ny = grid.shape
     c = grid.cell_size
     x0, y0 = grid.origin
-    A, B = P, np.roll(P, -1, axis=1)                                   # edges A -> B, (N, M, 2)
-    yc = y0 + (np.arange(ny) + 0.5) * c                                 # row centre lines
-    ya, yb = A[..., 1][..., None], B[..., 1][..., None]                 # (N, M, 1)
-    crosses = (ya <= yc) != (yb <= yc)                                  # (N, M, ny): half-open rule
+    A, B = P, np.roll(P, -1, axis=1)  # edges A -> B, (N, M, 2)
+    yc = y0 + (np.arange(ny) + 0.5) * c  # row centre lines
+    ya, yb = A[..., 1][..., None], B[..., 1][..., None]  # (N, M, 1)
+    crosses = (ya <= yc) != (yb <= yc)  # (N, M, ny): half-open rule
     n_idx, m_idx, r_idx = np.nonzero(crosses)
     a, b = A[n_idx, m_idx], B[n_idx, m_idx]
     y = yc[r_idx]
     xcross = a[:, 0] + (y - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
     # k: the first column whose centre lies at or right of the crossing.
     k = np.clip(np.ceil((xcross - x0) / c - 0.5), 0, nx).astype(np.int64)
-    order = np.lexsort((xcross, r_idx, n_idx))             # by polygon, row, then along the row
+    order = np.lexsort((xcross, r_idx, n_idx))  # by polygon, row, then along the row
     k, rows = k[order], r_idx[order]
-    start, end, row = k[0::2], k[1::2], rows[0::2]          # each pair: columns [start, end) inside
+    start, end, row = k[0::2], k[1::2], rows[0::2]  # each pair: columns [start, end) inside
     if per_polygon:
         n = n_idx[order][0::2]
         size = len(P) * ny * (nx + 1)
         at = (n * ny + row) * (nx + 1)
-        diff = (np.bincount(at + start, minlength=size)
-                - np.bincount(at + end, minlength=size)).reshape(len(P), ny, nx + 1)
+        diff = (np.bincount(at + start, minlength=size) - np.bincount(at + end, minlength=size)).reshape(
+            len(P), ny, nx + 1
+        )
         return np.cumsum(diff, axis=2)[:, :, :nx].transpose(0, 2, 1) > 0
     size = ny * (nx + 1)
-    diff = (np.bincount(row * (nx + 1) + start, minlength=size)
-            - np.bincount(row * (nx + 1) + end, minlength=size)).reshape(ny, nx + 1)
+    diff = (
+        np.bincount(row * (nx + 1) + start, minlength=size) - np.bincount(row * (nx + 1) + end, minlength=size)
+    ).reshape(ny, nx + 1)
     return np.cumsum(diff, axis=1)[:, :nx].T
 
 
@@ -168,8 +171,13 @@ def rasterise_reference(polygons: np.ndarray, grid: Grid2D) -> np.ndarray:
     return out.reshape(grid.shape)
 
 
-def sample_boundaries(model: ArplaceModel | PointDistributionModel, mean, cov, config: ArplaceConfig | None = None,
-                      table: TablePose | None = None) -> tuple[np.ndarray, list[np.ndarray]]:
+def sample_boundaries(
+    model: ArplaceModel | PointDistributionModel,
+    mean,
+    cov,
+    config: ArplaceConfig | None = None,
+    table: TablePose | None = None,
+) -> tuple[np.ndarray, list[np.ndarray]]:
     """The Monte-Carlo step: cup positions drawn from the belief and their boundaries.
 
     Draws that put the cup off the table top are drawn again (the cup stands on the
@@ -201,7 +209,7 @@ def sample_boundaries(model: ArplaceModel | PointDistributionModel, mean, cov, c
     table = table or TablePose()
     T = draw_cups(mean, cov, config)
     X_WS = frames.X_WS(table)
-    R, p = X_WS[:2, :2], X_WS[:2, 3]                                   # table top S in the world
+    R, p = X_WS[:2, :2], X_WS[:2, 3]  # table top S in the world
     with warnings.catch_warnings():
         # Draws beyond the PDM's range are clipped to it; the map reports their share instead.
         warnings.filterwarnings("ignore", message="task parameters outside the training range")
@@ -224,15 +232,19 @@ def draw_cups(mean: np.ndarray, cov: np.ndarray, config: ArplaceConfig) -> np.nd
             draw = rng.multivariate_normal(mean, cov, size=config.n_samples, method="eigh")
             if config.on_table:
                 draw = draw[on_table(draw)]
-            T = np.vstack([T, draw])[:config.n_samples]
+            T = np.vstack([T, draw])[: config.n_samples]
             if len(T) == config.n_samples:
                 return T
-    raise ConfigError(f"the belief N({mean.tolist()}, {cov.tolist()}) puts the cup off the table in "
-                      f"nearly every draw")
+    raise ConfigError(f"the belief N({mean.tolist()}, {cov.tolist()}) puts the cup off the table in nearly every draw")
 
 
-def probability_map(model: ArplaceModel | PointDistributionModel, mean, cov, config: ArplaceConfig | None = None,
-                    table: TablePose | None = None) -> ProbabilityMap:
+def probability_map(
+    model: ArplaceModel | PointDistributionModel,
+    mean,
+    cov,
+    config: ArplaceConfig | None = None,
+    table: TablePose | None = None,
+) -> ProbabilityMap:
     """The ARPLACE map for a belief about the cup (mean, 2x2 covariance in the table frame).
 
     The map's ``share`` is the blurred share of draws whose boundary contains a cell; its
@@ -272,7 +284,13 @@ def probability_map(model: ArplaceModel | PointDistributionModel, mean, cov, con
     else:
         share, arm_values = masks[0] / n, None
     share = soft(share)
-    return ProbabilityMap(box.origin, box.cell_size, calibration.cell(share) if calibration is not None else share,
-                          share=share, calibration=calibration,
-                          clipped_share=float(np.mean(model.first.outside_range(T))),
-                          belief=(float(o[0]), float(o[1])), arm_values=arm_values)
+    return ProbabilityMap(
+        box.origin,
+        box.cell_size,
+        calibration.cell(share) if calibration is not None else share,
+        share=share,
+        calibration=calibration,
+        clipped_share=float(np.mean(model.first.outside_range(T))),
+        belief=(float(o[0]), float(o[1])),
+        arm_values=arm_values,
+    )

@@ -17,8 +17,7 @@ class Progress:
     one-line summary when the stage ends. Nothing is printed when ``quiet``.
     """
 
-    def __init__(self, stage: str, total: int, *, unit: str = "items", quiet: bool = False,
-                 stream=None):
+    def __init__(self, stage: str, total: int, *, unit: str = "items", quiet: bool = False, stream=None):
         self.stage, self.total, self.unit, self.quiet = stage, max(int(total), 0), unit, quiet
         # Items done before this run (trials already stored): reported apart, not in the rate.
         self.already = 0
@@ -45,8 +44,9 @@ class Progress:
         eta = (self.total - self.done) / rate if rate > 0 else float("inf")
         eta = 0.0 if self.done >= self.total else eta
         bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
-        self.stream.write(f"\r{self.stage}: [{bar}] {self.done}/{self.total} {self.unit} "
-                          f"{rate:,.0f}/s ETA {_fmt(eta)}   ")
+        self.stream.write(
+            f"\r{self.stage}: [{bar}] {self.done}/{self.total} {self.unit} {rate:,.0f}/s ETA {_fmt(eta)}   "
+        )
         self.stream.flush()
 
     def __exit__(self, exc_type, exc, tb) -> None:

@@ -78,8 +78,10 @@ class ArplaceScenario:
             raise ConfigError("scenario.robot must name a built-in robot or a robot description file")
         for name, pose in (("table", self.table), ("robot_start", self.robot_start)):
             if max(abs(pose.x), abs(pose.y)) > WORLD_HALF_SIZE:
-                raise ConfigError(f"scenario.{name} (x={pose.x:g}, y={pose.y:g}) is more than {WORLD_HALF_SIZE:g} m "
-                                  f"from the world's origin")
+                raise ConfigError(
+                    f"scenario.{name} (x={pose.x:g}, y={pose.y:g}) is more than {WORLD_HALF_SIZE:g} m "
+                    f"from the world's origin"
+                )
         check_cup_on_table(self.cup.x, self.cup.y, "scenario.cup")
         if len(self.belief.mean) not in (0, 2):
             raise ConfigError(f"scenario.belief.mean must be (x, y) or empty, not {shown(self.belief.mean)}")
@@ -112,8 +114,12 @@ class ArplaceScenario:
     def with_belief(self, mean, cov) -> "ArplaceScenario":
         """The scenario with the belief N(mean, cov) (table-top frame)."""
         cov = check_covariance(cov)
-        return dataclasses.replace(self, belief=CupBelief([float(v) for v in np.asarray(mean, float).reshape(2)],
-                                                          [float(v) for v in cov.reshape(4)]))
+        return dataclasses.replace(
+            self,
+            belief=CupBelief(
+                [float(v) for v in np.asarray(mean, float).reshape(2)], [float(v) for v in cov.reshape(4)]
+            ),
+        )
 
 
 def scenario_robot(scenario: ArplaceScenario) -> Robot:
@@ -133,15 +139,18 @@ def scenario_robot(scenario: ArplaceScenario) -> Robot:
         try:
             found.AddPackageXml(str(path))
         except Exception as e:
-            raise ConfigError(f"scenario.package_xmls: {path} is not a package.xml Drake can read: "
-                              f"{str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__}") from None
+            raise ConfigError(
+                f"scenario.package_xmls: {path} is not a package.xml Drake can read: "
+                f"{str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__}"
+            ) from None
         packages.update({name: found.GetPath(name) for name in found.GetPackageNames()})
     description = dataclasses.replace(robot.description, packages={**packages, **robot.description.packages})
     return load_robot(description)
 
 
-def load_scenario(path: str | pathlib.Path | None = None, *, data: str | None = None,
-                  robot: Robot | None = None) -> ArplaceScenario:
+def load_scenario(
+    path: str | pathlib.Path | None = None, *, data: str | None = None, robot: Robot | None = None
+) -> ArplaceScenario:
     """Loads and validates an :class:`ArplaceScenario` (the defaults when neither is given).
 
     A relative ``robot`` file and ``package_xmls`` are taken relative to the file's folder.
@@ -172,8 +181,10 @@ def load_scenario(path: str | pathlib.Path | None = None, *, data: str | None = 
     except ConfigError as e:
         raise ConfigError(f"{what}: {e}") from None
     if scenario.arm and scenario.arm not in loaded.arm_names():
-        raise ConfigError(f"{what}: arm {shown(scenario.arm)} is not an arm of robot {loaded.name} (its arms: "
-                          f"{', '.join(loaded.arm_names())})")
+        raise ConfigError(
+            f"{what}: arm {shown(scenario.arm)} is not an arm of robot {loaded.name} (its arms: "
+            f"{', '.join(loaded.arm_names())})"
+        )
     s = scenario.robot_start
     loaded.check_start(scenario.table, (s.x, s.y, s.theta), f"{what}: robot_start")
     return scenario

@@ -56,11 +56,13 @@ class SceneModels:
     @property
     def finger_q(self) -> dict:
         """Indices in q of each arm's finger joints, by arm name."""
-        return {a.name: np.array([self._q_index(j) for j in a.gripper.finger_joints])
-                for a in self.robot.description.arms}
+        return {
+            a.name: np.array([self._q_index(j) for j in a.gripper.finger_joints]) for a in self.robot.description.arms
+        }
 
-    def robot_positions(self, base=(0.0, 0.0, 0.0), arms: dict | None = None,
-                        fingers: float | None = None) -> np.ndarray:
+    def robot_positions(
+        self, base=(0.0, 0.0, 0.0), arms: dict | None = None, fingers: float | None = None
+    ) -> np.ndarray:
         """A full plant position vector for the robot, cup and table at their defaults.
 
         Args:
@@ -77,8 +79,9 @@ class SceneModels:
         return q
 
 
-def AddScene(plant: MultibodyPlant, scenario: ArplaceScenario, *, robot: Robot | str | None = None,
-             cup: str = "free") -> SceneModels:
+def AddScene(
+    plant: MultibodyPlant, scenario: ArplaceScenario, *, robot: Robot | str | None = None, cup: str = "free"
+) -> SceneModels:
     """Adds the robot, the table and the cup to a plant (not finalized).
 
     Args:
@@ -98,8 +101,11 @@ def AddScene(plant: MultibodyPlant, scenario: ArplaceScenario, *, robot: Robot |
     except Exception as e:
         raise ModelError(f"cannot parse the scene models: {e}") from None
     t = scenario.table
-    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("table", table),
-                     RigidTransform(RollPitchYaw(0, 0, t.yaw), [t.x, t.y, 0.0]))
+    plant.WeldFrames(
+        plant.world_frame(),
+        plant.GetFrameByName("table", table),
+        RigidTransform(RollPitchYaw(0, 0, t.yaw), [t.x, t.y, 0.0]),
+    )
     cup_body = plant.GetBodyByName("cup", cup_instance)
     X_WO = frames.rigid(frames.X_WO(t, (scenario.cup.x, scenario.cup.y)))
     if cup == "weld":
@@ -126,8 +132,13 @@ def AddScene(plant: MultibodyPlant, scenario: ArplaceScenario, *, robot: Robot |
     return SceneModels(plant=plant, robot=robot, robot_instances=instances, table=table, cup=cup_instance)
 
 
-def MakeSceneDiagram(scenario: ArplaceScenario, *, robot: Robot | str | None = None, time_step: float = 0.002,
-                     meshcat: Meshcat | None = None):
+def MakeSceneDiagram(
+    scenario: ArplaceScenario,
+    *,
+    robot: Robot | str | None = None,
+    time_step: float = 0.002,
+    meshcat: Meshcat | None = None,
+):
     """A diagram with the plant and scene graph of the scenario and robot (and Meshcat if given).
 
     Returns:
@@ -138,14 +149,18 @@ def MakeSceneDiagram(scenario: ArplaceScenario, *, robot: Robot | str | None = N
     models = AddScene(plant, scenario, robot=robot)
     plant.Finalize()
     if meshcat is not None:
-        MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat,
-                                       MeshcatVisualizerParams(role=Role.kIllustration))
+        MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, MeshcatVisualizerParams(role=Role.kIllustration))
     return builder.Build(), models
 
 
-def MakeCollisionChecker(scenario: ArplaceScenario, *, robot: Robot | str | None = None, cup: str = "weld",
-                         env_padding: float = 0.0,
-                         edge_step_size: float = 0.02) -> tuple[SceneGraphCollisionChecker, SceneModels]:
+def MakeCollisionChecker(
+    scenario: ArplaceScenario,
+    *,
+    robot: Robot | str | None = None,
+    cup: str = "weld",
+    env_padding: float = 0.0,
+    edge_step_size: float = 0.02,
+) -> tuple[SceneGraphCollisionChecker, SceneModels]:
     """A collision checker for the robot against the table and the cup.
 
     Args:
@@ -166,13 +181,14 @@ def MakeCollisionChecker(scenario: ArplaceScenario, *, robot: Robot | str | None
     diagram = builder.Build()
     robots = models.robot_instances.all() + ([models.cup] if cup == "slide" else [])
     checker = SceneGraphCollisionChecker(
-        model=diagram, robot_model_instances=robots,
-        edge_step_size=edge_step_size, env_collision_padding=env_padding)
+        model=diagram, robot_model_instances=robots, edge_step_size=edge_step_size, env_collision_padding=env_padding
+    )
     # The checker owns a copy of the diagram; keep the plant handle it uses.
     models.plant = checker.plant()
     if cup == "slide":
-        checker.SetCollisionFilteredBetween(models.plant.GetBodyByName("cup"), models.plant.GetBodyByName("table"),
-                                            True)
+        checker.SetCollisionFilteredBetween(
+            models.plant.GetBodyByName("cup"), models.plant.GetBodyByName("table"), True
+        )
     return checker, models
 
 

@@ -50,4 +50,5 @@ def check_cup_on_table(x: float, y: float, what: str = "cup") -> None:
     if not (math.isfinite(x) and math.isfinite(y)) or not on_table([[x, y]])[0]:
         raise ConfigError(
             f"{what} pose (x={x}, y={y}) is off the table top: the cup's centre must lie "
-            f"within |x| <= {hx:.3f} and |y| <= {hy:.3f} m of the table centre")
+            f"within |x| <= {hx:.3f} and |y| <= {hy:.3f} m of the table centre"
+        )

@@ -45,9 +45,10 @@ def compose_checked(text: str, what: str):
         if id(node) in sizes:
             return sizes[id(node)]
         if depth > MAX_YAML_DEPTH:
-            raise ConfigError(f"{what}: line {node.start_mark.line + 1}: values are nested more than "
-                              f"{MAX_YAML_DEPTH} levels deep")
-        sizes[id(node)] = 1                       # a node reached again while counting: a cycle
+            raise ConfigError(
+                f"{what}: line {node.start_mark.line + 1}: values are nested more than {MAX_YAML_DEPTH} levels deep"
+            )
+        sizes[id(node)] = 1  # a node reached again while counting: a cycle
         n = 1
         if isinstance(node, yaml.SequenceNode):
             n += sum(size(c, depth + 1) for c in node.value)
@@ -56,16 +57,19 @@ def compose_checked(text: str, what: str):
             for k, v in node.value:
                 if isinstance(k, yaml.ScalarNode):
                     if k.value in seen:
-                        raise ConfigError(f"{what}: line {k.start_mark.line + 1}: key {shown(k.value)} is given "
-                                          f"twice in one mapping")
+                        raise ConfigError(
+                            f"{what}: line {k.start_mark.line + 1}: key {shown(k.value)} is given twice in one mapping"
+                        )
                     seen.add(k.value)
                 n += size(k, depth + 1) + size(v, depth + 1)
         sizes[id(node)] = min(n, MAX_YAML_NODES + 1)
         return sizes[id(node)]
 
     if root is not None and size(root) > MAX_YAML_NODES:
-        raise ConfigError(f"{what}: its aliases expand to more than {MAX_YAML_NODES:,} values; "
-                          f"a configuration is far smaller (an alias bomb?)")
+        raise ConfigError(
+            f"{what}: its aliases expand to more than {MAX_YAML_NODES:,} values; "
+            f"a configuration is far smaller (an alias bomb?)"
+        )
     return root
 
 
@@ -107,8 +111,9 @@ def plain_data(root, what: str):
 T = TypeVar("T")
 
 
-def load_yaml(schema: type[T], path: str | pathlib.Path | None = None, *, data: str | None = None,
-              what: str | None = None) -> T:
+def load_yaml(
+    schema: type[T], path: str | pathlib.Path | None = None, *, data: str | None = None, what: str | None = None
+) -> T:
     """Loads a dataclass from a YAML file or string; unknown keys and bad types are errors.
 
     Args:
@@ -132,8 +137,9 @@ def load_yaml(schema: type[T], path: str | pathlib.Path | None = None, *, data: 
         except FileError as e:
             raise ConfigError(str(e)) from None
         if not text.strip():
-            raise ConfigError(f"{what} is empty; write the {schema.__name__} keys into it, or leave the file out "
-                              f"for the defaults")
+            raise ConfigError(
+                f"{what} is empty; write the {schema.__name__} keys into it, or leave the file out for the defaults"
+            )
     else:
         text = data if data is not None else ""
         if not text.strip():
@@ -203,8 +209,6 @@ def _check_value(t, value, what: str, here: str) -> None:
         (item,) = typing.get_args(t)[:1] or (typing.Any,)
         for i, v in enumerate(value):
             _check_value(item, v, what, f"{here}[{i}]")
-
-
 
 
 def typed(schema, data: dict, default):

@@ -51,9 +51,12 @@ import numpy as np
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="smaller samples (for a smoke run)")
-    ap.add_argument("--drake-map", action="store_true",
-                    help="build the 10 cm / 50 points / 8 rolls map with the drake backend for real "
-                         "(about 10 minutes) instead of estimating its time")
+    ap.add_argument(
+        "--drake-map",
+        action="store_true",
+        help="build the 10 cm / 50 points / 8 rolls map with the drake backend for real "
+        "(about 10 minutes) instead of estimating its time",
+    )
     ap.add_argument("--oracle-samples", type=int, default=2000)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--robot", help="a robot description: measure its arm with the numeric backend")
@@ -66,6 +69,7 @@ def main() -> None:
         return
 
     import logging
+
     logging.getLogger("drake").setLevel(logging.WARNING)
     from arplace_drake import capability_map as cm
     from arplace_drake import kinematics as K
@@ -100,7 +104,7 @@ def main() -> None:
         i, j, k = rng.integers(0, n, 2).tolist() + [int(rng.integers(0, n - run))]
         chunks.append(np.array([(i * n + j) * n + k + d for d in range(run)]))
     results: dict = {}
-    pool = cm.worker_pool(0, dconfig)           # workers start and build their IK before the clock
+    pool = cm.worker_pool(0, dconfig)  # workers start and build their IK before the clock
     t = time.perf_counter()
     cm.run_jobs(cm.drake_chunk, cm.drake_jobs(dconfig, chunks, range(len(chunks))), results.__setitem__, 0, pool)
     drake_seconds = time.perf_counter() - t
@@ -113,14 +117,18 @@ def main() -> None:
     in_reach = np.linalg.norm(X_all[:, :3, 3], axis=1) <= ik.reach_bound + 1e-9
     out["drake_sample_frames"] = int(n_frames)
     out["drake_sample_in_reach_share"] = round(float(in_reach.mean()), 3)
-    out["map_in_reach_share"] = round(float(np.mean(np.linalg.norm(
-        L.centres()[:, None] + L.radius * L.normals[None], axis=-1) <= ik.reach_bound)), 3)
+    out["map_in_reach_share"] = round(
+        float(np.mean(np.linalg.norm(L.centres()[:, None] + L.radius * L.normals[None], axis=-1) <= ik.reach_bound)), 3
+    )
     out["drake_frames_per_s"] = round(n_frames / drake_seconds, 1)
     out["drake_in_reach_frames_per_s"] = round(in_reach.sum() / drake_seconds, 1)
     out["backend_agreement"] = round(float(np.mean(drake_bits == analytic_bits)), 4)
     out["backend_confusion"] = {
-        "tp": int(np.sum(drake_bits & analytic_bits)), "tn": int(np.sum(~drake_bits & ~analytic_bits)),
-        "fp": int(np.sum(drake_bits & ~analytic_bits)), "fn": int(np.sum(~drake_bits & analytic_bits))}
+        "tp": int(np.sum(drake_bits & analytic_bits)),
+        "tn": int(np.sum(~drake_bits & ~analytic_bits)),
+        "fp": int(np.sum(drake_bits & ~analytic_bits)),
+        "fn": int(np.sum(~drake_bits & analytic_bits)),
+    }
     m_cold = 150 if args.quick else 400
 
     def cold_rate(frames):
@@ -132,7 +140,8 @@ def main() -> None:
     out["cold_frames_per_s"] = cold_rate(X_all[rng.choice(len(X_all), m_cold, replace=False)])
     reach_idx = np.flatnonzero(in_reach)
     out["cold_in_reach_frames_per_s"] = cold_rate(
-        X_all[rng.choice(reach_idx, min(m_cold, len(reach_idx)), replace=False)])
+        X_all[rng.choice(reach_idx, min(m_cold, len(reach_idx)), replace=False)]
+    )
     out["drake_speedup"] = round(out["drake_frames_per_s"] / out["cold_frames_per_s"], 2)
     out["drake_speedup_in_reach"] = round(out["drake_in_reach_frames_per_s"] / out["cold_in_reach_frames_per_s"], 2)
 
@@ -147,8 +156,9 @@ def main() -> None:
         out["drake_map_10cm_agreement"] = round(float(np.mean(m._bits() == ref._bits())), 4)
     else:
         Ls = cm.Layout(small, cm.resolve_extent(small, ik.reach_bound))
-        in_reach_frames = small.n_rolls * int(np.sum(np.linalg.norm(
-            Ls.centres()[:, None] + Ls.radius * Ls.normals[None], axis=-1) <= ik.reach_bound))
+        in_reach_frames = small.n_rolls * int(
+            np.sum(np.linalg.norm(Ls.centres()[:, None] + Ls.radius * Ls.normals[None], axis=-1) <= ik.reach_bound)
+        )
         out["drake_map_10cm_seconds"] = round(in_reach_frames / out["drake_in_reach_frames_per_s"], 1)
         out["drake_map_10cm_measured"] = False
 
@@ -194,6 +204,7 @@ def robot_bench(args) -> dict:
     """The --robot measurements (see the module docstring)."""
     import logging
     import tempfile
+
     logging.getLogger("drake").setLevel(logging.WARNING)
     from arplace_drake import capability_map as cm
     from arplace_drake.capability_map import numeric as nm
@@ -203,8 +214,12 @@ def robot_bench(args) -> dict:
     robot = load_robot(args.robot)
     arm = robot.default_arm(args.arm)
     config = cm.config_for_arm(robot, arm)
-    out: dict = {"robot": robot.name, "arm": arm, "backend": config.backend,
-                 "map": {"voxel_size": config.voxel_size, "n_points": config.n_points, "n_rolls": config.n_rolls}}
+    out: dict = {
+        "robot": robot.name,
+        "arm": arm,
+        "backend": config.backend,
+        "map": {"voxel_size": config.voxel_size, "n_points": config.n_points, "n_rolls": config.n_rolls},
+    }
     if config.backend != "numeric":
         raise SystemExit(f"{robot.name}'s arm {arm} has a closed form; run without --robot for it")
 
@@ -222,8 +237,12 @@ def robot_bench(args) -> dict:
             out["numeric_build_seconds"] = round(time.perf_counter() - t, 1)
         out["numeric_build_measured_here"] = True
     info = cmap.info()
-    out.update(voxels=info["voxels"], voxels_reachable=info["voxels_reachable"], d_max=info["d_max"],
-               d_mean_reachable=round(info["d_mean_reachable"], 1))
+    out.update(
+        voxels=info["voxels"],
+        voxels_reachable=info["voxels_reachable"],
+        d_max=info["d_max"],
+        d_mean_reachable=round(info["d_mean_reachable"], 1),
+    )
     ik = nm.numeric_ik(config)
     out["reach_sampled"] = round(nm.reach_of_samples(ik), 3)
     out["reach_link_lengths"] = round(cm.DrakeIk(dataclasses.replace(config, backend="drake")).reach_bound, 3)
@@ -253,23 +272,29 @@ def robot_bench(args) -> dict:
     out["drake_frames_per_s"] = round(b.size / drake_seconds, 1)
     out["numeric_speedup_vs_drake"] = round(out["numeric_frames_per_s"] / out["drake_frames_per_s"], 1)
     out["numeric_drake_agreement"] = round(float(np.mean(a == b)), 4)
-    out["numeric_drake_confusion"] = {"tp": int(np.sum(a & b)), "tn": int(np.sum(~a & ~b)),
-                                      "fp": int(np.sum(a & ~b)), "fn": int(np.sum(~a & b))}
+    out["numeric_drake_confusion"] = {
+        "tp": int(np.sum(a & b)),
+        "tn": int(np.sum(~a & ~b)),
+        "fp": int(np.sum(a & ~b)),
+        "fn": int(np.sum(~a & b)),
+    }
 
     # 3. The oracle: random workspace poses, and the map's own frames.
     n_oracle = 200 if args.quick else args.oracle_samples
-    val = cm.compare_with_ik_oracle(cmap, n_samples=n_oracle, seed=args.seed,
-                                    radius=nm.reach_of_samples(ik) + config.numeric_margin)
+    val = cm.compare_with_ik_oracle(
+        cmap, n_samples=n_oracle, seed=args.seed, radius=nm.reach_of_samples(ik) + config.numeric_margin
+    )
     out["oracle_agreement"] = round(val["pose"]["agreement"], 4)
     out["oracle_confusion"] = {k: val["pose"][k] for k in ("tp", "tn", "fp", "fn")}
     out["oracle_position_agreement"] = round(val["position"]["agreement"], 4)
     out["oracle_samples"] = val["n_samples"]
     bits = cmap._bits()
     vox = rng.choice(np.flatnonzero(bits.any(axis=(1, 2))), n_oracle // 2)
-    frames = L.frames(vox)                                      # (V, P, K, 4, 4)
+    frames = L.frames(vox)  # (V, P, K, 4, 4)
     j, k = rng.integers(0, config.n_points, len(vox)), rng.integers(0, config.n_rolls, len(vox))
-    own = cm.compare_with_ik_oracle(cmap, poses=frames[np.arange(len(vox)), j, k], seed=args.seed + 1,
-                                    interpolate=False)
+    own = cm.compare_with_ik_oracle(
+        cmap, poses=frames[np.arange(len(vox)), j, k], seed=args.seed + 1, interpolate=False
+    )
     out["self_frames_agreement"] = round(own["pose"]["agreement"], 4)
     out["self_frames_confusion"] = {k2: own["pose"][k2] for k2 in ("tp", "tn", "fp", "fn")}
     fp = val["pose"]["fp"] + own["pose"]["fp"]
@@ -284,14 +309,19 @@ def robot_bench(args) -> dict:
     pc_live = nm.in_reach(Lp, nm.numeric_ik(pc), np.arange(Lp.n_voxels), pc.numeric_margin)
     pruns = _voxel_runs(Lp, pc_live, 6 if args.quick else 40, 3, rng)
     got: dict = {}
-    cm.run_jobs(nm.numeric_chunk, {i: (dataclasses.asdict(pc), Lp.extent, r) for i, r in enumerate(pruns)},
-                got.__setitem__, 0)
+    cm.run_jobs(
+        nm.numeric_chunk, {i: (dataclasses.asdict(pc), Lp.extent, r) for i, r in enumerate(pruns)}, got.__setitem__, 0
+    )
     mine = np.concatenate([got[i] for i in range(len(pruns))])
     truth = ref._bits()[np.concatenate(pruns)]
     out["powercube_frames"] = int(mine.size)
     out["powercube_numeric_vs_closed_form"] = round(float(np.mean(mine == truth)), 4)
-    out["powercube_confusion"] = {"tp": int(np.sum(mine & truth)), "tn": int(np.sum(~mine & ~truth)),
-                                  "fp": int(np.sum(mine & ~truth)), "fn": int(np.sum(~mine & truth))}
+    out["powercube_confusion"] = {
+        "tp": int(np.sum(mine & truth)),
+        "tn": int(np.sum(~mine & ~truth)),
+        "fp": int(np.sum(mine & ~truth)),
+        "fn": int(np.sum(~mine & truth)),
+    }
     return out
 
 

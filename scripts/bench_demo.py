@@ -33,8 +33,19 @@ def main(argv=None) -> int:
     parser.add_argument("--trial-cache", action="store_true", help="let the demo reuse cached trials")
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="bench-demo-") as out:
-        cmd = [sys.executable, "-m", "arplace_drake.cli", "demo", "--profile", args.profile, "--robot", args.robot,
-               "--out", out, "--json"]
+        cmd = [
+            sys.executable,
+            "-m",
+            "arplace_drake.cli",
+            "demo",
+            "--profile",
+            args.profile,
+            "--robot",
+            args.robot,
+            "--out",
+            out,
+            "--json",
+        ]
         cmd += ["--cache-dir", args.cache_dir] if args.cache_dir else []
         cmd += [] if args.trial_cache else ["--no-trial-cache"]
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -47,9 +58,19 @@ def main(argv=None) -> int:
             return p.returncode
         summary = json.loads(p.stdout)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    print(json.dumps({"profile": args.profile, "robot": args.robot, "trial_cache": args.trial_cache,
-                      "wall_seconds": round(wall, 1), "cpu_seconds": round(cpu, 1),
-                      "stages": summary.get("stages", [])}, sort_keys=True))
+    print(
+        json.dumps(
+            {
+                "profile": args.profile,
+                "robot": args.robot,
+                "trial_cache": args.trial_cache,
+                "wall_seconds": round(wall, 1),
+                "cpu_seconds": round(cpu, 1),
+                "stages": summary.get("stages", []),
+            },
+            sort_keys=True,
+        )
+    )
     return 0
 
 

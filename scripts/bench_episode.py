@@ -44,6 +44,7 @@ def main() -> None:
     ap.add_argument("--online-trials", type=int, default=0, help="episodes per cell and strategy of the online row")
     args = ap.parse_args()
     import logging
+
     logging.getLogger("drake").setLevel(logging.WARNING)
     sys.path.insert(0, __file__.rsplit("/", 1)[0])
     from bench_trials import regions
@@ -68,18 +69,28 @@ def main() -> None:
         cov = [0.0, 0.0025, 0.01][(i // 3) % 3]
         o = X_WO(sc.table, cup)[:2, 3]
         (x0, x1), (y0, y1) = area
-        spec = TrialSpec(cup_mean=list(cup), cup_cov=[cov, 0, 0, cov], judge="physics", arm="right",
-                         base_goal=[float(o[0] + rng.uniform(x0, x1)), float(o[1] + rng.uniform(y0, y1))],
-                         seed=int(rng.integers(1 << 30)))
+        spec = TrialSpec(
+            cup_mean=list(cup),
+            cup_cov=[cov, 0, 0, cov],
+            judge="physics",
+            arm="right",
+            base_goal=[float(o[0] + rng.uniform(x0, x1)), float(o[1] + rng.uniform(y0, y1))],
+            seed=int(rng.integers(1 << 30)),
+        )
         judged = runner.run(spec)
-        ep = MakeArplaceEpisode(sc.with_cup(judged.cup_true).with_belief(cup, np.diag([cov, cov])), strategy="goal",
-                                goal=spec.base_goal, runner=runner, config=EpisodeConfig(arm="right", seed=spec.seed))
+        ep = MakeArplaceEpisode(
+            sc.with_cup(judged.cup_true).with_belief(cup, np.diag([cov, cov])),
+            strategy="goal",
+            goal=spec.base_goal,
+            runner=runner,
+            config=EpisodeConfig(arm="right", seed=spec.seed),
+        )
         r = run_episode(ep, seed=spec.seed)
         sim, wall = sim + r.sim_seconds, wall + r.wall_seconds
         pairs.append((judged.outcome.value, r.outcome, "judge_wall" in judged.timings and r.arm != ""))
         print(f"\r{i + 1}/{args.trials} episodes", end="", file=sys.stderr, flush=True)
     print(file=sys.stderr)
-    if not pairs:                                   # --trials 0: the online row only
+    if not pairs:  # --trials 0: the online row only
         if args.pdm and args.online_trials:
             out["online"] = online_row(args, robot, runner, sc)
         json.dump(out, sys.stdout, sort_keys=True)
@@ -88,8 +99,9 @@ def main() -> None:
     both = [(a, b) for a, b, j in pairs if j]
     out["episode_physics_agreement"] = round(float(np.mean([a == b for a, b, _ in pairs])), 3)
     out["episode_physics_agreement_on_judged"] = round(float(np.mean([a == b for a, b in both])), 3) if both else None
-    out["episode_physics_success_agreement"] = round(float(np.mean(
-        [(a == "success") == (b == "success") for a, b, _ in pairs])), 3)
+    out["episode_physics_success_agreement"] = round(
+        float(np.mean([(a == "success") == (b == "success") for a, b, _ in pairs])), 3
+    )
     out["judged"] = len(both)
     out["confusion"] = {f"{a}|{b}": c for (a, b), c in sorted(collections.Counter((a, b) for a, b, _ in pairs).items())}
     out["episode_realtime_factor"] = round(sim / wall, 2)
@@ -110,14 +122,21 @@ def online_row(args, robot, runner, sc) -> dict:
     from arplace_drake.systems.diagrams import MakeArplaceEpisode, run_episode
     from arplace_drake.systems.episode import EpisodeConfig
     from arplace_drake.trials.spec import TrialSpec, draw_true_cup
+
     model = ArplaceModel.load(args.pdm)
     run = RunSettings(robot=robot)
     offset, _ = a_priori_fixed_offset(run.capmap(), run)
     base = EpisodeConfig(arm="right", online=True, replan_threshold=0.10, commit_distance=0.5)
-    strategies = {"arplace_one_shot": ("arplace", dataclasses.replace(base, online=False)),
-                  "arplace_online": ("arplace", base), "fixed_online": ("fixed", base)}
-    row: dict = {"fixed_offset": [round(float(v), 3) for v in offset], "trials_per_cell": args.online_trials,
-                 "cups": [list(c) for c in TABLE2_CUPS]}
+    strategies = {
+        "arplace_one_shot": ("arplace", dataclasses.replace(base, online=False)),
+        "arplace_online": ("arplace", base),
+        "fixed_online": ("fixed", base),
+    }
+    row: dict = {
+        "fixed_offset": [round(float(v), 3) for v in offset],
+        "trials_per_cell": args.online_trials,
+        "cups": [list(c) for c in TABLE2_CUPS],
+    }
     for var in (0.01, 0.04):
         counts = {}
         for name, (strategy, config) in strategies.items():
@@ -126,17 +145,24 @@ def online_row(args, robot, runner, sc) -> dict:
                 cov = np.diag([var, var])
                 # The same episodes (true cups, noise, planner seeds) for every strategy.
                 for s in trial_seeds("episode", args.seed, args.online_trials, block=3 * k + (var == 0.04)):
-                    true_cup = draw_true_cup(TrialSpec(cup_mean=list(cup), cup_cov=[var, 0, 0, var], seed=s),
-                                             np.random.default_rng(s))
-                    scenario = dataclasses.replace(sc.with_cup(true_cup).with_belief(cup, cov),
-                                                   fixed_offset=[float(v) for v in offset])
-                    ep = MakeArplaceEpisode(scenario, model, strategy, runner=runner,
-                                            config=dataclasses.replace(config, seed=s))
+                    true_cup = draw_true_cup(
+                        TrialSpec(cup_mean=list(cup), cup_cov=[var, 0, 0, var], seed=s), np.random.default_rng(s)
+                    )
+                    scenario = dataclasses.replace(
+                        sc.with_cup(true_cup).with_belief(cup, cov), fixed_offset=[float(v) for v in offset]
+                    )
+                    ep = MakeArplaceEpisode(
+                        scenario, model, strategy, runner=runner, config=dataclasses.replace(config, seed=s)
+                    )
                     r = run_episode(ep, seed=s)
                     ok, n, replans = ok + (r.outcome == "success"), n + 1, replans + r.replans
             counts[name] = (ok, n)
-            row[f"{name}_C{var}"] = {"success_rate": round(ok / n, 3), "trials": n, "replans": replans,
-                                     "wall_seconds": round(time.perf_counter() - t, 1)}
+            row[f"{name}_C{var}"] = {
+                "success_rate": round(ok / n, 3),
+                "trials": n,
+                "replans": replans,
+                "wall_seconds": round(time.perf_counter() - t, 1),
+            }
             print(f"online row C={var} {name}: {ok}/{n}", file=sys.stderr, flush=True)
         row[f"p_online_vs_one_shot_C{var}"] = fisher(counts["arplace_online"], counts["arplace_one_shot"])
         row[f"p_online_vs_fixed_online_C{var}"] = fisher(counts["arplace_online"], counts["fixed_online"])

@@ -80,13 +80,14 @@ def main(argv=None) -> int:
     for k, cup in enumerate(tasks):
         rel = exploration.uniform(per, exploration.ExplorationConfig(), rng)
         specs += specs_around(cup, rel, [args.seed * 10_000_019 + k * 1_000_003 + i for i in range(per)])
-    specs = specs[:args.trials]
+    specs = specs[: args.trials]
     path = args.store or pathlib.Path(tempfile.mkdtemp()) / "load.sqlite"
 
     samples, stop = [], threading.Event()
 
     def sample():
         import sqlite3
+
         while not stop.is_set():
             try:
                 with sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=5) as db:
@@ -125,16 +126,29 @@ def main(argv=None) -> int:
             "samples_each_cup": timed(lambda: [store.samples("load", cup) for cup in tasks]),
             "outcomes": timed(lambda: store.outcomes("load")),
             "count": timed(lambda: store.count()),
-            "get_100": timed(lambda: [store.get(i) for i in ids[::max(1, n_all // 100)][:100]]),
+            "get_100": timed(lambda: [store.get(i) for i in ids[:: max(1, n_all // 100)][:100]]),
         }
         stored, distinct = store.count(), len(store.done(ids))
     at = {"10%": rss_at(0.1), "50%": rss_at(0.5), "90%": rss_at(0.9)}
-    print(json.dumps({
-        "trials": n_all, "workers": args.workers, "seconds": round(seconds, 1),
-        "trials_per_s": round(n_all / seconds, 1), "peak_rss_mb": round(max(r for _, r in samples), 1),
-        "rss_mb_at": at, "rss_growth": round(at["90%"] / at["10%"], 3) if at["10%"] and at["90%"] else None,
-        "query_ms": query_ms, "stored": stored, "distinct_ids": distinct, "store": str(path),
-        "store_mb": round(path.stat().st_size / 2**20, 1)}, sort_keys=True))
+    print(
+        json.dumps(
+            {
+                "trials": n_all,
+                "workers": args.workers,
+                "seconds": round(seconds, 1),
+                "trials_per_s": round(n_all / seconds, 1),
+                "peak_rss_mb": round(max(r for _, r in samples), 1),
+                "rss_mb_at": at,
+                "rss_growth": round(at["90%"] / at["10%"], 3) if at["10%"] and at["90%"] else None,
+                "query_ms": query_ms,
+                "stored": stored,
+                "distinct_ids": distinct,
+                "store": str(path),
+                "store_mb": round(path.stat().st_size / 2**20, 1),
+            },
+            sort_keys=True,
+        )
+    )
     return 0
 
 

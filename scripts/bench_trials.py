@@ -43,20 +43,28 @@ def regions(robot) -> dict:
     40 cm (wrong belief) behind the rectangle's near edge.
     """
     if robot.is_default:
-        return {"throughput": ((-0.6, 0.6), (-1.0, -0.2)), "natural": ((-0.35, 0.35), (-0.75, -0.45)),
-                "wrong": ((-0.25, 0.3), (-0.7, -0.5))}
+        return {
+            "throughput": ((-0.6, 0.6), (-1.0, -0.2)),
+            "natural": ((-0.35, 0.35), (-0.75, -0.45)),
+            "wrong": ((-0.25, 0.3), (-0.7, -0.5)),
+        }
     (x0, y0), (x1, y1) = robot.exploration_box()
     w = 0.4 * (x1 - x0) / 2
-    return {"throughput": ((x0, x1), (y0, y1)), "natural": ((-w, w), (y1 - 0.5, y1 - 0.05)),
-            "wrong": ((-0.75 * w, 0.75 * w), (y1 - 0.4, y1 - 0.2))}
+    return {
+        "throughput": ((x0, x1), (y0, y1)),
+        "natural": ((-w, w), (y1 - 0.5, y1 - 0.05)),
+        "wrong": ((-0.75 * w, 0.75 * w), (y1 - 0.4, y1 - 0.2)),
+    }
 
 
 def default_specs(n, rng, robot, cup=(0.0, -0.2), cov=0.0):
     from arplace_drake.trials import specs_around
+
     (x0, x1), (y0, y1) = regions(robot)["throughput"]
     draws = [(rng.uniform(x0, x1), rng.uniform(y0, y1), int(rng.integers(1 << 30))) for _ in range(n)]
-    return specs_around(cup, [d[:2] for d in draws], [d[2] for d in draws], cov=cov, arm=robot.default_arm(),
-                        robot=robot.spec_robot)
+    return specs_around(
+        cup, [d[:2] for d in draws], [d[2] for d in draws], cov=cov, arm=robot.default_arm(), robot=robot.spec_robot
+    )
 
 
 def main() -> None:
@@ -67,6 +75,7 @@ def main() -> None:
     ap.add_argument("--robot", help="a robot description (default: the B21)")
     args = ap.parse_args()
     import logging
+
     logging.getLogger("drake").setLevel(logging.WARNING)
     from arplace_drake.frames import X_WO as cup_in_world
     from arplace_drake.robot import load_robot
@@ -99,11 +108,13 @@ def main() -> None:
         judged = [(a, b) for a, b, j in pairs if j]
         out[f"{prefix}agreement"] = round(float(np.mean([a == b for a, b, _ in pairs])), 3)
         out[f"{prefix}agreement_on_judged"] = round(float(np.mean([a == b for a, b in judged])), 3) if judged else None
-        out[f"{prefix}success_agreement_on_judged"] = round(float(np.mean(
-            [(a == "success") == (b == "success") for a, b in judged])), 3) if judged else None
+        out[f"{prefix}success_agreement_on_judged"] = (
+            round(float(np.mean([(a == "success") == (b == "success") for a, b in judged])), 3) if judged else None
+        )
         out[f"{prefix}trials"], out[f"{prefix}judged"] = len(pairs), len(judged)
-        out[f"{prefix}confusion"] = {f"{a}|{b}": c for (a, b), c in
-                                     sorted(collections.Counter((a, b) for a, b in judged).items())}
+        out[f"{prefix}confusion"] = {
+            f"{a}|{b}": c for (a, b), c in sorted(collections.Counter((a, b) for a, b in judged).items())
+        }
 
     m = 40 if args.quick else args.agreement_trials
     natural = []
@@ -112,18 +123,33 @@ def main() -> None:
         cov = [0.0, 0.0025, 0.01][(i // 3) % 3]
         o = cup_in_world(TrialSpec().table, cup)[:2, 3]
         (x0, x1), (y0, y1) = area["natural"]
-        natural.append(TrialSpec(cup_mean=list(cup), cup_cov=[cov, 0, 0, cov],
-                                 base_goal=[float(o[0] + rng.uniform(x0, x1)), float(o[1] + rng.uniform(y0, y1))],
-                                 seed=int(rng.integers(1 << 30)), arm=arm, robot=name))
+        natural.append(
+            TrialSpec(
+                cup_mean=list(cup),
+                cup_cov=[cov, 0, 0, cov],
+                base_goal=[float(o[0] + rng.uniform(x0, x1)), float(o[1] + rng.uniform(y0, y1))],
+                seed=int(rng.integers(1 << 30)),
+                arm=arm,
+                robot=name,
+            )
+        )
     agreement(natural, "kinematic_physics_")
     wrong = []
     for i in range(m // 2):
         off = rng.uniform(-0.04, 0.04, 2)
         o = cup_in_world(TrialSpec().table, (0.0, -0.2))[:2, 3]
         (x0, x1), (y0, y1) = area["wrong"]
-        wrong.append(TrialSpec(cup_mean=[0.0, -0.2], cup_cov=[0.0] * 4, cup_true=[float(off[0]), float(-0.2 + off[1])],
-                               base_goal=[float(o[0] + rng.uniform(x0, x1)), float(o[1] + rng.uniform(y0, y1))],
-                               seed=int(rng.integers(1 << 30)), arm=arm, robot=name))
+        wrong.append(
+            TrialSpec(
+                cup_mean=[0.0, -0.2],
+                cup_cov=[0.0] * 4,
+                cup_true=[float(off[0]), float(-0.2 + off[1])],
+                base_goal=[float(o[0] + rng.uniform(x0, x1)), float(o[1] + rng.uniform(y0, y1))],
+                seed=int(rng.integers(1 << 30)),
+                arm=arm,
+                robot=name,
+            )
+        )
     agreement(wrong, "wrong_belief_")
     ph = runner.physics
     out["physics_realtime_factor"] = round(ph.sim_seconds / ph.wall_seconds, 2)

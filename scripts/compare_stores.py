@@ -45,10 +45,20 @@ def compare(a_path: str, b_path: str) -> dict:
     changed = [t for t in common if a[t][:3] != b[t][:3]]
     details = sum(a[t][3] != b[t][3] for t in common if a[t][:3] == b[t][:3])
     diffs = [{"trial_id": t, "before": a[t][:2], "after": b[t][:2]} for t in changed[:10]]
-    return {"before": a_path, "after": b_path, "trials_before": len(a), "trials_after": len(b),
-            "only_before": len(only_a), "only_after": len(only_b), "changed": len(changed), "changed_details": details,
-            "same_ids": not only_a and not only_b, "same_outcomes": not changed,
-            "identical": not only_a and not only_b and not changed, "differences": diffs}
+    return {
+        "before": a_path,
+        "after": b_path,
+        "trials_before": len(a),
+        "trials_after": len(b),
+        "only_before": len(only_a),
+        "only_after": len(only_b),
+        "changed": len(changed),
+        "changed_details": details,
+        "same_ids": not only_a and not only_b,
+        "same_outcomes": not changed,
+        "identical": not only_a and not only_b and not changed,
+        "differences": diffs,
+    }
 
 
 def main() -> int:

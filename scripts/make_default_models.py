@@ -35,12 +35,21 @@ def cpu_seconds() -> float:
 
 def main(argv=None) -> int:
     from arplace_drake.robot.description import BUILTIN
+
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--robot", choices=BUILTIN, action="append", help="a built-in robot (default: all)")
-    parser.add_argument("--work", type=pathlib.Path, default=ROOT / "out" / "default-models",
-                        help="folder for the trial stores and maps (default: out/default-models)")
-    parser.add_argument("--out", type=pathlib.Path, default=ROOT / "models" / "arplace",
-                        help="where the models are written (default: models/arplace)")
+    parser.add_argument(
+        "--work",
+        type=pathlib.Path,
+        default=ROOT / "out" / "default-models",
+        help="folder for the trial stores and maps (default: out/default-models)",
+    )
+    parser.add_argument(
+        "--out",
+        type=pathlib.Path,
+        default=ROOT / "models" / "arplace",
+        help="where the models are written (default: models/arplace)",
+    )
     parser.add_argument("--workers", type=int, default=0, help="trial processes (default 0: one per core)")
     args = parser.parse_args(argv)
 
@@ -52,17 +61,22 @@ def main(argv=None) -> int:
     report = {}
     for name in args.robot or BUILTIN:
         t0, c0 = time.perf_counter(), cpu_seconds()
-        run = RunSettings(profile="demo", seed=0, out_dir=args.work / name, workers=args.workers, robot=name,
-                          quiet=False)
+        run = RunSettings(
+            profile="demo", seed=0, out_dir=args.work / name, workers=args.workers, robot=name, quiet=False
+        )
         model = fit_arplace_model(run, run_table1(run))
         path = args.out / f"{name}.npz"
         model.save(path)
         with TrialStore(run.out_dir / "trials.sqlite", readonly=True) as store:
             trials = store.count()
-        report[name] = {"file": str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path),
-                        "sha256": hashlib.sha256(path.read_bytes()).hexdigest(), "n_modes": int(model.n_modes_),
-                        "trials": trials, "wall_seconds": round(time.perf_counter() - t0, 1),
-                        "cpu_seconds": round(cpu_seconds() - c0, 1)}
+        report[name] = {
+            "file": str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path),
+            "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
+            "n_modes": int(model.n_modes_),
+            "trials": trials,
+            "wall_seconds": round(time.perf_counter() - t0, 1),
+            "cpu_seconds": round(cpu_seconds() - c0, 1),
+        }
         print(f"{name}: {report[name]}", file=sys.stderr)
     print(json.dumps(report, sort_keys=True))
     return 0

@@ -49,24 +49,50 @@ def main(argv=None) -> int:
 
     with TrialStore(args.store) as store:
         grid_specs = [s for g in goals for s in specs(g, args.trials, 1_000)]
-        ok = np.array([r.success for r in run_trials(grid_specs, store=store, tag="oracle-grid",
-                                                     workers=args.workers, quiet=False, stage="grid trials")])
+        ok = np.array(
+            [
+                r.success
+                for r in run_trials(
+                    grid_specs, store=store, tag="oracle-grid", workers=args.workers, quiet=False, stage="grid trials"
+                )
+            ]
+        )
         rates = ok.reshape(len(goals), args.trials).mean(axis=1)
         best = goals[int(np.argmax(rates))]
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             grid = probability_map(PointDistributionModel.load(args.pdm), cup, np.diag([var, var]), ArplaceConfig())
-        named = {"best_grid_goal": best, "arplace": tuple(arplace_goal(grid).tolist()),
-                 "fixed": tuple(fixed_goal(cup).tolist())}
+        named = {
+            "best_grid_goal": best,
+            "arplace": tuple(arplace_goal(grid).tolist()),
+            "fixed": tuple(fixed_goal(cup).tolist()),
+        }
         fresh = {}
         for name, goal in named.items():
-            res = run_trials(specs(goal, args.fresh, 900_000), store=store, tag=f"oracle-{name}",
-                             workers=args.workers, quiet=False, stage=f"{name} trials")
+            res = run_trials(
+                specs(goal, args.fresh, 900_000),
+                store=store,
+                tag=f"oracle-{name}",
+                workers=args.workers,
+                quiet=False,
+                stage=f"{name} trials",
+            )
             rate = float(np.mean([r.success for r in res]))
             fresh[name] = {"goal": [round(v, 4) for v in goal], "success_rate": round(rate, 3)}
-    print(json.dumps({"cup": cup, "variance": var, "trials_per_grid_goal": args.trials, "fresh_trials": args.fresh,
-                      "grid_best_rate": round(float(rates.max()), 3), "fresh": fresh,
-                      "grid": [[g[0], g[1], round(float(r), 3)] for g, r in zip(goals, rates)]}, sort_keys=True))
+    print(
+        json.dumps(
+            {
+                "cup": cup,
+                "variance": var,
+                "trials_per_grid_goal": args.trials,
+                "fresh_trials": args.fresh,
+                "grid_best_rate": round(float(rates.max()), 3),
+                "fresh": fresh,
+                "grid": [[g[0], g[1], round(float(r), 3)] for g, r in zip(goals, rates)],
+            },
+            sort_keys=True,
+        )
+    )
     return 0
 
 

@@ -48,22 +48,30 @@ class ArplaceSystem(LeafSystem):
 
     def __init__(self, model, config: ArplaceConfig | None = None, table: TablePose | None = None):
         super().__init__()
-        self.set_name("arplace")           # a readable default name, as Drake's own systems have
+        self.set_name("arplace")  # a readable default name, as Drake's own systems have
         self._model, self._config, self._table = ArplaceModel.of(model), config or ArplaceConfig(), table or TablePose()
         self._mean = self.DeclareVectorInputPort("cup_mean", 2)
         self._cov = self.DeclareVectorInputPort("cup_covariance", 4)
         depends = {self.input_port_ticket(self._mean.get_index()), self.input_port_ticket(self._cov.get_index())}
         self._empty = ProbabilityMap.empty((self._table.x, self._table.y), self._config.cell_size)
         self._result = self.DeclareCacheEntry(
-            "map_and_validity", ValueProducer(allocate=AbstractValue.Make((self._empty, 0.0)).Clone,
-                                              calc=self._CalcResult),
-            prerequisites_of_calc=depends)
+            "map_and_validity",
+            ValueProducer(allocate=AbstractValue.Make((self._empty, 0.0)).Clone, calc=self._CalcResult),
+            prerequisites_of_calc=depends,
+        )
         self._last_reason = None
-        self.DeclareAbstractOutputPort("probability_map", lambda: AbstractValue.Make(self._empty),
-                                       lambda c, o: o.set_value(self._result.Eval(c)[0]),
-                                       prerequisites_of_calc={self._result.ticket()})
-        self.DeclareVectorOutputPort("valid", 1, lambda c, o: o.SetFromVector([self._result.Eval(c)[1]]),
-                                     prerequisites_of_calc={self._result.ticket()})
+        self.DeclareAbstractOutputPort(
+            "probability_map",
+            lambda: AbstractValue.Make(self._empty),
+            lambda c, o: o.set_value(self._result.Eval(c)[0]),
+            prerequisites_of_calc={self._result.ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "valid",
+            1,
+            lambda c, o: o.SetFromVector([self._result.Eval(c)[1]]),
+            prerequisites_of_calc={self._result.ticket()},
+        )
 
     @property
     def table(self) -> TablePose:
@@ -77,8 +85,10 @@ class ArplaceSystem(LeafSystem):
         except (ArplaceError, ValueError, np.linalg.LinAlgError) as e:
             reason = str(e)
             if reason != self._last_reason:
-                log.warning("ArplaceSystem: belief not usable (mean %s): %s; the map is empty and valid = 0",
-                            np.round(mean, 3).tolist(), reason)
+                log.warning(
+                    "ArplaceSystem: belief not usable (mean %s): %s; the map is empty and valid = 0",
+                    np.round(mean, 3).tolist(),
+                    reason,
+                )
                 self._last_reason = reason
             value.set_value((self._empty, 0.0))
-

@@ -37,9 +37,17 @@ class ArplaceChain:
     noise: RandomSource | None = None
 
 
-def AddArplaceChain(builder: DiagramBuilder, scenario: ArplaceScenario, model: ArplaceModel | None, *,
-                    fixed: bool = True, station: ArplaceStation | None = None, period: float = 0.1,
-                    selector_period: float = 0.05, cache_dir=None) -> ArplaceChain:
+def AddArplaceChain(
+    builder: DiagramBuilder,
+    scenario: ArplaceScenario,
+    model: ArplaceModel | None,
+    *,
+    fixed: bool = True,
+    station: ArplaceStation | None = None,
+    period: float = 0.1,
+    selector_period: float = 0.05,
+    cache_dir=None,
+) -> ArplaceChain:
     """Adds the camera, the localiser, the map and the goal selectors, connected, to a builder.
 
     Everything the chain needs comes from the scenario: the table's pose (the map's frame),
@@ -65,16 +73,19 @@ def AddArplaceChain(builder: DiagramBuilder, scenario: ArplaceScenario, model: A
     """
     table = scenario.table
     cam = builder.AddNamedSystem("camera", CupCamera(scenario.camera, table=table))
-    localizer = builder.AddNamedSystem("localizer", CupLocalizer(scenario.prior_mean, scenario.prior_cov,
-                                                                 period=period))
+    localizer = builder.AddNamedSystem(
+        "localizer", CupLocalizer(scenario.prior_mean, scenario.prior_cov, period=period)
+    )
     builder.Connect(cam.GetOutputPort("observation"), localizer.GetInputPort("observation"))
     builder.Connect(cam.GetOutputPort("observation_sigma"), localizer.GetInputPort("observation_sigma"))
     arplace = select = noise = fixed_goal = None
     if fixed:
         robot = station.robot if station is not None else scenario_robot(scenario)
         offset = scenario_fixed_offset(scenario, robot, cache_dir=cache_dir)
-        fixed_goal = builder.AddNamedSystem("fixed_goal", FixedGoalSelector(
-            table, offset=offset, clearance=robot.edge_clearance, period=selector_period))
+        fixed_goal = builder.AddNamedSystem(
+            "fixed_goal",
+            FixedGoalSelector(table, offset=offset, clearance=robot.edge_clearance, period=selector_period),
+        )
         builder.Connect(localizer.GetOutputPort("cup_mean"), fixed_goal.GetInputPort("cup_mean"))
     if model is not None:
         arplace = builder.AddNamedSystem("arplace", ArplaceSystem(model, scenario.arplace, table))

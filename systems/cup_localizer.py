@@ -35,10 +35,14 @@ class CupCamera(LeafSystem):
         - observation_sigma
     """
 
-    def __init__(self, camera: CameraConfig | None = None, cup_height: float = TABLE_HEIGHT + CUP_HEIGHT / 2,
-                 table: TablePose | None = None):
+    def __init__(
+        self,
+        camera: CameraConfig | None = None,
+        cup_height: float = TABLE_HEIGHT + CUP_HEIGHT / 2,
+        table: TablePose | None = None,
+    ):
         super().__init__()
-        self.set_name("cup_camera")           # a readable default name, as Drake's own systems have
+        self.set_name("cup_camera")  # a readable default name, as Drake's own systems have
         self._camera = camera or CameraConfig()
         self._cup_height = cup_height
         self._table = table or TablePose()
@@ -81,21 +85,24 @@ class CupLocalizer(LeafSystem):
 
     def __init__(self, prior_mean=(0.0, 0.0), prior_cov=((0.25, 0.0), (0.0, 0.25)), period: float = 0.1):
         super().__init__()
-        self.set_name("cup_localizer")           # a readable default name, as Drake's own systems have
+        self.set_name("cup_localizer")  # a readable default name, as Drake's own systems have
         self._obs = self.DeclareVectorInputPort("observation", 2)
         self._sigma = self.DeclareVectorInputPort("observation_sigma", 1)
         self._kf = self.DeclareAbstractState(AbstractValue.Make(make_filter(prior_mean, prior_cov)))
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, period, self._Update)
-        self.DeclareVectorOutputPort("cup_mean", 2, self._CalcMean,
-                                     prerequisites_of_calc={self.abstract_state_ticket(self._kf)})
-        self.DeclareVectorOutputPort("cup_covariance", 4, self._CalcCovariance,
-                                     prerequisites_of_calc={self.abstract_state_ticket(self._kf)})
+        self.DeclareVectorOutputPort(
+            "cup_mean", 2, self._CalcMean, prerequisites_of_calc={self.abstract_state_ticket(self._kf)}
+        )
+        self.DeclareVectorOutputPort(
+            "cup_covariance", 4, self._CalcCovariance, prerequisites_of_calc={self.abstract_state_ticket(self._kf)}
+        )
 
     def _Update(self, context, state) -> None:
         kf = context.get_abstract_state(self._kf).get_value()
         # observe() returns an updated copy: the filter in the context is never changed in place.
         state.get_mutable_abstract_state(self._kf).set_value(
-            observe(kf, self._obs.Eval(context), float(self._sigma.Eval(context)[0])))
+            observe(kf, self._obs.Eval(context), float(self._sigma.Eval(context)[0]))
+        )
 
     def _CalcMean(self, context, output: BasicVector) -> None:
         output.SetFromVector(context.get_abstract_state(self._kf).get_value().x.reshape(2))

@@ -84,9 +84,17 @@ class ArplaceEpisode:
 STRATEGIES = ("arplace", "fixed", "goal")
 
 
-def MakeArplaceEpisode(scenario: ArplaceScenario, model: ArplaceModel | None = None, strategy: str = "arplace", *,
-                       goal=None, config: EpisodeConfig | None = None, meshcat=None,
-                       runner: TrialRunner | None = None, cache_dir=None) -> ArplaceEpisode:
+def MakeArplaceEpisode(
+    scenario: ArplaceScenario,
+    model: ArplaceModel | None = None,
+    strategy: str = "arplace",
+    *,
+    goal=None,
+    config: EpisodeConfig | None = None,
+    meshcat=None,
+    runner: TrialRunner | None = None,
+    cache_dir=None,
+) -> ArplaceEpisode:
     """A closed-loop fetch episode in one diagram: station + chain + supervisor.
 
     Args:
@@ -119,8 +127,16 @@ def MakeArplaceEpisode(scenario: ArplaceScenario, model: ArplaceModel | None = N
     runner = runner or TrialRunner(table=table, robot=robot, camera=scenario.camera)
     if (runner.table.x, runner.table.y, runner.table.yaw) != (table.x, table.y, table.yaw):
         raise ValueError("the runner was built for another table pose")
-    chain = AddArplaceChain(builder, scenario, model if strategy == "arplace" else None, fixed=strategy == "fixed",
-                            station=station, period=config.observe_period, selector_period=0.5, cache_dir=cache_dir)
+    chain = AddArplaceChain(
+        builder,
+        scenario,
+        model if strategy == "arplace" else None,
+        fixed=strategy == "fixed",
+        station=station,
+        period=config.observe_period,
+        selector_period=0.5,
+        cache_dir=cache_dir,
+    )
     if strategy == "arplace":
         selector = chain.arplace_goal
         goal_port, valid_port = selector.GetOutputPort("base_goal"), chain.arplace.GetOutputPort("valid")
@@ -133,8 +149,9 @@ def MakeArplaceEpisode(scenario: ArplaceScenario, model: ArplaceModel | None = N
         valid_port = builder.AddNamedSystem("given_goal_valid", ConstantVectorSource([1.0])).get_output_port()
 
     ports = station.diagram
-    supervisor = builder.AddNamedSystem("supervisor", EpisodeSupervisor(runner, station.plant, station.models,
-                                                                        station.pd, config))
+    supervisor = builder.AddNamedSystem(
+        "supervisor", EpisodeSupervisor(runner, station.plant, station.models, station.pd, config)
+    )
     builder.Connect(ports.GetOutputPort("plant_state"), supervisor.GetInputPort("plant_state"))
     builder.Connect(ports.GetOutputPort("body_poses"), supervisor.GetInputPort("body_poses"))
     builder.Connect(chain.localizer.GetOutputPort("cup_mean"), supervisor.GetInputPort("cup_mean"))
@@ -147,8 +164,9 @@ def MakeArplaceEpisode(scenario: ArplaceScenario, model: ArplaceModel | None = N
     builder.ExportOutput(chain.localizer.GetOutputPort("cup_mean"), "cup_mean")
     map_viz = None
     if meshcat is not None and chain.arplace is not None:
-        map_viz = builder.AddNamedSystem("map_visualizer", ProbabilityMapVisualizer(
-            meshcat, goal_radius=goal_radius_of(robot)))
+        map_viz = builder.AddNamedSystem(
+            "map_visualizer", ProbabilityMapVisualizer(meshcat, goal_radius=goal_radius_of(robot))
+        )
         builder.Connect(chain.arplace.GetOutputPort("probability_map"), map_viz.GetInputPort("probability_map"))
         builder.Connect(goal_port, map_viz.GetInputPort("base_goal"))
     diagram = builder.Build()
@@ -174,13 +192,19 @@ def PrepareEpisodeSimulator(episode: ArplaceEpisode, *, seed: int = 0, simulator
     episode.plant.SetVelocities(plant_ctx, np.zeros(episode.plant.num_velocities()))
     sup_ctx = episode.supervisor.GetMyContextFromRoot(ctx)
     outcome = episode.supervisor.GetOutputPort("outcome")
-    sim.set_monitor(lambda c: EventStatus.ReachedTermination(episode.supervisor, "episode over")
-                    if outcome.Eval(sup_ctx)[0] >= 0 else EventStatus.DidNothing())
+    sim.set_monitor(
+        lambda c: (
+            EventStatus.ReachedTermination(episode.supervisor, "episode over")
+            if outcome.Eval(sup_ctx)[0] >= 0
+            else EventStatus.DidNothing()
+        )
+    )
     return sim
 
 
-def run_episode(episode: ArplaceEpisode, *, seed: int = 0, max_time: float = 90.0, realtime_rate: float = 0.0,
-                simulator=None) -> EpisodeResult:
+def run_episode(
+    episode: ArplaceEpisode, *, seed: int = 0, max_time: float = 90.0, realtime_rate: float = 0.0, simulator=None
+) -> EpisodeResult:
     """Runs an episode to its outcome (or ``max_time``) with one ``AdvanceTo``; returns its result.
 
     Args:
@@ -203,14 +227,26 @@ def run_episode(episode: ArplaceEpisode, *, seed: int = 0, max_time: float = 90.
     sim.AdvanceTo(max_time)
     result = episode.supervisor.result(sup_ctx)
     if result.outcome is None:
-        result = dataclasses.replace(result, outcome=Outcome.TIMEOUT.value,
-                                     detail=f"no outcome after {max_time:g} simulated seconds")
+        result = dataclasses.replace(
+            result, outcome=Outcome.TIMEOUT.value, detail=f"no outcome after {max_time:g} simulated seconds"
+        )
     return dataclasses.replace(result, sim_seconds=float(ctx.get_time()), wall_seconds=time.perf_counter() - wall)
 
 
-def run(*, scenario: ArplaceScenario, model: ArplaceModel | None = None, strategy: str = "arplace", goal=None,
-        config: EpisodeConfig | None = None, seed: int = 0, meshcat=None, html=None, realtime_rate: float = 0.0,
-        max_time: float = 90.0, cache_dir=None) -> EpisodeResult:
+def run(
+    *,
+    scenario: ArplaceScenario,
+    model: ArplaceModel | None = None,
+    strategy: str = "arplace",
+    goal=None,
+    config: EpisodeConfig | None = None,
+    seed: int = 0,
+    meshcat=None,
+    html=None,
+    realtime_rate: float = 0.0,
+    max_time: float = 90.0,
+    cache_dir=None,
+) -> EpisodeResult:
     """One fetch episode of a scenario, from building its diagram to its result (what ``arplace episode`` runs).
 
     Args:
@@ -228,8 +264,9 @@ def run(*, scenario: ArplaceScenario, model: ArplaceModel | None = None, strateg
     """
     if html is not None and meshcat is None:
         raise ValueError("a recording (html) needs a meshcat")
-    episode = MakeArplaceEpisode(scenario, model, strategy, goal=goal, config=config, meshcat=meshcat,
-                                 cache_dir=cache_dir)
+    episode = MakeArplaceEpisode(
+        scenario, model, strategy, goal=goal, config=config, meshcat=meshcat, cache_dir=cache_dir
+    )
     if meshcat is not None:
         SetEpisodeCamera(meshcat, scenario.table, scenario.prior_mean)
         if html is not None:
@@ -252,8 +289,12 @@ def SaveEpisodeRecording(episode: ArplaceEpisode, meshcat, path, result: Episode
     radius = goal_radius_of(episode.robot)
     sc, model = episode.scenario, episode.model
     if model is not None and result.goals:
-        AddProbabilityMapToMeshcat(meshcat, probability_map(model, sc.prior_mean, sc.prior_cov, sc.arplace, sc.table),
-                                   goal=result.goals[0], goal_radius=radius)
+        AddProbabilityMapToMeshcat(
+            meshcat,
+            probability_map(model, sc.prior_mean, sc.prior_cov, sc.arplace, sc.table),
+            goal=result.goals[0],
+            goal_radius=radius,
+        )
     elif result.goal is not None:
         AddGoalToMeshcat(meshcat, result.goal, radius)
     if result.goals:
@@ -264,8 +305,11 @@ def SaveEpisodeRecording(episode: ArplaceEpisode, meshcat, path, result: Episode
     end = (result.base_path or [result.goal or [0.0, 0.0]])[-1]
     meshcat.SetObject("episode/outcome", Sphere(0.08), Rgba(0.1, 0.8, 0.2, 1) if success else Rgba(0.9, 0.1, 0.1, 1))
     meshcat.SetTransform("episode/outcome", RigidTransform([float(end[0]), float(end[1]), OUTCOME_HEIGHT]))
-    notes = (f"red ring: the base goal; sphere over the robot: the outcome, <b>{html_escape(result.outcome)}</b> "
-             f"({html_escape(str(result.detail))})")
+    notes = (
+        f"red ring: the base goal; sphere over the robot: the outcome, <b>{html_escape(result.outcome)}</b> "
+        f"({html_escape(str(result.detail))})"
+    )
     title = "ARPLACE map the goal was chosen from: P(success)" if model is not None else "episode"
-    atomic_write_text(path, with_map_legend(meshcat.StaticHtml(), title=title, notes=notes,
-                                            colour_key=model is not None))
+    atomic_write_text(
+        path, with_map_legend(meshcat.StaticHtml(), title=title, notes=notes, colour_key=model is not None)
+    )

@@ -111,14 +111,23 @@ class EpisodeConfig:
 
     def validate(self) -> "EpisodeConfig":
         """Refuses values an episode cannot run with (naming the field); returns self."""
-        for name, lo, hi in (("look_at_start", 0.0, MAX_LOOK_SECONDS), ("look_on_arrival", 0.0, MAX_LOOK_SECONDS),
-                             ("heading_offset", -2 * np.pi, 2 * np.pi), ("replan_threshold", 1e-3, 10.0),
-                             ("commit_distance", 0.0, 10.0), ("tick", 1e-3, 1.0), ("observe_period", 1e-3, 10.0)):
+        for name, lo, hi in (
+            ("look_at_start", 0.0, MAX_LOOK_SECONDS),
+            ("look_on_arrival", 0.0, MAX_LOOK_SECONDS),
+            ("heading_offset", -2 * np.pi, 2 * np.pi),
+            ("replan_threshold", 1e-3, 10.0),
+            ("commit_distance", 0.0, 10.0),
+            ("tick", 1e-3, 1.0),
+            ("observe_period", 1e-3, 10.0),
+        ):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and lo <= v <= hi):
                 raise ConfigError(f"episode {name} must be a finite number from {lo:g} to {hi:g}, not {shown(v)}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) \
-                or not 0 <= self.seed <= MAX_SEED:
+        if (
+            isinstance(self.seed, bool)
+            or not isinstance(self.seed, (int, np.integer))
+            or not 0 <= self.seed <= MAX_SEED
+        ):
             raise ConfigError(f"episode seed must be an integer from 0 to {MAX_SEED}, not {shown(self.seed)}")
         return self
 
@@ -128,14 +137,14 @@ class _Memory:
     """What the supervisor knows: its abstract state (replaced, never changed in place)."""
 
     phase: Phase = Phase.LOOK
-    times: np.ndarray = None           # the desired trajectory's knots (absolute times) ...
-    knots: np.ndarray = None           # ... and robot positions (n, K)
-    until: float = 0.0                 # when the current phase's motion or wait ends
-    goal: np.ndarray = None            # the base pose aimed at
+    times: np.ndarray = None  # the desired trajectory's knots (absolute times) ...
+    knots: np.ndarray = None  # ... and robot positions (n, K)
+    until: float = 0.0  # when the current phase's motion or wait ends
+    goal: np.ndarray = None  # the base pose aimed at
     base_path: list = dataclasses.field(default_factory=list)
-    goals: list = dataclasses.field(default_factory=list)   # every goal chosen (x, y), replans included
+    goals: list = dataclasses.field(default_factory=list)  # every goal chosen (x, y), replans included
     replans: int = 0
-    considered: np.ndarray = None      # the last goal input a replan was decided on
+    considered: np.ndarray = None  # the last goal input a replan was decided on
     estimate: np.ndarray = None
     arm: str = ""
     lifted_once: bool = False
@@ -169,32 +178,40 @@ class EpisodeSupervisor(LeafSystem):
 
     def __init__(self, runner: TrialRunner, plant, models, pd, config: EpisodeConfig):
         super().__init__()
-        self.set_name("episode_supervisor")           # a readable default name, as Drake's own systems have
+        self.set_name("episode_supervisor")  # a readable default name, as Drake's own systems have
         self._planner, self._plant, self._models, self._pd, self._config = runner.planner, plant, models, pd, config
         self._robot = runner.robot
         self._table = runner.table
-        self._arms = (tuple(self._robot.arm_names()) if config.arm == "either"
-                      else (self._robot.default_arm(config.arm),))
+        self._arms = (
+            tuple(self._robot.arm_names()) if config.arm == "either" else (self._robot.default_arm(config.arm),)
+        )
         self._cup = plant.GetBodyByName("cup", models.cup).index()
         # Each arm's TCP: its body and its pose on that body (poses come from the plant's body_poses port).
-        self._tcp = {a: (plant.GetFrameByName(self._robot.arms[a].description.tcp_frame).body().index(),
-                         plant.GetFrameByName(self._robot.arms[a].description.tcp_frame).GetFixedPoseInBodyFrame())
-                     for a in self._arms}
+        self._tcp = {
+            a: (
+                plant.GetFrameByName(self._robot.arms[a].description.tcp_frame).body().index(),
+                plant.GetFrameByName(self._robot.arms[a].description.tcp_frame).GetFixedPoseInBodyFrame(),
+            )
+            for a in self._arms
+        }
         self._state = self.DeclareVectorInputPort("plant_state", plant.num_multibody_states())
         self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
         self._mean = self.DeclareVectorInputPort("cup_mean", 2)
         self._goal = self.DeclareVectorInputPort("base_goal", 2)
         self._valid = self.DeclareVectorInputPort("goal_valid", 1)
         q0 = pd.q_default
-        self._memory = self.DeclareAbstractState(AbstractValue.Make(
-            _Memory(times=np.array([0.0, 1.0]), knots=np.column_stack([q0, q0]))))
+        self._memory = self.DeclareAbstractState(
+            AbstractValue.Make(_Memory(times=np.array([0.0, 1.0]), knots=np.column_stack([q0, q0])))
+        )
         self.DeclarePeriodicUnrestrictedUpdateEvent(config.tick, 0.0, self._Update)
         memory_ticket = {self.abstract_state_ticket(self._memory)}
-        self.DeclareVectorOutputPort("desired_state", 2 * pd.n, self._CalcDesired,
-                                     prerequisites_of_calc={self.time_ticket(), *memory_ticket})
+        self.DeclareVectorOutputPort(
+            "desired_state", 2 * pd.n, self._CalcDesired, prerequisites_of_calc={self.time_ticket(), *memory_ticket}
+        )
         self.DeclareVectorOutputPort("outcome", 1, self._CalcOutcome, prerequisites_of_calc=memory_ticket)
-        self.DeclareVectorOutputPort("phase", 1, lambda c, o: o.SetFromVector([float(self._mem(c).phase)]),
-                                     prerequisites_of_calc=memory_ticket)
+        self.DeclareVectorOutputPort(
+            "phase", 1, lambda c, o: o.SetFromVector([float(self._mem(c).phase)]), prerequisites_of_calc=memory_ticket
+        )
 
     # -- outputs --------------------------------------------------------------------------
 
@@ -212,11 +229,18 @@ class EpisodeSupervisor(LeafSystem):
     def result(self, context) -> "EpisodeResult":
         """What the episode decided and how it ended, from the supervisor's context."""
         m = self._mem(context)
-        return EpisodeResult(outcome=None if m.outcome is None else m.outcome.value, detail=m.detail,
-                             phase=m.phase.name, arm=m.arm, goal=None if m.goal is None else m.goal.tolist(),
-                             goals=[list(map(float, g)) for g in m.goals], replans=m.replans,
-                             estimate=None if m.estimate is None else m.estimate.tolist(),
-                             base_path=[list(map(float, b)) for b in m.base_path], time=float(context.get_time()))
+        return EpisodeResult(
+            outcome=None if m.outcome is None else m.outcome.value,
+            detail=m.detail,
+            phase=m.phase.name,
+            arm=m.arm,
+            goal=None if m.goal is None else m.goal.tolist(),
+            goals=[list(map(float, g)) for g in m.goals],
+            replans=m.replans,
+            estimate=None if m.estimate is None else m.estimate.tolist(),
+            base_path=[list(map(float, b)) for b in m.base_path],
+            time=float(context.get_time()),
+        )
 
     # -- the state machine ----------------------------------------------------------------
 
@@ -237,8 +261,9 @@ class EpisodeSupervisor(LeafSystem):
                 if t >= m.until - 1e-9:
                     body, X_BT = self._tcp[m.arm]
                     X_WT = self._poses.Eval(context)[body] @ X_BT
-                    m.outcome, m.detail = grasp_outcome_of_poses(X_WO, X_WT, self._robot.arms[m.arm].gripper,
-                                                                 m.lifted_once)
+                    m.outcome, m.detail = grasp_outcome_of_poses(
+                        X_WO, X_WT, self._robot.arms[m.arm].gripper, m.lifted_once
+                    )
                     m.phase = Phase.DONE
         except _Failure as f:
             m.outcome, m.detail, m.phase = f.outcome, f.detail, Phase.DONE
@@ -248,7 +273,7 @@ class EpisodeSupervisor(LeafSystem):
     def _plan_drive(self, context, m: _Memory, t: float, x) -> None:
         """Reads the goal and plans the base path from where the base is (LOOK -> DRIVE)."""
         if self._valid.Eval(context)[0] < 0.5:
-            return                                               # no goal yet: keep looking
+            return  # no goal yet: keep looking
         planner = self._planner
         goal = planner.goal_pose(self._goal.Eval(context), self._mean.Eval(context), self._config.heading_offset)
         cup_xy = frames.world_to_table(self._table, self._poses.Eval(context)[self._cup].translation()[:2])
@@ -258,12 +283,13 @@ class EpisodeSupervisor(LeafSystem):
             m.goal = goal
             raise _Failure(path.outcome, path.detail)
         q_now = _first_order_hold(m, t)[0]
-        times, knots = drive_knots(self._robot, self._arms[0], self._local, q_now, path,
-                                   self._robot.arms[self._arms[0]].tuck)
+        times, knots = drive_knots(
+            self._robot, self._arms[0], self._local, q_now, path, self._robot.arms[self._arms[0]].tuck
+        )
         m.times, m.knots, m.until = t + times, knots, t + times[-1]
         m.goal, m.phase = path[-1], Phase.DRIVE
-        m.base_path = m.base_path[:_driven(m.base_path, start)] + [list(p) for p in path]
-        m.goals = m.goals + [self._goal.Eval(context).copy()]      # a new list: the old state keeps its own
+        m.base_path = m.base_path[: _driven(m.base_path, start)] + [list(p) for p in path]
+        m.goals = m.goals + [self._goal.Eval(context).copy()]  # a new list: the old state keeps its own
         m.considered = m.goals[-1]
 
     @property
@@ -277,14 +303,17 @@ class EpisodeSupervisor(LeafSystem):
             here = _first_order_hold(m, t)[0][self._local["base"]]
             goal_now = self._goal.Eval(context).copy()
             moved = np.linalg.norm(goal_now - m.considered)
-            if moved > c.replan_threshold and np.linalg.norm(here[:2] - m.goal[:2]) > c.commit_distance \
-                    and self._valid.Eval(context)[0] > 0.5:
+            if (
+                moved > c.replan_threshold
+                and np.linalg.norm(here[:2] - m.goal[:2]) > c.commit_distance
+                and self._valid.Eval(context)[0] > 0.5
+            ):
                 m.considered = goal_now
                 trial = dataclasses.replace(m, replans=m.replans + 1)
                 try:
                     self._plan_drive(context, trial, t, None)
                 except _Failure:
-                    return                # a new goal it cannot reach (in collision, no path): keep the old plan
+                    return  # a new goal it cannot reach (in collision, no path): keep the old plan
                 vars(m).update(vars(trial))
                 return
         if t >= m.until - 1e-9:
@@ -298,8 +327,14 @@ class EpisodeSupervisor(LeafSystem):
         times, knots = np.array([t]), q_now[:, None]
         turned = self._planner.turn_to_face(goal, m.estimate, c.heading_offset) if c.turn_on_arrival else None
         if turned is not None:
-            dt, dq = drive_knots(self._robot, self._arms[0], self._local, q_now, np.stack([goal, turned]),
-                                 self._robot.arms[self._arms[0]].tuck)
+            dt, dq = drive_knots(
+                self._robot,
+                self._arms[0],
+                self._local,
+                q_now,
+                np.stack([goal, turned]),
+                self._robot.arms[self._arms[0]].tuck,
+            )
             times, knots = t + dt[1:], dq[:, 1:]
             m.base_path = m.base_path + [list(turned)]
             m.goal = goal = turned

@@ -37,11 +37,17 @@ class _HeldGoal(LeafSystem):
         self._width = width
         self._held = self.DeclareDiscreteState(width + 1)
         self._now = self.DeclareCacheEntry(
-            "answer", ValueProducer(allocate=AbstractValue.Make(np.full(width, np.nan)).Clone, calc=self._CalcNow),
-            prerequisites_of_calc={self.input_port_ticket(p.get_index()) for p in inputs})
+            "answer",
+            ValueProducer(allocate=AbstractValue.Make(np.full(width, np.nan)).Clone, calc=self._CalcNow),
+            prerequisites_of_calc={self.input_port_ticket(p.get_index()) for p in inputs},
+        )
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._Refresh)
-        self.DeclareVectorOutputPort("goal_valid", 1, lambda c, o: o.SetAtIndex(0, self._answer(c)[1]),
-                                     prerequisites_of_calc={self._now.ticket(), self.discrete_state_ticket(self._held)})
+        self.DeclareVectorOutputPort(
+            "goal_valid",
+            1,
+            lambda c, o: o.SetAtIndex(0, self._answer(c)[1]),
+            prerequisites_of_calc={self._now.ticket(), self.discrete_state_ticket(self._held)},
+        )
 
     def _Answer(self, context) -> np.ndarray | None:
         """The answer from the inputs now, or None when they cannot give one."""
@@ -66,9 +72,12 @@ class _HeldGoal(LeafSystem):
         return held[:-1].copy(), float(held[-1])
 
     def _DeclareAnswerOutput(self, name: str, indices) -> None:
-        self.DeclareVectorOutputPort(name, len(indices),
-                                     lambda c, o: o.SetFromVector(self._answer(c)[0][list(indices)]),
-                                     prerequisites_of_calc={self._now.ticket(), self.discrete_state_ticket(self._held)})
+        self.DeclareVectorOutputPort(
+            name,
+            len(indices),
+            lambda c, o: o.SetFromVector(self._answer(c)[0][list(indices)]),
+            prerequisites_of_calc={self._now.ticket(), self.discrete_state_ticket(self._held)},
+        )
 
 
 class ArplaceGoalSelector(_HeldGoal):
@@ -110,7 +119,7 @@ class ArplaceGoalSelector(_HeldGoal):
         self._valid = self.DeclareVectorInputPort("valid", 1)
         # The answer: goal x, y, heading facing the believed cup, arm, goal probability.
         self._DeclareHeldAnswer(period, 5, (self._map, self._valid))
-        self.set_name("arplace_goal_selector")           # a readable default name, as Drake's own systems have
+        self.set_name("arplace_goal_selector")  # a readable default name, as Drake's own systems have
         self._DeclareAnswerOutput("base_goal", (0, 1))
         self._DeclareAnswerOutput("goal_pose", (0, 1, 2))
         self._DeclareAnswerOutput("arm", (3,))
@@ -148,12 +157,17 @@ class FixedGoalSelector(_HeldGoal):
     ``base_goal`` (2) in the **world frame**. A NaN belief holds the last goal.
     """
 
-    def __init__(self, table: TablePose | None = None, offset=FIXED_TUNED_OFFSET,
-                 clearance: float = FIXED_EDGE_CLEARANCE, period: float = 0.05):
+    def __init__(
+        self,
+        table: TablePose | None = None,
+        offset=FIXED_TUNED_OFFSET,
+        clearance: float = FIXED_EDGE_CLEARANCE,
+        period: float = 0.05,
+    ):
         super().__init__()
         self._mean = self.DeclareVectorInputPort("cup_mean", 2)
         self._DeclareHeldAnswer(period, 2, (self._mean,))
-        self.set_name("fixed_goal_selector")           # a readable default name, as Drake's own systems have
+        self.set_name("fixed_goal_selector")  # a readable default name, as Drake's own systems have
         self._table, self._offset, self._clearance = table or TablePose(), np.asarray(offset, float), clearance
         self._DeclareAnswerOutput("base_goal", (0, 1))
 
@@ -186,17 +200,27 @@ class PoseGoalSelector(LeafSystem):
 
     def __init__(self, model, headings, table: TablePose | None = None):
         super().__init__()
-        self.set_name("pose_goal_selector")           # a readable default name, as Drake's own systems have
+        self.set_name("pose_goal_selector")  # a readable default name, as Drake's own systems have
         self._model, self._headings = model, np.asarray(headings, float)
         self._table, self._rect = table or TablePose(), ExplorationConfig()
         self._mean = self.DeclareVectorInputPort("cup_mean", 2)
         self._pose = self.DeclareCacheEntry(
-            "pose", ValueProducer(allocate=AbstractValue.Make(np.zeros(3)).Clone, calc=self._CalcPose),
-            prerequisites_of_calc={self.input_port_ticket(self._mean.get_index())})
-        self.DeclareVectorOutputPort("base_goal", 2, lambda c, o: o.SetFromVector(self._pose.Eval(c)[:2]),
-                                     prerequisites_of_calc={self._pose.ticket()})
-        self.DeclareVectorOutputPort("heading_offset", 1, lambda c, o: o.SetFromVector(self._pose.Eval(c)[2:]),
-                                     prerequisites_of_calc={self._pose.ticket()})
+            "pose",
+            ValueProducer(allocate=AbstractValue.Make(np.zeros(3)).Clone, calc=self._CalcPose),
+            prerequisites_of_calc={self.input_port_ticket(self._mean.get_index())},
+        )
+        self.DeclareVectorOutputPort(
+            "base_goal",
+            2,
+            lambda c, o: o.SetFromVector(self._pose.Eval(c)[:2]),
+            prerequisites_of_calc={self._pose.ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "heading_offset",
+            1,
+            lambda c, o: o.SetFromVector(self._pose.Eval(c)[2:]),
+            prerequisites_of_calc={self._pose.ticket()},
+        )
 
     def _CalcPose(self, context, value) -> None:
         pose, _ = self._model.best_pose(self._rect.lower, self._rect.upper, self._headings)

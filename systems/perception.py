@@ -34,7 +34,7 @@ class ScenePerception(LeafSystem):
 
     def __init__(self, plant, models, table):
         super().__init__()
-        self.set_name("scene_perception")           # a readable default name, as Drake's own systems have
+        self.set_name("scene_perception")  # a readable default name, as Drake's own systems have
         self._plant, self._models, self._table = plant, models, table
         self._cup = plant.GetBodyByName("cup", models.cup).index()
         self._base_q = models.base_q
@@ -68,7 +68,7 @@ class ProbabilityMapVisualizer(LeafSystem):
 
     def __init__(self, meshcat, period: float = 0.25, goal_radius: float = 0.35):
         super().__init__()
-        self.set_name("probability_map_visualizer")           # a readable default name, as Drake's own systems have
+        self.set_name("probability_map_visualizer")  # a readable default name, as Drake's own systems have
         self._meshcat, self._drawn, self._goal_radius = meshcat, None, goal_radius
         self._map = self.DeclareAbstractInputPort("probability_map", AbstractValue.Make(ProbabilityMap.empty()))
         self._goal = self.DeclareVectorInputPort("base_goal", 2)

@@ -51,8 +51,9 @@ class ArplaceStation:
         return self.models.robot
 
 
-def MakeArplaceStation(scenario: ArplaceScenario, meshcat=None, *, parser_prefinalize_callback=None,
-                       name: str = "arplace_station") -> ArplaceStation:
+def MakeArplaceStation(
+    scenario: ArplaceScenario, meshcat=None, *, parser_prefinalize_callback=None, name: str = "arplace_station"
+) -> ArplaceStation:
     """The station of a scenario (see the module docstring).
 
     Args:
@@ -84,8 +85,9 @@ def MakeArplaceStation(scenario: ArplaceScenario, meshcat=None, *, parser_prefin
         builder.ExportOutput(perception.GetOutputPort(port), port)
     viz = None
     if meshcat is not None:
-        viz = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat,
-                                             MeshcatVisualizerParams(role=Role.kIllustration))
+        viz = MeshcatVisualizer.AddToBuilder(
+            builder, scene_graph, meshcat, MeshcatVisualizerParams(role=Role.kIllustration)
+        )
     diagram = builder.Build()
     diagram.set_name(name)
     return ArplaceStation(diagram, plant, scene_graph, models, pd, viz)

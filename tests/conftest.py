@@ -13,12 +13,14 @@ os.environ["ARPLACE_CACHE_DIR"] = tempfile.mkdtemp(prefix="arplace-test-cache-")
 @pytest.fixture(scope="session")
 def scenario():
     from arplace_drake.scenario import load_scenario
+
     return load_scenario()
 
 
 @pytest.fixture(scope="session")
 def checker(scenario):
     from arplace_drake.scene import MakeCollisionChecker
+
     return MakeCollisionChecker(scenario)
 
 
@@ -29,6 +31,7 @@ def pdm_file(tmp_path_factory):
 
     from arplace_drake.learning.pdm import PointDistributionModel
     from arplace_drake.table import training_tasks
+
     tasks = np.array(training_tasks())
     ang = np.linspace(0, 2 * np.pi, 40, endpoint=False)
     bounds = [np.column_stack([0.3 * np.cos(ang), -0.55 + (0.1 - 0.3 * y) * np.sin(ang)]) for _, y in tasks]

@@ -13,8 +13,14 @@ from arplace_drake.trials import Outcome, TrialResult
 
 def quick(spec):
     """Succeeds at once."""
-    return TrialResult(trial_id=spec.trial_id, outcome=Outcome.SUCCESS, cup_true=list(spec.cup_mean),
-                       cup_estimate=list(spec.cup_mean), base_pose=[*spec.base_goal, 0.0], timings={})
+    return TrialResult(
+        trial_id=spec.trial_id,
+        outcome=Outcome.SUCCESS,
+        cup_true=list(spec.cup_mean),
+        cup_estimate=list(spec.cup_mean),
+        base_pose=[*spec.base_goal, 0.0],
+        timings={},
+    )
 
 
 def broken(spec):
@@ -34,13 +40,17 @@ def command_parsers(parser, prefix=()):
 def recorded_commands(html: str) -> list[dict]:
     """The Meshcat commands a saved page replays (its base64 msgpack messages), decoded."""
     import msgpack
-    return [msgpack.unpackb(base64.b64decode(m), raw=False, strict_map_key=False)
-            for m in re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html)]
+
+    return [
+        msgpack.unpackb(base64.b64decode(m), raw=False, strict_map_key=False)
+        for m in re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html)
+    ]
 
 
 def rewrite_npz(src, dst, change) -> None:
     """Writes dst: the arrays of the .npz file src after ``change(arrays)`` edits them in place."""
     import numpy as np
+
     with np.load(src) as z:
         arrays = {k: z[k] for k in z.files}
     change(arrays)

@@ -22,7 +22,7 @@ LOCAL_IMPORTS_ALLOWED = {
     # The examples are programs too, and keep their imports next to the code a user copies.
     "arplace_drake.examples",
 }
-MAX_LINES = 500
+MAX_LINES = 400
 
 
 def _modules() -> dict:
@@ -66,7 +66,7 @@ def imports_of(source: str, module: str, is_package: bool, known: set) -> list[t
             base = node.module or ""
             if node.level:
                 parts = module.split(".") if is_package else module.split(".")[:-1]
-                parts = parts[:len(parts) - node.level + 1]
+                parts = parts[: len(parts) - node.level + 1]
                 base = ".".join(parts + ([base] if base else []))
             for a in node.names:
                 target = resolve(f"{base}.{a.name}") if f"{base}.{a.name}" in known else resolve(base)
@@ -149,27 +149,39 @@ def test_no_import_cycles():
 
 def test_the_bottom_modules_import_no_project_module_above_them():
     edges, _ = graph()
-    bottom = {"arplace_drake.errors", "arplace_drake.config", "arplace_drake.table", "arplace_drake.yaml_io",
-              "arplace_drake.frames", "arplace_drake.grid", "arplace_drake.files", "arplace_drake.progress"}
+    bottom = {
+        "arplace_drake.errors",
+        "arplace_drake.config",
+        "arplace_drake.table",
+        "arplace_drake.yaml_io",
+        "arplace_drake.frames",
+        "arplace_drake.grid",
+        "arplace_drake.files",
+        "arplace_drake.progress",
+    }
     for m in bottom:
         assert edges[m] <= bottom, (m, edges[m] - bottom)
 
 
 def test_function_local_project_imports_only_where_allowed():
     _, local = graph()
-    offenders = {m: imps for m, imps in local.items()
-                 if imps and not any(m == a or m.startswith(a + ".") for a in LOCAL_IMPORTS_ALLOWED)}
+    offenders = {
+        m: imps
+        for m, imps in local.items()
+        if imps and not any(m == a or m.startswith(a + ".") for a in LOCAL_IMPORTS_ALLOWED)
+    }
     assert offenders == {}
 
 
 @pytest.mark.parametrize("name, path", sorted(_modules().items()))
-def test_no_library_module_over_500_lines(name, path):
+def test_no_library_module_over_400_lines(name, path):
     assert len(path.read_text().splitlines()) <= MAX_LINES, name
 
 
 def test_no_package_hides_a_submodule_behind_a_name_it_exports():
     """``from pkg import x`` must mean one thing: a function named like a submodule shadows it."""
     import importlib
+
     mods = _modules()
     for name, path in mods.items():
         if path.name != "__init__.py":
@@ -183,16 +195,22 @@ def test_no_package_hides_a_submodule_behind_a_name_it_exports():
 def test_every_package_and_model_folder_is_in_the_wheel():
     """pyproject's package list names every package folder, its package data every model file kind."""
     import tomllib
+
     conf = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
     packages = set(conf["packages"])
-    found = {"arplace_drake." + ".".join(p.parent.relative_to(ROOT / "arplace_drake").parts)
-             for p in (ROOT / "arplace_drake").rglob("__init__.py") if p.parent != ROOT / "arplace_drake"}
+    found = {
+        "arplace_drake." + ".".join(p.parent.relative_to(ROOT / "arplace_drake").parts)
+        for p in (ROOT / "arplace_drake").rglob("__init__.py")
+        if p.parent != ROOT / "arplace_drake"
+    }
     assert found - {"arplace_drake.models"} <= packages and "arplace_drake" in packages
     models = ROOT / "models"
     files = [p.relative_to(models) for p in models.rglob("*") if p.is_file() and p.suffix != ".py"]
 
     def shipped(f):
         package = ".".join(("arplace_drake.models", *f.parent.parts))
-        return package in packages and any(f.name == pat or pathlib.PurePath(f.name).match(pat)
-                                           for pat in conf["package-data"].get(package, []))
+        return package in packages and any(
+            f.name == pat or pathlib.PurePath(f.name).match(pat) for pat in conf["package-data"].get(package, [])
+        )
+
     assert files and all(shipped(f) for f in files), [str(f) for f in files if not shipped(f)]

@@ -75,13 +75,15 @@ def test_nearest_query_on_the_map_frames_returns_their_bits(small_map):
     L = small_map._layout
     idx = np.flatnonzero(small_map.reachability_index > 0)[:60]
     X = L.frames(idx)
-    np.testing.assert_array_equal(small_map.is_reachable(X.reshape(-1, 4, 4), interpolate=False),
-                                  small_map._bits()[idx].reshape(-1))
+    np.testing.assert_array_equal(
+        small_map.is_reachable(X.reshape(-1, 4, 4), interpolate=False), small_map._bits()[idx].reshape(-1)
+    )
 
 
 def _reference_interpolated(cmap, X):
     """Slow numpy reference of the interpolated pose query, written from its docstring."""
     from scipy.spatial import cKDTree
+
     L = cmap._layout
     bits = cmap._bits()
     z, x = X[:, :3, 2], X[:, :3, 0]
@@ -108,8 +110,11 @@ def _reference_interpolated(cmap, X):
                         ijk = i0[q] + (a, b, cc)
                         if np.any(ijk < 0) or np.any(ijk >= L.n_side):
                             continue
-                        w = (f[q, 0] if a else 1 - f[q, 0]) * (f[q, 1] if b else 1 - f[q, 1]) \
+                        w = (
+                            (f[q, 0] if a else 1 - f[q, 0])
+                            * (f[q, 1] if b else 1 - f[q, 1])
                             * (f[q, 2] if cc else 1 - f[q, 2])
+                        )
                         v = (ijk[0] * L.n_side + ijk[1]) * L.n_side + ijk[2]
                         acc += w * ((1 - fr) * bits[v, p, k0 % K_] + fr * bits[v, p, (k0 + 1) % K_])
             value += w_dir[j] * acc
@@ -155,16 +160,21 @@ def test_base_placements_transform_chain_matches_drake(default_map, scenario):
 
     from arplace_drake import scene
     from arplace_drake.grasp import SideGrasp
+
     _, models = scene.MakeSceneDiagram(scenario)
     plant = models.plant
     ctx = plant.CreateDefaultContext()
-    X_WO = plant.EvalBodyPoseInWorld(ctx, plant.GetBodyByName("cup", models.cup)).GetAsMatrix4()   # Drake's
+    X_WO = plant.EvalBodyPoseInWorld(ctx, plant.GetBodyByName("cup", models.cup)).GetAsMatrix4()  # Drake's
     X_OT = SideGrasp().X_OT()
     grid = default_map.base_placements(X_WO, models.robot.arm("right").X_BA, X_OT)
     xy = grid.centres().reshape(-1, 2)
     rng = np.random.default_rng(5)
-    pick = np.concatenate([rng.choice(np.flatnonzero(grid.values.reshape(-1) > 0), 20),
-                           rng.choice(np.flatnonzero(grid.values.reshape(-1) == 0), 20)])
+    pick = np.concatenate(
+        [
+            rng.choice(np.flatnonzero(grid.values.reshape(-1) > 0), 20),
+            rng.choice(np.flatnonzero(grid.values.reshape(-1) == 0), 20),
+        ]
+    )
     A = plant.GetFrameByName("right_arm_mount")
     for i in pick:
         d = X_WO[:2, 3] - xy[i]
@@ -179,7 +189,7 @@ def test_base_placements_transform_chain_matches_drake(default_map, scenario):
 def test_save_load_round_trip_and_atomic_write(small_map, tmp_path):
     path = tmp_path / "m.npz"
     small_map.save(path)
-    assert [p.name for p in tmp_path.iterdir()] == ["m.npz"]          # no temporary left
+    assert [p.name for p in tmp_path.iterdir()] == ["m.npz"]  # no temporary left
     m = dut.CapabilityMap.load(path)
     np.testing.assert_array_equal(m.reachability_index, small_map.reachability_index)
     X = dut.random_workspace_poses(2000, 0.7, np.random.default_rng(0))
@@ -205,21 +215,24 @@ def test_damaged_map_file_is_refused(small_map, tmp_path, damage):
 def test_map_for_another_model_is_refused(small_map, tmp_path, monkeypatch):
     path = tmp_path / "m.npz"
     small_map.save(path)
-    monkeypatch.setattr(dut.map, "map_hash", lambda config, trusted: "0" * 64)      # as if the model changed
+    monkeypatch.setattr(dut.map, "map_hash", lambda config, trusted: "0" * 64)  # as if the model changed
     with pytest.raises(dut.CapabilityMapError, match="built for another arm model"):
         dut.CapabilityMap.load(path)
     assert dut.CapabilityMap.load(path, check_hash=False).hash == small_map.hash
 
 
-@pytest.mark.parametrize("field, value, match", [
-    ("voxel_size", 0.0, "voxel_size must be from 0.005"),
-    ("voxel_size", -0.05, "voxel_size must be from 0.005"),
-    ("n_points", 0, "n_points must be from 1"),
-    ("n_rolls", 17, "n_rolls must be from 1 to 16"),           # refused before the build, not after it
-    ("extent", 50.0, "extent must be"),
-    ("backend", "magic", "backend must be"),
-    ("voxel_size", float("nan"), "finite"),
-])
+@pytest.mark.parametrize(
+    "field, value, match",
+    [
+        ("voxel_size", 0.0, "voxel_size must be from 0.005"),
+        ("voxel_size", -0.05, "voxel_size must be from 0.005"),
+        ("n_points", 0, "n_points must be from 1"),
+        ("n_rolls", 17, "n_rolls must be from 1 to 16"),  # refused before the build, not after it
+        ("extent", 50.0, "extent must be"),
+        ("backend", "magic", "backend must be"),
+        ("voxel_size", float("nan"), "finite"),
+    ],
+)
 def test_bad_config_is_refused(field, value, match):
     with pytest.raises(ConfigError, match=match):
         dut.build(dataclasses.replace(SMALL, **{field: value}))
@@ -227,6 +240,7 @@ def test_bad_config_is_refused(field, value, match):
 
 def test_arm_model_without_the_named_frames_is_refused():
     from arplace_drake.packages import ModelError
+
     with pytest.raises(ModelError, match="no frame named 'wrist_tcp'"):
         dut.DrakeIk(dataclasses.replace(SMALL, backend="drake", tcp_frame="wrist_tcp"))
 
@@ -238,7 +252,7 @@ def test_build_resumes_from_finished_chunks(tmp_path, monkeypatch, small_map):
     def crashing(layout, idx):
         calls["n"] += 1
         if calls["n"] == 6:
-            raise KeyboardInterrupt     # the build dies mid-way
+            raise KeyboardInterrupt  # the build dies mid-way
         return real(layout, idx)
 
     monkeypatch.setattr(build_module, "analytic_bits", crashing)
@@ -253,10 +267,12 @@ def test_build_resumes_from_finished_chunks(tmp_path, monkeypatch, small_map):
 
 def test_build_killed_with_sigkill_resumes_to_the_same_map(tmp_path, small_map):
     out = tmp_path / "m.npz"
-    code = ("import sys; from arplace_drake import capability_map as cm\n"
-            "if __name__ == '__main__':\n"
-            f"    cm.build_or_load({str(out)!r}, cm.CapabilityMapConfig(voxel_size=0.1, n_points=50, n_rolls=8),\n"
-            "                     chunk_voxels=2)\n")
+    code = (
+        "import sys; from arplace_drake import capability_map as cm\n"
+        "if __name__ == '__main__':\n"
+        f"    cm.build_or_load({str(out)!r}, cm.CapabilityMapConfig(voxel_size=0.1, n_points=50, n_rolls=8),\n"
+        "                     chunk_voxels=2)\n"
+    )
     # Tiny chunks (each written with fsync) make the build slow enough to kill part way.
     proc = subprocess.Popen([sys.executable, "-c", code])
     work = pathlib.Path(str(out) + ".partial")
@@ -277,12 +293,12 @@ def test_drake_backend_agrees_with_closed_form(default_map):
     config = dataclasses.replace(dut.CapabilityMapConfig(), backend="drake")
     L = default_map._layout
     n = L.n_side
-    idx = np.array([(13 * n + 15) * n + k for k in range(14, 16)])     # near the shoulder
+    idx = np.array([(13 * n + 15) * n + k for k in range(14, 16)])  # near the shoulder
     bits = dut.drake_chunk(dataclasses.asdict(config), idx, 0)
     ref = default_map._bits()[idx]
     assert bits.size >= 2000
     assert np.mean(bits == ref) >= 0.98
-    assert ref.mean() > 0.2        # a region with reachable and unreachable frames
+    assert ref.mean() > 0.2  # a region with reachable and unreachable frames
 
 
 def test_reach_bound_of_the_chain_is_the_link_lengths():
@@ -302,15 +318,21 @@ def test_cli_info_validate_show_and_errors(small_map, tmp_path):
     path = tmp_path / "m.npz"
     small_map.save(path)
     exe = [sys.executable, "-m", "arplace_drake.cli"]
-    info = json.loads(subprocess.run(exe + ["capmap", "info", str(path), "--json"], check=True,
-                                     capture_output=True, text=True).stdout)
+    info = json.loads(
+        subprocess.run(exe + ["capmap", "info", str(path), "--json"], check=True, capture_output=True, text=True).stdout
+    )
     assert {"voxels", "d_max", "build_seconds"} <= set(info)
     assert info["voxels"] == small_map.info()["voxels"]
-    val = json.loads(subprocess.run(exe + ["capmap", "validate", str(path), "--samples", "40", "--json"],
-                                    check=True, capture_output=True, text=True).stdout)
+    val = json.loads(
+        subprocess.run(
+            exe + ["capmap", "validate", str(path), "--samples", "40", "--json"],
+            check=True,
+            capture_output=True,
+            text=True,
+        ).stdout
+    )
     assert {"agreement", "tp", "tn", "fp", "fn"} <= set(val)
-    subprocess.run(exe + ["capmap", "show", str(path), "--out-dir", str(tmp_path)], check=True,
-                   capture_output=True)
+    subprocess.run(exe + ["capmap", "show", str(path), "--out-dir", str(tmp_path)], check=True, capture_output=True)
     for name in ("capmap_spheres.html", "fig6_capability_slices.png", "fig7_base_placements.png"):
         assert (tmp_path / name).stat().st_size > 1000
     path.write_bytes(path.read_bytes()[:100])

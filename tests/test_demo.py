@@ -11,58 +11,164 @@ from arplace_drake.trials import Outcome
 
 def test_demo_tiny_profile_writes_report_and_figures(tmp_path):
     out = tmp_path / "out"
-    p = subprocess.run([sys.executable, "-m", "arplace_drake.cli", "demo", "--profile", "tiny", "--out", str(out),
-                        "--json"], capture_output=True, text=True, check=True)
+    p = subprocess.run(
+        [sys.executable, "-m", "arplace_drake.cli", "demo", "--profile", "tiny", "--out", str(out), "--json"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     summary = json.loads(p.stdout)
     # Every command's "[k/n]" labels count the stages it ran: the plan is checked against the run.
     assert len(summary["stages"]) == planned_stages("demo", load_robot("b21"))
     assert summary["stages"][-1]["stage"].startswith(f"[{len(summary['stages'])}/{len(summary['stages'])}]")
-    for name in ("report.md", "report.html", "trial.html", "episode.html", "capmap_spheres.html",
-                 "fig6_capability_slices.png",
-                 "fig7_base_placements.png", "fig8_human_places.png", "fig9abc_exploration.png",
-                 "fig9d_learning_curves.png", "fig10_human_distance.png", "fig11_boundaries.png", "fig12_arplace.png",
-                 "fig_heading.png", "fig_calibration.png", "fig_fixed_sweep.png",
-                 "capmap.npz", "trials.sqlite", "pdm.npz"):
+    for name in (
+        "report.md",
+        "report.html",
+        "trial.html",
+        "episode.html",
+        "capmap_spheres.html",
+        "fig6_capability_slices.png",
+        "fig7_base_placements.png",
+        "fig8_human_places.png",
+        "fig9abc_exploration.png",
+        "fig9d_learning_curves.png",
+        "fig10_human_distance.png",
+        "fig11_boundaries.png",
+        "fig12_arplace.png",
+        "fig_heading.png",
+        "fig_calibration.png",
+        "fig_fixed_sweep.png",
+        "capmap.npz",
+        "trials.sqlite",
+        "pdm.npz",
+    ):
         assert (out / name).stat().st_size > 1000, name
     report = (out / "report.md").read_text()
     # The report's Table I is what the experiment command prints for the same seed.
-    t1 = json.loads(subprocess.run([sys.executable, "-m", "arplace_drake.cli", "experiment", "table1",
-                                    "--profile", "tiny", "--out", str(out), "--json"],
-                                   capture_output=True, text=True, check=True).stdout)
+    t1 = json.loads(
+        subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "arplace_drake.cli",
+                "experiment",
+                "table1",
+                "--profile",
+                "tiny",
+                "--out",
+                str(out),
+                "--json",
+            ],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
+    )
     assert t1["rows"] == summary["table1"]["rows"]
     assert len(t1["stages"]) == planned_stages("table1", load_robot("b21"))
     for row in t1["rows"]:
-        assert f"| {row['strategy']} | {row['training_set_size']} | {row['percent_less']:.1f} | " \
-               f"{row['percent_correct']:.1f} |" in report
+        assert (
+            f"| {row['strategy']} | {row['training_set_size']} | {row['percent_less']:.1f} | "
+            f"{row['percent_correct']:.1f} |" in report
+        )
     # So is its Table II.
-    t2 = json.loads(subprocess.run([sys.executable, "-m", "arplace_drake.cli", "experiment", "table2",
-                                    "--profile", "tiny", "--out", str(out), "--json"],
-                                   capture_output=True, text=True, check=True).stdout)
+    t2 = json.loads(
+        subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "arplace_drake.cli",
+                "experiment",
+                "table2",
+                "--profile",
+                "tiny",
+                "--out",
+                str(out),
+                "--json",
+            ],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
+    )
     assert t2["rows"] == summary["table2"]["rows"] and t2["summary"] == summary["table2"]["summary"]
     assert len(t2["stages"]) == planned_stages("table2", load_robot("b21"))
-    assert len(t2["rows"]) == 45 and all(r["trials"] == 10 for r in t2["rows"])     # 3 cups x 3 C x 5 strategies
+    assert len(t2["rows"]) == 45 and all(r["trials"] == 10 for r in t2["rows"])  # 3 cups x 3 C x 5 strategies
     for s in t2["summary"]:
         assert f"{100 * s['arplace']:.0f} %" in report and f"{100 * s['fixed']:.0f} %" in report
     # A certain cup gives every Monte-Carlo draw the same boundary: ARPLACE's cell, deep inside it, has share 1.
     assert all(r["map_share"] > 0.99 for r in t2["rows"] if r["covariance"] == 0.0 and r["strategy"] == "arplace")
-    assert {r["strategy"] for r in t2["rows"]} == {"arplace", "fixed", "fixed_tuned", "arplace_both_arms",
-                                                   "arplace_turned"}
+    assert {r["strategy"] for r in t2["rows"]} == {
+        "arplace",
+        "fixed",
+        "fixed_tuned",
+        "arplace_both_arms",
+        "arplace_turned",
+    }
     # The calibration and the sweep are in the report as the experiment commands print them.
-    cal = json.loads(subprocess.run([sys.executable, "-m", "arplace_drake.cli", "experiment", "calibration",
-                                     "--profile", "tiny", "--out", str(out), "--json"],
-                                    capture_output=True, text=True, check=True).stdout)
+    cal = json.loads(
+        subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "arplace_drake.cli",
+                "experiment",
+                "calibration",
+                "--profile",
+                "tiny",
+                "--out",
+                str(out),
+                "--json",
+            ],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
+    )
     assert cal["expected_calibration_error"] == summary["calibration"]["expected_calibration_error"]
     assert len(cal["stages"]) == planned_stages("calibration", load_robot("b21"))
     assert f"| largest gap at Table II's cells | {cal['max_cell_gap']:.3f} |" in report
-    sweep = json.loads(subprocess.run([sys.executable, "-m", "arplace_drake.cli", "experiment", "fixed-sweep",
-                                       "--profile", "tiny", "--out", str(out), "--json"],
-                                      capture_output=True, text=True, check=True).stdout)
+    sweep = json.loads(
+        subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "arplace_drake.cli",
+                "experiment",
+                "fixed-sweep",
+                "--profile",
+                "tiny",
+                "--out",
+                str(out),
+                "--json",
+            ],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
+    )
     assert sweep["rows"] == summary["fixed_sweep"]["rows"]
     assert len(sweep["stages"]) == planned_stages("fixed-sweep", load_robot("b21"))
     # And its free-heading comparison.
-    heading = json.loads(subprocess.run([sys.executable, "-m", "arplace_drake.cli", "experiment", "heading",
-                                         "--profile", "tiny", "--out", str(out), "--json"],
-                                        capture_output=True, text=True, check=True).stdout)
+    heading = json.loads(
+        subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "arplace_drake.cli",
+                "experiment",
+                "heading",
+                "--profile",
+                "tiny",
+                "--out",
+                str(out),
+                "--json",
+            ],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
+    )
     assert heading["rows"] == summary["heading"]["rows"]
     assert len(heading["stages"]) == planned_stages("heading", load_robot("b21"))
     assert "Beyond the paper: free base heading" in report

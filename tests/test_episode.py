@@ -26,13 +26,16 @@ def meshcat_commands(html: str) -> bytes:
     """The Meshcat commands a static page replays (base64 msgpack payloads), concatenated."""
     import base64
     import re
-    return b"".join(base64.b64decode(m) for m in re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)",
-                                                               html))
+
+    return b"".join(
+        base64.b64decode(m) for m in re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html)
+    )
 
 
 def scene(true_cup=(0.0, -0.2), mean=None, cov=np.zeros((2, 2)), **changes):
     """The default scenario (the B21) with the true cup and the belief N(mean (default: the true cup), cov)."""
     import dataclasses
+
     sc = load_scenario().with_cup(true_cup).with_belief(true_cup if mean is None else mean, cov)
     return dataclasses.replace(sc, **changes)
 
@@ -68,41 +71,59 @@ def test_a_goal_in_the_table_ends_the_episode_at_once_as_the_trials_do(runner):
     result = run_episode(ep)
     assert result.outcome == Outcome.BASE_GOAL_IN_COLLISION.value and result.sim_seconds < 0.5
     ctx = ep.diagram.CreateDefaultContext()
-    assert ep.diagram.GetOutputPort("outcome").Eval(ctx)[0] == -1.0            # running, before any tick
+    assert ep.diagram.GetOutputPort("outcome").Eval(ctx)[0] == -1.0  # running, before any tick
     assert OUTCOMES[OUTCOMES.index(Outcome.SUCCESS)] is Outcome.SUCCESS
 
 
 def test_online_episodes_replan_when_the_goal_moves_and_one_shot_ones_do_not(pdm, runner):
-    true_cup, believed = np.array([0.25, -0.15]), np.array([-0.25, -0.3])   # a confident, wrong belief
+    true_cup, believed = np.array([0.25, -0.15]), np.array([-0.25, -0.3])  # a confident, wrong belief
     cov = np.diag([0.04, 0.04])
     results = {}
     for online in (False, True):
-        ep = MakeArplaceEpisode(scene(true_cup, believed, cov), pdm, "arplace", runner=runner,
-                                config=EpisodeConfig(arm="right", online=online, replan_threshold=0.1,
-                                                     commit_distance=0.3))
+        ep = MakeArplaceEpisode(
+            scene(true_cup, believed, cov),
+            pdm,
+            "arplace",
+            runner=runner,
+            config=EpisodeConfig(arm="right", online=online, replan_threshold=0.1, commit_distance=0.3),
+        )
         results[online] = run_episode(ep, seed=2)
     one_shot, online = results[False], results[True]
     assert one_shot.replans == 0 and len(one_shot.goals) == 1
     assert online.replans >= 1 and len(online.goals) == online.replans + 1
     # The last goal is where the map of the sharpened belief puts it: near the true cup's best cell.
     best_for_true = goals.arplace_goal(probability_map(pdm, true_cup, np.diag([1e-4, 1e-4])))
-    assert np.linalg.norm(np.subtract(online.goals[-1], best_for_true)) < \
-        np.linalg.norm(np.subtract(one_shot.goals[-1], best_for_true)) - 0.2
+    assert (
+        np.linalg.norm(np.subtract(online.goals[-1], best_for_true))
+        < np.linalg.norm(np.subtract(one_shot.goals[-1], best_for_true)) - 0.2
+    )
 
 
 def test_a_recording_of_the_episode_holds_the_robot_table_cup_and_map(pdm, runner, tmp_path):
     from arplace_drake.viz.meshcat import MakeMeshcat
+
     meshcat = MakeMeshcat()
     cup = np.array([0.0, -0.2])
-    ep = MakeArplaceEpisode(scene(cup, cov=np.diag([0.0025, 0.0025]), arplace=ArplaceConfig(n_samples=32)), pdm,
-                            "arplace", runner=runner, meshcat=meshcat)
+    ep = MakeArplaceEpisode(
+        scene(cup, cov=np.diag([0.0025, 0.0025]), arplace=ArplaceConfig(n_samples=32)),
+        pdm,
+        "arplace",
+        runner=runner,
+        meshcat=meshcat,
+    )
     ep.visualizer.StartRecording(set_transforms_while_recording=False)
     result = run_episode(ep, seed=1)
     ep.visualizer.StopRecording()
     ep.visualizer.PublishRecording()
     commands = meshcat_commands(meshcat.StaticHtml())
-    for path in (b"/drake/visualizer/b21/", b"/drake/visualizer/table/", b"/drake/visualizer/cup/",
-                 b"/drake/arplace/map", b"/drake/arplace/goal", b"animation"):
+    for path in (
+        b"/drake/visualizer/b21/",
+        b"/drake/visualizer/table/",
+        b"/drake/visualizer/cup/",
+        b"/drake/arplace/map",
+        b"/drake/arplace/goal",
+        b"animation",
+    ):
         assert path in commands, path
     assert b"/drake/visualizer/nothing_of_the_kind" not in commands
     assert result.outcome is not None
@@ -110,24 +131,29 @@ def test_a_recording_of_the_episode_holds_the_robot_table_cup_and_map(pdm, runne
 
 def test_the_systems_have_readable_default_names_and_the_episode_names_its_parts(pdm, runner):
     from arplace_drake.systems import ArplaceGoalSelector, ArplaceSystem, CupCamera, CupLocalizer, FixedGoalSelector
-    assert [s.get_name() for s in (ArplaceSystem(pdm), CupCamera(), CupLocalizer(), ArplaceGoalSelector(),
-                                   FixedGoalSelector())] == \
-        ["arplace", "cup_camera", "cup_localizer", "arplace_goal_selector", "fixed_goal_selector"]
+
+    assert [
+        s.get_name()
+        for s in (ArplaceSystem(pdm), CupCamera(), CupLocalizer(), ArplaceGoalSelector(), FixedGoalSelector())
+    ] == ["arplace", "cup_camera", "cup_localizer", "arplace_goal_selector", "fixed_goal_selector"]
     ep = MakeArplaceEpisode(load_scenario(), pdm, "arplace", runner=runner)
     names = {s.get_name() for s in ep.diagram.GetSystems()}
     assert {"arplace_station", "camera", "camera_noise", "localizer", "arplace", "arplace_goal", "supervisor"} <= names
-    assert {"plant", "scene_graph", "perception", "robot_desired_state"} <= \
-        {s.get_name() for s in ep.station.diagram.GetSystems()}
+    assert {"plant", "scene_graph", "perception", "robot_desired_state"} <= {
+        s.get_name() for s in ep.station.diagram.GetSystems()
+    }
 
 
 def test_one_episode_diagram_runs_in_two_contexts_interleaved_as_it_does_serially(pdm, runner):
     """No system of the episode keeps state outside its context (no private plant context, no memo)."""
     from arplace_drake.systems import PrepareEpisodeSimulator
+
     cup, cov = np.array([0.05, -0.2]), np.diag([0.01, 0.01])
 
     def make():
-        return MakeArplaceEpisode(scene(cup + [0.03, -0.02], cup, cov), pdm, "arplace",
-                                  config=EpisodeConfig(arm="right"), runner=runner)
+        return MakeArplaceEpisode(
+            scene(cup + [0.03, -0.02], cup, cov), pdm, "arplace", config=EpisodeConfig(arm="right"), runner=runner
+        )
 
     serial = [run_episode(make(), seed=s) for s in (3, 4)]
     ep = make()
@@ -165,13 +191,18 @@ def test_a_users_diagram_of_station_and_chain_picks_the_maps_goal_for_a_table_an
     from arplace_drake.packages import shipped_model
     from arplace_drake.scenario import ArplaceScenario, CupBelief
     from arplace_drake.systems import AddArplaceChain, MakeArplaceStation
+
     table = TablePose(2.0, 1.0, 0.5)
     start_W = frames.X_WS(table)[:2, :2] @ [0.0, -1.5] + [table.x, table.y]
     prior = np.diag([0.01, 0.01])
-    scenario = ArplaceScenario(robot="ridgeback_panda", table=table, cup=CupOnTable(0.05, -0.2),
-                               robot_start=BasePose(float(start_W[0]), float(start_W[1]), table.yaw + math.pi / 2),
-                               belief=CupBelief([0.0, -0.15], prior.reshape(4).tolist()),
-                               fixed_offset=[0.1, -0.6]).validate()
+    scenario = ArplaceScenario(
+        robot="ridgeback_panda",
+        table=table,
+        cup=CupOnTable(0.05, -0.2),
+        robot_start=BasePose(float(start_W[0]), float(start_W[1]), table.yaw + math.pi / 2),
+        belief=CupBelief([0.0, -0.15], prior.reshape(4).tolist()),
+        fixed_offset=[0.1, -0.6],
+    ).validate()
     model = ArplaceModel.load(shipped_model("ridgeback_panda"))
     builder = DiagramBuilder()
     station = MakeArplaceStation(scenario)
@@ -183,14 +214,15 @@ def test_a_users_diagram_of_station_and_chain_picks_the_maps_goal_for_a_table_an
     sim = Simulator(diagram)
     diagram.SetRandomContext(sim.get_mutable_context(), RandomGenerator(2))
     sim.get_mutable_context().SetTime(0.0)
-    station.plant.SetPositions(station.plant.GetMyMutableContextFromRoot(sim.get_mutable_context()),
-                               station.plant.GetDefaultPositions())
+    station.plant.SetPositions(
+        station.plant.GetMyMutableContextFromRoot(sim.get_mutable_context()), station.plant.GetDefaultPositions()
+    )
     sim.AdvanceTo(0.35)
     root = sim.get_context()
     loc = chain.localizer.GetMyContextFromRoot(root)
     mean = chain.localizer.GetOutputPort("cup_mean").Eval(loc)
     cov = chain.localizer.GetOutputPort("cup_covariance").Eval(loc).reshape(2, 2)
-    assert np.linalg.norm(mean - [0.05, -0.2]) < 0.05 and np.trace(cov) < np.trace(prior)   # the camera saw the cup
+    assert np.linalg.norm(mean - [0.05, -0.2]) < 0.05 and np.trace(cov) < np.trace(prior)  # the camera saw the cup
     sel = chain.arplace_goal.GetMyContextFromRoot(root)
     pose = chain.arplace_goal.GetOutputPort("goal_pose").Eval(sel)
     ref = probability_map(model, mean, cov, table=table)

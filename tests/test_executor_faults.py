@@ -28,9 +28,14 @@ def fake_trial(spec: TrialSpec) -> TrialResult:
         time.sleep(3600)
     if spec.seed == 5:
         raise RuntimeError("a planner bug")
-    return TrialResult(trial_id=spec.trial_id, outcome=Outcome.SUCCESS if spec.seed % 2 == 0 else Outcome.UNREACHABLE,
-                       cup_true=list(spec.cup_mean), cup_estimate=list(spec.cup_mean),
-                       base_pose=[*spec.base_goal, 0.0], timings={})
+    return TrialResult(
+        trial_id=spec.trial_id,
+        outcome=Outcome.SUCCESS if spec.seed % 2 == 0 else Outcome.UNREACHABLE,
+        cup_true=list(spec.cup_mean),
+        cup_estimate=list(spec.cup_mean),
+        base_pose=[*spec.base_goal, 0.0],
+        timings={},
+    )
 
 
 def crash_once(spec: TrialSpec) -> TrialResult:
@@ -61,7 +66,7 @@ def test_a_hung_trial_times_out_and_the_batch_goes_on(tmp_path):
         assert store.get(specs[3].trial_id).outcome == Outcome.TIMEOUT
     by_seed = {s.seed: r for s, r in zip(specs, results)}
     assert by_seed[3].outcome == Outcome.TIMEOUT and "3 s" in by_seed[3].detail
-    assert by_seed[3].cup_true == list(specs[3].cup_mean)             # the trial's own first draw
+    assert by_seed[3].cup_true == list(specs[3].cup_mean)  # the trial's own first draw
     for s in specs:
         if s.seed != 3:
             assert by_seed[s.seed].same_outcome(fake_trial(s))
@@ -85,17 +90,39 @@ def test_a_crashed_worker_is_replaced_and_its_trial_retried(tmp_path, monkeypatc
 
 
 def _collect_cmd(store, n):
-    return [sys.executable, "-m", "arplace_drake.cli", "collect", "--random", str(n), "--cup", "0.0", "-0.2",
-            "--rect", "-0.5", "0.4", "-0.95", "-0.6", "--seed", "4", "--store", str(store), "--workers", "2",
-            "-q", "--json"]
+    return [
+        sys.executable,
+        "-m",
+        "arplace_drake.cli",
+        "collect",
+        "--random",
+        str(n),
+        "--cup",
+        "0.0",
+        "-0.2",
+        "--rect",
+        "-0.5",
+        "0.4",
+        "-0.95",
+        "-0.6",
+        "--seed",
+        "4",
+        "--store",
+        str(store),
+        "--workers",
+        "2",
+        "-q",
+        "--json",
+    ]
 
 
 def _stored(path) -> int:
     import sqlite3
+
     try:
         with sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=5) as db:
             return db.execute("SELECT COUNT(*) FROM trials").fetchone()[0]
-    except sqlite3.Error:                                # not created yet
+    except sqlite3.Error:  # not created yet
         return 0
 
 
@@ -105,8 +132,9 @@ def test_collection_killed_20_times_ends_with_exactly_the_uninterrupted_trials(t
     rng = np.random.default_rng(0)
     kills, counts = 0, []
     while kills < 20:
-        p = subprocess.Popen(_collect_cmd(store_path, n), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                             start_new_session=True)
+        p = subprocess.Popen(
+            _collect_cmd(store_path, n), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+        )
         # A random moment: during start-up (a quarter of the kills), or after 1 to 15 more
         # trials are stored, so that 20 kills cannot finish the collection on a fast machine.
         early, after = rng.random() < 0.25, int(rng.integers(1, 16))
@@ -116,7 +144,7 @@ def test_collection_killed_20_times_ends_with_exactly_the_uninterrupted_trials(t
                 break
             time.sleep(0.02)
         assert p.poll() is None, "the collection finished before its 20th kill"
-        os.killpg(p.pid, signal.SIGKILL)                # the CLI and its workers, as a dying node would
+        os.killpg(p.pid, signal.SIGKILL)  # the CLI and its workers, as a dying node would
         p.wait()
         kills += 1
         counts.append(_stored(store_path))
@@ -126,31 +154,35 @@ def test_collection_killed_20_times_ends_with_exactly_the_uninterrupted_trials(t
     specs = specs_around([0.0, -0.2], offsets, [4 * 1_000_003 + i for i in range(n)])
     reference = run_trials(specs, workers=1)
     with TrialStore(store_path) as store:
-        assert store.count() == n                                          # none lost, none twice
+        assert store.count() == n  # none lost, none twice
         assert store.done([s.trial_id for s in specs]) == {s.trial_id for s in specs}
         assert all(store.get(s.trial_id).same_outcome(r) for s, r in zip(specs, reference))
-    assert counts == sorted(counts) and 0 < counts[-1] < n                # progress kept across kills
+    assert counts == sorted(counts) and 0 < counts[-1] < n  # progress kept across kills
 
 
 def test_a_killed_dask_worker_has_its_trials_retried_with_the_same_results():
     distributed = pytest.importorskip("dask.distributed")
-    specs = [TrialSpec(cup_cov=[0.0025, 0, 0, 0.0025], base_goal=[0.02 * (i % 20) - 0.2, -0.8], seed=i)
-             for i in range(40)]
+    specs = [
+        TrialSpec(cup_cov=[0.0025, 0, 0, 0.0025], base_goal=[0.02 * (i % 20) - 0.2, -0.8], seed=i) for i in range(40)
+    ]
     reference = run_trials(specs, workers=1)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+    with (
+        distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster,
+        distributed.Client(cluster) as client,
+    ):
         out = {}
-        runner = threading.Thread(target=lambda: out.update(
-            r=run_trials(specs, dask=cluster.scheduler_address, batch=2, trial_fn=slow_trial)))
+        runner = threading.Thread(
+            target=lambda: out.update(r=run_trials(specs, dask=cluster.scheduler_address, batch=2, trial_fn=slow_trial))
+        )
         runner.start()
         deadline = time.monotonic() + 60
         while not client.run(lambda: True) and time.monotonic() < deadline:
             time.sleep(0.1)
-        time.sleep(3.0)                                                    # mid-run
+        time.sleep(3.0)  # mid-run
         pids = client.run(os.getpid)
         victim = sorted(pids.values())[0]
         os.kill(victim, signal.SIGKILL)
         runner.join(timeout=300)
         assert not runner.is_alive()
-        assert victim not in client.run(os.getpid).values()                # it did die (the nanny replaced it)
+        assert victim not in client.run(os.getpid).values()  # it did die (the nanny replaced it)
     assert all(a.same_outcome(b) for a, b in zip(out["r"], reference))

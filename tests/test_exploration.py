@@ -24,7 +24,7 @@ def test_svm_boundary_of_a_disc_is_a_closed_circle():
     b = SvmBoundary(sigma=0.08, C=20).fit(X, y)
     poly = b.boundary
     area = 0.5 * np.sum(poly[:, 0] * np.roll(poly[:, 1], -1) - np.roll(poly[:, 0], -1) * poly[:, 1])
-    assert area == pytest.approx(math.pi * 0.2**2, rel=0.15)          # counter-clockwise, circle-sized
+    assert area == pytest.approx(math.pi * 0.2**2, rel=0.15)  # counter-clockwise, circle-sized
     assert np.all(np.abs(np.linalg.norm(poly, axis=1) - 0.2) < 0.05)
     test, truth = _disc_data(seed=1)
     assert b.score(test, truth) > 0.95
@@ -37,8 +37,9 @@ def test_svm_boundary_refuses_one_class_and_open_regions():
     with pytest.raises(BoundaryError, match="failed"):
         SvmBoundary().fit(X, np.zeros(len(X), bool))
     with pytest.raises(BoundaryError, match="not closed"):
-        SvmBoundary(sigma=0.08).fit(X, X[:, 0] > 0.0).boundary      # a half-plane: no closed contour
+        SvmBoundary(sigma=0.08).fit(X, X[:, 0] > 0.0).boundary  # a half-plane: no closed contour
     from sklearn.exceptions import NotFittedError
+
     with pytest.raises(NotFittedError):
         SvmBoundary().predict(X)
 
@@ -47,7 +48,7 @@ def test_strategies_on_hand_made_samples():
     cfg = dut.ExplorationConfig(ring_step=0.05)
     # Distance to a hull = |x| (a line): rings 0 (x <= 0), 1, 2, ... every 5 cm.
     d = lambda p: np.maximum(np.asarray(p)[:, 0], 0.0)
-    x = np.array([-0.1, 0.02, 0.04, 0.07, 0.12, 0.17, 0.22, 0.27])      # rings 0 1 1 2 3 4 5 6
+    x = np.array([-0.1, 0.02, 0.04, 0.07, 0.12, 0.17, 0.22, 0.27])  # rings 0 1 1 2 3 4 5 6
     samples = np.column_stack([x, np.zeros_like(x)])
     success = np.array([False, True, False, True, False, False, True, True])
     hd = dut.HumanDataStrategy(cfg, d)
@@ -69,7 +70,7 @@ def test_online_exploration_proposes_its_own_samples():
     assert len(xy) == 200 and ok.any()
     hd = dut.HumanDataStrategy(cfg, lambda p: np.maximum(np.linalg.norm(np.asarray(p) - [0.0, -0.6], axis=1) - 0.05, 0))
     xy, ok = hd.explore(run, rng)
-    assert ok.any() and len(xy) < 200           # stops once a ring beyond the successes is empty
+    assert ok.any() and len(xy) < 200  # stops once a ring beyond the successes is empty
     assert np.all(np.linalg.norm(xy - [0.0, -0.6], axis=1) < 0.35)
 
 
@@ -99,8 +100,23 @@ def test_table1_is_reproducible_and_reuses_stored_trials(tiny):
 
 def test_table1_cli_json(tiny):
     out, r = tiny
-    p = subprocess.run([sys.executable, "-m", "arplace_drake.cli", "experiment", "table1", "--profile", "tiny",
-                        "--out", str(out), "--json"], capture_output=True, text=True, check=True)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "arplace_drake.cli",
+            "experiment",
+            "table1",
+            "--profile",
+            "tiny",
+            "--out",
+            str(out),
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     j = json.loads(p.stdout)
     for row in j["rows"]:
         assert {"strategy", "training_set_size", "percent_less", "percent_correct"} <= set(row)
@@ -126,10 +142,10 @@ def test_active_matches_the_full_pool_with_far_fewer_trials_and_finds_a_second_r
     everywhere = lambda p: np.ones(len(p), bool)
     full = SvmBoundary(0.05, 20).fit(X, y)
     idx = dut.ActiveStrategy(cfg, everywhere, prior, 0.05, 20.0, seed=0).select(X, y)
-    assert len(set(idx.tolist())) == len(idx) <= 0.5 * len(X)            # each sample once; half the pool or less
+    assert len(set(idx.tolist())) == len(idx) <= 0.5 * len(X)  # each sample once; half the pool or less
     model = SvmBoundary(0.05, 20).fit(X[idx], y[idx])
     assert model.score(test, truth) >= full.score(test, truth) - 0.02
-    assert np.mean(model.predict(test[far])) > 0.7                      # the region away from the humans is found
+    assert np.mean(model.predict(test[far])) > 0.7  # the region away from the humans is found
     # A capability map that rules a sample out means it is never tried.
     left_half = lambda p: np.asarray(p)[:, 0] < 0.0
     idx = dut.ActiveStrategy(cfg, left_half, prior, 0.05, 20.0, seed=0).select(X, y)
@@ -141,7 +157,7 @@ def test_free_heading_beats_facing_the_cup_for_a_far_cup(tmp_path):
     facing, free = r["rows"]
     assert facing["training_success_rate"] < free["training_success_rate"]
     assert free["success_rate"] > facing["success_rate"] and r["p_value"] < 0.01
-    assert abs(free["heading_offset"]) > 0.1                       # it did turn away from facing the cup
+    assert abs(free["heading_offset"]) > 0.1  # it did turn away from facing the cup
     # The same seed gives the same experiment (the trials come back from the store).
     again = run_heading(RunSettings(profile="tiny", out_dir=tmp_path)).summary
     assert again["rows"] == r["rows"]
@@ -149,10 +165,11 @@ def test_free_heading_beats_facing_the_cup_for_a_far_cup(tmp_path):
 
 def test_pose_svm_finds_the_centre_of_a_region_in_pose_space():
     from arplace_drake.learning.pose_svm import PoseSvm
+
     rng = np.random.default_rng(2)
     X = np.column_stack([rng.uniform(-0.6, 0.6, 600), rng.uniform(-0.95, -0.3, 600), rng.uniform(-0.2, 1.2, 600)])
     centre = np.array([0.2, -0.7, 0.8])
-    y = np.linalg.norm((X - centre) * [1, 1, 0.25], axis=1) < 0.12      # a ball once heading is scaled
+    y = np.linalg.norm((X - centre) * [1, 1, 0.25], axis=1) < 0.12  # a ball once heading is scaled
     m = PoseSvm(sigma=0.06, heading_scale=0.25).fit(X, y)
     pose, value = m.best_pose([-0.6, -0.95], [0.6, -0.3], np.arange(-0.2, 1.21, 0.05))
     assert value > 0 and np.linalg.norm((pose - centre) * [1, 1, 0.25]) < 0.05
@@ -162,11 +179,11 @@ def test_pose_svm_finds_the_centre_of_a_region_in_pose_space():
 
 def test_an_open_region_is_clipped_to_the_sampled_box_when_asked():
     X, _ = _disc_data()
-    y = X[:, 0] > 0.0                                               # a half-plane: open
+    y = X[:, 0] > 0.0  # a half-plane: open
     poly = SvmBoundary(sigma=0.08, open_regions="clip").fit(X, y).boundary
     area = 0.5 * np.sum(poly[:, 0] * np.roll(poly[:, 1], -1) - np.roll(poly[:, 0], -1) * poly[:, 1])
     lo, hi = X.min(axis=0), X.max(axis=0)
     assert np.all(poly >= lo - 0.011) and np.all(poly <= hi + 0.011)  # inside the sampled box (a grid step)
-    assert area == pytest.approx(hi[0] * (hi[1] - lo[1]), rel=0.1)   # the right half of the box
+    assert area == pytest.approx(hi[0] * (hi[1] - lo[1]), rel=0.1)  # the right half of the box
     with pytest.raises(ValueError, match="open_regions"):
-        SvmBoundary(open_regions="extend").fit(X, y)             # checked in fit, as scikit-learn does
+        SvmBoundary(open_regions="extend").fit(X, y)  # checked in fit, as scikit-learn does

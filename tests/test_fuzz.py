@@ -26,8 +26,23 @@ from arplace_drake.yaml_io import load_yaml
 
 SETTINGS = settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 SCENARIO = (pathlib.Path(__file__).resolve().parents[1] / "models" / "scenarios" / "default.yaml").read_text()
-BAD_VALUES = ["nan", ".nan", ".inf", "-.inf", "'text'", "[]", "[1, 2]", "{}", "null", "", "1e999", "true",
-              "{x: 1}", "0x10", "'0.1'"]
+BAD_VALUES = [
+    "nan",
+    ".nan",
+    ".inf",
+    "-.inf",
+    "'text'",
+    "[]",
+    "[1, 2]",
+    "{}",
+    "null",
+    "",
+    "1e999",
+    "true",
+    "{x: 1}",
+    "0x10",
+    "'0.1'",
+]
 
 
 def _digest(path) -> str:
@@ -38,9 +53,13 @@ def _digest(path) -> str:
 def mutated_yaml(draw, text: str):
     lines = text.splitlines()
     kind = draw(st.sampled_from(["value", "drop", "unknown", "garbage", "truncate"]))
-    if kind == "value":                                  # one value of a flow map made bad
-        keys = [(i, k) for i, line in enumerate(lines) if not line.startswith("#")
-                for k in ("x:", "y:", "yaw:", "theta:", "arm:")]
+    if kind == "value":  # one value of a flow map made bad
+        keys = [
+            (i, k)
+            for i, line in enumerate(lines)
+            if not line.startswith("#")
+            for k in ("x:", "y:", "yaw:", "theta:", "arm:")
+        ]
         i, k = draw(st.sampled_from([(i, k) for i, k in keys if k in lines[i]]))
         head, tail = lines[i].split(k, 1)
         rest = tail.split(",", 1)
@@ -71,11 +90,19 @@ def test_fuzzed_scenarios_load_or_fail_with_a_config_error(text):
         assert all(np.isfinite([scenario.table.x, scenario.table.y, scenario.cup.x, scenario.cup.y]))
 
 
-@pytest.mark.parametrize("key, value, read", [
-    ("table", "{x: 0.5, y: -0.25, yaw: 0.3}", lambda sc: (sc.table.x, sc.table.y, sc.table.yaw) == (0.5, -0.25, 0.3)),
-    ("cup", "{x: 0.2, y: -0.1}", lambda sc: (sc.cup.x, sc.cup.y) == (0.2, -0.1)),
-    ("robot_start", "{x: 1.0, y: -1.2, theta: 2.0}", lambda sc: sc.robot_start.theta == 2.0),
-    ("arm", "left", lambda sc: sc.arm == "left")])
+@pytest.mark.parametrize(
+    "key, value, read",
+    [
+        (
+            "table",
+            "{x: 0.5, y: -0.25, yaw: 0.3}",
+            lambda sc: (sc.table.x, sc.table.y, sc.table.yaw) == (0.5, -0.25, 0.3),
+        ),
+        ("cup", "{x: 0.2, y: -0.1}", lambda sc: (sc.cup.x, sc.cup.y) == (0.2, -0.1)),
+        ("robot_start", "{x: 1.0, y: -1.2, theta: 2.0}", lambda sc: sc.robot_start.theta == 2.0),
+        ("arm", "left", lambda sc: sc.arm == "left"),
+    ],
+)
 def test_valid_edits_of_the_default_scenario_load_and_carry_their_values(key, value, read):
     """The other side of the fuzz test: a loader that refused everything would pass it."""
     lines = [line for line in SCENARIO.splitlines() if not line.startswith(f"{key}:")]
@@ -84,11 +111,19 @@ def test_valid_edits_of_the_default_scenario_load_and_carry_their_values(key, va
     assert (default.table, default.cup, default.arm) == (load_scenario().table, load_scenario().cup, "")
 
 
-@pytest.mark.parametrize("text, names", [
-    ("table: {x: .nan, y: 0.0, yaw: 0.0}", "table"), ("cup: {x: 0.0, y: .inf}", "cup"),
-    ("cup: {x: 0.0, y: -0.2, z: 1.0}", "z"), ("colour: red", "colour"), ("arm: 'mid dle'", "arm"),
-    ("cup: [0.0, -0.2]", "cup"), ("table: {x: 'a', y: 0.0, yaw: 0.0}", "x"),
-    ("cup: {x: 0.9, y: 0.0}", "off the table")])
+@pytest.mark.parametrize(
+    "text, names",
+    [
+        ("table: {x: .nan, y: 0.0, yaw: 0.0}", "table"),
+        ("cup: {x: 0.0, y: .inf}", "cup"),
+        ("cup: {x: 0.0, y: -0.2, z: 1.0}", "z"),
+        ("colour: red", "colour"),
+        ("arm: 'mid dle'", "arm"),
+        ("cup: [0.0, -0.2]", "cup"),
+        ("table: {x: 'a', y: 0.0, yaw: 0.0}", "x"),
+        ("cup: {x: 0.9, y: 0.0}", "off the table"),
+    ],
+)
 def test_bad_scenarios_name_the_problem(text, names):
     with pytest.raises(ConfigError, match=names):
         load_scenario(data=text)
@@ -99,7 +134,8 @@ def test_bad_scenarios_name_the_problem(text, names):
 MAP_VALUES = BAD_VALUES + ["-1", "0", "[j1, j1]", "drake", "0.1", "8", "analytic"]
 VALID_MAP_VALUES = {
     "voxel_size": {"0.1"},
-    "n_points": {"0x10", "8"}, "n_rolls": {"0x10", "8"},
+    "n_points": {"0x10", "8"},
+    "n_rolls": {"0x10", "8"},
     "backend": {"drake", "analytic"},
     "arm_joints": {"[]", "[j1, j1]"},
     "arm_model": {"'text'", "'0.1'", "drake", "analytic", "nan", "1e999"},
@@ -118,15 +154,19 @@ def test_fuzzed_capability_map_configs_load_exactly_when_valid(key, value):
     else:
         assert value in VALID_MAP_VALUES[key], f"{key}: {value} was accepted"
         assert config.voxel_size > 0 and config.n_points > 0 and config.n_rolls > 0
-        assert str(getattr(config, key)).replace("'", "").replace("[", "").replace("]", "").replace(" ", "") \
-            in value.replace("'", "").replace("[", "").replace("]", "").replace(" ", "").replace("0x10", "16")
+        assert str(getattr(config, key)).replace("'", "").replace("[", "").replace("]", "").replace(
+            " ", ""
+        ) in value.replace("'", "").replace("[", "").replace("]", "").replace(" ", "").replace("0x10", "16")
 
 
 @pytest.fixture(scope="module")
 def human_files(tmp_path_factory):
     folder = tmp_path_factory.mktemp("humans")
-    demo = simulate(DemonstrationConfig(cup_positions=[[0.0, -0.2]], demos_per_position=2, counter_visits=1,
-                                        passers_by=1, random_seed=1))
+    demo = simulate(
+        DemonstrationConfig(
+            cup_positions=[[0.0, -0.2]], demos_per_position=2, counter_visits=1, passers_by=1, random_seed=1
+        )
+    )
     write_demonstrations(demo, folder)
     return folder
 
@@ -137,8 +177,9 @@ def test_fuzzed_human_data_loads_or_fails_naming_the_row(human_files, tmp_path, 
     name = data.draw(st.sampled_from(["tracks.csv", "events.csv"]))
     lines = (human_files / name).read_text().splitlines()
     head, body = lines[0], lines[1:]
-    kind = data.draw(st.sampled_from(["shuffle", "drop_rows", "garbage_field", "garbage_row", "truncate",
-                                      "drop_column", "empty"]))
+    kind = data.draw(
+        st.sampled_from(["shuffle", "drop_rows", "garbage_field", "garbage_row", "truncate", "drop_column", "empty"])
+    )
     if kind == "shuffle":
         body = data.draw(st.permutations(body))
     elif kind == "drop_rows":
@@ -153,7 +194,7 @@ def test_fuzzed_human_data_loads_or_fails_naming_the_row(human_files, tmp_path, 
         body.insert(data.draw(st.integers(0, len(body))), data.draw(st.text(max_size=40)).replace("\n", " "))
     elif kind == "truncate":
         text = "\n".join([head] + body)
-        body = text[:data.draw(st.integers(len(head), len(text)))].splitlines()[1:]
+        body = text[: data.draw(st.integers(len(head), len(text)))].splitlines()[1:]
     elif kind == "drop_column":
         head = ",".join(head.split(",")[:-1])
     else:
@@ -164,20 +205,30 @@ def test_fuzzed_human_data_loads_or_fails_naming_the_row(human_files, tmp_path, 
     try:
         loader(path)
     except HumanDataError as e:
-        assert str(path) in str(e)                           # names the file (and the row or column)
+        assert str(path) in str(e)  # names the file (and the row or column)
 
 
 @pytest.fixture(scope="module")
 def artefacts(tmp_path_factory):
     """A real capability map file and a real trial store."""
     from arplace_drake.trials import Outcome, TrialResult, TrialSpec
+
     folder = tmp_path_factory.mktemp("artefacts")
     build(CapabilityMapConfig(voxel_size=0.2, n_points=20, n_rolls=4)).save(folder / "map.npz")
     with TrialStore(folder / "store.sqlite") as store:
         for i in range(300):
             spec = TrialSpec(base_goal=[0.001 * i, -0.8], seed=i)
-            store.add(spec, TrialResult(trial_id=spec.trial_id, outcome=Outcome.SUCCESS, cup_true=[0.0, -0.2],
-                                        cup_estimate=[0.0, -0.2], base_pose=[0.0, -0.8, 1.5], timings={}))
+            store.add(
+                spec,
+                TrialResult(
+                    trial_id=spec.trial_id,
+                    outcome=Outcome.SUCCESS,
+                    cup_true=[0.0, -0.2],
+                    cup_estimate=[0.0, -0.2],
+                    base_pose=[0.0, -0.8, 1.5],
+                    timings={},
+                ),
+            )
     return folder
 
 
@@ -186,16 +237,19 @@ def _corrupt(data: bytes, how: str, at: float, junk: bytes) -> bytes:
     if how == "truncate":
         return data[:i]
     if how == "overwrite":
-        return data[:i] + junk + data[i + len(junk):]
-    return junk                                              # replaced by random bytes
+        return data[:i] + junk + data[i + len(junk) :]
+    return junk  # replaced by random bytes
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(st.sampled_from(["truncate", "overwrite", "random"]), st.floats(0.0, 0.999),
-       st.binary(min_size=1, max_size=4096))
+@given(
+    st.sampled_from(["truncate", "overwrite", "random"]), st.floats(0.0, 0.999), st.binary(min_size=1, max_size=4096)
+)
 def test_corrupted_map_and_store_files_are_refused_and_left_unchanged(artefacts, tmp_path, how, at, junk):
-    for name, opener, error in (("map.npz", CapabilityMap.load, CapabilityMapError),
-                                ("store.sqlite", TrialStore, TrialStoreError)):
+    for name, opener, error in (
+        ("map.npz", CapabilityMap.load, CapabilityMapError),
+        ("store.sqlite", TrialStore, TrialStoreError),
+    ):
         good = (artefacts / name).read_bytes()
         bad = _corrupt(good, how, at, junk)
         if bad == good:
@@ -204,7 +258,7 @@ def test_corrupted_map_and_store_files_are_refused_and_left_unchanged(artefacts,
         path.write_bytes(bad)
         before = _digest(path)
         if name == "store.sqlite" and not bad:
-            with TrialStore(path) as empty:                  # an empty file is an empty store
+            with TrialStore(path) as empty:  # an empty file is an empty store
                 assert empty.count() == 0
             continue
         try:
@@ -221,13 +275,16 @@ def test_corrupted_map_and_store_files_are_refused_and_left_unchanged(artefacts,
             pathlib.Path(str(path) + suffix).unlink(missing_ok=True)
 
 
-@pytest.mark.parametrize("argv, file_text, match", [
-    (["scene", "--scenario", "{f}"], "cup: {x: 5.0, y: 0.0}", "off the table"),
-    (["capmap", "info", "{f}"], "not a zip file", "not a readable capability map"),
-    (["collect", "--random", "3", "--store", "{f}"], "SQLite format 3\x00 but not really", "not a trial store"),
-    (["collect", "--specs", "{f}", "--store", "{f}.sqlite"], '{"seed": "x"}\n', "not a TrialSpec|seed"),
-    (["humans", "learn", "--data", "{d}"], None, "tracks.csv"),
-])
+@pytest.mark.parametrize(
+    "argv, file_text, match",
+    [
+        (["scene", "--scenario", "{f}"], "cup: {x: 5.0, y: 0.0}", "off the table"),
+        (["capmap", "info", "{f}"], "not a zip file", "not a readable capability map"),
+        (["collect", "--random", "3", "--store", "{f}"], "SQLite format 3\x00 but not really", "not a trial store"),
+        (["collect", "--specs", "{f}", "--store", "{f}.sqlite"], '{"seed": "x"}\n', "not a TrialSpec|seed"),
+        (["humans", "learn", "--data", "{d}"], None, "tracks.csv"),
+    ],
+)
 def test_cli_prints_one_line_and_exit_2_and_keeps_the_file(tmp_path, capsys, argv, file_text, match):
     f = tmp_path / "input"
     if file_text is not None:

@@ -41,10 +41,12 @@ def test_no_place_is_reported_for_the_distractors(demos, model):
 
 
 def test_actions_are_attributed_to_the_right_person(demos, model):
-    right = sum(s is not None and model.segments_[s].person_id == t["person_id"]
-                for (_, s), t in zip(model.attributions_, demos.truth))
+    right = sum(
+        s is not None and model.segments_[s].person_id == t["person_id"]
+        for (_, s), t in zip(model.attributions_, demos.truth)
+    )
     assert right / len(demos.truth) >= 0.95
-    assert model.most_probable_action([0.0, -0.55]) == "picked_up"       # 70 % of demos pick up
+    assert model.most_probable_action([0.0, -0.55]) == "picked_up"  # 70 % of demos pick up
 
 
 def test_human_place_lies_where_people_can_reach_the_cup(model):
@@ -55,11 +57,11 @@ def test_human_place_lies_where_people_can_reach_the_cup(model):
         place = model.place_for("picked_up", cup)
         for rel in place.hull:
             stand = np.asarray(cup) + rel
-            right = np.array([1.0, 0.0])       # facing the table (+y), the right shoulder is towards +x
+            right = np.array([1.0, 0.0])  # facing the table (+y), the right shoulder is towards +x
             shoulder = np.append(stand + median.shoulder_offset * right, median.shoulder_height)
             d = np.linalg.norm(np.array([cup[0], cup[1], TABLE_HEIGHT + 0.05]) - shoulder)
             assert d <= median.reach * 1.1, (cup, rel, d)
-            assert stand[1] < -0.4                       # in front of the table, not under it
+            assert stand[1] < -0.4  # in front of the table, not under it
 
 
 def test_hull_distance_is_zero_inside_and_matches_brute_force_outside():
@@ -70,6 +72,7 @@ def test_hull_distance_is_zero_inside_and_matches_brute_force_outside():
     pts = rng.uniform(-0.6, 0.6, (500, 2))
     d = place.distance(pts)
     from matplotlib.path import Path
+
     inside = Path(place.hull).contains_points(pts)
     assert np.all(d[inside] == 0.0)
     brute = np.linalg.norm(pts[~inside, None] - dense[None], axis=2).min(axis=1)

@@ -16,8 +16,12 @@ ARMS = {
 
 def _arm(name):
     url, mount, tcp, n = ARMS[name]
-    arm = MakeArmPlant(url, mount_frame=mount, tcp_frame=tcp,
-                       joint_names=tuple(f"panda_joint{i}" for i in range(1, 8)) if name == "panda" else None)
+    arm = MakeArmPlant(
+        url,
+        mount_frame=mount,
+        tcp_frame=tcp,
+        joint_names=tuple(f"panda_joint{i}" for i in range(1, 8)) if name == "panda" else None,
+    )
     return arm, chain_from_plant(arm.plant, arm.mount_frame, arm.tcp_frame)
 
 
@@ -64,7 +68,7 @@ def test_ik_does_not_claim_an_unreachable_pose():
     _, chain = _arm("panda")
     ik = NumericIk(chain, n_samples=20_000)
     far = np.eye(4)
-    far[:3, 3] = [2.0, 0.0, 0.5]                               # beyond the arm's 1.28 m
+    far[:3, 3] = [2.0, 0.0, 0.5]  # beyond the arm's 1.28 m
     _, errs, ok = ik.solve(far[None], ik.sample_starts(far[None], 8), POSE)
     assert not ok[0] and errs[0, 0] > 0.5
 
@@ -76,5 +80,6 @@ def test_chain_of_a_tcp_not_below_the_mount_is_refused():
     with pytest.raises(ChainError, match="not below the mount frame"):
         chain_from_plant(plant, plant.GetFrameByName("right_arm_mount"), plant.GetFrameByName("left_tcp"))
     with pytest.raises(ChainError, match="not"):
-        chain_from_plant(plant, plant.GetFrameByName("right_arm_mount"), plant.GetFrameByName("right_tcp"),
-                         ["right_joint1"])
+        chain_from_plant(
+            plant, plant.GetFrameByName("right_arm_mount"), plant.GetFrameByName("right_tcp"), ["right_joint1"]
+        )

@@ -22,8 +22,8 @@ def test_ik_recovers_every_sampled_configuration():
 
 def test_ik_refuses_a_pose_out_of_reach_and_respects_limits():
     X = np.eye(4)[None].repeat(2, 0)
-    X[0, :3, 3] = [0.0, 0.0, 0.9]           # beyond the 0.70 m reach
-    X[1, :3, 3] = [0.0, 0.0, 0.70]          # straight up, TCP pointing up: q = 0
+    X[0, :3, 3] = [0.0, 0.0, 0.9]  # beyond the 0.70 m reach
+    X[1, :3, 3] = [0.0, 0.0, 0.70]  # straight up, TCP pointing up: q = 0
     _, ok = dut.inverse_kinematics(X)
     assert not ok[0].any() and ok[1].any()
     tight = dut.ArmGeometry(lower=(-0.1,) * 6, upper=(0.1,) * 6)

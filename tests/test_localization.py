@@ -44,14 +44,15 @@ def test_localizer_system_equals_the_filter_functions():
     cam = b.AddSystem(CupCamera())
     loc = b.AddSystem(CupLocalizer(prior_mean=(0.1, -0.1), prior_cov=((0.04, 0), (0, 0.04)), period=0.1))
     b.Connect(b.AddSystem(ConstantVectorSource([0.0, -0.2])).get_output_port(), cam.GetInputPort("true_cup"))
-    b.Connect(b.AddSystem(ConstantVectorSource([0.0, -1.0, 1.2])).get_output_port(),
-              cam.GetInputPort("camera_position"))
+    b.Connect(
+        b.AddSystem(ConstantVectorSource([0.0, -1.0, 1.2])).get_output_port(), cam.GetInputPort("camera_position")
+    )
     b.Connect(b.AddSystem(ConstantVectorSource([0.5, -1.0])).get_output_port(), cam.GetInputPort("noise"))
     b.Connect(cam.GetOutputPort("observation"), loc.GetInputPort("observation"))
     b.Connect(cam.GetOutputPort("observation_sigma"), loc.GetInputPort("observation_sigma"))
     diagram = b.Build()
     sim = Simulator(diagram)
-    sim.AdvanceTo(1.05)                                # updates at 0.1, 0.2, ..., 1.0
+    sim.AdvanceTo(1.05)  # updates at 0.1, 0.2, ..., 1.0
     ctx = loc.GetMyContextFromRoot(sim.get_context())
     sigma = dut.observation_sigma(dut.CameraConfig(), np.linalg.norm([0.0, 0.8, -0.4]))
     kf = dut.make_filter([0.1, -0.1], np.eye(2) * 0.04)

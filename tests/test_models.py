@@ -16,15 +16,21 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 def test_nothing_refers_to_the_downloaded_model_package():
-    forbidden = "drake" + "_models"   # spelled apart so that this file does not match
-    files = subprocess.run(["git", "ls-files", "--cached", "--others", "--exclude-standard"],
-                           cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()
+    forbidden = "drake" + "_models"  # spelled apart so that this file does not match
+    files = subprocess.run(
+        ["git", "ls-files", "--cached", "--others", "--exclude-standard"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.split()
     hits = [f for f in files if (ROOT / f).is_file() and forbidden in (ROOT / f).read_text(errors="ignore")]
     assert hits == []
 
 
 def test_generated_urdfs_are_current(tmp_path):
     import importlib.util
+
     spec = importlib.util.spec_from_file_location("gen", ROOT / "scripts" / "generate_models.py")
     gen = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(gen)
@@ -73,27 +79,34 @@ def test_reach_of_the_tcp_from_the_shoulder_matches_documentation():
     ctx = plant.CreateDefaultContext()
     rng = np.random.default_rng(7)
     lo, hi = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
-    shoulder = plant.GetFrameByName("arm_link2")    # joint 2 axis passes the shoulder point
+    shoulder = plant.GetFrameByName("arm_link2")  # joint 2 axis passes the shoulder point
     far = 0.0
     for _ in range(20000):
         plant.SetPositions(ctx, rng.uniform(lo, hi))
         p = plant.CalcRelativeTransform(ctx, shoulder, arm.tcp_frame).translation()
         far = max(far, np.linalg.norm(p))
-    assert far == pytest.approx(0.70, abs=0.02)    # documented reach: 0.70 m
+    assert far == pytest.approx(0.70, abs=0.02)  # documented reach: 0.70 m
 
 
 def test_table_and_cup_constants_match_model_files(scenario):
     from pydrake.geometry import Box, Cylinder, Role
+
     diagram, models = dut.MakeSceneDiagram(scenario)
     plant = models.plant
     inspector = diagram.GetSubsystemByName("scene_graph").model_inspector()
-    top = [g for g in inspector.GetGeometries(plant.GetBodyFrameIdOrThrow(
-        plant.GetBodyByName("table").index()), Role.kProximity) if inspector.GetName(g).endswith("top")]
+    top = [
+        g
+        for g in inspector.GetGeometries(
+            plant.GetBodyFrameIdOrThrow(plant.GetBodyByName("table").index()), Role.kProximity
+        )
+        if inspector.GetName(g).endswith("top")
+    ]
     box = inspector.GetShape(top[0])
     assert isinstance(box, Box) and (box.width(), box.depth()) == pytest.approx(TABLE_SIZE)
     assert inspector.GetPoseInFrame(top[0]).translation()[2] + box.height() / 2 == pytest.approx(TABLE_HEIGHT)
-    (cup_geom,) = inspector.GetGeometries(plant.GetBodyFrameIdOrThrow(
-        plant.GetBodyByName("cup").index()), Role.kProximity)
+    (cup_geom,) = inspector.GetGeometries(
+        plant.GetBodyFrameIdOrThrow(plant.GetBodyByName("cup").index()), Role.kProximity
+    )
     cyl = inspector.GetShape(cup_geom)
     assert isinstance(cyl, Cylinder) and (cyl.radius(), cyl.length()) == pytest.approx((CUP_RADIUS, CUP_HEIGHT))
     assert plant.GetBodyByName("cup").default_mass() == pytest.approx(0.2)

@@ -12,8 +12,13 @@ from arplace_drake import capability_map as cm
 from arplace_drake.capability_map import numeric as nm
 from arplace_drake.robot import load_robot
 
-PANDA = {"backend": "numeric", "arm_model": "package://arplace/panda_arm.urdf", "mount_frame": "panda_link0",
-         "tcp_frame": "panda_tcp", "arm_joints": [f"panda_joint{i}" for i in range(1, 8)]}
+PANDA = {
+    "backend": "numeric",
+    "arm_model": "package://arplace/panda_arm.urdf",
+    "mount_frame": "panda_link0",
+    "tcp_frame": "panda_tcp",
+    "arm_joints": [f"panda_joint{i}" for i in range(1, 8)],
+}
 EXE = [sys.executable, "-m", "arplace_drake.cli"]
 
 
@@ -27,11 +32,15 @@ def test_numeric_bits_equal_the_closed_form_on_the_powercube(default_map):
     config = dataclasses.replace(cm.CapabilityMapConfig(), backend="numeric")
     L = default_map._layout
     n = L.n_side
-    idx = np.concatenate([[(i * n + j) * n + k for k in range(kk, kk + 3)]
-                          for i, j, kk in ((13, 15, 14), (10, 12, 12), (16, 14, 9), (14, 9, 17))])
+    idx = np.concatenate(
+        [
+            [(i * n + j) * n + k for k in range(kk, kk + 3)]
+            for i, j, kk in ((13, 15, 14), (10, 12, 12), (16, 14, 9), (14, 9, 17))
+        ]
+    )
     bits = nm.numeric_bits(config, cm.Layout(config, L.extent), idx)
     ref = default_map._bits()[idx]
-    assert 0.2 < ref.mean() < 0.8                     # reachable and unreachable frames both
+    assert 0.2 < ref.mean() < 0.8  # reachable and unreachable frames both
     assert np.mean(bits == ref) >= 0.995
     # False positives are frames within the solvers' tolerance (0.5 mm, 5 mrad; Drake's 0.2 mm) of
     # a reachable one, at the joint limits' boundary, where the closed form is exact: about 0.5 %.
@@ -51,6 +60,7 @@ def test_numeric_reach_bound_is_tight_and_sampled():
 def test_numeric_bits_of_the_panda_agree_with_a_drake_ik_oracle():
     """A run of voxels towards the edge of the Panda's reach: every frame against Drake IK from 10 random starts."""
     from arplace_drake.capability_map.oracle import oracle_chunk
+
     config = cm.CapabilityMapConfig(**PANDA, voxel_size=0.1, n_points=30, n_rolls=4)
     ik = nm.numeric_ik(config)
     L = cm.Layout(config, cm.resolve_extent(config, nm.reach_of_samples(ik) + config.numeric_margin))
@@ -58,18 +68,23 @@ def test_numeric_bits_of_the_panda_agree_with_a_drake_ik_oracle():
     i, j, k = np.floor((np.array([0.8, 0.0, 0.4]) + L.extent) / config.voxel_size).astype(int)
     idx = np.array([(i * n + j) * n + k + d for d in (-1, 0, 1)])
     mine = nm.numeric_bits(config, L, idx).reshape(-1)
-    truth, _ = oracle_chunk(dataclasses.asdict(dataclasses.replace(config, backend="drake")),
-                            L.frames(idx).reshape(-1, 4, 4), 10, 0)
-    assert 0.1 < truth.mean() < 0.9                      # reachable and unreachable frames both
+    truth, _ = oracle_chunk(
+        dataclasses.asdict(dataclasses.replace(config, backend="drake")), L.frames(idx).reshape(-1, 4, 4), 10, 0
+    )
+    assert 0.1 < truth.mean() < 0.9  # reachable and unreachable frames both
     assert np.mean(mine == truth) >= 0.97
     assert np.sum(mine & ~truth) <= 0.02 * np.sum(~truth)
 
 
 def test_config_for_a_robot_arm_names_its_model_and_frames():
     config = cm.config_for_arm(load_robot("ridgeback_panda"))
-    assert (config.backend, config.arm_model, config.mount_frame, config.tcp_frame) == \
-        ("numeric", "package://arplace/panda_arm.urdf", "panda_link0", "panda_tcp")
-    assert cm.config_for_arm(load_robot("b21")) == cm.CapabilityMapConfig()        # the closed form's map
+    assert (config.backend, config.arm_model, config.mount_frame, config.tcp_frame) == (
+        "numeric",
+        "package://arplace/panda_arm.urdf",
+        "panda_link0",
+        "panda_tcp",
+    )
+    assert cm.config_for_arm(load_robot("b21")) == cm.CapabilityMapConfig()  # the closed form's map
     assert cm.map_hash(cm.config_for_arm(load_robot("b21"))) == cm.map_hash(cm.CapabilityMapConfig())
 
 
@@ -82,12 +97,24 @@ def test_cli_builds_a_map_of_another_arm_by_every_route(tmp_path, route):
         (tmp_path / "arm.yaml").write_text("\n".join(f"{k}: {json.dumps(v)}" for k, v in PANDA.items()) + "\n")
         args = ["--config", str(tmp_path / "arm.yaml")]
     elif route == "flags":
-        args = ["--arm-model", PANDA["arm_model"], "--mount-frame", "panda_link0", "--tcp-frame", "panda_tcp",
-                "--joints", *PANDA["arm_joints"]]
+        args = [
+            "--arm-model",
+            PANDA["arm_model"],
+            "--mount-frame",
+            "panda_link0",
+            "--tcp-frame",
+            "panda_tcp",
+            "--joints",
+            *PANDA["arm_joints"],
+        ]
     else:
         args = ["--robot", "ridgeback_panda"]
-    p = subprocess.run(EXE + ["capmap", "build", *args, *small, "--out", str(out), "--workers", "1", "--json"],
-                       capture_output=True, text=True, timeout=600)
+    p = subprocess.run(
+        EXE + ["capmap", "build", *args, *small, "--out", str(out), "--workers", "1", "--json"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert p.returncode == 0, p.stderr
     info = json.loads(p.stdout)
     assert info["voxels_reachable"] > 0
@@ -97,8 +124,25 @@ def test_cli_builds_a_map_of_another_arm_by_every_route(tmp_path, route):
 
 
 def test_cli_refuses_the_closed_form_for_another_arm(tmp_path):
-    p = subprocess.run(EXE + ["capmap", "build", "--arm-model", PANDA["arm_model"], "--mount-frame", "panda_link0",
-                              "--tcp-frame", "panda_tcp", "--backend", "analytic", "--out", str(tmp_path / "m.npz")],
-                       capture_output=True, text=True, timeout=120)
+    p = subprocess.run(
+        EXE
+        + [
+            "capmap",
+            "build",
+            "--arm-model",
+            PANDA["arm_model"],
+            "--mount-frame",
+            "panda_link0",
+            "--tcp-frame",
+            "panda_tcp",
+            "--backend",
+            "analytic",
+            "--out",
+            str(tmp_path / "m.npz"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert p.returncode == 2 and "needs --backend numeric or drake" in p.stderr
     assert not (tmp_path / "m.npz").exists()

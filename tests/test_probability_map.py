@@ -12,7 +12,7 @@ from arplace_drake.learning.pdm import PdmError, PointDistributionModel, align, 
 from arplace_drake.table import training_tasks
 
 ANG = np.linspace(0, 2 * np.pi, 40, endpoint=False)
-RAW = dut.ArplaceConfig(blur=0.0)                 # the Monte-Carlo share itself, without the blur
+RAW = dut.ArplaceConfig(blur=0.0)  # the Monte-Carlo share itself, without the blur
 
 
 def _boundary(t):
@@ -31,7 +31,7 @@ def test_resample_is_equidistant_along_the_perimeter():
     square = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
     pts = resample_closed(square, 20)
     d = np.linalg.norm(np.diff(np.vstack([pts, pts[:1]]), axis=0), axis=1)
-    assert np.allclose(d[[0, 1, 2, 3, 4, 6, 7, 8]], 0.2)          # steps within a side
+    assert np.allclose(d[[0, 1, 2, 3, 4, 6, 7, 8]], 0.2)  # steps within a side
     assert len(pts) == 20 and np.allclose(pts[0], [0, 0])
 
 
@@ -42,14 +42,14 @@ def test_align_undoes_shift_and_reversal_without_reordering():
 
 
 def test_pdm_recovers_a_two_parameter_family(pdm):
-    assert pdm.n_modes_ <= 2 and pdm.explained_variance_ratio_[:pdm.n_modes_].sum() >= 0.96
+    assert pdm.n_modes_ <= 2 and pdm.explained_variance_ratio_[: pdm.n_modes_].sum() >= 0.96
     # The modes are a linear function of the task parameters (a rotation of them, so no
     # single parameter need correlate with one mode): R^2 of B ~ [1 T] W near 1.
     A = np.column_stack([np.ones(12), np.array(training_tasks())])
     res = pdm.B_ - A @ pdm.W_
     assert np.all(1.0 - res.var(axis=0) / pdm.B_.var(axis=0) > 0.99)
     assert pdm.correlations_.shape == (pdm.n_modes_, 2)
-    for t in ([0.0, -0.15], [0.2, -0.25]):                         # off the training grid
+    for t in ([0.0, -0.15], [0.2, -0.25]):  # off the training grid
         pred = pdm.predict([t])[0]
         truth = resample_closed(_boundary(t), 20)
         assert np.linalg.norm(align(pred, truth) - pred, axis=1).max() < 0.01
@@ -67,8 +67,12 @@ def test_pdm_clips_far_task_parameters_with_a_warning_and_refuses_nan(pdm):
 
 def test_scanline_raster_equals_point_in_polygon_reference():
     rng = np.random.default_rng(0)
-    polys = np.array([np.column_stack([c[0] + r * np.cos(ANG), c[1] + r * 0.5 * np.sin(ANG)])
-                      for c, r in zip(rng.normal(0, 0.2, (50, 2)), rng.uniform(0.1, 0.5, 50))])
+    polys = np.array(
+        [
+            np.column_stack([c[0] + r * np.cos(ANG), c[1] + r * 0.5 * np.sin(ANG)])
+            for c, r in zip(rng.normal(0, 0.2, (50, 2)), rng.uniform(0.1, 0.5, 50))
+        ]
+    )
     grid = Grid2D.covering((-1.0, -1.0), (1.0, 1.0), 0.025)
     np.testing.assert_array_equal(dut.rasterise_polygons(polys, grid), dut.rasterise_reference(polys, grid))
 
@@ -77,7 +81,8 @@ def test_map_of_a_certain_cup_is_its_boundary(pdm):
     m = dut.probability_map(pdm, [0.1, -0.2], np.zeros((2, 2)), RAW)
     assert set(np.unique(m.values)) <= {0.0, 1.0}
     from matplotlib.path import Path
-    poly = pdm.predict([[0.1, -0.2]])[0] + [0.1, -0.2]            # table frame = world frame here
+
+    poly = pdm.predict([[0.1, -0.2]])[0] + [0.1, -0.2]  # table frame = world frame here
     inside = Path(poly).contains_points(m.centres().reshape(-1, 2)).reshape(m.shape)
     np.testing.assert_array_equal(m.values == 1.0, inside)
 
@@ -89,15 +94,18 @@ def test_uncertainty_spreads_the_map(pdm):
     assert (wide.values > 0).sum() > (sharp.values > 0.5).sum()
     assert wide.values.max() < 1.0 or (wide.values == 1.0).sum() < (sharp.values == 1.0).sum()
     again = dut.probability_map(pdm, [0.0, -0.2], np.diag([0.01, 0.01]))
-    np.testing.assert_array_equal(again.values, wide.values)        # seeded
+    np.testing.assert_array_equal(again.values, wide.values)  # seeded
 
 
-@pytest.mark.parametrize("mean, cov, match", [
-    ([0.0, -0.2], [[0.01, 0.0], [0.0, -0.01]], "positive semi-definite"),
-    ([0.0, -0.2], [[0.01, 0.002], [0.0, 0.01]], "symmetric"),
-    ([np.nan, -0.2], np.eye(2) * 0.01, "finite"),
-    ([0.0, -0.45], np.eye(2) * 0.01, "off the table"),
-])
+@pytest.mark.parametrize(
+    "mean, cov, match",
+    [
+        ([0.0, -0.2], [[0.01, 0.0], [0.0, -0.01]], "positive semi-definite"),
+        ([0.0, -0.2], [[0.01, 0.002], [0.0, 0.01]], "symmetric"),
+        ([np.nan, -0.2], np.eye(2) * 0.01, "finite"),
+        ([0.0, -0.45], np.eye(2) * 0.01, "off the table"),
+    ],
+)
 def test_bad_beliefs_are_refused(pdm, mean, cov, match):
     with pytest.raises(ConfigError, match=match):
         dut.probability_map(pdm, mean, cov)
@@ -105,6 +113,7 @@ def test_bad_beliefs_are_refused(pdm, mean, cov, match):
 
 def test_arplace_system_output_equals_the_function(pdm):
     from arplace_drake.systems import ArplaceSystem
+
     system = ArplaceSystem(pdm)
     ctx = system.CreateDefaultContext()
     system.GetInputPort("cup_mean").FixValue(ctx, [0.0, -0.2])
@@ -117,9 +126,10 @@ def test_arplace_system_output_equals_the_function(pdm):
 
 def test_goal_selectors():
     from arplace_drake.systems import ArplaceGoalSelector, FixedGoalSelector
+
     v = np.zeros((9, 9))
-    v[1:8, 2:7] = 1.0                        # a tied region: the goal is deep inside it
-    v[0, 0] = 1.0                            # a lone tied cell at the lowest flat index loses
+    v[1:8, 2:7] = 1.0  # a tied region: the goal is deep inside it
+    v[0, 0] = 1.0  # a lone tied cell at the lowest flat index loses
     grid = dut.ProbabilityMap((0.0, 0.0), 0.1, v, belief=(0.4, 1.5))
     sel = ArplaceGoalSelector()
     ctx = sel.CreateDefaultContext()
@@ -131,7 +141,7 @@ def test_goal_selectors():
         fixed.GetInputPort("cup_mean").FixValue(ctx, cup)
         goal = fixed.GetOutputPort("base_goal").Eval(ctx)
         assert goal[0] == pytest.approx(cup[0] + goals.FIXED_TUNED_OFFSET[0])
-        assert goal[1] <= -0.4 - goals.FIXED_EDGE_CLEARANCE + 1e-12      # clear of the table edge
+        assert goal[1] <= -0.4 - goals.FIXED_EDGE_CLEARANCE + 1e-12  # clear of the table edge
 
 
 def test_pdm_round_trips_through_a_file_and_refuses_others(pdm, tmp_path):
@@ -140,8 +150,11 @@ def test_pdm_round_trips_through_a_file_and_refuses_others(pdm, tmp_path):
     back = PointDistributionModel.load(path)
     np.testing.assert_array_equal(back.predict([[0.05, -0.22]]), pdm.predict([[0.05, -0.22]]))
     assert back.n_modes_ == pdm.n_modes_
-    for bad, match in ((b"", "not a readable"), (b"\x00" * 100, "not a readable"),
-                       (path.read_bytes()[:200], "not a readable")):
+    for bad, match in (
+        (b"", "not a readable"),
+        (b"\x00" * 100, "not a readable"),
+        (path.read_bytes()[:200], "not a readable"),
+    ):
         (tmp_path / "bad.npz").write_bytes(bad)
         with pytest.raises(PdmError, match=match):
             PointDistributionModel.load(tmp_path / "bad.npz")
@@ -154,39 +167,46 @@ def test_pdm_round_trips_through_a_file_and_refuses_others(pdm, tmp_path):
 
 def test_map_draws_only_cups_on_the_table(pdm):
     from arplace_drake.table import on_table
-    cup = [0.0, -0.33]                                    # 3.5 cm from the robot-side edge
-    random = dut.ArplaceConfig.uncalibrated()             # pseudo-random draws: those off the table are redrawn
+
+    cup = [0.0, -0.33]  # 3.5 cm from the robot-side edge
+    random = dut.ArplaceConfig.uncalibrated()  # pseudo-random draws: those off the table are redrawn
     T, (polys,) = dut.sample_boundaries(pdm, cup, np.diag([0.01, 0.01]), random)
     assert len(T) == 100 and on_table(T).all()
     assert T[:, 1].max() > -0.33 and polys.shape == (100, pdm.n_points, 2)
     T_all, _ = dut.sample_boundaries(pdm, cup, np.diag([0.01, 0.01]), dut.ArplaceConfig(on_table=False))
-    assert len(T_all) == 128 and not on_table(T_all).all()     # without the prior about a third fall off
-    T_sobol, _ = dut.sample_boundaries(pdm, cup, np.diag([0.01, 0.01]))   # Sobol draws off the table are left out
+    assert len(T_all) == 128 and not on_table(T_all).all()  # without the prior about a third fall off
+    T_sobol, _ = dut.sample_boundaries(pdm, cup, np.diag([0.01, 0.01]))  # Sobol draws off the table are left out
     assert on_table(T_sobol).all() and len(T_sobol) == on_table(T_all).sum()
 
 
 def test_heat_map_in_meshcat_draws_the_map_and_goal_and_clears_an_empty_map(pdm):
 
     from arplace_drake.viz.meshcat import AddProbabilityMapToMeshcat, MakeMeshcat
+
     meshcat = MakeMeshcat()
     grid = dut.probability_map(pdm, [0.0, -0.2], np.diag([0.01, 0.01]))
     AddProbabilityMapToMeshcat(meshcat, grid, goal=goals.arplace_goal(grid))
     assert meshcat.HasPath("/drake/arplace/map") and meshcat.HasPath("/drake/arplace/goal")
-    grid.values[:] = 0.0                                   # nothing likely: the old map goes
+    grid.values[:] = 0.0  # nothing likely: the old map goes
     AddProbabilityMapToMeshcat(meshcat, grid)
     assert not meshcat.HasPath("/drake/arplace/map")
 
 
 def test_per_polygon_masks_sum_to_the_counts_and_two_arms_map_their_union(pdm):
     rng = np.random.default_rng(3)
-    polys = np.array([np.column_stack([c[0] + r * np.cos(ANG), c[1] + r * np.sin(ANG)])
-                      for c, r in zip(rng.normal(0, 0.3, (20, 2)), rng.uniform(0.1, 0.4, 20))])
+    polys = np.array(
+        [
+            np.column_stack([c[0] + r * np.cos(ANG), c[1] + r * np.sin(ANG)])
+            for c, r in zip(rng.normal(0, 0.3, (20, 2)), rng.uniform(0.1, 0.4, 20))
+        ]
+    )
     grid = Grid2D.covering((-1.0, -1.0), (1.0, 1.0), 0.025)
     masks = dut.rasterise_polygons(polys, grid, per_polygon=True)
     np.testing.assert_array_equal(masks.sum(axis=0), dut.rasterise_polygons(polys, grid))
     # A mirrored "left arm": the two-arm map is the share of draws where either boundary holds.
-    mirrored = PointDistributionModel().fit([_boundary(t) * [-1, 1] for t in np.array(training_tasks())],
-                                            training_tasks())
+    mirrored = PointDistributionModel().fit(
+        [_boundary(t) * [-1, 1] for t in np.array(training_tasks())], training_tasks()
+    )
     cov = np.diag([0.004, 0.004])
     two_arms = ArplaceModel({"right": pdm, "left": mirrored})
     both = dut.probability_map(two_arms, [0.0, -0.2], cov, RAW)
@@ -201,6 +221,7 @@ def test_per_polygon_masks_sum_to_the_counts_and_two_arms_map_their_union(pdm):
     use = goals.arm_to_use(both, c)
     np.testing.assert_array_equal(use, (left.values.reshape(-1) > right.values.reshape(-1)).astype(int))
     from arplace_drake.systems import ArplaceGoalSelector
+
     sel = ArplaceGoalSelector()
     ctx = sel.CreateDefaultContext()
     sel.GetInputPort("probability_map").FixValue(ctx, both)
@@ -208,6 +229,7 @@ def test_per_polygon_masks_sum_to_the_counts_and_two_arms_map_their_union(pdm):
     assert sel.GetOutputPort("arm").Eval(ctx)[0] == goals.arm_to_use(both, goal[None])[0]
     _, (pr, pl) = dut.sample_boundaries(two_arms, [0.0, -0.2], cov, RAW)
     from matplotlib.path import Path
+
     brute = np.mean([Path(a).contains_points(c) | Path(b).contains_points(c) for a, b in zip(pr, pl)], axis=0)
     np.testing.assert_allclose(both.values.reshape(-1), brute)
 
@@ -215,6 +237,7 @@ def test_per_polygon_masks_sum_to_the_counts_and_two_arms_map_their_union(pdm):
 def test_pose_goal_selector_outputs_the_models_best_pose_around_the_cup():
     from arplace_drake.learning.pose_svm import PoseSvm
     from arplace_drake.systems import PoseGoalSelector
+
     rng = np.random.default_rng(2)
     X = np.column_stack([rng.uniform(-0.6, 0.6, 500), rng.uniform(-0.95, -0.3, 500), rng.uniform(-0.2, 1.2, 500)])
     y = np.linalg.norm((X - [0.2, -0.7, 0.8]) * [1, 1, 0.25], axis=1) < 0.12
@@ -230,20 +253,21 @@ def test_pose_goal_selector_outputs_the_models_best_pose_around_the_cup():
 
 def test_the_blurred_map_is_the_gaussian_filter_of_the_share(pdm):
     from scipy.ndimage import gaussian_filter
+
     cov = np.diag([0.004, 0.004])
     raw = dut.probability_map(pdm, [0.0, -0.2], cov, RAW)
     soft = dut.probability_map(pdm, [0.0, -0.2], cov)
     np.testing.assert_allclose(soft.values, gaussian_filter(raw.values, 0.025 / 0.025, mode="constant"))
-    assert soft.calibration is None                                        # the synthetic PDM has no calibration
+    assert soft.calibration is None  # the synthetic PDM has no calibration
     T, _ = dut.sample_boundaries(pdm, [0.0, -0.2], cov)
-    beyond = (T[:, 0] < -0.35) | (T[:, 0] > 0.35) | (T[:, 1] < -0.35) | (T[:, 1] > -0.05)   # range +- 5 cm, by hand
+    beyond = (T[:, 0] < -0.35) | (T[:, 0] > 0.35) | (T[:, 1] < -0.35) | (T[:, 1] > -0.05)  # range +- 5 cm, by hand
     assert soft.clipped_share == pytest.approx(beyond.mean()) and 0 < soft.clipped_share < 0.1
 
 
 def test_sobol_draws_follow_the_belief():
     cov = np.array([[0.004, 0.0015], [0.0015, 0.002]])
     T = dut.draw_cups(np.array([0.1, -0.2]), cov, dut.ArplaceConfig(n_samples=4096, on_table=False))
-    np.testing.assert_allclose(T.mean(axis=0), [0.1, -0.2], atol=2e-4)     # quasi-random: far closer than 1/sqrt(n)
+    np.testing.assert_allclose(T.mean(axis=0), [0.1, -0.2], atol=2e-4)  # quasi-random: far closer than 1/sqrt(n)
     np.testing.assert_allclose(np.cov(T.T), cov, rtol=0.03)
     with pytest.raises(ConfigError, match="power of two"):
         dut.draw_cups(np.zeros(2), cov, dut.ArplaceConfig(n_samples=100).validate())
@@ -251,17 +275,18 @@ def test_sobol_draws_follow_the_belief():
 
 def test_a_calibrated_pdm_maps_shares_to_rates_and_its_goal_by_the_goal_calibration(pdm, tmp_path):
     from arplace_drake.learning.calibration import CalibrationError, MapCalibration
+
     rng = np.random.default_rng(0)
     u = rng.uniform(0, 1, 4000)
     cal = MapCalibration.fit(0.025, u, rng.random(4000) < 0.9 * u, u, rng.random(4000) < 0.7 * u)
-    assert np.all(np.diff(cal.cell(np.linspace(0, 1, 50))) >= 0)              # monotone
+    assert np.all(np.diff(cal.cell(np.linspace(0, 1, 50))) >= 0)  # monotone
     assert cal.cell([0.5])[0] == pytest.approx(0.45, abs=0.04) and cal.goal([0.5])[0] == pytest.approx(0.35, abs=0.04)
     calibrated = PointDistributionModel().fit([_boundary(t) for t in np.array(training_tasks())], training_tasks())
     ArplaceModel({"": calibrated}, cal).save(tmp_path / "pdm.npz")
     back = ArplaceModel.load(tmp_path / "pdm.npz")
     assert back.calibration == cal and back.arms == [""]
     np.testing.assert_array_equal(back.first.W_, calibrated.W_)
-    assert PointDistributionModel.load(tmp_path / "pdm.npz").n_modes_ == calibrated.n_modes_   # the PDM file it is
+    assert PointDistributionModel.load(tmp_path / "pdm.npz").n_modes_ == calibrated.n_modes_  # the PDM file it is
     with pytest.raises(ArplaceError, match="several arms"):
         ArplaceModel({"right": calibrated, "left": calibrated}, cal).save(tmp_path / "two.npz")
     assert not (tmp_path / "two.npz").exists()
@@ -281,6 +306,7 @@ def test_fixed_a_priori_is_the_feasible_position_of_highest_reachability_index()
     """Against a brute force over the same grid with a fake map whose D is known everywhere."""
     from arplace_drake.grasp import SideGrasp
     from arplace_drake.robot import load_robot
+
     X_BA_right = load_robot().arm("right").X_BA
 
     class FakeMap:
@@ -295,7 +321,7 @@ def test_fixed_a_priori_is_the_feasible_position_of_highest_reachability_index()
     offset, info = goals.fixed_offset_a_priori(FakeMap(), X_BA_right, SideGrasp().X_OT(), (-0.6, -0.95), (0.6, -0.3))
     grid = Grid2D.covering((-0.6, -0.95), (0.6, -0.3), 0.025)
     best, best_score = None, -1.0
-    for xy in grid.centres().reshape(-1, 2):                # the cup at the table's centre: world = table frame
+    for xy in grid.centres().reshape(-1, 2):  # the cup at the table's centre: world = table frame
         if np.linalg.norm(xy) >= 0.7:
             continue
         theta = np.arctan2(-xy[1], -xy[0])
@@ -315,6 +341,7 @@ def test_arplace_system_never_raises_and_the_selector_holds_its_goal(pdm):
     from pydrake.systems.primitives import ConstantVectorSource
 
     from arplace_drake.systems import ArplaceGoalSelector, ArplaceSystem
+
     b = DiagramBuilder()
     mean = b.AddSystem(ConstantVectorSource([0.0, -0.2]))
     cov = b.AddSystem(ConstantVectorSource([0.0025, 0.0, 0.0, 0.0025]))
@@ -331,11 +358,14 @@ def test_arplace_system_never_raises_and_the_selector_holds_its_goal(pdm):
     ref = goals.arplace_goal(dut.probability_map(pdm, [0.0, -0.2], np.diag([0.0025, 0.0025])))
     np.testing.assert_allclose(good, ref)
     assert arplace.GetOutputPort("valid").Eval(arplace.GetMyContextFromRoot(ctx))[0] == 1.0
-    for bad_mean, bad_cov in (([3.0, 0.0], [0.0025, 0, 0, 0.0025]), ([0.0, -0.2], [0.01, 0.02, 0.02, 0.01]),
-                              ([np.nan, 0.0], [0.0025, 0, 0, 0.0025])):
+    for bad_mean, bad_cov in (
+        ([3.0, 0.0], [0.0025, 0, 0, 0.0025]),
+        ([0.0, -0.2], [0.01, 0.02, 0.02, 0.01]),
+        ([np.nan, 0.0], [0.0025, 0, 0, 0.0025]),
+    ):
         mean.get_mutable_source_value(mean.GetMyMutableContextFromRoot(ctx)).SetFromVector(bad_mean)
         cov.get_mutable_source_value(cov.GetMyMutableContextFromRoot(ctx)).SetFromVector(bad_cov)
-        sim.AdvanceTo(ctx.get_time() + 0.2)                                    # no exception
+        sim.AdvanceTo(ctx.get_time() + 0.2)  # no exception
         a_ctx = arplace.GetMyContextFromRoot(ctx)
         assert arplace.GetOutputPort("valid").Eval(a_ctx)[0] == 0.0
         assert not np.any(arplace.GetOutputPort("probability_map").Eval(a_ctx).values)
@@ -347,6 +377,7 @@ def test_a_table_away_from_the_origin_gives_the_same_goal_relative_to_the_table(
     from arplace_drake import frames
     from arplace_drake.config import TablePose
     from arplace_drake.systems import ArplaceGoalSelector, ArplaceSystem, CupCamera, FixedGoalSelector
+
     relative = []
     for table in (TablePose(), TablePose(2.0, 1.0, 0.5)):
         arplace, select = ArplaceSystem(pdm, table=table), ArplaceGoalSelector()
@@ -361,13 +392,18 @@ def test_a_table_away_from_the_origin_gives_the_same_goal_relative_to_the_table(
         camera = CupCamera(table=table)
         c_ctx = camera.CreateDefaultContext()
         camera.GetInputPort("true_cup").FixValue(c_ctx, [0.1, -0.2])
-        camera.GetInputPort("camera_position").FixValue(c_ctx, frames.point_in_world(
-            [*frames.table_to_world(table, [0.1, -1.0]), 0.0], [0.0, 0.0, 1.5]))
+        camera.GetInputPort("camera_position").FixValue(
+            c_ctx, frames.point_in_world([*frames.table_to_world(table, [0.1, -1.0]), 0.0], [0.0, 0.0, 1.5])
+        )
         camera.GetInputPort("noise").FixValue(c_ctx, [0.0, 0.0])
-        relative.append((frames.world_to_table(table, select.GetOutputPort("base_goal").Eval(s_ctx)),
-                         frames.world_to_table(table, fixed.GetOutputPort("base_goal").Eval(f_ctx)),
-                         camera.GetOutputPort("observation_sigma").Eval(c_ctx)[0]))
+        relative.append(
+            (
+                frames.world_to_table(table, select.GetOutputPort("base_goal").Eval(s_ctx)),
+                frames.world_to_table(table, fixed.GetOutputPort("base_goal").Eval(f_ctx)),
+                camera.GetOutputPort("observation_sigma").Eval(c_ctx)[0],
+            )
+        )
     (a0, f0, s0), (a1, f1, s1) = relative
-    assert np.linalg.norm(a1 - a0) <= 0.025 * np.sqrt(2)     # the same place, up to one cell of the world grid
+    assert np.linalg.norm(a1 - a0) <= 0.025 * np.sqrt(2)  # the same place, up to one cell of the world grid
     np.testing.assert_allclose(f1, f0, atol=1e-9)
-    assert s1 == pytest.approx(s0, rel=1e-9)                   # the camera 0.8 m in front of the cup either way
+    assert s1 == pytest.approx(s0, rel=1e-9)  # the camera 0.8 m in front of the cup either way

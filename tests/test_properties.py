@@ -19,7 +19,7 @@ SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[Healt
 def star_polygons(draw, n_min=5, n_max=30):
     """Closed, simple (star-shaped) polygons: sorted angles, positive radii, a centre."""
     n = draw(st.integers(n_min, n_max))
-    gaps = np.array(draw(st.lists(st.floats(0.1, 1.0), min_size=n, max_size=n)))     # angular steps
+    gaps = np.array(draw(st.lists(st.floats(0.1, 1.0), min_size=n, max_size=n)))  # angular steps
     ang = draw(st.floats(0, 2 * np.pi)) + 2 * np.pi * np.cumsum(gaps) / gaps.sum()
     r = np.array(draw(st.lists(st.floats(0.05, 0.5), min_size=n, max_size=n)))
     c = np.array(draw(st.tuples(st.floats(-1, 1), st.floats(-1, 1))))
@@ -37,8 +37,8 @@ def test_correspondence_round_trips_without_reordering(poly, shift, reverse, n):
     ref = resample_closed(poly, n)
     moved = np.roll(ref[::-1] if reverse else ref, shift % n, axis=0)
     out = align(ref, moved)
-    assert _is_cyclic_shift_or_reversal(moved, out)          # order along the boundary is kept
-    np.testing.assert_array_equal(out, ref)                  # and the shift and direction undone
+    assert _is_cyclic_shift_or_reversal(moved, out)  # order along the boundary is kept
+    np.testing.assert_array_equal(out, ref)  # and the shift and direction undone
 
 
 @SETTINGS
@@ -63,6 +63,7 @@ def test_map_counts_are_shares_in_0_1_deep_inside_all_is_1_far_outside_is_0(poly
     centres = grid.centres().reshape(-1, 2)
     # Inside every polygon, farther than a cell from every edge: 1. Beyond every polygon's box: 0.
     from matplotlib.path import Path
+
     inside_all = np.all([Path(p).contains_points(centres) for p in P], axis=0)
     deep = inside_all & np.all([hull_edge_distance(centres, p) > 0.05 for p in P], axis=0)
     lo, hi = P.reshape(-1, 2).min(axis=0), P.reshape(-1, 2).max(axis=0)
@@ -83,20 +84,25 @@ def hull_edge_distance(points, poly):
 def convex_hulls(draw):
     """Counter-clockwise convex polygons (the convex hull of random points)."""
     from scipy.spatial import ConvexHull
+
     pts = np.array(draw(st.lists(st.tuples(st.floats(-1, 1), st.floats(-1, 1)), min_size=3, max_size=20)))
     try:
         h = ConvexHull(pts)
-    except Exception:                                           # collinear or repeated points
+    except Exception:  # collinear or repeated points
         assume(False)
     assume(h.volume > 1e-3)
-    return pts[h.vertices]                                      # scipy: counter-clockwise in 2-D
+    return pts[h.vertices]  # scipy: counter-clockwise in 2-D
 
 
 @SETTINGS
-@given(convex_hulls(), st.lists(st.tuples(st.floats(-3, 3), st.floats(-3, 3)), min_size=1, max_size=30),
-       st.tuples(st.floats(-0.2, 0.2), st.floats(-0.2, 0.2)))
+@given(
+    convex_hulls(),
+    st.lists(st.tuples(st.floats(-3, 3), st.floats(-3, 3)), min_size=1, max_size=30),
+    st.tuples(st.floats(-0.2, 0.2), st.floats(-0.2, 0.2)),
+)
 def test_hull_distance_is_0_inside_positive_outside_and_1_lipschitz(hull, points, step):
     from matplotlib.path import Path
+
     P = np.array(points)
     d = hull_distance(P, hull)
     inside = Path(hull).contains_points(P, radius=-1e-9) | Path(hull).contains_points(P, radius=1e-9)
@@ -105,7 +111,7 @@ def test_hull_distance_is_0_inside_positive_outside_and_1_lipschitz(hull, points
     assert np.all(d[~inside & (edge > 1e-7)] > 0.0)
     np.testing.assert_allclose(d[~inside & (edge > 1e-7)], edge[~inside & (edge > 1e-7)], atol=1e-9)
     assert np.all(d[inside & (edge > 1e-7)] == 0.0)
-    moved = hull_distance(P + np.array(step), hull)                # continuous: never more than the step
+    moved = hull_distance(P + np.array(step), hull)  # continuous: never more than the step
     assert np.all(np.abs(moved - d) <= np.linalg.norm(step) + 1e-9)
 
 

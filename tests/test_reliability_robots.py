@@ -33,18 +33,38 @@ TRIANGLE = np.array([[0, 0, 0], [0.1, 0, 0], [0, 0.1, 0]], np.float32).tobytes()
 
 
 def gltf(uri: str) -> str:
-    return json.dumps({
-        "asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
-        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
-        "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
-                       "min": [0, 0, 0], "max": [0.1, 0.1, 0]}],
-        "bufferViews": [{"buffer": 0, "byteLength": 36}],
-        "buffers": [{"uri": uri, "byteLength": 36}]})
+    return json.dumps(
+        {
+            "asset": {"version": "2.0"},
+            "scene": 0,
+            "scenes": [{"nodes": [0]}],
+            "nodes": [{"mesh": 0}],
+            "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+            "accessors": [
+                {
+                    "bufferView": 0,
+                    "componentType": 5126,
+                    "count": 3,
+                    "type": "VEC3",
+                    "min": [0, 0, 0],
+                    "max": [0.1, 0.1, 0],
+                }
+            ],
+            "bufferViews": [{"buffer": 0, "byteLength": 36}],
+            "buffers": [{"uri": uri, "byteLength": 36}],
+        }
+    )
 
 
 def run_cli(*argv, cwd=None, timeout=240, env=None) -> subprocess.CompletedProcess:
-    return subprocess.run([PY, "-m", "arplace_drake.cli", *map(str, argv)], capture_output=True, text=True,
-                          timeout=timeout, cwd=cwd, env={**os.environ, **(env or {})})
+    return subprocess.run(
+        [PY, "-m", "arplace_drake.cli", *map(str, argv)],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        cwd=cwd,
+        env={**os.environ, **(env or {})},
+    )
 
 
 @pytest.fixture(scope="module")
@@ -57,20 +77,29 @@ def secret(tmp_path_factory) -> pathlib.Path:
 
 # 1. A robot's model files cannot pull another file into the "self-contained" pages.
 
+
 def test_a_valid_mesh_robot_loads_and_draws(tmp_path):
     """The rule refuses only what leaves the robot's folders: meshes, materials and buffers inside it load."""
     (tmp_path / "r" / "meshes").mkdir(parents=True)
     # A material library that is missing (as third-party OBJs name) is nothing to read: no error.
-    (tmp_path / "r" / "meshes" / "deck.obj").write_text("mtllib deck.mtl absent.obj.mtl\n"
-                                                        "v 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nv 0 0 0.1\n"
-                                                        "usemtl m\nf 1 2 3\nf 1 2 4\nf 1 3 4\nf 2 3 4\n")
+    (tmp_path / "r" / "meshes" / "deck.obj").write_text(
+        "mtllib deck.mtl absent.obj.mtl\n"
+        "v 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nv 0 0 0.1\n"
+        "usemtl m\nf 1 2 3\nf 1 2 4\nf 1 3 4\nf 2 3 4\n"
+    )
     (tmp_path / "r" / "meshes" / "deck.mtl").write_text("newmtl m\nKd 0.2 0.3 0.4\n")
     (tmp_path / "r" / "meshes" / "tri.bin").write_bytes(TRIANGLE)
     (tmp_path / "r" / "meshes" / "tri.gltf").write_text(gltf("tri.bin"))
     desc = make_robot(tmp_path / "r", mesh="meshes/deck.obj")
-    urdf = (tmp_path / "r" / "ridgeback.urdf").read_text().replace(
-        '<link name="base">', '<link name="base">\n<visual><geometry><mesh filename="meshes/tri.gltf"/></geometry>'
-                              '</visual>', 1)
+    urdf = (
+        (tmp_path / "r" / "ridgeback.urdf")
+        .read_text()
+        .replace(
+            '<link name="base">',
+            '<link name="base">\n<visual><geometry><mesh filename="meshes/tri.gltf"/></geometry></visual>',
+            1,
+        )
+    )
     (tmp_path / "r" / "ridgeback.urdf").write_text(urdf)
     files_read = load_robot(desc).description.model_file(0)
     assert files_read == (tmp_path / "r" / "ridgeback.urdf").resolve()
@@ -79,8 +108,9 @@ def test_a_valid_mesh_robot_loads_and_draws(tmp_path):
     assert (tmp_path / "scene.html").stat().st_size > 100_000
 
 
-@pytest.mark.parametrize("case", ["gltf_absolute", "gltf_relative", "obj_absolute", "obj_outside",
-                                  "package_escape", "mtl_texture"])
+@pytest.mark.parametrize(
+    "case", ["gltf_absolute", "gltf_relative", "obj_absolute", "obj_outside", "package_escape", "mtl_texture"]
+)
 def test_a_mesh_naming_a_file_outside_the_robot_is_refused_before_drake_reads_it(tmp_path, secret, case):
     r = tmp_path / "robots" / "r"
     (r / "meshes").mkdir(parents=True)
@@ -110,9 +140,15 @@ def test_a_mesh_naming_a_file_outside_the_robot_is_refused_before_drake_reads_it
     assert SECRET not in p.stdout + p.stderr
 
 
-@pytest.mark.parametrize("url, match", [
-    ("/etc/passwd", "outside the folders"), ("file:///etc/passwd", "outside the folders"),
-    ("package://arplace/../../../../etc/passwd", "leaves its package"), ("http://example.com/r.urdf", "only package")])
+@pytest.mark.parametrize(
+    "url, match",
+    [
+        ("/etc/passwd", "outside the folders"),
+        ("file:///etc/passwd", "outside the folders"),
+        ("package://arplace/../../../../etc/passwd", "leaves its package"),
+        ("http://example.com/r.urdf", "only package"),
+    ],
+)
 def test_a_model_url_out_of_the_robots_folders_is_refused(tmp_path, url, match):
     desc = make_robot(tmp_path / "r", yaml_edit=lambda t: t.replace("file: ridgeback.urdf", f"file: '{url}'"))
     with pytest.raises(ConfigError, match=match) as e:
@@ -125,12 +161,16 @@ def test_a_package_declared_by_the_description_may_hold_the_models(tmp_path):
     pkg = tmp_path / "shared_models"
     pkg.mkdir()
     shutil.copy(models_dir() / "panda_arm.urdf", pkg / "panda_arm.urdf")
-    desc = make_robot(tmp_path / "r", yaml_edit=lambda t: t.replace("file: panda_arm.urdf",
-                                                                    "file: package://mine/panda_arm.urdf")
-                      + f"packages: {{mine: {pkg}}}\n")
+    desc = make_robot(
+        tmp_path / "r",
+        yaml_edit=lambda t: (
+            t.replace("file: panda_arm.urdf", "file: package://mine/panda_arm.urdf") + f"packages: {{mine: {pkg}}}\n"
+        ),
+    )
     assert load_robot(desc).description.model_file(1) == (pkg / "panda_arm.urdf").resolve()
-    undeclared = make_robot(tmp_path / "r2", yaml_edit=lambda t: t.replace("file: panda_arm.urdf",
-                                                                           "file: package://mine/panda_arm.urdf"))
+    undeclared = make_robot(
+        tmp_path / "r2", yaml_edit=lambda t: t.replace("file: panda_arm.urdf", "file: package://mine/panda_arm.urdf")
+    )
     with pytest.raises(ConfigError, match="package 'mine', which is not known"):
         load_robot(undeclared)
 
@@ -139,8 +179,9 @@ def test_a_model_by_absolute_path_loads_once_its_folder_is_in_arplace_model_path
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
     shutil.copy(models_dir() / "panda_arm.urdf", elsewhere / "arm_abs.urdf")
-    desc = make_robot(tmp_path / "r", yaml_edit=lambda t: t.replace("file: panda_arm.urdf",
-                                                                    f"file: {elsewhere / 'arm_abs.urdf'}"))
+    desc = make_robot(
+        tmp_path / "r", yaml_edit=lambda t: t.replace("file: panda_arm.urdf", f"file: {elsewhere / 'arm_abs.urdf'}")
+    )
     with pytest.raises(ConfigError, match="outside the folders"):
         load_robot(desc)
     monkeypatch.setenv("ARPLACE_MODEL_PATH", str(elsewhere))
@@ -149,14 +190,21 @@ def test_a_model_by_absolute_path_loads_once_its_folder_is_in_arplace_model_path
 
 # 2. Names that go into file names are names.
 
-@pytest.mark.parametrize("field, value", [("name", "y/../../../../victim/important"),
-                                          ("arm", "y/../../../../victim/important"), ("name", "..")])
+
+@pytest.mark.parametrize(
+    "field, value",
+    [("name", "y/../../../../victim/important"), ("arm", "y/../../../../victim/important"), ("name", "..")],
+)
 def test_a_name_with_path_parts_is_refused_at_load_before_anything_is_written(tmp_path, field, value):
-    edit = (lambda t: t.replace("name: ridgeback_panda", f"name: '{value}'")) if field == "name" else \
-        (lambda t: t.replace("  - name: arm\n", f"  - name: '{value}'\n"))
+    edit = (
+        (lambda t: t.replace("name: ridgeback_panda", f"name: '{value}'"))
+        if field == "name"
+        else (lambda t: t.replace("  - name: arm\n", f"  - name: '{value}'\n"))
+    )
     desc = make_robot(tmp_path / "robots" / "r", yaml_edit=edit)
-    p = run_cli("demo", "--robot", desc, "--profile", "tiny", "--out", tmp_path / "out", "--cache-dir",
-                tmp_path / "cache")
+    p = run_cli(
+        "demo", "--robot", desc, "--profile", "tiny", "--out", tmp_path / "out", "--cache-dir", tmp_path / "cache"
+    )
     assert p.returncode == 2 and ("name must be" in p.stderr), p.stderr
     assert not (tmp_path / "victim").exists() and not (tmp_path / "out").exists()
 
@@ -169,6 +217,7 @@ def test_output_names_stay_in_their_folder(tmp_path):
 
 
 # 3. Nothing hangs.
+
 
 def test_a_named_pipe_as_a_model_file_is_refused_at_once(tmp_path):
     desc = make_robot(tmp_path / "r")
@@ -198,15 +247,19 @@ def test_an_unresolvable_meshcat_host_is_refused_at_once():
 
 # 4. Numbers in a description and a PDM are checked.
 
-@pytest.mark.parametrize("old, new, field", [
-    ("  speed: 0.4\n", "  speed: 0\n", "base.speed"),
-    ("  speed: 0.4\n", "  speed: .nan\n", "base.speed"),
-    ("  speed: 0.4\n", "  speed: -1\n", "base.speed"),
-    ("  turn_speed: 0.8\n", "  turn_speed: .inf\n", "base.turn_speed"),
-    ("      friction: 0.8\n", "      friction: .inf\n", "arms[0].gripper.friction"),
-    ("      pad_center: -0.0125\n", "      pad_center: .nan\n", "arms[0].gripper.pad_center"),
-    ("size: [0.96, 0.793]", "size: [0.96, .nan]", "base.footprint.size[1]"),
-])
+
+@pytest.mark.parametrize(
+    "old, new, field",
+    [
+        ("  speed: 0.4\n", "  speed: 0\n", "base.speed"),
+        ("  speed: 0.4\n", "  speed: .nan\n", "base.speed"),
+        ("  speed: 0.4\n", "  speed: -1\n", "base.speed"),
+        ("  turn_speed: 0.8\n", "  turn_speed: .inf\n", "base.turn_speed"),
+        ("      friction: 0.8\n", "      friction: .inf\n", "arms[0].gripper.friction"),
+        ("      pad_center: -0.0125\n", "      pad_center: .nan\n", "arms[0].gripper.pad_center"),
+        ("size: [0.96, 0.793]", "size: [0.96, .nan]", "base.footprint.size[1]"),
+    ],
+)
 def test_description_numbers_out_of_range_are_refused_naming_the_field(tmp_path, old, new, field):
     desc = make_robot(tmp_path / "r", yaml_edit=lambda t: t.replace(old, new, 1))
     assert new in desc.read_text()
@@ -225,17 +278,21 @@ def _meta(change):
         meta = json.loads(arrays["meta"].tobytes().decode())
         change(meta)
         arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), np.uint8)
+
     return edit
 
 
-@pytest.mark.parametrize("change, match", [
-    (lambda a: a.__setitem__("T_min_", a["T_max_"] + 0.1), "exceeds T_max_"),
-    (lambda a: a["W_"].__setitem__((0, 0), 1e300), "array W_ holds coefficients"),
-    (_meta(lambda m: m.__setitem__("extrapolation_margin", -0.5)), "extrapolation_margin"),
-    (lambda a: a.__setitem__("P_", 3 * a["P_"]), "orthonormal"),
-])
+@pytest.mark.parametrize(
+    "change, match",
+    [
+        (lambda a: a.__setitem__("T_min_", a["T_max_"] + 0.1), "exceeds T_max_"),
+        (lambda a: a["W_"].__setitem__((0, 0), 1e300), "array W_ holds coefficients"),
+        (_meta(lambda m: m.__setitem__("extrapolation_margin", -0.5)), "extrapolation_margin"),
+        (lambda a: a.__setitem__("P_", 3 * a["P_"]), "orthonormal"),
+    ],
+)
 def test_a_pdm_with_impossible_values_is_refused(pdm_file, tmp_path, change, match):
-    assert PointDistributionModel.load(pdm_file).n_modes_ >= 1                 # the valid one loads
+    assert PointDistributionModel.load(pdm_file).n_modes_ >= 1  # the valid one loads
     rewrite_npz(pdm_file, tmp_path / "bad.npz", change)
     with pytest.raises(PdmError, match=match):
         PointDistributionModel.load(tmp_path / "bad.npz")
@@ -243,8 +300,11 @@ def test_a_pdm_with_impossible_values_is_refused(pdm_file, tmp_path, change, mat
 
 # 5. A trial spec cannot make a worker read any file.
 
-@pytest.mark.parametrize("robot, match", [("/etc/passwd", r"\.yaml"), ("/etc/x.yaml", "outside the folders"),
-                                          ("robots/mine.yaml", "relative path")])
+
+@pytest.mark.parametrize(
+    "robot, match",
+    [("/etc/passwd", r"\.yaml"), ("/etc/x.yaml", "outside the folders"), ("robots/mine.yaml", "relative path")],
+)
 def test_a_spec_naming_a_robot_outside_the_allowed_folders_is_refused_unread(robot, match, tmp_path):
     with pytest.raises(ConfigError, match=match) as e:
         TrialSpec(robot=robot).validate()
@@ -260,6 +320,7 @@ def test_a_spec_naming_a_robot_outside_the_allowed_folders_is_refused_unread(rob
 
 # 6. The low ones.
 
+
 def test_a_huge_name_is_not_echoed_and_the_file_is_named_once(tmp_path):
     huge = "x" * 2_000_000
     desc = make_robot(tmp_path / "r", yaml_edit=lambda t: t.replace("name: ridgeback_panda", "name: " + huge))
@@ -269,9 +330,15 @@ def test_a_huge_name_is_not_echoed_and_the_file_is_named_once(tmp_path):
     assert len(msg) < 400 and msg.count(str(desc)) == 1 and "name must be" in msg
 
 
-@pytest.mark.parametrize("argv, match", [
-    (["--cup-true", "5", "5"], "cup_true"), (["--look", "1e9"], "--look"),
-    (["--seed", str(10**30)], "--seed"), (["--cup", "9", "9"], "cup_mean")])
+@pytest.mark.parametrize(
+    "argv, match",
+    [
+        (["--cup-true", "5", "5"], "cup_true"),
+        (["--look", "1e9"], "--look"),
+        (["--seed", str(10**30)], "--seed"),
+        (["--cup", "9", "9"], "cup_mean"),
+    ],
+)
 def test_episode_arguments_are_checked_before_the_work(argv, match):
     p = run_cli("episode", "--strategy", "goal", "--goal", "0.05", "-0.8", *argv, timeout=120)
     assert p.returncode == 2 and match in p.stderr, p.stderr
@@ -281,15 +348,17 @@ def test_episode_arguments_are_checked_before_the_work(argv, match):
 def test_a_forged_chunk_is_not_taken_into_a_resumed_build(tmp_path):
     from arplace_drake import capability_map as cm
     from arplace_drake.capability_map.chunks import ChunkStore
+
     config = cm.CapabilityMapConfig(voxel_size=0.2, n_points=20, n_rolls=4)
     fresh = cm.build(config)
     work = tmp_path / "w"
     store = ChunkStore(work, cm.map_hash(config))
     bits = np.ones((5, config.n_points, config.n_rolls), bool)
-    store.save(0, bits)                                   # a genuine chunk of this build's hash loads ...
+    store.save(0, bits)  # a genuine chunk of this build's hash loads ...
     assert len(store.load_all(len(fresh.reachability_index), config.n_points * config.n_rolls)) == 1
     # ... a chunk whose bits were changed afterwards, or that was written without the checksum, is not.
     import io
+
     forged = io.BytesIO()
     np.savez_compressed(forged, packed=np.packbits(bits.reshape(-1)), shape=np.array(bits.shape))
     (work / "chunk_00000000.npz").write_bytes(forged.getvalue())
@@ -305,8 +374,22 @@ def test_a_forged_chunk_is_not_taken_into_a_resumed_build(tmp_path):
 
 
 def test_an_unknown_package_in_arm_model_is_one_line_and_exit_2(tmp_path):
-    p = run_cli("capmap", "build", "--arm-model", "package://nopkg/arm.urdf", "--mount-frame", "a", "--tcp-frame",
-                "b", "--backend", "numeric", "--out", tmp_path / "m.npz", "--cache-dir", tmp_path / "c")
+    p = run_cli(
+        "capmap",
+        "build",
+        "--arm-model",
+        "package://nopkg/arm.urdf",
+        "--mount-frame",
+        "a",
+        "--tcp-frame",
+        "b",
+        "--backend",
+        "numeric",
+        "--out",
+        tmp_path / "m.npz",
+        "--cache-dir",
+        tmp_path / "c",
+    )
     assert p.returncode == 2 and "no package 'nopkg' is known" in p.stderr
     assert "Failure at" not in p.stderr and not (tmp_path / "m.npz").exists()
 
@@ -316,9 +399,12 @@ def test_a_cache_dir_that_is_a_file_is_named(tmp_path, capsys):
     with pytest.raises(SystemExit):
         cli.main(["capmap", "build", "--cache-dir", str(tmp_path / "file" / "sub"), "--out", str(tmp_path / "m.npz")])
     assert "--cache-dir" in capsys.readouterr().err
-    code = subprocess.run([PY, "-m", "arplace_drake.cli", "capmap", "build", "--out", str(tmp_path / "m.npz")],
-                          capture_output=True, text=True,
-                          env={**os.environ, "ARPLACE_CACHE_DIR": str(tmp_path / "file")})
+    code = subprocess.run(
+        [PY, "-m", "arplace_drake.cli", "capmap", "build", "--out", str(tmp_path / "m.npz")],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "ARPLACE_CACHE_DIR": str(tmp_path / "file")},
+    )
     assert code.returncode == 2 and "cache folder" in code.stderr and "give --cache-dir" in code.stderr
 
 
@@ -333,7 +419,7 @@ def test_an_html_output_that_cannot_be_written_is_refused_before_the_episode(tmp
     ro.chmod(0o500)
     try:
         if os.access(ro, os.W_OK):
-            return                        # root may write anywhere: a read-only folder is no obstacle
+            return  # root may write anywhere: a read-only folder is no obstacle
         p = run_cli("episode", "--strategy", "goal", "--goal", "0.05", "-0.8", "--html", ro / "e.html")
         assert p.returncode == 2 and "--html recording" in p.stderr and "not writable" in p.stderr
     finally:
@@ -364,15 +450,16 @@ def test_a_deeply_nested_scenario_names_its_file(tmp_path):
 
 def test_a_map_beyond_the_build_memory_bound_is_refused_whatever_memory_is_free(tmp_path, monkeypatch):
     from arplace_drake.capability_map import builder
+
     monkeypatch.setattr(builder.pathlib.Path, "read_text", lambda self: "MemAvailable: 1000000000 kB\n")
-    assert builder.available_memory() == builder.MAX_BUILD_BYTES               # a terabyte free: still 4 GiB
-    p = run_cli("capmap", "build", "--voxel-size", "0.01", "--out", tmp_path / "m.npz", "--cache-dir",
-                tmp_path / "c")
+    assert builder.available_memory() == builder.MAX_BUILD_BYTES  # a terabyte free: still 4 GiB
+    p = run_cli("capmap", "build", "--voxel-size", "0.01", "--out", tmp_path / "m.npz", "--cache-dir", tmp_path / "c")
     assert p.returncode == 2 and "GiB of memory" in p.stderr and not (tmp_path / "c").exists()
 
 
 def test_human_positions_beyond_the_world_are_refused(tmp_path):
     from arplace_drake import humans
+
     header = ",".join(humans.TRACK_COLUMNS) + "\n"
     (tmp_path / "ok.csv").write_text(header + "0,1,1.5,-2,0,1,1,1\n")
     assert humans.load_tracks(tmp_path / "ok.csv").shape == (1, 8)
@@ -400,13 +487,17 @@ print(len(out))
 def test_two_collectors_started_together_do_the_work_once(tmp_path):
     store = tmp_path / "t.sqlite"
     TrialStore(store).close()
-    procs = [subprocess.Popen([PY, "-c", COLLECTOR, str(store), str(tmp_path / f"log{i}")], stdout=subprocess.PIPE,
-                              text=True) for i in range(2)]
+    procs = [
+        subprocess.Popen(
+            [PY, "-c", COLLECTOR, str(store), str(tmp_path / f"log{i}")], stdout=subprocess.PIPE, text=True
+        )
+        for i in range(2)
+    ]
     outs = [p.communicate(timeout=300)[0] for p in procs]
     assert [p.returncode for p in procs] == [0, 0] and [o.strip() for o in outs] == ["60", "60"]
     runs = [(tmp_path / f"log{i}").read_text().split() for i in range(2)]
     assert len(runs[0]) + len(runs[1]) == 60 and len(set(runs[0]) | set(runs[1])) == 60
-    assert min(len(r) for r in runs) > 0                   # both did a share
+    assert min(len(r) for r in runs) > 0  # both did a share
     with TrialStore(store, readonly=True) as s:
         assert s.count() == 60
 
@@ -424,10 +515,19 @@ def test_a_killed_collectors_leases_do_not_hold_up_the_next_run(tmp_path):
 
 
 def test_a_worker_error_keeps_its_reason_on_the_first_line(tmp_path):
-    p = subprocess.run([PY, "-c", "import sys; sys.path.insert(0, sys.argv[1])\n"
-                        "from support import broken\n"
-                        "from arplace_drake.trials import TrialSpec, run_trials\n"
-                        "try:\n    run_trials([TrialSpec(seed=1)], workers=2, trial_fn=broken)\n"
-                        "except Exception as e:\n    print(str(e).splitlines()[0])\n",
-                        str(pathlib.Path(__file__).parent)], capture_output=True, text=True, timeout=180)
+    p = subprocess.run(
+        [
+            PY,
+            "-c",
+            "import sys; sys.path.insert(0, sys.argv[1])\n"
+            "from support import broken\n"
+            "from arplace_drake.trials import TrialSpec, run_trials\n"
+            "try:\n    run_trials([TrialSpec(seed=1)], workers=2, trial_fn=broken)\n"
+            "except Exception as e:\n    print(str(e).splitlines()[0])\n",
+            str(pathlib.Path(__file__).parent),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
     assert re.search(r"raised 'ValueError: the gripper melted'", p.stdout), p.stdout + p.stderr

@@ -72,7 +72,7 @@ def test_b21_trial_ids_do_not_name_the_robot():
     other = dataclasses.replace(spec, robot="ridgeback_panda", arm="arm")
     assert json.loads(other.to_json())["robot"] == "ridgeback_panda" and other.trial_id != spec.trial_id
     with pytest.raises(ConfigError, match="robot"):
-        dataclasses.replace(spec, robot="b21").validate()       # one name for the B21: ""
+        dataclasses.replace(spec, robot="b21").validate()  # one name for the B21: ""
 
 
 def test_second_robot_grasps_from_a_reachable_place_and_not_from_afar():
@@ -80,16 +80,18 @@ def test_second_robot_grasps_from_a_reachable_place_and_not_from_afar():
     runner = TrialRunner(robot=r)
     cup = (0.0, -0.2)
     o = frames.X_WO(TablePose(), cup)[:2, 3]
-    near = runner.run(TrialSpec(cup_mean=list(cup), base_goal=[o[0] + 0.06, o[1] - 1.0], arm="arm",
-                                robot="ridgeback_panda", seed=6))
+    near = runner.run(
+        TrialSpec(cup_mean=list(cup), base_goal=[o[0] + 0.06, o[1] - 1.0], arm="arm", robot="ridgeback_panda", seed=6)
+    )
     assert near.success, near.detail
     assert len(near.arm_path[0]) == 7
     # The grasp pose is where the kinematic judge says: the TCP at the cup, by the arm's chain.
     X_WT = frames.X_WB(near.base_pose) @ r.arms["arm"].X_BA @ r.arms["arm"].fk(near.arm_path[-1])
     X_OT = np.linalg.inv(frames.X_WO(TablePose(), near.cup_estimate)) @ X_WT
     assert min(np.abs(X_OT[:3, 3] - g[:3, 3]).max() for g in SideGrasp().X_OT()) < 1e-3
-    far = runner.run(TrialSpec(cup_mean=list(cup), base_goal=[o[0], o[1] - 1.6], arm="arm",
-                               robot="ridgeback_panda", seed=6))
+    far = runner.run(
+        TrialSpec(cup_mean=list(cup), base_goal=[o[0], o[1] - 1.6], arm="arm", robot="ridgeback_panda", seed=6)
+    )
     assert far.outcome.value == "unreachable"
     with pytest.raises(ConfigError, match="robot b21, not ridgeback_panda"):
         TrialRunner().run(TrialSpec(robot="ridgeback_panda", arm="arm"))
@@ -153,20 +155,23 @@ def _panda_with(tmp_path, old: str, new: str) -> pathlib.Path:
     return path
 
 
-@pytest.mark.parametrize(("old", "new", "field"), [
-    ("tcp_frame: panda_tcp", "tcp_frame: panda_nope", "arms[0].tcp_frame"),
-    ("panda_joint3,", "panda_joint33,", "arms[0].joints[2]"),
-    ("finger_joints: [panda_finger_joint1, panda_finger_joint2]", "finger_joints: []", "gripper.finger_joints"),
-    ("parent: ridgeback::arm_mount", "parent: ridgeback::nowhere", "directives does not load: .*'nowhere'"),
-    ("child: panda::panda_link0", "child: panda::panda_link99", "directives does not load: .*'panda_link99'"),
-    ("child: panda::panda_link0", "child: pandas::panda_link0", r"directives\[2\].add_weld.child 'pandas::"),
-    ("file: package://arplace/panda_arm.urdf", "file: missing_arm.urdf", "add_model panda: file"),
-    ("  - add_weld:", "  - add_welded:", r"directives\[2\] must be one of add_model"),
-    ("tuck: [0.0, -1.65,", "tuck: [0.0, -2.65,", "arms[0].tuck[1]"),
-    ("kind: rectangle", "kind: hexagon", "base.footprint"),
-    ("ik: numeric", "ik: closed_form", "arms[0]"),
-    ("  speed: 0.4\n", "  speed: 0.4\n  sped: 1\n", "sped"),
-])
+@pytest.mark.parametrize(
+    ("old", "new", "field"),
+    [
+        ("tcp_frame: panda_tcp", "tcp_frame: panda_nope", "arms[0].tcp_frame"),
+        ("panda_joint3,", "panda_joint33,", "arms[0].joints[2]"),
+        ("finger_joints: [panda_finger_joint1, panda_finger_joint2]", "finger_joints: []", "gripper.finger_joints"),
+        ("parent: ridgeback::arm_mount", "parent: ridgeback::nowhere", "directives does not load: .*'nowhere'"),
+        ("child: panda::panda_link0", "child: panda::panda_link99", "directives does not load: .*'panda_link99'"),
+        ("child: panda::panda_link0", "child: pandas::panda_link0", r"directives\[2\].add_weld.child 'pandas::"),
+        ("file: package://arplace/panda_arm.urdf", "file: missing_arm.urdf", "add_model panda: file"),
+        ("  - add_weld:", "  - add_welded:", r"directives\[2\] must be one of add_model"),
+        ("tuck: [0.0, -1.65,", "tuck: [0.0, -2.65,", "arms[0].tuck[1]"),
+        ("kind: rectangle", "kind: hexagon", "base.footprint"),
+        ("ik: numeric", "ik: closed_form", "arms[0]"),
+        ("  speed: 0.4\n", "  speed: 0.4\n  sped: 1\n", "sped"),
+    ],
+)
 def test_bad_description_is_one_line_naming_file_and_field(tmp_path, old, new, field):
     path = _panda_with(tmp_path, old, new)
     with pytest.raises(ConfigError) as e:
@@ -199,10 +204,17 @@ def test_footprint_in_the_table_at_the_start_is_refused():
 def test_bad_robot_on_the_command_line_writes_nothing(tmp_path):
     bad = _panda_with(tmp_path, "tcp_frame: panda_tcp", "tcp_frame: panda_nope")
     out = tmp_path / "out"
-    for cmd in (["demo", "--profile", "tiny", "--out", str(out)], ["capmap", "build", "--out", str(out / "m.npz")],
-                ["collect", "--random", "3", "--store", str(out / "t.sqlite")]):
-        p = subprocess.run([sys.executable, "-m", "arplace_drake.cli", *cmd, "--robot", str(bad)],
-                           capture_output=True, text=True, timeout=120)
+    for cmd in (
+        ["demo", "--profile", "tiny", "--out", str(out)],
+        ["capmap", "build", "--out", str(out / "m.npz")],
+        ["collect", "--random", "3", "--store", str(out / "t.sqlite")],
+    ):
+        p = subprocess.run(
+            [sys.executable, "-m", "arplace_drake.cli", *cmd, "--robot", str(bad)],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
         assert p.returncode == 2, p.stderr
         lines = [x for x in p.stderr.splitlines() if x.startswith("arplace: error:")]
         assert len(lines) == 1 and "arms[0].tcp_frame" in lines[0], p.stderr
@@ -223,6 +235,7 @@ def _plant_of(robot):
     from pydrake.multibody.plant import MultibodyPlant
 
     from arplace_drake.robot import AddRobot
+
     plant = MultibodyPlant(0.0)
     AddRobot(plant, robot.description)
     plant.Finalize()
@@ -231,19 +244,24 @@ def _plant_of(robot):
 
 def test_the_deprecated_models_list_builds_the_plant_the_directives_do_and_says_so(tmp_path, caplog):
     text = PANDA.read_text()
-    directives = text[text.index("# Drake model directives"):text.index("base:")]
+    directives = text[text.index("# Drake model directives") : text.index("base:")]
     old = tmp_path / "old.yaml"
     old.write_text(text.replace(directives, OLD_MODELS))
     with caplog.at_level("WARNING"):
         a, b = _plant_of(load_robot(PANDA)), _plant_of(load_robot(old))
     assert sum("'models:' is deprecated" in r.getMessage() for r in caplog.records) == 1
     from pydrake.multibody.tree import BodyIndex
-    assert [b.get_body(BodyIndex(i)).name() for i in range(b.num_bodies())] == \
-        [a.get_body(BodyIndex(i)).name() for i in range(a.num_bodies())]
+
+    assert [b.get_body(BodyIndex(i)).name() for i in range(b.num_bodies())] == [
+        a.get_body(BodyIndex(i)).name() for i in range(a.num_bodies())
+    ]
     ca, cb = a.CreateDefaultContext(), b.CreateDefaultContext()
     for name in ("panda_link0", "panda_tcp", "base"):
-        np.testing.assert_allclose(a.GetFrameByName(name).CalcPoseInWorld(ca).GetAsMatrix4(),
-                                   b.GetFrameByName(name).CalcPoseInWorld(cb).GetAsMatrix4(), atol=1e-12)
+        np.testing.assert_allclose(
+            a.GetFrameByName(name).CalcPoseInWorld(ca).GetAsMatrix4(),
+            b.GetFrameByName(name).CalcPoseInWorld(cb).GetAsMatrix4(),
+            atol=1e-12,
+        )
     with pytest.raises(ConfigError, match="directives .* or the older models, not both"):
         bad = tmp_path / "both.yaml"
         bad.write_text(text.replace("directives:\n", OLD_MODELS + "directives:\n"))
@@ -253,7 +271,9 @@ def test_the_deprecated_models_list_builds_the_plant_the_directives_do_and_says_
 def test_directives_with_a_frame_of_their_own_mount_the_arm_where_it_says(tmp_path):
     """add_frame (an !Rpy rotation, as Drake writes it) and add_weld with X_PC: the arm turns 90 degrees."""
     text = PANDA.read_text()
-    turned = text.replace("  - add_weld: {parent: ridgeback::arm_mount, child: panda::panda_link0}\n", """  - add_frame:
+    turned = text.replace(
+        "  - add_weld: {parent: ridgeback::arm_mount, child: panda::panda_link0}\n",
+        """  - add_frame:
       name: ridgeback::turned_mount
       X_PF:
         base_frame: ridgeback::arm_mount
@@ -262,7 +282,8 @@ def test_directives_with_a_frame_of_their_own_mount_the_arm_where_it_says(tmp_pa
       parent: ridgeback::turned_mount
       child: panda::panda_link0
       X_PC: {translation: [0.0, 0.0, 0.01]}
-""")
+""",
+    )
     assert turned != text
     (tmp_path / "turned.yaml").write_text(turned)
     robot = load_robot(tmp_path / "turned.yaml")

@@ -17,9 +17,11 @@ from arplace_drake.trials.executor import run_trials
 
 def _specs(n, seed=0):
     import numpy as np
+
     rng = np.random.default_rng(seed)
-    return [TrialSpec(base_goal=[float(rng.uniform(-0.4, 0.4)), float(rng.uniform(-1.1, -0.65))], seed=i)
-            for i in range(n)]
+    return [
+        TrialSpec(base_goal=[float(rng.uniform(-0.4, 0.4)), float(rng.uniform(-1.1, -0.65))], seed=i) for i in range(n)
+    ]
 
 
 def test_add_get_done_and_duplicates(tmp_path):
@@ -27,7 +29,7 @@ def test_add_get_done_and_duplicates(tmp_path):
     with dut.TrialStore(tmp_path / "t.sqlite") as st:
         results = run_trials(specs, store=st, workers=1, tag="x")
         assert st.count() == 6 and st.count("x") == 6 and st.count("y") == 0
-        assert not st.add(specs[0], results[0], "x")            # stored once
+        assert not st.add(specs[0], results[0], "x")  # stored once
         assert st.done([s.trial_id for s in specs] + ["nope"]) == {s.trial_id for s in specs}
         assert st.get(specs[2].trial_id).same_outcome(results[2])
         xy, ok, cup = st.samples("x")
@@ -68,9 +70,26 @@ def test_a_store_of_another_version_is_refused(tmp_path):
 
 def test_collection_killed_with_sigkill_resumes_without_loss_or_duplicates(tmp_path):
     path = tmp_path / "t.sqlite"
+
     def cmd(store):
-        return [sys.executable, "-m", "arplace_drake.cli", "collect", "--random", "60", "--store", str(store),
-                "--workers", "1", "-q", "--rect", "-0.4", "0.4", "-0.9", "-0.4"]
+        return [
+            sys.executable,
+            "-m",
+            "arplace_drake.cli",
+            "collect",
+            "--random",
+            "60",
+            "--store",
+            str(store),
+            "--workers",
+            "1",
+            "-q",
+            "--rect",
+            "-0.4",
+            "0.4",
+            "-0.9",
+            "-0.4",
+        ]
 
     proc = subprocess.Popen(cmd(path))
     deadline = time.time() + 120
@@ -105,6 +124,7 @@ def test_queries_at_10000_trials_return_what_was_stored(tmp_path):
     import numpy as np
 
     from arplace_drake.trials import Outcome, TrialResult
+
     rng = np.random.default_rng(1)
     cups = [[0.1 * (k % 4) - 0.15, -0.1 * (k // 4) - 0.1] for k in range(12)]
     truth = []
@@ -113,15 +133,23 @@ def test_queries_at_10000_trials_return_what_was_stored(tmp_path):
             cup = cups[i % 12]
             spec = TrialSpec(cup_mean=cup, base_goal=[float(rng.uniform(-0.5, 0.5)), -0.8], seed=i)
             ok = bool(rng.random() < 0.3)
-            st.add(spec, TrialResult(trial_id=spec.trial_id, outcome=Outcome.SUCCESS if ok else Outcome.UNREACHABLE,
-                                     cup_true=cup, cup_estimate=cup, base_pose=[*spec.base_goal, 1.0], timings={}),
-                   "big")
+            st.add(
+                spec,
+                TrialResult(
+                    trial_id=spec.trial_id,
+                    outcome=Outcome.SUCCESS if ok else Outcome.UNREACHABLE,
+                    cup_true=cup,
+                    cup_estimate=cup,
+                    base_pose=[*spec.base_goal, 1.0],
+                    timings={},
+                ),
+                "big",
+            )
             truth.append((spec.trial_id, cup, spec.base_goal, ok))
     with dut.TrialStore(tmp_path / "big.sqlite", readonly=True) as st:
         assert st.count() == 10_000 and st.done([t[0] for t in truth]) == {t[0] for t in truth}
         xy, ok, cm = st.samples("big", cups[5])
         mine = [t for t in truth if t[1] == cups[5]]
-        np.testing.assert_allclose(xy, [t[2] for t in mine])             # insertion order kept
+        np.testing.assert_allclose(xy, [t[2] for t in mine])  # insertion order kept
         np.testing.assert_array_equal(ok, [t[3] for t in mine])
-        assert st.outcomes("big") == {"success": sum(t[3] for t in truth),
-                                      "unreachable": sum(not t[3] for t in truth)}
+        assert st.outcomes("big") == {"success": sum(t[3] for t in truth), "unreachable": sum(not t[3] for t in truth)}

@@ -30,7 +30,7 @@ def _rows(path):
 
 
 def test_a_second_output_folder_takes_its_trials_from_the_cache_and_ends_with_the_same_store(tmp_path):
-    specs = [TrialSpec(seed=s) for s in range(12)] + [TrialSpec(seed=3)]          # one twice
+    specs = [TrialSpec(seed=s) for s in range(12)] + [TrialSpec(seed=3)]  # one twice
     CALLS.clear()
     with dut.open_trial_cache(tmp_path / "cache") as cache:
         with TrialStore(tmp_path / "a.sqlite") as a:
@@ -39,7 +39,7 @@ def test_a_second_output_folder_takes_its_trials_from_the_cache_and_ends_with_th
         CALLS.clear()
         with TrialStore(tmp_path / "b.sqlite") as b:
             second = run_trials(specs, store=b, tag="t", workers=1, trial_fn=counted, cache=cache)
-        assert CALLS == []                                             # nothing ran again
+        assert CALLS == []  # nothing ran again
     assert [r.same_outcome(s) for r, s in zip(first, second)] == [True] * 13
     assert _rows(tmp_path / "a.sqlite") == _rows(tmp_path / "b.sqlite")
     # Without the cache the same store results: the reference.
@@ -53,7 +53,7 @@ def test_a_users_robot_and_other_code_are_not_served_from_the_cache(tmp_path, mo
     assert not dut.cacheable(TrialSpec(robot=str(tmp_path / "mine.yaml")))
     first = dut.open_trial_cache(tmp_path)
     first.close()
-    monkeypatch.setattr(dut, "trial_code_hash", lambda: "f" * 64)           # a change to the code
+    monkeypatch.setattr(dut, "trial_code_hash", lambda: "f" * 64)  # a change to the code
     other = dut.open_trial_cache(tmp_path)
     other.close()
     assert first.path != other.path and first.path.parent == other.path.parent == tmp_path / "trials"
@@ -66,12 +66,27 @@ def test_the_code_hash_covers_the_package_and_its_models():
 
 @pytest.mark.parametrize("flag, ran", [([], 0), (["--no-trial-cache"], 6)])
 def test_collect_into_a_new_store_reuses_the_cache_unless_told_not_to(tmp_path, flag, ran):
-    base = ["collect", "--random", "6", "--seed", "11", "--workers", "1", "--cache-dir", str(tmp_path / "cache"),
-            "--json"]
+    base = [
+        "collect",
+        "--random",
+        "6",
+        "--seed",
+        "11",
+        "--workers",
+        "1",
+        "--cache-dir",
+        str(tmp_path / "cache"),
+        "--json",
+    ]
     exe = [sys.executable, "-m", "arplace_drake.cli"]
     subprocess.run(exe + base + ["--store", str(tmp_path / "a.sqlite")], check=True, capture_output=True, timeout=600)
-    p = subprocess.run(exe + ["-v"] + base + ["--store", str(tmp_path / "b.sqlite"), *flag], capture_output=True,
-                       text=True, timeout=600, check=True)
+    p = subprocess.run(
+        exe + ["-v"] + base + ["--store", str(tmp_path / "b.sqlite"), *flag],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=True,
+    )
     assert _rows(tmp_path / "a.sqlite") == _rows(tmp_path / "b.sqlite")
     # The runner is built only when a trial runs ("Allocating contexts" is Drake's first INFO line of it).
     assert ("Allocating contexts" in p.stderr) == bool(ran)
@@ -80,13 +95,28 @@ def test_collect_into_a_new_store_reuses_the_cache_unless_told_not_to(tmp_path, 
 def test_numba_caches_into_the_cache_folder_and_keeps_a_users_choice(tmp_path):
     code = "import os, arplace_drake; print(os.environ.get('NUMBA_CACHE_DIR', ''))"
     env = {k: v for k, v in __import__("os").environ.items() if k != "NUMBA_CACHE_DIR"}
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
-                         env={**env, "ARPLACE_CACHE_DIR": str(tmp_path / "c")}).stdout.strip()
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        check=True,
+        env={**env, "ARPLACE_CACHE_DIR": str(tmp_path / "c")},
+    ).stdout.strip()
     assert out == str(tmp_path / "c" / "numba")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
-                         env={**env, "ARPLACE_CACHE_DIR": str(tmp_path / "c"), "NUMBA_CACHE_DIR": "/mine"}).stdout
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        check=True,
+        env={**env, "ARPLACE_CACHE_DIR": str(tmp_path / "c"), "NUMBA_CACHE_DIR": "/mine"},
+    ).stdout
     assert out.strip() == "/mine"
-    (tmp_path / "file").write_text("x")                    # a cache folder that cannot be: numba's own default
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
-                         env={**env, "ARPLACE_CACHE_DIR": str(tmp_path / "file")}).stdout
+    (tmp_path / "file").write_text("x")  # a cache folder that cannot be: numba's own default
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        check=True,
+        env={**env, "ARPLACE_CACHE_DIR": str(tmp_path / "file")},
+    ).stdout
     assert out.strip() == ""

@@ -16,21 +16,24 @@ def runner():
     return dut.TrialRunner()
 
 
-GOOD_GOAL = [0.05, -0.8]        # 0.6 m in front of the default cup, facing it
+GOOD_GOAL = [0.05, -0.8]  # 0.6 m in front of the default cup, facing it
 
 
-@pytest.mark.parametrize("change, match", [
-    (dict(cup_mean=[float("nan"), -0.2]), "finite"),
-    (dict(cup_cov=[0.01, 0.0, 0.0, -0.01]), "not positive semi-definite"),
-    (dict(cup_cov=[0.01, 0.005, 0.0, 0.01]), "not symmetric"),
-    (dict(cup_cov=[0.01, 0.0, 0.0]), "4 finite numbers"),
-    (dict(base_goal=[4.0, 0.0]), "off the map"),
-    (dict(cup_mean=[0.0, -0.39]), "off the table top"),
-    (dict(cup_true=[0.9, 0.0]), "off the table top"),
-    (dict(arm="mid dle"), "arm must"),
-    (dict(arm="middle"), "robot b21 has no arm 'middle'"),
-    (dict(judge="dream"), "judge must be"),
-])
+@pytest.mark.parametrize(
+    "change, match",
+    [
+        (dict(cup_mean=[float("nan"), -0.2]), "finite"),
+        (dict(cup_cov=[0.01, 0.0, 0.0, -0.01]), "not positive semi-definite"),
+        (dict(cup_cov=[0.01, 0.005, 0.0, 0.01]), "not symmetric"),
+        (dict(cup_cov=[0.01, 0.0, 0.0]), "4 finite numbers"),
+        (dict(base_goal=[4.0, 0.0]), "off the map"),
+        (dict(cup_mean=[0.0, -0.39]), "off the table top"),
+        (dict(cup_true=[0.9, 0.0]), "off the table top"),
+        (dict(arm="mid dle"), "arm must"),
+        (dict(arm="middle"), "robot b21 has no arm 'middle'"),
+        (dict(judge="dream"), "judge must be"),
+    ],
+)
 def test_bad_specs_are_refused(runner, change, match):
     with pytest.raises(ConfigError, match=match):
         runner.run(dataclasses.replace(dut.TrialSpec(), **change))
@@ -46,7 +49,7 @@ def test_trial_id_is_a_hash_of_the_spec():
 def test_same_spec_same_outcome_in_a_fresh_runner(runner):
     spec = dut.TrialSpec(cup_cov=[0.004, 0, 0, 0.004], base_goal=GOOD_GOAL, seed=7)
     first = runner.run(spec)
-    for other in ([0.3, -0.9], [-0.2, -1.0]):      # other plans in between change nothing
+    for other in ([0.3, -0.9], [-0.2, -1.0]):  # other plans in between change nothing
         runner.run(dataclasses.replace(spec, base_goal=other))
     assert runner.run(spec).same_outcome(first)
     assert dut.TrialRunner().run(spec).same_outcome(first)
@@ -61,9 +64,9 @@ def test_outcomes_of_hand_picked_goals(runner):
 
 
 def test_a_confident_wrong_belief_fails_at_the_judge(runner):
-    r = runner.run(dut.TrialSpec(base_goal=GOOD_GOAL, cup_true=[0.06, -0.2]))   # cup 6 cm to the side
+    r = runner.run(dut.TrialSpec(base_goal=GOOD_GOAL, cup_true=[0.06, -0.2]))  # cup 6 cm to the side
     assert r.outcome in (dut.Outcome.GRASP_MISSED, dut.Outcome.CUP_KNOCKED_OVER)
-    assert r.cup_estimate == pytest.approx([0.0, -0.2], abs=1e-6)               # zero covariance: no update
+    assert r.cup_estimate == pytest.approx([0.0, -0.2], abs=1e-6)  # zero covariance: no update
 
 
 def test_perception_on_arrival_corrects_an_uncertain_belief(runner):
@@ -86,16 +89,17 @@ def test_base_path_around_the_table_is_collision_free(runner):
     spec = dut.TrialSpec(start=[0.0, 1.3, -math.pi / 2], base_goal=GOOD_GOAL, seed=4)
     r = runner.run(spec)
     path = np.array(r.base_path)
-    assert len(path) > 2                               # the straight line crosses the table
+    assert len(path) > 2  # the straight line crosses the table
     assert np.allclose(path[0], spec.start) and np.allclose(path[-1][:2], GOOD_GOAL)
     for a, b in zip(path, path[1:]):
         assert runner.checker.edge_free(runner.checker.q(a), runner.checker.q(b))
     again = dut.TrialRunner().run(spec)
-    np.testing.assert_allclose(np.array(again.base_path), path)       # seeded OMPL: same path
+    np.testing.assert_allclose(np.array(again.base_path), path)  # seeded OMPL: same path
 
 
 def test_arm_path_starts_tucked_and_ends_at_the_grasp(runner):
     from arplace_drake import kinematics
+
     r = runner.run(dut.TrialSpec(base_goal=GOOD_GOAL))
     path = np.array(r.arm_path)
     np.testing.assert_allclose(path[0], runner.robot.arm("right").tuck)
@@ -115,8 +119,14 @@ def test_physics_judge_agrees_with_the_kinematic_judge_on_clear_cases(runner):
 
 def test_closed_loop_belief_from_the_localizer(runner):
     """From 1.4 m the camera narrows a broad prior to a few centimetres, then to millimetres."""
-    spec = dut.TrialSpec(cup_mean=[0.1, -0.1], cup_cov=[0.04, 0, 0, 0.04], cup_true=[0.0, -0.2],
-                         belief="localizer", base_goal=GOOD_GOAL, seed=2)
+    spec = dut.TrialSpec(
+        cup_mean=[0.1, -0.1],
+        cup_cov=[0.04, 0, 0, 0.04],
+        cup_true=[0.0, -0.2],
+        belief="localizer",
+        base_goal=GOOD_GOAL,
+        seed=2,
+    )
     r = runner.run(spec)
     assert r.outcome == dut.Outcome.SUCCESS
     assert np.linalg.norm(np.subtract(r.cup_estimate, r.cup_true)) < 0.005
@@ -125,7 +135,7 @@ def test_closed_loop_belief_from_the_localizer(runner):
 
 
 def test_either_arm_uses_the_right_arm_when_it_can_and_the_left_when_only_it_can(runner):
-    for x in (-0.3, 0.3):                       # standing left of the cup, then right of it
+    for x in (-0.3, 0.3):  # standing left of the cup, then right of it
         spec = dut.TrialSpec(base_goal=[x, -0.78], seed=1)
         right = runner.run(spec)
         left = runner.run(dataclasses.replace(spec, arm="left"))

@@ -28,12 +28,12 @@ The package's modules, each with one job:
 
 from arplace_drake.capability_map.builder import arm_reach, build, build_or_load, drake_jobs
 from arplace_drake.capability_map.config import (
-                                                 FORMAT_VERSION,
-                                                 CapabilityMapConfig,
-                                                 CapabilityMapError,
-                                                 config_for_arm,
-                                                 map_hash,
-                                                 model_path,
+    FORMAT_VERSION,
+    CapabilityMapConfig,
+    CapabilityMapError,
+    config_for_arm,
+    map_hash,
+    model_path,
 )
 from arplace_drake.capability_map.drake_ik import DrakeIk, drake_chunk
 from arplace_drake.capability_map.layout import Layout, point_frames, resolve_extent, sphere_points
@@ -41,8 +41,27 @@ from arplace_drake.capability_map.map import CapabilityMap
 from arplace_drake.capability_map.oracle import compare_with_ik_oracle, confusion, random_workspace_poses
 from arplace_drake.capability_map.pool import run_jobs, worker_pool
 
-__all__ = ["FORMAT_VERSION", "CapabilityMap", "CapabilityMapConfig", "CapabilityMapError", "DrakeIk", "Layout",
-           "arm_reach", "build", "build_or_load", "compare_with_ik_oracle", "config_for_arm", "confusion",
-           "drake_chunk", "drake_jobs",
-           "map_hash", "model_path", "point_frames", "random_workspace_poses", "resolve_extent", "run_jobs",
-           "sphere_points", "worker_pool"]
+__all__ = [
+    "FORMAT_VERSION",
+    "CapabilityMap",
+    "CapabilityMapConfig",
+    "CapabilityMapError",
+    "DrakeIk",
+    "Layout",
+    "arm_reach",
+    "build",
+    "build_or_load",
+    "compare_with_ik_oracle",
+    "config_for_arm",
+    "confusion",
+    "drake_chunk",
+    "drake_jobs",
+    "map_hash",
+    "model_path",
+    "point_frames",
+    "random_workspace_poses",
+    "resolve_extent",
+    "run_jobs",
+    "sphere_points",
+    "worker_pool",
+]

@@ -62,10 +62,12 @@ def check_memory(layout: Layout) -> None:
     have = available_memory()
     if need > have:
         c = layout.config
-        raise ConfigError(f"a map of {c.voxel_size:g} m voxels, {c.n_points} points and {c.n_rolls} rolls in a "
-                          f"{2 * layout.extent:.2f} m cube has {need / 1e9:.1f} G frames, and its build needs "
-                          f"{need / 2**30:.1f} GiB of memory ({have / 2**30:.1f} GiB available); use larger voxels, "
-                          f"fewer points or rolls, or a smaller extent")
+        raise ConfigError(
+            f"a map of {c.voxel_size:g} m voxels, {c.n_points} points and {c.n_rolls} rolls in a "
+            f"{2 * layout.extent:.2f} m cube has {need / 1e9:.1f} G frames, and its build needs "
+            f"{need / 2**30:.1f} GiB of memory ({have / 2**30:.1f} GiB available); use larger voxels, "
+            f"fewer points or rolls, or a smaller extent"
+        )
 
 
 def check_output(path: pathlib.Path) -> None:
@@ -82,8 +84,15 @@ def drake_jobs(config: CapabilityMapConfig, chunks: list, todo) -> dict:
     return {i: (cfg, chunks[i], config.random_seed + i) for i in todo}
 
 
-def build(config: CapabilityMapConfig | None = None, *, workdir: str | os.PathLike | None = None,
-          workers: int = 0, chunk_voxels: int = 0, quiet: bool = True, stage: str = "") -> CapabilityMap:
+def build(
+    config: CapabilityMapConfig | None = None,
+    *,
+    workdir: str | os.PathLike | None = None,
+    workers: int = 0,
+    chunk_voxels: int = 0,
+    quiet: bool = True,
+    stage: str = "",
+) -> CapabilityMap:
     """Builds a map.
 
     Args:
@@ -112,9 +121,9 @@ def build(config: CapabilityMapConfig | None = None, *, workdir: str | os.PathLi
     work = ChunkStore(workdir, digest) if workdir is not None else None
     if work is not None:
         for first, chunk in work.load_all(layout.n_voxels, P * K):
-            bits[first:first + len(chunk)] = chunk
-            done[first:first + len(chunk)] = True
-    starts = [s for s in range(0, layout.n_voxels, chunk_voxels) if not done[s:s + chunk_voxels].all()]
+            bits[first : first + len(chunk)] = chunk
+            done[first : first + len(chunk)] = True
+    starts = [s for s in range(0, layout.n_voxels, chunk_voxels) if not done[s : s + chunk_voxels].all()]
     chunks = [np.arange(s, min(s + chunk_voxels, layout.n_voxels)) for s in starts]
     # The work of a chunk: its voxels in reach (those whose sphere lies wholly beyond need no
     # IK). The progress counts it, so that the time left is estimated from the work left.
@@ -153,9 +162,16 @@ def build(config: CapabilityMapConfig | None = None, *, workdir: str | os.PathLi
     return m
 
 
-def build_or_load(path: str | os.PathLike | None, config: CapabilityMapConfig | None = None, *,
-                  quiet: bool = True, workers: int = 0, chunk_voxels: int = 0,
-                  cache_dir: str | os.PathLike | None = None, stage: str = "") -> CapabilityMap:
+def build_or_load(
+    path: str | os.PathLike | None,
+    config: CapabilityMapConfig | None = None,
+    *,
+    quiet: bool = True,
+    workers: int = 0,
+    chunk_voxels: int = 0,
+    cache_dir: str | os.PathLike | None = None,
+    stage: str = "",
+) -> CapabilityMap:
     """The map at path if it matches config and the model files; else the cache's, else builds it.
 
     With ``cache_dir`` (:mod:`arplace_drake.cache`), a map of the same hash built for another
@@ -175,7 +191,7 @@ def build_or_load(path: str | os.PathLike | None, config: CapabilityMapConfig | 
             if m.hash == digest:
                 return m
         except CapabilityMapError:
-            pass     # rebuilt below; the old file is replaced only when the new one is done
+            pass  # rebuilt below; the old file is replaced only when the new one is done
     cached = cached_map_path(cache_dir, digest) if cache_dir is not None else None
     if cached is not None and cached.exists():
         try:
@@ -184,7 +200,7 @@ def build_or_load(path: str | os.PathLike | None, config: CapabilityMapConfig | 
                 m.save(path)
                 return m
         except CapabilityMapError:
-            pass     # a damaged cache entry is rebuilt
+            pass  # a damaged cache entry is rebuilt
     target = cached if cached is not None else path
     work = target.with_name(target.name + ".partial")
     m = build(config, workdir=work, quiet=quiet, workers=workers, chunk_voxels=chunk_voxels, stage=stage)

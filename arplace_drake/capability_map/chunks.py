@@ -50,8 +50,11 @@ class ChunkStore:
                 first = int(p.stem.split("_")[1])
                 with np.load(p, allow_pickle=False) as z:
                     shape = tuple(int(v) for v in z["shape"])
-                    if len(shape) != 3 or shape[1] * shape[2] != frames_per_voxel \
-                            or not 0 <= first < first + shape[0] <= n_voxels:
+                    if (
+                        len(shape) != 3
+                        or shape[1] * shape[2] != frames_per_voxel
+                        or not 0 <= first < first + shape[0] <= n_voxels
+                    ):
                         raise ValueError("shape")
                     packed = z["packed"]
                     if str(z["checksum"]) != self.checksum(first, shape, packed):
@@ -66,8 +69,9 @@ class ChunkStore:
         """Stores the bits of the chunk starting at voxel ``first`` (packed, compressed)."""
         buf = io.BytesIO()
         packed = np.packbits(bits.reshape(-1))
-        np.savez_compressed(buf, packed=packed, shape=np.array(bits.shape),
-                            checksum=np.array(self.checksum(first, bits.shape, packed)))
+        np.savez_compressed(
+            buf, packed=packed, shape=np.array(bits.shape), checksum=np.array(self.checksum(first, bits.shape, packed))
+        )
         atomic_write(self.folder / f"chunk_{first:08d}.npz", buf.getvalue())
 
     def checksum(self, first: int, shape, packed: np.ndarray) -> str:

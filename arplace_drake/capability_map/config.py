@@ -78,19 +78,26 @@ class CapabilityMapConfig:
         if not 1 <= self.n_points <= MAX_POINTS:
             raise ConfigError(f"n_points must be from 1 to {MAX_POINTS}, not {shown(self.n_points)}")
         if not 1 <= self.n_rolls <= MAX_ROLLS:
-            raise ConfigError(f"n_rolls must be from 1 to {MAX_ROLLS} (the queries keep a point's rolls in one "
-                              f"16-bit word), not {shown(self.n_rolls)}")
+            raise ConfigError(
+                f"n_rolls must be from 1 to {MAX_ROLLS} (the queries keep a point's rolls in one "
+                f"16-bit word), not {shown(self.n_rolls)}"
+            )
         if not 0 <= self.extent <= MAX_EXTENT:
             raise ConfigError(f"extent must be 0 (automatic) or up to {MAX_EXTENT} m, not {shown(self.extent)}")
         if self.backend not in BACKENDS:
             raise ConfigError(f"backend must be one of {', '.join(BACKENDS)}, not {shown(self.backend)}")
         if self.drake_restarts < 0 or not self.drake_tolerance > 0 or not 0 < self.drake_seed_fraction <= 1:
-            raise ConfigError("drake_restarts must be >= 0, drake_tolerance positive and "
-                              "drake_seed_fraction in (0, 1]")
-        if not 1000 <= self.numeric_samples <= 10_000_000 or not 1 <= self.numeric_starts <= 64 \
-                or not 0 <= self.numeric_margin <= 1 or not 0 <= self.numeric_unsettled <= 0.1:
-            raise ConfigError("numeric_samples must be from 1000 to 10 million, numeric_starts from 1 to 64, "
-                              "numeric_margin in [0, 1] m and numeric_unsettled in [0, 0.1] m")
+            raise ConfigError("drake_restarts must be >= 0, drake_tolerance positive and drake_seed_fraction in (0, 1]")
+        if (
+            not 1000 <= self.numeric_samples <= 10_000_000
+            or not 1 <= self.numeric_starts <= 64
+            or not 0 <= self.numeric_margin <= 1
+            or not 0 <= self.numeric_unsettled <= 0.1
+        ):
+            raise ConfigError(
+                "numeric_samples must be from 1000 to 10 million, numeric_starts from 1 to 64, "
+                "numeric_margin in [0, 1] m and numeric_unsettled in [0, 0.1] m"
+            )
         return self
 
     def map_key(self) -> dict:
@@ -99,8 +106,11 @@ class CapabilityMapConfig:
         numeric = [k for k in d if k.startswith("numeric_")]
         drake = ["drake_restarts", "drake_tolerance", "drake_seed_fraction"]
         # The numeric backend settles its last frames with Drake IK, at drake_tolerance.
-        unused = {"analytic": drake + numeric + ["random_seed"], "drake": numeric,
-                  "numeric": ["drake_restarts", "drake_seed_fraction"]}
+        unused = {
+            "analytic": drake + numeric + ["random_seed"],
+            "drake": numeric,
+            "numeric": ["drake_restarts", "drake_seed_fraction"],
+        }
         for k in unused[self.backend]:
             d.pop(k)
         return d
@@ -124,9 +134,11 @@ def model_path(url: str, *, trusted: bool = True) -> pathlib.Path:
         if scheme != "package" or not pkg or not rel:
             raise ConfigError(f"arm_model {shown(url)}: only package://<package>/<file> URLs and file paths are read")
         packages = MakeParser(MultibodyPlant(0.0)).package_map()
-        if not packages.Contains(pkg):       # GetPath of an unknown package aborts inside Drake
-            raise ConfigError(f"arm_model {shown(url)}: no package {shown(pkg)} is known (the known: "
-                              f"{', '.join(sorted(packages.GetPackageNames()))}); give the model file's path")
+        if not packages.Contains(pkg):  # GetPath of an unknown package aborts inside Drake
+            raise ConfigError(
+                f"arm_model {shown(url)}: no package {shown(pkg)} is known (the known: "
+                f"{', '.join(sorted(packages.GetPackageNames()))}); give the model file's path"
+            )
         root = pathlib.Path(packages.GetPath(pkg)).resolve()
         path = (root / rel).resolve()
         if not path.is_relative_to(root):
@@ -134,8 +146,10 @@ def model_path(url: str, *, trusted: bool = True) -> pathlib.Path:
         return path
     path = pathlib.Path(url).resolve()
     if not trusted and not any(path.is_relative_to(d) for d in allowed_model_dirs()):
-        raise ConfigError(f"arm_model {shown(url)} is outside the folders a map may name (the model package, the "
-                          f"working folder, ARPLACE_MODEL_PATH); add its folder to ARPLACE_MODEL_PATH to use it")
+        raise ConfigError(
+            f"arm_model {shown(url)} is outside the folders a map may name (the model package, the "
+            f"working folder, ARPLACE_MODEL_PATH); add its folder to ARPLACE_MODEL_PATH to use it"
+        )
     return path
 
 
@@ -177,6 +191,13 @@ def config_for_arm(robot, arm: str = "", **fields) -> CapabilityMapConfig:
         return CapabilityMapConfig(**fields)
     d = robot.description
     model = next(m for m in d.model_files() if m.name == a.description.model)
-    return CapabilityMapConfig(**{"backend": "numeric", "arm_model": d.model_url(model),
-                                  "mount_frame": a.description.mount_frame, "tcp_frame": a.description.tcp_frame,
-                                  "arm_joints": list(a.description.joints), **fields})
+    return CapabilityMapConfig(
+        **{
+            "backend": "numeric",
+            "arm_model": d.model_url(model),
+            "mount_frame": a.description.mount_frame,
+            "tcp_frame": a.description.tcp_frame,
+            "arm_joints": list(a.description.joints),
+            **fields,
+        }
+    )

@@ -28,15 +28,20 @@ class DrakeIk:
 
     def __init__(self, config: CapabilityMapConfig):
         self.config = config
-        self.arm = MakeArmPlant(config.arm_model, mount_frame=config.mount_frame,
-                                tcp_frame=config.tcp_frame,
-                                joint_names=tuple(config.arm_joints) or None)
+        self.arm = MakeArmPlant(
+            config.arm_model,
+            mount_frame=config.mount_frame,
+            tcp_frame=config.tcp_frame,
+            joint_names=tuple(config.arm_joints) or None,
+        )
         plant = self.arm.plant
         self.tol = config.drake_tolerance
         self._ik = InverseKinematics(plant, with_joint_limits=True)
         self._pts = np.array([[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.0, 0.0, 0.1]])
-        self._bindings = [self._ik.AddPositionConstraint(self.arm.tcp_frame, p, self.arm.mount_frame,
-                                                         np.zeros(3), np.zeros(3)) for p in self._pts]
+        self._bindings = [
+            self._ik.AddPositionConstraint(self.arm.tcp_frame, p, self.arm.mount_frame, np.zeros(3), np.zeros(3))
+            for p in self._pts
+        ]
         self._solver = SnoptSolver()
         if not self._solver.available():
             self._solver = IpoptSolver()
@@ -54,18 +59,24 @@ class DrakeIk:
         body, total, point = self.arm.tcp_frame.body(), 0.0, self.arm.tcp_frame
         mount_body = self.arm.mount_frame.body()
         while body.index() != mount_body.index():
-            joints = [plant.get_joint(j) for j in plant.GetJointIndices()
-                      if plant.get_joint(j).child_body().index() == body.index()]
+            joints = [
+                plant.get_joint(j)
+                for j in plant.GetJointIndices()
+                if plant.get_joint(j).child_body().index() == body.index()
+            ]
             if not joints:
-                raise ConfigError(f"the TCP frame {self.arm.tcp_frame.name()} is not below the mount "
-                                  f"frame {self.arm.mount_frame.name()} in the arm's tree")
+                raise ConfigError(
+                    f"the TCP frame {self.arm.tcp_frame.name()} is not below the mount "
+                    f"frame {self.arm.mount_frame.name()} in the arm's tree"
+                )
             j = joints[0]
             total += np.linalg.norm(plant.CalcRelativeTransform(ctx, j.frame_on_child(), point).translation())
             if j.type_name() == "prismatic":
                 total += float(max(abs(j.position_lower_limits()[0]), abs(j.position_upper_limits()[0])))
             point, body = j.frame_on_parent(), j.parent_body()
-        return total + float(np.linalg.norm(
-            plant.CalcRelativeTransform(ctx, self.arm.mount_frame, point).translation()))
+        return total + float(
+            np.linalg.norm(plant.CalcRelativeTransform(ctx, self.arm.mount_frame, point).translation())
+        )
 
     def solve(self, X_AT: np.ndarray, q0: np.ndarray):
         """One solve from q0; returns (success, q)."""
@@ -78,14 +89,23 @@ class DrakeIk:
     def solve_cold(self, X_AT: np.ndarray) -> bool:
         """The baseline: a fresh InverseKinematics (position and orientation) from q = 0."""
         ik = InverseKinematics(self.arm.plant, with_joint_limits=True)
-        ik.AddPositionConstraint(self.arm.tcp_frame, np.zeros(3), self.arm.mount_frame,
-                                 X_AT[:3, 3] - self.tol, X_AT[:3, 3] + self.tol)
-        ik.AddOrientationConstraint(self.arm.mount_frame, RotationMatrix(X_AT[:3, :3]),
-                                    self.arm.tcp_frame, RotationMatrix(), 10 * self.tol)
+        ik.AddPositionConstraint(
+            self.arm.tcp_frame, np.zeros(3), self.arm.mount_frame, X_AT[:3, 3] - self.tol, X_AT[:3, 3] + self.tol
+        )
+        ik.AddOrientationConstraint(
+            self.arm.mount_frame, RotationMatrix(X_AT[:3, :3]), self.arm.tcp_frame, RotationMatrix(), 10 * self.tol
+        )
         return self._solver.Solve(ik.prog(), np.zeros(len(self.lower)), None).is_success()
 
-    def solve_voxels(self, X: np.ndarray, neighbours: np.ndarray, rng: np.random.Generator,
-                     restarts: int, seed_fraction: float, max_tries: int = 3) -> np.ndarray:
+    def solve_voxels(
+        self,
+        X: np.ndarray,
+        neighbours: np.ndarray,
+        rng: np.random.Generator,
+        restarts: int,
+        seed_fraction: float,
+        max_tries: int = 3,
+    ) -> np.ndarray:
         """Reachability of the frames of a run of adjacent voxels, by growing from seeds.
 
         Frames are nodes of a graph whose edges join the neighbouring rolls at a point, the
@@ -113,9 +133,9 @@ class DrakeIk:
         V, P, K = X.shape[:3]
         sol = np.full((V, P, K, len(self.lower)), np.nan)
         ok = np.zeros((V, P, K), bool)
-        far = np.linalg.norm(X[..., :3, 3], axis=-1) > self.reach_bound + 1e-9   # provably out of reach
+        far = np.linalg.norm(X[..., :3, 3], axis=-1) > self.reach_bound + 1e-9  # provably out of reach
         tries = np.zeros((V, P, K), np.int8)
-        queue = collections.deque()            # (frame, the reachable neighbour that queued it)
+        queue = collections.deque()  # (frame, the reachable neighbour that queued it)
 
         def adjacent(v, p, k):
             yield v, p, (k - 1) % K
@@ -172,10 +192,9 @@ def drake_chunk(config_dict: dict, idx: np.ndarray, seed: int) -> np.ndarray:
     normals = layout.normals
     m = min(6, config.n_points)
     neighbours = cKDTree(normals).query(normals, k=m)[1].reshape(config.n_points, m)[:, 1:]
-    return ik.solve_voxels(layout.frames(idx), neighbours, np.random.default_rng(seed),
-                           config.drake_restarts, config.drake_seed_fraction)
-
-
+    return ik.solve_voxels(
+        layout.frames(idx), neighbours, np.random.default_rng(seed), config.drake_restarts, config.drake_seed_fraction
+    )
 
 
 def warm_worker(config_dict: dict, hold: float) -> None:

@@ -39,8 +39,10 @@ def interpolated_kernel(X, lower, voxel, n, radius, masks2, P, K, lut, normals, 
             cx, cy, cz = normals[p, 0] - dx, normals[p, 1] - dy, normals[p, 2] - dz
             w_dir = 1.0 / (math.sqrt(cx * cx + cy * cy + cz * cz) + 1e-3)
             wsum += w_dir
-            u = math.atan2(xx * ref_y[p, 0] + xy * ref_y[p, 1] + xz * ref_y[p, 2],
-                           xx * ref_x[p, 0] + xy * ref_x[p, 1] + xz * ref_x[p, 2]) * (K / two_pi)
+            u = math.atan2(
+                xx * ref_y[p, 0] + xy * ref_y[p, 1] + xz * ref_y[p, 2],
+                xx * ref_x[p, 0] + xy * ref_x[p, 1] + xz * ref_x[p, 2],
+            ) * (K / two_pi)
             k0f = math.floor(u)
             fr = u - k0f
             k0 = int(k0f) % K
@@ -90,6 +92,9 @@ class DirectionLookup:
         """Indices (N, k) of the sphere points nearest directions d (N, 3), nearest first."""
         d = d / np.linalg.norm(d, axis=1, keepdims=True)
         iz = np.clip(((d[:, 2] + 1.0) * (self.n_z / 2.0)).astype(np.int64), 0, self.n_z - 1)
-        ip = np.clip(((np.arctan2(d[:, 1], d[:, 0]) + math.pi) * (self.n_phi / (2 * math.pi))).astype(np.int64),
-                     0, self.n_phi - 1)
+        ip = np.clip(
+            ((np.arctan2(d[:, 1], d[:, 0]) + math.pi) * (self.n_phi / (2 * math.pi))).astype(np.int64),
+            0,
+            self.n_phi - 1,
+        )
         return self.table[iz, ip]

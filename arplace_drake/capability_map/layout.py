@@ -45,7 +45,7 @@ class Layout:
     @property
     def n_voxels(self) -> int:
         """Voxels in the cube."""
-        return self.n_side ** 3
+        return self.n_side**3
 
     @property
     def lower(self) -> float:
@@ -85,7 +85,7 @@ class Layout:
         """(V, P, K, 4, 4) TCP frames in A of the voxels with flat indices idx."""
         c = self.centres(idx)
         n = self.normals
-        R = point_frames(n)[:, None] @ rotz(self.rolls)[None]             # (P, K, 3, 3)
+        R = point_frames(n)[:, None] @ rotz(self.rolls)[None]  # (P, K, 3, 3)
         X = np.zeros((len(c), len(n), len(self.rolls), 4, 4))
         X[..., :3, :3] = R[None]
         X[..., :3, 3] = (c[:, None] + self.radius * n[None])[:, :, None]

@@ -36,8 +36,9 @@ class CapabilityMap:
     ``bits[voxel, point, roll]`` in C order.
     """
 
-    def __init__(self, config: CapabilityMapConfig, packed: np.ndarray, *, digest: str,
-                 build_seconds: float, extent: float):
+    def __init__(
+        self, config: CapabilityMapConfig, packed: np.ndarray, *, digest: str, build_seconds: float, extent: float
+    ):
         self.config = config
         self._layout = Layout(config, extent)
         self._packed = packed
@@ -67,8 +68,13 @@ class CapabilityMap:
         """Writes the map to one .npz file, atomically (a temporary file, then a rename)."""
         path = pathlib.Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        meta = {"format_version": FORMAT_VERSION, "config": dataclasses.asdict(self.config),
-                "hash": self.hash, "build_seconds": self.build_seconds, "extent": self._layout.extent}
+        meta = {
+            "format_version": FORMAT_VERSION,
+            "config": dataclasses.asdict(self.config),
+            "hash": self.hash,
+            "build_seconds": self.build_seconds,
+            "extent": self._layout.extent,
+        }
         buf = io.BytesIO()
         np.savez_compressed(buf, packed=self._packed, meta=np.frombuffer(json.dumps(meta).encode(), np.uint8))
         atomic_write(path, buf.getvalue())
@@ -98,9 +104,10 @@ class CapabilityMap:
             packed = read_npz(path, "capability map", {"packed": (n_bits + 7) // 8 + 1024})["packed"]
         except FileError as e:
             raise CapabilityMapError(str(e)) from None
-        except Exception as e:          # zipfile, zlib and numpy raise many kinds on damaged bytes
-            raise CapabilityMapError(f"{path} is not a readable capability map (corrupted or "
-                                     f"truncated?): {type(e).__name__}: {reason(e)}") from None
+        except Exception as e:  # zipfile, zlib and numpy raise many kinds on damaged bytes
+            raise CapabilityMapError(
+                f"{path} is not a readable capability map (corrupted or truncated?): {type(e).__name__}: {reason(e)}"
+            ) from None
         if version != FORMAT_VERSION:
             raise CapabilityMapError(f"{path} has format version {shown(version)}; this code reads {FORMAT_VERSION}")
         if check_hash:
@@ -111,7 +118,8 @@ class CapabilityMap:
             if current != digest:
                 raise CapabilityMapError(
                     f"{path} was built for another arm model or config (hash {shown(digest)[:14]}, the current "
-                    f"files give {current[:12]}); rebuild it with `arplace capmap build`")
+                    f"files give {current[:12]}); rebuild it with `arplace capmap build`"
+                )
         return cls(config, packed, digest=digest, build_seconds=build_seconds, extent=extent)
 
     # -- queries ----------------------------------------------------------------------------
@@ -119,8 +127,11 @@ class CapabilityMap:
     def _bits(self) -> np.ndarray:
         L = self._layout
         n = L.n_voxels * self.config.n_points * self.config.n_rolls
-        return np.unpackbits(self._packed, count=n).astype(bool).reshape(
-            L.n_voxels, self.config.n_points, self.config.n_rolls)
+        return (
+            np.unpackbits(self._packed, count=n)
+            .astype(bool)
+            .reshape(L.n_voxels, self.config.n_points, self.config.n_rolls)
+        )
 
     def is_reachable(self, X_AT: np.ndarray, *, interpolate: bool = True) -> np.ndarray:
         """Reachability of TCP poses in A, read off the map.
@@ -148,14 +159,13 @@ class CapabilityMap:
         out = np.empty(len(X), bool)
         step = 1 << 15
         for s in range(0, len(X), step):
-            out[s:s + step] = self._query_nearest(X[s:s + step])
+            out[s : s + step] = self._query_nearest(X[s : s + step])
         return out
 
     def _roll_coordinate(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
         """Roll of TCP x axes about sphere points p, in units of the roll step."""
         R = self._R_ref[p]
-        roll = np.arctan2(np.einsum("...i,...i->...", x, R[..., :, 1]),
-                          np.einsum("...i,...i->...", x, R[..., :, 0]))
+        roll = np.arctan2(np.einsum("...i,...i->...", x, R[..., :, 1]), np.einsum("...i,...i->...", x, R[..., :, 0]))
         return roll * (self.config.n_rolls / (2.0 * math.pi))
 
     def _query_nearest(self, X: np.ndarray) -> np.ndarray:
@@ -168,9 +178,19 @@ class CapabilityMap:
     def _query_interpolated(self, X: np.ndarray) -> np.ndarray:
         L = self._layout
         return interpolated_kernel(
-            np.ascontiguousarray(X, dtype=np.float64), L.lower, L.config.voxel_size, L.n_side, L.radius,
-            self._roll_masks2, self.config.n_points, self.config.n_rolls, self._lut.table,
-            self._normals, self._R_ref[:, :, 0].copy(), self._R_ref[:, :, 1].copy())
+            np.ascontiguousarray(X, dtype=np.float64),
+            L.lower,
+            L.config.voxel_size,
+            L.n_side,
+            L.radius,
+            self._roll_masks2,
+            self.config.n_points,
+            self.config.n_rolls,
+            self._lut.table,
+            self._normals,
+            self._R_ref[:, :, 0].copy(),
+            self._R_ref[:, :, 1].copy(),
+        )
 
     def is_position_reachable(self, p_AT: np.ndarray) -> np.ndarray:
         """§V-A's query: does the voxel holding each position have a reachable sphere point?
@@ -206,9 +226,18 @@ class CapabilityMap:
         """(V, 3) voxel centres in A, in the order of :attr:`reachability_index`."""
         return self._layout.centres()
 
-    def base_placements(self, X_WO: np.ndarray, X_BA: np.ndarray, X_OT: np.ndarray, *,
-                        lower=(-1.2, -1.2), upper=(1.2, 1.2), cell_size: float = 0.025,
-                        mode: str = "pose", base_radius: float = 0.0) -> Grid2D:
+    def base_placements(
+        self,
+        X_WO: np.ndarray,
+        X_BA: np.ndarray,
+        X_OT: np.ndarray,
+        *,
+        lower=(-1.2, -1.2),
+        upper=(1.2, 1.2),
+        cell_size: float = 0.025,
+        mode: str = "pose",
+        base_radius: float = 0.0,
+    ) -> Grid2D:
         """Fig. 7: from which base positions, facing the cup, is a grasp reachable?
 
         Args:
@@ -236,12 +265,19 @@ class CapabilityMap:
         grid.values = reach.reshape(grid.shape).astype(float)
         return grid
 
-    def reachable_from_bases(self, xy: np.ndarray, X_WO: np.ndarray, X_BA: np.ndarray,
-                             X_OT: np.ndarray, *, mode: str = "pose",
-                             heading_offset: np.ndarray | float = 0.0) -> np.ndarray:
+    def reachable_from_bases(
+        self,
+        xy: np.ndarray,
+        X_WO: np.ndarray,
+        X_BA: np.ndarray,
+        X_OT: np.ndarray,
+        *,
+        mode: str = "pose",
+        heading_offset: np.ndarray | float = 0.0,
+    ) -> np.ndarray:
         """Reachability of a grasp from base positions xy (N, 2) facing the cup."""
         xy = np.atleast_2d(np.asarray(xy, float))
-        X_WT = np.asarray(X_WO, float) @ np.asarray(X_OT, float).reshape(-1, 4, 4)   # (G, 4, 4)
+        X_WT = np.asarray(X_WO, float) @ np.asarray(X_OT, float).reshape(-1, 4, 4)  # (G, 4, 4)
         d = X_WO[:2, 3] - xy
         theta = np.arctan2(d[:, 1], d[:, 0]) + heading_offset
         X_WB = np.zeros((len(xy), 4, 4))
@@ -249,7 +285,7 @@ class CapabilityMap:
         X_WB[:, :2, 3] = xy
         X_WB[:, 3, 3] = 1.0
         X_AW = np.linalg.inv(X_WB @ np.asarray(X_BA, float))
-        X_AT = X_AW[:, None] @ X_WT[None]                                              # (N, G, 4, 4)
+        X_AT = X_AW[:, None] @ X_WT[None]  # (N, G, 4, 4)
         if mode == "position":
             return self.is_position_reachable(X_AT[..., :3, 3].reshape(-1, 3)).reshape(len(xy), -1).any(1)
         return self.is_reachable(X_AT.reshape(-1, 4, 4)).reshape(len(xy), -1).any(1)
@@ -258,10 +294,17 @@ class CapabilityMap:
         """Size, D_max and where the best voxels are."""
         D = self.reachability_index
         best = self.voxel_centres()[D >= D.max() - 1e-9]
-        return {"voxels": int(self._layout.n_voxels), "voxels_reachable": int((D > 0).sum()),
-                "voxel_size": self.config.voxel_size, "n_points": self.config.n_points,
-                "n_rolls": self.config.n_rolls, "backend": self.config.backend,
-                "d_max": float(D.max()), "d_mean_reachable": float(D[D > 0].mean()) if (D > 0).any() else 0.0,
-                "d_max_region_centre": [round(float(v), 3) for v in best.mean(axis=0)],
-                "d_max_region_distance": round(float(np.linalg.norm(best, axis=1).mean()), 3),
-                "build_seconds": round(self.build_seconds, 2), "hash": self.hash}
+        return {
+            "voxels": int(self._layout.n_voxels),
+            "voxels_reachable": int((D > 0).sum()),
+            "voxel_size": self.config.voxel_size,
+            "n_points": self.config.n_points,
+            "n_rolls": self.config.n_rolls,
+            "backend": self.config.backend,
+            "d_max": float(D.max()),
+            "d_mean_reachable": float(D[D > 0].mean()) if (D > 0).any() else 0.0,
+            "d_max_region_centre": [round(float(v), 3) for v in best.mean(axis=0)],
+            "d_max_region_distance": round(float(np.linalg.norm(best, axis=1).mean()), 3),
+            "build_seconds": round(self.build_seconds, 2),
+            "hash": self.hash,
+        }

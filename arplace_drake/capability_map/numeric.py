@@ -41,12 +41,22 @@ _WORKER: dict = {}
 
 def numeric_ik(config: CapabilityMapConfig) -> NumericIk:
     """The arm's numeric IK for a config (built once per process)."""
-    key = (config.arm_model, config.mount_frame, config.tcp_frame, tuple(config.arm_joints),
-           config.numeric_samples, config.random_seed)
+    key = (
+        config.arm_model,
+        config.mount_frame,
+        config.tcp_frame,
+        tuple(config.arm_joints),
+        config.numeric_samples,
+        config.random_seed,
+    )
     if key not in _WORKER:
         _WORKER.clear()
-        arm = MakeArmPlant(config.arm_model, mount_frame=config.mount_frame, tcp_frame=config.tcp_frame,
-                           joint_names=tuple(config.arm_joints) or None)
+        arm = MakeArmPlant(
+            config.arm_model,
+            mount_frame=config.mount_frame,
+            tcp_frame=config.tcp_frame,
+            joint_names=tuple(config.arm_joints) or None,
+        )
         chain = chain_from_plant(arm.plant, arm.mount_frame, arm.tcp_frame, tuple(config.arm_joints) or None)
         _WORKER[key] = NumericIk(chain, config.numeric_samples, seed=config.random_seed)
     return _WORKER[key]
@@ -92,13 +102,13 @@ def numeric_bits(config: CapabilityMapConfig, layout: Layout, idx: np.ndarray, d
     bits = np.zeros((len(idx), P, K), bool)
     live = in_reach(layout, ik, idx, config.numeric_margin)
     normals = layout.normals
-    R0 = point_frames(normals)                                   # (P, 3, 3): roll 0 of each point
+    R0 = point_frames(normals)  # (P, 3, 3): roll 0 of each point
     rolls = layout.rolls
     tool_roll = chain.last_axis_is_tool_axis()
     sign = float(np.sign((chain.X_post[:3, :3].T @ chain.axes[-1])[2])) if tool_roll else 1.0
     lo, hi = chain.lower[-1], chain.upper[-1]
-    previous = None                                              # (P, n) solutions of the last voxel, NaN if none
-    unsettled = []                                               # (voxel, point, roll, start)
+    previous = None  # (P, n) solutions of the last voxel, NaN if none
+    unsettled = []  # (voxel, point, roll, start)
     for v, voxel in enumerate(idx):
         if not live[v]:
             previous = None
@@ -118,9 +128,10 @@ def numeric_bits(config: CapabilityMapConfig, layout: Layout, idx: np.ndarray, d
         X = ik.fk(Q[ok])
         x_now, z_now = X[:, :3, 0], X[:, :3, 2]
         xr, yr = R0[ok][:, :, 0], R0[ok][:, :, 1]
-        want = np.cos(rolls)[None, :, None] * xr[:, None] + np.sin(rolls)[None, :, None] * yr[:, None]   # (L, K, 3)
-        phi = np.arctan2(np.einsum("lj,lkj->lk", z_now, np.cross(x_now[:, None], want)),
-                         np.einsum("lj,lkj->lk", x_now, want))
+        want = np.cos(rolls)[None, :, None] * xr[:, None] + np.sin(rolls)[None, :, None] * yr[:, None]  # (L, K, 3)
+        phi = np.arctan2(
+            np.einsum("lj,lkj->lk", z_now, np.cross(x_now[:, None], want)), np.einsum("lj,lkj->lk", x_now, want)
+        )
         need = Q[ok][:, -1:] + sign * phi
         fits = np.zeros(need.shape, bool)
         for m in (-2, -1, 0, 1, 2):
@@ -134,8 +145,9 @@ def numeric_bits(config: CapabilityMapConfig, layout: Layout, idx: np.ndarray, d
             pose = targets[which].copy()
             pose[:, :3, :3] = R0[which] @ rotz(rolls[ks])
             start = Q[which].copy()
-            start[:, -1] = np.clip(need[pts, ks] + 2 * math.pi * np.round((0.5 * (lo + hi) - need[pts, ks])
-                                                                         / (2 * math.pi)), lo, hi)
+            start[:, -1] = np.clip(
+                need[pts, ks] + 2 * math.pi * np.round((0.5 * (lo + hi) - need[pts, ks]) / (2 * math.pi)), lo, hi
+            )
             s = np.concatenate([start[:, None], ik.sample_starts(pose, config.numeric_starts)], axis=1)
             _, e2, ok2 = _solve(ik, pose, s, POSE, config)
             bits[v, which, ks] = ok2
@@ -164,7 +176,7 @@ def _solve(ik: NumericIk, targets, starts, mode: int, config: CapabilityMapConfi
     Q, errs, ok = ik.solve(targets, starts, mode, give_up_after=FIRST_STARTS, give_up_cost=HOPELESS)
     near = np.flatnonzero(~ok & (errs[:, 0] + 0.2 * errs[:, 1] < NEAR))
     if len(near):
-        more = ik.sample_starts(targets[near], 4 * config.numeric_starts)[:, starts.shape[1] - 1:]
+        more = ik.sample_starts(targets[near], 4 * config.numeric_starts)[:, starts.shape[1] - 1 :]
         Q2, e2, ok2 = ik.solve(targets[near], more, mode)
         better = ok2 | (e2[:, 0] + 0.2 * e2[:, 1] < errs[near, 0] + 0.2 * errs[near, 1])
         Q[near[better]], errs[near[better]], ok[near[better]] = Q2[better], e2[better], ok2[better]

@@ -41,21 +41,29 @@ def oracle_chunk(config_dict: dict, X: np.ndarray, restarts: int, seed: int):
     _, ik = worker_ik(config_dict)
     rng = np.random.default_rng(seed)
     pos_ik = InverseKinematics(ik.arm.plant, with_joint_limits=True)
-    pos_c = pos_ik.AddPositionConstraint(ik.arm.tcp_frame, np.zeros(3), ik.arm.mount_frame,
-                                         np.zeros(3), np.zeros(3))
+    pos_c = pos_ik.AddPositionConstraint(ik.arm.tcp_frame, np.zeros(3), ik.arm.mount_frame, np.zeros(3), np.zeros(3))
     pose, position = np.zeros(len(X), bool), np.zeros(len(X), bool)
     for i, Xi in enumerate(X):
         pose[i] = any(ik.solve(Xi, rng.uniform(ik.lower, ik.upper))[0] for _ in range(restarts))
         pos_c.evaluator().set_bounds(Xi[:3, 3] - ik.tol, Xi[:3, 3] + ik.tol)
         position[i] = pose[i] or any(
-            ik._solver.Solve(pos_ik.prog(), rng.uniform(ik.lower, ik.upper), None).is_success()
-            for _ in range(restarts))
+            ik._solver.Solve(pos_ik.prog(), rng.uniform(ik.lower, ik.upper), None).is_success() for _ in range(restarts)
+        )
     return pose, position
 
 
-def compare_with_ik_oracle(cmap: CapabilityMap, *, n_samples: int = 2000, restarts: int = 30, seed: int = 0,
-                           workers: int = 0, quiet: bool = True, radius: float | None = None,
-                           poses: np.ndarray | None = None, interpolate: bool = True) -> dict:
+def compare_with_ik_oracle(
+    cmap: CapabilityMap,
+    *,
+    n_samples: int = 2000,
+    restarts: int = 30,
+    seed: int = 0,
+    workers: int = 0,
+    quiet: bool = True,
+    radius: float | None = None,
+    poses: np.ndarray | None = None,
+    interpolate: bool = True,
+) -> dict:
     """Compares the map's pose and position queries with Drake IK on random poses.
 
     The oracle solves each random workspace pose (positions uniform in the ball of
@@ -84,8 +92,12 @@ def compare_with_ik_oracle(cmap: CapabilityMap, *, n_samples: int = 2000, restar
             pose[parts[i]], position[parts[i]] = answer
             bar.update(len(parts[i]))
 
-        run_jobs(oracle_chunk, {i: (cfg, X[idx], restarts, seed * 1000 + i) for i, idx in enumerate(parts)},
-                 finish, workers)
-    return {"n_samples": n_samples, "restarts": restarts,
-            "pose": confusion(pose, cmap.is_reachable(X, interpolate=interpolate)),
-            "position": confusion(position, cmap.is_position_reachable(X[:, :3, 3]))}
+        run_jobs(
+            oracle_chunk, {i: (cfg, X[idx], restarts, seed * 1000 + i) for i, idx in enumerate(parts)}, finish, workers
+        )
+    return {
+        "n_samples": n_samples,
+        "restarts": restarts,
+        "pose": confusion(pose, cmap.is_reachable(X, interpolate=interpolate)),
+        "position": confusion(position, cmap.is_position_reachable(X[:, :3, 3])),
+    }

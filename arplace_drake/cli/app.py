@@ -41,11 +41,19 @@ EPILOG = """examples:
 def build_parser() -> argparse.ArgumentParser:
     """The parser of every command."""
     parser = argparse.ArgumentParser(
-        prog="arplace", description="Learn where a mobile manipulator should stand to grasp.",
-        epilog=EPILOG, formatter_class=HelpFormatter)
+        prog="arplace",
+        description="Learn where a mobile manipulator should stand to grasp.",
+        epilog=EPILOG,
+        formatter_class=HelpFormatter,
+    )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    parser.add_argument("-v", "--verbose", action="count", default=0,
-                        help="more output: -v Drake's and the libraries' INFO logs, -vv DEBUG")
+    parser.add_argument(
+        "-v",
+        "--verbose",
+        action="count",
+        default=0,
+        help="more output: -v Drake's and the libraries' INFO logs, -vv DEBUG",
+    )
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = parser.add_subparsers(dest="command", required=True)
     for module in (demo, scene, capmap, trials, episode, humans, experiment):
@@ -76,8 +84,11 @@ def main(argv: list[str] | None = None) -> int:
         resolve_cache_dir(args)
         return args.func(args)
     except KeyboardInterrupt:
-        print("arplace: interrupted; everything finished so far is stored (trials, map chunks): run the same "
-              "command again to go on from there", file=sys.stderr)
+        print(
+            "arplace: interrupted; everything finished so far is stored (trials, map chunks): run the same "
+            "command again to go on from there",
+            file=sys.stderr,
+        )
         return 130
     except Exception as e:  # one clear line unless --debug
         if args.debug:
@@ -103,6 +114,7 @@ def configure_logging(verbose: int) -> None:
     pydrake sets its logger's level when first imported, so it is imported here first.
     """
     import pydrake.common  # noqa: F401  (configures the "drake" logger; it is set below)
+
     level = (logging.WARNING, logging.INFO, logging.DEBUG)[min(verbose, 2)]
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
     for name in ("drake", "distributed", "numba", "matplotlib"):
@@ -137,6 +149,11 @@ class ParserWarnings(logging.Filter):
             return False
         self._seen.add(m["file"])
         first = m["text"].strip().splitlines()[0][:160]
-        record.msg, record.args = (f"{m['file']}: Drake ignores parts of this model (first: {first}); "
-                                   f"`arplace -v ...` lists every parser warning"), ()
+        record.msg, record.args = (
+            (
+                f"{m['file']}: Drake ignores parts of this model (first: {first}); "
+                f"`arplace -v ...` lists every parser warning"
+            ),
+            (),
+        )
         return True

@@ -34,16 +34,24 @@ def print_json(obj) -> None:
 
 def add_scenario_arg(p: argparse.ArgumentParser) -> None:
     """The --scenario option."""
-    p.add_argument("--scenario", type=pathlib.Path, default=None,
-                   help="scenario YAML: the table's pose, the cup and the robot's start (default: the built-in "
-                        "kitchen scene, models/scenarios/default.yaml)")
+    p.add_argument(
+        "--scenario",
+        type=pathlib.Path,
+        default=None,
+        help="scenario YAML: the table's pose, the cup and the robot's start (default: the built-in "
+        "kitchen scene, models/scenarios/default.yaml)",
+    )
 
 
 def add_cov_arg(p: argparse.ArgumentParser) -> None:
     """The --cov option (the same default in every command)."""
-    p.add_argument("--cov", type=non_negative_float, default=0.0,
-                   help="isotropic variance of the belief about the cup, m^2 (0: its position is known; 0.01: a "
-                        "standard deviation of 10 cm)")
+    p.add_argument(
+        "--cov",
+        type=non_negative_float,
+        default=0.0,
+        help="isotropic variance of the belief about the cup, m^2 (0: its position is known; 0.01: a "
+        "standard deviation of 10 cm)",
+    )
 
 
 # Where arplace demo and arplace experiment table2 write their model by default.
@@ -52,9 +60,13 @@ DEFAULT_PDM = pathlib.Path("out/pdm.npz")
 
 def add_pdm_arg(p: argparse.ArgumentParser, use: str) -> None:
     """The --pdm option: the ARPLACE model; by default the output folder's, else the one shipped for the robot."""
-    p.add_argument("--pdm", type=pathlib.Path, default=None,
-                   help=f"{use} (none given: {DEFAULT_PDM} if it exists, as arplace demo and arplace experiment "
-                        f"table2 write it, else the model shipped for a built-in robot)")
+    p.add_argument(
+        "--pdm",
+        type=pathlib.Path,
+        default=None,
+        help=f"{use} (none given: {DEFAULT_PDM} if it exists, as arplace demo and arplace experiment "
+        f"table2 write it, else the model shipped for a built-in robot)",
+    )
 
 
 def pdm_of(args, robot, *, quiet: bool = False):
@@ -67,6 +79,7 @@ def pdm_of(args, robot, *, quiet: bool = False):
 
     from arplace_drake.learning.arplace_model import ArplaceModel
     from arplace_drake.packages import shipped_model
+
     if args.pdm is not None:
         path, how = args.pdm, "given"
     elif DEFAULT_PDM.exists():
@@ -75,8 +88,10 @@ def pdm_of(args, robot, *, quiet: bool = False):
         path = shipped_model(robot.name) if robot.spec_name == robot.name else None
         how = f"the model shipped for {robot.name} (demo profile, seed 0)"
         if path is None:
-            raise CliError(f"no ARPLACE model for robot {robot.name}: fit one with `arplace demo --robot ...` "
-                           f"(it writes OUT/pdm.npz) and give --pdm")
+            raise CliError(
+                f"no ARPLACE model for robot {robot.name}: fit one with `arplace demo --robot ...` "
+                f"(it writes OUT/pdm.npz) and give --pdm"
+            )
     if not quiet and how != "given":
         print(f"ARPLACE model: {path} ({how}; --pdm chooses another)", file=sys.stderr)
     return ArplaceModel.load(path)
@@ -84,24 +99,37 @@ def pdm_of(args, robot, *, quiet: bool = False):
 
 def add_robot_arg(p: argparse.ArgumentParser) -> None:
     """The --robot option."""
-    p.add_argument("--robot", default="b21", metavar="YAML",
-                   help="robot description: a models/robots/NAME.yaml file of your own, or a built-in's name "
-                        "(b21, the paper's robot; ridgeback_panda)")
+    p.add_argument(
+        "--robot",
+        default="b21",
+        metavar="YAML",
+        help="robot description: a models/robots/NAME.yaml file of your own, or a built-in's name "
+        "(b21, the paper's robot; ridgeback_panda)",
+    )
 
 
 def load_robot_arg(args):
     """The robot the --robot option names (a ConfigError naming the file and field when it does not load)."""
     from arplace_drake.robot import load_robot
+
     return load_robot(args.robot)
 
 
 def add_run_options(p: argparse.ArgumentParser) -> None:
     """The options of every experiment run: profile, seed, output folder, workers, robot, output."""
-    p.add_argument("--profile", choices=["tiny", "demo", "full"], default="demo",
-                   help="scale: tiny (tests, about 2 minutes), demo (the main job), full (the paper's: hours)")
+    p.add_argument(
+        "--profile",
+        choices=["tiny", "demo", "full"],
+        default="demo",
+        help="scale: tiny (tests, about 2 minutes), demo (the main job), full (the paper's: hours)",
+    )
     p.add_argument("--seed", type=seed, default=0, help="seed of the samples, the trials and the human data")
-    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("out"),
-                   help="artefact folder (trials.sqlite, figures, report; created if missing)")
+    p.add_argument(
+        "--out",
+        type=pathlib.Path,
+        default=pathlib.Path("out"),
+        help="artefact folder (trials.sqlite, figures, report; created if missing)",
+    )
     p.add_argument("--workers", type=workers, default=0, help="trial processes (0: one per core; 1: this process)")
     add_cache_dir(p)
     add_trial_cache_arg(p)
@@ -118,31 +146,48 @@ def run_settings(args):
     (quiet when JSON is printed).
     """
     from arplace_drake.experiments.common import RunSettings, planned_stages
+
     robot = load_robot_arg(args)
     command = getattr(args, "experiment", None) or args.command
-    return RunSettings(profile=args.profile, seed=args.seed, out_dir=args.out, workers=args.workers,
-                       quiet=args.quiet or args.json, meshcat_host=args.meshcat_host, robot=robot,
-                       cache_dir=args.cache_dir, trial_cache=not args.no_trial_cache,
-                       stages=planned_stages(command, robot))
+    return RunSettings(
+        profile=args.profile,
+        seed=args.seed,
+        out_dir=args.out,
+        workers=args.workers,
+        quiet=args.quiet or args.json,
+        meshcat_host=args.meshcat_host,
+        robot=robot,
+        cache_dir=args.cache_dir,
+        trial_cache=not args.no_trial_cache,
+        stages=planned_stages(command, robot),
+    )
 
 
 def add_cache_dir(p: argparse.ArgumentParser) -> None:
     """The --cache-dir option: where maps, trials and compiled code outlive one output folder."""
-    p.add_argument("--cache-dir", type=cache_dir, default=None,
-                   help="capability maps by their hash and trials by the code's hash, shared by all output folders "
-                        "(default: $ARPLACE_CACHE_DIR, else $XDG_CACHE_HOME/arplace, else ~/.cache/arplace)")
+    p.add_argument(
+        "--cache-dir",
+        type=cache_dir,
+        default=None,
+        help="capability maps by their hash and trials by the code's hash, shared by all output folders "
+        "(default: $ARPLACE_CACHE_DIR, else $XDG_CACHE_HOME/arplace, else ~/.cache/arplace)",
+    )
 
 
 def add_trial_cache_arg(p: argparse.ArgumentParser) -> None:
     """The --no-trial-cache option."""
-    p.add_argument("--no-trial-cache", action="store_true",
-                   help="run every trial not in the output folder's store, even those kept in the cache folder by "
-                        "earlier runs of this code (the stores end the same either way)")
+    p.add_argument(
+        "--no-trial-cache",
+        action="store_true",
+        help="run every trial not in the output folder's store, even those kept in the cache folder by "
+        "earlier runs of this code (the stores end the same either way)",
+    )
 
 
 def cache_dir(text: str) -> pathlib.Path:
     """An argparse type: a folder that is, or can be made, a writable cache folder."""
     from arplace_drake.files import FileError, check_writable_folder
+
     try:
         return check_writable_folder(pathlib.Path(text).expanduser(), f"the cache folder {shown(text)}")
     except FileError as e:
@@ -153,11 +198,13 @@ def resolve_cache_dir(args) -> None:
     """Fills in --cache-dir's default (the environment's cache folder, checked like a given one)."""
     if getattr(args, "cache_dir", False) is None:
         from arplace_drake.cache import default_cache_dir
+
         try:
             args.cache_dir = cache_dir(str(default_cache_dir()))
         except argparse.ArgumentTypeError as e:
-            raise CliError(f"{e} (the default, from ARPLACE_CACHE_DIR, XDG_CACHE_HOME or ~/.cache/arplace); give "
-                           f"--cache-dir") from None
+            raise CliError(
+                f"{e} (the default, from ARPLACE_CACHE_DIR, XDG_CACHE_HOME or ~/.cache/arplace); give --cache-dir"
+            ) from None
 
 
 class CliError(ArplaceError, ValueError):
@@ -217,11 +264,13 @@ def seed(text: str) -> int:
 
 def bounded_float(lo: float, hi: float):
     """An argparse type: a finite number from lo to hi."""
+
     def parse(text: str) -> float:
         value = _number(text, float, "a number")
         if not lo <= value <= hi:
             raise argparse.ArgumentTypeError(f"{text!r} must be from {lo:g} to {hi:g}")
         return value
+
     parse.__name__ = f"number from {lo:g} to {hi:g}"
     return parse
 
@@ -229,11 +278,13 @@ def bounded_float(lo: float, hi: float):
 def workers(text: str) -> int:
     """An argparse type: 0 (one per core) to WORKERS_PER_CORE workers per core."""
     from arplace_drake.config import WORKERS_PER_CORE
+
     value = _number(text, int, "an integer")
     most = WORKERS_PER_CORE * (os.cpu_count() or 1)
     if not 0 <= value <= most:
-        raise argparse.ArgumentTypeError(f"{text!r}: workers must be from 0 (one per core) to {most} "
-                                         f"({WORKERS_PER_CORE} per core on this machine)")
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: workers must be from 0 (one per core) to {most} ({WORKERS_PER_CORE} per core on this machine)"
+        )
     return value
 
 
@@ -247,16 +298,23 @@ def timeout(text: str) -> float | None:
 
 def add_meshcat_host(p: argparse.ArgumentParser) -> None:
     """The --meshcat-host option of commands that start a Meshcat server."""
-    p.add_argument("--meshcat-host", type=meshcat_host, default="localhost", metavar="HOST",
-                   help="interface the Meshcat server listens on: localhost (this machine only) or '*' (every "
-                        "interface, reachable from other machines)")
+    p.add_argument(
+        "--meshcat-host",
+        type=meshcat_host,
+        default="localhost",
+        metavar="HOST",
+        help="interface the Meshcat server listens on: localhost (this machine only) or '*' (every "
+        "interface, reachable from other machines)",
+    )
 
 
 def meshcat_host(text: str) -> str:
     """An argparse type: a host Meshcat can listen on, resolved now (a typo must not hang Drake later)."""
     from arplace_drake.hosts import HostError, check_host
+
     try:
         return check_host(text)
     except HostError as e:
-        raise argparse.ArgumentTypeError(str(e).removeprefix(f"--meshcat-host {shown(text)}").lstrip(" :")
-                                         or str(e)) from None
+        raise argparse.ArgumentTypeError(
+            str(e).removeprefix(f"--meshcat-host {shown(text)}").lstrip(" :") or str(e)
+        ) from None

@@ -23,8 +23,7 @@ EPILOG = """examples:
 
 def _add(es, name: str, help: str, func, description: str | None = None) -> argparse.ArgumentParser:
     """An experiment subcommand with the options every experiment has."""
-    p = es.add_parser(name, help=help, description=description, epilog=EPILOG,
-                      formatter_class=HelpFormatter)
+    p = es.add_parser(name, help=help, description=description, epilog=EPILOG, formatter_class=HelpFormatter)
     add_run_options(p)
     p.set_defaults(func=func)
     return p
@@ -32,29 +31,55 @@ def _add(es, name: str, help: str, func, description: str | None = None) -> argp
 
 def add_parser(sub) -> None:
     """Adds the ``experiment`` commands."""
-    e = sub.add_parser("experiment", help="the paper's experiments (Tables I and II) and beyond", epilog=EPILOG,
-                       formatter_class=HelpFormatter)
+    e = sub.add_parser(
+        "experiment",
+        help="the paper's experiments (Tables I and II) and beyond",
+        epilog=EPILOG,
+        formatter_class=HelpFormatter,
+    )
     es = e.add_subparsers(dest="experiment", required=True)
     t = _add(es, "table1", "exploration strategies: training set size and accuracy", _table1)
     t.add_argument("--sigma", type=float, help="SVM kernel width, m (none given: cross-validated)")
-    t2 = _add(es, "table2", "ARPLACE against FIXED under cup uncertainty", _table2,
-              "Fits the PDM to the Default strategy's Table I boundaries (same profile and seed; run or reused "
-              "from the store) and calibrates its map on trials of its own, writes it to <out>/pdm.npz, then runs "
-              "the 3 cups x 3 covariances x {ARPLACE, FIXED a priori, FIXED tuned, two-arm ARPLACE, turned "
-              "ARPLACE} trials (FIXED tuned and two-arm ARPLACE for the B21 only).")
-    t2.add_argument("--judge", choices=["kinematic", "physics"],
-                    help="judge of the trials (none given: the profile's; physics for full)")
-    _add(es, "calibration", "the ARPLACE map's probabilities against held-out trials", _calibration,
-         "Fits (or reuses) the calibrated PDM as table2 does, then measures the map on fresh trials at random "
-         "cells, at the goals the selector picks and at Table II's cells, beside the paper's uncalibrated map.")
-    _add(es, "fixed-sweep", "FIXED at a grid of offsets against ARPLACE", _fixed_sweep,
-         "FIXED at depths 0.45-0.80 m and lateral shifts -0.25..0.25 m from the believed cup, at Table II's cups "
-         "and C = 0.01 and 0.04, against ARPLACE with the same cups and trial seeds.")
-    h = _add(es, "heading", "free base heading against facing the cup (beyond the paper)", _heading,
-             "Learns where to stand with the heading free and with the base facing the cup, from the same "
-             "number of trials, and compares the goals each picks.")
-    h.add_argument("--scenario", type=pathlib.Path,
-                   help="scenario YAML (none given: models/scenarios/far_cup.yaml)")
+    t2 = _add(
+        es,
+        "table2",
+        "ARPLACE against FIXED under cup uncertainty",
+        _table2,
+        "Fits the PDM to the Default strategy's Table I boundaries (same profile and seed; run or reused "
+        "from the store) and calibrates its map on trials of its own, writes it to <out>/pdm.npz, then runs "
+        "the 3 cups x 3 covariances x {ARPLACE, FIXED a priori, FIXED tuned, two-arm ARPLACE, turned "
+        "ARPLACE} trials (FIXED tuned and two-arm ARPLACE for the B21 only).",
+    )
+    t2.add_argument(
+        "--judge",
+        choices=["kinematic", "physics"],
+        help="judge of the trials (none given: the profile's; physics for full)",
+    )
+    _add(
+        es,
+        "calibration",
+        "the ARPLACE map's probabilities against held-out trials",
+        _calibration,
+        "Fits (or reuses) the calibrated PDM as table2 does, then measures the map on fresh trials at random "
+        "cells, at the goals the selector picks and at Table II's cells, beside the paper's uncalibrated map.",
+    )
+    _add(
+        es,
+        "fixed-sweep",
+        "FIXED at a grid of offsets against ARPLACE",
+        _fixed_sweep,
+        "FIXED at depths 0.45-0.80 m and lateral shifts -0.25..0.25 m from the believed cup, at Table II's cups "
+        "and C = 0.01 and 0.04, against ARPLACE with the same cups and trial seeds.",
+    )
+    h = _add(
+        es,
+        "heading",
+        "free base heading against facing the cup (beyond the paper)",
+        _heading,
+        "Learns where to stand with the heading free and with the base facing the cup, from the same "
+        "number of trials, and compares the goals each picks.",
+    )
+    h.add_argument("--scenario", type=pathlib.Path, help="scenario YAML (none given: models/scenarios/far_cup.yaml)")
 
 
 def _finish(args, run, result, figures, name: str, fmt) -> int:
@@ -63,6 +88,7 @@ def _finish(args, run, result, figures, name: str, fmt) -> int:
     The summary also holds the stages the run went through, with their wall and CPU-seconds.
     """
     from arplace_drake.files import atomic_write
+
     summary = {**result.summary, "figures": [str(p) for p in figures], "stages": run.stage_times()}
     atomic_write(args.out / f"{name}.json", json.dumps(summary, indent=1, sort_keys=True).encode())
     if args.json:
@@ -76,6 +102,7 @@ def _table1(args) -> int:
     from arplace_drake.experiments import run_table1
     from arplace_drake.report import format_table1
     from arplace_drake.viz.plots import plot_exploration
+
     run = run_settings(args)
     result = run_table1(run, sigma=args.sigma)
     return _finish(args, run, result, plot_exploration(result, args.out), f"table1_{args.profile}", format_table1)
@@ -85,11 +112,18 @@ def _table2(args) -> int:
     from arplace_drake.experiments import run_table2
     from arplace_drake.report import format_table2
     from arplace_drake.viz.plots import plot_arplace
+
     run = run_settings(args)
     result = run_table2(run, judge=args.judge)
     result.model.save(args.out / "pdm.npz")
-    return _finish(args, run, result, [args.out / "pdm.npz", *plot_arplace(result, args.out)],
-                   f"table2_{args.profile}_{result.summary['judge']}", format_table2)
+    return _finish(
+        args,
+        run,
+        result,
+        [args.out / "pdm.npz", *plot_arplace(result, args.out)],
+        f"table2_{args.profile}_{result.summary['judge']}",
+        format_table2,
+    )
 
 
 def _model(args):
@@ -99,6 +133,7 @@ def _model(args):
     calibration's are read back from the store when they exist).
     """
     from arplace_drake.experiments import fit_arplace_model, run_table1
+
     run = run_settings(args)
     return run, fit_arplace_model(run, run_table1(run))
 
@@ -107,10 +142,17 @@ def _calibration(args) -> int:
     from arplace_drake.experiments import run_calibration
     from arplace_drake.report import format_calibration
     from arplace_drake.viz.evaluation import plot_reliability
+
     run, model = _model(args)
     result = run_calibration(run, model)
-    return _finish(args, run, result, [plot_reliability(result, args.out / "fig_calibration.png")],
-                   f"calibration_{args.profile}", format_calibration)
+    return _finish(
+        args,
+        run,
+        result,
+        [plot_reliability(result, args.out / "fig_calibration.png")],
+        f"calibration_{args.profile}",
+        format_calibration,
+    )
 
 
 def _fixed_sweep(args) -> int:
@@ -119,12 +161,20 @@ def _fixed_sweep(args) -> int:
     from arplace_drake.goals import FIXED_TUNED_OFFSET
     from arplace_drake.report import format_fixed_sweep
     from arplace_drake.viz.evaluation import plot_fixed_sweep
+
     run, model = _model(args)
     offset, _ = a_priori_fixed_offset(run.capmap(), run)
-    result = run_fixed_sweep(run, model, fixed_offset=offset,
-                             fixed_tuned_offset=FIXED_TUNED_OFFSET if run.robot.is_default else None)
-    return _finish(args, run, result, [plot_fixed_sweep(result, args.out / "fig_fixed_sweep.png")],
-                   f"fixed_sweep_{args.profile}", format_fixed_sweep)
+    result = run_fixed_sweep(
+        run, model, fixed_offset=offset, fixed_tuned_offset=FIXED_TUNED_OFFSET if run.robot.is_default else None
+    )
+    return _finish(
+        args,
+        run,
+        result,
+        [plot_fixed_sweep(result, args.out / "fig_fixed_sweep.png")],
+        f"fixed_sweep_{args.profile}",
+        format_fixed_sweep,
+    )
 
 
 def _heading(args) -> int:
@@ -132,7 +182,14 @@ def _heading(args) -> int:
     from arplace_drake.report import format_heading
     from arplace_drake.scenario import load_scenario
     from arplace_drake.viz.evaluation import plot_heading
+
     run = run_settings(args)
     result = run_heading(run, scenario=load_scenario(args.scenario, robot=run.robot) if args.scenario else None)
-    return _finish(args, run, result, [plot_heading(result, args.out / "fig_heading.png")], f"heading_{args.profile}",
-                   format_heading)
+    return _finish(
+        args,
+        run,
+        result,
+        [plot_heading(result, args.out / "fig_heading.png")],
+        f"heading_{args.profile}",
+        format_heading,
+    )

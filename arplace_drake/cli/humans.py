@@ -16,22 +16,30 @@ EPILOG = """examples:
 
 def add_parser(sub) -> None:
     """Adds the ``humans`` commands."""
-    h = sub.add_parser("humans", help="human demonstrations (paper §IV)", epilog=EPILOG,
-                       formatter_class=HelpFormatter)
+    h = sub.add_parser("humans", help="human demonstrations (paper §IV)", epilog=EPILOG, formatter_class=HelpFormatter)
     hs = h.add_subparsers(dest="humans_command", required=True)
-    s = hs.add_parser("simulate", help="simulate a tracked kitchen stream", epilog=EPILOG,
-                      formatter_class=HelpFormatter)
-    s.add_argument("--out-dir", type=pathlib.Path, default=None,
-                   help="where tracks.csv and events.csv go (none given: out/humans/seed-SEED, where arplace demo "
-                        "keeps them)")
+    s = hs.add_parser(
+        "simulate", help="simulate a tracked kitchen stream", epilog=EPILOG, formatter_class=HelpFormatter
+    )
+    s.add_argument(
+        "--out-dir",
+        type=pathlib.Path,
+        default=None,
+        help="where tracks.csv and events.csv go (none given: out/humans/seed-SEED, where arplace demo keeps them)",
+    )
     s.add_argument("--seed", type=seed, default=0, help="seed of the simulated people")
     s.add_argument("--demos", type=positive_int, default=8, help="demonstrations per cup position")
     s.set_defaults(func=_simulate)
-    learn = hs.add_parser("learn", help="learn places from tracks.csv and events.csv", epilog=EPILOG,
-                          formatter_class=HelpFormatter)
-    learn.add_argument("--data", type=pathlib.Path, default=pathlib.Path("out/humans/seed-0"),
-                       help="folder with tracks.csv and events.csv (the default is where arplace demo and arplace "
-                            "humans simulate write seed 0's)")
+    learn = hs.add_parser(
+        "learn", help="learn places from tracks.csv and events.csv", epilog=EPILOG, formatter_class=HelpFormatter
+    )
+    learn.add_argument(
+        "--data",
+        type=pathlib.Path,
+        default=pathlib.Path("out/humans/seed-0"),
+        help="folder with tracks.csv and events.csv (the default is where arplace demo and arplace "
+        "humans simulate write seed 0's)",
+    )
     learn.add_argument("--figure", type=pathlib.Path, help="write Fig. 8 (places) as PNG")
     learn.add_argument("--json", action="store_true", help="print the places as one JSON object")
     learn.set_defaults(func=_learn)
@@ -39,6 +47,7 @@ def add_parser(sub) -> None:
 
 def _simulate(args) -> int:
     from arplace_drake.humans import DemonstrationConfig, simulate, write_demonstrations
+
     demos = simulate(DemonstrationConfig(random_seed=args.seed, demos_per_position=args.demos))
     tp, ep = write_demonstrations(demos, args.out_dir or pathlib.Path("out/humans") / f"seed-{args.seed}")
     print(f"wrote {tp} ({len(demos.tracks)} rows) and {ep} ({len(demos.events)} events)")
@@ -48,14 +57,18 @@ def _simulate(args) -> int:
 def _learn(args) -> int:
     from arplace_drake.humans import HumanPlaceModel, load_events, load_tracks
     from arplace_drake.table import training_tasks
+
     model = HumanPlaceModel().fit(load_tracks(args.data / "tracks.csv"), load_events(args.data / "events.csv"))
-    places = [{"centre": [round(float(v), 3) for v in p.centre], "segments": len(p.members), "actions": p.actions}
-              for p in model.places_]
+    places = [
+        {"centre": [round(float(v), 3) for v in p.centre], "segments": len(p.members), "actions": p.actions}
+        for p in model.places_
+    ]
     attributed = sum(s is not None for _, s in model.attributions_)
     if args.figure:
         from arplace_drake.config import TablePose
         from arplace_drake.frames import X_WS
         from arplace_drake.viz.plots import plot_human_places
+
         plot_human_places(model, X_WS(TablePose()), args.figure, cups=training_tasks())
     if args.json:
         print_json({"places": places, "events": len(model.attributions_), "attributed": attributed})

@@ -19,11 +19,14 @@ from arplace_drake.cli.common import (
 
 def add_parser(sub) -> None:
     """Adds the ``scene`` command."""
-    p = sub.add_parser("scene", help="draw a scenario in Meshcat and save it as static HTML",
-                       epilog="examples:\n  arplace scene                                   the built-in kitchen "
-                              "scene and the B21\n  arplace scene --scenario my.yaml --robot ridgeback_panda "
-                              "--html out/rp_scene.html",
-                       formatter_class=HelpFormatter)
+    p = sub.add_parser(
+        "scene",
+        help="draw a scenario in Meshcat and save it as static HTML",
+        epilog="examples:\n  arplace scene                                   the built-in kitchen "
+        "scene and the B21\n  arplace scene --scenario my.yaml --robot ridgeback_panda "
+        "--html out/rp_scene.html",
+        formatter_class=HelpFormatter,
+    )
     add_scenario_arg(p)
     add_robot_arg(p)
     p.add_argument("--html", type=pathlib.Path, default=pathlib.Path("out/scene.html"), help="the HTML file written")
@@ -52,13 +55,21 @@ def _scene(args) -> int:
     if not args.no_map:
         try:
             model = pdm_of(args, robot)
-        except CliError as e:                    # no --pdm, no out/pdm.npz, no shipped model
+        except CliError as e:  # no --pdm, no out/pdm.npz, no shipped model
             print(f"arplace scene: no map drawn: {e}", file=sys.stderr)
         else:
-            grid = probability_map(model, (scenario.cup.x, scenario.cup.y), np.diag([args.cov, args.cov]),
-                                   table=scenario.table)
+            grid = probability_map(
+                model, (scenario.cup.x, scenario.cup.y), np.diag([args.cov, args.cov]), table=scenario.table
+            )
     goal = arplace_goal(grid) if grid is not None else None
-    RecordSceneHtml(scenario, robot, args.html, probability_map=grid, goal=goal, host=args.meshcat_host,
-                    notes=f"red ring: the ARPLACE goal for the scenario's cup (belief variance {args.cov:g} m^2)")
+    RecordSceneHtml(
+        scenario,
+        robot,
+        args.html,
+        probability_map=grid,
+        goal=goal,
+        host=args.meshcat_host,
+        notes=f"red ring: the ARPLACE goal for the scenario's cup (belief variance {args.cov:g} m^2)",
+    )
     print(f"wrote {args.html}")
     return 0

@@ -56,22 +56,38 @@ def build(scenario, model, *, camera_position):
 
 def main(argv=None) -> int:
     """Runs the example (see the module docstring); returns the exit status."""
-    parser = argparse.ArgumentParser(prog="python -m arplace_drake.examples.embed",
-                                     description=__doc__.split("\n\n")[0],
-                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    parser.add_argument("--scenario", type=pathlib.Path, default=None,
-                        help="a scenario YAML (its robot, table, camera; none given: the B21 at the origin table)")
-    parser.add_argument("--pdm", type=pathlib.Path, default=None,
-                        help="an ARPLACE model (a PDM file); none given: the one shipped for the scenario's robot")
+    parser = argparse.ArgumentParser(
+        prog="python -m arplace_drake.examples.embed",
+        description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    parser.add_argument(
+        "--scenario",
+        type=pathlib.Path,
+        default=None,
+        help="a scenario YAML (its robot, table, camera; none given: the B21 at the origin table)",
+    )
+    parser.add_argument(
+        "--pdm",
+        type=pathlib.Path,
+        default=None,
+        help="an ARPLACE model (a PDM file); none given: the one shipped for the scenario's robot",
+    )
     parser.add_argument("--cup", type=float, nargs=2, default=(0.0, -0.2), help="true cup (x, y) on the table top")
-    parser.add_argument("--prior", type=float, nargs=3, default=(0.1, -0.1, 0.04),
-                        help="the localiser's prior: mean x, mean y and variance (m^2)")
+    parser.add_argument(
+        "--prior",
+        type=float,
+        nargs=3,
+        default=(0.1, -0.1, 0.04),
+        help="the localiser's prior: mean x, mean y and variance (m^2)",
+    )
     parser.add_argument("--seconds", type=float, default=0.5, help="simulated time of watching the cup")
     parser.add_argument("--seed", type=int, default=0, help="seed of the camera noise and the map's draws")
     parser.add_argument("--trial", action="store_true", help="run a trial from the ARPLACE goal")
     parser.add_argument("--html", type=pathlib.Path, help="save the map and goal drawn in Meshcat to this file")
-    parser.add_argument("--meshcat-host", default="localhost",
-                        help="interface the Meshcat server listens on ('*' for every interface)")
+    parser.add_argument(
+        "--meshcat-host", default="localhost", help="interface the Meshcat server listens on ('*' for every interface)"
+    )
     args = parser.parse_args(argv)
 
     from pydrake.common import RandomGenerator
@@ -85,8 +101,9 @@ def main(argv=None) -> int:
     from arplace_drake.trials import TrialRunner, TrialSpec
 
     try:
-        scenario = load_scenario(args.scenario).with_cup(args.cup).with_belief(args.prior[:2],
-                                                                             np.eye(2) * args.prior[2])
+        scenario = (
+            load_scenario(args.scenario).with_cup(args.cup).with_belief(args.prior[:2], np.eye(2) * args.prior[2])
+        )
         scenario.arplace.random_seed = args.seed
         robot = scenario_robot(scenario)
         model = ArplaceModel.load(args.pdm or shipped_model(robot.name))
@@ -94,8 +111,9 @@ def main(argv=None) -> int:
         start = [s.x, s.y, s.theta]
         diagram, chain, noise = build(scenario, model, camera_position=point_in_world(start, robot.camera_in_base))
         simulator = Simulator(diagram)
-        noise.SetRandomContext(noise.GetMyMutableContextFromRoot(simulator.get_mutable_context()),
-                               RandomGenerator(args.seed))
+        noise.SetRandomContext(
+            noise.GetMyMutableContextFromRoot(simulator.get_mutable_context()), RandomGenerator(args.seed)
+        )
         simulator.AdvanceTo(args.seconds)
         root = simulator.get_context()
         loc, sel = chain.localizer.GetMyContextFromRoot(root), chain.arplace_goal.GetMyContextFromRoot(root)
@@ -105,21 +123,43 @@ def main(argv=None) -> int:
         pose = chain.arplace_goal.GetOutputPort("goal_pose").Eval(sel)
         fixed = chain.fixed_goal.GetOutputPort("base_goal").Eval(chain.fixed_goal.GetMyContextFromRoot(root))
         goal = pose[:2]
-        out = {"cup_true": list(args.cup), "cup_mean": mean.round(4).tolist(), "cup_covariance": cov.round(6).tolist(),
-               "arplace_goal": goal.round(4).tolist(), "arplace_goal_pose": pose.round(4).tolist(),
-               "arplace_probability": float(grid.value_at(goal[None])[0]),
-               "goal_probability": float(chain.arplace_goal.GetOutputPort("goal_probability").Eval(sel)[0]),
-               "fixed_goal": fixed.round(4).tolist(), "fixed_probability": float(grid.value_at(fixed[None])[0])}
+        out = {
+            "cup_true": list(args.cup),
+            "cup_mean": mean.round(4).tolist(),
+            "cup_covariance": cov.round(6).tolist(),
+            "arplace_goal": goal.round(4).tolist(),
+            "arplace_goal_pose": pose.round(4).tolist(),
+            "arplace_probability": float(grid.value_at(goal[None])[0]),
+            "goal_probability": float(chain.arplace_goal.GetOutputPort("goal_probability").Eval(sel)[0]),
+            "fixed_goal": fixed.round(4).tolist(),
+            "fixed_probability": float(grid.value_at(fixed[None])[0]),
+        }
         if args.trial:
-            spec = TrialSpec(cup_mean=mean.tolist(), cup_cov=cov.reshape(4).tolist(), cup_true=list(args.cup),
-                             base_goal=goal.tolist(), seed=args.seed, table=scenario.table, start=start,
-                             arm=robot.default_arm(scenario.arm), robot=robot.spec_robot)
+            spec = TrialSpec(
+                cup_mean=mean.tolist(),
+                cup_cov=cov.reshape(4).tolist(),
+                cup_true=list(args.cup),
+                base_goal=goal.tolist(),
+                seed=args.seed,
+                table=scenario.table,
+                start=start,
+                arm=robot.default_arm(scenario.arm),
+                robot=robot.spec_robot,
+            )
             result = TrialRunner(table=scenario.table, robot=robot, camera=scenario.camera).run(spec)
             out["trial"] = {"outcome": result.outcome.value, "detail": result.detail}
         if args.html:
             from arplace_drake.viz.meshcat import RecordSceneHtml
-            RecordSceneHtml(scenario, robot, args.html, probability_map=grid, goal=goal,
-                            notes="red ring: the ARPLACE goal", host=args.meshcat_host)
+
+            RecordSceneHtml(
+                scenario,
+                robot,
+                args.html,
+                probability_map=grid,
+                goal=goal,
+                notes="red ring: the ARPLACE goal",
+                host=args.meshcat_host,
+            )
             out["html"] = str(args.html)
     except ArplaceError as e:
         print(f"arplace_drake.examples.embed: error: {e}", file=sys.stderr)

@@ -47,9 +47,12 @@ class CalibrationResult:
 
 def _scores(predicted, outcome) -> dict:
     p, y = np.asarray(predicted, float), np.asarray(outcome, float)
-    return {"expected_calibration_error": round(expected_calibration_error(p, y), 4),
-            "brier_score": round(float(np.mean((p - y) ** 2)), 4), "trials": len(p),
-            "reliability": reliability(p, y)}
+    return {
+        "expected_calibration_error": round(expected_calibration_error(p, y), 4),
+        "brier_score": round(float(np.mean((p - y) ** 2)), 4),
+        "trials": len(p),
+        "reliability": reliability(p, y),
+    }
 
 
 def run_calibration(run: RunSettings, model: ArplaceModel) -> CalibrationResult:
@@ -61,28 +64,46 @@ def run_calibration(run: RunSettings, model: ArplaceModel) -> CalibrationResult:
     """
     run.check_profile(CALIBRATION_PROFILES)
     if model.calibration is None:
-        raise ValueError("the ARPLACE model has no calibration to measure; fit one with "
-                         "experiments.model.fit_arplace_model")
+        raise ValueError(
+            "the ARPLACE model has no calibration to measure; fit one with experiments.model.fit_arplace_model"
+        )
     n_cells, n_beliefs, per_goal, per_cell = CALIBRATION_PROFILES[run.profile]
     tag = f"calibration-test-{run.profile}"
-    configs = {"calibrated": ArplaceConfig(random_seed=run.seed), "baseline": ArplaceConfig.uncalibrated(
-        random_seed=run.seed)}
+    configs = {
+        "calibrated": ArplaceConfig(random_seed=run.seed),
+        "baseline": ArplaceConfig.uncalibrated(random_seed=run.seed),
+    }
     new = calibration_trials(model, run, n_cells, n_beliefs, per_goal, part=1, tag=tag, config=configs["calibrated"])
     old = calibration_trials(model, run, 0, n_beliefs, per_goal, part=2, tag=tag, config=configs["baseline"])
     cells, goals = {}, {}
     y = np.array([ok for _, _, ok, _, _ in new["cells"]], float)
     cells["calibrated"] = (np.array([g.value_at(goal[None])[0] for g, goal, *_ in new["cells"]]), y)
-    cells["baseline"] = (np.array([belief_map(model, cup, var, configs["baseline"]).value_at(goal[None])[0]
-                                   for _, goal, _, cup, var in new["cells"]]), y)      # the same goals
+    cells["baseline"] = (
+        np.array(
+            [
+                belief_map(model, cup, var, configs["baseline"]).value_at(goal[None])[0]
+                for _, goal, _, cup, var in new["cells"]
+            ]
+        ),
+        y,
+    )  # the same goals
     for name, data in (("calibrated", new), ("baseline", old)):
-        goals[name] = (np.repeat([goal_probability(g, goal) for g, goal, *_ in data["goals"]], per_goal),
-                       np.repeat([r for _, _, r, *_ in data["goals"]], per_goal))
+        goals[name] = (
+            np.repeat([goal_probability(g, goal) for g, goal, *_ in data["goals"]], per_goal),
+            np.repeat([r for _, _, r, *_ in data["goals"]], per_goal),
+        )
     table_cells = _table2_cells(model, run, configs, per_cell, tag)
-    summary = {"profile": run.profile, "seed": run.seed, "calibration": {
-        k: v for k, v in model.calibration.to_dict().items() if k in ("blur", "n_cell", "n_goal")}}
+    summary = {
+        "profile": run.profile,
+        "seed": run.seed,
+        "calibration": {k: v for k, v in model.calibration.to_dict().items() if k in ("blur", "n_cell", "n_goal")},
+    }
     for name in MAPS:
-        part = {**_scores(*cells[name]), **{f"goal_{k}": v for k, v in _scores(*goals[name]).items()},
-                "max_cell_gap": round(max(c[f"{name}_gap"] for c in table_cells), 4)}
+        part = {
+            **_scores(*cells[name]),
+            **{f"goal_{k}": v for k, v in _scores(*goals[name]).items()},
+            "max_cell_gap": round(max(c[f"{name}_gap"] for c in table_cells), 4),
+        }
         summary.update(part) if name == "calibrated" else summary.update({"baseline": part})
     summary["table2_cells"] = table_cells
     summary["trials"], summary["goal_trials"] = len(cells["calibrated"][1]), len(goals["calibrated"][1])
@@ -102,8 +123,9 @@ def _table2_cells(model: ArplaceModel, run: RunSettings, configs: dict, per_cell
                 row[f"{name}_goal"] = [round(float(v), 4) for v in goal]
                 row[f"{name}_reported"] = round(goal_probability(grid, goal), 4)
                 row[f"{name}_clipped_share"] = round(float(grid.clipped_share), 3)
-                specs += specs_at(cup, var, goal, trial_seeds("calibration", run.seed, per_cell,
-                                                               block=10 + 2 * cell + k), run.robot)
+                specs += specs_at(
+                    cup, var, goal, trial_seeds("calibration", run.seed, per_cell, block=10 + 2 * cell + k), run.robot
+                )
             plans.append(row)
     ok = np.array([r.success for r in run_stored(specs, run, run.tag(tag))], float)
     ok = ok.reshape(len(plans), len(MAPS), per_cell)

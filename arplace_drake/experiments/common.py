@@ -57,7 +57,7 @@ class RunSettings:
         self.out_dir = pathlib.Path(self.out_dir)
         self.robot = load_robot(self.robot)
         self._stage, self._map_stage = 0, None
-        self._marks: list = []                   # (stage label, wall clock, CPU-seconds) at each stage's start
+        self._marks: list = []  # (stage label, wall clock, CPU-seconds) at each stage's start
 
     def stage(self, name: str) -> str:
         """The next stage's progress label: "[k/n] name" when the stages are counted."""
@@ -73,8 +73,10 @@ class RunSettings:
         recordings after a stage's trials count towards it.
         """
         ends = [*self._marks[1:], (None, time.perf_counter(), cpu_seconds())]
-        return [{"stage": label, "wall_seconds": round(t1 - t0, 1), "cpu_seconds": round(c1 - c0, 1)}
-                for (label, t0, c0), (_, t1, c1) in zip(self._marks, ends)]
+        return [
+            {"stage": label, "wall_seconds": round(t1 - t0, 1), "cpu_seconds": round(c1 - c0, 1)}
+            for (label, t0, c0), (_, t1, c1) in zip(self._marks, ends)
+        ]
 
     def tag(self, name: str) -> str:
         """A store tag for the run's robot: the name itself for the B21, else with the robot's name."""
@@ -91,10 +93,16 @@ class RunSettings:
 
     def capmap(self, arm: str = "") -> CapabilityMap:
         """The capability map of the robot's arm (first arm by default), built or loaded."""
-        if self._map_stage is None:              # one stage, however many experiments ask for the map
+        if self._map_stage is None:  # one stage, however many experiments ask for the map
             self._map_stage = self.stage("capability map")
-        return build_or_load(self.capmap_path(arm), config_for_arm(self.robot, arm), quiet=self.quiet,
-                             workers=self.workers, cache_dir=self.cache_dir, stage=self._map_stage)
+        return build_or_load(
+            self.capmap_path(arm),
+            config_for_arm(self.robot, arm),
+            quiet=self.quiet,
+            workers=self.workers,
+            cache_dir=self.cache_dir,
+            stage=self._map_stage,
+        )
 
     def exploration(self, **fields) -> ExplorationConfig:
         """The exploration config of the robot: its rectangle (:meth:`Robot.exploration_box`), and fields."""
@@ -121,21 +129,30 @@ def run_stored(specs: list[TrialSpec], run: RunSettings, tag: str) -> list[Trial
     with contextlib.ExitStack() as stack:
         store = run.store or stack.enter_context(TrialStore(pathlib.Path(run.out_dir) / "trials.sqlite"))
         cache = stack.enter_context(open_trial_cache(run.cache_dir)) if run.cache_dir and run.trial_cache else None
-        results = run_trials(specs, store=store, tag=tag, workers=run.workers, quiet=run.quiet, stage=stage,
-                             cache=cache)
+        results = run_trials(
+            specs, store=store, tag=tag, workers=run.workers, quiet=run.quiet, stage=stage, cache=cache
+        )
     timeouts = sum(r.outcome == Outcome.TIMEOUT for r in results)
     if timeouts:
-        raise ExperimentError(f"{timeouts} of {len(results)} {tag} trials gave no result within the timeout (a "
-                              f"loaded machine?); the others are stored: run the same command again to retry them")
+        raise ExperimentError(
+            f"{timeouts} of {len(results)} {tag} trials gave no result within the timeout (a "
+            f"loaded machine?); the others are stored: run the same command again to retry them"
+        )
     return results
 
 
 def planned_stages(command: str, robot: Robot) -> int:
     """How many stages (the map, each batch of trials) a command runs, for the "[k/n]" labels."""
     two_arms = len(robot.arm_names()) > 1
-    table2 = 1 + 1 + 1 + int(two_arms) + 1 + 1 + 1 + 1     # map, table1, fit, [left], turn, turned, table2, offgrid
-    counts = {"table1": 2, "table2": table2, "calibration": 3 + 3, "fixed-sweep": 3 + 1, "heading": 3,
-              "demo": table2 + 3 + 1 + 3}
+    table2 = 1 + 1 + 1 + int(two_arms) + 1 + 1 + 1 + 1  # map, table1, fit, [left], turn, turned, table2, offgrid
+    counts = {
+        "table1": 2,
+        "table2": table2,
+        "calibration": 3 + 3,
+        "fixed-sweep": 3 + 1,
+        "heading": 3,
+        "demo": table2 + 3 + 1 + 3,
+    }
     return counts[command]
 
 

@@ -44,8 +44,9 @@ class FixedSweepResult:
     grids: dict
 
 
-def run_fixed_sweep(run: RunSettings, model: ArplaceModel, *, fixed_offset=None,
-                    fixed_tuned_offset=None) -> FixedSweepResult:
+def run_fixed_sweep(
+    run: RunSettings, model: ArplaceModel, *, fixed_offset=None, fixed_tuned_offset=None
+) -> FixedSweepResult:
     """FIXED over SWEEP_PROFILES' grid of offsets, ARPLACE at the same cups and seeds.
 
     Args:
@@ -56,7 +57,7 @@ def run_fixed_sweep(run: RunSettings, model: ArplaceModel, *, fixed_offset=None,
     """
     run.check_profile(SWEEP_PROFILES)
     depths, laterals, n = SWEEP_PROFILES[run.profile]
-    if not run.robot.is_default:            # the profile's depths are the B21's; another robot's span its rectangle
+    if not run.robot.is_default:  # the profile's depths are the B21's; another robot's span its rectangle
         lower, upper = run.exploration().lower, run.exploration().upper
         depths = np.linspace(-upper[1], -lower[1], len(depths))
     table = TablePose()
@@ -73,31 +74,62 @@ def run_fixed_sweep(run: RunSettings, model: ArplaceModel, *, fixed_offset=None,
                     specs += specs_at(cup, var, goal, seeds, run.robot)
     ok = np.array([r.success for r in run_stored(specs, run, run.tag(f"sweep-{run.profile}"))], float)
     ok = ok.reshape(len(TABLE2_CUPS), len(SWEEP_VARIANCES), 1 + len(depths) * len(laterals), n)
-    rates = ok.mean(axis=(0, 3))                    # over the cups and trials: (covariances, 1 + offsets)
+    rates = ok.mean(axis=(0, 3))  # over the cups and trials: (covariances, 1 + offsets)
     rows, summary_by_var, grids = [], [], {}
     for vi, var in enumerate(SWEEP_VARIANCES):
         grid_rates = rates[vi, 1:].reshape(len(depths), len(laterals))
         grids[var] = (depths, laterals, grid_rates)
         for a, depth in enumerate(depths):
             for b, lateral in enumerate(laterals):
-                rows.append({"covariance": var, "depth": round(float(depth), 3), "lateral": round(float(lateral), 3),
-                             "success_rate": round(float(grid_rates[a, b]), 4), "trials": n * len(TABLE2_CUPS)})
+                rows.append(
+                    {
+                        "covariance": var,
+                        "depth": round(float(depth), 3),
+                        "lateral": round(float(lateral), 3),
+                        "success_rate": round(float(grid_rates[a, b]), 4),
+                        "trials": n * len(TABLE2_CUPS),
+                    }
+                )
         best = np.unravel_index(int(np.argmax(grid_rates)), grid_rates.shape)
         arp = float(rates[vi, 0])
-        summary_by_var.append({
-            "covariance": var, "arplace": round(arp, 4), "best_fixed": round(float(grid_rates[best]), 4),
-            "best_fixed_offset": [round(float(laterals[best[1]]), 3), round(-float(depths[best[0]]), 3)],
-            "arplace_minus_best_fixed": round(arp - float(grid_rates[best]), 4),
-            "share_of_offsets_arplace_beats": round(float(np.mean(grid_rates < arp)), 3),
-            "offsets": int(grid_rates.size), "trials_per_offset": n * len(TABLE2_CUPS)})
-    summary = {"profile": run.profile, "seed": run.seed, "cups": TABLE2_CUPS, "rows": rows, "summary": summary_by_var,
-               "fixed_offset": None if fixed_offset is None else [round(float(v), 4) for v in fixed_offset],
-               # The a-priori FIXED's depth at each cup once moved back from the table (fixed_goal).
-               "fixed_offset_depths": [] if fixed_offset is None else [
-                   round(float(cup[1] - frames.world_to_table(
-                       table, fixed_goal(cup, table, fixed_offset, run.robot.edge_clearance)[None])[0, 1]), 3)
-                   for cup in TABLE2_CUPS],
-               "fixed_tuned_offset": None if fixed_tuned_offset is None else [float(v) for v in fixed_tuned_offset],
-               "arplace_goals": {f"{TABLE2_CUPS[c]} C={SWEEP_VARIANCES[v]}": [round(float(x), 4) for x in g]
-                                 for (c, v), g in arplace_goals.items()}}
+        summary_by_var.append(
+            {
+                "covariance": var,
+                "arplace": round(arp, 4),
+                "best_fixed": round(float(grid_rates[best]), 4),
+                "best_fixed_offset": [round(float(laterals[best[1]]), 3), round(-float(depths[best[0]]), 3)],
+                "arplace_minus_best_fixed": round(arp - float(grid_rates[best]), 4),
+                "share_of_offsets_arplace_beats": round(float(np.mean(grid_rates < arp)), 3),
+                "offsets": int(grid_rates.size),
+                "trials_per_offset": n * len(TABLE2_CUPS),
+            }
+        )
+    summary = {
+        "profile": run.profile,
+        "seed": run.seed,
+        "cups": TABLE2_CUPS,
+        "rows": rows,
+        "summary": summary_by_var,
+        "fixed_offset": None if fixed_offset is None else [round(float(v), 4) for v in fixed_offset],
+        # The a-priori FIXED's depth at each cup once moved back from the table (fixed_goal).
+        "fixed_offset_depths": []
+        if fixed_offset is None
+        else [
+            round(
+                float(
+                    cup[1]
+                    - frames.world_to_table(
+                        table, fixed_goal(cup, table, fixed_offset, run.robot.edge_clearance)[None]
+                    )[0, 1]
+                ),
+                3,
+            )
+            for cup in TABLE2_CUPS
+        ],
+        "fixed_tuned_offset": None if fixed_tuned_offset is None else [float(v) for v in fixed_tuned_offset],
+        "arplace_goals": {
+            f"{TABLE2_CUPS[c]} C={SWEEP_VARIANCES[v]}": [round(float(x), 4) for x in g]
+            for (c, v), g in arplace_goals.items()
+        },
+    }
     return FixedSweepResult(summary=summary, grids=grids)

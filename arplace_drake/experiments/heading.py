@@ -25,8 +25,8 @@ from arplace_drake.trials.spec import TrialSpec, specs_around
 
 # Training trials per model and evaluation trials per goal, by profile.
 HEADING_PROFILES = {"tiny": (60, 30), "demo": (300, 200), "full": (600, 400)}
-HEADING_RANGE = (-0.2, 1.2)            # heading offsets tried, radians (counter-clockwise from facing)
-HEADING_EVAL_VARIANCE = 0.0025         # belief variance of the evaluation trials, m^2 (sigma 5 cm)
+HEADING_RANGE = (-0.2, 1.2)  # heading offsets tried, radians (counter-clockwise from facing)
+HEADING_EVAL_VARIANCE = 0.0025  # belief variance of the evaluation trials, m^2 (sigma 5 cm)
 MODELS = ("facing", "free")
 
 
@@ -63,12 +63,20 @@ def run_heading(run: RunSettings, *, scenario: ArplaceScenario | None = None) ->
     heading = {"facing": np.zeros(n_train), "free": rng.uniform(*HEADING_RANGE, n_train)}
     specs = []
     for k, name in enumerate(MODELS):
-        base = specs_around(cup, rel[name], trial_seeds("heading", run.seed, n_train, block=k, part=0),
-                            table=table, arm=arm, robot=robot)
+        base = specs_around(
+            cup,
+            rel[name],
+            trial_seeds("heading", run.seed, n_train, block=k, part=0),
+            table=table,
+            arm=arm,
+            robot=robot,
+        )
         specs += [dataclasses.replace(s, heading_offset=float(h)) for s, h in zip(base, heading[name])]
     results = run_stored(specs, run, run.tag(f"heading-{run.profile}"))
-    ok = {"facing": np.array([r.success for r in results[:n_train]]),
-          "free": np.array([r.success for r in results[n_train:]])}
+    ok = {
+        "facing": np.array([r.success for r in results[:n_train]]),
+        "free": np.array([r.success for r in results[n_train:]]),
+    }
     o = frames.X_WO(table, cup)[:2, 3]
     R = frames.X_WS(table)[:2, :2]
     goals, models = {}, {}
@@ -77,26 +85,58 @@ def run_heading(run: RunSettings, *, scenario: ArplaceScenario | None = None) ->
         try:
             models[name] = PoseSvm().fit(X, ok[name])
             pose, value = models[name].best_pose(config.lower, config.upper, headings)
-            goals[name] = {"goal": (o + R @ pose[:2]).round(4).tolist(), "heading_offset": round(float(pose[2]), 3),
-                           "decision": round(value, 3), "rule": "most confident pose of the SVM"}
-        except BoundaryError:                        # every training trial had the same outcome
+            goals[name] = {
+                "goal": (o + R @ pose[:2]).round(4).tolist(),
+                "heading_offset": round(float(pose[2]), 3),
+                "decision": round(value, 3),
+                "rule": "most confident pose of the SVM",
+            }
+        except BoundaryError:  # every training trial had the same outcome
             none = not ok[name].any()
-            goals[name] = {"goal": fixed_goal(cup, table).round(4).tolist(), "heading_offset": 0.0, "decision": None,
-                           "rule": f"FIXED (no training trial {'succeeded' if none else 'failed'})"}
+            goals[name] = {
+                "goal": fixed_goal(cup, table).round(4).tolist(),
+                "heading_offset": 0.0,
+                "decision": None,
+                "rule": f"FIXED (no training trial {'succeeded' if none else 'failed'})",
+            }
     rows = []
     for k, name in enumerate(MODELS):
         g = goals[name]
-        ev = [TrialSpec(cup_mean=list(cup), cup_cov=[HEADING_EVAL_VARIANCE, 0.0, 0.0, HEADING_EVAL_VARIANCE],
-                        base_goal=g["goal"], heading_offset=g["heading_offset"], table=table, arm=arm, seed=s,
-                        robot=robot)
-              for s in trial_seeds("heading", run.seed, n_eval, block=k, part=1)]
+        ev = [
+            TrialSpec(
+                cup_mean=list(cup),
+                cup_cov=[HEADING_EVAL_VARIANCE, 0.0, 0.0, HEADING_EVAL_VARIANCE],
+                base_goal=g["goal"],
+                heading_offset=g["heading_offset"],
+                table=table,
+                arm=arm,
+                seed=s,
+                robot=robot,
+            )
+            for s in trial_seeds("heading", run.seed, n_eval, block=k, part=1)
+        ]
         res = run_stored(ev, run, run.tag(f"heading-{run.profile}-eval"))
         s = int(sum(r.success for r in res))
-        rows.append({"strategy": name, **g, "training_trials": n_train,
-                     "training_success_rate": round(float(ok[name].mean()), 3),
-                     "trials": n_eval, "successes": s, "success_rate": round(s / n_eval, 3)})
+        rows.append(
+            {
+                "strategy": name,
+                **g,
+                "training_trials": n_train,
+                "training_success_rate": round(float(ok[name].mean()), 3),
+                "trials": n_eval,
+                "successes": s,
+                "success_rate": round(s / n_eval, 3),
+            }
+        )
     p = fisher((rows[1]["successes"], n_eval), (rows[0]["successes"], n_eval))
-    summary = {"profile": run.profile, "seed": run.seed, "cup": cup, "table": dataclasses.asdict(table),
-               "evaluation_variance": HEADING_EVAL_VARIANCE, "heading_range": list(HEADING_RANGE),
-               "rows": rows, "p_value": p}
+    summary = {
+        "profile": run.profile,
+        "seed": run.seed,
+        "cup": cup,
+        "table": dataclasses.asdict(table),
+        "evaluation_variance": HEADING_EVAL_VARIANCE,
+        "heading_range": list(HEADING_RANGE),
+        "rows": rows,
+        "p_value": p,
+    }
     return HeadingResult(summary=summary, rel=rel, heading=heading, ok=ok, models=models)

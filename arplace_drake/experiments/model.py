@@ -68,13 +68,30 @@ def random_goal(grid: ProbabilityMap, cup, rng: np.random.Generator, rect: explo
 def specs_at(cup, var: float, goal, seeds, robot: Robot | None = None) -> list[TrialSpec]:
     """Trial specs of one belief and goal, one per seed (kinematic judge, the robot's first arm; None: the B21)."""
     robot = robot or load_robot()
-    return [TrialSpec(cup_mean=[float(cup[0]), float(cup[1])], cup_cov=[var, 0.0, 0.0, var],
-                      base_goal=[round(float(goal[0]), 4), round(float(goal[1]), 4)], seed=s,
-                      arm=robot.default_arm(), robot=robot.spec_robot) for s in seeds]
+    return [
+        TrialSpec(
+            cup_mean=[float(cup[0]), float(cup[1])],
+            cup_cov=[var, 0.0, 0.0, var],
+            base_goal=[round(float(goal[0]), 4), round(float(goal[1]), 4)],
+            seed=s,
+            arm=robot.default_arm(),
+            robot=robot.spec_robot,
+        )
+        for s in seeds
+    ]
 
 
-def calibration_trials(model: ArplaceModel | PointDistributionModel, run: RunSettings, n_cells: int, n_beliefs: int,
-                       per_goal: int, *, part: int, tag: str, config: ArplaceConfig | None = None) -> dict:
+def calibration_trials(
+    model: ArplaceModel | PointDistributionModel,
+    run: RunSettings,
+    n_cells: int,
+    n_beliefs: int,
+    per_goal: int,
+    *,
+    part: int,
+    tag: str,
+    config: ArplaceConfig | None = None,
+) -> dict:
     """Trials at random goals and at the selector's goals, for fresh random beliefs.
 
     Args:
@@ -109,11 +126,13 @@ def calibration_trials(model: ArplaceModel | PointDistributionModel, run: RunSet
         grid = belief_map(model, cup, var, config)
         goal = arplace_goal(grid)
         goals.append((grid, goal, cup, var))
-        specs += specs_at(cup, var, goal, goal_seeds[b * per_goal:(b + 1) * per_goal], run.robot)
+        specs += specs_at(cup, var, goal, goal_seeds[b * per_goal : (b + 1) * per_goal], run.robot)
     ok = np.array([r.success for r in run_stored(specs, run, run.tag(tag))], float)
     rates = ok[n_cells:].reshape(n_beliefs, per_goal).mean(axis=1) if n_beliefs else []
-    return {"cells": [(g, goal, bool(o), cup, var) for (g, goal, cup, var), o in zip(cells, ok[:n_cells])],
-            "goals": [(g, goal, float(r), cup, var) for (g, goal, cup, var), r in zip(goals, rates)]}
+    return {
+        "cells": [(g, goal, bool(o), cup, var) for (g, goal, cup, var), o in zip(cells, ok[:n_cells])],
+        "goals": [(g, goal, float(r), cup, var) for (g, goal, cup, var), r in zip(goals, rates)],
+    }
 
 
 def share_at(grid: ProbabilityMap, goal) -> float:
@@ -121,13 +140,15 @@ def share_at(grid: ProbabilityMap, goal) -> float:
     return float(Grid2D(grid.origin, grid.cell_size, grid.share).value_at(np.asarray(goal, float)[None])[0])
 
 
-def fit_calibration(pdm: PointDistributionModel, run: RunSettings,
-                    config: ArplaceConfig | None = None) -> MapCalibration:
+def fit_calibration(
+    pdm: PointDistributionModel, run: RunSettings, config: ArplaceConfig | None = None
+) -> MapCalibration:
     """Fits the map calibration of a PDM on trials of its own (FIT_PROFILES by the run's profile)."""
     config = config or ArplaceConfig(calibrated=False)
     n_cells, n_beliefs, per_goal = FIT_PROFILES[run.profile]
-    data = calibration_trials(pdm, run, n_cells, n_beliefs, per_goal, part=0, tag=f"calibration-fit-{run.profile}",
-                              config=config)
+    data = calibration_trials(
+        pdm, run, n_cells, n_beliefs, per_goal, part=0, tag=f"calibration-fit-{run.profile}", config=config
+    )
     cell_u = [share_at(g, goal) for g, goal, *_ in data["cells"]]
     goal_u = np.repeat([share_at(g, goal) for g, goal, *_ in data["goals"]], per_goal)
     goal_y = np.repeat([r for _, _, r, *_ in data["goals"]], per_goal)

@@ -63,8 +63,7 @@ class Table1Result:
         return self.summary["tasks"]
 
 
-def task_specs(rel, cup, seeds, *, arm: str = "right", heading_offset: float = 0.0,
-               robot: str = "") -> list[TrialSpec]:
+def task_specs(rel, cup, seeds, *, arm: str = "right", heading_offset: float = 0.0, robot: str = "") -> list[TrialSpec]:
     """Trial specs around a cup.
 
     Trial specs at base positions rel (N, 2) relative to the believed cup, facing it
@@ -89,9 +88,15 @@ def cross_validate_sigma(data, C=PAPER["C"], folds=5, seed=0) -> dict:
     return scores
 
 
-def run_table1(run: RunSettings, *, sigma: float | None = None, capmap: CapabilityMap | None = None,
-           human_model: HumanPlaceModel | None = None, arm: str = "",
-           heading_offset: float = 0.0) -> Table1Result:
+def run_table1(
+    run: RunSettings,
+    *,
+    sigma: float | None = None,
+    capmap: CapabilityMap | None = None,
+    human_model: HumanPlaceModel | None = None,
+    arm: str = "",
+    heading_offset: float = 0.0,
+) -> Table1Result:
     """Runs the Table I experiment; returns rows, learning curves and the checks.
 
     Args:
@@ -120,33 +125,52 @@ def run_table1(run: RunSettings, *, sigma: float | None = None, capmap: Capabili
     specs = []
     for k, cup in enumerate(tasks):
         for part, rel in ((1, train_rel[k]), (2, test_rel[k])):
-            specs += task_specs(rel, cup, trial_seeds("table1", run.seed, len(rel), block=k, part=part),
-                                arm=arm, heading_offset=heading_offset, robot=run.robot.spec_robot)
-    tag = run.tag(f"table1-{run.profile}" + ("" if arm == run.robot.arm_names()[0] else f"-{arm}")
-                  + (f"-h{heading_offset:g}" if heading_offset else ""))
+            specs += task_specs(
+                rel,
+                cup,
+                trial_seeds("table1", run.seed, len(rel), block=k, part=part),
+                arm=arm,
+                heading_offset=heading_offset,
+                robot=run.robot.spec_robot,
+            )
+    tag = run.tag(
+        f"table1-{run.profile}"
+        + ("" if arm == run.robot.arm_names()[0] else f"-{arm}")
+        + (f"-h{heading_offset:g}" if heading_offset else "")
+    )
     results = run_stored(specs, run, tag)
     per_task = n_train + n_test
-    train_ok = [np.array([r.success for r in results[k * per_task:k * per_task + n_train]]) for k in range(len(tasks))]
-    test_ok = [np.array([r.success for r in results[k * per_task + n_train:(k + 1) * per_task]])
-               for k in range(len(tasks))]
+    train_ok = [
+        np.array([r.success for r in results[k * per_task : k * per_task + n_train]]) for k in range(len(tasks))
+    ]
+    test_ok = [
+        np.array([r.success for r in results[k * per_task + n_train : (k + 1) * per_task]]) for k in range(len(tasks))
+    ]
     grasp = SideGrasp()
     X_BA_arm = run.robot.arm(arm).X_BA
 
     def reachable_for(cup):
         X_WO = frames.X_WO(TablePose(), cup)
-        return lambda rel: cmap.reachable_from_bases(X_WO[:2, 3] + np.asarray(rel), X_WO, X_BA_arm,
-                                                     grasp.X_OT(), mode="position", heading_offset=heading_offset)
+        return lambda rel: cmap.reachable_from_bases(
+            X_WO[:2, 3] + np.asarray(rel), X_WO, X_BA_arm, grasp.X_OT(), mode="position", heading_offset=heading_offset
+        )
 
     cv = cross_validate_sigma(list(zip(train_rel, train_ok)), seed=run.seed)
     chosen = sigma if sigma is not None else max(cv, key=lambda s: (round(cv[s], 3), s))
     strategies = {
         "default": lambda cup: exploration.DefaultStrategy(config),
         "capability_map": lambda cup: exploration.CapabilityMapStrategy(config, reachable_for(cup)),
-        "human_data": lambda cup: exploration.HumanDataStrategy(config,
-                                                                human_model.place_for("picked_up", cup).distance),
-        "active": lambda cup: exploration.ActiveStrategy(config, reachable_for(cup),
-                                                         human_model.place_for("picked_up", cup).distance,
-                                                         chosen, PAPER["C"], seed=run.seed),
+        "human_data": lambda cup: exploration.HumanDataStrategy(
+            config, human_model.place_for("picked_up", cup).distance
+        ),
+        "active": lambda cup: exploration.ActiveStrategy(
+            config,
+            reachable_for(cup),
+            human_model.place_for("picked_up", cup).distance,
+            chosen,
+            PAPER["C"],
+            seed=run.seed,
+        ),
     }
     rows, curves, selections = [], {}, {}
     sizes = np.unique(np.linspace(10, n_train, 8).astype(int))
@@ -182,14 +206,31 @@ def run_table1(run: RunSettings, *, sigma: float | None = None, capmap: Capabili
         keep[selections["capability_map"][k]] = True
         discarded += int((~keep).sum())
         discarded_ok += int(train_ok[k][~keep].sum())
-    summary = {"profile": run.profile, "seed": run.seed, "arm": arm, "heading_offset": heading_offset, "rows": rows,
-               "paper_rows": PAPER_TABLE1, "sigma": chosen, "C": PAPER["C"],
-               "cv_accuracy_by_sigma": {str(k): round(v, 4) for k, v in cv.items()},
-               "learning_curves": curves, "tasks": tasks,
-               "capability_map_discarded": discarded, "capability_map_discarded_successes": discarded_ok,
-               "success_rate_default": round(float(np.mean(np.concatenate(train_ok))), 3)}
-    return Table1Result(summary=summary, train_rel=train_rel, train_ok=train_ok, test_rel=test_rel, test_ok=test_ok,
-                        selections=selections, human_model=human_model)
+    summary = {
+        "profile": run.profile,
+        "seed": run.seed,
+        "arm": arm,
+        "heading_offset": heading_offset,
+        "rows": rows,
+        "paper_rows": PAPER_TABLE1,
+        "sigma": chosen,
+        "C": PAPER["C"],
+        "cv_accuracy_by_sigma": {str(k): round(v, 4) for k, v in cv.items()},
+        "learning_curves": curves,
+        "tasks": tasks,
+        "capability_map_discarded": discarded,
+        "capability_map_discarded_successes": discarded_ok,
+        "success_rate_default": round(float(np.mean(np.concatenate(train_ok))), 3),
+    }
+    return Table1Result(
+        summary=summary,
+        train_rel=train_rel,
+        train_ok=train_ok,
+        test_rel=test_rel,
+        test_ok=test_ok,
+        selections=selections,
+        human_model=human_model,
+    )
 
 
 def boundaries_from_table1(result: Table1Result, strategy: str = "default") -> list:

@@ -54,16 +54,20 @@ from arplace_drake.trials.spec import TrialSpec
 
 # Table II: trials per cell (cup x covariance x strategy) and the judge, by profile.
 TABLE2_PROFILES = {"tiny": (10, "kinematic"), "demo": (60, "kinematic"), "full": (400, "physics")}
-TABLE2_CUPS = [[-0.2, -0.25], [0.0, -0.2], [0.2, -0.15]]      # off the training grid
-TABLE2_VARIANCES = [0.0, 0.01, 0.04]                            # m^2, diagonal (the paper's)
+TABLE2_CUPS = [[-0.2, -0.25], [0.0, -0.2], [0.2, -0.15]]  # off the training grid
+TABLE2_VARIANCES = [0.0, 0.01, 0.04]  # m^2, diagonal (the paper's)
 PAPER_TABLE2 = {"arplace": [89, 73, 65], "fixed": [84, 58, 27], "p": [">0.1", "<0.001", "<0.001"]}
 # Table II strategies: ARPLACE (right arm, the paper's), FIXED, and beyond the paper:
 # ARPLACE with both arms (the map of either arm succeeding; on arrival the arm that can
 # reach), and ARPLACE with the base turned by a learnt heading offset (its own Table I and PDM).
 TABLE2_STRATEGIES = ("arplace", "fixed", "fixed_tuned", "arplace_both_arms", "arplace_turned")
 # Fisher's exact tests reported: (key, strategy, against).
-TABLE2_TESTS = (("p_value", "arplace", "fixed"), ("p_value_tuned", "arplace", "fixed_tuned"),
-                ("p_value_both_arms", "arplace_both_arms", "arplace"), ("p_value_turned", "arplace_turned", "fixed"))
+TABLE2_TESTS = (
+    ("p_value", "arplace", "fixed"),
+    ("p_value_tuned", "arplace", "fixed_tuned"),
+    ("p_value_both_arms", "arplace_both_arms", "arplace"),
+    ("p_value_turned", "arplace_turned", "fixed"),
+)
 # Heading offsets (radians, counter-clockwise from facing the cup) tried for the turned base.
 TURN_CANDIDATES = (0.25, 0.5, 0.75)
 
@@ -108,12 +112,22 @@ def choose_turn(run: RunSettings) -> dict:
     rel = exploration.uniform(n_train, run.exploration(), np.random.default_rng(run.seed + 5))
     specs = []
     for j, h in enumerate(TURN_CANDIDATES):
-        specs += task_specs(rel, cup, trial_seeds("turn", run.seed, n_train, block=j), heading_offset=h,
-                            arm=run.robot.default_arm(), robot=run.robot.spec_robot)
+        specs += task_specs(
+            rel,
+            cup,
+            trial_seeds("turn", run.seed, n_train, block=j),
+            heading_offset=h,
+            arm=run.robot.default_arm(),
+            robot=run.robot.spec_robot,
+        )
     ok = np.array([r.success for r in run_stored(specs, run, run.tag(f"turn-{run.profile}"))])
     share = ok.reshape(len(TURN_CANDIDATES), n_train).mean(axis=1)
-    return {"cup": cup, "candidates": list(TURN_CANDIDATES), "success_share": np.round(share, 3).tolist(),
-            "chosen": float(TURN_CANDIDATES[int(np.argmax(share))])}
+    return {
+        "cup": cup,
+        "candidates": list(TURN_CANDIDATES),
+        "success_share": np.round(share, 3).tolist(),
+        "chosen": float(TURN_CANDIDATES[int(np.argmax(share))]),
+    }
 
 
 def a_priori_fixed_offset(cmap: CapabilityMap, run: RunSettings, arm: str = "") -> tuple[np.ndarray, dict]:
@@ -123,13 +137,21 @@ def a_priori_fixed_offset(cmap: CapabilityMap, run: RunSettings, arm: str = "") 
 
 def strategies_for(run: RunSettings) -> tuple[str, ...]:
     """The Table II strategies of the run's robot (see the module docstring)."""
-    return tuple(s for s in TABLE2_STRATEGIES
-                 if (s != "fixed_tuned" or run.robot.is_default)
-                 and (s != "arplace_both_arms" or len(run.robot.arm_names()) > 1))
+    return tuple(
+        s
+        for s in TABLE2_STRATEGIES
+        if (s != "fixed_tuned" or run.robot.is_default) and (s != "arplace_both_arms" or len(run.robot.arm_names()) > 1)
+    )
 
 
-def run_table2(run: RunSettings, *, table1_result: Table1Result | None = None, judge: str | None = None,
-               model: ArplaceModel | None = None, capmap: CapabilityMap | None = None) -> Table2Result:
+def run_table2(
+    run: RunSettings,
+    *,
+    table1_result: Table1Result | None = None,
+    judge: str | None = None,
+    model: ArplaceModel | None = None,
+    capmap: CapabilityMap | None = None,
+) -> Table2Result:
     """ARPLACE against FIXED (Table II): success rates per cup and belief covariance.
 
     Args:
@@ -161,7 +183,7 @@ def run_table2(run: RunSettings, *, table1_result: Table1Result | None = None, j
         for vi, var in enumerate(TABLE2_VARIANCES):
             cov = np.diag([var, var])
             with warnings.catch_warnings():
-                warnings.simplefilter("ignore")         # far draws are clipped to the training range
+                warnings.simplefilter("ignore")  # far draws are clipped to the training range
                 grid = probability_map(model, cup, cov, config, table)
                 both = probability_map(both_arms, cup, cov, config, table) if both_arms else None
                 turned = probability_map(pdm_turned, cup, cov, config, table)
@@ -170,26 +192,45 @@ def run_table2(run: RunSettings, *, table1_result: Table1Result | None = None, j
                 maps_both[(tuple(cup), float(var))] = both
             h, first = turn["chosen"], arms[0]
             # (map, goal, arm, heading, chosen by that map's selector)
-            plans = {"arplace": (grid, arplace_goal(grid), first, 0.0, True),
-                     "fixed": (grid, fixed_goal(cup, table, fixed_offset, run.robot.edge_clearance), first, 0.0,
-                               False),
-                     "fixed_tuned": (grid, fixed_goal(cup, table, FIXED_TUNED_OFFSET), first, 0.0, False),
-                     "arplace_both_arms": (both, arplace_goal(both) if both else None, "either", 0.0, True),
-                     "arplace_turned": (turned, arplace_goal(turned), first, h, True)}
+            plans = {
+                "arplace": (grid, arplace_goal(grid), first, 0.0, True),
+                "fixed": (grid, fixed_goal(cup, table, fixed_offset, run.robot.edge_clearance), first, 0.0, False),
+                "fixed_tuned": (grid, fixed_goal(cup, table, FIXED_TUNED_OFFSET), first, 0.0, False),
+                "arplace_both_arms": (both, arplace_goal(both) if both else None, "either", 0.0, True),
+                "arplace_turned": (turned, arplace_goal(turned), first, h, True),
+            }
             seeds = trial_seeds("table2", run.seed, n, block=ci * 3 + vi)
             for strategy in strategies:
                 m, goal, arm, heading, chosen = plans[strategy]
                 probability = goal_probability(m, goal) if chosen else float(m.value_at(goal[None])[0])
-                cell = {"cup": cup, "covariance": var, "strategy": strategy, "arm": arm, "heading_offset": heading,
-                        "goal": [round(float(v), 4) for v in goal], "map_probability": round(probability, 4),
-                        "map_share": round(share_at(m, goal), 4), "map_calibrated": m.calibration is not None,
-                        "map_clipped_share": round(float(m.clipped_share), 3)}
+                cell = {
+                    "cup": cup,
+                    "covariance": var,
+                    "strategy": strategy,
+                    "arm": arm,
+                    "heading_offset": heading,
+                    "goal": [round(float(v), 4) for v in goal],
+                    "map_probability": round(probability, 4),
+                    "map_share": round(share_at(m, goal), 4),
+                    "map_calibrated": m.calibration is not None,
+                    "map_clipped_share": round(float(m.clipped_share), 3),
+                }
                 if m.arm_values is not None:
                     cell["map_arm"] = arms[int(arm_to_use(m, goal[None])[0])]
-                cell["specs"] = [TrialSpec(cup_mean=list(cup), cup_cov=[var, 0.0, 0.0, var],
-                                           base_goal=[float(goal[0]), float(goal[1])], judge=judge, table=table,
-                                           arm=arm, heading_offset=heading, seed=s, robot=run.robot.spec_robot)
-                                 for s in seeds]
+                cell["specs"] = [
+                    TrialSpec(
+                        cup_mean=list(cup),
+                        cup_cov=[var, 0.0, 0.0, var],
+                        base_goal=[float(goal[0]), float(goal[1])],
+                        judge=judge,
+                        table=table,
+                        arm=arm,
+                        heading_offset=heading,
+                        seed=s,
+                        robot=run.robot.spec_robot,
+                    )
+                    for s in seeds
+                ]
                 cells.append(cell)
                 specs += cell["specs"]
     results = run_stored(specs, run, run.tag(f"table2-{run.profile}"))
@@ -197,22 +238,46 @@ def run_table2(run: RunSettings, *, table1_result: Table1Result | None = None, j
     rows = []
     for cell in cells:
         ok = [by_id[s.trial_id].success for s in cell.pop("specs")]
-        rows.append({**cell, "trials": len(ok), "successes": int(sum(ok)),
-                     "success_rate": round(float(np.mean(ok)), 3)})
+        rows.append(
+            {**cell, "trials": len(ok), "successes": int(sum(ok)), "success_rate": round(float(np.mean(ok)), 3)}
+        )
     pairs, summary = _tests(rows, strategies)
     gen = generalisation(t1, run)
-    result = {"profile": run.profile, "judge": judge, "seed": run.seed, "robot": run.robot.name,
-              "strategies": list(strategies), "cups": TABLE2_CUPS, "rows": rows,
-              "pairs": pairs, "summary": summary, "paper": PAPER_TABLE2, "generalisation": gen, "turn": turn,
-              "fixed_offset": [round(float(v), 4) for v in fixed_offset], "fixed_offset_rule": fixed_info,
-              "fixed_edge_clearance": run.robot.edge_clearance,
-              "fixed_tuned_offset": list(FIXED_TUNED_OFFSET) if "fixed_tuned" in strategies else None,
-              "pdm": {"n_modes": int(model.first.n_modes_),
-                      "explained_variance": [round(float(v), 4) for v in model.first.explained_variance_ratio_[:4]],
-                      "correlations": np.round(model.first.correlations_, 3).tolist(),
-                      "n_modes_left": int(pdm_left.n_modes_) if pdm_left else None}}
-    return Table2Result(summary=result, model=model, pdm_left=pdm_left, boundaries=boundaries, tasks=t1.tasks,
-                        maps=maps, maps_both_arms=maps_both, arplace_config=config, table=table)
+    result = {
+        "profile": run.profile,
+        "judge": judge,
+        "seed": run.seed,
+        "robot": run.robot.name,
+        "strategies": list(strategies),
+        "cups": TABLE2_CUPS,
+        "rows": rows,
+        "pairs": pairs,
+        "summary": summary,
+        "paper": PAPER_TABLE2,
+        "generalisation": gen,
+        "turn": turn,
+        "fixed_offset": [round(float(v), 4) for v in fixed_offset],
+        "fixed_offset_rule": fixed_info,
+        "fixed_edge_clearance": run.robot.edge_clearance,
+        "fixed_tuned_offset": list(FIXED_TUNED_OFFSET) if "fixed_tuned" in strategies else None,
+        "pdm": {
+            "n_modes": int(model.first.n_modes_),
+            "explained_variance": [round(float(v), 4) for v in model.first.explained_variance_ratio_[:4]],
+            "correlations": np.round(model.first.correlations_, 3).tolist(),
+            "n_modes_left": int(pdm_left.n_modes_) if pdm_left else None,
+        },
+    }
+    return Table2Result(
+        summary=result,
+        model=model,
+        pdm_left=pdm_left,
+        boundaries=boundaries,
+        tasks=t1.tasks,
+        maps=maps,
+        maps_both_arms=maps_both,
+        arplace_config=config,
+        table=table,
+    )
 
 
 def _tests(rows: list, strategies=TABLE2_STRATEGIES) -> tuple[list, list]:
@@ -230,9 +295,14 @@ def _tests(rows: list, strategies=TABLE2_STRATEGIES) -> tuple[list, list]:
             st = {k: (r[k]["successes"], r[k]["trials"]) for k in strategies}
             pairs.append({"cup": cup, "covariance": var, **{key: fisher(st[a], st[b]) for key, a, b in tests}})
             agg = {k: (agg[k][0] + st[k][0], agg[k][1] + st[k][1]) for k in strategies}
-        summary.append({"covariance": var, **{k: round(agg[k][0] / agg[k][1], 3) for k in strategies},
-                        "trials_per_cell": agg["arplace"][1],
-                        **{key: fisher(agg[a], agg[b]) for key, a, b in tests}})
+        summary.append(
+            {
+                "covariance": var,
+                **{k: round(agg[k][0] / agg[k][1], 3) for k in strategies},
+                "trials_per_cell": agg["arplace"][1],
+                **{key: fisher(agg[a], agg[b]) for key, a, b in tests},
+            }
+        )
     return pairs, summary
 
 
@@ -263,7 +333,7 @@ def generalisation(t1: Table1Result, run: RunSettings, off_grid=None) -> dict:
         rest = [i for i in range(len(tasks)) if i != k]
         pdm = PointDistributionModel().fit([boundaries[i] for i in rest], tasks[rest])
         X, ok = t1.test_rel[k], t1.test_ok[k]
-        loo_pdm.append(float(np.mean(_inside(pdm.predict(tasks[k:k + 1])[0], X) == ok)))
+        loo_pdm.append(float(np.mean(_inside(pdm.predict(tasks[k : k + 1])[0], X) == ok)))
         loo_svm.append(float(np.mean(_inside(boundaries[k], X) == ok)))
     pdm = PointDistributionModel().fit(boundaries, tasks)
     cups = off_grid if off_grid is not None else TABLE2_CUPS
@@ -274,22 +344,35 @@ def generalisation(t1: Table1Result, run: RunSettings, off_grid=None) -> dict:
     specs = []
     for k, cup in enumerate(cups):
         for part in (1, 2):
-            specs += task_specs(rel[k][part - 1], cup,
-                                trial_seeds("offgrid", run.seed, len(rel[k][part - 1]), block=k, part=part),
-                                arm=run.robot.default_arm(), robot=run.robot.spec_robot)
+            specs += task_specs(
+                rel[k][part - 1],
+                cup,
+                trial_seeds("offgrid", run.seed, len(rel[k][part - 1]), block=k, part=part),
+                arm=run.robot.default_arm(),
+                robot=run.robot.spec_robot,
+            )
     results = run_stored(specs, run, run.tag(f"offgrid-{t1.summary['profile']}"))
     off = []
     for k, cup in enumerate(cups):
-        part = results[k * (n_train + n_test):(k + 1) * (n_train + n_test)]
+        part = results[k * (n_train + n_test) : (k + 1) * (n_train + n_test)]
         ok_tr = np.array([r.success for r in part[:n_train]])
         ok_te = np.array([r.success for r in part[n_train:]])
         svm = fit_or_constant(SvmBoundary(t1.summary["sigma"], t1.summary["C"]), rel[k][0], ok_tr)
         pdm_ok = _inside(pdm.predict([cup])[0], rel[k][1]) == ok_te
-        off.append({"cup": list(cup), "trials": n_train + n_test,
-                    "pdm_percent_correct": round(100 * float(np.mean(pdm_ok)), 1),
-                    "svm_percent_correct": round(100 * float(np.mean(svm.predict(rel[k][1]) == ok_te)), 1)})
-    return {"leave_one_out": {"pdm_percent_correct": round(100 * float(np.mean(loo_pdm)), 1),
-                              "svm_percent_correct": round(100 * float(np.mean(loo_svm)), 1),
-                              "per_task_pdm": [round(100 * v, 1) for v in loo_pdm],
-                              "per_task_svm": [round(100 * v, 1) for v in loo_svm]},
-            "off_grid": off}
+        off.append(
+            {
+                "cup": list(cup),
+                "trials": n_train + n_test,
+                "pdm_percent_correct": round(100 * float(np.mean(pdm_ok)), 1),
+                "svm_percent_correct": round(100 * float(np.mean(svm.predict(rel[k][1]) == ok_te)), 1),
+            }
+        )
+    return {
+        "leave_one_out": {
+            "pdm_percent_correct": round(100 * float(np.mean(loo_pdm)), 1),
+            "svm_percent_correct": round(100 * float(np.mean(loo_svm)), 1),
+            "per_task_pdm": [round(100 * v, 1) for v in loo_pdm],
+            "per_task_svm": [round(100 * v, 1) for v in loo_svm],
+        },
+        "off_grid": off,
+    }

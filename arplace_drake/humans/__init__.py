@@ -7,18 +7,35 @@
 """
 
 from arplace_drake.humans.io import (
-                                     EVENT_COLUMNS,
-                                     EVENTS,
-                                     TRACK_COLUMNS,
-                                     HumanDataError,
-                                     load_events,
-                                     load_or_simulate,
-                                     load_tracks,
-                                     write_demonstrations,
+    EVENT_COLUMNS,
+    EVENTS,
+    TRACK_COLUMNS,
+    HumanDataError,
+    load_events,
+    load_or_simulate,
+    load_tracks,
+    write_demonstrations,
 )
 from arplace_drake.humans.places import HumanPlace, HumanPlaceModel, Place, Segment, hull_distance, stationary_segments
 from arplace_drake.humans.simulation import DemonstrationConfig, Demonstrations, Person, simulate
 
-__all__ = ["EVENTS", "EVENT_COLUMNS", "TRACK_COLUMNS", "DemonstrationConfig", "Demonstrations", "HumanDataError",
-           "HumanPlace", "HumanPlaceModel", "Person", "Place", "Segment", "hull_distance", "load_events",
-           "load_or_simulate", "load_tracks", "simulate", "stationary_segments", "write_demonstrations"]
+__all__ = [
+    "EVENTS",
+    "EVENT_COLUMNS",
+    "TRACK_COLUMNS",
+    "DemonstrationConfig",
+    "Demonstrations",
+    "HumanDataError",
+    "HumanPlace",
+    "HumanPlaceModel",
+    "Person",
+    "Place",
+    "Segment",
+    "hull_distance",
+    "load_events",
+    "load_or_simulate",
+    "load_tracks",
+    "simulate",
+    "stationary_segments",
+    "write_demonstrations",
+]

@@ -61,10 +61,12 @@ def write_demonstrations(demos: Demonstrations, folder) -> tuple[pathlib.Path, p
     write killed part way leaves no pair that :func:`load_or_simulate` would trust.
     """
     folder = pathlib.Path(folder)
-    tracks = _csv_text(TRACK_COLUMNS, ([f"{row[0]:.3f}", int(row[1])] + [f"{v:.4f}" for v in row[2:]]
-                                       for row in demos.tracks))
-    events = _csv_text(EVENT_COLUMNS, ([f"{t:.3f}", oid, ev, f"{x:.4f}", f"{y:.4f}"]
-                                       for t, oid, ev, x, y in demos.events))
+    tracks = _csv_text(
+        TRACK_COLUMNS, ([f"{row[0]:.3f}", int(row[1])] + [f"{v:.4f}" for v in row[2:]] for row in demos.tracks)
+    )
+    events = _csv_text(
+        EVENT_COLUMNS, ([f"{t:.3f}", oid, ev, f"{x:.4f}", f"{y:.4f}"] for t, oid, ev, x, y in demos.events)
+    )
     tp, ep = folder / "tracks.csv", folder / "events.csv"
     (folder / MANIFEST).unlink(missing_ok=True)
     atomic_write_text(tp, tracks)
@@ -109,14 +111,18 @@ def _read_csv(path, columns, numeric):
                         if not math.isfinite(x):
                             raise HumanDataError(f"{path}: row {r}, column {c}: {shown(v)} is not finite")
                         if c in POSITION_COLUMNS and abs(x) > WORLD_HALF_SIZE:
-                            raise HumanDataError(f"{path}: row {r}, column {c}: {shown(v)} m is more than "
-                                                 f"{WORLD_HALF_SIZE:g} m from the world's origin")
+                            raise HumanDataError(
+                                f"{path}: row {r}, column {c}: {shown(v)} m is more than "
+                                f"{WORLD_HALF_SIZE:g} m from the world's origin"
+                            )
                         vals.append(x)
                     else:
                         vals.append(v)
                 if out and vals[0] < out[-1][0]:
-                    raise HumanDataError(f"{path}: row {r}, column time: {vals[0]} is earlier than the row "
-                                         f"before ({out[-1][0]}); timestamps must be sorted")
+                    raise HumanDataError(
+                        f"{path}: row {r}, column time: {vals[0]} is earlier than the row "
+                        f"before ({out[-1][0]}); timestamps must be sorted"
+                    )
                 out.append(vals)
     except FileError as e:
         raise HumanDataError(str(e)) from None
@@ -139,8 +145,10 @@ def load_tracks(path) -> np.ndarray:
     last: dict = {}
     for r, (t, person) in enumerate(tracks[:, :2], start=2):
         if person in last and t <= last[person]:
-            raise HumanDataError(f"{path}: row {r}, column time: person {person:g} is at {t:g} s again; each "
-                                 f"person's timestamps must increase")
+            raise HumanDataError(
+                f"{path}: row {r}, column time: person {person:g} is at {t:g} s again; each "
+                f"person's timestamps must increase"
+            )
         last[person] = t
     return tracks
 

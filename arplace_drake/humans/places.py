@@ -31,8 +31,9 @@ class Segment:
     heading: float
 
 
-def stationary_segments(tracks: np.ndarray, *, speed: float = 0.15, min_duration: float = 1.0,
-                        window: float = 0.4) -> list[Segment]:
+def stationary_segments(
+    tracks: np.ndarray, *, speed: float = 0.15, min_duration: float = 1.0, window: float = 0.4
+) -> list[Segment]:
     """Stretches where a person's (smoothed) speed stays below ``speed`` for ``min_duration``."""
     segments = []
     for pid in np.unique(tracks[:, 1]):
@@ -44,14 +45,21 @@ def stationary_segments(tracks: np.ndarray, *, speed: float = 0.15, min_duration
         k = min(max(int(window * rate), 1), len(t))
         # A moving mean over 2k+1 samples (edges padded), by a running sum: O(n) for any rate.
         c = np.cumsum(np.pad(xy, ((k + 1, k), (0, 0)), mode="edge"), axis=0)
-        smooth = (c[2 * k + 1:] - c[:-2 * k - 1]) / (2 * k + 1)
+        smooth = (c[2 * k + 1 :] - c[: -2 * k - 1]) / (2 * k + 1)
         v = np.linalg.norm(np.gradient(smooth, t, axis=0), axis=1)
         still = v < speed
         edges = np.flatnonzero(np.diff(np.concatenate([[0], still.astype(int), [0]])))
         for a, b in zip(edges[::2], edges[1::2]):
             if t[b - 1] - t[a] >= min_duration:
-                segments.append(Segment(int(pid), float(t[a]), float(t[b - 1]), xy[a:b].mean(axis=0),
-                                        float(np.angle(np.mean(np.exp(1j * tr[a:b, 4]))))))
+                segments.append(
+                    Segment(
+                        int(pid),
+                        float(t[a]),
+                        float(t[b - 1]),
+                        xy[a:b].mean(axis=0),
+                        float(np.angle(np.mean(np.exp(1j * tr[a:b, 4])))),
+                    )
+                )
     return segments
 
 
@@ -60,8 +68,8 @@ class Place:
     """A cluster of standing positions."""
 
     centre: np.ndarray
-    members: list          # indices of segments
-    actions: dict          # event name -> count of events attributed here
+    members: list  # indices of segments
+    actions: dict  # event name -> count of events attributed here
 
 
 class HumanPlaceModel:
@@ -84,14 +92,20 @@ class HumanPlaceModel:
         if not self.segments_:
             raise HumanDataError("no stationary segment in the stream: nobody stood still for 1 s")
         X = np.array([s.xy for s in self.segments_])
-        labels = (np.zeros(len(X), int) if len(X) == 1 else AgglomerativeClustering(
-            n_clusters=None, distance_threshold=self.cluster_distance, linkage="complete").fit_predict(X))
-        self.places_ = [Place(X[labels == c].mean(axis=0), list(np.flatnonzero(labels == c)), {})
-                        for c in np.unique(labels)]
+        labels = (
+            np.zeros(len(X), int)
+            if len(X) == 1
+            else AgglomerativeClustering(
+                n_clusters=None, distance_threshold=self.cluster_distance, linkage="complete"
+            ).fit_predict(X)
+        )
+        self.places_ = [
+            Place(X[labels == c].mean(axis=0), list(np.flatnonzero(labels == c)), {}) for c in np.unique(labels)
+        ]
         self.labels_ = labels
         # Attribute events: the segment overlapping the event whose hand came nearest the object.
-        self.attributions_ = []       # (event index, segment index) or (event index, None)
-        samples = []                  # (event, object xy, standing xy, heading)
+        self.attributions_ = []  # (event index, segment index) or (event index, None)
+        samples = []  # (event, object xy, standing xy, heading)
         by_person = {pid: tracks[tracks[:, 1] == pid] for pid in np.unique(tracks[:, 1])}
         for e, (t, _, ev, ox, oy) in enumerate(events):
             best, best_d = None, self.hand_radius
@@ -155,7 +169,7 @@ class HumanPlace:
         if len(self.positions) < 3:
             raise HumanDataError(f"a human place needs at least 3 standing positions, got {len(self.positions)}")
         hull = ConvexHull(self.positions)
-        self.hull = self.positions[hull.vertices]            # counter-clockwise
+        self.hull = self.positions[hull.vertices]  # counter-clockwise
 
     def distance(self, points: np.ndarray) -> np.ndarray:
         """Distance of points (relative to the cup) to the hull; 0 inside."""
@@ -167,8 +181,8 @@ def hull_distance(points: np.ndarray, hull: np.ndarray) -> np.ndarray:
     P = np.atleast_2d(np.asarray(points, float))
     A = np.asarray(hull, float)
     B = np.roll(A, -1, axis=0)
-    E = B - A                                                     # (M, 2)
-    W = P[:, None, :] - A[None]                                   # (N, M, 2)
+    E = B - A  # (M, 2)
+    W = P[:, None, :] - A[None]  # (N, M, 2)
     cross = E[None, :, 0] * W[..., 1] - E[None, :, 1] * W[..., 0]
     inside = np.all(cross >= -1e-12, axis=1)
     t = np.clip(np.sum(W * E[None], axis=2) / np.maximum(np.sum(E * E, axis=1), 1e-18)[None], 0.0, 1.0)

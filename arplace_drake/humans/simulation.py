@@ -19,9 +19,9 @@ from arplace_drake.table import TABLE_HEIGHT, TABLE_SIZE, training_tasks
 # Haslegrave, "Bodyspace", 3rd ed., 2006, Table 10.1, British adults 19-65).
 STATURE = {"m": (1.740, 0.070), "f": (1.610, 0.062)}
 # Body proportions as shares of stature (Bodyspace, same table; Drillis & Contini 1966):
-SHOULDER_HEIGHT = 0.818        # acromion height, standing
-FORWARD_GRIP_REACH = 0.440     # shoulder to the centre of the gripping hand, arm straight forward
-SHOULDER_HALF_WIDTH = 0.13     # half the bi-acromial breadth, share of stature (about 0.22 m)
+SHOULDER_HEIGHT = 0.818  # acromion height, standing
+FORWARD_GRIP_REACH = 0.440  # shoulder to the centre of the gripping hand, arm straight forward
+SHOULDER_HALF_WIDTH = 0.13  # half the bi-acromial breadth, share of stature (about 0.22 m)
 # Comfortable reach: people grasp with the arm at most this share of its full extension.
 COMFORT = 0.85
 # Distance people keep between their body centre and the table edge, metres.
@@ -76,7 +76,6 @@ def standing_place(person: Person, cup_xy, table_edge_y: float, rng: np.random.G
     return stand, heading
 
 
-
 @dataclasses.dataclass
 class DemonstrationConfig:
     """What the demonstration simulator records."""
@@ -107,8 +106,8 @@ class DemonstrationConfig:
 class Demonstrations:
     """A simulated stream and its ground truth."""
 
-    tracks: np.ndarray               # (N, 8) in TRACK_COLUMNS order
-    events: list                     # (time, object_id, event, x, y)
+    tracks: np.ndarray  # (N, 8) in TRACK_COLUMNS order
+    events: list  # (time, object_id, event, x, y)
     # Ground truth: per event, the person and the true standing position.
     truth: list
 
@@ -160,14 +159,22 @@ def simulate(config: DemonstrationConfig | None = None) -> Demonstrations:
                     moving_heading = math.atan2(d[1], d[0])
             hand = _hand(person, p, moving_heading, cup, (i - len(path)) / max(n_stay, 1) if phase_stay else None)
             noise = rng.normal(0.0, config.position_noise, 2)
-            rows.append([t, pid, p[0] + noise[0], p[1] + noise[1],
-                         moving_heading + rng.normal(0.0, config.heading_noise), *(hand + rng.normal(0, 0.01, 3))])
+            rows.append(
+                [
+                    t,
+                    pid,
+                    p[0] + noise[0],
+                    p[1] + noise[1],
+                    moving_heading + rng.normal(0.0, config.heading_noise),
+                    *(hand + rng.normal(0, 0.01, 3)),
+                ]
+            )
             if phase_stay and kind == "demo" and i == len(path) + n_stay // 2:
                 ev = "put_down" if rng.random() < config.put_down_share else "picked_up"
                 events.append((t, f"cup{len(events)}", ev, float(cup[0]), float(cup[1])))
                 truth.append({"person_id": pid, "stand": stand.tolist(), "cup": list(cup), "event": ev})
             t += dt
-        t += rng.uniform(1.0, 3.0)         # nobody in view between visits
+        t += rng.uniform(1.0, 3.0)  # nobody in view between visits
     return Demonstrations(np.array(rows, float), events, truth)
 
 
@@ -178,5 +185,5 @@ def _hand(person: Person, stand, heading, cup, phase):
     if phase is None or cup is None:
         return rest
     target = np.array([cup[0], cup[1], TABLE_HEIGHT + 0.05])
-    s = math.sin(math.pi * min(max(phase, 0.0), 1.0))     # out and back
+    s = math.sin(math.pi * min(max(phase, 0.0), 1.0))  # out and back
     return rest + (target - rest) * s

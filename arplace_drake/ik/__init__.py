@@ -3,5 +3,17 @@
 from arplace_drake.ik.chain import PRISMATIC, REVOLUTE, ChainError, KinematicChain, chain_from_plant
 from arplace_drake.ik.solver import APPROACH, POSE, TOL_ANGLE, TOL_POSITION, NumericIk, fk_batch, solve_batch
 
-__all__ = ["APPROACH", "POSE", "PRISMATIC", "REVOLUTE", "TOL_ANGLE", "TOL_POSITION", "ChainError", "KinematicChain",
-           "NumericIk", "chain_from_plant", "fk_batch", "solve_batch"]
+__all__ = [
+    "APPROACH",
+    "POSE",
+    "PRISMATIC",
+    "REVOLUTE",
+    "TOL_ANGLE",
+    "TOL_POSITION",
+    "ChainError",
+    "KinematicChain",
+    "NumericIk",
+    "chain_from_plant",
+    "fk_batch",
+    "solve_batch",
+]

@@ -76,17 +76,20 @@ def chain_from_plant(plant, mount_frame, tcp_frame, joint_names=None) -> Kinemat
     Raises:
         ChainError: T is not below A, or a joint on the path is neither revolute, prismatic nor a weld.
     """
-    path = []                                   # joints from T's body up to A's body
+    path = []  # joints from T's body up to A's body
     body = tcp_frame.body()
     while body.index() != mount_frame.body().index():
-        joints = [plant.get_joint(j) for j in plant.GetJointIndices() if
-                  plant.get_joint(j).child_body().index() == body.index()]
-        if not joints:                          # the world, or a free body: A was not on the way up
+        joints = [
+            plant.get_joint(j)
+            for j in plant.GetJointIndices()
+            if plant.get_joint(j).child_body().index() == body.index()
+        ]
+        if not joints:  # the world, or a free body: A was not on the way up
             raise ChainError(f"the TCP frame {tcp_frame.name()} is not below the mount frame {mount_frame.name()}")
         path.append(joints[0])
         body = joints[0].parent_body()
     path.reverse()
-    fixed = np.linalg.inv(_pose(mount_frame.GetFixedPoseInBodyFrame()))        # A -> its body
+    fixed = np.linalg.inv(_pose(mount_frame.GetFixedPoseInBodyFrame()))  # A -> its body
     X_pre, axes, kinds, names, lower, upper = [], [], [], [], [], []
     for j in path:
         X_PF = _pose(j.frame_on_parent().GetFixedPoseInBodyFrame())
@@ -99,8 +102,10 @@ def chain_from_plant(plant, mount_frame, tcp_frame, joint_names=None) -> Kinemat
         elif isinstance(j, PrismaticJoint):
             axis, kind = np.asarray(j.translation_axis(), float), PRISMATIC
         else:
-            raise ChainError(f"joint {j.name()} on the arm's chain is a {j.type_name()} joint; only revolute, "
-                             f"prismatic and weld joints are supported")
+            raise ChainError(
+                f"joint {j.name()} on the arm's chain is a {j.type_name()} joint; only revolute, "
+                f"prismatic and weld joints are supported"
+            )
         X_pre.append(fixed @ X_PF)
         axes.append(axis / np.linalg.norm(axis))
         kinds.append(kind)
@@ -112,8 +117,9 @@ def chain_from_plant(plant, mount_frame, tcp_frame, joint_names=None) -> Kinemat
         raise ChainError(f"no moving joint between {mount_frame.name()} and {tcp_frame.name()}")
     X_post = fixed @ _pose(tcp_frame.GetFixedPoseInBodyFrame())
     if joint_names is not None and list(joint_names) != names:
-        raise ChainError(f"the joints between {mount_frame.name()} and {tcp_frame.name()} are {names}, "
-                         f"not {list(joint_names)}")
+        raise ChainError(
+            f"the joints between {mount_frame.name()} and {tcp_frame.name()} are {names}, not {list(joint_names)}"
+        )
     lower, upper = np.array(lower), np.array(upper)
     # Unlimited revolute joints get one turn each way: IK needs a box to sample starts in.
     lower = np.where(np.isfinite(lower), lower, -2 * np.pi)

@@ -224,7 +224,7 @@ def _solve_one(target, q0, mode, X_pre, axes, kinds, X_post, lower, upper, max_i
             break
         if it - mark >= STALL_ITERATIONS:
             if cost > (1.0 - STALL_GAIN) * mark_cost:
-                break                                   # under STALL_GAIN better in STALL_ITERATIONS: stuck
+                break  # under STALL_GAIN better in STALL_ITERATIONS: stuck
             mark, mark_cost = it, cost
         if mode == APPROACH:
             A = np.empty((5, n))
@@ -249,13 +249,14 @@ def _solve_one(target, q0, mode, X_pre, axes, kinds, X_post, lower, upper, max_i
         else:
             lam = min(lam * 4.0, 2.0)
             if lam >= 2.0 and cost - cost_new < 1e-12:
-                break                                       # stuck: no descent even with heavy damping
+                break  # stuck: no descent even with heavy damping
     return q, ep, ea
 
 
 @numba.njit(parallel=True, cache=True)
-def solve_batch(targets, seeds, n_seeds, mode, X_pre, axes, kinds, X_post, lower, upper, max_iterations,
-                give_up_after, give_up_cost):
+def solve_batch(
+    targets, seeds, n_seeds, mode, X_pre, axes, kinds, X_post, lower, upper, max_iterations, give_up_after, give_up_cost
+):
     """Each target from its starts in order until one converges.
 
     Args:
@@ -284,11 +285,21 @@ def solve_batch(targets, seeds, n_seeds, mode, X_pre, axes, kinds, X_post, lower
     for k in numba.prange(N):
         best = 1e300
         for s in range(n_seeds[k]):
-            q, ep, ea = _solve_one(np.ascontiguousarray(targets[k]), np.ascontiguousarray(seeds[k, s]), mode, X_pre,
-                                   axes, kinds, X_post, lower, upper, max_iterations)
+            q, ep, ea = _solve_one(
+                np.ascontiguousarray(targets[k]),
+                np.ascontiguousarray(seeds[k, s]),
+                mode,
+                X_pre,
+                axes,
+                kinds,
+                X_post,
+                lower,
+                upper,
+                max_iterations,
+            )
             c = ep + ANGLE_WEIGHT * ea
             converged = ep < TOL_POSITION and ea < TOL_ANGLE
-            if c < best or converged:           # a converged start wins even over a lower cost that did not
+            if c < best or converged:  # a converged start wins even over a lower cost that did not
                 best = c
                 Q[k], errs[k, 0], errs[k, 1] = q, ep, ea
             if converged:
@@ -310,6 +321,7 @@ class NumericIk:
 
     def __init__(self, chain: KinematicChain, n_samples: int = 200_000, seed: int = 0):
         from scipy.spatial import cKDTree
+
         self.chain = chain
         self._args = (chain.X_pre, chain.axes, chain.kinds, chain.X_post)
         rng = np.random.default_rng(seed)
@@ -329,11 +341,29 @@ class NumericIk:
         _, idx = self._tree.query(np.hstack([T[:, :3, 3], 0.1 * T[:, :3, 2]]), k=k)
         return self.samples[np.asarray(idx).reshape(len(T), k)]
 
-    def solve(self, targets, starts, mode: int = POSE, max_iterations: int = MAX_ITERATIONS, *,
-              give_up_after: int = 1_000_000, give_up_cost: float = np.inf):
+    def solve(
+        self,
+        targets,
+        starts,
+        mode: int = POSE,
+        max_iterations: int = MAX_ITERATIONS,
+        *,
+        give_up_after: int = 1_000_000,
+        give_up_cost: float = np.inf,
+    ):
         """Solves targets (N, 4, 4) from starts (N, S, n); returns (Q, errors, ok) as :func:`solve_batch`."""
         T = np.ascontiguousarray(np.asarray(targets, float).reshape(-1, 4, 4))
         S = np.ascontiguousarray(np.asarray(starts, float).reshape(len(T), -1, self.chain.n))
         counts = np.full(len(T), S.shape[1], np.int64)
-        return solve_batch(T, S, counts, mode, *self._args, self.chain.lower, self.chain.upper, max_iterations,
-                           give_up_after, give_up_cost)
+        return solve_batch(
+            T,
+            S,
+            counts,
+            mode,
+            *self._args,
+            self.chain.lower,
+            self.chain.upper,
+            max_iterations,
+            give_up_after,
+            give_up_cost,
+        )

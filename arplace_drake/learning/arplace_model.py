@@ -34,8 +34,10 @@ class ArplaceModel:
             raise PdmError("an ARPLACE model needs the PDM of at least one arm")
         for arm, pdm in self.pdms.items():
             if not isinstance(pdm, PointDistributionModel) or not hasattr(pdm, "W_"):
-                raise PdmError(f"the ARPLACE model's arm {shown(arm)} needs a fitted PointDistributionModel, "
-                               f"not {type(pdm).__name__}")
+                raise PdmError(
+                    f"the ARPLACE model's arm {shown(arm)} needs a fitted PointDistributionModel, "
+                    f"not {type(pdm).__name__}"
+                )
 
     @classmethod
     def of(cls, model: ArplaceModel | PointDistributionModel) -> ArplaceModel:
@@ -44,8 +46,9 @@ class ArplaceModel:
             return model
         if isinstance(model, PointDistributionModel):
             return cls({"": model})
-        raise TypeError(f"an ARPLACE model is an ArplaceModel or a fitted PointDistributionModel, "
-                        f"not {type(model).__name__}")
+        raise TypeError(
+            f"an ARPLACE model is an ArplaceModel or a fitted PointDistributionModel, not {type(model).__name__}"
+        )
 
     @property
     def arms(self) -> list[str]:
@@ -69,8 +72,10 @@ class ArplaceModel:
             ArplaceError: a model of several arms (save each arm's model on its own).
         """
         if self.several:
-            raise ArplaceError(f"{path}: an ARPLACE model of several arms ({', '.join(self.arms)}) is saved one arm "
-                               f"at a time: ArplaceModel({{arm: pdm}}, calibration).save(...) for each")
+            raise ArplaceError(
+                f"{path}: an ARPLACE model of several arms ({', '.join(self.arms)}) is saved one arm "
+                f"at a time: ArplaceModel({{arm: pdm}}, calibration).save(...) for each"
+            )
         extra = {"calibration": self.calibration.to_dict()} if self.calibration is not None else {}
         self.first.save(path, extra=extra)
 

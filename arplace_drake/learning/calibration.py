@@ -37,8 +37,9 @@ def _isotonic(u, y) -> tuple[list, list]:
     """
     u, y = np.asarray(u, float), np.asarray(y, float)
     if len(u) < 10 or len(np.unique(y)) < 2:
-        raise CalibrationError(f"a calibration needs at least 10 trials with both outcomes, got {len(u)} "
-                               f"({int(y.sum())} successes)")
+        raise CalibrationError(
+            f"a calibration needs at least 10 trials with both outcomes, got {len(u)} ({int(y.sum())} successes)"
+        )
     fitted = IsotonicRegression(y_min=0.0, y_max=1.0, out_of_bounds="clip").fit_transform(u, y)
     levels = np.unique(fitted)
     centres = np.array([u[fitted == v].mean() for v in levels])
@@ -91,14 +92,19 @@ class MapCalibration:
         except (TypeError, ValueError) as e:
             raise CalibrationError(f"not a map calibration ({e})") from None
         cx, cy, gx, gy = arrays
-        ok = (np.isfinite(c.blur) and 0 <= c.blur <= 0.5 and all(np.all(np.isfinite(a)) and a.ndim == 1 and len(a)
-                                                                for a in arrays)
-              and len(cx) == len(cy) and len(gx) == len(gy)
-              and all(np.all(np.diff(a) >= 0) for a in arrays)
-              and all(np.all((a >= 0) & (a <= 1)) for a in (cy, gy)))
+        ok = (
+            np.isfinite(c.blur)
+            and 0 <= c.blur <= 0.5
+            and all(np.all(np.isfinite(a)) and a.ndim == 1 and len(a) for a in arrays)
+            and len(cx) == len(cy)
+            and len(gx) == len(gy)
+            and all(np.all(np.diff(a) >= 0) for a in arrays)
+            and all(np.all((a >= 0) & (a <= 1)) for a in (cy, gy))
+        )
         if not ok:
-            raise CalibrationError("not a map calibration: breakpoints must be finite, increasing, and the "
-                                   "probabilities in [0, 1]")
+            raise CalibrationError(
+                "not a map calibration: breakpoints must be finite, increasing, and the probabilities in [0, 1]"
+            )
         return c
 
 
@@ -110,14 +116,23 @@ def expected_calibration_error(predicted, outcome, bins: int = 10) -> float:
     """
     p, y = np.asarray(predicted, float), np.asarray(outcome, float)
     idx = np.minimum((p * bins).astype(int), bins - 1)
-    return float(sum(np.mean(idx == b) * abs(p[idx == b].mean() - y[idx == b].mean())
-                     for b in range(bins) if np.any(idx == b)))
+    return float(
+        sum(np.mean(idx == b) * abs(p[idx == b].mean() - y[idx == b].mean()) for b in range(bins) if np.any(idx == b))
+    )
 
 
 def reliability(predicted, outcome, bins: int = 10) -> list[dict]:
     """The reliability diagram's bins: range, trials, mean prediction, success rate."""
     p, y = np.asarray(predicted, float), np.asarray(outcome, float)
     idx = np.minimum((p * bins).astype(int), bins - 1)
-    return [{"low": b / bins, "high": (b + 1) / bins, "trials": int(np.sum(idx == b)),
-             "predicted": round(float(p[idx == b].mean()), 4), "realized": round(float(y[idx == b].mean()), 4)}
-            for b in range(bins) if np.any(idx == b)]
+    return [
+        {
+            "low": b / bins,
+            "high": (b + 1) / bins,
+            "trials": int(np.sum(idx == b)),
+            "predicted": round(float(p[idx == b].mean()), 4),
+            "realized": round(float(y[idx == b].mean()), 4),
+        }
+        for b in range(bins)
+        if np.any(idx == b)
+    ]

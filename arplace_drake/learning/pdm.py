@@ -93,11 +93,11 @@ class PointDistributionModel(BaseEstimator):
             raise PdmError(f"a PDM needs at least 3 boundaries, got {len(T)}")
         pts = [resample_closed(b, self.n_points) for b in boundaries]
         ref = pts[0]
-        for _ in range(5):                       # align to the mean, then re-estimate it
+        for _ in range(5):  # align to the mean, then re-estimate it
             pts = [align(ref, p) for p in pts]
             ref = np.mean(pts, axis=0)
-        self.points_ = np.array(pts)                                   # (K, n, 2)
-        H = np.concatenate([self.points_[:, :, 0], self.points_[:, :, 1]], axis=1)   # (K, 2n)
+        self.points_ = np.array(pts)  # (K, n, 2)
+        H = np.concatenate([self.points_[:, :, 0], self.points_[:, :, 1]], axis=1)  # (K, 2n)
         self.mean_ = H.mean(axis=0)
         evals, evecs = np.linalg.eigh(np.cov(H, rowvar=False))
         order = np.argsort(evals)[::-1]
@@ -105,13 +105,17 @@ class PointDistributionModel(BaseEstimator):
         self.explained_variance_ratio_ = evals / evals.sum() if evals.sum() > 0 else evals
         self.n_modes_ = int(np.searchsorted(np.cumsum(self.explained_variance_ratio_), self.variance_kept - 1e-12) + 1)
         self.n_modes_ = min(self.n_modes_, len(T) - 1)
-        self.P_ = evecs[:, :self.n_modes_]
-        self.B_ = (H - self.mean_) @ self.P_                         # (K, m)
+        self.P_ = evecs[:, : self.n_modes_]
+        self.B_ = (H - self.mean_) @ self.P_  # (K, m)
         A = np.column_stack([np.ones(len(T)), T])
-        self.W_, *_ = np.linalg.lstsq(A, self.B_, rcond=None)         # (3, m)
+        self.W_, *_ = np.linalg.lstsq(A, self.B_, rcond=None)  # (3, m)
         self.T_min_, self.T_max_ = T.min(axis=0), T.max(axis=0)
-        self.correlations_ = np.array([[abs(np.corrcoef(self.B_[:, j], T[:, i])[0, 1]) if T[:, i].std() > 0 else 0.0
-                                        for i in range(2)] for j in range(self.n_modes_)])
+        self.correlations_ = np.array(
+            [
+                [abs(np.corrcoef(self.B_[:, j], T[:, i])[0, 1]) if T[:, i].std() > 0 else 0.0 for i in range(2)]
+                for j in range(self.n_modes_)
+            ]
+        )
         return self
 
     def outside_range(self, T) -> np.ndarray:
@@ -133,8 +137,11 @@ class PointDistributionModel(BaseEstimator):
             raise PdmError(f"task parameters must be finite, not {T[~np.isfinite(T).all(axis=1)][:3].tolist()}")
         lo, hi = self.T_min_ - self.extrapolation_margin, self.T_max_ + self.extrapolation_margin
         if np.any(T < lo) or np.any(T > hi):
-            warnings.warn(f"task parameters outside the training range {self.T_min_.tolist()}..{self.T_max_.tolist()} "
-                          f"(+-{self.extrapolation_margin} m) are clipped to it", stacklevel=2)
+            warnings.warn(
+                f"task parameters outside the training range {self.T_min_.tolist()}..{self.T_max_.tolist()} "
+                f"(+-{self.extrapolation_margin} m) are clipped to it",
+                stacklevel=2,
+            )
             T = np.clip(T, lo, hi)
         b = np.column_stack([np.ones(len(T)), T]) @ self.W_
         H = self.mean_ + b @ self.P_.T
@@ -147,12 +154,19 @@ class PointDistributionModel(BaseEstimator):
         """Writes the fitted model to one .npz file, atomically, with ``extra`` metadata (JSON) beside it."""
         if not hasattr(self, "W_"):
             raise PdmError("only a fitted PointDistributionModel can be saved")
-        meta = {**(extra or {}), "format": FORMAT, "version": FORMAT_VERSION, "n_points": self.n_points,
-                "variance_kept": self.variance_kept, "extrapolation_margin": self.extrapolation_margin,
-                "n_modes": self.n_modes_}
+        meta = {
+            **(extra or {}),
+            "format": FORMAT,
+            "version": FORMAT_VERSION,
+            "n_points": self.n_points,
+            "variance_kept": self.variance_kept,
+            "extrapolation_margin": self.extrapolation_margin,
+            "n_modes": self.n_modes_,
+        }
         buf = io.BytesIO()
-        np.savez_compressed(buf, meta=np.frombuffer(json.dumps(meta).encode(), np.uint8),
-                            **{k: getattr(self, k) for k in _FITTED})
+        np.savez_compressed(
+            buf, meta=np.frombuffer(json.dumps(meta).encode(), np.uint8), **{k: getattr(self, k) for k in _FITTED}
+        )
         atomic_write(path, buf.getvalue())
 
     @classmethod
@@ -172,14 +186,16 @@ class PointDistributionModel(BaseEstimator):
                 holds arrays that are not finite or do not fit together.
         """
         try:
-            arrays = read_npz(path, "PDM file", {k: MAX_MEMBER_BYTES for k in ("meta", *_FITTED)},
-                              max_file_bytes=MAX_FILE_BYTES)
+            arrays = read_npz(
+                path, "PDM file", {k: MAX_MEMBER_BYTES for k in ("meta", *_FITTED)}, max_file_bytes=MAX_FILE_BYTES
+            )
             meta = json.loads(arrays.pop("meta").tobytes().decode())
         except FileError as e:
             raise PdmError(str(e)) from None
-        except Exception as e:          # zipfile, zlib and numpy raise many kinds on damaged bytes
-            raise PdmError(f"{path} is not a readable PDM file (corrupted or truncated?): "
-                           f"{type(e).__name__}: {reason(e)}") from None
+        except Exception as e:  # zipfile, zlib and numpy raise many kinds on damaged bytes
+            raise PdmError(
+                f"{path} is not a readable PDM file (corrupted or truncated?): {type(e).__name__}: {reason(e)}"
+            ) from None
         if not isinstance(meta, dict) or meta.get("format") != FORMAT or meta.get("version") != FORMAT_VERSION:
             raise PdmError(f"{path} is not a PDM file of version {FORMAT_VERSION}")
         try:
@@ -193,12 +209,21 @@ class PointDistributionModel(BaseEstimator):
             setattr(pdm, k, v)
         n, m = pdm.n_points, pdm.n_modes_
         K = len(pdm.points_)
-        shapes = {"points_": (K, n, 2), "mean_": (2 * n,), "P_": (2 * n, m), "B_": (K, m), "W_": (3, m),
-                  "T_min_": (2,), "T_max_": (2,), "correlations_": (m, 2)}
+        shapes = {
+            "points_": (K, n, 2),
+            "mean_": (2 * n,),
+            "P_": (2 * n, m),
+            "B_": (K, m),
+            "W_": (3, m),
+            "T_min_": (2,),
+            "T_max_": (2,),
+            "correlations_": (m, 2),
+        }
         for k, shape in shapes.items():
             if getattr(pdm, k).shape != shape:
-                raise PdmError(f"{path} holds arrays of inconsistent shapes: {k} is {getattr(pdm, k).shape}, "
-                               f"expected {shape}")
+                raise PdmError(
+                    f"{path} holds arrays of inconsistent shapes: {k} is {getattr(pdm, k).shape}, expected {shape}"
+                )
         if pdm.explained_variance_ratio_.ndim != 1 or not n >= 1 or not 1 <= m <= 2 * n:
             raise PdmError(f"{path} holds arrays of inconsistent shapes")
         check_fitted_values(pdm, str(path))
@@ -226,8 +251,10 @@ def check_fitted_values(pdm: PointDistributionModel, where: str) -> None:
     if not 0.0 < pdm.variance_kept <= 1.0:
         raise PdmError(f"{where}: variance_kept must be in (0, 1], not {pdm.variance_kept:g}")
     if np.any(pdm.T_min_ > pdm.T_max_):
-        raise PdmError(f"{where}: T_min_ {pdm.T_min_.tolist()} exceeds T_max_ {pdm.T_max_.tolist()} (the training "
-                       f"range of cup positions is empty)")
+        raise PdmError(
+            f"{where}: T_min_ {pdm.T_min_.tolist()} exceeds T_max_ {pdm.T_max_.tolist()} (the training "
+            f"range of cup positions is empty)"
+        )
     for k in ("points_", "mean_", "T_min_", "T_max_"):
         if np.abs(getattr(pdm, k)).max() > MAX_PDM_POSITION:
             raise PdmError(f"{where}: array {k} holds positions beyond {MAX_PDM_POSITION:g} m")

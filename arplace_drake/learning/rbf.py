@@ -19,7 +19,7 @@ class BoundaryError(ArplaceError, ValueError):
 
 def rbf_svc(sigma: float, C: float) -> SVC:
     """An unfitted RBF-SVC with kernel width sigma (gamma = 1 / (2 sigma^2)) and cost C."""
-    return SVC(kernel="rbf", gamma=1.0 / (2.0 * sigma ** 2), C=C)
+    return SVC(kernel="rbf", gamma=1.0 / (2.0 * sigma**2), C=C)
 
 
 def two_classes(y) -> np.ndarray:
@@ -29,8 +29,9 @@ def two_classes(y) -> np.ndarray:
         raise ValueError(f"only two classes (success, failure) are supported, got {len(classes)}")
     if len(classes) < 2:
         kind = "succeeded" if len(classes) and bool(classes[0]) else "failed"
-        raise BoundaryError(f"all {len(y)} trials {kind}: a boundary needs successes and failures "
-                            f"(only one class: {classes.tolist()})")
+        raise BoundaryError(
+            f"all {len(y)} trials {kind}: a boundary needs successes and failures (only one class: {classes.tolist()})"
+        )
     return classes
 
 

@@ -34,8 +34,14 @@ class SvmBoundary(ClassifierMixin, BaseEstimator):
             box's edge there.
     """
 
-    def __init__(self, sigma: float = 0.03, C: float = 20.0, resolution: float = 0.01, margin: float = 0.15,
-                 open_regions: str = "raise"):
+    def __init__(
+        self,
+        sigma: float = 0.03,
+        C: float = 20.0,
+        resolution: float = 0.01,
+        margin: float = 0.15,
+        open_regions: str = "raise",
+    ):
         self.sigma = sigma
         self.C = C
         self.resolution = resolution
@@ -91,8 +97,10 @@ class SvmBoundary(ClassifierMixin, BaseEstimator):
         F = self.decision_function(G.reshape(-1, 2)).reshape(G.shape[:2])
         if (F[0] > 0).any() or (F[-1] > 0).any() or (F[:, 0] > 0).any() or (F[:, -1] > 0).any():
             if self.open_regions == "raise":
-                raise BoundaryError("the success region reaches the edge of the sampled area: the boundary "
-                                    "is not closed (sample a larger area)")
+                raise BoundaryError(
+                    "the success region reaches the edge of the sampled area: the boundary "
+                    "is not closed (sample a larger area)"
+                )
             outside = np.any((G < self.data_lower_) | (G > self.data_upper_), axis=-1)
             F = np.where(outside, np.minimum(F, -1e-6), F)
         lines = contourpy.contour_generator(xs, ys, F).lines(0.0)

@@ -9,18 +9,34 @@
 
 from arplace_drake.robot.arm import Arm
 from arplace_drake.robot.description import (
-                                             BUILTIN,
-                                             ArmDescription,
-                                             BaseDescription,
-                                             Footprint,
-                                             GripperDescription,
-                                             ModelFile,
-                                             Rectangle,
-                                             RobotDescription,
+    BUILTIN,
+    ArmDescription,
+    BaseDescription,
+    Footprint,
+    GripperDescription,
+    ModelFile,
+    Rectangle,
+    RobotDescription,
 )
 from arplace_drake.robot.loaded import GRASP_HEIGHT, Robot, load_robot, make_robot
 from arplace_drake.robot.plant import AddRobot, ArmModel, MakeArmPlant, RobotModels
 
-__all__ = ["BUILTIN", "GRASP_HEIGHT", "AddRobot", "Arm", "ArmDescription", "ArmModel", "BaseDescription",
-           "Footprint", "GripperDescription", "MakeArmPlant", "ModelFile", "Rectangle", "Robot",
-           "RobotDescription", "RobotModels", "load_robot", "make_robot"]
+__all__ = [
+    "BUILTIN",
+    "GRASP_HEIGHT",
+    "AddRobot",
+    "Arm",
+    "ArmDescription",
+    "ArmModel",
+    "BaseDescription",
+    "Footprint",
+    "GripperDescription",
+    "MakeArmPlant",
+    "ModelFile",
+    "Rectangle",
+    "Robot",
+    "RobotDescription",
+    "RobotModels",
+    "load_robot",
+    "make_robot",
+]

@@ -79,8 +79,13 @@ class Arm:
     def fk_of_chain(self, q) -> np.ndarray:
         """TCP poses X_AT (..., 4, 4) by the chain read from the model (numerically)."""
         q = np.asarray(q, float)
-        X = fk_batch(np.ascontiguousarray(q.reshape(-1, self.dof)), self.chain.X_pre, self.chain.axes,
-                     self.chain.kinds, self.chain.X_post)
+        X = fk_batch(
+            np.ascontiguousarray(q.reshape(-1, self.dof)),
+            self.chain.X_pre,
+            self.chain.axes,
+            self.chain.kinds,
+            self.chain.X_post,
+        )
         return X.reshape(q.shape[:-1] + (4, 4))
 
     def approach_paths(self, poses: np.ndarray) -> list[tuple[float, int, np.ndarray]]:
@@ -93,7 +98,7 @@ class Arm:
         """
         poses = np.asarray(poses, float)
         if self.closed_form:
-            q, ok = kinematics.inverse_kinematics(poses)              # (n, 8, 6)
+            q, ok = kinematics.inverse_kinematics(poses)  # (n, 8, 6)
             families = [q[:, b] for b in range(8) if ok[:, b].all()]
             keys = [b for b in range(8) if ok[:, b].all()]
         else:
@@ -108,7 +113,7 @@ class Arm:
     def _numeric_families(self, poses: np.ndarray) -> list[np.ndarray]:
         ik = self.numeric
         if np.linalg.norm(poses[:, :3, 3], axis=1).max() > self.reach + 0.01:
-            return []                                              # beyond the arm's reach
+            return []  # beyond the arm's reach
         starts = np.vstack([self.tuck[None], ik.sample_starts(poses[:1], NUMERIC_STARTS)[0]])
         Q, _, ok = ik.solve(np.repeat(poses[:1], len(starts), axis=0), starts[:, None], POSE, NUMERIC_ITERATIONS)
         first = []
@@ -118,11 +123,11 @@ class Arm:
         if not first:
             return []
         cur, steps, alive = np.array(first), [np.array(first)], np.ones(len(first), bool)
-        for pose in poses[1:]:                # continue each family along the approach, warm-started
+        for pose in poses[1:]:  # continue each family along the approach, warm-started
             cur, _, ok = ik.solve(np.repeat(pose[None], len(cur), axis=0), cur[:, None], POSE)
             alive &= ok
             steps.append(cur)
-        paths = np.stack(steps, axis=1)                                # (families, n, dof)
+        paths = np.stack(steps, axis=1)  # (families, n, dof)
         return [p for p, a in zip(paths, alive) if a]
 
     def ik_near(self, X_AT: np.ndarray, q_near: np.ndarray) -> np.ndarray | None:

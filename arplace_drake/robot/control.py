@@ -57,8 +57,15 @@ def AddRobotPdControl(builder: DiagramBuilder, plant, models) -> RobotPd:
     fingers = {j for a in desc.arms for j in a.gripper.finger_joints}
     instances = models.robot_instances.all()
     # The robot's position vector here: its one-DOF joints, in the plant's position order.
-    joints = sorted((plant.get_joint(j) for m in instances for j in plant.GetJointIndices(m)
-                     if plant.get_joint(j).num_positions() == 1), key=lambda j: j.position_start())
+    joints = sorted(
+        (
+            plant.get_joint(j)
+            for m in instances
+            for j in plant.GetJointIndices(m)
+            if plant.get_joint(j).num_positions() == 1
+        ),
+        key=lambda j: j.position_start(),
+    )
     starts = [j.position_start() for j in joints]
     n = len(joints)
     q0 = plant.GetDefaultPositions()[starts]
@@ -72,8 +79,13 @@ def AddRobotPdControl(builder: DiagramBuilder, plant, models) -> RobotPd:
         D = np.zeros((2 * len(acts), 2 * n))
         for r, act in enumerate(acts):
             name = act.joint().name()
-            kp, kd = ((FINGER_KP, FINGER_KD) if name in fingers else
-                      (BASE_KP, BASE_KD) if name in desc.base.joints else (ARM_KP, ARM_KD))
+            kp, kd = (
+                (FINGER_KP, FINGER_KD)
+                if name in fingers
+                else (BASE_KP, BASE_KD)
+                if name in desc.base.joints
+                else (ARM_KP, ARM_KD)
+            )
             act.set_controller_gains(PdControllerGains(p=kp, d=kd))
             c = starts.index(act.joint().position_start())
             D[r, c] = D[len(acts) + r, n + c] = 1.0
@@ -81,15 +93,23 @@ def AddRobotPdControl(builder: DiagramBuilder, plant, models) -> RobotPd:
         cut = builder.AddNamedSystem(f"desired_state_of_{plant.GetModelInstanceName(m)}", MatrixGain(D))
         builder.Connect(desired.get_output_port(), cut.get_input_port())
         builder.Connect(cut.get_output_port(), plant.get_desired_state_input_port(m))
-    for what, idx in (("base", models.base_q), *((f"arm {a}", q) for a, q in models.arm_q.items()),
-                      *((f"fingers of arm {a}", q) for a, q in models.finger_q.items())):
+    for what, idx in (
+        ("base", models.base_q),
+        *((f"arm {a}", q) for a, q in models.arm_q.items()),
+        *((f"fingers of arm {a}", q) for a, q in models.finger_q.items()),
+    ):
         if not {int(i) for i in idx} <= actuated:
-            raise ModelError(f"robot {robot.name}: the {what} joints need actuators (a <transmission> in "
-                             f"URDF) for PD control")
-    local = {arm: {"base": [starts.index(int(i)) for i in models.base_q],
-                   "arm": [starts.index(int(i)) for i in models.arm_q[arm]],
-                   "fingers": [starts.index(int(i)) for i in models.finger_q[arm]]}
-             for arm in models.arm_q}
+            raise ModelError(
+                f"robot {robot.name}: the {what} joints need actuators (a <transmission> in URDF) for PD control"
+            )
+    local = {
+        arm: {
+            "base": [starts.index(int(i)) for i in models.base_q],
+            "arm": [starts.index(int(i)) for i in models.arm_q[arm]],
+            "fingers": [starts.index(int(i)) for i in models.finger_q[arm]],
+        }
+        for arm in models.arm_q
+    }
     return RobotPd(desired.get_input_port(), starts, n, q0, local)
 
 
@@ -101,8 +121,7 @@ def _robot_q(q_default, local, base, qa, fingers):
     return q
 
 
-def drive_knots(robot, arm: str, local: dict, q_default: np.ndarray, base_path,
-                q_arm) -> tuple[np.ndarray, np.ndarray]:
+def drive_knots(robot, arm: str, local: dict, q_default: np.ndarray, base_path, q_arm) -> tuple[np.ndarray, np.ndarray]:
     """Knots (times from 0, (n, K) robot positions) of driving along a base path, then coming to rest.
 
     The arm (``local`` holds its indices) holds ``q_arm`` with its gripper open; each segment takes
@@ -116,13 +135,14 @@ def drive_knots(robot, arm: str, local: dict, q_default: np.ndarray, base_path,
         dt = max(np.linalg.norm(b[:2] - a[:2]) / base_desc.speed, abs(b[2] - a[2]) / base_desc.turn_speed, 0.05)
         times.append(times[-1] + dt)
         knots.append(_robot_q(q_default, local, b, q_arm, g.open))
-    times.append(times[-1] + 0.5)                          # come to rest
+    times.append(times[-1] + 0.5)  # come to rest
     knots.append(_robot_q(q_default, local, base_path[-1], q_arm, g.open))
     return np.array(times), np.column_stack(knots)
 
 
-def manipulation_knots(robot, arm: str, local: dict, q_default: np.ndarray, base, arm_path,
-                       t0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+def manipulation_knots(
+    robot, arm: str, local: dict, q_default: np.ndarray, base, arm_path, t0: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
     """Knots (times after t0, (n, K) positions) of tracking the arm path, closing and lifting.
 
     The first knot is one arm step after t0 (the knot at t0 is the caller's last one, the
@@ -138,12 +158,15 @@ def manipulation_knots(robot, arm: str, local: dict, q_default: np.ndarray, base
         times.append(times[-1] + max(np.abs(b - a).max() / limb.speed, 0.05))
         knots.append(_robot_q(q_default, local, base, b, g.open))
     q_grasp = arm_path[-1]
-    times += [times[-1] + 0.4, times[-1] + 1.2, times[-1] + 1.6]        # settle, close, squeeze
-    knots += [_robot_q(q_default, local, base, q_grasp, g.open), _robot_q(q_default, local, base, q_grasp, g.closed),
-              _robot_q(q_default, local, base, q_grasp, g.closed)]
+    times += [times[-1] + 0.4, times[-1] + 1.2, times[-1] + 1.6]  # settle, close, squeeze
+    knots += [
+        _robot_q(q_default, local, base, q_grasp, g.open),
+        _robot_q(q_default, local, base, q_grasp, g.closed),
+        _robot_q(q_default, local, base, q_grasp, g.closed),
+    ]
     # Lift: the grasp pose raised by LIFT, in the same IK solution family (nearest solution).
     X_AT = limb.fk(q_grasp)
-    X_AT[:3, 3] += limb.X_BA[:3, :3].T @ np.array([0.0, 0.0, LIFT])      # up in the world
+    X_AT[:3, 3] += limb.X_BA[:3, :3].T @ np.array([0.0, 0.0, LIFT])  # up in the world
     q_up = limb.ik_near(X_AT, q_grasp)
     q_up = q_grasp if q_up is None else q_up
     times += [times[-1] + 1.0, times[-1] + 1.6]

@@ -170,8 +170,9 @@ class RobotDescription:
         for a in self.arms:
             if a.name == name:
                 return a
-        raise ConfigError(f"robot {self.name} has no arm {shown(name)} (its arms: "
-                          f"{', '.join(a.name for a in self.arms)})")
+        raise ConfigError(
+            f"robot {self.name} has no arm {shown(name)} (its arms: {', '.join(a.name for a in self.arms)})"
+        )
 
     def arm_names(self) -> list[str]:
         """The arms' names, in order (the order 'either' tries them in)."""
@@ -181,8 +182,11 @@ class RobotDescription:
         """The robot's model files in order, by model name (the ``add_model`` directives, or ``models``)."""
         if self.models:
             return list(self.models)
-        return [ModelFile(url=d["add_model"]["file"], name=d["add_model"]["name"])
-                for d in self.directives if "add_model" in d]
+        return [
+            ModelFile(url=d["add_model"]["file"], name=d["add_model"]["name"])
+            for d in self.directives
+            if "add_model" in d
+        ]
 
     def model_url(self, model: ModelFile) -> str:
         """A model file's URL or absolute path."""
@@ -215,12 +219,14 @@ class RobotDescription:
         :func:`arplace_drake.robot.load_robot` put the file in front.
         """
         if not is_name(self.name):
-            raise ConfigError(f"name must be 1 to 64 letters, digits, '_' or '-' (it names output files), "
-                              f"not {shown(self.name)}")
+            raise ConfigError(
+                f"name must be 1 to 64 letters, digits, '_' or '-' (it names output files), not {shown(self.name)}"
+            )
         for pkg, folder in self.packages.items():
             if not is_name(pkg) or not isinstance(folder, str) or not folder:
-                raise ConfigError(f"packages: {shown(pkg)}: a package needs a name (letters, digits, '_', '-') "
-                                  f"and a folder")
+                raise ConfigError(
+                    f"packages: {shown(pkg)}: a package needs a name (letters, digits, '_', '-') and a folder"
+                )
         if self.models and self.directives:
             raise ConfigError("give directives (Drake's model directives) or the older models, not both")
         if not self.models and not self.directives:
@@ -229,13 +235,16 @@ class RobotDescription:
         names = [m.name for m in self.model_files()]
         for k, m in enumerate(self.models):
             if not is_name(m.name) or names.count(m.name) > 1:
-                raise ConfigError(f"models[{k}].name must be a unique name (letters, digits, '_', '-'), "
-                                  f"not {shown(m.name)}")
+                raise ConfigError(
+                    f"models[{k}].name must be a unique name (letters, digits, '_', '-'), not {shown(m.name)}"
+                )
             if not m.url:
                 raise ConfigError(f"models[{k}].url is empty")
             if k and "::" not in m.parent:
-                raise ConfigError(f"models[{k}].parent must be '<model name>::<frame>' of a model listed "
-                                  f"before it, not {shown(m.parent)}")
+                raise ConfigError(
+                    f"models[{k}].parent must be '<model name>::<frame>' of a model listed "
+                    f"before it, not {shown(m.parent)}"
+                )
             if k and m.parent.split("::")[0] not in names[:k]:
                 raise ConfigError(f"models[{k}].parent {shown(m.parent)} names no model listed before it")
         b = self.base
@@ -258,15 +267,19 @@ class RobotDescription:
         for k, a in enumerate(self.arms):
             here = f"arms[{k}]"
             if not is_name(a.name) or a.name == "either" or self.arm_names().count(a.name) > 1:
-                raise ConfigError(f"{here}.name must be a unique name (letters, digits, '_', '-'; not 'either'; it "
-                                  f"names output files), not {shown(a.name)}")
+                raise ConfigError(
+                    f"{here}.name must be a unique name (letters, digits, '_', '-'; not 'either'; it "
+                    f"names output files), not {shown(a.name)}"
+                )
             if a.model not in names:
                 raise ConfigError(f"{here}.model {shown(a.model)} is not one of the models {shown(names)}")
             if a.ik not in ("closed_form", "numeric"):
                 raise ConfigError(f"{here}.ik must be 'closed_form' or 'numeric', not {shown(a.ik)}")
             if not a.joints or len(a.tuck) != len(a.joints):
-                raise ConfigError(f"{here}: joints must be listed, and tuck give one angle per joint "
-                                  f"({len(a.joints)} joints, {len(a.tuck)} tuck angles)")
+                raise ConfigError(
+                    f"{here}: joints must be listed, and tuck give one angle per joint "
+                    f"({len(a.joints)} joints, {len(a.tuck)} tuck angles)"
+                )
             for i, v in enumerate(a.tuck):
                 _check_range(f"{here}.tuck[{i}]", v, -100.0, 100.0, "")
             _check_range(f"{here}.speed", a.speed, 0.01, 20.0, "rad/s")
@@ -281,9 +294,11 @@ class RobotDescription:
             if not g.open > g.closed:
                 raise ConfigError(f"{here}.gripper: open ({g.open:g}) must be more than closed ({g.closed:g})")
         ex = self.exploration
-        if (ex.lower or ex.upper) and not (len(ex.lower) == len(ex.upper) == 2
-                                           and all(math.isfinite(v) for v in [*ex.lower, *ex.upper])
-                                           and all(a < b for a, b in zip(ex.lower, ex.upper))):
+        if (ex.lower or ex.upper) and not (
+            len(ex.lower) == len(ex.upper) == 2
+            and all(math.isfinite(v) for v in [*ex.lower, *ex.upper])
+            and all(a < b for a, b in zip(ex.lower, ex.upper))
+        ):
             raise ConfigError("exploration needs lower and upper (dx, dy) with lower < upper, or neither")
         return self
 
@@ -294,16 +309,19 @@ def _check_directives(directives: list) -> None:
     for k, d in enumerate(directives):
         here = f"directives[{k}]"
         if not isinstance(d, dict) or len(d) != 1 or next(iter(d)) not in DIRECTIVE_KINDS:
-            raise ConfigError(f"{here} must be one of {', '.join(DIRECTIVE_KINDS)} (a mapping with one key), "
-                              f"not {shown(d)}")
+            raise ConfigError(
+                f"{here} must be one of {', '.join(DIRECTIVE_KINDS)} (a mapping with one key), not {shown(d)}"
+            )
         kind, body = next(iter(d.items()))
         need = {"add_model": ("name", "file"), "add_weld": ("parent", "child"), "add_frame": ("name", "X_PF")}[kind]
         if not isinstance(body, dict) or any(not body.get(f) for f in need):
             raise ConfigError(f"{here}.{kind} needs {' and '.join(need)}, not {shown(body)}")
         if kind == "add_model":
             if not is_name(body["name"]) or body["name"] in names:
-                raise ConfigError(f"{here}.add_model.name must be a unique name (letters, digits, '_', '-'), "
-                                  f"not {shown(body['name'])}")
+                raise ConfigError(
+                    f"{here}.add_model.name must be a unique name (letters, digits, '_', '-'), "
+                    f"not {shown(body['name'])}"
+                )
             if not isinstance(body["file"], str):
                 raise ConfigError(f"{here}.add_model.file must be a URL or a path, not {shown(body['file'])}")
             names.append(body["name"])
@@ -315,8 +333,10 @@ def _check_directives(directives: list) -> None:
                     raise ConfigError(f"{here}.add_weld.{end} must be '<model name>::<frame>', not {shown(body[end])}")
             # Drake aborts the process on a weld whose child model these directives did not add.
             if body["child"].split("::")[0] not in names:
-                raise ConfigError(f"{here}.add_weld.child {shown(body['child'])} names no model added before it "
-                                  f"(added: {', '.join(names)})")
+                raise ConfigError(
+                    f"{here}.add_weld.child {shown(body['child'])} names no model added before it "
+                    f"(added: {', '.join(names)})"
+                )
     if directives and "add_model" not in directives[0]:
         raise ConfigError("directives[0] must add_model the robot's first model (its base)")
 
@@ -324,8 +344,9 @@ def _check_directives(directives: list) -> None:
 def _check_range(field: str, value, lo: float, hi: float, unit: str) -> None:
     """Refuses a number that is not finite or lies outside [lo, hi], naming the field."""
     if not (isinstance(value, (int, float)) and math.isfinite(value) and lo <= value <= hi):
-        raise ConfigError(f"{field} must be a finite number from {lo:g} to {hi:g}{' ' + unit if unit else ''}, "
-                          f"not {shown(value)}")
+        raise ConfigError(
+            f"{field} must be a finite number from {lo:g} to {hi:g}{' ' + unit if unit else ''}, not {shown(value)}"
+        )
 
 
 def builtin_path(name: str) -> pathlib.Path:

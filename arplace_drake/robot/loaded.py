@@ -79,8 +79,11 @@ class Robot:
         within 5 cm of GRASP_HEIGHT, in the base frame.
         """
         a = self.arm(self.default_arm(arm))
-        p_A = a.numeric.sample_positions if not a.closed_form else \
-            a.fk(np.random.default_rng(0).uniform(a.lower, a.upper, (20_000, a.dof)))[:, :3, 3]
+        p_A = (
+            a.numeric.sample_positions
+            if not a.closed_form
+            else a.fk(np.random.default_rng(0).uniform(a.lower, a.upper, (20_000, a.dof)))[:, :3, 3]
+        )
         p_B = p_A @ a.X_BA[:3, :3].T + a.X_BA[:3, 3]
         near = np.abs(p_B[:, 2] - GRASP_HEIGHT) < 0.05
         return float(np.hypot(p_B[near, 0], p_B[near, 1]).max())
@@ -109,9 +112,11 @@ class Robot:
         gap = distance_to_table(table, start[0], start[1])
         need = self.description.base.footprint.half_extent()
         if gap < need:
-            raise ConfigError(f"{where} ({start[0]:g}, {start[1]:g}) is {gap:.2f} m from the table, but robot "
-                              f"{self.name}'s footprint reaches {need:.2f} m from its centre: it would start in "
-                              f"the table")
+            raise ConfigError(
+                f"{where} ({start[0]:g}, {start[1]:g}) is {gap:.2f} m from the table, but robot "
+                f"{self.name}'s footprint reaches {need:.2f} m from its centre: it would start in "
+                f"the table"
+            )
 
 
 def _joint(plant, robot: RobotDescription, name: str, kinds, field: str):
@@ -133,8 +138,10 @@ def _check_closed_form(arm: Arm, where: str) -> None:
     """The closed form must be this arm's: equal forward kinematics on random configurations."""
     q = np.random.default_rng(0).uniform(arm.lower, arm.upper, (200, arm.dof)) if arm.dof == 6 else None
     if q is None or np.abs(kinematics.forward_kinematics(q) - arm.fk_of_chain(q)).max() > 1e-9:
-        raise ConfigError(f"{where}.ik: closed_form is only for the project's PowerCube arm, and this arm's "
-                          f"kinematics differ from it; use ik: numeric")
+        raise ConfigError(
+            f"{where}.ik: closed_form is only for the project's PowerCube arm, and this arm's "
+            f"kinematics differ from it; use ik: numeric"
+        )
 
 
 def make_robot(robot: RobotDescription) -> Robot:
@@ -154,15 +161,18 @@ def make_robot(robot: RobotDescription) -> Robot:
             joint = _joint(plant, robot, j, (RevoluteJoint, PrismaticJoint), f"arms[{i}].joints[{k}]")
             lo, hi = joint.position_lower_limits()[0], joint.position_upper_limits()[0]
             if not lo - 1e-9 <= desc.tuck[k] <= hi + 1e-9:
-                raise ConfigError(f"{here}.tuck[{k}] = {desc.tuck[k]} is outside joint {j}'s limits "
-                                  f"[{lo:.3f}, {hi:.3f}]")
+                raise ConfigError(
+                    f"{here}.tuck[{k}] = {desc.tuck[k]} is outside joint {j}'s limits [{lo:.3f}, {hi:.3f}]"
+                )
         for k, j in enumerate(desc.gripper.finger_joints):
             joint = _joint(plant, robot, j, PrismaticJoint, f"arms[{i}].gripper.finger_joints[{k}]")
             lo, hi = joint.position_lower_limits()[0], joint.position_upper_limits()[0]
             g = desc.gripper
             if not (lo - 1e-9 <= g.closed and g.open <= hi + 1e-9):
-                raise ConfigError(f"{here}.gripper: open {g.open} and closed {g.closed} must lie within finger "
-                                  f"joint {j}'s limits [{lo:.3f}, {hi:.3f}]")
+                raise ConfigError(
+                    f"{here}.gripper: open {g.open} and closed {g.closed} must lie within finger "
+                    f"joint {j}'s limits [{lo:.3f}, {hi:.3f}]"
+                )
         mount = _frame(plant, robot, desc.mount_frame, f"arms[{i}].mount_frame")
         tcp = _frame(plant, robot, desc.tcp_frame, f"arms[{i}].tcp_frame")
         try:
@@ -184,8 +194,10 @@ def _check_reaches_table_top(robot: RobotDescription, arm: Arm, where: str) -> N
     p_B = arm.fk_of_chain(q)[:, :3, 3] @ arm.X_BA[:3, :3].T + arm.X_BA[:3, 3]
     ok = (np.abs(p_B[:, 2] - GRASP_HEIGHT) < 0.05) & (p_B[:, 0] > robot.base.footprint.front() + 0.02)
     if not ok.any():
-        raise ConfigError(f"{where}: the arm cannot reach the table top: its TCP never comes within 5 cm of "
-                          f"{GRASP_HEIGHT} m above the floor ahead of the base's front")
+        raise ConfigError(
+            f"{where}: the arm cannot reach the table top: its TCP never comes within 5 cm of "
+            f"{GRASP_HEIGHT} m above the floor ahead of the base's front"
+        )
 
 
 @functools.cache
@@ -196,8 +208,8 @@ def _load_file(path: str) -> Robot:
     builtin = p.parent.resolve() == builtin_path("b21").parent.resolve()
     description.source = f"package://arplace/robots/{p.name}" if builtin else str(p.resolve())
     if not builtin:
-        trust_folder(p.parent)              # so that this process's workers accept specs naming it
-    return make_robot(description)         # load_yaml validated it
+        trust_folder(p.parent)  # so that this process's workers accept specs naming it
+    return make_robot(description)  # load_yaml validated it
 
 
 _BY_KEY: dict = {}

@@ -57,8 +57,10 @@ def AddRobot(plant: MultibodyPlant, robot: RobotDescription) -> RobotModels:
         _say_deprecated(where)
         directives = _directives_of_models(robot, files, where)
     else:
-        directives = [{"add_model": {**d["add_model"], "file": files[d["add_model"]["name"]]}} if "add_model" in d
-                      else d for d in robot.directives]
+        directives = [
+            {"add_model": {**d["add_model"], "file": files[d["add_model"]["name"]]}} if "add_model" in d else d
+            for d in robot.directives
+        ]
     instances = {}
     _process(plant, parser, directives, where, "models" if robot.models else "directives", instances)
     return RobotModels(instances)
@@ -72,7 +74,7 @@ def _directives_of_models(robot: RobotDescription, files: dict, where: str) -> l
         if not k:
             continue
         child = m.child
-        if not child:                             # its root body: parse the file on its own to find it
+        if not child:  # its root body: parse the file on its own to find it
             scratch = MultibodyPlant(0.0)
             parser = MakeParser(scratch)
             for name, folder in robot.model_roots().packages.items():
@@ -103,8 +105,11 @@ _DEPRECATED_SAID: set = set()
 def _say_deprecated(where: str) -> None:
     if where not in _DEPRECATED_SAID:
         _DEPRECATED_SAID.add(where)
-        log.warning("%s: 'models:' is deprecated: write Drake's model directives instead (directives: "
-                    "- add_model: {name, file} ... - add_weld: {parent: 'base::frame', child: 'arm::frame'})", where)
+        log.warning(
+            "%s: 'models:' is deprecated: write Drake's model directives instead (directives: "
+            "- add_model: {name, file} ... - add_weld: {parent: 'base::frame', child: 'arm::frame'})",
+            where,
+        )
 
 
 @dataclasses.dataclass
@@ -118,9 +123,13 @@ class ArmModel:
     arm_q: np.ndarray
 
 
-def MakeArmPlant(model_url: str = "package://arplace/powercube_arm.urdf", *,
-                 mount_frame: str = "arm_arm_mount", tcp_frame: str = "arm_tcp",
-                 joint_names: tuple[str, ...] | None = None) -> ArmModel:
+def MakeArmPlant(
+    model_url: str = "package://arplace/powercube_arm.urdf",
+    *,
+    mount_frame: str = "arm_arm_mount",
+    tcp_frame: str = "arm_tcp",
+    joint_names: tuple[str, ...] | None = None,
+) -> ArmModel:
     """A finalized plant holding one arm, with its arm-mount and TCP frames.
 
     Args:
@@ -157,18 +166,22 @@ def MakeArmPlant(model_url: str = "package://arplace/powercube_arm.urdf", *,
         named[role] = plant.GetFrameByName(name)
     # A model whose root body hangs free (no joint to a parent) is welded at its mount.
     mount_body = named["mount"].body()
-    if not any(plant.get_joint(j).child_body().index() == mount_body.index()
-               for j in plant.GetJointIndices()) and mount_body.index() != plant.world_body().index():
+    if (
+        not any(plant.get_joint(j).child_body().index() == mount_body.index() for j in plant.GetJointIndices())
+        and mount_body.index() != plant.world_body().index()
+    ):
         plant.WeldFrames(plant.world_frame(), named["mount"])
     plant.Finalize()
     if joint_names is None:
-        joints = [plant.get_joint(j) for j in plant.GetJointIndices()
-                  if plant.get_joint(j).type_name() == "revolute"]
+        joints = [plant.get_joint(j) for j in plant.GetJointIndices() if plant.get_joint(j).type_name() == "revolute"]
     else:
         missing = [n for n in joint_names if not plant.HasJointNamed(n)]
         if missing:
             raise ModelError(f"arm model {model_url} has no joints named {missing}")
         joints = [plant.GetJointByName(n) for n in joint_names]
-    return ArmModel(plant=plant, mount_frame=plant.GetFrameByName(mount_frame),
-                    tcp_frame=plant.GetFrameByName(tcp_frame),
-                    arm_q=np.array([j.position_start() for j in joints]))
+    return ArmModel(
+        plant=plant,
+        mount_frame=plant.GetFrameByName(mount_frame),
+        tcp_frame=plant.GetFrameByName(tcp_frame),
+        arm_q=np.array([j.position_start() for j in joints]),
+    )

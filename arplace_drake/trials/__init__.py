@@ -14,16 +14,30 @@ from arplace_drake.trials.judges import KinematicJudge
 from arplace_drake.trials.physics import PhysicsJudge
 from arplace_drake.trials.runner import TrialRunner, run_trial
 from arplace_drake.trials.spec import (
-                                       MAP_HALF_SIZE,
-                                       Outcome,
-                                       TrialResult,
-                                       TrialSpec,
-                                       draw_true_cup,
-                                       specs_around,
-                                       timed_out,
+    MAP_HALF_SIZE,
+    Outcome,
+    TrialResult,
+    TrialSpec,
+    draw_true_cup,
+    specs_around,
+    timed_out,
 )
 from arplace_drake.trials.store import TrialStore, TrialStoreError
 
-__all__ = ["ExecutorError", "KinematicJudge", "MAP_HALF_SIZE", "Outcome", "PhysicsJudge", "TrialResult", "TrialRunner",
-           "TrialSpec", "TrialStore", "TrialStoreError", "draw_true_cup", "run_trial", "run_trials", "specs_around",
-           "timed_out"]
+__all__ = [
+    "ExecutorError",
+    "KinematicJudge",
+    "MAP_HALF_SIZE",
+    "Outcome",
+    "PhysicsJudge",
+    "TrialResult",
+    "TrialRunner",
+    "TrialSpec",
+    "TrialStore",
+    "TrialStoreError",
+    "draw_true_cup",
+    "run_trial",
+    "run_trials",
+    "specs_around",
+    "timed_out",
+]

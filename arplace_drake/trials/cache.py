@@ -36,8 +36,11 @@ def trial_code_hash() -> str:
     systems = importlib.util.find_spec("arplace_drake.systems").submodule_search_locations
     roots = [_PACKAGE, *(pathlib.Path(p).resolve() for p in systems), models_dir().resolve()]
     for root in roots:
-        for path in sorted(p for p in root.rglob("*") if p.is_file() and "__pycache__" not in p.parts
-                           and (p.suffix == ".py" or root == roots[-1])):
+        for path in sorted(
+            p
+            for p in root.rglob("*")
+            if p.is_file() and "__pycache__" not in p.parts and (p.suffix == ".py" or root == roots[-1])
+        ):
             h.update(str(path.relative_to(root)).encode())
             h.update(path.read_bytes())
     return h.hexdigest()

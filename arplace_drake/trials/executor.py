@@ -48,8 +48,10 @@ def max_workers() -> int:
 def check_workers(workers) -> int:
     """The number of workers if it is 0 (one per core) to :func:`max_workers`; a ConfigError otherwise."""
     if isinstance(workers, bool) or not isinstance(workers, int) or not 0 <= workers <= max_workers():
-        raise ConfigError(f"workers must be an integer from 0 (one per core) to {max_workers()} "
-                          f"({WORKERS_PER_CORE} per core), not {shown(workers)}")
+        raise ConfigError(
+            f"workers must be an integer from 0 (one per core) to {max_workers()} "
+            f"({WORKERS_PER_CORE} per core), not {shown(workers)}"
+        )
     return workers
 
 
@@ -57,10 +59,10 @@ def check_timeout(timeout) -> float | None:
     """A per-trial timeout: None (no limit) or a positive, finite number of seconds."""
     if timeout is None:
         return None
-    if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or not math.isfinite(timeout) \
-            or timeout <= 0:
-        raise ConfigError(f"timeout must be a positive, finite number of seconds (or none for no limit), "
-                          f"not {shown(timeout)}")
+    if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or not math.isfinite(timeout) or timeout <= 0:
+        raise ConfigError(
+            f"timeout must be a positive, finite number of seconds (or none for no limit), not {shown(timeout)}"
+        )
     return float(timeout)
 
 
@@ -70,6 +72,7 @@ class ExecutorError(ArplaceError, RuntimeError):
 
 def _quiet_drake() -> None:
     import logging
+
     logging.getLogger("drake").setLevel(logging.WARNING)
 
 
@@ -91,14 +94,25 @@ def _worker(conn, trial_fn) -> None:
             except Exception:
                 reply = ("error", traceback.format_exc())
             conn.send(reply)
-    except (EOFError, OSError):            # the supervisor is gone: nobody wants the result
+    except (EOFError, OSError):  # the supervisor is gone: nobody wants the result
         return
 
 
-def run_trials(specs: list[TrialSpec], *, store=None, tag: str = "", workers: int = 0,
-               dask: str | None = None, batch: int = 8, quiet: bool = True,
-               stage: str = "trials", timeout: float | None = DEFAULT_TIMEOUT,
-               keep_timeouts: bool = False, trial_fn=run_trial, cache=None) -> list[TrialResult]:
+def run_trials(
+    specs: list[TrialSpec],
+    *,
+    store=None,
+    tag: str = "",
+    workers: int = 0,
+    dask: str | None = None,
+    batch: int = 8,
+    quiet: bool = True,
+    stage: str = "trials",
+    timeout: float | None = DEFAULT_TIMEOUT,
+    keep_timeouts: bool = False,
+    trial_fn=run_trial,
+    cache=None,
+) -> list[TrialResult]:
     """Runs specs (skipping those already in the store) and returns results in spec order.
 
     Args:
@@ -130,7 +144,7 @@ def run_trials(specs: list[TrialSpec], *, store=None, tag: str = "", workers: in
     workers = check_workers(workers) or os.cpu_count() or 1
     timeout = check_timeout(timeout)
     results: dict[str, TrialResult] = {}
-    ids = [s.trial_id for s in specs]               # each id once: it hashes the spec's JSON
+    ids = [s.trial_id for s in specs]  # each id once: it hashes the spec's JSON
     unique = dict(zip(ids, specs))
     if store is not None:
         for tid in store.done(list(unique), timeouts=keep_timeouts):
@@ -142,7 +156,7 @@ def run_trials(specs: list[TrialSpec], *, store=None, tag: str = "", workers: in
                 store.add(unique[tid], results[tid], tag)
     by_id = {t: s for t, s in unique.items() if t not in results}
     todo = list(by_id.values())
-    batches = [todo[i:i + batch] for i in range(0, len(todo), batch)]
+    batches = [todo[i : i + batch] for i in range(0, len(todo), batch)]
     with Progress(stage, len(specs), unit="trials", quiet=quiet) as bar:
         bar.already = len(specs) - len(todo)
         bar.update(bar.already)
@@ -222,7 +236,7 @@ def _run_local(todo: list[TrialSpec], finish, workers: int, timeout: float | Non
     queue = collections.deque(todo)
     waiting: list = []
     crashes: dict[str, int] = {}
-    busy: dict = {}                    # connection -> (process, spec, start time)
+    busy: dict = {}  # connection -> (process, spec, start time)
     idle: list = []
 
     def start():
@@ -253,7 +267,7 @@ def _run_local(todo: list[TrialSpec], finish, workers: int, timeout: float | Non
         for _ in range(min(workers, len(todo))):
             give(*start())
         while busy or waiting:
-            if waiting and not queue:               # look again at what others hold, with the idle workers
+            if waiting and not queue:  # look again at what others hold, with the idle workers
                 if not busy:
                     time.sleep(WAIT_POLL_SECONDS)
                 queue.extend(waiting)
@@ -269,20 +283,24 @@ def _run_local(todo: list[TrialSpec], finish, workers: int, timeout: float | Non
                 proc, spec, _ = busy.pop(conn)
                 try:
                     kind, payload = conn.recv()
-                except (EOFError, OSError):             # the worker died with the trial
+                except (EOFError, OSError):  # the worker died with the trial
                     stop(conn, proc)
                     crashes[spec.trial_id] = crashes.get(spec.trial_id, 0) + 1
                     if crashes[spec.trial_id] > 1:
-                        raise ExecutorError(f"trial {spec.trial_id} crashed its worker twice "
-                                            f"(exit code {proc.exitcode}); finished trials are stored") from None
+                        raise ExecutorError(
+                            f"trial {spec.trial_id} crashed its worker twice "
+                            f"(exit code {proc.exitcode}); finished trials are stored"
+                        ) from None
                     queue.appendleft(spec)
                     give(*start())
                     continue
                 if kind == "error":
-                    idle.append((conn, proc))               # shut down with the others below
+                    idle.append((conn, proc))  # shut down with the others below
                     cause = payload.strip().splitlines()[-1] if payload.strip() else "no message"
-                    raise ExecutorError(f"trial {spec.trial_id} raised {shown(cause, 300)}; finished trials are "
-                                        f"stored (traceback below, or run it with arplace trial):\n{payload}")
+                    raise ExecutorError(
+                        f"trial {spec.trial_id} raised {shown(cause, 300)}; finished trials are "
+                        f"stored (traceback below, or run it with arplace trial):\n{payload}"
+                    )
                 finish([payload])
                 give(conn, proc)
             if timeout is not None:
@@ -314,8 +332,7 @@ def _run_dask(batches, finish, address: str, workers: int, trial_fn) -> None:
         raise ArplaceError("Dask is not installed: pip install 'arplace-drake[dask]'") from None
     cluster = None
     if address == "local":
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
         client = Client(cluster)
     else:
         client = Client(address)

@@ -66,11 +66,13 @@ class KinematicJudge:
         # The pinch.
         if lateral + CUP_RADIUS > gripper.open:
             return Outcome.GRASP_MISSED, f"the cup is {lateral * 100:.1f} cm off the jaws' centre"
-        beyond = depth - gripper.pad_half_length          # how far the cup's axis lies beyond a pad's end
+        beyond = depth - gripper.pad_half_length  # how far the cup's axis lies beyond a pad's end
         if beyond >= CUP_RADIUS:
             return Outcome.GRASP_MISSED, f"the jaws close {depth * 100:.1f} cm from the cup's axis"
         if beyond > CUP_RADIUS * math.sin(math.atan(gripper.friction)):
             return Outcome.CUP_DROPPED, "the pads pinch the cup outside the friction cone"
-        return Outcome.SUCCESS, (f"kinematic check passed: a collision-free path, the cup's axis "
-                                 f"{lateral * 100:.1f} cm off the jaws' centre and within the pads, the pinch "
-                                 f"inside the friction cone (no contact simulated)")
+        return Outcome.SUCCESS, (
+            f"kinematic check passed: a collision-free path, the cup's axis "
+            f"{lateral * 100:.1f} cm off the jaws' centre and within the pads, the pinch "
+            f"inside the friction cone (no contact simulated)"
+        )

@@ -64,13 +64,21 @@ class PhysicsJudge:
         plant.Finalize()
         self._pd = AddRobotPdControl(builder, plant, self.models)
         starts, n, q0 = self._pd.starts, self._pd.n, self._pd.q_default
-        self._source = builder.AddSystem(TrajectorySource(
-            PiecewisePolynomial.FirstOrderHold([0.0, 1.0], np.column_stack([q0, q0])), output_derivative_order=1))
+        self._source = builder.AddSystem(
+            TrajectorySource(
+                PiecewisePolynomial.FirstOrderHold([0.0, 1.0], np.column_stack([q0, q0])), output_derivative_order=1
+            )
+        )
         builder.Connect(self._source.get_output_port(), self._pd.desired_state)
         self.meshcat = meshcat
         # The MeshcatVisualizer drawing the simulation (None without meshcat): record with it.
-        self.visualizer = None if meshcat is None else MeshcatVisualizer.AddToBuilder(
-            builder, scene_graph, meshcat, MeshcatVisualizerParams(role=Role.kIllustration))
+        self.visualizer = (
+            None
+            if meshcat is None
+            else MeshcatVisualizer.AddToBuilder(
+                builder, scene_graph, meshcat, MeshcatVisualizerParams(role=Role.kIllustration)
+            )
+        )
         self.diagram = builder.Build()
         self.plant = plant
         self._n = n
@@ -85,8 +93,9 @@ class PhysicsJudge:
         """Knots (times, (n, K) robot positions): drive, reach, close, lift."""
         local = self._local[arm]
         times, knots = drive_knots(self.robot, arm, local, self._q_default, base_path, arm_path[0])
-        more_t, more_q = manipulation_knots(self.robot, arm, local, self._q_default, base_path[-1], arm_path,
-                                            t0=times[-1])
+        more_t, more_q = manipulation_knots(
+            self.robot, arm, local, self._q_default, base_path[-1], arm_path, t0=times[-1]
+        )
         return np.concatenate([times, more_t]), np.column_stack([knots, more_q]), local
 
     def judge(self, base_path, arm: str, arm_path, i_pregrasp: int, cup_xy, table: TablePose):
@@ -109,8 +118,7 @@ class PhysicsJudge:
         cup = self.plant.GetBodyByName("cup", self.models.cup)
         self.plant.SetFreeBodyPose(pc, cup, frames.rigid(frames.X_WO(table, cup_xy)))
         self.plant.SetFreeBodySpatialVelocity(pc, cup, _zero_velocity())
-        locked = [self.plant.GetJointByName(j) for a in self.robot.description.arms if a.name != arm
-                  for j in a.joints]
+        locked = [self.plant.GetJointByName(j) for a in self.robot.description.arms if a.name != arm for j in a.joints]
         for j in locked:
             j.Lock(pc)
         self._simulator.Initialize()

@@ -76,8 +76,11 @@ class FetchPlanner:
         """An OMPL path (n, 3) from ``start`` to ``goal`` with tucked arms, or a failure."""
         check, t = self.checker, self.table
         bounds = ((t.x - MAP_HALF_SIZE, t.y - MAP_HALF_SIZE), (t.x + MAP_HALF_SIZE, t.y + MAP_HALF_SIZE))
-        planner = BasePlanner(lambda x, y, th: check.free(check.q((x, y, th))),
-                              lambda a, b: check.edge_free(check.q(a), check.q(b)), bounds)
+        planner = BasePlanner(
+            lambda x, y, th: check.free(check.q((x, y, th))),
+            lambda a, b: check.edge_free(check.q(a), check.q(b)),
+            bounds,
+        )
         path = planner.plan(start, goal, seed=seed)
         return Failure(Outcome.NO_BASE_PATH, "OMPL found no collision-free base path") if path is None else path
 
@@ -114,8 +117,9 @@ class FetchPlanner:
             plan = self.solve_reach(goal, arm, X_WO_est, estimate)
             timings["ik_wall"] = timings.get("ik_wall", 0.0) + time.perf_counter() - t
             if plan is None:
-                failure = failure or Failure(Outcome.UNREACHABLE, "no collision-free IK solution for pre-grasp, "
-                                                                  "approach and grasp")
+                failure = failure or Failure(
+                    Outcome.UNREACHABLE, "no collision-free IK solution for pre-grasp, approach and grasp"
+                )
                 continue
             q_pre, approach = plan
             t = time.perf_counter()
@@ -127,8 +131,9 @@ class FetchPlanner:
         else:
             return failure
         full_arm = np.concatenate([arm_path, approach[1:]])
-        timings["arm_exec_sim"] = float(np.sum(np.abs(np.diff(full_arm, axis=0)).max(axis=1))) / \
-            self.robot.arms[arm].speed
+        timings["arm_exec_sim"] = (
+            float(np.sum(np.abs(np.diff(full_arm, axis=0)).max(axis=1))) / self.robot.arms[arm].speed
+        )
         return Reach(arm, full_arm, len(arm_path) - 1)
 
     def arm_planner(self, base, arm: str, cup_xy) -> ArmPlanner:
@@ -137,7 +142,9 @@ class FetchPlanner:
         return ArmPlanner(
             lambda qa: check.free(check.q(base, arm, qa, cup_xy)),
             lambda a, b: check.edge_free(check.q(base, arm, a, cup_xy), check.q(base, arm, b, cup_xy)),
-            limits.lower, limits.upper)
+            limits.lower,
+            limits.upper,
+        )
 
     def solve_reach(self, base, arm: str, X_WO: np.ndarray, cup_xy, n_approach: int = 6):
         """Pre-grasp joint angles and the approach (n_approach, dof) to the grasp, or None.

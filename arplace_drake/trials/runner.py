@@ -60,13 +60,13 @@ class _Trial:
     spec: TrialSpec
     rng: np.random.Generator
     timings: dict
-    result: dict                       # fields of the TrialResult collected so far
+    result: dict  # fields of the TrialResult collected so far
     cup_true: np.ndarray = None
     belief_mean: np.ndarray = None
     belief_cov: np.ndarray = None
-    goal: np.ndarray = None            # the base pose (x, y, theta) aimed at, then reached
+    goal: np.ndarray = None  # the base pose (x, y, theta) aimed at, then reached
     base_path: np.ndarray = None
-    estimate: np.ndarray = None        # the cup position the reach aims at, after looking again
+    estimate: np.ndarray = None  # the cup position the reach aims at, after looking again
 
 
 class TrialRunner:
@@ -80,8 +80,13 @@ class TrialRunner:
             B21); a runner serves one robot, and a spec naming another is refused.
     """
 
-    def __init__(self, camera: CameraConfig | None = None, grasp: SideGrasp | None = None,
-                 table: TablePose | None = None, robot: Robot | str | None = None):
+    def __init__(
+        self,
+        camera: CameraConfig | None = None,
+        grasp: SideGrasp | None = None,
+        table: TablePose | None = None,
+        robot: Robot | str | None = None,
+    ):
         self.camera = camera or CameraConfig()
         self.grasp = grasp or SideGrasp()
         self.table = table or TablePose()
@@ -106,8 +111,9 @@ class TrialRunner:
         if (spec.table.x, spec.table.y, spec.table.yaw) != (self.table.x, self.table.y, self.table.yaw):
             raise ConfigError("this runner was built for another table pose; make one per table")
         if (spec.robot or "b21") != self.robot.spec_name:
-            raise ConfigError(f"this runner was built for robot {self.robot.spec_name}, not {spec.robot or 'b21'}; "
-                              f"make one per robot")
+            raise ConfigError(
+                f"this runner was built for robot {self.robot.spec_name}, not {spec.robot or 'b21'}; make one per robot"
+            )
         if spec.arm != "either":
             self.robot.arm(spec.arm)
         self.robot.check_start(spec.table, spec.start, "trial spec start")
@@ -124,8 +130,9 @@ class TrialRunner:
         except _Stop as stop:
             outcome, detail, fields = stop.outcome, stop.detail, stop.fields
         trial.timings["total_wall"] = time.perf_counter() - t0
-        return TrialResult(trial_id=spec.trial_id, outcome=outcome, detail=detail, timings=trial.timings,
-                           **trial.result, **fields)
+        return TrialResult(
+            trial_id=spec.trial_id, outcome=outcome, detail=detail, timings=trial.timings, **trial.result, **fields
+        )
 
     def draw_cup(self, trial: _Trial) -> None:
         """Stage 1: the true cup and the belief the goal is chosen from."""
@@ -134,8 +141,13 @@ class TrialRunner:
         trial.belief_mean, trial.belief_cov = np.asarray(spec.cup_mean, float), np.reshape(spec.cup_cov, (2, 2))
         if spec.belief == "localizer":
             trial.belief_mean, trial.belief_cov = estimate_on_arrival(
-                trial.belief_mean, trial.belief_cov, trial.cup_true,
-                self.camera_distance(spec.start, spec.table, trial.cup_true), self.camera, trial.rng)
+                trial.belief_mean,
+                trial.belief_cov,
+                trial.cup_true,
+                self.camera_distance(spec.start, spec.table, trial.cup_true),
+                self.camera,
+                trial.rng,
+            )
         trial.result.update(cup_true=trial.cup_true.tolist(), cup_estimate=trial.belief_mean.tolist())
 
     def choose_goal(self, trial: _Trial) -> None:
@@ -155,8 +167,9 @@ class TrialRunner:
         trial.timings["base_plan_wall"] = time.perf_counter() - t
         if isinstance(base_path, Failure):
             raise _Stop(base_path.outcome, base_path.detail)
-        trial.timings["base_exec_sim"] = float(
-            np.sum(np.linalg.norm(np.diff(base_path[:, :2], axis=0), axis=1))) / self.robot.description.base.speed
+        trial.timings["base_exec_sim"] = (
+            float(np.sum(np.linalg.norm(np.diff(base_path[:, :2], axis=0), axis=1))) / self.robot.description.base.speed
+        )
         trial.base_path, trial.goal = base_path, base_path[-1]
         trial.result["base_pose"] = trial.goal.tolist()
 
@@ -164,8 +177,13 @@ class TrialRunner:
         """Stage 4: look at the cup from close range, then turn in place to face the estimate."""
         spec, goal = trial.spec, trial.goal
         trial.estimate, _ = estimate_on_arrival(
-            trial.belief_mean, trial.belief_cov, trial.cup_true,
-            self.camera_distance(goal, spec.table, trial.cup_true), self.camera, trial.rng)
+            trial.belief_mean,
+            trial.belief_cov,
+            trial.cup_true,
+            self.camera_distance(goal, spec.table, trial.cup_true),
+            self.camera,
+            trial.rng,
+        )
         trial.result["cup_estimate"] = trial.estimate.tolist()
         if not spec.turn_on_arrival:
             return
@@ -211,7 +229,7 @@ _RUNNER: dict = {}
 
 def run_trial(spec: TrialSpec) -> TrialResult:
     """Runs a trial with this process's runner (built on first use for the spec's table and robot)."""
-    spec.validate()                         # before its robot is loaded: the spec may be someone else's
+    spec.validate()  # before its robot is loaded: the spec may be someone else's
     key = (spec.table.x, spec.table.y, spec.table.yaw, spec.robot or "b21")
     if key not in _RUNNER:
         _RUNNER.clear()

@@ -101,19 +101,25 @@ class TrialSpec:
         for name in ("base_goal", "start"):
             p = getattr(self, name)
             if max(abs(p[0] - self.table.x), abs(p[1] - self.table.y)) > MAP_HALF_SIZE:
-                raise ConfigError(f"trial spec {name} ({p[0]:.3f}, {p[1]:.3f}) is off the map: it must lie "
-                                  f"within {MAP_HALF_SIZE} m of the table's centre")
+                raise ConfigError(
+                    f"trial spec {name} ({p[0]:.3f}, {p[1]:.3f}) is off the map: it must lie "
+                    f"within {MAP_HALF_SIZE} m of the table's centre"
+                )
         if not is_name(self.arm):
             raise ConfigError(f"trial spec arm must name one of the robot's arms or be 'either', not {shown(self.arm)}")
         if not isinstance(self.robot, str) or self.robot == "b21":
-            raise ConfigError(f"trial spec robot must be '' (the B21), a built-in's name or a description's path, "
-                              f"not {shown(self.robot)}")
+            raise ConfigError(
+                f"trial spec robot must be '' (the B21), a built-in's name or a description's path, "
+                f"not {shown(self.robot)}"
+            )
         if self.robot and self.robot not in BUILTIN:
             # A spec may come from someone else's file (collect --specs, a Dask client): the path it
             # names is confined before anything reads it.
             if not self.robot.endswith((".yaml", ".yml")):
-                raise ConfigError(f"trial spec robot must be a built-in's name or a robot description's absolute "
-                                  f"path (.yaml), not {shown(self.robot)}")
+                raise ConfigError(
+                    f"trial spec robot must be a built-in's name or a robot description's absolute "
+                    f"path (.yaml), not {shown(self.robot)}"
+                )
             try:
                 check_trusted_path(self.robot, "trial spec robot")
             except ModelFileError as e:
@@ -197,8 +203,17 @@ class TrialResult:
         return a == b
 
 
-def specs_around(cup, offsets, seeds, *, cov: float = 0.0, judge: str = "kinematic",
-                 table: TablePose | None = None, arm: str = "right", robot: str = "") -> list[TrialSpec]:
+def specs_around(
+    cup,
+    offsets,
+    seeds,
+    *,
+    cov: float = 0.0,
+    judge: str = "kinematic",
+    table: TablePose | None = None,
+    arm: str = "right",
+    robot: str = "",
+) -> list[TrialSpec]:
     """Trial specs at offsets from a believed cup.
 
     Trial specs whose base goals are offsets (N, 2) from a believed cup (x, y) on the table
@@ -209,10 +224,19 @@ def specs_around(cup, offsets, seeds, *, cov: float = 0.0, judge: str = "kinemat
     o = frames.X_WO(table, cup)[:2, 3]
     R = frames.X_WS(table)[:2, :2]
     goals = o + np.asarray(offsets, float).reshape(-1, 2) @ R.T
-    return [TrialSpec(cup_mean=[float(cup[0]), float(cup[1])], cup_cov=[cov, 0.0, 0.0, cov],
-                      base_goal=[float(g[0]), float(g[1])], judge=judge, table=table, arm=arm, seed=int(s),
-                      robot=robot)
-            for g, s in zip(goals, seeds, strict=True)]
+    return [
+        TrialSpec(
+            cup_mean=[float(cup[0]), float(cup[1])],
+            cup_cov=[cov, 0.0, 0.0, cov],
+            base_goal=[float(g[0]), float(g[1])],
+            judge=judge,
+            table=table,
+            arm=arm,
+            seed=int(s),
+            robot=robot,
+        )
+        for g, s in zip(goals, seeds, strict=True)
+    ]
 
 
 def draw_true_cup(spec: TrialSpec, rng: np.random.Generator) -> np.ndarray:
@@ -224,17 +248,19 @@ def draw_true_cup(spec: TrialSpec, rng: np.random.Generator) -> np.ndarray:
         xy = rng.multivariate_normal(mean, cov, method="eigh")
         if on_table(xy)[0]:
             return xy
-    raise ConfigError(f"the belief N({mean.tolist()}, {cov.tolist()}) puts the cup off the table "
-                      f"in 1000 of 1000 draws")
+    raise ConfigError(f"the belief N({mean.tolist()}, {cov.tolist()}) puts the cup off the table in 1000 of 1000 draws")
 
 
 def timed_out(spec: TrialSpec, seconds: float) -> TrialResult:
     """The result recorded for a trial stopped after ``seconds`` without a result."""
-    cup_true = draw_true_cup(spec, np.random.default_rng(spec.seed))      # the trial's own first draw
+    cup_true = draw_true_cup(spec, np.random.default_rng(spec.seed))  # the trial's own first draw
     goal = frames.facing(spec.base_goal, frames.X_WO(spec.table, spec.cup_mean)[:2, 3], spec.heading_offset)
-    return TrialResult(trial_id=spec.trial_id, outcome=Outcome.TIMEOUT, cup_true=cup_true.tolist(),
-                       cup_estimate=list(spec.cup_mean), base_pose=goal.tolist(),
-                       timings={"total_wall": float(seconds)},
-                       detail=f"no result within {seconds:g} s; the worker was stopped")
-
-
+    return TrialResult(
+        trial_id=spec.trial_id,
+        outcome=Outcome.TIMEOUT,
+        cup_true=cup_true.tolist(),
+        cup_estimate=list(spec.cup_mean),
+        base_pose=goal.tolist(),
+        timings={"total_wall": float(seconds)},
+        detail=f"no result within {seconds:g} s; the worker was stopped",
+    )

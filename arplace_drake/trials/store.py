@@ -34,9 +34,24 @@ from arplace_drake.trials.spec import TrialResult, TrialSpec
 
 FORMAT = "arplace-trial-store"
 VERSION = 1
-TIMEOUT = "timeout"             # Outcome.TIMEOUT: retryable, not a sample
-_COLUMNS = ("trial_id", "tag", "spec", "outcome", "success", "cup_mean_x", "cup_mean_y", "cup_true_x", "cup_true_y",
-            "base_x", "base_y", "base_theta", "result", "code_version", "created")
+TIMEOUT = "timeout"  # Outcome.TIMEOUT: retryable, not a sample
+_COLUMNS = (
+    "trial_id",
+    "tag",
+    "spec",
+    "outcome",
+    "success",
+    "cup_mean_x",
+    "cup_mean_y",
+    "cup_true_x",
+    "cup_true_y",
+    "base_x",
+    "base_y",
+    "base_theta",
+    "result",
+    "code_version",
+    "created",
+)
 
 
 def _cannot_write(e: sqlite3.OperationalError) -> bool:
@@ -88,8 +103,9 @@ class TrialStore:
     def __init__(self, path: str | os.PathLike, *, readonly: bool = False):
         self.path = pathlib.Path(path)
         if self.path.is_dir():
-            raise TrialStoreError(f"{self.path} is a folder; give the store's file name "
-                                  f"(e.g. {self.path / 'trials.sqlite'})")
+            raise TrialStoreError(
+                f"{self.path} is a folder; give the store's file name (e.g. {self.path / 'trials.sqlite'})"
+            )
         exists = self.path.exists() and self.path.stat().st_size > 0
         if readonly and not exists:
             raise TrialStoreError(f"no trial store at {self.path}")
@@ -97,8 +113,9 @@ class TrialStore:
             try:
                 self.path.parent.mkdir(parents=True, exist_ok=True)
             except OSError as e:
-                raise TrialStoreError(f"cannot create the folder of the trial store {self.path}: "
-                                      f"{e.strerror}") from None
+                raise TrialStoreError(
+                    f"cannot create the folder of the trial store {self.path}: {e.strerror}"
+                ) from None
         uri = sqlite_uri(self.path, "ro" if readonly else "rwc")
         self._db = None
         try:
@@ -112,12 +129,13 @@ class TrialStore:
                 self._db.execute("PRAGMA synchronous=NORMAL")
         except (sqlite3.DatabaseError, TrialStoreError) as e:
             if self._db is not None:
-                self._db.close()                 # no lock or handle left behind on a refused file
+                self._db.close()  # no lock or handle left behind on a refused file
             if isinstance(e, TrialStoreError):
                 raise
             if isinstance(e, sqlite3.OperationalError) and _cannot_write(e):
-                raise TrialStoreError(f"cannot write the trial store {self.path} ({e}): is its disk or folder "
-                                      f"read-only?") from None
+                raise TrialStoreError(
+                    f"cannot write the trial store {self.path} ({e}): is its disk or folder read-only?"
+                ) from None
             raise TrialStoreError(f"{self.path} is not a trial store ({e})") from None
 
     def _check(self) -> None:
@@ -128,24 +146,26 @@ class TrialStore:
         if meta.get("format") != FORMAT:
             raise TrialStoreError(f"{self.path} is not a trial store (format {meta.get('format')!r})")
         if meta.get("version") != str(VERSION):
-            raise TrialStoreError(f"{self.path} is a trial store of version {meta.get('version')}; "
-                                  f"this code reads version {VERSION}")
+            raise TrialStoreError(
+                f"{self.path} is a trial store of version {meta.get('version')}; this code reads version {VERSION}"
+            )
         problems = [r[0] for r in self._db.execute("PRAGMA quick_check(3)").fetchall()]
         if problems != ["ok"]:
-            raise TrialStoreError(f"{self.path} is a damaged trial store ({'; '.join(problems)}); "
-                                  f"the file is left as it is")
+            raise TrialStoreError(
+                f"{self.path} is a damaged trial store ({'; '.join(problems)}); the file is left as it is"
+            )
 
     def _create(self) -> None:
         with self._db:
             self._db.execute("BEGIN")
             self._db.execute("CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL)")
-            self._db.executemany("INSERT INTO meta VALUES (?, ?)",
-                                 [("format", FORMAT), ("version", str(VERSION))])
+            self._db.executemany("INSERT INTO meta VALUES (?, ?)", [("format", FORMAT), ("version", str(VERSION))])
             self._db.execute(
                 "CREATE TABLE trials (trial_id TEXT PRIMARY KEY, tag TEXT NOT NULL, spec TEXT NOT NULL, "
                 "outcome TEXT NOT NULL, success INTEGER NOT NULL, cup_mean_x REAL, cup_mean_y REAL, "
                 "cup_true_x REAL, cup_true_y REAL, base_x REAL, base_y REAL, base_theta REAL, "
-                "result TEXT NOT NULL, code_version TEXT NOT NULL, created REAL NOT NULL)")
+                "result TEXT NOT NULL, code_version TEXT NOT NULL, created REAL NOT NULL)"
+            )
             self._db.execute("CREATE INDEX trials_task ON trials (tag, cup_mean_x, cup_mean_y)")
             self._db.execute("COMMIT")
 
@@ -173,15 +193,31 @@ class TrialStore:
         try:
             cur = self._db.execute(
                 f"INSERT INTO trials VALUES ({', '.join('?' * 15)}) ON CONFLICT(trial_id) DO UPDATE SET "
-                + ", ".join(f"{c} = excluded.{c}" for c in _COLUMNS[1:]) + f" WHERE trials.outcome = '{TIMEOUT}'",
-                (spec.trial_id, tag, spec.to_json(), result.outcome.value, int(result.success),
-                 spec.cup_mean[0], spec.cup_mean[1], result.cup_true[0], result.cup_true[1],
-                 result.base_pose[0], result.base_pose[1], result.base_pose[2],
-                 json.dumps(result.to_dict()), code_version(), time.time()))
+                + ", ".join(f"{c} = excluded.{c}" for c in _COLUMNS[1:])
+                + f" WHERE trials.outcome = '{TIMEOUT}'",
+                (
+                    spec.trial_id,
+                    tag,
+                    spec.to_json(),
+                    result.outcome.value,
+                    int(result.success),
+                    spec.cup_mean[0],
+                    spec.cup_mean[1],
+                    result.cup_true[0],
+                    result.cup_true[1],
+                    result.base_pose[0],
+                    result.base_pose[1],
+                    result.base_pose[2],
+                    json.dumps(result.to_dict()),
+                    code_version(),
+                    time.time(),
+                ),
+            )
         except sqlite3.OperationalError as e:
             hint = "is its disk or folder read-only?" if _cannot_write(e) else "run again when there is room"
-            raise TrialStoreError(f"cannot write trial {spec.trial_id} to {self.path} ({e}); the trials stored "
-                                  f"before are kept; {hint}") from None
+            raise TrialStoreError(
+                f"cannot write trial {spec.trial_id} to {self.path} ({e}); the trials stored before are kept; {hint}"
+            ) from None
         return cur.rowcount == 1
 
     def claim(self, trial_id: str, owner: str, seconds: float, *, timeouts: bool = False) -> str:
@@ -205,8 +241,10 @@ class TrialStore:
         try:
             self._db.execute("BEGIN IMMEDIATE")
             try:
-                self._db.execute("CREATE TABLE IF NOT EXISTS leases (trial_id TEXT PRIMARY KEY, owner TEXT NOT NULL, "
-                                 "expires REAL NOT NULL)")
+                self._db.execute(
+                    "CREATE TABLE IF NOT EXISTS leases (trial_id TEXT PRIMARY KEY, owner TEXT NOT NULL, "
+                    "expires REAL NOT NULL)"
+                )
                 if self.done([trial_id], timeouts=timeouts):
                     return "done"
                 row = self._db.execute("SELECT owner, expires FROM leases WHERE trial_id = ?", (trial_id,)).fetchone()
@@ -224,7 +262,7 @@ class TrialStore:
         try:
             self._db.execute("DELETE FROM leases WHERE owner = ?", (owner,))
         except sqlite3.OperationalError:
-            pass                                # no leases table (nothing was claimed), or a read-only store
+            pass  # no leases table (nothing was claimed), or a read-only store
 
     def done(self, trial_ids, *, timeouts: bool = False) -> set:
         """The ids among trial_ids that are stored (those stored as ``timeout`` only when asked)."""
@@ -232,7 +270,7 @@ class TrialStore:
         out = set()
         skip = "" if timeouts else f" AND outcome != '{TIMEOUT}'"
         for i in range(0, len(ids), 500):
-            part = ids[i:i + 500]
+            part = ids[i : i + 500]
             q = f"SELECT trial_id FROM trials WHERE trial_id IN ({','.join('?' * len(part))}){skip}"
             out.update(r[0] for r in self._db.execute(q, part))
         return out

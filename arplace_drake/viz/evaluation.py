@@ -28,9 +28,18 @@ def plot_heading(result: HeadingResult, path) -> pathlib.Path:
         name = row["strategy"]
         X, ok, h = result.rel[name], result.ok[name], result.heading[name]
         ax.plot(*X[~ok].T, "o", color="tab:red", ms=3, alpha=0.5, label="failure")
-        sc = ax.scatter(*X[ok].T, c=h[ok], cmap="viridis", vmin=summary["heading_range"][0],
-                        vmax=summary["heading_range"][1], marker="s", edgecolors="k", s=36, label="success")
-        g = np.asarray(row["goal"]) - cup                   # the table frame is the world frame here
+        sc = ax.scatter(
+            *X[ok].T,
+            c=h[ok],
+            cmap="viridis",
+            vmin=summary["heading_range"][0],
+            vmax=summary["heading_range"][1],
+            marker="s",
+            edgecolors="k",
+            s=36,
+            label="success",
+        )
+        g = np.asarray(row["goal"]) - cup  # the table frame is the world frame here
         to_cup = -g / max(np.linalg.norm(g), 1e-9)
         c, s = np.cos(row["heading_offset"]), np.sin(row["heading_offset"])
         arrow = np.array([c * to_cup[0] - s * to_cup[1], s * to_cup[0] + c * to_cup[1]]) * 0.15
@@ -54,10 +63,13 @@ def plot_reliability(result: CalibrationResult, path) -> pathlib.Path:
     goals the selector chose, for the calibrated map and the paper's.
     """
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.8), sharey=True)
-    styles = {"calibrated": ("o-", "tab:blue", "calibrated map"),
-              "baseline": ("s--", "tab:orange", "the paper's map (raw share)")}
-    for ax, (title, data, key) in zip(axes, (("(a) random cells", result.cells, ""),
-                                             ("(b) the goals the selector chose", result.goals, "goal_"))):
+    styles = {
+        "calibrated": ("o-", "tab:blue", "calibrated map"),
+        "baseline": ("s--", "tab:orange", "the paper's map (raw share)"),
+    }
+    for ax, (title, data, key) in zip(
+        axes, (("(a) random cells", result.cells, ""), ("(b) the goals the selector chose", result.goals, "goal_"))
+    ):
         ax.plot([0, 1], [0, 1], ":", color="grey", lw=1, label="perfect calibration")
         for name, (fmt, colour, label) in styles.items():
             bins = reliability(*data[name])
@@ -65,8 +77,14 @@ def plot_reliability(result: CalibrationResult, path) -> pathlib.Path:
             summary = result.summary if name == "calibrated" else result.summary["baseline"]
             ax.plot(x, y, fmt, color=colour, label=f"{label}: ECE {summary[key + 'expected_calibration_error']:.3f}")
             for b in bins:
-                ax.annotate(str(b["trials"]), (b["predicted"], b["realized"]), textcoords="offset points",
-                            xytext=(4, -10 if name == "baseline" else 5), fontsize=6, color=colour)
+                ax.annotate(
+                    str(b["trials"]),
+                    (b["predicted"], b["realized"]),
+                    textcoords="offset points",
+                    xytext=(4, -10 if name == "baseline" else 5),
+                    fontsize=6,
+                    color=colour,
+                )
         ax.set_xlim(0, 1)
         ax.set_ylim(0, 1)
         ax.set_aspect("equal")
@@ -93,14 +111,29 @@ def plot_fixed_sweep(result: FixedSweepResult, path) -> pathlib.Path:
         ax.axhline(s["arplace"], color="k", lw=2, label=f"ARPLACE ({100 * s['arplace']:.0f} %)")
         if summary["fixed_offset_depths"]:
             lo, hi = min(summary["fixed_offset_depths"]), max(summary["fixed_offset_depths"])
-            ax.axvspan(lo - 0.005, hi + 0.005, color="grey", alpha=0.15,
-                       label="FIXED a priori's depths (moved back from the table)")
+            ax.axvspan(
+                lo - 0.005,
+                hi + 0.005,
+                color="grey",
+                alpha=0.15,
+                label="FIXED a priori's depths (moved back from the table)",
+            )
         if summary["fixed_tuned_offset"] is not None:
-            ax.plot([-summary["fixed_tuned_offset"][1]], [0.02], "^", color="grey", ms=9, linestyle="none",
-                    label="FIXED tuned's depth")
+            ax.plot(
+                [-summary["fixed_tuned_offset"][1]],
+                [0.02],
+                "^",
+                color="grey",
+                ms=9,
+                linestyle="none",
+                label="FIXED tuned's depth",
+            )
         ax.set_xlabel("FIXED's depth in front of the believed cup [m]")
-        ax.set_title(f"C = {var} I m^2\nbest FIXED {100 * s['best_fixed']:.0f} %, ARPLACE beats "
-                     f"{100 * s['share_of_offsets_arplace_beats']:.0f} % of the offsets", fontsize=10)
+        ax.set_title(
+            f"C = {var} I m^2\nbest FIXED {100 * s['best_fixed']:.0f} %, ARPLACE beats "
+            f"{100 * s['share_of_offsets_arplace_beats']:.0f} % of the offsets",
+            fontsize=10,
+        )
         ax.set_ylim(0, 1)
         ax.grid(alpha=0.3)
     np.atleast_1d(axes)[0].set_ylabel("success rate (Table II's cups)")

@@ -37,9 +37,17 @@ def MakeMeshcat(host: str = DEFAULT_HOST, port: int | None = None) -> Meshcat:
     return Meshcat(params)
 
 
-def AddCapabilityMapToMeshcat(meshcat: Meshcat, cmap, *, X_WA: RigidTransform | None = None,
-                              path: str = "capability_map", min_index: float = 1e-9,
-                              point_size: float = 0.03, min_z: float | None = None, cut_towards=None) -> int:
+def AddCapabilityMapToMeshcat(
+    meshcat: Meshcat,
+    cmap,
+    *,
+    X_WA: RigidTransform | None = None,
+    path: str = "capability_map",
+    min_index: float = 1e-9,
+    point_size: float = 0.03,
+    min_z: float | None = None,
+    cut_towards=None,
+) -> int:
     """Draws the reachability spheres of a capability map.
 
     Draws the reachability spheres as points coloured by D (Fig. 5/6), as the PNG
@@ -73,7 +81,7 @@ def AddCapabilityMapToMeshcat(meshcat: Meshcat, cmap, *, X_WA: RigidTransform | 
         towards = (np.asarray(cut_towards, float) - origin) * [1.0, 1.0, 0.0]
         far = (p - origin) @ towards <= 0.0
         p, D = p[far], D[far]
-    colours = srgb_to_linear(matplotlib.colormaps["jet"](D / 100.0)[:, :3])     # as the colour key shows them
+    colours = srgb_to_linear(matplotlib.colormaps["jet"](D / 100.0)[:, :3])  # as the colour key shows them
     cloud = PointCloud(len(p), Fields(BaseField.kXYZs | BaseField.kRGBs))
     cloud.mutable_xyzs()[:] = p.T
     cloud.mutable_rgbs()[:] = (255 * colours.T).astype(np.uint8)
@@ -81,8 +89,9 @@ def AddCapabilityMapToMeshcat(meshcat: Meshcat, cmap, *, X_WA: RigidTransform | 
     return len(p)
 
 
-def RecordCapabilityMapHtml(cmap, scenario: ArplaceScenario, path, *, robot=None, arm: str = "",
-                            host: str = DEFAULT_HOST) -> int:
+def RecordCapabilityMapHtml(
+    cmap, scenario: ArplaceScenario, path, *, robot=None, arm: str = "", host: str = DEFAULT_HOST
+) -> int:
     """Saves an HTML page of the robot in its scene with one arm's capability map around its mount.
 
     The map's spheres are drawn where they are for the robot standing at the scenario's start
@@ -107,16 +116,34 @@ def RecordCapabilityMapHtml(cmap, scenario: ArplaceScenario, path, *, robot=None
     diagram.ForcedPublish(diagram.CreateDefaultContext())
     meshcat.SetCameraPose(camera, p_WA - [0.0, 0.0, 0.2])
     name = html_escape(robot.default_arm(arm))
-    notes = (f"each point: a {cmap.config.voxel_size * 100:g} cm voxel around arm {name}'s mount, coloured by "
-             f"the share of its {cmap.config.n_points} x {cmap.config.n_rolls} tool frames the arm reaches; the "
-             f"half facing you is cut away")
-    atomic_write_text(path, with_map_legend(meshcat.StaticHtml(), title="reachability index D [%]", notes=notes,
-                                            colormap="jet", ticks=("0", "50", "100")))
+    notes = (
+        f"each point: a {cmap.config.voxel_size * 100:g} cm voxel around arm {name}'s mount, coloured by "
+        f"the share of its {cmap.config.n_points} x {cmap.config.n_rolls} tool frames the arm reaches; the "
+        f"half facing you is cut away"
+    )
+    atomic_write_text(
+        path,
+        with_map_legend(
+            meshcat.StaticHtml(),
+            title="reachability index D [%]",
+            notes=notes,
+            colormap="jet",
+            ticks=("0", "50", "100"),
+        ),
+    )
     return drawn
 
 
-def AddProbabilityMapToMeshcat(meshcat: Meshcat, grid, *, goal=None, goal_radius: float = 0.35,
-                               path: str = "arplace", min_value: float = 0.03, z: float = 0.003) -> None:
+def AddProbabilityMapToMeshcat(
+    meshcat: Meshcat,
+    grid,
+    *,
+    goal=None,
+    goal_radius: float = 0.35,
+    path: str = "arplace",
+    min_value: float = 0.03,
+    z: float = 0.003,
+) -> None:
     """Draws an ARPLACE probability map on the floor as a heat map (Fig. 12 b), and the goal.
 
     Every cell whose probability is at least ``min_value`` becomes a coloured square
@@ -144,8 +171,9 @@ def AddProbabilityMapToMeshcat(meshcat: Meshcat, grid, *, goal=None, goal_radius
         k = 4 * np.arange(len(i))[:, None]
         faces = np.vstack([k + [0, 1, 2], k + [0, 2, 3]])
         rgb = srgb_to_linear(matplotlib.colormaps["viridis"](np.clip(values[i, j], 0.0, 1.0))[:, :3])
-        meshcat.SetTriangleColorMesh(f"{path}/map", vertices.T.astype(float), faces.T.astype(np.int32),
-                                     np.repeat(rgb, 4, axis=0).T.astype(float))
+        meshcat.SetTriangleColorMesh(
+            f"{path}/map", vertices.T.astype(float), faces.T.astype(np.int32), np.repeat(rgb, 4, axis=0).T.astype(float)
+        )
     if goal is not None:
         AddGoalToMeshcat(meshcat, goal, goal_radius, path=f"{path}/goal")
 
@@ -165,8 +193,13 @@ def AddGoalToMeshcat(meshcat: Meshcat, goal, radius: float, *, path: str = "arpl
     ang = np.linspace(0.0, 2 * np.pi, 49)[:-1]
     n = len(ang)
     inner, outer = radius, radius + 0.04
-    ring = np.column_stack([np.concatenate([inner * np.cos(ang), outer * np.cos(ang)]),
-                            np.concatenate([inner * np.sin(ang), outer * np.sin(ang)]), np.zeros(2 * n)])
+    ring = np.column_stack(
+        [
+            np.concatenate([inner * np.cos(ang), outer * np.cos(ang)]),
+            np.concatenate([inner * np.sin(ang), outer * np.sin(ang)]),
+            np.zeros(2 * n),
+        ]
+    )
     k, k1 = np.arange(n), (np.arange(n) + 1) % n
     faces = np.vstack([np.column_stack([k, k1, n + k]), np.column_stack([k1, n + k1, n + k])])
     meshcat.SetTriangleMesh(f"{path}/ring", ring.T.astype(float), faces.T.astype(np.int32), GOAL_RED)
@@ -233,9 +266,15 @@ _KEY = """
 <div style="display:flex;justify-content:space-between;width:240px">{ticks}</div>"""
 
 
-def with_map_legend(html: str, title: str = "ARPLACE map: P(success)",
-                    notes: str = "red ring: the base goal", *, colormap: str = "viridis",
-                    ticks=("0", "0.5", "1"), colour_key: bool = True) -> str:
+def with_map_legend(
+    html: str,
+    title: str = "ARPLACE map: P(success)",
+    notes: str = "red ring: the base goal",
+    *,
+    colormap: str = "viridis",
+    ticks=("0", "0.5", "1"),
+    colour_key: bool = True,
+) -> str:
     """A saved Meshcat page with a colour key (``colormap`` from its low to its high end) and notes.
 
     ``notes`` is HTML (escape what comes from data); ``colour_key=False`` leaves the bar out.
@@ -249,8 +288,16 @@ def with_map_legend(html: str, title: str = "ARPLACE map: P(success)",
     return html[:k] + legend + html[k:] if k >= 0 else html + legend
 
 
-def RecordSceneHtml(scenario: ArplaceScenario, robot, path, *, probability_map=None, goal=None, notes: str = "",
-                    host: str = DEFAULT_HOST) -> None:
+def RecordSceneHtml(
+    scenario: ArplaceScenario,
+    robot,
+    path,
+    *,
+    probability_map=None,
+    goal=None,
+    notes: str = "",
+    host: str = DEFAULT_HOST,
+) -> None:
     """Saves a static page of the scene (the robot at its start), with an ARPLACE map and its goal if given.
 
     The camera looks from high on the robot's side at the point between the cup and the goal (or
@@ -283,7 +330,7 @@ def RecordTrialHtml(spec, result, path, *, fps: int = 20, probability_map=None, 
     """
     meshcat = MakeMeshcat(host)
     robot = load_robot(spec.robot or None)
-    arm = result.arm or (robot.arm_names()[0] if spec.arm == "either" else spec.arm)       # the arm that moved
+    arm = result.arm or (robot.arm_names()[0] if spec.arm == "either" else spec.arm)  # the arm that moved
     base_path = np.asarray(result.base_path or [result.base_pose], float)
     arm_path = np.asarray(result.arm_path, float).reshape(-1, robot.arms[arm].dof)
     _draw_trial_markers(meshcat, spec, result, base_path, probability_map)
@@ -330,8 +377,9 @@ def _draw_trial_markers(meshcat, spec, result, base_path, probability_map) -> No
     colour = Rgba(0.1, 0.8, 0.2, 1) if result.success else Rgba(0.9, 0.1, 0.1, 1)
     meshcat.SetObject("trial/outcome", Sphere(0.05), colour)
     if probability_map is not None:
-        AddProbabilityMapToMeshcat(meshcat, probability_map, goal=spec.base_goal,
-                                   goal_radius=goal_radius_of(load_robot(spec.robot or None)))
+        AddProbabilityMapToMeshcat(
+            meshcat, probability_map, goal=spec.base_goal, goal_radius=goal_radius_of(load_robot(spec.robot or None))
+        )
     SetSceneCamera(meshcat, spec.table, scene_focus(spec.table, result.cup_true, spec.base_goal))
 
 

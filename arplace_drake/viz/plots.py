@@ -53,8 +53,9 @@ def plot_capability_slices(cmap, path) -> pathlib.Path:
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.8))
     ext = [ticks[0], ticks[-1], ticks[0], ticks[-1]]
     for ax, img, (xl, yl), title in (
-            (axes[0], D[:, mid, :].T, ("x_A [m]", "z_A [m]"), "plane y = 0 (x forward, z up)"),
-            (axes[1], D[:, :, mid].T, ("x_A [m]", "y_A [m]"), "plane z = 0 (through the mount frame A)")):
+        (axes[0], D[:, mid, :].T, ("x_A [m]", "z_A [m]"), "plane y = 0 (x forward, z up)"),
+        (axes[1], D[:, :, mid].T, ("x_A [m]", "y_A [m]"), "plane z = 0 (through the mount frame A)"),
+    ):
         im = ax.imshow(np.ma.masked_equal(img, 0.0), origin="lower", extent=ext, cmap="jet", vmin=0, vmax=100)
         ax.set_xlabel(xl)
         ax.set_ylabel(yl)
@@ -62,8 +63,10 @@ def plot_capability_slices(cmap, path) -> pathlib.Path:
         ax.set_aspect("equal")
     axes[0].annotate("", xy=(0, 0.2), xytext=(0, 0), arrowprops=dict(color="grey", width=2))
     fig.colorbar(im, ax=axes, label="reachability index D [%]")
-    fig.suptitle(f"Capability map, {cmap.config.voxel_size * 100:g} cm voxels: D_max = "
-                 f"{cmap.reachability_index.max():.0f} % (grey arrow: z axis of the first joint)")
+    fig.suptitle(
+        f"Capability map, {cmap.config.voxel_size * 100:g} cm voxels: D_max = "
+        f"{cmap.reachability_index.max():.0f} % (grey arrow: z axis of the first joint)"
+    )
     return save_figure(fig, path)
 
 
@@ -91,10 +94,15 @@ def plot_base_placements(grid, X_WO, X_WS, path, *, clearance: float = 0.0, titl
     _draw_table(ax, X_WS)
     o = np.asarray(X_WO)[:2, 3]
     ax.add_patch(plt.Circle(o, CUP_RADIUS, color="k"))
-    ax.legend(handles=[matplotlib.patches.Patch(color=plt.cm.Greens(1 / 1.3), label="grasp reachable"),
-                       matplotlib.patches.Patch(color=plt.cm.Greys(0.25), label="base would stand in the table"),
-                       matplotlib.lines.Line2D([], [], color="saddlebrown", lw=2, label="table top")],
-              loc="lower left", fontsize=8)
+    ax.legend(
+        handles=[
+            matplotlib.patches.Patch(color=plt.cm.Greens(1 / 1.3), label="grasp reachable"),
+            matplotlib.patches.Patch(color=plt.cm.Greys(0.25), label="base would stand in the table"),
+            matplotlib.lines.Line2D([], [], color="saddlebrown", lw=2, label="table top"),
+        ],
+        loc="lower left",
+        fontsize=8,
+    )
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_aspect("equal")
@@ -105,7 +113,7 @@ def plot_base_placements(grid, X_WO, X_WS, path, *, clearance: float = 0.0, titl
 def _distance_to_table(xy, X_WS) -> np.ndarray:
     """Distance of world points to the table top's rectangle (0 inside it), metres."""
     X_WS = np.asarray(X_WS)
-    p = (np.asarray(xy, float) - X_WS[:2, 3]) @ X_WS[:2, :2]          # in the table-top frame
+    p = (np.asarray(xy, float) - X_WS[:2, 3]) @ X_WS[:2, :2]  # in the table-top frame
     half = np.array(TABLE_SIZE[:2]) / 2
     return np.linalg.norm(np.maximum(np.abs(p) - half, 0.0), axis=1)
 
@@ -132,12 +140,30 @@ def plot_human_places(model, X_WS, path, *, cups=None, action: str = "picked_up"
         ax.add_patch(plt.Circle(p.centre, 0.25, fill=False, color=colour, lw=2))
         # A number at the place and its events in a list beside the plot: places closer than
         # a label's width apart stay readable.
-        ax.text(p.centre[0], p.centre[1] - 0.25, str(n), ha="center", va="top", fontsize=10, weight="bold",
-                color=colour, bbox=dict(boxstyle="circle,pad=0.2", fc="white", ec=colour))
-        key.append(f"{n}: " + (", ".join(f"{k.replace('_', ' ')} {v}" for k, v in sorted(p.actions.items()))
-                               or "no object event"))
-    ax.text(1.03, 1.0, "places (object events)\n" + "\n".join(key), transform=ax.transAxes, va="top",
-            fontsize=8, family="monospace")
+        ax.text(
+            p.centre[0],
+            p.centre[1] - 0.25,
+            str(n),
+            ha="center",
+            va="top",
+            fontsize=10,
+            weight="bold",
+            color=colour,
+            bbox=dict(boxstyle="circle,pad=0.2", fc="white", ec=colour),
+        )
+        key.append(
+            f"{n}: "
+            + (", ".join(f"{k.replace('_', ' ')} {v}" for k, v in sorted(p.actions.items())) or "no object event")
+        )
+    ax.text(
+        1.03,
+        1.0,
+        "places (object events)\n" + "\n".join(key),
+        transform=ax.transAxes,
+        va="top",
+        fontsize=8,
+        family="monospace",
+    )
     for s in model.segments_:
         ax.plot(*s.xy, ".", color="k", ms=3)
     for c in cups or []:
@@ -151,12 +177,17 @@ def plot_human_places(model, X_WS, path, *, cups=None, action: str = "picked_up"
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.legend(handles=[matplotlib.lines.Line2D([], [], color="tab:green", lw=2, label="place with object events"),
-                       matplotlib.lines.Line2D([], [], color="tab:grey", lw=2, label="place without"),
-                       matplotlib.lines.Line2D([], [], color="k", marker=".", ls="none", label="standing positions"),
-                       matplotlib.lines.Line2D([], [], color="tab:blue", lw=1, label="human place of a cup (hull)"),
-                       matplotlib.lines.Line2D([], [], color="k", marker="o", ls="none", label="cup")],
-              loc="upper right", fontsize=8)
+    ax.legend(
+        handles=[
+            matplotlib.lines.Line2D([], [], color="tab:green", lw=2, label="place with object events"),
+            matplotlib.lines.Line2D([], [], color="tab:grey", lw=2, label="place without"),
+            matplotlib.lines.Line2D([], [], color="k", marker=".", ls="none", label="standing positions"),
+            matplotlib.lines.Line2D([], [], color="tab:blue", lw=1, label="human place of a cup (hull)"),
+            matplotlib.lines.Line2D([], [], color="k", marker="o", ls="none", label="cup"),
+        ],
+        loc="upper right",
+        fontsize=8,
+    )
     ax.set_title("Places learnt from the human stream (green: where objects were handled)")
     return save_figure(fig, path)
 
@@ -198,8 +229,11 @@ def plot_exploration(result: Table1Result, out_dir, task: int = 5) -> list[pathl
         ax.plot(c["sizes"], c["percent_correct"], "-o", label=name)
     ax.set_xlabel("training trials per cup position")
     ax.set_ylabel("correctly classified test trials [%]")
-    ax.set_title(f"Learning curves (Fig. 9d), sigma = {summary['sigma']} m (5-fold cross-validated for this "
-                 f"profile's sampling), C = {summary['C']}", fontsize=9)
+    ax.set_title(
+        f"Learning curves (Fig. 9d), sigma = {summary['sigma']} m (5-fold cross-validated for this "
+        f"profile's sampling), C = {summary['C']}",
+        fontsize=9,
+    )
     ax.legend()
     paths.append(save_figure(fig, out_dir / "fig9d_learning_curves.png"))
     model = result.human_model
@@ -210,8 +244,9 @@ def plot_exploration(result: Table1Result, out_dir, task: int = 5) -> list[pathl
     dist, succ = np.concatenate(dist), np.concatenate(succ)
     fig, (ax, rate) = plt.subplots(2, 1, figsize=(6.5, 6), sharex=True, height_ratios=(2, 1))
     bins = np.arange(0, dist.max() + 0.05, 0.05)
-    ax.hist([dist[succ], dist[~succ]], bins=bins, color=["tab:green", "tab:red"], label=["success", "failure"],
-            rwidth=0.9)                                           # side by side: no bar hides another
+    ax.hist(
+        [dist[succ], dist[~succ]], bins=bins, color=["tab:green", "tab:red"], label=["success", "failure"], rwidth=0.9
+    )  # side by side: no bar hides another
     ax.set_ylabel("default trials")
     ax.set_title("Fig. 10: successes and failures by distance to the human data")
     ax.legend()
@@ -257,12 +292,15 @@ def plot_arplace(result: Table2Result, out_dir, *, cup=(-0.2, -0.25), variance: 
 
     mean, var = np.asarray(cup, float), float(variance)
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")             # the map's draws beyond the training range, as in table2
+        warnings.simplefilter("ignore")  # the map's draws beyond the training range, as in table2
         _, (polys,) = sample_boundaries(pdm, mean, np.diag([var, var]), result.arplace_config)
     X_WS = X_WS_of(result.table)
     run_strategies = {r["strategy"] for r in result.summary["rows"]}
-    goals = {s: result.row(mean.tolist(), var, s)["goal"]
-             for s in ("arplace", "fixed", "fixed_tuned", "arplace_both_arms") if s in run_strategies}
+    goals = {
+        s: result.row(mean.tolist(), var, s)["goal"]
+        for s in ("arplace", "fixed", "fixed_tuned", "arplace_both_arms")
+        if s in run_strategies
+    }
     both_arms = "arplace_both_arms" in goals
     fig, axes = plt.subplots(1, 3 if both_arms else 2, figsize=(20 if both_arms else 13.5, 5.5))
     fig.subplots_adjust(wspace=0.3)
@@ -272,21 +310,24 @@ def plot_arplace(result: Table2Result, out_dir, *, cup=(-0.2, -0.25), variance: 
     arm = result.summary.get("rows", [{}])[0].get("arm", "right")
     panels = [(axes[1], one, "(b) the map: P(success)" if arm == "arm" else f"(b) the map, {arm} arm: P(success)")]
     if both_arms:
-        panels.append((axes[2], result.map_of(mean, var, both_arms=True),
-                       "(c) either arm (beyond the paper): share of draws"))
+        panels.append(
+            (axes[2], result.map_of(mean, var, both_arms=True), "(c) either arm (beyond the paper): share of draws")
+        )
     for ax, grid, title in panels:
         (x0, y0), c = grid.origin, grid.cell_size
         nx, ny = grid.shape
-        im = ax.imshow(grid.values.T, origin="lower", extent=[x0, x0 + nx * c, y0, y0 + ny * c],
-                       cmap="viridis", vmin=0, vmax=1)
+        im = ax.imshow(
+            grid.values.T, origin="lower", extent=[x0, x0 + nx * c, y0, y0 + ny * c], cmap="viridis", vmin=0, vmax=1
+        )
         ax.set_title(title)
     fig.colorbar(im, ax=axes[1:], label="map value")
     # FIXED's markers first and hollow, ARPLACE's star on top: every goal stays visible.
-    markers = {"fixed_tuned": ("s", "FIXED tuned on the learnt region",
-                               dict(mfc="none", mec="tab:cyan", ms=12, mew=2.5)),
-               "fixed": ("X", "FIXED a priori", dict(color="white", mec="k", ms=11)),
-               "arplace": ("*", "ARPLACE goal", dict(color="red", mec="white", ms=16)),
-               "arplace_both_arms": ("P", "two-arm ARPLACE goal", dict(color="orange", mec="k", ms=12))}
+    markers = {
+        "fixed_tuned": ("s", "FIXED tuned on the learnt region", dict(mfc="none", mec="tab:cyan", ms=12, mew=2.5)),
+        "fixed": ("X", "FIXED a priori", dict(color="white", mec="k", ms=11)),
+        "arplace": ("*", "ARPLACE goal", dict(color="red", mec="white", ms=16)),
+        "arplace_both_arms": ("P", "two-arm ARPLACE goal", dict(color="orange", mec="k", ms=12)),
+    }
     for k, ax in enumerate(axes):
         _draw_table(ax, X_WS)
         ax.add_patch(plt.Circle(X_WS[:2, :2] @ mean + X_WS[:2, 3], CUP_RADIUS, color="k"))
