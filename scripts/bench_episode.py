@@ -117,7 +117,8 @@ def main() -> None:
 def online_row(args, robot, runner, sc) -> dict:
     """Table II's online row: one-shot ARPLACE, ARPLACE online and FIXED online at C = 0.01 and 0.04."""
     from arplace_drake.experiments.common import RunSettings, fisher, trial_seeds
-    from arplace_drake.experiments.table2 import TABLE2_CUPS, a_priori_fixed_offset
+    from arplace_drake.experiments.table2 import TABLE2_CUPS
+    from arplace_drake.goals import robot_fixed_offset
     from arplace_drake.learning.arplace_model import ArplaceModel
     from arplace_drake.systems.diagrams import MakeArplaceEpisode, run_episode
     from arplace_drake.systems.episode import EpisodeConfig
@@ -125,7 +126,7 @@ def online_row(args, robot, runner, sc) -> dict:
 
     model = ArplaceModel.load(args.pdm)
     run = RunSettings(robot=robot)
-    offset, _ = a_priori_fixed_offset(run.capmap(), run)
+    offset, _ = robot_fixed_offset(run.capmap(), run.robot)
     base = EpisodeConfig(arm="right", online=True, replan_threshold=0.10, commit_distance=0.5)
     strategies = {
         "arplace_one_shot": ("arplace", dataclasses.replace(base, online=False)),

@@ -312,10 +312,45 @@ def test_a_spec_naming_a_robot_outside_the_allowed_folders_is_refused_unread(rob
     text = TrialSpec(seed=3).to_json()[:-1] + f',"robot":{json.dumps(robot)}}}'
     with pytest.raises(ConfigError, match=match):
         TrialSpec.from_json(text)
-    # The user's own robot folder is trusted once it is loaded, and so are specs naming it.
+    # The user's own robot folder is trusted once it is loaded, and so are older specs naming it.
     desc = make_robot(tmp_path / "r")
-    spec_robot = load_robot(desc).spec_robot
-    assert TrialSpec(robot=spec_robot).validate().robot == str(desc.resolve())
+    load_robot(desc)
+    assert TrialSpec(robot=str(desc.resolve())).validate().robot == str(desc.resolve())
+
+
+def test_a_robot_is_known_by_its_content_not_by_its_path(tmp_path):
+    from arplace_drake.robot.loaded import ROBOTS_VARIABLE, SPEC_NAME
+
+    a = load_robot(make_robot(tmp_path / "a"))
+    moved = load_robot(make_robot(tmp_path / "elsewhere" / "b"))  # the same files in another folder
+    assert SPEC_NAME.fullmatch(a.spec_robot) and a.spec_robot.startswith("ridgeback_panda@")
+    assert moved.spec_robot == a.spec_robot
+    retucked = load_robot(
+        make_robot(tmp_path / "c", yaml_edit=lambda t: t.replace("tuck: [0.0, -1.65,", "tuck: [0.0, -1.6,"))
+    )
+    assert retucked.spec_robot != a.spec_robot
+    desc = make_robot(tmp_path / "d")
+    arm = tmp_path / "d" / "panda_arm.urdf"
+    arm.write_text(arm.read_text().replace("<robot", "<!-- a byte changed -->\n<robot", 1))
+    assert load_robot(desc).spec_robot != a.spec_robot
+    # Specs name it so; their ids follow; a process finds it by name among what it loaded ...
+    spec = TrialSpec(robot=a.spec_robot, arm="arm").validate()
+    assert load_robot(spec.robot).spec_robot == a.spec_robot
+    assert TrialSpec(robot=moved.spec_robot, arm="arm").trial_id == spec.trial_id
+    assert TrialSpec(robot=retucked.spec_robot, arm="arm").trial_id != spec.trial_id
+    # ... or, in a fresh process (a worker), in the description files ARPLACE_ROBOTS lists.
+    code = f"from arplace_drake.robot import load_robot; print(load_robot({a.spec_robot!r}).name)"
+    env = {k: v for k, v in os.environ.items() if k != ROBOTS_VARIABLE}
+    p = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**env, ROBOTS_VARIABLE: str(tmp_path / "elsewhere" / "b" / "robot.yaml")},
+    )
+    assert p.returncode == 0 and p.stdout.strip() == "ridgeback_panda", p.stderr
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, env=env)
+    assert p.returncode != 0 and "is not known here" in p.stderr and ROBOTS_VARIABLE in p.stderr
 
 
 # 6. The low ones.

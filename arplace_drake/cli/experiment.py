@@ -157,13 +157,12 @@ def _calibration(args) -> int:
 
 def _fixed_sweep(args) -> int:
     from arplace_drake.experiments import run_fixed_sweep
-    from arplace_drake.experiments.table2 import a_priori_fixed_offset
-    from arplace_drake.goals import FIXED_TUNED_OFFSET
+    from arplace_drake.goals import FIXED_TUNED_OFFSET, robot_fixed_offset
     from arplace_drake.report import format_fixed_sweep
     from arplace_drake.viz.evaluation import plot_fixed_sweep
 
     run, model = _model(args)
-    offset, _ = a_priori_fixed_offset(run.capmap(), run)
+    offset, _ = robot_fixed_offset(run.capmap(), run.robot)
     result = run_fixed_sweep(
         run, model, fixed_offset=offset, fixed_tuned_offset=FIXED_TUNED_OFFSET if run.robot.is_default else None
     )

@@ -130,11 +130,6 @@ def choose_turn(run: RunSettings) -> dict:
     }
 
 
-def a_priori_fixed_offset(cmap: CapabilityMap, run: RunSettings, arm: str = "") -> tuple[np.ndarray, dict]:
-    """FIXED's a-priori offset for the run's robot's arm (:func:`arplace_drake.goals.robot_fixed_offset`)."""
-    return robot_fixed_offset(cmap, run.robot, arm)
-
-
 def strategies_for(run: RunSettings) -> tuple[str, ...]:
     """The Table II strategies of the run's robot (see the module docstring)."""
     return tuple(
@@ -168,7 +163,7 @@ def run_table2(
     strategies, arms = strategies_for(run), run.robot.arm_names()
     boundaries = boundaries_from_table1(t1)
     model = model or fit_arplace_model(run, t1)
-    fixed_offset, fixed_info = a_priori_fixed_offset(capmap or run.capmap(), run)
+    fixed_offset, fixed_info = robot_fixed_offset(capmap or run.capmap(), run.robot)
     pdm_left = both_arms = None
     if "arplace_both_arms" in strategies:
         t1_left = run_table1(run, human_model=t1.human_model, arm=arms[1])

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import hashlib
+import os
 import pathlib
+import re
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
@@ -14,7 +17,7 @@ from arplace_drake import kinematics
 from arplace_drake.config import TablePose
 from arplace_drake.errors import ConfigError, shown
 from arplace_drake.ik import ChainError, chain_from_plant
-from arplace_drake.model_files import trust_folder
+from arplace_drake.model_files import check_model_tree, trust_folder
 from arplace_drake.robot.arm import Arm
 from arplace_drake.robot.description import BUILTIN, RobotDescription, builtin_path
 from arplace_drake.robot.plant import AddRobot
@@ -37,6 +40,8 @@ class Robot:
     arms: dict
     # The camera frame's origin in the base frame, metres.
     camera_in_base: tuple
+    # A hash of the description's content and of every model file's bytes (robot_content_hash).
+    content_hash: str = ""
 
     @property
     def name(self) -> str:
@@ -45,9 +50,15 @@ class Robot:
 
     @property
     def spec_name(self) -> str:
-        """How trial specs name the robot: a built-in's name, else its description's absolute path."""
+        """How trial specs name the robot: a built-in's name, else ``NAME@HASH`` of its content.
+
+        The hash (:func:`robot_content_hash`) covers the description and its model files, not where
+        they lie: editing the tuck or a model gives new trials; moving the folder keeps them.
+        """
         src = self.description.source
-        return pathlib.Path(src).stem if src.startswith("package://arplace/robots/") else src
+        if src.startswith("package://arplace/robots/"):
+            return pathlib.Path(src).stem
+        return f"{self.name}@{self.content_hash}"
 
     @property
     def spec_robot(self) -> str:
@@ -185,7 +196,23 @@ def make_robot(robot: RobotDescription) -> Robot:
         _check_reaches_table_top(robot, arm, here)
         arms[desc.name] = arm
     p = plant.CalcRelativeTransform(ctx, base, camera).translation()
-    return Robot(robot, arms, tuple(float(x) for x in p))
+    loaded = Robot(robot, arms, tuple(float(x) for x in p), robot_content_hash(robot))
+    _BY_SPEC_NAME[loaded.spec_name] = loaded
+    return loaded
+
+
+def robot_content_hash(robot: RobotDescription) -> str:
+    """16 hex digits of SHA-256 over the description's content and the bytes of every file its models name.
+
+    Paths are left out (the files are taken in the order the models name them), so a robot
+    folder moved or mounted elsewhere (a Dask worker's) keeps its hash.
+    """
+    h = hashlib.sha256(robot.key().encode())
+    roots = robot.model_roots()
+    for k in range(len(robot.model_files())):
+        for path in check_model_tree(robot.model_file(k), roots, f"{robot.source}: model {k}"):
+            h.update(hashlib.sha256(path.read_bytes()).digest())
+    return h.hexdigest()[:16]
 
 
 def _check_reaches_table_top(robot: RobotDescription, arm: Arm, where: str) -> None:
@@ -209,10 +236,15 @@ def _load_file(path: str) -> Robot:
     description.source = f"package://arplace/robots/{p.name}" if builtin else str(p.resolve())
     if not builtin:
         trust_folder(p.parent)  # so that this process's workers accept specs naming it
+        _remember_file(p.resolve())
     return make_robot(description)  # load_yaml validated it
 
 
 _BY_KEY: dict = {}
+# Every robot loaded in this process, by its spec name (what trial specs call it).
+_BY_SPEC_NAME: dict = {}
+# Robot description files this process loaded, for its worker processes to find robots by spec name.
+ROBOTS_VARIABLE = "ARPLACE_ROBOTS"
 
 
 def load_robot(robot: "str | pathlib.Path | RobotDescription | Robot | None" = None) -> Robot:
@@ -238,6 +270,8 @@ def load_robot(robot: "str | pathlib.Path | RobotDescription | Robot | None" = N
             _BY_KEY[key] = make_robot(robot)
         return _BY_KEY[key]
     text = str(robot) if robot is not None else "b21"
+    if SPEC_NAME.fullmatch(text):
+        return _by_spec_name(text)
     if text in BUILTIN:
         return _load_file(str(builtin_path(text).resolve()))
     if text.startswith("package://arplace/robots/"):
@@ -246,3 +280,29 @@ def load_robot(robot: "str | pathlib.Path | RobotDescription | Robot | None" = N
     if not path.is_file():
         raise ConfigError(f"robot {shown(text)}: no such description file (the built-ins: {', '.join(BUILTIN)})")
     return _load_file(str(path.resolve()))
+
+
+# A user robot's spec name: its name, "@", 16 hex digits of its content hash.
+SPEC_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_\-]{0,63}@[0-9a-f]{16}")
+
+
+def _remember_file(path: pathlib.Path) -> None:
+    """Lists a description file in ARPLACE_ROBOTS, which worker processes started afterwards inherit."""
+    known = [p for p in os.environ.get(ROBOTS_VARIABLE, "").split(os.pathsep) if p]
+    if str(path) not in known:
+        os.environ[ROBOTS_VARIABLE] = os.pathsep.join([*known, str(path)])
+
+
+def _by_spec_name(name: str) -> Robot:
+    """The robot a trial spec names by ``NAME@HASH``: one loaded here, or one of the files in ARPLACE_ROBOTS."""
+    if name not in _BY_SPEC_NAME:
+        for path in [p for p in os.environ.get(ROBOTS_VARIABLE, "").split(os.pathsep) if p]:
+            if pathlib.Path(path).is_file():
+                _load_file(str(pathlib.Path(path).resolve()))
+    if name not in _BY_SPEC_NAME:
+        raise ConfigError(
+            f"robot {shown(name)} is not known here: load its description first (load_robot(PATH), "
+            f"--robot PATH) or list the description file in {ROBOTS_VARIABLE} (a Dask worker's own path); "
+            f"a robot whose description or model files changed has another hash"
+        )
+    return _BY_SPEC_NAME[name]

@@ -4,9 +4,9 @@ A trial is a pure function of its spec (which carries its seed) and of the code 
 that run it. The cache is a :class:`~arplace_drake.trials.store.TrialStore` at
 ``<cache folder>/trials/<code hash>.sqlite``, where the code hash (:func:`trial_code_hash`) covers
 every source file of the package and every file of its model package: any change to them starts
-a fresh cache, so a result is never reused by code that might decide it differently. Only
-trials of the built-in robots are cached (a user's description file may change under the same
-path; naming robots by their content is what makes theirs cacheable).
+a fresh cache, so a result is never reused by code that might decide it differently. Trials
+of the built-in robots and of robots named by their content (``NAME@HASH``) are cached; older
+specs that named a user's description file are not (the file may have changed under that path).
 
 :func:`arplace_drake.trials.executor.run_trials` takes the cache: trials it holds are copied into
 the run's own store instead of being run again, and every new result goes into both. The run's
@@ -23,6 +23,7 @@ import pathlib
 
 from arplace_drake.packages import models_dir
 from arplace_drake.robot.description import BUILTIN
+from arplace_drake.robot.loaded import SPEC_NAME
 from arplace_drake.trials.spec import TrialSpec
 from arplace_drake.trials.store import TrialStore
 
@@ -47,8 +48,12 @@ def trial_code_hash() -> str:
 
 
 def cacheable(spec: TrialSpec) -> bool:
-    """Is the trial's result a function of its spec and this code alone (a built-in robot's trial)?"""
-    return spec.robot == "" or spec.robot in BUILTIN
+    """Is the trial's result a function of its spec and this code alone?
+
+    A built-in robot's trial, or one naming its robot by content (``NAME@HASH``); not one of the
+    older specs that named a description file, whose content could have changed since.
+    """
+    return spec.robot == "" or spec.robot in BUILTIN or SPEC_NAME.fullmatch(spec.robot) is not None
 
 
 def open_trial_cache(cache_dir: str | os.PathLike) -> TrialStore:

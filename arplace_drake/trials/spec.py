@@ -21,6 +21,7 @@ from arplace_drake.errors import ConfigError, shown
 from arplace_drake.localization import check_covariance
 from arplace_drake.model_files import ModelFileError, check_trusted_path
 from arplace_drake.robot.description import BUILTIN
+from arplace_drake.robot.loaded import SPEC_NAME
 from arplace_drake.table import check_cup_on_table, on_table
 from arplace_drake.yaml_io import check_types
 
@@ -78,8 +79,9 @@ class TrialSpec:
     judge: str = "kinematic"
     # Seed of every random choice of the trial.
     seed: int = 0
-    # The robot: "" (the paper's B21), a built-in's name ("ridgeback_panda") or a robot
-    # description file's absolute path. Left out of the id when "", so that the B21's ids
+    # The robot: "" (the paper's B21), a built-in's name ("ridgeback_panda") or NAME@HASH, a
+    # robot by the hash of its description and model files (Robot.spec_name; older specs named
+    # a description file's absolute path). Left out of the id when "", so that the B21's ids
     # stay those stored before robots could be named.
     robot: str = ""
 
@@ -109,16 +111,15 @@ class TrialSpec:
             raise ConfigError(f"trial spec arm must name one of the robot's arms or be 'either', not {shown(self.arm)}")
         if not isinstance(self.robot, str) or self.robot == "b21":
             raise ConfigError(
-                f"trial spec robot must be '' (the B21), a built-in's name or a description's path, "
-                f"not {shown(self.robot)}"
+                f"trial spec robot must be '' (the B21), a built-in's name or NAME@HASH, not {shown(self.robot)}"
             )
-        if self.robot and self.robot not in BUILTIN:
-            # A spec may come from someone else's file (collect --specs, a Dask client): the path it
-            # names is confined before anything reads it.
+        if self.robot and self.robot not in BUILTIN and not SPEC_NAME.fullmatch(self.robot):
+            # Specs stored before robots were named by content name a description's absolute path;
+            # a spec may come from someone else's file, so the path is confined before anything reads it.
             if not self.robot.endswith((".yaml", ".yml")):
                 raise ConfigError(
-                    f"trial spec robot must be a built-in's name or a robot description's absolute "
-                    f"path (.yaml), not {shown(self.robot)}"
+                    f"trial spec robot must be a built-in's name, NAME@HASH (a robot by its content) or a "
+                    f"robot description's absolute path (.yaml), not {shown(self.robot)}"
                 )
             try:
                 check_trusted_path(self.robot, "trial spec robot")
