@@ -67,6 +67,32 @@ def default_specs(n, rng, robot, cup=(0.0, -0.2), cov=0.0):
     )
 
 
+def first_trial(robot: str) -> dict:
+    """The first ``arplace trial`` of a robot in a fresh process, its map and compiled code in the cache.
+
+    Run twice, each in a new process: the first may fill the cache (the capability map is not
+    needed by a trial; numba's compiled kernels are), the second is what every later first trial
+    costs. Wall and CPU-seconds of the second (the child's own user + system time).
+    """
+    import resource
+    import subprocess
+
+    cmd = [sys.executable, "-m", "arplace_drake.cli", "trial", "--robot", robot, "--goal", "0.0", "-0.9", "--json"]
+    timings = []
+    for _ in range(2):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t0 = time.perf_counter()
+        subprocess.run(cmd, check=True, capture_output=True, text=True)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+        timings.append((time.perf_counter() - t0, cpu))
+    return {
+        "first_trial_seconds": round(timings[1][0], 2),
+        "first_trial_cpu_seconds": round(timings[1][1], 2),
+        "first_trial_cold_cache_seconds": round(timings[0][0], 2),
+    }
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true")
@@ -86,6 +112,7 @@ def main() -> None:
     area = regions(robot)
     rng = np.random.default_rng(args.seed)
     out: dict = {"robot": robot.name, "regions": area}
+    out.update(first_trial(args.robot or "b21"))
     n = 100 if args.quick else 400
     specs = default_specs(n, rng, robot)
     t = time.perf_counter()
