@@ -566,3 +566,40 @@ def test_a_worker_error_keeps_its_reason_on_the_first_line(tmp_path):
         timeout=180,
     )
     assert re.search(r"raised 'ValueError: the gripper melted'", p.stdout), p.stdout + p.stderr
+
+
+def test_a_robot_whose_urdfs_have_no_transmissions_gets_its_actuators_in_code(tmp_path):
+    """URDFs as they often ship: no <transmission>. The files stay as they are; the plant drives every joint."""
+    desc = make_robot(tmp_path / "r")
+    for name in ("ridgeback.urdf", "panda_arm.urdf"):
+        path = tmp_path / "r" / name
+        text = re.sub(r"<transmission.*?</transmission>", "", path.read_text(), flags=re.S)
+        assert "<transmission" not in text
+        path.write_text(text)
+    robot = load_robot(desc)
+    from pydrake.multibody.plant import MultibodyPlant
+
+    from arplace_drake.robot import AddRobot
+
+    plant = MultibodyPlant(0.0)
+    models = AddRobot(plant, robot.description)
+    plant.Finalize()
+    actuated = {
+        plant.get_joint_actuator(i).joint().name() for m in models.all() for i in plant.GetJointActuatorIndices(m)
+    }
+    d = robot.description
+    assert actuated == {*d.base.joints, *d.arms[0].joints, *d.arms[0].gripper.finger_joints}
+    # A robot whose files have their transmissions gets no second actuator on any joint.
+    for name in ("ridgeback_panda", "b21"):
+        plant = MultibodyPlant(0.0)
+        AddRobot(plant, load_robot(name).description)
+        plant.Finalize()
+        joints = [plant.get_joint_actuator(i).joint().name() for i in plant.GetJointActuatorIndices()]
+        assert len(joints) == len(set(joints)), name
+    # The same physics trial as the built-in's, with the same outcome.
+    from arplace_drake.trials import TrialRunner
+
+    spec = dict(arm="arm", base_goal=[0.05, -0.95], seed=1, judge="physics")
+    mine = TrialRunner(robot=robot).run(TrialSpec(robot=robot.spec_robot, **spec))
+    builtin = TrialRunner(robot="ridgeback_panda").run(TrialSpec(robot="ridgeback_panda", **spec))
+    assert mine.outcome == builtin.outcome and mine.outcome.value == "success", (mine.detail, builtin.detail)

@@ -10,6 +10,7 @@ import numpy as np
 from pydrake.common.yaml import yaml_dump
 from pydrake.multibody.parsing import LoadModelDirectivesFromString, ProcessModelDirectives
 from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import JointActuatorIndex
 
 from arplace_drake.errors import ConfigError, reason, shown
 from arplace_drake.model_files import ModelFileError, ModelParseError, ModelRoots, check_model_tree
@@ -63,7 +64,29 @@ def AddRobot(plant: MultibodyPlant, robot: RobotDescription) -> RobotModels:
         ]
     instances = {}
     _process(plant, parser, directives, where, "models" if robot.models else "directives", instances)
+    _add_missing_actuators(plant, robot, instances)
     return RobotModels(instances)
+
+
+def _add_missing_actuators(plant: MultibodyPlant, robot: RobotDescription, instances: dict) -> None:
+    """Gives every joint the robot drives (base, arms, fingers) an actuator, where its file gave none.
+
+    A URDF as it ships often has no ``<transmission>``; Drake's PD control needs an actuator per
+    driven joint. Joints the description does not name, or does not find, are left alone (the
+    description's own check names a missing joint). The actuator's effort limit is the joint's
+    own (URDF ``<limit effort>``) when it has one, else unlimited.
+    """
+    # Before Finalize only the plant-wide actuator indices are complete (not those per instance).
+    actuated = {plant.get_joint_actuator(JointActuatorIndex(i)).joint().index() for i in range(plant.num_actuators())}
+    names = [*robot.base.joints, *(j for a in robot.arms for j in (*a.joints, *a.gripper.finger_joints))]
+    for name in dict.fromkeys(names):
+        found = [plant.GetJointByName(name, m) for m in instances.values() if plant.HasJointNamed(name, m)]
+        if len(found) != 1 or found[0].index() in actuated or found[0].num_velocities() != 1:
+            continue
+        joint = found[0]
+        effort = joint.effort_limits()[0] if hasattr(joint, "effort_limits") else float("inf")
+        effort = float(effort) if np.isfinite(effort) and effort > 0 else float("inf")
+        plant.AddJointActuator(f"{name}_actuator", joint, effort)
 
 
 def _directives_of_models(robot: RobotDescription, files: dict, where: str) -> list:
