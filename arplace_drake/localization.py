@@ -80,6 +80,9 @@ def estimate_on_arrival(mean, cov, true_xy, distance: float, camera: CameraConfi
     """
     kf = make_filter(mean, cov)
     sigma = observation_sigma(camera, distance)
+    R = np.eye(2) * sigma**2
     for _ in range(camera.arrival_observations):
-        kf = observe(kf, np.asarray(true_xy) + rng.normal(0.0, sigma, 2), sigma)
+        # observe()'s steps on this local filter, without its copy (which took most of a trial's time).
+        kf.predict()
+        kf.update((np.asarray(true_xy) + rng.normal(0.0, sigma, 2)).reshape(2, 1), R=R)
     return kf.x.reshape(2).copy(), kf.P.copy()
