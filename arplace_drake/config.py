@@ -10,7 +10,7 @@ import math
 import re
 from typing import Any
 
-from arplace_drake.errors import ConfigError
+from arplace_drake.errors import ConfigError, shown
 
 # Poses in the world lie within this distance of its origin, metres (a kitchen, not 1e308).
 WORLD_HALF_SIZE = 100.0
@@ -64,3 +64,51 @@ def check_finite(obj: Any, where: str) -> None:
 def is_name(text) -> bool:
     """Is text a name (of an arm, a joint, a robot): 1 to 64 letters, digits, '_' or '-', not starting with a digit?"""
     return isinstance(text, str) and re.fullmatch(r"[A-Za-z_][A-Za-z0-9_\-]{0,63}", text) is not None
+
+
+# How the map's Monte-Carlo draws are made (ArplaceConfig.sampling).
+SAMPLINGS = ("sobol", "random")
+
+
+@dataclasses.dataclass
+class ArplaceConfig:
+    """How the probability map is computed."""
+
+    # Monte-Carlo draws of the cup position (the paper: 100); a power of two for Sobol draws.
+    n_samples: int = 128
+    # "sobol" (scrambled Sobol points through the belief's Gaussian) or "random" (the paper's).
+    sampling: str = "sobol"
+    # Gaussian blur of the share, metres (standard deviation); a calibrated PDM's own blur
+    # replaces it, since its calibration was fitted for that blur.
+    blur: float = 0.025
+    # Apply the PDM's calibration, when it has one: the values are then success rates.
+    calibrated: bool = True
+    # Cell size, metres (the paper: 2.5 cm).
+    cell_size: float = 0.025
+    # The map's box relative to the believed cup (x, y), metres.
+    lower: tuple = (-1.0, -1.5)
+    upper: tuple = (1.0, 0.5)
+    # Seed of the Monte-Carlo draws.
+    random_seed: int = 0
+    # Draw only cups on the table top (random draws off it are drawn again; Sobol draws off
+    # it are left out).
+    on_table: bool = True
+
+    @classmethod
+    def uncalibrated(cls, **changes) -> "ArplaceConfig":
+        """The paper's map, as this project first computed it: 100 pseudo-random draws, the raw share."""
+        return dataclasses.replace(cls(n_samples=100, sampling="random", blur=0.0, calibrated=False), **changes)
+
+    def validate(self) -> "ArplaceConfig":
+        """Refuses a config that cannot give a map; returns self."""
+        check_finite(self, "ARPLACE config")
+        if self.sampling not in SAMPLINGS:
+            raise ConfigError(f"ARPLACE config sampling must be one of {SAMPLINGS}, not {shown(self.sampling)}")
+        if not 1 <= self.n_samples <= 100_000 or (self.sampling == "sobol" and self.n_samples & (self.n_samples - 1)):
+            raise ConfigError(
+                f"ARPLACE config n_samples must be from 1 to 100000 (a power of two for Sobol "
+                f"draws), not {shown(self.n_samples)}"
+            )
+        if not 0 <= self.blur <= 0.5 or not 0.001 <= self.cell_size <= 0.5:
+            raise ConfigError("ARPLACE config blur must be in [0, 0.5] m and cell_size in [0.001, 0.5] m")
+        return self

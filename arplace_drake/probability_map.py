@@ -37,16 +37,14 @@ from scipy.ndimage import gaussian_filter
 from scipy.stats import norm, qmc
 
 from arplace_drake import frames
-from arplace_drake.config import TablePose, check_finite
-from arplace_drake.errors import ConfigError, shown
+from arplace_drake.config import ArplaceConfig, TablePose
+from arplace_drake.errors import ConfigError
 from arplace_drake.grid import Grid2D
 from arplace_drake.learning.arplace_model import ArplaceModel
 from arplace_drake.learning.calibration import MapCalibration
 from arplace_drake.learning.pdm import PointDistributionModel
 from arplace_drake.localization import check_covariance
 from arplace_drake.table import check_cup_on_table, on_table
-
-SAMPLINGS = ("sobol", "random")
 
 
 @dataclasses.dataclass
@@ -78,50 +76,6 @@ class ProbabilityMap(Grid2D):
     def is_empty(self) -> bool:
         """Is this the map of no belief (:meth:`empty`)?"""
         return self.belief is None
-
-
-@dataclasses.dataclass
-class ArplaceConfig:
-    """How the probability map is computed."""
-
-    # Monte-Carlo draws of the cup position (the paper: 100); a power of two for Sobol draws.
-    n_samples: int = 128
-    # "sobol" (scrambled Sobol points through the belief's Gaussian) or "random" (the paper's).
-    sampling: str = "sobol"
-    # Gaussian blur of the share, metres (standard deviation); a calibrated PDM's own blur
-    # replaces it, since its calibration was fitted for that blur.
-    blur: float = 0.025
-    # Apply the PDM's calibration, when it has one: the values are then success rates.
-    calibrated: bool = True
-    # Cell size, metres (the paper: 2.5 cm).
-    cell_size: float = 0.025
-    # The map's box relative to the believed cup (x, y), metres.
-    lower: tuple = (-1.0, -1.5)
-    upper: tuple = (1.0, 0.5)
-    # Seed of the Monte-Carlo draws.
-    random_seed: int = 0
-    # Draw only cups on the table top (random draws off it are drawn again; Sobol draws off
-    # it are left out).
-    on_table: bool = True
-
-    @classmethod
-    def uncalibrated(cls, **changes) -> "ArplaceConfig":
-        """The paper's map, as this project first computed it: 100 pseudo-random draws, the raw share."""
-        return dataclasses.replace(cls(n_samples=100, sampling="random", blur=0.0, calibrated=False), **changes)
-
-    def validate(self) -> "ArplaceConfig":
-        """Refuses a config that cannot give a map; returns self."""
-        check_finite(self, "ARPLACE config")
-        if self.sampling not in SAMPLINGS:
-            raise ConfigError(f"ARPLACE config sampling must be one of {SAMPLINGS}, not {shown(self.sampling)}")
-        if not 1 <= self.n_samples <= 100_000 or (self.sampling == "sobol" and self.n_samples & (self.n_samples - 1)):
-            raise ConfigError(
-                f"ARPLACE config n_samples must be from 1 to 100000 (a power of two for Sobol "
-                f"draws), not {shown(self.n_samples)}"
-            )
-        if not 0 <= self.blur <= 0.5 or not 0.001 <= self.cell_size <= 0.5:
-            raise ConfigError("ARPLACE config blur must be in [0, 0.5] m and cell_size in [0.001, 0.5] m")
-        return self
 
 
 def rasterise_polygons(polygons: np.ndarray, grid: Grid2D, *, per_polygon: bool = False) -> np.ndarray:

@@ -21,10 +21,9 @@ import pathlib
 import numpy as np
 from pydrake.multibody.parsing import PackageMap
 
-from arplace_drake.config import WORLD_HALF_SIZE, BasePose, CupOnTable, TablePose, check_finite, is_name
+from arplace_drake.config import WORLD_HALF_SIZE, ArplaceConfig, BasePose, CupOnTable, TablePose, check_finite, is_name
 from arplace_drake.errors import ConfigError, shown
 from arplace_drake.localization import CameraConfig, check_covariance
-from arplace_drake.probability_map import ArplaceConfig
 from arplace_drake.robot import Robot, load_robot
 from arplace_drake.table import check_cup_on_table
 from arplace_drake.yaml_io import load_yaml

@@ -39,9 +39,10 @@ def goal_regret(pdm, config, seeds: int = 10) -> float:
     """The largest shortfall of the chosen goal under a converged map, over beliefs and seeds."""
     import dataclasses
 
+    from arplace_drake.config import ArplaceConfig
     from arplace_drake.goals import arplace_goal
     from arplace_drake.grid import Grid2D
-    from arplace_drake.probability_map import ArplaceConfig, probability_map
+    from arplace_drake.probability_map import probability_map
 
     worst = 0.0
     for cup in ([-0.2, -0.25], [0.0, -0.2], [0.2, -0.15]):
@@ -59,7 +60,8 @@ def goal_regret(pdm, config, seeds: int = 10) -> float:
 
 def main() -> None:
     import arplace_drake.probability_map as arp
-    from arplace_drake.probability_map import ArplaceConfig, probability_map, rasterise_polygons, rasterise_reference
+    from arplace_drake.config import ArplaceConfig
+    from arplace_drake.probability_map import probability_map, rasterise_polygons, rasterise_reference
 
     pdm = synthetic_pdm()
     cfg = ArplaceConfig(cell_size=0.025, lower=(-1.0, -1.5), upper=(1.0, 0.5))

@@ -33,9 +33,10 @@ def main(argv=None) -> int:
     parser.add_argument("--store", default="out/oracle.sqlite", help="trial store (reruns reuse it)")
     args = parser.parse_args(argv)
 
+    from arplace_drake.config import ArplaceConfig
     from arplace_drake.goals import arplace_goal, fixed_goal
     from arplace_drake.learning.pdm import PointDistributionModel
-    from arplace_drake.probability_map import ArplaceConfig, probability_map
+    from arplace_drake.probability_map import probability_map
     from arplace_drake.trials import TrialSpec, TrialStore, run_trials
 
     cup, var = list(args.cup), args.variance

@@ -8,10 +8,10 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
-from arplace_drake.config import TablePose
+from arplace_drake.config import ArplaceConfig, TablePose
 from arplace_drake.errors import ArplaceError
 from arplace_drake.learning.arplace_model import ArplaceModel
-from arplace_drake.probability_map import ArplaceConfig, ProbabilityMap, probability_map
+from arplace_drake.probability_map import ProbabilityMap, probability_map
 
 log = logging.getLogger(__name__)
 

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from arplace_drake import frames, goals
-from arplace_drake.config import TablePose
+from arplace_drake.config import ArplaceConfig, TablePose
 from arplace_drake.learning.pdm import PointDistributionModel
-from arplace_drake.probability_map import ArplaceConfig, probability_map
+from arplace_drake.probability_map import probability_map
 from arplace_drake.scenario import load_scenario
 from arplace_drake.systems.diagrams import MakeArplaceEpisode, run_episode
 from arplace_drake.systems.episode import OUTCOMES, EpisodeConfig

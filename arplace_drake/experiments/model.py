@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from arplace_drake import exploration
-from arplace_drake.config import TablePose
+from arplace_drake.config import ArplaceConfig, TablePose
 from arplace_drake.experiments.common import RunSettings, run_stored, trial_seeds
 from arplace_drake.experiments.table1 import Table1Result, boundaries_from_table1
 from arplace_drake.goals import arplace_goal
@@ -21,7 +21,7 @@ from arplace_drake.grid import Grid2D
 from arplace_drake.learning.arplace_model import ArplaceModel
 from arplace_drake.learning.calibration import MapCalibration
 from arplace_drake.learning.pdm import PointDistributionModel
-from arplace_drake.probability_map import ArplaceConfig, ProbabilityMap, probability_map
+from arplace_drake.probability_map import ProbabilityMap, probability_map
 from arplace_drake.robot import Robot, load_robot
 from arplace_drake.trials.spec import TrialSpec
 
