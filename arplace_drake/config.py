@@ -1,4 +1,4 @@
-"""Configuration schemas shared by every stage: planar poses, the table's pose, the cup on it.
+"""Configuration schemas shared by every stage: planar poses, the table's pose, the cup on it, the map.
 
 No ``from __future__ import annotations`` here: Drake's ``yaml_load_typed`` needs the field
 types of a schema as real types, not strings. Schemas are loaded with
