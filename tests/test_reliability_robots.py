@@ -108,6 +108,42 @@ def test_a_valid_mesh_robot_loads_and_draws(tmp_path):
     assert (tmp_path / "scene.html").stat().st_size > 100_000
 
 
+def test_a_recording_of_a_robot_with_obj_and_mtl_visuals_moves_every_link(tmp_path):
+    """OBJ meshes with their MTL on the base and on every arm link: each link's track in the page moves."""
+    from support import recorded_commands
+
+    r = tmp_path / "r"
+    (r / "meshes").mkdir(parents=True)
+    (r / "meshes" / "part.obj").write_text(
+        "mtllib part.mtl\nv 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nv 0 0 0.1\nusemtl m\nf 1 2 3\nf 1 2 4\nf 1 3 4\nf 2 3 4\n"
+    )
+    (r / "meshes" / "part.mtl").write_text("newmtl m\nKd 0.8 0.3 0.2\n")
+    desc = make_robot(r, mesh="meshes/part.obj")
+    arm = (r / "panda_arm.urdf").read_text()
+    visual = '<visual><geometry><mesh filename="meshes/part.obj"/></geometry></visual>'
+    arm = re.sub(r'(<link name="panda_link[1-7]">)', r"\1" + visual, arm)
+    assert arm.count("part.obj") == 7
+    (r / "panda_arm.urdf").write_text(arm)
+    p = run_cli("trial", "--robot", desc, "--goal", "0.05", "-0.95", "--show", tmp_path / "trial.html")
+    assert p.returncode == 0 and "success" in p.stdout, p.stdout + p.stderr
+    commands = recorded_commands((tmp_path / "trial.html").read_text())
+    meshes = {c["path"].rsplit("/", 2)[0] for c in commands if c.get("type") == "set_object" and "/Mesh" in c["path"]}
+    assert {f"/drake/visualizer/panda/panda_link{k}" for k in range(1, 8)} | {
+        "/drake/visualizer/ridgeback/base"
+    } <= meshes
+    (animation,) = [c for c in commands if c.get("type") == "set_animation"]
+    spread = {}
+    for clip in animation["animations"]:
+        for track in clip["clip"]["tracks"]:
+            values = np.array([k["value"] for k in track["keys"]], float)
+            spread[(clip["path"], track["name"])] = float(np.ptp(values, axis=0).max())
+    for link in meshes:
+        assert spread[(link, ".position")] > 0.1, link  # the base drives; the arm links ride along and reach
+    for k in range(2, 8):
+        assert spread[(f"/drake/visualizer/panda/panda_link{k}", ".quaternion")] > 0.1, k  # the arm moves itself
+    assert spread[("/drake/visualizer/table/table", ".position")] == 0.0
+
+
 @pytest.mark.parametrize(
     "case", ["gltf_absolute", "gltf_relative", "obj_absolute", "obj_outside", "package_escape", "mtl_texture"]
 )
