@@ -120,25 +120,78 @@ def fixed_offset_a_priori(
     """
     X_WO = frames.X_WO(TablePose(), (0.0, 0.0))
     grid = Grid2D.covering(X_WO[:2, 3] + np.asarray(lower, float), X_WO[:2, 3] + np.asarray(upper, float), step)
-    xy = grid.centres().reshape(-1, 2)
+    score, candidates = reachability_scores(cmap, X_BA, X_OT, X_WO, grid.centres().reshape(-1, 2), standoff=standoff)
+    if not candidates:
+        raise ValueError("the capability map reaches the grasp from no base position of the box")
+    i, j = _deepest_best(score.reshape(grid.shape))
+    offset = grid.centres()[i, j] - X_WO[:2, 3]
+    return offset, {"reachability_index": round(float(score.reshape(grid.shape)[i, j]), 2), "candidates": candidates}
+
+
+def reachability_scores(cmap, X_BA, X_OT, X_WO, xy, *, standoff: float = 0.10) -> tuple[np.ndarray, int]:
+    """The inverse-reachability score of base positions facing the cup: D of the grasp, -1 where not feasible.
+
+    A base position (N, 2, world) is feasible when the capability map reaches the grasp (any of
+    the equivalent grasp frames X_OT) and its pre-grasp (``standoff`` back along the approach)
+    from it, the base facing the cup X_WO; its score is then the reachability index D (§III,
+    interpolated between voxels) at the grasp's position in the arm's frame. No trial is used.
+
+    Returns:
+        (the scores (N,), how many positions are feasible).
+    """
+    xy = np.atleast_2d(np.asarray(xy, float))
     X_OT = np.asarray(X_OT, float).reshape(-1, 4, 4)
     X_OP = X_OT.copy()
     X_OP[:, :3, 3] -= standoff * X_OT[:, :3, 2]
     grasp = cmap.reachable_from_bases(xy, X_WO, X_BA, X_OT)
     pregrasp = cmap.reachable_from_bases(xy, X_WO, X_BA, X_OP)
     feasible = grasp & pregrasp
-    if not feasible.any():
-        raise ValueError("the capability map reaches the grasp from no base position of the box")
     X_WT = X_WO @ X_OT[0]
     theta = np.arctan2(X_WO[1, 3] - xy[:, 1], X_WO[0, 3] - xy[:, 0])
     X_WB = np.zeros((len(xy), 4, 4))
     X_WB[:, :3, :3] = frames.rotz(theta)
     X_WB[:, :2, 3], X_WB[:, 3, 3] = xy, 1.0
     p_AT = (np.linalg.inv(X_WB @ np.asarray(X_BA, float)) @ X_WT[:, 3])[:, :3]
-    score = np.where(feasible, cmap.index_at(p_AT), -1.0).reshape(grid.shape)
-    i, j = _deepest_best(score)
-    offset = grid.centres()[i, j] - X_WO[:2, 3]
-    return offset, {"reachability_index": round(float(score[i, j]), 2), "candidates": int(feasible.sum())}
+    return np.where(feasible, cmap.index_at(p_AT), -1.0), int(feasible.sum())
+
+
+def reachability_goal(
+    cmap, robot, cup_mean, table: TablePose | None = None, arm: str = "", *, step: float = 0.025
+) -> tuple[np.ndarray, dict]:
+    """The reachability-only baseline's goal: the best inverse-reachability cell for the believed cup.
+
+    What a user would pick instead of learnt places (reuleaux-style inverse reachability, RM4D):
+    on a ``step`` grid over the robot's exploration rectangle around the believed cup (table-top
+    frame), the base positions whose centre keeps FIXED's clearance from the table's robot-side
+    edge (:attr:`arplace_drake.robot.Robot.edge_clearance`), the base facing the cup; of those the
+    one of highest :func:`reachability_scores` (ties: the deepest inside the tied set). No trial
+    is used, and the belief's uncertainty is not: the mean pose alone.
+
+    Returns:
+        (goal (x, y) in the world, {"reachability_index": D there, "candidates": feasible positions}).
+
+    Raises:
+        ValueError: the map reaches the grasp from no position clear of the table.
+    """
+    table = table or TablePose()
+    lower, upper = robot.exploration_box()
+    grasp = SideGrasp()
+    cup = np.asarray(cup_mean, float).reshape(2)
+    box = Grid2D.covering(cup + np.asarray(lower, float), cup + np.asarray(upper, float), step)
+    rel = box.centres().reshape(-1, 2)  # table-top frame
+    clear = rel[:, 1] <= -TABLE_SIZE[1] / 2 - robot.edge_clearance
+    xy_W = np.array([frames.X_WO(table, p)[:2, 3] for p in rel])
+    X_BA = robot.arm(robot.default_arm(arm)).X_BA
+    score, _ = reachability_scores(cmap, X_BA, grasp.X_OT(), frames.X_WO(table, cup), xy_W, standoff=grasp.standoff)
+    score = np.where(clear, score, -1.0)
+    if not (score >= 0).any():
+        raise ValueError(
+            f"the capability map reaches the grasp of the cup at {cup.tolist()} from no base position "
+            f"{robot.edge_clearance:g} m clear of the table"
+        )
+    i, j = _deepest_best(score.reshape(box.shape))
+    k = i * box.shape[1] + j
+    return xy_W[k], {"reachability_index": round(float(score[k]), 2), "candidates": int((score >= 0).sum())}
 
 
 def robot_fixed_offset(cmap, robot, arm: str = "") -> tuple[np.ndarray, dict]:

@@ -80,6 +80,8 @@ def format_table2(summary: dict) -> str:
             f"FIXED tuned on the learnt region (offset {tuned[0]:+.2f}, {tuned[1]:+.2f} m; not a baseline)",
         )
     test("p_value_tuned", "ARPLACE vs FIXED tuned, Fisher's exact test")
+    rates("reachability_only", "reachability only: the best inverse-reachability cell for the mean pose (no trial)")
+    test("p_value_reachability", "ARPLACE vs reachability only, Fisher's exact test")
     rates("arplace_both_arms", "ARPLACE, both arms (not in the paper)")
     test("p_value_both_arms", "both arms vs one arm, Fisher's exact test")
     rates("arplace_turned", f"ARPLACE, base turned {summary['turn']['chosen']:g} rad (not in the paper)")

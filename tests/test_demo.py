@@ -93,7 +93,7 @@ def test_demo_tiny_profile_writes_report_and_figures(tmp_path):
     )
     assert t2["rows"] == summary["table2"]["rows"] and t2["summary"] == summary["table2"]["summary"]
     assert len(t2["stages"]) == planned_stages("table2", load_robot("b21"))
-    assert len(t2["rows"]) == 45 and all(r["trials"] == 10 for r in t2["rows"])  # 3 cups x 3 C x 5 strategies
+    assert len(t2["rows"]) == 54 and all(r["trials"] == 10 for r in t2["rows"])  # 3 cups x 3 C x 6 strategies
     for s in t2["summary"]:
         assert f"{100 * s['arplace']:.0f} %" in report and f"{100 * s['fixed']:.0f} %" in report
     # A certain cup gives every Monte-Carlo draw the same boundary: ARPLACE's cell, deep inside it, has share 1.
@@ -102,6 +102,7 @@ def test_demo_tiny_profile_writes_report_and_figures(tmp_path):
         "arplace",
         "fixed",
         "fixed_tuned",
+        "reachability_only",
         "arplace_both_arms",
         "arplace_turned",
     }

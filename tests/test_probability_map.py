@@ -5,6 +5,7 @@ import pytest
 
 from arplace_drake import frames, goals
 from arplace_drake import probability_map as dut
+from arplace_drake.config import TablePose
 from arplace_drake.errors import ArplaceError, ConfigError
 from arplace_drake.grid import Grid2D
 from arplace_drake.learning.arplace_model import ArplaceModel
@@ -332,6 +333,46 @@ def test_fixed_a_priori_is_the_feasible_position_of_highest_reachability_index()
             best, best_score = xy, score
     np.testing.assert_allclose(offset, best)
     assert info["reachability_index"] == pytest.approx(best_score, abs=0.01)
+
+
+@pytest.mark.parametrize("table", [TablePose(), TablePose(2.0, 1.0, 0.5)])
+def test_the_reachability_only_goal_is_the_best_cell_clear_of_the_table_for_the_mean_pose(table):
+    """A brute force over the same grid, in the table-top frame, with a fake map whose D is known everywhere."""
+    from arplace_drake.grasp import SideGrasp
+    from arplace_drake.robot import load_robot
+    from arplace_drake.table import TABLE_SIZE
+
+    robot = load_robot()
+    X_BA = robot.arm("right").X_BA
+    cup = np.array([0.1, -0.25])
+
+    class FakeMap:
+        """Reaches everything within 0.9 m of the cup; D peaks 0.4 m ahead of the mount, 0.1 m to its left."""
+
+        def reachable_from_bases(self, xy, X_WO, X_BA, X_OT, **kw):
+            return np.linalg.norm(xy - X_WO[:2, 3], axis=1) < 0.9
+
+        def index_at(self, p):
+            return 100.0 * np.exp(-np.sum((p[:, :2] - [0.4, 0.1]) ** 2, axis=1) / 0.05)
+
+    goal, info = goals.reachability_goal(FakeMap(), robot, cup, table)
+    lower, upper = robot.exploration_box()
+    best, best_score = None, -1.0
+    X_WO = frames.X_WO(table, cup)
+    for rel in Grid2D.covering(cup + lower, cup + upper, 0.025).centres().reshape(-1, 2):
+        if rel[1] > -TABLE_SIZE[1] / 2 - robot.edge_clearance:  # the base's centre too near the table's edge
+            continue
+        xy = frames.X_WO(table, rel)[:2, 3]
+        if np.linalg.norm(xy - X_WO[:2, 3]) >= 0.9:
+            continue
+        X_WA = frames.X_WB([*xy, np.arctan2(*(X_WO[:2, 3] - xy)[::-1])]) @ X_BA
+        p_A = np.linalg.inv(X_WA) @ (X_WO @ SideGrasp().X_OT()[0])[:, 3]
+        score = FakeMap().index_at(p_A[None, :3])[0]
+        if score > best_score + 1e-9:
+            best, best_score = xy, score
+    np.testing.assert_allclose(goal, best, atol=1e-9)
+    assert info["reachability_index"] == pytest.approx(best_score, abs=0.01)
+    assert frames.world_to_table(table, goal)[1] <= -TABLE_SIZE[1] / 2 - robot.edge_clearance
 
 
 def test_arplace_system_never_raises_and_the_selector_holds_its_goal(pdm):

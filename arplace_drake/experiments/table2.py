@@ -12,6 +12,9 @@ covariance:
   any trial);
 * FIXED tuned to the offset this project first used, which was placed after the learnt
   region had been seen (kept for transparency: it is not a baseline);
+* reachability only (beyond the paper: what a user would pick instead) to the cell of highest
+  inverse-reachability score for the mean pose, clear of the table by FIXED's clearance
+  (:func:`arplace_drake.goals.reachability_goal`: the capability map alone, no trial);
 * two-arm ARPLACE to the best cell of the map of either arm succeeding, turned ARPLACE to
   the best cell of its own map.
 
@@ -42,6 +45,7 @@ from arplace_drake.goals import (
     arplace_goal,
     fixed_goal,
     goal_probability,
+    reachability_goal,
     robot_fixed_offset,
 )
 from arplace_drake.learning.arplace_model import ArplaceModel
@@ -60,13 +64,14 @@ PAPER_TABLE2 = {"arplace": [89, 73, 65], "fixed": [84, 58, 27], "p": [">0.1", "<
 # Table II strategies: ARPLACE (right arm, the paper's), FIXED, and beyond the paper:
 # ARPLACE with both arms (the map of either arm succeeding; on arrival the arm that can
 # reach), and ARPLACE with the base turned by a learnt heading offset (its own Table I and PDM).
-TABLE2_STRATEGIES = ("arplace", "fixed", "fixed_tuned", "arplace_both_arms", "arplace_turned")
+TABLE2_STRATEGIES = ("arplace", "fixed", "fixed_tuned", "reachability_only", "arplace_both_arms", "arplace_turned")
 # Fisher's exact tests reported: (key, strategy, against).
 TABLE2_TESTS = (
     ("p_value", "arplace", "fixed"),
     ("p_value_tuned", "arplace", "fixed_tuned"),
     ("p_value_both_arms", "arplace_both_arms", "arplace"),
     ("p_value_turned", "arplace_turned", "fixed"),
+    ("p_value_reachability", "arplace", "reachability_only"),
 )
 # Heading offsets (radians, counter-clockwise from facing the cup) tried for the turned base.
 TURN_CANDIDATES = (0.25, 0.5, 0.75)
@@ -163,7 +168,8 @@ def run_table2(
     strategies, arms = strategies_for(run), run.robot.arm_names()
     boundaries = boundaries_from_table1(t1)
     model = model or fit_arplace_model(run, t1)
-    fixed_offset, fixed_info = robot_fixed_offset(capmap or run.capmap(), run.robot)
+    cmap = capmap or run.capmap()
+    fixed_offset, fixed_info = robot_fixed_offset(cmap, run.robot)
     pdm_left = both_arms = None
     if "arplace_both_arms" in strategies:
         t1_left = run_table1(run, human_model=t1.human_model, arm=arms[1])
@@ -191,6 +197,7 @@ def run_table2(
                 "arplace": (grid, arplace_goal(grid), first, 0.0, True),
                 "fixed": (grid, fixed_goal(cup, table, fixed_offset, run.robot.edge_clearance), first, 0.0, False),
                 "fixed_tuned": (grid, fixed_goal(cup, table, FIXED_TUNED_OFFSET), first, 0.0, False),
+                "reachability_only": (grid, reachability_goal(cmap, run.robot, cup, table)[0], first, 0.0, False),
                 "arplace_both_arms": (both, arplace_goal(both) if both else None, "either", 0.0, True),
                 "arplace_turned": (turned, arplace_goal(turned), first, h, True),
             }

@@ -298,7 +298,7 @@ def plot_arplace(result: Table2Result, out_dir, *, cup=(-0.2, -0.25), variance: 
     run_strategies = {r["strategy"] for r in result.summary["rows"]}
     goals = {
         s: result.row(mean.tolist(), var, s)["goal"]
-        for s in ("arplace", "fixed", "fixed_tuned", "arplace_both_arms")
+        for s in ("arplace", "fixed", "fixed_tuned", "reachability_only", "arplace_both_arms")
         if s in run_strategies
     }
     both_arms = "arplace_both_arms" in goals
@@ -325,13 +325,14 @@ def plot_arplace(result: Table2Result, out_dir, *, cup=(-0.2, -0.25), variance: 
     markers = {
         "fixed_tuned": ("s", "FIXED tuned on the learnt region", dict(mfc="none", mec="tab:cyan", ms=12, mew=2.5)),
         "fixed": ("X", "FIXED a priori", dict(color="white", mec="k", ms=11)),
+        "reachability_only": ("D", "reachability only", dict(mfc="none", mec="magenta", ms=11, mew=2)),
         "arplace": ("*", "ARPLACE goal", dict(color="red", mec="white", ms=16)),
         "arplace_both_arms": ("P", "two-arm ARPLACE goal", dict(color="orange", mec="k", ms=12)),
     }
     for k, ax in enumerate(axes):
         _draw_table(ax, X_WS)
         ax.add_patch(plt.Circle(X_WS[:2, :2] @ mean + X_WS[:2, 3], CUP_RADIUS, color="k"))
-        shown_goals = ("fixed_tuned", "fixed", "arplace") if k < 2 else ("arplace_both_arms",)
+        shown_goals = ("fixed_tuned", "fixed", "reachability_only", "arplace") if k < 2 else ("arplace_both_arms",)
         for name in (g for g in shown_goals if g in goals):
             marker, label, style = markers[name]
             ax.plot(*goals[name], marker, label=label, linestyle="none", **style)
