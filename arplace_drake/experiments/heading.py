@@ -49,7 +49,7 @@ def run_heading(run: RunSettings, *, scenario: ArplaceScenario | None = None) ->
 
     Args:
         run: profile, seed, folders.
-        scenario: a Scenario (default: ``models/scenarios/far_cup.yaml``, a cup 40 cm from the edge).
+        scenario: an ArplaceScenario (default: ``models/scenarios/far_cup.yaml``, a cup 40 cm from the edge).
     """
     run.check_profile(HEADING_PROFILES)
     if scenario is None:
