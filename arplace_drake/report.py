@@ -147,6 +147,32 @@ def format_table2(summary: dict) -> str:
     return "\n".join(lines)
 
 
+def calibration_check_lines(summary: dict) -> list[str]:
+    """Can the measurement tell? The calibrated map's ECE against its null, smoothed ECE, Spiegelhalter's test."""
+    if "random_cells" not in summary:
+        return []
+    lines = [
+        "| calibrated map | trials | ECE | null ECE: median | 95th pct. | smoothed ECE (95 % CI) | Spiegelhalter p |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for key, label in (("random_cells", "random cells"), ("chosen_goals", "chosen goals")):
+        groups = [("all", summary[key]), *summary[key]["by_covariance"].items()]
+        for name, c in groups:
+            lo, hi = c["smooth_ece_ci"]
+            lines.append(
+                f"| {label}, {name} | {c['trials']} | {c['expected_calibration_error']:.3f} | "
+                f"{c['null_ece_median']:.3f} | {c['null_ece_p95']:.3f} | {c['smooth_ece']:.3f} ({lo:.3f}-{hi:.3f}) | "
+                f"{c['calibration_test_p']:.3f} |"
+            )
+    return lines + [
+        "",
+        "The null ECE is what a perfectly calibrated map would read on these predictions and this many trials "
+        "(outcomes drawn from the map's own predictions); an ECE above its 95th percentile, or a small "
+        "Spiegelhalter p, is evidence of miscalibration.",
+        "",
+    ]
+
+
 def format_calibration(summary: dict) -> str:
     """The calibration measured: today's map against the calibrated one, as Markdown."""
     base = summary["baseline"]
@@ -166,6 +192,7 @@ def format_calibration(summary: dict) -> str:
         f"(fitted on {summary['calibration']['n_cell']} and {summary['calibration']['n_goal']} trials of its "
         f"own, blur {summary['calibration']['blur']} m).",
         "",
+        *calibration_check_lines(summary),
         "| cup | C | calibrated: reported | realized | paper's map: reported | realized | draws beyond range |",
         "| --- | --- | --- | --- | --- | --- | --- |",
     ]

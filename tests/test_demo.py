@@ -128,6 +128,13 @@ def test_demo_tiny_profile_writes_report_and_figures(tmp_path):
     )
     assert cal["expected_calibration_error"] == summary["calibration"]["expected_calibration_error"]
     assert len(cal["stages"]) == planned_stages("calibration", load_robot("b21"))
+    keys = {"expected_calibration_error", "null_ece_median", "null_ece_p95", "smooth_ece", "smooth_ece_ci"}
+    for part in ("random_cells", "chosen_goals"):
+        assert keys | {"calibration_test_p", "by_covariance"} <= cal[part].keys()
+        assert cal[part]["null_ece_median"] <= cal[part]["null_ece_p95"]
+    assert cal["random_cells"]["expected_calibration_error"] == cal["expected_calibration_error"]
+    assert cal["heldout_trials"] == cal["trials"] + cal["goal_trials"]
+    assert "| random cells, all |" in report
     assert f"| largest gap at Table II's cells | {cal['max_cell_gap']:.3f} |" in report
     sweep = json.loads(
         subprocess.run(

@@ -28,6 +28,7 @@ from arplace_drake.experiments.table2 import TABLE2_CUPS, TABLE2_VARIANCES
 from arplace_drake.goals import arplace_goal, goal_probability
 from arplace_drake.learning.arplace_model import ArplaceModel
 from arplace_drake.learning.calibration import expected_calibration_error, reliability
+from arplace_drake.learning.calibration_check import calibration_check
 
 # By profile: random-cell trials, beliefs x trials at chosen goals, trials per Table II cell.
 CALIBRATION_PROFILES = {"tiny": (200, 30, 2, 20), "demo": (2000, 200, 4, 400), "full": (4000, 400, 4, 1000)}
@@ -107,7 +108,29 @@ def run_calibration(run: RunSettings, model: ArplaceModel) -> CalibrationResult:
         summary.update(part) if name == "calibrated" else summary.update({"baseline": part})
     summary["table2_cells"] = table_cells
     summary["trials"], summary["goal_trials"] = len(cells["calibrated"][1]), len(goals["calibrated"][1])
+    # Can the measurement tell? The calibrated map's ECE against its null for this n, a smoothed ECE
+    # with its interval and Spiegelhalter's test, over all trials and per covariance.
+    cell_var = np.array([var for *_, var in new["cells"]], float)
+    goal_var = np.repeat([var for *_, var in new["goals"]], per_goal)
+    summary["random_cells"] = _checks(*cells["calibrated"], cell_var, run.seed)
+    summary["chosen_goals"] = _checks(*goals["calibrated"], goal_var, run.seed)
+    summary["heldout_trials"] = len(cells["calibrated"][1]) + len(goals["calibrated"][1])
     return CalibrationResult(summary=summary, cells=cells, goals=goals)
+
+
+# The belief covariances the checks are broken down by: isotropic variance ranges, m^2.
+COVARIANCE_GROUPS = (("C = 0", 0.0, 0.0), ("0 < C <= 0.01", 1e-12, 0.01), ("0.01 < C <= 0.04", 0.01 + 1e-12, 1.0))
+
+
+def _checks(predicted, outcome, variance, seed: int) -> dict:
+    """calibration_check over every trial, and per covariance group (groups with fewer than 20 trials left out)."""
+    out = calibration_check(predicted, outcome, seed=seed)
+    out["by_covariance"] = {}
+    for label, lo, hi in COVARIANCE_GROUPS:
+        k = (variance >= lo) & (variance <= hi)
+        if k.sum() >= 20:
+            out["by_covariance"][label] = calibration_check(predicted[k], outcome[k], seed=seed)
+    return out
 
 
 def _table2_cells(model: ArplaceModel, run: RunSettings, configs: dict, per_cell: int, tag: str) -> list[dict]:

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from arplace_drake.learning.calibration import reliability
+from arplace_drake.learning.calibration_check import null_band
 from arplace_drake.table import CUP_RADIUS, TABLE_SIZE
 from arplace_drake.viz.plots import plt, save_figure
 
@@ -71,6 +72,15 @@ def plot_reliability(result: CalibrationResult, path) -> pathlib.Path:
         axes, (("(a) random cells", result.cells, ""), ("(b) the goals the selector chose", result.goals, "goal_"))
     ):
         ax.plot([0, 1], [0, 1], ":", color="grey", lw=1, label="perfect calibration")
+        band = null_band(data["calibrated"][0])  # where a perfectly calibrated map's bins fall, 95 %
+        ax.fill_between(
+            [b["predicted"] for b in band],
+            [b["low"] for b in band],
+            [b["high"] for b in band],
+            color="tab:blue",
+            alpha=0.15,
+            label="95 % band of a perfectly calibrated map",
+        )
         for name, (fmt, colour, label) in styles.items():
             bins = reliability(*data[name])
             x, y = [b["predicted"] for b in bins], [b["realized"] for b in bins]
@@ -90,7 +100,7 @@ def plot_reliability(result: CalibrationResult, path) -> pathlib.Path:
         ax.set_aspect("equal")
         ax.set_xlabel("the map's value (mean over the bin)")
         ax.set_title(title)
-        ax.legend(loc="upper left", fontsize=8)
+        ax.legend(loc="lower right", fontsize=8)
     axes[0].set_ylabel("success rate of the held-out trials")
     fig.suptitle("Reliability of the ARPLACE map (numbers: trials per bin)")
     return save_figure(fig, path)
