@@ -147,6 +147,22 @@ def format_table2(summary: dict) -> str:
     return "\n".join(lines)
 
 
+def format_table1_seeds(summary: dict) -> str:
+    """Table I over several seeds (``arplace experiment table1 --seeds``), as Markdown: mean +- sd."""
+    lines = [
+        f"Table I over seeds {', '.join(map(str, summary['seeds']))} ({summary['profile']} profile)",
+        "",
+        "| strategy | training set (mean) | % less | % correct |",
+        "| --- | --- | --- | --- |",
+    ]
+    lines += [
+        f"| {r['strategy']} | {r['training_set_size_mean']:.0f} | {r['percent_less_mean']:.1f} +- "
+        f"{r['percent_less_sd']:.1f} | {r['percent_correct_mean']:.1f} +- {r['percent_correct_sd']:.1f} |"
+        for r in summary["rows"]
+    ]
+    return "\n".join(lines)
+
+
 def calibration_check_lines(summary: dict) -> list[str]:
     """Can the measurement tell? The calibrated map's ECE against its null, smoothed ECE, Spiegelhalter's test."""
     if "random_cells" not in summary:

@@ -262,6 +262,22 @@ def seed(text: str) -> int:
     return value
 
 
+def seed_range(text: str) -> list[int]:
+    """An argparse type: seeds as A-B (inclusive) or A,B,... (at most 100, each a seed)."""
+    text = text.strip()
+    try:
+        if "-" in text and "," not in text:
+            lo, hi = (seed(t) for t in text.split("-", 1))
+            values = list(range(lo, hi + 1))
+        else:
+            values = [seed(t) for t in text.split(",") if t.strip()]
+    except argparse.ArgumentTypeError as e:
+        raise argparse.ArgumentTypeError(f"{text[:40]!r}: {e}") from None
+    if not 1 <= len(values) <= 100 or len(set(values)) != len(values):
+        raise argparse.ArgumentTypeError(f"{text[:40]!r}: give 1 to 100 different seeds, as A-B or A,B,...")
+    return values
+
+
 def bounded_float(lo: float, hi: float):
     """An argparse type: a finite number from lo to hi."""
 

@@ -6,7 +6,7 @@ import argparse
 import json
 import pathlib
 
-from arplace_drake.cli.common import HelpFormatter, add_run_options, print_json, run_settings
+from arplace_drake.cli.common import HelpFormatter, add_run_options, print_json, run_settings, seed_range
 
 EPILOG = """examples:
   arplace experiment table1                       demo profile (12 x 150 training, 12 x 75 test trials)
@@ -40,6 +40,12 @@ def add_parser(sub) -> None:
     es = e.add_subparsers(dest="experiment", required=True)
     t = _add(es, "table1", "exploration strategies: training set size and accuracy", _table1)
     t.add_argument("--sigma", type=float, help="SVM kernel width, m (none given: cross-validated)")
+    t.add_argument(
+        "--seeds",
+        type=seed_range,
+        help="run Table I for each of these seeds (A-B or A,B,...; instead of --seed) and report each "
+        "strategy's %% less and %% correct as mean and standard deviation over them",
+    )
     t2 = _add(
         es,
         "table2",
@@ -104,8 +110,32 @@ def _table1(args) -> int:
     from arplace_drake.viz.plots import plot_exploration
 
     run = run_settings(args)
+    if args.seeds:
+        return _table1_seeds(args, run)
     result = run_table1(run, sigma=args.sigma)
     return _finish(args, run, result, plot_exploration(result, args.out), f"table1_{args.profile}", format_table1)
+
+
+def _table1_seeds(args, run) -> int:
+    """Table I for each seed of --seeds, into one store; the figures of the first; the rows as mean and sd."""
+    import dataclasses
+
+    from arplace_drake.experiments import run_table1
+    from arplace_drake.experiments.table1 import summarise_seeds
+    from arplace_drake.files import atomic_write
+    from arplace_drake.report import format_table1_seeds
+    from arplace_drake.viz.plots import plot_exploration
+
+    results = [run_table1(dataclasses.replace(run, seed=s, stages=0), sigma=args.sigma) for s in args.seeds]
+    summary = {**summarise_seeds([r.summary for r in results]), "robot": run.robot.name}
+    summary["figures"] = [str(p) for p in plot_exploration(results[0], args.out)]
+    name = f"table1_{args.profile}_seeds_{args.seeds[0]}-{args.seeds[-1]}"
+    atomic_write(args.out / f"{name}.json", json.dumps(summary, indent=1, sort_keys=True).encode())
+    if args.json:
+        print_json(summary)
+    elif not args.quiet:
+        print(format_table1_seeds(summary))
+    return 0
 
 
 def _table2(args) -> int:

@@ -245,3 +245,32 @@ def boundaries_from_table1(result: Table1Result, strategy: str = "default") -> l
         svm = SvmBoundary(result.summary["sigma"], result.summary["C"], open_regions="clip")
         out.append(svm.fit(result.train_rel[k][idx], result.train_ok[k][idx]).boundary)
     return out
+
+
+def summarise_seeds(summaries: list[dict]) -> dict:
+    """Table I over several seeds: each strategy's % less and % correct, mean and sample standard deviation.
+
+    Args:
+        summaries: Table I summaries of the same profile and robot, one per seed (``seed`` in each).
+
+    Returns:
+        {"seeds", "rows": [{strategy, percent_less_mean, percent_less_sd, percent_correct_mean,
+        percent_correct_sd, training_set_size_mean, per_seed: [...]}]} (sd 0 for one seed).
+    """
+    if not summaries:
+        raise ValueError("summarise_seeds needs at least one Table I summary")
+    rows = []
+    for strategy in [r["strategy"] for r in summaries[0]["rows"]]:
+        picked = [next(r for r in s["rows"] if r["strategy"] == strategy) for s in summaries]
+        row = {"strategy": strategy}
+        for key in ("percent_less", "percent_correct", "training_set_size"):
+            v = np.array([r[key] for r in picked], float)
+            row[f"{key}_mean"] = round(float(v.mean()), 2)
+            if key != "training_set_size":
+                row[f"{key}_sd"] = round(float(v.std(ddof=1)) if len(v) > 1 else 0.0, 2)
+        row["per_seed"] = [
+            {"seed": s["seed"], **{k: r[k] for k in ("training_set_size", "percent_less", "percent_correct")}}
+            for s, r in zip(summaries, picked)
+        ]
+        rows.append(row)
+    return {"seeds": [s["seed"] for s in summaries], "profile": summaries[0].get("profile"), "rows": rows}
