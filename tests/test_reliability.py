@@ -473,8 +473,14 @@ def test_a_store_on_a_read_only_disk_is_not_called_foreign(tmp_path, monkeypatch
     "text, match",
     [
         ("cup: {x: 0.0, y: -0.2}\ncup: {x: 0.1, y: -0.2}\n", "key 'cup' is given twice"),
-        ("robot_start: {x: 0.0, y: 0.0, theta: 0.0}", "inside the table"),
-        ("robot_start: {x: 0.0, y: -0.5, theta: 0.0}", "against the table"),
+        (
+            "robot_start: {x: 0.0, y: 0.0, theta: 0.0}",
+            r"0.00 m from the table, but robot b21.s footprint reaches 0.26 m",
+        ),
+        (
+            "robot_start: {x: 0.0, y: -0.5, theta: 0.0}",
+            r"0.10 m from the table, but robot b21.s footprint reaches 0.26 m",
+        ),
         ("table: {x: 1.0e+308, y: 0.0, yaw: 0.0}", "from the world's origin"),
     ],
 )
