@@ -39,14 +39,8 @@ from arplace_drake.experiments import (
 )
 from arplace_drake.files import atomic_write
 from arplace_drake.grasp import SideGrasp
-from arplace_drake.report import (
-    format_calibration,
-    format_fixed_sweep,
-    format_heading,
-    format_table1,
-    format_table2,
-    write_report,
-)
+from arplace_drake.report import format_table1, format_table2, write_report
+from arplace_drake.report_evaluation import format_calibration, format_fixed_sweep, format_heading
 from arplace_drake.scenario import load_scenario
 from arplace_drake.systems import EpisodeConfig, EpisodeResult
 from arplace_drake.systems.diagrams import run as run_fetch

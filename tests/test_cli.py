@@ -103,7 +103,8 @@ def _stored(store) -> int:
 def test_an_interrupted_collection_says_what_it_kept(tmp_path, sig):
     store = tmp_path / "t.sqlite"
     p = subprocess.Popen(
-        EXE + ["collect", "--random", "400", "--store", str(store), "--workers", "1"],
+        # Enough trials that the signal comes mid-way (a kinematic trial takes about 15 ms), none from the cache.
+        EXE + ["collect", "--random", "4000", "--store", str(store), "--workers", "1", "--no-trial-cache"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -120,4 +121,4 @@ def test_an_interrupted_collection_says_what_it_kept(tmp_path, sig):
     from arplace_drake.trials import TrialStore
 
     with TrialStore(store) as s:
-        assert 0 < s.count() < 400
+        assert 0 < s.count() < 4000

@@ -123,7 +123,7 @@ def _table1_seeds(args, run) -> int:
     from arplace_drake.experiments import run_table1
     from arplace_drake.experiments.table1 import summarise_seeds
     from arplace_drake.files import atomic_write
-    from arplace_drake.report import format_table1_seeds
+    from arplace_drake.report_evaluation import format_table1_seeds
     from arplace_drake.viz.plots import plot_exploration
 
     results = [run_table1(dataclasses.replace(run, seed=s, stages=0), sigma=args.sigma) for s in args.seeds]
@@ -170,7 +170,7 @@ def _model(args):
 
 def _calibration(args) -> int:
     from arplace_drake.experiments import run_calibration
-    from arplace_drake.report import format_calibration
+    from arplace_drake.report_evaluation import format_calibration
     from arplace_drake.viz.evaluation import plot_reliability
 
     run, model = _model(args)
@@ -188,7 +188,7 @@ def _calibration(args) -> int:
 def _fixed_sweep(args) -> int:
     from arplace_drake.experiments import run_fixed_sweep
     from arplace_drake.goals import FIXED_TUNED_OFFSET, robot_fixed_offset
-    from arplace_drake.report import format_fixed_sweep
+    from arplace_drake.report_evaluation import format_fixed_sweep
     from arplace_drake.viz.evaluation import plot_fixed_sweep
 
     run, model = _model(args)
@@ -208,7 +208,7 @@ def _fixed_sweep(args) -> int:
 
 def _heading(args) -> int:
     from arplace_drake.experiments import run_heading
-    from arplace_drake.report import format_heading
+    from arplace_drake.report_evaluation import format_heading
     from arplace_drake.scenario import load_scenario
     from arplace_drake.viz.evaluation import plot_heading
 
