@@ -1,5 +1,7 @@
-"""The report's sections of the evaluations beyond the paper, as Markdown: Table I over seeds,
-the map's calibration and the checks that it can fail, the FIXED sweep, the free heading.
+"""The report's sections of the evaluations beyond the paper, as Markdown.
+
+Table I over seeds, the map's calibration and the checks that it can fail, the FIXED sweep and
+the free heading; :mod:`arplace_drake.report` puts them into the report.
 """
 
 from __future__ import annotations
