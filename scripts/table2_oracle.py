@@ -35,7 +35,7 @@ def main(argv=None) -> int:
 
     from arplace_drake.config import ArplaceConfig
     from arplace_drake.goals import arplace_goal, fixed_goal
-    from arplace_drake.learning.pdm import PointDistributionModel
+    from arplace_drake.learning.arplace_model import ArplaceModel
     from arplace_drake.probability_map import probability_map
     from arplace_drake.trials import TrialSpec, TrialStore, run_trials
 
@@ -62,7 +62,7 @@ def main(argv=None) -> int:
         best = goals[int(np.argmax(rates))]
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            grid = probability_map(PointDistributionModel.load(args.pdm), cup, np.diag([var, var]), ArplaceConfig())
+            grid = probability_map(ArplaceModel.load(args.pdm), cup, np.diag([var, var]), ArplaceConfig())
         named = {
             "best_grid_goal": best,
             "arplace": tuple(arplace_goal(grid).tolist()),
