@@ -111,12 +111,10 @@ def test_the_scene_camera_looks_at_the_table_from_the_robots_side(tmp_path):
     t_W, cam_W = np.array([target[0], -target[2], target[1]]), np.array([position[0], -position[2], position[1]])
     # The built-in scene: the cup is at (0, -0.2) on the table at the origin; the view looks at the
     # point midway between it and the ARPLACE goal of the shipped model, which the page draws.
-    from arplace_drake.learning.pdm import PointDistributionModel
+    from arplace_drake.learning.arplace_model import ArplaceModel
     from arplace_drake.probability_map import probability_map
 
-    goal = goals.arplace_goal(
-        probability_map(PointDistributionModel.load(shipped_model("b21")), [0.0, -0.2], np.zeros((2, 2)))
-    )
+    goal = goals.arplace_goal(probability_map(ArplaceModel.load(shipped_model("b21")), [0.0, -0.2], np.zeros((2, 2))))
     np.testing.assert_allclose(t_W[:2], (goal + [0.0, -0.2]) / 2, atol=1e-6)
     assert {"/drake/arplace/map", "/drake/arplace/goal/ring"} <= {c.get("path", "") for c in commands}
     assert cam_W[2] > 2.5  # high above the robot
