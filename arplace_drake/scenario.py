@@ -104,7 +104,9 @@ class ArplaceScenario:
 
     def with_robot(self, robot: Robot) -> "ArplaceScenario":
         """The scenario with another robot (a loaded one: the built-in's name or its description file)."""
-        return dataclasses.replace(self, robot=robot.spec_name)
+        source = robot.description.source
+        builtin = not source or source.startswith("package://arplace/robots/")
+        return dataclasses.replace(self, robot=robot.spec_name if builtin else source)
 
     def with_cup(self, true_cup) -> "ArplaceScenario":
         """The scenario with the true cup at (x, y) of the table-top frame."""
