@@ -9,6 +9,23 @@ from arplace_drake.robot import load_robot
 from arplace_drake.trials import Outcome
 
 
+def experiment(name: str, out) -> dict:
+    """The JSON that ``arplace experiment NAME --profile tiny --out OUT --json`` prints."""
+    cmd = [
+        sys.executable,
+        "-m",
+        "arplace_drake.cli",
+        "experiment",
+        name,
+        "--profile",
+        "tiny",
+        "--out",
+        str(out),
+        "--json",
+    ]
+    return json.loads(subprocess.run(cmd, capture_output=True, text=True, check=True).stdout)
+
+
 def test_demo_tiny_profile_writes_report_and_figures(tmp_path):
     out = tmp_path / "out"
     p = subprocess.run(
@@ -45,25 +62,7 @@ def test_demo_tiny_profile_writes_report_and_figures(tmp_path):
         assert (out / name).stat().st_size > 1000, name
     report = (out / "report.md").read_text()
     # The report's Table I is what the experiment command prints for the same seed.
-    t1 = json.loads(
-        subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "arplace_drake.cli",
-                "experiment",
-                "table1",
-                "--profile",
-                "tiny",
-                "--out",
-                str(out),
-                "--json",
-            ],
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout
-    )
+    t1 = experiment("table1", out)
     assert t1["rows"] == summary["table1"]["rows"]
     assert len(t1["stages"]) == planned_stages("table1", load_robot("b21"))
     for row in t1["rows"]:
@@ -72,25 +71,7 @@ def test_demo_tiny_profile_writes_report_and_figures(tmp_path):
             f"{row['percent_correct']:.1f} |" in report
         )
     # So is its Table II.
-    t2 = json.loads(
-        subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "arplace_drake.cli",
-                "experiment",
-                "table2",
-                "--profile",
-                "tiny",
-                "--out",
-                str(out),
-                "--json",
-            ],
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout
-    )
+    t2 = experiment("table2", out)
     assert t2["rows"] == summary["table2"]["rows"] and t2["summary"] == summary["table2"]["summary"]
     assert len(t2["stages"]) == planned_stages("table2", load_robot("b21"))
     assert len(t2["rows"]) == 54 and all(r["trials"] == 10 for r in t2["rows"])  # 3 cups x 3 C x 6 strategies
@@ -107,25 +88,7 @@ def test_demo_tiny_profile_writes_report_and_figures(tmp_path):
         "arplace_turned",
     }
     # The calibration and the sweep are in the report as the experiment commands print them.
-    cal = json.loads(
-        subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "arplace_drake.cli",
-                "experiment",
-                "calibration",
-                "--profile",
-                "tiny",
-                "--out",
-                str(out),
-                "--json",
-            ],
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout
-    )
+    cal = experiment("calibration", out)
     assert cal["expected_calibration_error"] == summary["calibration"]["expected_calibration_error"]
     assert len(cal["stages"]) == planned_stages("calibration", load_robot("b21"))
     keys = {"expected_calibration_error", "null_ece_median", "null_ece_p95", "smooth_ece", "smooth_ece_ci"}
@@ -136,47 +99,11 @@ def test_demo_tiny_profile_writes_report_and_figures(tmp_path):
     assert cal["heldout_trials"] == cal["trials"] + cal["goal_trials"]
     assert "| random cells, all |" in report
     assert f"| largest gap at Table II's cells | {cal['max_cell_gap']:.3f} |" in report
-    sweep = json.loads(
-        subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "arplace_drake.cli",
-                "experiment",
-                "fixed-sweep",
-                "--profile",
-                "tiny",
-                "--out",
-                str(out),
-                "--json",
-            ],
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout
-    )
+    sweep = experiment("fixed-sweep", out)
     assert sweep["rows"] == summary["fixed_sweep"]["rows"]
     assert len(sweep["stages"]) == planned_stages("fixed-sweep", load_robot("b21"))
     # And its free-heading comparison.
-    heading = json.loads(
-        subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "arplace_drake.cli",
-                "experiment",
-                "heading",
-                "--profile",
-                "tiny",
-                "--out",
-                str(out),
-                "--json",
-            ],
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout
-    )
+    heading = experiment("heading", out)
     assert heading["rows"] == summary["heading"]["rows"]
     assert len(heading["stages"]) == planned_stages("heading", load_robot("b21"))
     assert "Beyond the paper: free base heading" in report

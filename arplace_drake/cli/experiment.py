@@ -93,9 +93,14 @@ def _finish(args, run, result, figures, name: str, fmt) -> int:
 
     The summary also holds the stages the run went through, with their wall and CPU-seconds.
     """
+    summary = {**result.summary, "figures": [str(p) for p in figures], "stages": run.stage_times()}
+    return _write_summary(args, summary, name, fmt)
+
+
+def _write_summary(args, summary: dict, name: str, fmt) -> int:
+    """Writes <out>/<name>.json and prints the summary (Markdown by ``fmt``, JSON, or nothing)."""
     from arplace_drake.files import atomic_write
 
-    summary = {**result.summary, "figures": [str(p) for p in figures], "stages": run.stage_times()}
     atomic_write(args.out / f"{name}.json", json.dumps(summary, indent=1, sort_keys=True).encode())
     if args.json:
         print_json(summary)
@@ -122,20 +127,15 @@ def _table1_seeds(args, run) -> int:
 
     from arplace_drake.experiments import run_table1
     from arplace_drake.experiments.table1 import summarise_seeds
-    from arplace_drake.files import atomic_write
     from arplace_drake.report_evaluation import format_table1_seeds
     from arplace_drake.viz.plots import plot_exploration
 
     results = [run_table1(dataclasses.replace(run, seed=s, stages=0), sigma=args.sigma) for s in args.seeds]
     summary = {**summarise_seeds([r.summary for r in results]), "robot": run.robot.name}
     summary["figures"] = [str(p) for p in plot_exploration(results[0], args.out)]
-    name = f"table1_{args.profile}_seeds_{args.seeds[0]}-{args.seeds[-1]}"
-    atomic_write(args.out / f"{name}.json", json.dumps(summary, indent=1, sort_keys=True).encode())
-    if args.json:
-        print_json(summary)
-    elif not args.quiet:
-        print(format_table1_seeds(summary))
-    return 0
+    return _write_summary(
+        args, summary, f"table1_{args.profile}_seeds_{args.seeds[0]}-{args.seeds[-1]}", format_table1_seeds
+    )
 
 
 def _table2(args) -> int:

@@ -40,13 +40,16 @@ class Robot:
     arms: dict
     # The camera frame's origin in the base frame, metres.
     camera_in_base: tuple
-    # A hash of the description's content and of every model file's bytes (robot_content_hash).
-    content_hash: str = ""
 
     @property
     def name(self) -> str:
         """The robot's name."""
         return self.description.name
+
+    @functools.cached_property
+    def content_hash(self) -> str:
+        """A hash of the description's content and of every model file's bytes (:func:`robot_content_hash`)."""
+        return robot_content_hash(self.description)
 
     @property
     def spec_name(self) -> str:
@@ -196,7 +199,7 @@ def make_robot(robot: RobotDescription) -> Robot:
         _check_reaches_table_top(robot, arm, here)
         arms[desc.name] = arm
     p = plant.CalcRelativeTransform(ctx, base, camera).translation()
-    loaded = Robot(robot, arms, tuple(float(x) for x in p), robot_content_hash(robot))
+    loaded = Robot(robot, arms, tuple(float(x) for x in p))  # a built-in's name needs no content hash
     _BY_SPEC_NAME[loaded.spec_name] = loaded
     return loaded
 

@@ -43,10 +43,7 @@ def AddRobot(plant: MultibodyPlant, robot: RobotDescription) -> RobotModels:
         ConfigError: a model file that does not parse, a directive Drake refuses, or a weld frame
             a model does not have, named by the description's field.
     """
-    parser = MakeParser(plant)
-    for name, folder in robot.model_roots().packages.items():
-        if not parser.package_map().Contains(name):
-            parser.package_map().Add(name, str(folder))
+    parser = _robot_parser(plant, robot)
     where = robot.source or robot.name
     files = {}
     for k, m in enumerate(robot.model_files()):
@@ -89,6 +86,15 @@ def _add_missing_actuators(plant: MultibodyPlant, robot: RobotDescription, insta
         plant.AddJointActuator(f"{name}_actuator", joint, effort)
 
 
+def _robot_parser(plant: MultibodyPlant, robot: RobotDescription):
+    """A Parser of the plant that resolves the project's package and the description's packages."""
+    parser = MakeParser(plant)
+    for name, folder in robot.model_roots().packages.items():
+        if not parser.package_map().Contains(name):
+            parser.package_map().Add(name, str(folder))
+    return parser
+
+
 def _directives_of_models(robot: RobotDescription, files: dict, where: str) -> list:
     """The deprecated ``models:`` list as model directives (a weld without ``child`` takes the model's root body)."""
     directives = []
@@ -99,10 +105,7 @@ def _directives_of_models(robot: RobotDescription, files: dict, where: str) -> l
         child = m.child
         if not child:  # its root body: parse the file on its own to find it
             scratch = MultibodyPlant(0.0)
-            parser = MakeParser(scratch)
-            for name, folder in robot.model_roots().packages.items():
-                if not parser.package_map().Contains(name):
-                    parser.package_map().Add(name, str(folder))
+            parser = _robot_parser(scratch, robot)
             try:
                 (instance,) = parser.AddModels(url=files[m.name])
             except Exception as e:
