@@ -75,7 +75,7 @@ class SceneModels:
         arm_q, finger_q = self.arm_q, self.finger_q
         for name, arm in self.robot.arms.items():
             q[arm_q[name]] = (arms or {}).get(name, arm.tuck)
-            q[finger_q[name]] = arm.gripper.open if fingers is None else fingers
+            q[finger_q[name]] = arm.gripper.positions(arm.gripper.open if fingers is None else fingers)
         return q
 
 
@@ -127,8 +127,8 @@ def AddScene(
     for arm in robot.arms.values():
         for name, value in zip(arm.description.joints, arm.tuck):
             plant.GetJointByName(name).set_default_positions([value])
-        for name in arm.gripper.finger_joints:
-            plant.GetJointByName(name).set_default_positions([arm.gripper.open])
+        for name, q in zip(arm.gripper.finger_joints, arm.gripper.positions(arm.gripper.open)):
+            plant.GetJointByName(name).set_default_positions([q])
     return SceneModels(plant=plant, robot=robot, robot_instances=instances, table=table, cup=cup_instance)
 
 

@@ -19,13 +19,14 @@ import signal
 import sys
 
 from arplace_drake._version import __version__
-from arplace_drake.cli import capmap, demo, episode, experiment, humans, scene, trials
+from arplace_drake.cli import capmap, demo, episode, experiment, humans, robot, scene, trials
 from arplace_drake.cli.common import HelpFormatter, resolve_cache_dir
 from arplace_drake.errors import ArplaceError
 
 EPILOG = """examples:
   arplace demo                                  the main job; writes out/report.md and out/report.html
   arplace demo --robot ridgeback_panda --out out/rp    the same for the second robot
+  arplace robot import my.urdf --out robots/mine   a URDF + SRDF robot as it ships (then --robot robots/mine/robot.yaml)
   arplace scene --html out/scene.html           draw the default scene to a static HTML file
   arplace capmap build --out out/capmap.npz     build the arm's capability map
   arplace capmap info out/capmap.npz --json     size, D_max and build time of a map
@@ -56,7 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = parser.add_subparsers(dest="command", required=True)
-    for module in (demo, scene, capmap, trials, episode, humans, experiment):
+    for module in (demo, scene, robot, capmap, trials, episode, humans, experiment):
         module.add_parser(sub)
     _describe(parser)
     return parser

@@ -21,6 +21,10 @@ from arplace_drake.packages import ModelError
 # (N m/rad, N m s/rad; N/m, N s/m).
 ARM_KP, ARM_KD = 4000.0, 80.0
 FINGER_KP, FINGER_KD = 800.0, 10.0
+# A revolute finger's gains: the prismatic ones at a lever of FINGER_LEVER (its pad's distance
+# from the joint), so that it squeezes with about the same force, N m/rad and N m s/rad.
+FINGER_LEVER = 0.05
+FINGER_KP_REVOLUTE, FINGER_KD_REVOLUTE = FINGER_KP * FINGER_LEVER**2, FINGER_KD * FINGER_LEVER**2
 BASE_KP, BASE_KD = 40000.0, 6000.0
 # How far the arm lifts the cup after closing, metres.
 LIFT = 0.10
@@ -80,7 +84,11 @@ def AddRobotPdControl(builder: DiagramBuilder, plant, models) -> RobotPd:
         for r, act in enumerate(acts):
             name = act.joint().name()
             kp, kd = (
-                (FINGER_KP, FINGER_KD)
+                (
+                    (FINGER_KP_REVOLUTE, FINGER_KD_REVOLUTE)
+                    if act.joint().type_name() == "revolute"
+                    else (FINGER_KP, FINGER_KD)
+                )
                 if name in fingers
                 else (BASE_KP, BASE_KD)
                 if name in desc.base.joints
@@ -130,13 +138,13 @@ def drive_knots(robot, arm: str, local: dict, q_default: np.ndarray, base_path, 
     """
     g, base_desc = robot.arms[arm].gripper, robot.description.base
     base_path = np.atleast_2d(np.asarray(base_path, float))
-    times, knots = [0.0], [_robot_q(q_default, local, base_path[0], q_arm, g.open)]
+    times, knots = [0.0], [_robot_q(q_default, local, base_path[0], q_arm, g.positions(g.open))]
     for a, b in zip(base_path, base_path[1:]):
         dt = max(np.linalg.norm(b[:2] - a[:2]) / base_desc.speed, abs(b[2] - a[2]) / base_desc.turn_speed, 0.05)
         times.append(times[-1] + dt)
-        knots.append(_robot_q(q_default, local, b, q_arm, g.open))
+        knots.append(_robot_q(q_default, local, b, q_arm, g.positions(g.open)))
     times.append(times[-1] + 0.5)  # come to rest
-    knots.append(_robot_q(q_default, local, base_path[-1], q_arm, g.open))
+    knots.append(_robot_q(q_default, local, base_path[-1], q_arm, g.positions(g.open)))
     return np.array(times), np.column_stack(knots)
 
 
@@ -156,13 +164,13 @@ def manipulation_knots(
     times, knots = [float(t0)], []
     for a, b in zip(arm_path, arm_path[1:]):
         times.append(times[-1] + max(np.abs(b - a).max() / limb.speed, 0.05))
-        knots.append(_robot_q(q_default, local, base, b, g.open))
+        knots.append(_robot_q(q_default, local, base, b, g.positions(g.open)))
     q_grasp = arm_path[-1]
     times += [times[-1] + 0.4, times[-1] + 1.2, times[-1] + 1.6]  # settle, close, squeeze
     knots += [
-        _robot_q(q_default, local, base, q_grasp, g.open),
-        _robot_q(q_default, local, base, q_grasp, g.closed),
-        _robot_q(q_default, local, base, q_grasp, g.closed),
+        _robot_q(q_default, local, base, q_grasp, g.positions(g.open)),
+        _robot_q(q_default, local, base, q_grasp, g.positions(g.closed)),
+        _robot_q(q_default, local, base, q_grasp, g.positions(g.closed)),
     ]
     # Lift: the grasp pose raised by LIFT, in the same IK solution family (nearest solution).
     X_AT = limb.fk(q_grasp)
@@ -170,5 +178,8 @@ def manipulation_knots(
     q_up = limb.ik_near(X_AT, q_grasp)
     q_up = q_grasp if q_up is None else q_up
     times += [times[-1] + 1.0, times[-1] + 1.6]
-    knots += [_robot_q(q_default, local, base, q_up, g.closed), _robot_q(q_default, local, base, q_up, g.closed)]
+    knots += [
+        _robot_q(q_default, local, base, q_up, g.positions(g.closed)),
+        _robot_q(q_default, local, base, q_up, g.positions(g.closed)),
+    ]
     return np.array(times[1:]), np.column_stack(knots)

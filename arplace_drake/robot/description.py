@@ -83,6 +83,9 @@ class BaseDescription:
     # Speed along a path (m/s) and turning speed (rad/s).
     speed: float = 0.4
     turn_speed: float = 0.8
+    # The models have no such joints (a URDF as it ships: a planar, floating or fixed root): the
+    # loader adds them, named as ``joints``, from the world to ``frame``'s body.
+    add_joints: bool = False
 
 
 @dataclasses.dataclass
@@ -100,6 +103,22 @@ class GripperDescription:
     pad_center: float = 0.0
     # Friction between pads and cup (the pinch holds inside this friction cone).
     friction: float = 0.8
+    # Per finger joint, +1 or -1: its position is that times the opening (open, closed); empty:
+    # all +1. (A hand whose fingers open in opposite joint directions, as URDF mimic joints with
+    # multiplier -1 describe them.)
+    finger_signs: list[float] = dataclasses.field(default_factory=list)
+    # How far each pad's inner face lies from the TCP's z axis when open, metres; 0: ``open``
+    # (the built-in hands, whose finger joints measure exactly that).
+    jaw_half_width: float = 0.0
+
+    def half_width(self) -> float:
+        """How far each open pad's inner face lies from the TCP's z axis, metres."""
+        return self.jaw_half_width or self.open
+
+    def positions(self, opening: float) -> list[float]:
+        """The finger joints' positions at an opening (``open``, ``closed`` or between)."""
+        signs = self.finger_signs or [1.0] * len(self.finger_joints)
+        return [s * opening for s in signs]
 
 
 @dataclasses.dataclass
@@ -163,6 +182,14 @@ class RobotDescription:
         """A hash of the description's content (not of where it was read from)."""
         d = dataclasses.asdict(self)
         d.pop("source"), d.pop("folder")
+        # Fields added since user robots' trials were first stored count only when set, so
+        # that those robots keep their hash (and their stored trials).
+        if not d["base"]["add_joints"]:
+            d["base"].pop("add_joints")
+        for a in d["arms"]:
+            for field in ("finger_signs", "jaw_half_width"):
+                if not a["gripper"][field]:
+                    a["gripper"].pop(field)
         return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
     def arm(self, name: str) -> ArmDescription:
@@ -291,6 +318,14 @@ class RobotDescription:
             _check_range(f"{here}.gripper.pad_half_length", g.pad_half_length, 1e-4, 0.5, "m")
             _check_range(f"{here}.gripper.pad_center", g.pad_center, -0.5, 0.5, "m")
             _check_range(f"{here}.gripper.friction", g.friction, 0.01, 10.0, "")
+            if g.finger_signs and (
+                len(g.finger_signs) != len(g.finger_joints) or any(v not in (1, -1) for v in g.finger_signs)
+            ):
+                raise ConfigError(
+                    f"{here}.gripper.finger_signs must be +1 or -1 per finger joint, not {shown(g.finger_signs)}"
+                )
+            if g.jaw_half_width:
+                _check_range(f"{here}.gripper.jaw_half_width", g.jaw_half_width, 1e-3, 0.5, "m")
             if not g.open > g.closed:
                 raise ConfigError(f"{here}.gripper: open ({g.open:g}) must be more than closed ({g.closed:g})")
         ex = self.exploration

@@ -21,7 +21,7 @@ from arplace_drake.model_files import check_model_tree, trust_folder
 from arplace_drake.robot.arm import Arm
 from arplace_drake.robot.description import BUILTIN, RobotDescription, builtin_path
 from arplace_drake.robot.plant import AddRobot
-from arplace_drake.table import distance_to_table
+from arplace_drake.table import CUP_RADIUS, distance_to_table
 from arplace_drake.yaml_io import load_yaml
 
 # The grasp's height above the floor an arm must reach (the table top plus half a cup), metres.
@@ -179,14 +179,25 @@ def make_robot(robot: RobotDescription) -> Robot:
                     f"{here}.tuck[{k}] = {desc.tuck[k]} is outside joint {j}'s limits [{lo:.3f}, {hi:.3f}]"
                 )
         for k, j in enumerate(desc.gripper.finger_joints):
-            joint = _joint(plant, robot, j, PrismaticJoint, f"arms[{i}].gripper.finger_joints[{k}]")
+            joint = _joint(plant, robot, j, (PrismaticJoint, RevoluteJoint), f"arms[{i}].gripper.finger_joints[{k}]")
+            if isinstance(joint, RevoluteJoint) and not desc.gripper.jaw_half_width:
+                raise ConfigError(
+                    f"{here}.gripper.jaw_half_width: finger joint {j} is revolute, so open and closed are "
+                    f"angles; give the pads' half width when open (arplace robot import measures it)"
+                )
             lo, hi = joint.position_lower_limits()[0], joint.position_upper_limits()[0]
             g = desc.gripper
-            if not (lo - 1e-9 <= g.closed and g.open <= hi + 1e-9):
+            ends = (g.positions(g.open)[k], g.positions(g.closed)[k])
+            if not all(lo - 1e-9 <= v <= hi + 1e-9 for v in ends):
                 raise ConfigError(
-                    f"{here}.gripper: open {g.open} and closed {g.closed} must lie within finger "
+                    f"{here}.gripper: open {ends[0]} and closed {ends[1]} must lie within finger "
                     f"joint {j}'s limits [{lo:.3f}, {hi:.3f}]"
                 )
+        if desc.gripper.half_width() <= CUP_RADIUS:
+            raise ConfigError(
+                f"{here}.gripper: the open hand's pads lie {desc.gripper.half_width() * 100:.1f} cm from the TCP's "
+                f"axis; the cup's radius is {CUP_RADIUS * 100:.1f} cm, so it cannot take the cup"
+            )
         mount = _frame(plant, robot, desc.mount_frame, f"arms[{i}].mount_frame")
         tcp = _frame(plant, robot, desc.tcp_frame, f"arms[{i}].tcp_frame")
         try:

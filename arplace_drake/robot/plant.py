@@ -10,7 +10,7 @@ import numpy as np
 from pydrake.common.yaml import yaml_dump
 from pydrake.multibody.parsing import LoadModelDirectivesFromString, ProcessModelDirectives
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import JointActuatorIndex
+from pydrake.multibody.tree import JointActuatorIndex, PrismaticJoint, RevoluteJoint, SpatialInertia, UnitInertia
 
 from arplace_drake.errors import ConfigError, reason, shown
 from arplace_drake.model_files import ModelFileError, ModelParseError, ModelRoots, check_model_tree
@@ -61,8 +61,43 @@ def AddRobot(plant: MultibodyPlant, robot: RobotDescription) -> RobotModels:
         ]
     instances = {}
     _process(plant, parser, directives, where, "models" if robot.models else "directives", instances)
+    if robot.base.add_joints:
+        _add_base_joints(plant, robot, instances, where)
     _add_missing_actuators(plant, robot, instances)
     return RobotModels(instances)
+
+
+# Mass (kg) and rotational inertia (kg m^2) of the two bodies between the added base joints.
+BASE_JOINT_BODY_MASS, BASE_JOINT_BODY_INERTIA = 1e-3, 1e-6
+
+
+def _add_base_joints(plant: MultibodyPlant, robot: RobotDescription, instances: dict, where: str) -> None:
+    """Adds prismatic x, prismatic y and revolute theta joints from the world to the base frame's body.
+
+    For a model as it ships, whose base has no such joints (``base.add_joints``): the base frame's
+    body must be a root (no joint to a parent yet: the URDF's floating root). Two small bodies
+    carry the x and y motions; the joints take the names of ``base.joints``.
+    """
+    first = next(iter(instances.values()))
+    frames = [m for m in instances.values() if plant.HasFrameNamed(robot.base.frame, m)]
+    if len(frames) != 1:
+        raise ConfigError(f"{where}: base.frame: the models have no frame {shown(robot.base.frame)} (or several)")
+    frame = plant.GetFrameByName(robot.base.frame, frames[0])
+    body = frame.body()
+    if any(plant.get_joint(j).child_body().index() == body.index() for j in plant.GetJointIndices()):
+        raise ConfigError(
+            f"{where}: base.add_joints: the base frame's body {body.name()} already has a joint to a parent; "
+            f"add_joints is for a base with none (a planar, floating or fixed URDF root)"
+        )
+    inertia = SpatialInertia(
+        BASE_JOINT_BODY_MASS, np.zeros(3), UnitInertia(*(3 * [BASE_JOINT_BODY_INERTIA / BASE_JOINT_BODY_MASS]))
+    )
+    x_name, y_name, theta_name = robot.base.joints
+    bx = plant.AddRigidBody(f"{x_name}_body", first, inertia)
+    by = plant.AddRigidBody(f"{y_name}_body", first, inertia)
+    plant.AddJoint(PrismaticJoint(x_name, plant.world_frame(), bx.body_frame(), [1.0, 0.0, 0.0]))
+    plant.AddJoint(PrismaticJoint(y_name, bx.body_frame(), by.body_frame(), [0.0, 1.0, 0.0]))
+    plant.AddJoint(RevoluteJoint(theta_name, by.body_frame(), frame, [0.0, 0.0, 1.0]))
 
 
 def _add_missing_actuators(plant: MultibodyPlant, robot: RobotDescription, instances: dict) -> None:

@@ -27,7 +27,7 @@ class KinematicJudge:
     The arm path is swept against the scene with the cup at its true position; a contact
     with the table or the robot is ``collision_during_execution``, one with the cup on the
     way to the pre-grasp knocks it over, one on the approach pushes it away. At the grasp the
-    cup's axis must lie between the jaws (each opens ``gripper.open``) and within the pads'
+    cup's axis must lie between the jaws (each pad ``gripper.half_width()`` from the TCP's axis) and within the pads'
     reach along the approach (``pad_half_length`` about ``pad_center``), and the pinch within
     the friction cone (``gripper.friction``); the gripper is the arm's, from the robot's
     description.
@@ -64,7 +64,7 @@ class KinematicJudge:
                 # contact simulation agrees: it slides rather than tips).
                 return Outcome.GRASP_MISSED, "a jaw or the palm pushed the cup away on the approach"
         # The pinch.
-        if lateral + CUP_RADIUS > gripper.open:
+        if lateral + CUP_RADIUS > gripper.half_width():
             return Outcome.GRASP_MISSED, f"the cup is {lateral * 100:.1f} cm off the jaws' centre"
         beyond = depth - gripper.pad_half_length  # how far the cup's axis lies beyond a pad's end
         if beyond >= CUP_RADIUS:

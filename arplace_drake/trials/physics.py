@@ -157,7 +157,7 @@ def grasp_outcome_of_poses(X_WO, X_WT, gripper, lifted_once: bool) -> tuple[Outc
     g = gripper
     p_T = X_WT.inverse() @ (X_WO.translation() + [0.0, 0.0, 0.05])
     # The cup's axis between the jaws (5 mm of play) and along the pads (3 cm of play).
-    between = abs(p_T[1]) < g.open + 0.005 and abs(p_T[2] - g.pad_center) < g.pad_half_length + 0.03
+    between = abs(p_T[1]) < g.half_width() + 0.005 and abs(p_T[2] - g.pad_center) < g.pad_half_length + 0.03
     if height >= 0.05 and between:
         return Outcome.SUCCESS, f"lifted {height * 100:.1f} cm"
     if tilt > 30.0:

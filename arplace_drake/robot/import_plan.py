@@ -1,0 +1,190 @@
+"""What a URDF and its SRDF say a robot is, before Drake measures it (for :mod:`arplace_drake.robot.importer`).
+
+The base link (and the planar or floating joint removed from the copy), each arm's chain, TCP
+link, finger joints (with the joints that mimic them) and group states, the joints no stage
+drives (welded in the copy) and a camera link on the base.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+import xml.etree.ElementTree as ET
+
+from arplace_drake.config import is_name
+from arplace_drake.errors import ConfigError, shown
+from arplace_drake.robot.srdf import MOVABLE, Srdf, UrdfTree
+
+
+@dataclasses.dataclass
+class ArmPlan:
+    """One arm as the URDF and SRDF describe it (before Drake measures it)."""
+
+    name: str
+    source: str
+    mount: str
+    tip: str
+    joints: list
+    fingers: list
+    # Group states whose joints cover the arm's: name -> values (in joint order).
+    states: dict
+
+
+def take_base(root: ET.Element, tree: UrdfTree, srdf: Srdf | None, urdf: pathlib.Path) -> tuple[str, str]:
+    """Removes the base's planar or floating joint (the loader adds x, y, theta); returns (base link, how)."""
+    virtual = [(n, t, c) for n, (t, c) in (srdf.virtual_joints.items() if srdf else []) if t in ("planar", "floating")]
+    moving = [j for j in tree.joints.values() if j.type in ("planar", "floating")]
+    if len(moving) > 1:
+        raise ConfigError(
+            f"{urdf}: joints {', '.join(j.name for j in moving)} are all planar or floating; a base has one"
+        )
+    if moving:
+        j = moving[0]
+        if j.parent != tree.root:
+            raise ConfigError(f"{urdf}: <joint {j.name}> is {j.type} but not at the root ({j.parent})")
+        parent = tree.links[j.parent]
+        alone = len(tree.children(j.parent)) == 1 and not parent.findall("visual") + parent.findall("collision")
+        root.remove(j.element)
+        if alone:
+            root.remove(parent)
+            return j.child, f"the URDF's {j.type} joint {j.name} from {j.parent} (removed, with {j.parent})"
+        j.element.set("type", "fixed")
+        root.append(j.element)
+        return j.parent, f"the URDF's {j.type} joint {j.name} (made fixed; {j.parent} has more on it)"
+    world = tree.links.get(tree.root)
+    if tree.root == "world" and len(tree.children("world")) == 1:  # Drake's world itself: the arm is fixed to it
+        j = tree.joints[tree.children("world")[0]]
+        root.remove(j.element)
+        root.remove(world)
+        return j.child, f"the URDF's {j.type} joint {j.name} to its world link (removed, with the world link)"
+    if virtual:
+        n, t, child = virtual[0]
+        if child != tree.root:
+            raise ConfigError(
+                f"{srdf.path}: <virtual_joint {n}> moves {child}, which is not the URDF's root ({tree.root})"
+            )
+        return child, f"the SRDF's {t} virtual joint {n}"
+    return tree.root, "the URDF's root link (no planar joint: taken as the base)"
+
+
+def arms_of(tree: UrdfTree, srdf: Srdf | None, asked: tuple[str, ...], urdf: pathlib.Path) -> list[ArmPlan]:
+    """The arms: asked for (groups or BASE:TIP), else the SRDF's chain groups with an end effector."""
+    if not asked:
+        if srdf is None:
+            raise ConfigError(f"{urdf}: no SRDF beside it and no --arm: give --srdf FILE or --arm BASE_LINK:TIP_LINK")
+        parents = {e[2] for e in srdf.end_effectors.values()}
+        asked = tuple(g for g in srdf.groups if g in parents) or tuple(
+            g.name for g in srdf.groups.values() if len(g.chains) == 1 and not g.subgroups
+        )
+        if not asked:
+            raise ConfigError(
+                f"{srdf.path}: no group is an arm (a chain, or the parent group of an end effector); give --arm"
+            )
+    out = []
+    for text in asked:
+        if ":" in text:
+            base, tip = text.split(":", 1)
+            for link in (base, tip):
+                if link not in tree.links:
+                    raise ConfigError(f"--arm {text}: {urdf.name} has no link {shown(link)}")
+            if tree.path(base, tip) is None:
+                raise ConfigError(f"--arm {text}: {tip} is not below {base} (not a chain)")
+            arm_name, source, group = "arm" if len(asked) == 1 else tip, tip, None
+        else:
+            if srdf is None or text not in srdf.groups:
+                raise ConfigError(
+                    f"--arm {text}: {'the SRDF has no such group' if srdf else 'no SRDF to name groups in'}"
+                )
+            base, tip = _group_chain(tree, srdf, text)
+            arm_name, group = text, text
+            source = next((e[0] for e in srdf.end_effectors.values() if e[2] == text), tip)
+        if not is_name(arm_name) or arm_name == "either":
+            arm_name = f"arm{len(out)}"
+        joints = [j for j in tree.path(base, tip) if tree.joints[j].type in MOVABLE]
+        if not joints:
+            raise ConfigError(f"{urdf}: arm {arm_name}: no moving joint between {base} and {tip}")
+        fingers = _fingers(tree, srdf, group, source, joints)
+        states = {}
+        for (g, state), values in srdf.states.items() if srdf else []:
+            if all(j in values and len(values[j]) == 1 for j in joints) and state not in states:
+                states[state] = [values[j][0] for j in joints]
+        out.append(ArmPlan(arm_name, source, base, tip, joints, fingers, states))
+    return out
+
+
+def _group_chain(tree: UrdfTree, srdf: Srdf, name: str) -> tuple[str, str]:
+    """(base, tip) links of an arm group: its one chain, or its joints along one path."""
+    g = srdf.groups[name]
+    if len(g.chains) == 1:
+        return g.chains[0]
+    joints = [j for j in srdf.group_joints(name, tree) if j in tree.joints and tree.joints[j].type in MOVABLE]
+    if g.chains or not joints:
+        raise ConfigError(f"{srdf.path}: <group {name}> is not a chain (one <chain>, or joints along one path)")
+    base, tip = tree.joints[joints[0]].parent, tree.joints[joints[-1]].child
+    path = tree.path(base, tip)
+    if path is None or [j for j in path if tree.joints[j].type in MOVABLE] != joints:
+        raise ConfigError(f"{srdf.path}: <group {name}>: its joints {', '.join(joints)} do not lie along one chain")
+    return base, tip
+
+
+def mimics(tree: UrdfTree) -> dict:
+    """URDF mimic joints: follower -> (driver, multiplier, offset)."""
+    out = {}
+    for j in tree.joints.values():
+        m = j.element.find("mimic")
+        if m is not None:
+            try:
+                out[j.name] = (m.get("joint", ""), float(m.get("multiplier", 1)), float(m.get("offset", 0)))
+            except ValueError:
+                raise ConfigError(f"<joint {j.name}> <mimic>: multiplier and offset must be numbers") from None
+    return out
+
+
+def _fingers(tree: UrdfTree, srdf: Srdf | None, group: str | None, source: str, joints: list) -> list[str]:
+    """The finger joints: the end effector group's (else the moving joints below the TCP link), and their mimics."""
+    ee = [e for e in (srdf.end_effectors.values() if srdf else []) if e[2] == group or e[0] == source]
+    if ee:
+        found = [
+            j
+            for j in srdf.group_joints(ee[0][1], tree)
+            if j in tree.joints and tree.joints[j].type in MOVABLE and j not in joints
+        ]
+        where = f"{srdf.path}: <group {ee[0][1]}> (the end effector's)"
+    else:
+        below = tree.below(tree.joints[joints[-1]].child)
+        found = [j for j in below if tree.joints[j].type in MOVABLE and j not in joints]
+        where = f"the moving joints below {tree.joints[joints[-1]].child}"
+    followers = mimics(tree)
+    found += [f for f, (d, _, _) in followers.items() if d in found and f not in found]
+    if not found:
+        raise ConfigError(f"{where}: no finger joints: the robot has no gripper the trials can close")
+    for f in found:
+        if f in followers and (abs(followers[f][1]) != 1 or followers[f][2] != 0):
+            raise ConfigError(
+                f"<joint {f}> mimics {followers[f][0]} with multiplier {followers[f][1]:g} and offset "
+                f"{followers[f][2]:g}; the gripper model couples fingers by +1 or -1 only"
+            )
+    return found
+
+
+def weld_undriven(tree: UrdfTree, plan) -> list[str]:
+    """Makes every moving joint no arm or gripper uses fixed (wheels, casters, passive joints)."""
+    used = {j for a in plan.arms for j in (*a.joints, *a.fingers)}
+    welded = []
+    for j in tree.joints.values():
+        if j.type in MOVABLE and j.name not in used:
+            j.element.set("type", "fixed")
+            welded.append(j.name)
+    return welded
+
+
+def camera_link(tree: UrdfTree, base: str) -> str:
+    """A link fixed to the base whose name says camera (the shortest such name), or ''."""
+    fixed = [j.child for j in tree.joints.values() if "camera" in j.child.lower()]
+    on_base = [
+        link
+        for link in fixed
+        if all(tree.joints[j].type == "fixed" for j in (tree.path(base, link) or ["-"]) if j in tree.joints)
+        and tree.path(base, link) is not None
+    ]
+    return min(on_base, key=len) if on_base else ""

@@ -1,0 +1,235 @@
+"""``arplace robot import``: third-party robots as they ship, and a hand-computed one for the derived values."""
+
+import pathlib
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+from support import third_party_models
+
+from arplace_drake.cli import main
+from arplace_drake.robot import load_robot
+from arplace_drake.robot.importer import import_robot
+
+# A robot written here so that every derived value can be computed by hand: a box base, a mast,
+# an arm of yaw, reach (prismatic) and roll about the approach, a palm, and two flat fingers that
+# slide across it (the right one's joint axis points the other way, so its sign is -1).
+# The fingers' inner faces lie 4 cm + q from the palm's axis; their limits open them to q = 0.02
+# (12 cm between the pads) and close them to q = -0.03 (2 cm). They span 2..8 cm along the approach.
+URDF = """<?xml version="1.0"?>
+<robot name="handmade">
+  <link name="base_footprint"/>
+  <joint name="base_joint" type="planar"><parent link="base_footprint"/><child link="base_link"/>
+    <axis xyz="0 0 1"/></joint>
+  <link name="base_link"><collision><origin xyz="0 0 0.15"/><geometry><box size="0.4 0.3 0.3"/></geometry>
+    </collision><visual><geometry><mesh filename="MESH"/></geometry></visual></link>
+  <joint name="mast" type="fixed"><parent link="base_link"/><child link="mount"/><origin xyz="0.1 0 0.8"/></joint>
+  <link name="mount"/>
+  <joint name="yaw" type="revolute"><parent link="mount"/><child link="l1"/><axis xyz="0 0 1"/>
+    <limit lower="-1.5" upper="1.5" effort="10" velocity="1"/></joint>
+  <link name="l1"/>
+  <joint name="reach" type="prismatic"><parent link="l1"/><child link="l2"/><axis xyz="1 0 0"/>
+    <limit lower="0.0" upper="0.6" effort="10" velocity="1"/></joint>
+  <link name="l2"/>
+  <joint name="roll" type="revolute"><parent link="l2"/><child link="palm"/><axis xyz="1 0 0"/>
+    <limit lower="-3" upper="3" effort="10" velocity="1"/></joint>
+  <link name="palm"><collision><origin xyz="0.005 0 0"/><geometry><box size="0.01 0.2 0.04"/></geometry>
+    </collision></link>
+  <joint name="tcp_joint" type="fixed"><parent link="palm"/><child link="tcp"/><origin xyz="0.1 0 0"/></joint>
+  <link name="tcp"/>
+  <joint name="finger_l" type="prismatic"><parent link="palm"/><child link="left"/><axis xyz="0 1 0"/>
+    <limit lower="-0.03" upper="0.02" effort="10" velocity="1"/></joint>
+  <link name="left"><collision><origin xyz="0.05 0.045 0"/><geometry><box size="0.06 0.01 0.02"/></geometry>
+    </collision></link>
+  <joint name="finger_r" type="prismatic"><parent link="palm"/><child link="right"/><axis xyz="0 1 0"/>
+    <limit lower="-0.02" upper="0.03" effort="10" velocity="1"/></joint>
+  <link name="right"><collision><origin xyz="0.05 -0.045 0"/><geometry><box size="0.06 0.01 0.02"/></geometry>
+    </collision></link>
+  <transmission name="t"><joint name="yaw"/></transmission>
+  <gazebo reference="palm"/>
+</robot>
+"""
+SRDF = """<?xml version="1.0"?>
+<robot name="handmade">
+  <virtual_joint name="v" type="planar" parent_frame="odom" child_link="base_footprint"/>
+  <group name="arm"><chain base_link="mount" tip_link="tcp"/></group>
+  <group name="hand"><joint name="finger_l"/><joint name="finger_r"/></group>
+  <end_effector name="ee" parent_link="tcp" group="hand" parent_group="arm"/>
+  <group_state name="home" group="arm"><joint name="yaw" value="0"/><joint name="reach" value="0.3"/>
+    <joint name="roll" value="0"/></group_state>
+  <group_state name="tuck" group="arm"><joint name="yaw" value="0"/><joint name="reach" value="0"/>
+    <joint name="roll" value="0"/></group_state>
+  <disable_collisions link1="palm" link2="left" reason="Adjacent"/>
+</robot>
+"""
+
+
+def _cube_stl(path: pathlib.Path) -> None:
+    import trimesh
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    trimesh.creation.box(extents=(0.1, 0.1, 0.1)).export(path)
+
+
+def _write(folder: pathlib.Path, urdf: str = URDF, srdf: str | None = SRDF) -> pathlib.Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    _cube_stl(folder / "pkg" / "meshes" / "cube.stl")
+    (folder / "pkg" / "package.xml").write_text("<package><name>handpkg</name></package>")
+    model = folder / "pkg" / "urdf" / "handmade.urdf"
+    model.parent.mkdir(parents=True, exist_ok=True)
+    model.write_text(urdf.replace("MESH", "package://handpkg/meshes/cube.stl"))
+    if srdf is not None:
+        model.with_suffix(".srdf").write_text(srdf)
+    return model
+
+
+def test_a_handmade_robot_imports_to_the_values_computed_by_hand(tmp_path):
+    model = _write(tmp_path / "src")
+    out = tmp_path / "robots" / "handmade"
+    assert main(["robot", "import", str(model), "--out", str(out)]) == 0
+    text = (out / "robot.yaml").read_text()
+    robot = load_robot(out / "robot.yaml")
+    d = robot.description
+    assert d.base.add_joints and d.base.frame == "base_link"
+    assert d.base.footprint.size == pytest.approx([0.4, 0.3], abs=1e-3)
+    arm = d.arms[0]
+    assert arm.name == "arm" and arm.joints == ["yaw", "reach", "roll"]
+    assert arm.tuck == [0.0, 0.0, 0.0]  # "tuck" is preferred to "home", and its TCP is nearer the base
+    g = arm.gripper
+    assert g.finger_joints == ["finger_l", "finger_r"] and g.finger_signs == [1.0, -1.0]
+    assert (g.open, g.closed) == pytest.approx((0.02, -0.03))
+    assert g.half_width() == pytest.approx(0.06, abs=1e-3)
+    # The pads: the 4 cm at the fingertips (2..8 cm along the approach), so centred 6 cm ahead of the palm.
+    assert g.pad_half_length == pytest.approx(0.02, abs=1.5e-3)
+    # The package was found by its package.xml; the STL became an OBJ; what Drake ignores was dropped.
+    copy = ET.parse(out / "handmade.urdf").getroot()
+    meshes = [m.get("filename") for m in copy.iter("mesh")]
+    assert meshes == ["meshes/handpkg/meshes/cube.obj"] and (out / meshes[0]).is_file()
+    assert not copy.findall("transmission") and not copy.findall("gazebo")
+    assert "dropped 1 <gazebo>, 1 <transmission>" in text and "package handpkg" in text
+    # The TCP frame: z along the approach (the palm's x), y across the jaws, 6 cm ahead of the palm.
+    from pydrake.multibody.plant import MultibodyPlant
+
+    from arplace_drake.robot.plant import AddRobot
+
+    plant = MultibodyPlant(0.0)
+    AddRobot(plant, d)
+    plant.Finalize()
+    ctx = plant.CreateDefaultContext()
+    X = plant.CalcRelativeTransform(ctx, plant.GetFrameByName("palm"), plant.GetFrameByName(arm.tcp_frame))
+    assert X.translation() == pytest.approx([0.06, 0.0, 0.0], abs=1.5e-3)
+    assert X.rotation().matrix()[:, 2] == pytest.approx([1.0, 0.0, 0.0], abs=1e-6)
+    assert abs(X.rotation().matrix()[1, 1]) == pytest.approx(1.0, abs=1e-6)
+    # The base's added joints move it: x, y, theta put base_link there.
+    q = plant.GetPositions(ctx)
+    for name, v in zip(d.base.joints, (1.0, -2.0, 0.5)):
+        q[plant.GetJointByName(name).position_start()] = v
+    plant.SetPositions(ctx, q)
+    X_WB = plant.GetFrameByName("base_link").CalcPoseInWorld(ctx)
+    assert X_WB.translation() == pytest.approx([1.0, -2.0, 0.0])
+    assert X_WB.rotation().ToRollPitchYaw().yaw_angle() == pytest.approx(0.5)
+    # Every joint the trials drive has an actuator, though the URDF had one transmission only.
+    actuated = {plant.get_joint_actuator(i).joint().name() for i in plant.GetJointActuatorIndices()}
+    assert {*d.base.joints, *arm.joints, *g.finger_joints} <= actuated
+
+
+def _bad(tmp_path, capsys, urdf=URDF, srdf=SRDF, extra=()):
+    model = _write(tmp_path / "src", urdf, srdf)
+    out = tmp_path / "out"
+    status = main(["robot", "import", str(model), "--out", str(out), *extra])
+    err = capsys.readouterr().err.strip()
+    assert status == 2 and len(err.splitlines()) == 1, err
+    assert not out.exists() and not list(tmp_path.glob(".out.*")), "nothing is written"
+    return err
+
+
+BOMB = '<?xml version="1.0"?>\n<!DOCTYPE robot [<!ENTITY a "aaaaaaaaaa"><!ENTITY b "&a;&a;&a;&a;&a;">]>\n'
+
+
+@pytest.mark.parametrize(
+    "case, urdf, srdf, extra, said",
+    [
+        ("not XML", "<robot name='x'><link", SRDF, (), "does not parse"),
+        ("an entity bomb", BOMB + URDF.split("\n", 1)[1].replace("handmade", "&b;", 1), SRDF, (), "<!DOCTYPE>"),
+        ("an SRDF link the URDF lacks", URDF, SRDF.replace('link2="left"', 'link2="nope"'), (), "link 'nope'"),
+        ("a package not found", URDF.replace("MESH", "package://nowhere/m.stl"), SRDF, (), "package 'nowhere'"),
+        ("a group not a chain", URDF, SRDF.replace('"mount" tip_link="tcp"', '"tcp" tip_link="mount"'), (), "chain"),
+        ("no gripper", URDF, SRDF.replace('<joint name="finger_l"/><joint name="finger_r"/>', ""), (), "no finger"),
+        ("no SRDF and no --arm", URDF, None, (), "--arm"),
+        ("a chain that is not one", URDF, None, ("--arm", "left:mount"), "not below"),
+    ],
+)
+def test_bad_robots_are_refused_in_one_line_naming_the_file_and_element(
+    tmp_path, capsys, case, urdf, srdf, extra, said
+):  # noqa: E501
+    err = _bad(tmp_path, capsys, urdf, srdf, extra)
+    assert said in err, (case, err)
+    assert "handmade" in err or "--arm" in err or "nowhere" in err, (case, err)
+
+
+def test_a_mesh_that_cannot_be_converted_is_refused(tmp_path, capsys):
+    model = _write(tmp_path / "src")
+    (model.parent.parent / "meshes" / "cube.stl").write_bytes(b"solid x\nfacet garbage\n" * 3)
+    status = main(["robot", "import", str(model), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert status == 2 and "cube.stl cannot be converted to OBJ" in err and not (tmp_path / "out").exists()
+
+
+def test_no_srdf_needs_only_the_arm(tmp_path):
+    model = _write(tmp_path / "src", srdf=None)
+    path = import_robot(model, tmp_path / "out", arms=("mount:tcp",))
+    robot = load_robot(path)
+    # No SRDF: the fingers are the moving joints below the chain; no group states: the tuck is zero.
+    assert robot.description.arms[0].gripper.finger_joints == ["finger_l", "finger_r"]
+    assert robot.description.arms[0].tuck == [0.0, 0.0, 0.0]
+
+
+@pytest.fixture(scope="module")
+def gen3(tmp_path_factory):
+    """Kinova Gen3 with a Robotiq 2F-85 from pip, imported as it ships."""
+    models = third_party_models()
+    out = tmp_path_factory.mktemp("robots") / "gen3"
+    import_robot(models / "kinova_robot_model" / "kinova_robotiq.urdf", out)
+    return out / "robot.yaml"
+
+
+def test_a_third_party_robot_imports_with_its_own_hand_and_self_collision_filters(gen3):
+    robot = load_robot(gen3)
+    g = robot.description.arms[0].gripper
+    # The Robotiq 2F-85 opens 85 mm (its datasheet); six linkage joints follow the knuckle by mimic.
+    assert 2 * g.half_width() == pytest.approx(0.085, abs=0.003)
+    assert len(g.finger_joints) == 6 and g.open > g.closed
+    copy = ET.parse(gen3.parent / "kinova_robotiq.urdf").getroot()
+    groups = copy.findall("{http://drake.mit.edu}collision_filter_group")
+    srdf = ET.parse(third_party_models() / "kinova_robot_model" / "kinova_robotiq.srdf").getroot()
+    assert len(groups) >= len(srdf.findall("disable_collisions")) > 50
+    assert "package://" not in (gen3.parent / "kinova_robotiq.urdf").read_text()
+    # Continuous joints became bounded revolute ones (the IK samples them), and the TCP sits on the
+    # wrist's axis, so the map turns rolls with the last joint alone.
+    assert all(np.isfinite(robot.arms["manipulator"].upper))
+    assert robot.arms["manipulator"].chain.last_axis_is_tool_axis()
+
+
+def test_the_imported_robot_maps_and_grasps(gen3, tmp_path, monkeypatch):
+    from arplace_drake.capability_map import build_or_load, config_for_arm
+    from arplace_drake.trials import TrialRunner, TrialSpec
+
+    robot = load_robot(gen3)
+    config = config_for_arm(robot, voxel_size=0.15, n_points=20, n_rolls=4)
+    cmap = build_or_load(tmp_path / "map.npz", config, quiet=True, workers=1)
+    assert cmap.info()["voxels_reachable"] > 0
+    runner = TrialRunner(robot=robot)
+    spec = dict(cup_true=[0.0, -0.2], base_goal=[0.0, -0.65], arm="manipulator", robot=robot.spec_robot)
+    kinematic = runner.run(TrialSpec(**spec))
+    assert kinematic.outcome.value == "success", kinematic.detail
+    physics = runner.run(TrialSpec(**spec, judge="physics"))
+    assert physics.outcome.value == "success", physics.detail  # the 2F-85 lifts the cup in contact simulation
+
+
+def test_a_third_party_hand_that_cannot_close_says_why(tmp_path, capsys):
+    # The Reachback's URDF couples finger b to finger a by mimic multiplier -1 with opposite axes:
+    # as shipped, both fingers move the same way and the gap never changes.
+    model = third_party_models() / "reachback_robot_model" / "reachback.urdf"
+    status = main(["robot", "import", str(model), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert status == 2 and "does not change the gap between the pads" in err and "reachback.urdf" in err
