@@ -74,7 +74,7 @@ def arms_of(tree: UrdfTree, srdf: Srdf | None, asked: tuple[str, ...], urdf: pat
             raise ConfigError(f"{urdf}: no SRDF beside it and no --arm: give --srdf FILE or --arm BASE_LINK:TIP_LINK")
         parents = {e[2] for e in srdf.end_effectors.values()}
         asked = tuple(g for g in srdf.groups if g in parents) or tuple(
-            g.name for g in srdf.groups.values() if len(g.chains) == 1 and not g.subgroups
+            g.name for g in srdf.groups.values() if not g.subgroups and _is_chain(tree, srdf, g.name)
         )
         if not asked:
             raise ConfigError(
@@ -112,6 +112,14 @@ def arms_of(tree: UrdfTree, srdf: Srdf | None, asked: tuple[str, ...], urdf: pat
     return out
 
 
+def _is_chain(tree: UrdfTree, srdf: Srdf, name: str) -> bool:
+    try:
+        _group_chain(tree, srdf, name)
+    except ConfigError:
+        return False
+    return True
+
+
 def _group_chain(tree: UrdfTree, srdf: Srdf, name: str) -> tuple[str, str]:
     """(base, tip) links of an arm group: its one chain, or its joints along one path."""
     g = srdf.groups[name]
@@ -122,7 +130,9 @@ def _group_chain(tree: UrdfTree, srdf: Srdf, name: str) -> tuple[str, str]:
         raise ConfigError(f"{srdf.path}: <group {name}> is not a chain (one <chain>, or joints along one path)")
     base, tip = tree.joints[joints[0]].parent, tree.joints[joints[-1]].child
     path = tree.path(base, tip)
-    if path is None or [j for j in path if tree.joints[j].type in MOVABLE] != joints:
+    coupled = mimics(tree)  # joints that follow one of the group's (a telescoping arm's segments)
+    moving = [j for j in (path or []) if tree.joints[j].type in MOVABLE and coupled.get(j, ("",))[0] not in joints]
+    if path is None or moving != joints:
         raise ConfigError(f"{srdf.path}: <group {name}>: its joints {', '.join(joints)} do not lie along one chain")
     return base, tip
 
