@@ -21,9 +21,12 @@ numeric backend instead (:func:`robot_bench`):
 * ``numeric_build_seconds``: the arm's whole 5 cm / 200 points / 12 rolls map, built here with
   one process per core (``--reuse-map PATH`` reads one built before with the same config and
   reports its recorded build time, ``numeric_build_measured_here: false``);
+* ``self_collision``: whether the map and the oracle reject solutions in self-collision (the
+  robot's ``self_collision``, or ``--self-collision on|off``);
 * ``numeric_frames_per_s`` against ``drake_frames_per_s`` on the same frames (runs of voxels
   drawn at random among those in reach), their ratio ``numeric_speedup_vs_drake`` and the
-  two backends' ``numeric_drake_agreement``;
+  two backends' ``numeric_drake_agreement`` (both without self-collision, which the drake
+  backend does not check);
 * ``oracle_agreement``: the pose query against Drake IK with 30 random starts on random
   workspace poses in the ball of the arm's sampled reach; ``self_frames_agreement`` the
   stored bits of random frames of the map itself against the same oracle;
@@ -62,6 +65,9 @@ def main() -> None:
     ap.add_argument("--robot", help="a robot description: measure its arm with the numeric backend")
     ap.add_argument("--arm", default="", help="the robot's arm (default: its first)")
     ap.add_argument("--reuse-map", help="a map of the same config built before (its build time is reported)")
+    ap.add_argument(
+        "--self-collision", choices=["on", "off"], help="override the robot's self_collision (the map and the oracle)"
+    )
     args = ap.parse_args()
     if args.robot:
         json.dump(robot_bench(args), sys.stdout, sort_keys=True)
@@ -214,7 +220,10 @@ def robot_bench(args) -> dict:
     robot = load_robot(args.robot)
     arm = robot.default_arm(args.arm)
     config = cm.config_for_arm(robot, arm)
+    if args.self_collision:
+        config = dataclasses.replace(config, self_collision=args.self_collision == "on")
     out: dict = {
+        "self_collision": config.self_collision,
         "robot": robot.name,
         "arm": arm,
         "backend": config.backend,
@@ -252,13 +261,14 @@ def robot_bench(args) -> dict:
 
     # 2. Numeric against drake, same frames.
     runs = _voxel_runs(L, live, 4 if args.quick else 12, 2, rng)
-    cfg = dataclasses.asdict(config)
+    # The drake backend does not check self-collision: both IKs without it, for the same question.
+    cfg = dataclasses.asdict(dataclasses.replace(config, self_collision=False))
     numeric: dict = {}
     t = time.perf_counter()
     cm.run_jobs(nm.numeric_chunk, {i: (cfg, L.extent, r) for i, r in enumerate(runs)}, numeric.__setitem__, 0)
     numeric_seconds = time.perf_counter() - t
     # The drake backend on the same cube (its own would come from the link lengths), so the same voxels.
-    dconfig = dataclasses.replace(config, backend="drake", extent=L.extent)
+    dconfig = dataclasses.replace(config, backend="drake", extent=L.extent, self_collision=False)
     pool = cm.worker_pool(0, dconfig)
     drake: dict = {}
     t = time.perf_counter()

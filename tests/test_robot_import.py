@@ -233,3 +233,34 @@ def test_a_third_party_hand_that_cannot_close_says_why(tmp_path, capsys):
     status = main(["robot", "import", str(model), "--out", str(tmp_path / "out")])
     err = capsys.readouterr().err
     assert status == 2 and "does not change the gap between the pads" in err and "reachback.urdf" in err
+
+
+def test_self_collision_removes_frames_only_touching_solutions_reach(gen3, tmp_path):
+    """Against an independent oracle: Drake IK from 30 random starts whose solution must be clear of the robot."""
+    from arplace_drake.capability_map import build_or_load, compare_with_ik_oracle, config_for_arm
+
+    robot = load_robot(gen3)
+    assert robot.description.self_collision  # the importer turns it on
+    maps = {}
+    for on in (False, True):
+        config = config_for_arm(robot, voxel_size=0.15, n_points=30, n_rolls=4, self_collision=on)
+        maps[on] = build_or_load(tmp_path / f"map_{on}.npz", config, quiet=True, workers=1)
+    assert maps[True].hash != maps[False].hash  # a map without self-collision is not taken for one with it
+    off, on = maps[False]._bits(), maps[True]._bits()
+    assert not (on & ~off).any()  # checking self-collision only ever removes frames
+    removed, kept = np.argwhere(off & ~on), np.argwhere(on)
+    assert len(removed) > 0.005 * len(kept)
+    rng = np.random.default_rng(0)
+    layout = maps[True]._layout
+
+    def frames(rows):
+        rows = rows[rng.choice(len(rows), 20, replace=False)]
+        return np.array([layout.frames(np.array([v]))[0, p, k] for v, p, k in rows])
+
+    gone = compare_with_ik_oracle(maps[True], poses=frames(removed), interpolate=False, restarts=30, workers=1)
+    here = compare_with_ik_oracle(maps[True], poses=frames(kept), interpolate=False, restarts=30, workers=1)
+    # Frames the map removed: the oracle finds no clear solution for most of them (a few it may
+    # clear from another IK branch the numeric backend's starts did not find).
+    assert gone["pose"]["tn"] >= 14, gone
+    # Frames the map keeps: the oracle finds a clear solution (no false positives beyond one).
+    assert here["pose"]["fp"] <= 1, here

@@ -106,6 +106,8 @@ def build(
         stage: the progress line's label (default: "capability map (<backend>)").
     """
     config = (config or CapabilityMapConfig()).validate()
+    if config.self_collision and config.backend != "numeric":
+        raise ConfigError(f"self_collision is checked by the numeric backend only, not the {config.backend} one")
     digest = map_hash(config)
     reach = arm_reach(config)
     extent = resolve_extent(config, reach)

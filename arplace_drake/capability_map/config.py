@@ -15,7 +15,7 @@ from arplace_drake import kinematics
 from arplace_drake.config import check_finite
 from arplace_drake.errors import ArplaceError, ConfigError, shown
 from arplace_drake.files import FileError, check_regular_file
-from arplace_drake.model_files import trusted_dirs
+from arplace_drake.model_files import ModelFileError, ModelRoots, check_model_tree, trusted_dirs
 from arplace_drake.packages import MakeParser
 
 FORMAT_VERSION = 1
@@ -51,6 +51,9 @@ class CapabilityMapConfig:
     tcp_frame: str = "arm_tcp"
     # The arm's joints in chain order; empty means every revolute joint of the model.
     arm_joints: list[str] = dataclasses.field(default_factory=list)
+    # Reject IK solutions in which the arm's model (the arm, and for an imported robot its base)
+    # collides with itself (numeric backend and the oracle; arplace_drake.capability_map.self_collision).
+    self_collision: bool = False
     # drake backend: random restarts after the warm starts of a frame fail.
     drake_restarts: int = 1
     # drake backend: share of frames tried from a random start (the seeds of the search).
@@ -73,6 +76,8 @@ class CapabilityMapConfig:
     def validate(self) -> "CapabilityMapConfig":
         """Checks values that YAML types alone cannot; returns self."""
         check_finite(self, "capability map config")
+        if self.self_collision and self.backend == "analytic":
+            raise ConfigError("self_collision needs the numeric backend (the closed form does not check it)")
         if not MIN_VOXEL <= self.voxel_size <= MAX_EXTENT:
             raise ConfigError(f"voxel_size must be from {MIN_VOXEL} to {MAX_EXTENT} m, not {shown(self.voxel_size)}")
         if not 1 <= self.n_points <= MAX_POINTS:
@@ -113,6 +118,8 @@ class CapabilityMapConfig:
         }
         for k in unused[self.backend]:
             d.pop(k)
+        if not d["self_collision"]:  # maps built before the option keep their hash
+            d.pop("self_collision")
         return d
 
 
@@ -171,6 +178,13 @@ def map_hash(config: CapabilityMapConfig, *, trusted: bool = True) -> str:
         h.update(path.read_bytes())
     except (FileError, OSError) as e:
         raise ConfigError(f"arm model {shown(config.arm_model)}: {e}") from None
+    if config.self_collision:  # the collision geometry counts too: the meshes the model names
+        roots = ModelRoots.for_description(path.parent)
+        try:
+            for p in check_model_tree(path, roots, f"arm model {config.arm_model}")[1:]:
+                h.update(hashlib.sha256(p.read_bytes()).digest())
+        except ModelFileError as e:
+            raise ConfigError(str(e)) from None
     if config.backend == "analytic":
         # The closed form is code, not a model file: its geometry is part of the key.
         h.update(repr(kinematics.POWERCUBE_ARM).encode())
@@ -198,6 +212,7 @@ def config_for_arm(robot, arm: str = "", **fields) -> CapabilityMapConfig:
             "mount_frame": a.description.mount_frame,
             "tcp_frame": a.description.tcp_frame,
             "arm_joints": list(a.description.joints),
+            "self_collision": d.self_collision,
             **fields,
         }
     )

@@ -18,6 +18,13 @@ For a run of adjacent voxels (a row along z), voxel by voxel:
 
 Otherwise (the last joint is not the tool's axis) every frame is solved in POSE mode, each roll
 from the previous roll's solution.
+
+With ``self_collision`` a solution in which the arm's model touches itself does not count: the
+point is solved again from each of its other starts until one is clear
+(:mod:`arplace_drake.capability_map.self_collision`). The rolls of a point that turn only the
+last joint (step 3) are taken to be as clear as the point's solution: turning the hand about its
+approach axis moves nothing but the hand, which is one of the approximations this backend makes
+(the oracle checks every frame's own solution).
 """
 
 from __future__ import annotations
@@ -32,6 +39,7 @@ from scipy.spatial import cKDTree
 from arplace_drake.capability_map.config import CapabilityMapConfig
 from arplace_drake.capability_map.drake_ik import worker_ik
 from arplace_drake.capability_map.layout import Layout, point_frames
+from arplace_drake.capability_map.self_collision import self_collision
 from arplace_drake.frames import rotz
 from arplace_drake.ik import APPROACH, POSE, NumericIk, chain_from_plant
 from arplace_drake.robot.plant import MakeArmPlant
@@ -97,6 +105,7 @@ def numeric_bits(config: CapabilityMapConfig, layout: Layout, idx: np.ndarray, d
             frames (built on first need when None).
     """
     ik = numeric_ik(config)
+    clear = self_collision(config)
     chain = ik.chain
     P, K = config.n_points, config.n_rolls
     bits = np.zeros((len(idx), P, K), bool)
@@ -120,9 +129,12 @@ def numeric_bits(config: CapabilityMapConfig, layout: Layout, idx: np.ndarray, d
         targets[:, 3, 3] = 1.0
         starts = _starts(ik, targets, previous, config.numeric_starts)
         if not tool_roll:
-            previous = _all_rolls(ik, targets, rolls, starts, bits[v], unsettled, v, config)
+            previous = _all_rolls(ik, targets, rolls, starts, bits[v], unsettled, v, config, clear)
             continue
         Q, errs, ok = _solve(ik, targets, starts, APPROACH, config)
+        collided = np.zeros(P, bool)
+        if clear is not None:
+            collided = _clear_of_self(ik, targets, starts, APPROACH, Q, ok, clear)
         previous = np.where(ok[:, None], Q, np.nan)
         # Each roll of a solved point: the last joint turned by the roll, within its limits?
         X = ik.fk(Q[ok])
@@ -149,12 +161,14 @@ def numeric_bits(config: CapabilityMapConfig, layout: Layout, idx: np.ndarray, d
                 need[pts, ks] + 2 * math.pi * np.round((0.5 * (lo + hi) - need[pts, ks]) / (2 * math.pi)), lo, hi
             )
             s = np.concatenate([start[:, None], ik.sample_starts(pose, config.numeric_starts)], axis=1)
-            _, e2, ok2 = _solve(ik, pose, s, POSE, config)
+            Q2, e2, ok2 = _solve(ik, pose, s, POSE, config)
+            if clear is not None:
+                ok2[ok2] = clear.free(Q2[ok2])
             bits[v, which, ks] = ok2
             _collect(unsettled, v, which, ks, pose, e2, ok2, config)
         # Points not solved at all: every roll in POSE mode would fail alike; those near
         # their target are left for Drake's IK.
-        bad = np.flatnonzero(~ok)
+        bad = np.flatnonzero(~ok & ~collided)
         near = bad[(errs[bad, 0] < config.numeric_unsettled) & (errs[bad, 1] < 10 * config.numeric_unsettled)]
         for j in near:
             for k, roll in enumerate(rolls):
@@ -162,8 +176,28 @@ def numeric_bits(config: CapabilityMapConfig, layout: Layout, idx: np.ndarray, d
                 pose[:3, :3] = R0[j] @ rotz(roll)
                 unsettled.append((v, j, k, pose, Q[j]))
     if unsettled:
-        _settle(unsettled, bits, config, drake_ik)
+        _settle(unsettled, bits, config, drake_ik, clear)
     return bits
+
+
+def _clear_of_self(ik: NumericIk, targets, starts, mode: int, Q, ok, clear) -> np.ndarray:
+    """Keeps solutions free of self-collision; for those in collision, tries each other start in turn.
+
+    Updates Q and ok in place; returns which targets were solved only in self-collision.
+    """
+    hit = np.flatnonzero(ok)[~clear.free(Q[ok])]
+    ok[hit] = False
+    for s in range(1, starts.shape[1]):
+        if not len(hit):
+            break
+        Q2, _, ok2 = ik.solve(targets[hit], starts[hit, s : s + 1], mode)
+        good = np.zeros(len(hit), bool)
+        good[ok2] = clear.free(Q2[ok2])
+        Q[hit[good]], ok[hit[good]] = Q2[good], True
+        hit = hit[~good]
+    collided = np.zeros(len(targets), bool)
+    collided[hit] = True
+    return collided
 
 
 # Starts before a target still this far off (metres, plus ANGLE_WEIGHT metres per radian) is
@@ -190,7 +224,7 @@ def _starts(ik: NumericIk, targets: np.ndarray, previous, k: int) -> np.ndarray:
     return np.concatenate([first[:, None], samples], axis=1)
 
 
-def _all_rolls(ik, targets, rolls, starts, bits_v, unsettled, v, config):
+def _all_rolls(ik, targets, rolls, starts, bits_v, unsettled, v, config, clear=None):
     """Every roll of every point in POSE mode, each from the previous roll's solution."""
     P = len(targets)
     previous = np.full((P, ik.chain.n), np.nan)
@@ -199,6 +233,8 @@ def _all_rolls(ik, targets, rolls, starts, bits_v, unsettled, v, config):
         pose = targets.copy()
         pose[:, :3, :3] = targets[:, :3, :3] @ rotz(roll)
         Q, errs, ok = _solve(ik, pose, last, POSE, config)
+        if clear is not None:
+            ok[ok] = clear.free(Q[ok])
         bits_v[:, k] = ok
         if k == 0:
             previous = np.where(ok[:, None], Q, np.nan)
@@ -213,7 +249,7 @@ def _collect(unsettled, v, points, ks, poses, errs, ok, config, Q=None) -> None:
         unsettled.append((v, int(points[i]), int(ks[i]), poses[i], None if Q is None else Q[i]))
 
 
-def _settle(unsettled: list, bits: np.ndarray, config: CapabilityMapConfig, drake_ik) -> None:
+def _settle(unsettled: list, bits: np.ndarray, config: CapabilityMapConfig, drake_ik, clear=None) -> None:
     """Drake's InverseKinematics for the frames the numeric solver could not settle.
 
     From the numeric solver's near solution (a sample's when it has none) and one random start.
@@ -229,4 +265,5 @@ def _settle(unsettled: list, bits: np.ndarray, config: CapabilityMapConfig, drak
             full = drake_ik.lower * 0.0
             full[drake_ik.arm.arm_q] = q
             guesses.insert(0, full)
-        bits[v, j, k] = any(drake_ik.solve(pose, g)[0] for g in guesses)
+        solutions = (drake_ik.solve(pose, g) for g in guesses)
+        bits[v, j, k] = any(ok and (clear is None or clear.free_full(q)) for ok, q in solutions)

@@ -1,4 +1,8 @@
-"""Validation of a map against an independent oracle: Drake IK with many random starts."""
+"""Validation of a map against an independent oracle: Drake IK with many random starts.
+
+For a map with ``self_collision``, a solution counts only when the arm's model is clear of itself
+in it (:mod:`arplace_drake.capability_map.self_collision`), checked on every random start's solution.
+"""
 
 from __future__ import annotations
 
@@ -11,6 +15,7 @@ from scipy.spatial.transform import Rotation
 from arplace_drake.capability_map.drake_ik import DrakeIk, worker_ik
 from arplace_drake.capability_map.map import CapabilityMap
 from arplace_drake.capability_map.pool import run_jobs
+from arplace_drake.capability_map.self_collision import self_collision
 from arplace_drake.progress import Progress
 
 
@@ -38,17 +43,21 @@ def confusion(truth: np.ndarray, answer: np.ndarray) -> dict:
 
 def oracle_chunk(config_dict: dict, X: np.ndarray, restarts: int, seed: int):
     """Drake IK oracle for poses X: (pose reachable, position reachable), in a worker."""
-    _, ik = worker_ik(config_dict)
+    config, ik = worker_ik(config_dict)
+    clear = self_collision(config)  # a solution must be clear of the arm's own links
+
+    def clear_of_self(ok: bool, q) -> bool:
+        return ok and (clear is None or clear.free_full(q))
+
     rng = np.random.default_rng(seed)
     pos_ik = InverseKinematics(ik.arm.plant, with_joint_limits=True)
     pos_c = pos_ik.AddPositionConstraint(ik.arm.tcp_frame, np.zeros(3), ik.arm.mount_frame, np.zeros(3), np.zeros(3))
     pose, position = np.zeros(len(X), bool), np.zeros(len(X), bool)
     for i, Xi in enumerate(X):
-        pose[i] = any(ik.solve(Xi, rng.uniform(ik.lower, ik.upper))[0] for _ in range(restarts))
+        pose[i] = any(clear_of_self(*ik.solve(Xi, rng.uniform(ik.lower, ik.upper))) for _ in range(restarts))
         pos_c.evaluator().set_bounds(Xi[:3, 3] - ik.tol, Xi[:3, 3] + ik.tol)
-        position[i] = pose[i] or any(
-            ik._solver.Solve(pos_ik.prog(), rng.uniform(ik.lower, ik.upper), None).is_success() for _ in range(restarts)
-        )
+        results = (ik._solver.Solve(pos_ik.prog(), rng.uniform(ik.lower, ik.upper), None) for _ in range(restarts))
+        position[i] = pose[i] or any(clear_of_self(r.is_success(), r.GetSolution(pos_ik.q())) for r in results)
     return pose, position
 
 

@@ -26,6 +26,8 @@ BUILD_EPILOG = """examples:
   arplace capmap build --robot models/robots/ridgeback_panda.yaml
                                                          a robot's first arm (numeric backend, about 12 minutes),
                                                          to out/capmap-ridgeback_panda-arm.npz
+  arplace capmap build --robot robots/mine/robot.yaml --self-collision off
+                                                         faster; IK solutions may then touch the robot itself
   arplace capmap build --arm-model my_arm.urdf --mount-frame base_link --tcp-frame tool0
                                                          an arm model of your own (numeric backend)
   arplace capmap build --config my_arm.yaml              a CapabilityMapConfig YAML (flags override it)
@@ -102,6 +104,12 @@ def add_parser(sub) -> None:
         "analytic for the PowerCube arm, numeric for any other",
     )
     b.add_argument(
+        "--self-collision",
+        choices=["on", "off"],
+        help="reject IK solutions in which the arm touches itself or its base (numeric backend; none given: "
+        "the robot description's self_collision, on for robots arplace robot import wrote)",
+    )
+    b.add_argument(
         "--workers", type=workers, default=0, help="processes for the numeric and drake backends (0: one per core)"
     )
     add_cache_dir(b)
@@ -173,6 +181,7 @@ def _load_config(args):
             ("n_points", args.points),
             ("n_rolls", args.rolls),
             ("backend", args.backend),
+            ("self_collision", None if args.self_collision is None else args.self_collision == "on"),
             *named.items(),
         )
         if v is not None

@@ -171,6 +171,9 @@ class RobotDescription:
     arms: list[ArmDescription] = dataclasses.field(default_factory=list)
     # The camera's frame (its position is where the cup is observed from).
     camera_frame: str = "camera"
+    # The capability map rejects IK solutions in which the arm's model collides with itself
+    # (arplace robot import turns it on; its map then takes longer to build).
+    self_collision: bool = False
     # The exploration rectangle of Table I; empty: from the arm's reach (exploration_box).
     exploration: Rectangle = dataclasses.field(default_factory=Rectangle)
     # Where the description was read from (set by load_robot; a package:// URL for built-ins).
@@ -184,6 +187,8 @@ class RobotDescription:
         d.pop("source"), d.pop("folder")
         # Fields added since user robots' trials were first stored count only when set, so
         # that those robots keep their hash (and their stored trials).
+        if not d["self_collision"]:
+            d.pop("self_collision")
         if not d["base"]["add_joints"]:
             d["base"].pop("add_joints")
         for a in d["arms"]:

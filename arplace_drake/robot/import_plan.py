@@ -73,8 +73,11 @@ def arms_of(tree: UrdfTree, srdf: Srdf | None, asked: tuple[str, ...], urdf: pat
         if srdf is None:
             raise ConfigError(f"{urdf}: no SRDF beside it and no --arm: give --srdf FILE or --arm BASE_LINK:TIP_LINK")
         parents = {e[2] for e in srdf.end_effectors.values()}
+        hands = {e[1] for e in srdf.end_effectors.values()}
         asked = tuple(g for g in srdf.groups if g in parents) or tuple(
-            g.name for g in srdf.groups.values() if not g.subgroups and _is_chain(tree, srdf, g.name)
+            g.name
+            for g in srdf.groups.values()
+            if not g.subgroups and g.name not in hands and _is_chain(tree, srdf, g.name)
         )
         if not asked:
             raise ConfigError(

@@ -221,6 +221,9 @@ def _robot_yaml(plan: Import, m, camera: str, dropped, copier) -> str:
         f"  # y {fp[2]:.3f}..{fp[3]:.3f} m about the base frame (lowest point {m.lowest:+.3f} m); the",
         "  # rectangle is centred on the frame.",
         f"  footprint: {{kind: rectangle, size: [{2 * max(-fp[0], fp[1]):.3f}, {2 * max(-fp[2], fp[3]):.3f}]}}",
+        "# The capability map rejects IK solutions in which the robot touches itself (its collision",
+        "# filters come from the SRDF); off builds it faster.",
+        "self_collision: true",
         "arms:",
     ]
     for arm, a in zip(plan.arms, m.arms):

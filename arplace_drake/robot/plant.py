@@ -9,8 +9,9 @@ import pathlib
 import numpy as np
 from pydrake.common.yaml import yaml_dump
 from pydrake.multibody.parsing import LoadModelDirectivesFromString, ProcessModelDirectives
-from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.multibody.tree import JointActuatorIndex, PrismaticJoint, RevoluteJoint, SpatialInertia, UnitInertia
+from pydrake.systems.framework import DiagramBuilder
 
 from arplace_drake.errors import ConfigError, reason, shown
 from arplace_drake.model_files import ModelFileError, ModelParseError, ModelRoots, check_model_tree
@@ -182,6 +183,9 @@ class ArmModel:
     tcp_frame: object
     # Position indices of the arm joints in q (the fingers are excluded).
     arm_q: np.ndarray
+    # With collision geometry: the diagram of the plant and its scene graph (else None).
+    diagram: object = None
+    scene_graph: object = None
 
 
 def MakeArmPlant(
@@ -190,6 +194,7 @@ def MakeArmPlant(
     mount_frame: str = "arm_arm_mount",
     tcp_frame: str = "arm_tcp",
     joint_names: tuple[str, ...] | None = None,
+    collision: bool = False,
 ) -> ArmModel:
     """A finalized plant holding one arm, with its arm-mount and TCP frames.
 
@@ -198,6 +203,7 @@ def MakeArmPlant(
         mount_frame: the frame the capability map is expressed in (A).
         tcp_frame: the tool centre point frame (T), z along the approach direction.
         joint_names: the arm's joints, in chain order (all revolute joints when None).
+        collision: register the model's geometry with a scene graph (for self-collision checks).
 
     Raises:
         ModelError: the file does not parse or lacks the named frames or joints.
@@ -211,7 +217,12 @@ def MakeArmPlant(
             raise ModelError(f"cannot parse arm model {model_url}: {reason(e)}") from None
         except ModelFileError as e:
             raise ModelError(str(e)) from None
-    plant = MultibodyPlant(time_step=0.0)
+    builder = scene_graph = None
+    if collision:
+        builder = DiagramBuilder()
+        plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
+    else:
+        plant = MultibodyPlant(time_step=0.0)
     parser = MakeParser(plant)
     try:
         if "://" in model_url:
@@ -245,4 +256,6 @@ def MakeArmPlant(
         mount_frame=plant.GetFrameByName(mount_frame),
         tcp_frame=plant.GetFrameByName(tcp_frame),
         arm_q=np.array([j.position_start() for j in joints]),
+        diagram=builder.Build() if builder else None,
+        scene_graph=scene_graph,
     )
