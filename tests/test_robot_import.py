@@ -264,3 +264,38 @@ def test_self_collision_removes_frames_only_touching_solutions_reach(gen3, tmp_p
     assert gone["pose"]["tn"] >= 14, gone
     # Frames the map keeps: the oracle finds a clear solution (no false positives beyond one).
     assert here["pose"]["fp"] <= 1, here
+
+
+def test_a_map_is_known_by_the_arm_kinematics_not_the_file_bytes_or_folder(tmp_path):
+    from arplace_drake.capability_map import config_for_arm, map_hash
+
+    out = tmp_path / "a"
+    import_robot(_write(tmp_path / "src"), out)
+
+    def digest(folder, **fields):
+        return map_hash(config_for_arm(load_robot(folder / "robot.yaml"), **fields))
+
+    before = digest(out)
+    copy = out / "handmade.urdf"
+    text = copy.read_text()
+    # Colours, transmissions and inertias are not kinematics: the map stays.
+    dressed = text.replace(
+        "</robot>",
+        '<transmission name="t2"><type>transmission_interface/SimpleTransmission</type><joint name="reach"/>'
+        '<actuator name="m"/></transmission></robot>',
+    )
+    assert '<link name="l1" />' in dressed
+    dressed = dressed.replace('<link name="l1" />', '<link name="l1"><inertial><mass value="2"/></inertial></link>')
+    copy.write_text(dressed)
+    assert digest(out) == before
+    moved = tmp_path / "elsewhere" / "b"
+    out.rename(moved.parent.mkdir(parents=True) or moved)
+    assert digest(moved) == before  # the folder moved: same map
+    copy = moved / "handmade.urdf"
+    copy.write_text(dressed.replace('upper="0.6"', 'upper="0.5"'))
+    assert digest(moved) != before  # a joint limit is kinematics
+    copy.write_text(dressed)
+    assert digest(moved, self_collision=False) != before  # (the importer turns self-collision on)
+    # With self-collision the collision geometry counts: a finger made longer is another map.
+    copy.write_text(dressed.replace('size="0.06 0.01 0.02"', 'size="0.07 0.01 0.02"', 1))
+    assert digest(moved) != before

@@ -12,11 +12,12 @@ import pathlib
 from pydrake.multibody.plant import MultibodyPlant
 
 from arplace_drake import kinematics
+from arplace_drake.capability_map.model_key import kinematic_key
 from arplace_drake.config import check_finite
 from arplace_drake.errors import ArplaceError, ConfigError, shown
 from arplace_drake.files import FileError, check_regular_file
-from arplace_drake.model_files import ModelFileError, ModelRoots, check_model_tree, trusted_dirs
-from arplace_drake.packages import MakeParser
+from arplace_drake.model_files import trusted_dirs
+from arplace_drake.packages import MakeParser, ModelError
 
 FORMAT_VERSION = 1
 BACKENDS = ("analytic", "numeric", "drake")
@@ -166,7 +167,12 @@ def allowed_model_dirs() -> list[pathlib.Path]:
 
 
 def map_hash(config: CapabilityMapConfig, *, trusted: bool = True) -> str:
-    """SHA-256 of the arm model file and the config fields that determine the map.
+    """SHA-256 of what the map depends on: the arm's kinematics and the config fields that determine it.
+
+    The arm model is read for its chain from mount to TCP (and, with ``self_collision``, its
+    collision geometry and filters): :func:`arplace_drake.capability_map.model_key.kinematic_key`.
+    Not its bytes, nor where it lies: a model file given colours, inertias or transmissions, or a
+    robot folder moved, keeps its map.
 
     Args:
         config: the map's config.
@@ -175,21 +181,18 @@ def map_hash(config: CapabilityMapConfig, *, trusted: bool = True) -> str:
     h = hashlib.sha256()
     try:
         path = check_regular_file(model_path(config.arm_model, trusted=trusted), "model file", MAX_MODEL_BYTES)
-        h.update(path.read_bytes())
-    except (FileError, OSError) as e:
+        h.update(
+            kinematic_key(path, config.mount_frame, config.tcp_frame, tuple(config.arm_joints), config.self_collision)
+        )
+    except (FileError, OSError, ModelError) as e:
         raise ConfigError(f"arm model {shown(config.arm_model)}: {e}") from None
-    if config.self_collision:  # the collision geometry counts too: the meshes the model names
-        roots = ModelRoots.for_description(path.parent)
-        try:
-            for p in check_model_tree(path, roots, f"arm model {config.arm_model}")[1:]:
-                h.update(hashlib.sha256(p.read_bytes()).digest())
-        except ModelFileError as e:
-            raise ConfigError(str(e)) from None
     if config.backend == "analytic":
         # The closed form is code, not a model file: its geometry is part of the key.
         h.update(repr(kinematics.POWERCUBE_ARM).encode())
-    h.update(json.dumps(config.map_key(), sort_keys=True).encode())
-    h.update(str(FORMAT_VERSION).encode())
+    key = config.map_key()
+    key.pop("arm_model")  # where the model lies does not matter; what it is, is hashed above
+    h.update(json.dumps(key, sort_keys=True).encode())
+    h.update(f"{FORMAT_VERSION}:kinematic".encode())
     return h.hexdigest()
 
 

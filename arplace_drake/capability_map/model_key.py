@@ -1,0 +1,68 @@
+"""What of an arm model a capability map depends on: its kinematics (and, with self-collision, its collision geometry).
+
+A map's hash (:func:`arplace_drake.capability_map.config.map_hash`) covers this, not the model
+file's bytes, so that adding transmissions, colours or inertias to the file, or moving its folder,
+keeps the map; changing a joint's origin, axis or limits, the mount-to-TCP transform, or (when the
+map checks self-collision) a collision shape, a mesh's content or a collision filter makes a new one.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import pathlib
+
+import numpy as np
+from pydrake.geometry import Convex, Mesh
+from pydrake.multibody.tree import BodyIndex
+
+from arplace_drake.ik import chain_from_plant
+from arplace_drake.robot.plant import MakeArmPlant
+
+# Transforms and limits are rounded to this many decimals (metres, radians) before hashing.
+DECIMALS = 9
+
+
+def _numbers(*arrays) -> bytes:
+    return b"".join(
+        np.round(np.nan_to_num(np.asarray(a, float), posinf=1e300, neginf=-1e300), DECIMALS).tobytes() for a in arrays
+    )
+
+
+def kinematic_key(path: pathlib.Path, mount_frame: str, tcp_frame: str, joints: tuple, collision: bool) -> bytes:
+    """Bytes of the chain from mount to TCP (and of the collision geometry when ``collision``).
+
+    Raises:
+        ModelError: the model does not parse or lacks the frames or joints.
+    """
+    arm = MakeArmPlant(
+        str(path), mount_frame=mount_frame, tcp_frame=tcp_frame, joint_names=joints or None, collision=collision
+    )
+    chain = chain_from_plant(arm.plant, arm.mount_frame, arm.tcp_frame, joints or None)
+    h = hashlib.sha256(_numbers(chain.X_pre, chain.axes, chain.kinds, chain.X_post, chain.lower, chain.upper))
+    h.update(",".join(chain.joint_names).encode())
+    if collision:
+        h.update(_collision_key(arm))
+    return h.digest()
+
+
+def _collision_key(arm) -> bytes:
+    """Every collision geometry (its body, shape, pose; a mesh by its content) and which pairs are filtered."""
+    plant, inspector = arm.plant, arm.scene_graph.model_inspector()
+    h = hashlib.sha256()
+    ids = []
+    for index in range(plant.num_bodies()):
+        body = plant.get_body(BodyIndex(index))
+        for gid in plant.GetCollisionGeometriesForBody(body):
+            shape = inspector.GetShape(gid)
+            if isinstance(shape, (Mesh, Convex)):
+                content = hashlib.sha256(pathlib.Path(shape.source().path()).read_bytes()).hexdigest()
+                text = f"{type(shape).__name__}:{content}:{tuple(shape.scale3())}"
+            else:
+                text = repr(shape)
+            h.update(f"{body.name()}|{text}|".encode())
+            h.update(_numbers(inspector.GetPoseInFrame(gid).GetAsMatrix4()))
+            ids.append(gid)
+    for a, b in itertools.combinations(ids, 2):
+        h.update(b"1" if inspector.CollisionFiltered(a, b) else b"0")
+    return h.digest()
