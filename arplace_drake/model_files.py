@@ -43,6 +43,16 @@ class ModelParseError(ModelFileError):
     """A model file that is not XML (it does not parse)."""
 
 
+def package_name(xml: pathlib.Path) -> str:
+    """The <name> a package.xml gives its package ('' when the file is missing or is not one)."""
+    try:
+        check_regular_file(xml, "package.xml", MAX_MODEL_FILE_BYTES)
+        name = ET.parse(xml).getroot().findtext("name")
+    except (FileError, ET.ParseError, OSError):
+        return ""
+    return (name or "").strip()
+
+
 def model_path_dirs() -> list[pathlib.Path]:
     """The folders of ``ARPLACE_MODEL_PATH`` (``os.pathsep``-separated), resolved."""
     return [pathlib.Path(d).resolve() for d in os.environ.get("ARPLACE_MODEL_PATH", "").split(os.pathsep) if d]

@@ -299,3 +299,24 @@ def test_a_map_is_known_by_the_arm_kinematics_not_the_file_bytes_or_folder(tmp_p
     # With self-collision the collision geometry counts: a finger made longer is another map.
     copy.write_text(dressed.replace('size="0.06 0.01 0.02"', 'size="0.07 0.01 0.02"', 1))
     assert digest(moved) != before
+
+
+def test_a_description_names_its_packages_by_package_xml(tmp_path):
+    from arplace_drake.errors import ConfigError
+
+    out = tmp_path / "robot"
+    import_robot(_write(tmp_path / "src"), out)
+    pkg = out / "pkg_here"
+    pkg.mkdir()
+    (pkg / "package.xml").write_text("<package><name>handmade_description</name></package>")
+    (out / "handmade.urdf").rename(pkg / "handmade.urdf")
+    (out / "meshes").rename(pkg / "meshes")
+    text = (out / "robot.yaml").read_text()
+    text = text.replace("file: handmade.urdf", "file: package://handmade_description/handmade.urdf")
+    (out / "robot.yaml").write_text(text.replace("directives:", "package_xmls: [pkg_here/package.xml]\ndirectives:"))
+    robot = load_robot(out / "robot.yaml")
+    assert robot.description.arms[0].gripper.half_width() == pytest.approx(0.06, abs=1e-3)
+    (pkg / "package.xml").write_text("<package/>")
+    (out / "robot2.yaml").write_text((out / "robot.yaml").read_text())  # a new file: the loader caches by path
+    with pytest.raises(ConfigError, match=r"package_xmls\[0\].*not a package.xml naming its package"):
+        load_robot(out / "robot2.yaml")

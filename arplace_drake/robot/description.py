@@ -29,7 +29,7 @@ import typing
 
 from arplace_drake.config import is_name
 from arplace_drake.errors import ConfigError, shown
-from arplace_drake.model_files import ModelRoots, check_model_tree, resolve_reference
+from arplace_drake.model_files import ModelRoots, check_model_tree, package_name, resolve_reference
 from arplace_drake.packages import models_dir
 
 BUILTIN = ("b21", "ridgeback_panda")
@@ -167,6 +167,9 @@ class RobotDescription:
     # description's folder). Every file a model names must lie in the description's folder, one of
     # these packages, the project's model package or a folder of ARPLACE_MODEL_PATH.
     packages: dict[str, str] = dataclasses.field(default_factory=dict)
+    # package.xml files (paths relative to the description's folder), as Drake's MakeHardwareStation
+    # takes them: each names a package (its <name>) whose folder is the file's.
+    package_xmls: list[str] = dataclasses.field(default_factory=list)
     base: BaseDescription = dataclasses.field(default_factory=BaseDescription)
     arms: list[ArmDescription] = dataclasses.field(default_factory=list)
     # The camera's frame (its position is where the cup is observed from).
@@ -187,8 +190,9 @@ class RobotDescription:
         d.pop("source"), d.pop("folder")
         # Fields added since user robots' trials were first stored count only when set, so
         # that those robots keep their hash (and their stored trials).
-        if not d["self_collision"]:
-            d.pop("self_collision")
+        for field in ("self_collision", "package_xmls"):
+            if not d[field]:
+                d.pop(field)
         if not d["base"]["add_joints"]:
             d["base"].pop("add_joints")
         for a in d["arms"]:
@@ -228,7 +232,21 @@ class RobotDescription:
 
     def model_roots(self) -> ModelRoots:
         """Where the files its models name may lie (see :mod:`arplace_drake.model_files`)."""
-        return ModelRoots.for_description(self.folder or pathlib.Path.cwd(), self.packages)
+        return ModelRoots.for_description(self.folder or pathlib.Path.cwd(), {**self.xml_packages(), **self.packages})
+
+    def xml_packages(self) -> dict[str, str]:
+        """The packages ``package_xmls`` name: name -> folder (relative to the description's folder)."""
+        out = {}
+        for k, text in enumerate(self.package_xmls):
+            path = pathlib.Path(self.folder or pathlib.Path.cwd()) / text
+            name = package_name(path)
+            if not name:
+                raise ConfigError(
+                    f"{self.source or 'robot description'}: package_xmls[{k}]: {path} is not a package.xml "
+                    f"naming its package (<package><name>NAME</name>)"
+                )
+            out[name] = str(path.resolve().parent)
+        return out
 
     def model_file(self, k: int) -> pathlib.Path:
         """The checked file of the k-th model: it and every file it names lie where they may.

@@ -20,7 +20,7 @@ import shutil
 import xml.etree.ElementTree as ET
 
 from arplace_drake.errors import ConfigError, reason, shown
-from arplace_drake.model_files import ModelFileError, ModelRoots, check_model_tree, resolve_reference
+from arplace_drake.model_files import ModelFileError, ModelRoots, check_model_tree, package_name, resolve_reference
 
 # Mesh formats Drake's proximity geometry reads (others are converted to OBJ).
 DRAKE_MESHES = (".obj", ".gltf", ".glb", ".vtk")
@@ -31,14 +31,6 @@ JOINT_KEEP = ("parent", "child", "origin", "axis", "limit", "dynamics")
 DRAKE_NS = "http://drake.mit.edu"
 # How deep below a ROS_PACKAGE_PATH folder a package.xml is looked for.
 ROS_SEARCH_DEPTH = 3
-
-
-def _package_name(xml_path: pathlib.Path) -> str:
-    try:
-        name = ET.parse(xml_path).getroot().findtext("name")
-    except (ET.ParseError, OSError):
-        return ""
-    return (name or "").strip()
 
 
 class Packages:
@@ -66,7 +58,7 @@ class Packages:
         if name in self.found:
             return self.found[name]
         for d in self.model.parents:
-            if (d / "package.xml").is_file() and _package_name(d / "package.xml") == name:
+            if (d / "package.xml").is_file() and package_name(d / "package.xml") == name:
                 return self._keep(name, d, f"package.xml in {d}")
             if d.name == name:
                 return self._keep(name, d, f"the folder above the model named {name}")
@@ -75,7 +67,7 @@ class Packages:
                 return self._keep(name, (root / name).resolve(), "ROS_PACKAGE_PATH")
             for depth in range(1, ROS_SEARCH_DEPTH + 1):
                 for xml in sorted(root.glob("/".join(["*"] * depth) + "/package.xml")):
-                    if _package_name(xml) == name:
+                    if package_name(xml) == name:
                         return self._keep(name, xml.parent.resolve(), "ROS_PACKAGE_PATH")
         raise ConfigError(
             f"{where}: package {shown(name)} is not found (no package.xml naming it above {self.model}, "
