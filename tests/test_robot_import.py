@@ -1,6 +1,7 @@
 """``arplace robot import``: third-party robots as they ship, and a hand-computed one for the derived values."""
 
 import pathlib
+import re
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -320,3 +321,14 @@ def test_a_description_names_its_packages_by_package_xml(tmp_path):
     (out / "robot2.yaml").write_text((out / "robot.yaml").read_text())  # a new file: the loader caches by path
     with pytest.raises(ConfigError, match=r"package_xmls\[0\].*not a package.xml naming its package"):
         load_robot(out / "robot2.yaml")
+
+
+def test_a_hand_too_small_for_the_cup_is_refused_when_the_robot_loads(tmp_path):
+    from arplace_drake.errors import ConfigError
+
+    out = tmp_path / "robot"
+    import_robot(_write(tmp_path / "src"), out)
+    text = (out / "robot.yaml").read_text()
+    (out / "small.yaml").write_text(re.sub(r"jaw_half_width: [0-9.]+", "jaw_half_width: 0.03", text))
+    with pytest.raises(ConfigError, match=r"gripper: the open hand's pads lie 3\.0 cm .* cannot take the cup"):
+        load_robot(out / "small.yaml")
