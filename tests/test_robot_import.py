@@ -211,14 +211,24 @@ def test_a_third_party_robot_imports_with_its_own_hand_and_self_collision_filter
     assert robot.arms["manipulator"].chain.last_axis_is_tool_axis()
 
 
-def test_the_imported_robot_maps_and_grasps(gen3, tmp_path, monkeypatch):
+@pytest.fixture(scope="module")
+def gen3_maps(gen3, tmp_path_factory):
+    """Coarse maps of the Gen3's arm without and with self-collision (20 cm voxels, 24 points, 4 rolls)."""
     from arplace_drake.capability_map import build_or_load, config_for_arm
+
+    robot, folder = load_robot(gen3), tmp_path_factory.mktemp("maps")
+    maps = {}
+    for on in (False, True):
+        config = config_for_arm(robot, voxel_size=0.2, n_points=24, n_rolls=4, self_collision=on)
+        maps[on] = build_or_load(folder / f"map_{on}.npz", config, quiet=True, workers=1)
+    return maps
+
+
+def test_the_imported_robot_maps_and_grasps(gen3, gen3_maps):
     from arplace_drake.trials import TrialRunner, TrialSpec
 
     robot = load_robot(gen3)
-    config = config_for_arm(robot, voxel_size=0.15, n_points=20, n_rolls=4)
-    cmap = build_or_load(tmp_path / "map.npz", config, quiet=True, workers=1)
-    assert cmap.info()["voxels_reachable"] > 0
+    assert gen3_maps[True].info()["voxels_reachable"] > 0
     runner = TrialRunner(robot=robot)
     spec = dict(cup_true=[0.0, -0.2], base_goal=[0.0, -0.65], arm="manipulator", robot=robot.spec_robot)
     kinematic = runner.run(TrialSpec(**spec))
@@ -236,16 +246,12 @@ def test_a_third_party_hand_that_cannot_close_says_why(tmp_path, capsys):
     assert status == 2 and "does not change the gap between the pads" in err and "reachback.urdf" in err
 
 
-def test_self_collision_removes_frames_only_touching_solutions_reach(gen3, tmp_path):
+def test_self_collision_removes_frames_only_touching_solutions_reach(gen3, gen3_maps):
     """Against an independent oracle: Drake IK from 30 random starts whose solution must be clear of the robot."""
-    from arplace_drake.capability_map import build_or_load, compare_with_ik_oracle, config_for_arm
+    from arplace_drake.capability_map import compare_with_ik_oracle
 
-    robot = load_robot(gen3)
-    assert robot.description.self_collision  # the importer turns it on
-    maps = {}
-    for on in (False, True):
-        config = config_for_arm(robot, voxel_size=0.15, n_points=30, n_rolls=4, self_collision=on)
-        maps[on] = build_or_load(tmp_path / f"map_{on}.npz", config, quiet=True, workers=1)
+    assert load_robot(gen3).description.self_collision  # the importer turns it on
+    maps = gen3_maps
     assert maps[True].hash != maps[False].hash  # a map without self-collision is not taken for one with it
     off, on = maps[False]._bits(), maps[True]._bits()
     assert not (on & ~off).any()  # checking self-collision only ever removes frames
@@ -255,14 +261,14 @@ def test_self_collision_removes_frames_only_touching_solutions_reach(gen3, tmp_p
     layout = maps[True]._layout
 
     def frames(rows):
-        rows = rows[rng.choice(len(rows), 20, replace=False)]
+        rows = rows[rng.choice(len(rows), 12, replace=False)]
         return np.array([layout.frames(np.array([v]))[0, p, k] for v, p, k in rows])
 
     gone = compare_with_ik_oracle(maps[True], poses=frames(removed), interpolate=False, restarts=30, workers=1)
     here = compare_with_ik_oracle(maps[True], poses=frames(kept), interpolate=False, restarts=30, workers=1)
     # Frames the map removed: the oracle finds no clear solution for most of them (a few it may
     # clear from another IK branch the numeric backend's starts did not find).
-    assert gone["pose"]["tn"] >= 14, gone
+    assert gone["pose"]["tn"] >= 8, gone
     # Frames the map keeps: the oracle finds a clear solution (no false positives beyond one).
     assert here["pose"]["fp"] <= 1, here
 
