@@ -338,3 +338,13 @@ def test_a_hand_too_small_for_the_cup_is_refused_when_the_robot_loads(tmp_path):
     (out / "small.yaml").write_text(re.sub(r"jaw_half_width: [0-9.]+", "jaw_half_width: 0.03", text))
     with pytest.raises(ConfigError, match=r"gripper: the open hand's pads lie 3\.0 cm .* cannot take the cup"):
         load_robot(out / "small.yaml")
+
+
+def test_names_from_the_urdf_cannot_write_yaml_of_their_own(tmp_path):
+    odd = "base: {evil: 1}&#10;camera_frame: x # &amp;"
+    urdf = URDF.replace('"base_link"', f'"{odd}"')
+    out = tmp_path / "out"
+    path = import_robot(_write(tmp_path / "src", urdf), out)
+    robot = load_robot(path)
+    assert robot.description.base.frame == "base: {evil: 1}\ncamera_frame: x # &"
+    assert robot.description.camera_frame == "arplace_camera"

@@ -30,8 +30,10 @@ Nothing is written to ``OUT`` unless everything succeeds.
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
 import pathlib
+import re
 import shutil
 import xml.etree.ElementTree as ET
 
@@ -216,7 +218,7 @@ def _robot_yaml(plan: Import, m, camera: str, dropped, copier) -> str:
         f"  # The base link: {plan.base_note}. The loader adds the x, y, theta joints.",
         "  add_joints: true",
         "  joints: [base_x, base_y, base_theta]",
-        f"  frame: {plan.base_link}",
+        f"  frame: {_q(plan.base_link)}",
         f"  # The base's collision geometry on the floor spans x {fp[0]:.3f}..{fp[1]:.3f} m and",
         f"  # y {fp[2]:.3f}..{fp[3]:.3f} m about the base frame (lowest point {m.lowest:+.3f} m); the",
         "  # rectangle is centred on the frame.",
@@ -233,8 +235,8 @@ def _robot_yaml(plan: Import, m, camera: str, dropped, copier) -> str:
             f"    # The chain {arm.mount} -> {arm.tip}"
             + (f" (SRDF group {arm.name})" if plan.srdf else " (--arm)")
             + ".",
-            f"    joints: [{', '.join(arm.joints)}]",
-            f"    mount_frame: {arm.mount}",
+            f"    joints: {_q(arm.joints)}",
+            f"    mount_frame: {_q(arm.mount)}",
             f"    # {arm.source} turned so that z is the approach and y the fingers' closing axis, moved",
             f"    # {a.tcp_shift * 100:.1f} cm to the pads' centre ({arm.name}_arplace_tcp is added to the copy)"
             + (f";\n    # {a.snapped}." if a.snapped else "."),
@@ -244,7 +246,7 @@ def _robot_yaml(plan: Import, m, camera: str, dropped, copier) -> str:
             "    ik: numeric",
             "    gripper:",
             "      # The fingers' joints (their limits give open and closed; signs: the direction that opens).",
-            f"      finger_joints: [{', '.join(arm.fingers)}]",
+            f"      finger_joints: {_q(arm.fingers)}",
             f"      finger_signs: [{', '.join(f'{s:.0f}' for s in a.signs)}]",
             f"      open: {a.open + 0.0:.4f}",
             f"      closed: {a.closed + 0.0:.4f}",
@@ -254,8 +256,23 @@ def _robot_yaml(plan: Import, m, camera: str, dropped, copier) -> str:
             f"      pad_half_length: {a.pad_half_length:.4f}",
             "      pad_center: 0.0",
         ]
-    lines += [f"# {m.camera_note}", f"camera_frame: {camera}", ""]
-    return "\n".join(lines)
+    lines += [f"# {m.camera_note}", f"camera_frame: {_q(camera)}", ""]
+    return "\n".join(part for line in lines for part in _one_line(line))
+
+
+def _q(value) -> str:
+    """A name or a list of names from the URDF as YAML (JSON is YAML: quoted, escaped)."""
+    return json.dumps(value)
+
+
+def _one_line(line: str) -> list[str]:
+    """A line of robot.yaml; a comment that a name or path broke over lines stays comments.
+
+    (Names and paths from someone else's files must not start YAML of their own.)
+    """
+    parts = re.split(r"[\r\n]", line)
+    indent = line[: len(line) - len(line.lstrip())]
+    return [parts[0], *(f"{indent}# {rest}" for rest in parts[1:])]
 
 
 def _check_loads(path: pathlib.Path) -> None:
