@@ -39,7 +39,7 @@ from scipy.spatial import cKDTree
 from arplace_drake.capability_map.config import CapabilityMapConfig
 from arplace_drake.capability_map.drake_ik import worker_ik
 from arplace_drake.capability_map.layout import Layout, point_frames
-from arplace_drake.capability_map.self_collision import self_collision
+from arplace_drake.capability_map.self_collision import clear_solution, self_collision
 from arplace_drake.frames import rotz
 from arplace_drake.ik import APPROACH, POSE, NumericIk, chain_from_plant
 from arplace_drake.robot.plant import MakeArmPlant
@@ -163,7 +163,7 @@ def numeric_bits(config: CapabilityMapConfig, layout: Layout, idx: np.ndarray, d
             s = np.concatenate([start[:, None], ik.sample_starts(pose, config.numeric_starts)], axis=1)
             Q2, e2, ok2 = _solve(ik, pose, s, POSE, config)
             if clear is not None:
-                ok2[ok2] = clear.free(Q2[ok2])
+                ok2 = clear.keep(Q2, ok2)
             bits[v, which, ks] = ok2
             _collect(unsettled, v, which, ks, pose, e2, ok2, config)
         # Points not solved at all: every roll in POSE mode would fail alike; those near
@@ -191,8 +191,7 @@ def _clear_of_self(ik: NumericIk, targets, starts, mode: int, Q, ok, clear) -> n
         if not len(hit):
             break
         Q2, _, ok2 = ik.solve(targets[hit], starts[hit, s : s + 1], mode)
-        good = np.zeros(len(hit), bool)
-        good[ok2] = clear.free(Q2[ok2])
+        good = clear.keep(Q2, ok2)
         Q[hit[good]], ok[hit[good]] = Q2[good], True
         hit = hit[~good]
     collided = np.zeros(len(targets), bool)
@@ -234,7 +233,7 @@ def _all_rolls(ik, targets, rolls, starts, bits_v, unsettled, v, config, clear=N
         pose[:, :3, :3] = targets[:, :3, :3] @ rotz(roll)
         Q, errs, ok = _solve(ik, pose, last, POSE, config)
         if clear is not None:
-            ok[ok] = clear.free(Q[ok])
+            ok = clear.keep(Q, ok)
         bits_v[:, k] = ok
         if k == 0:
             previous = np.where(ok[:, None], Q, np.nan)
@@ -266,4 +265,4 @@ def _settle(unsettled: list, bits: np.ndarray, config: CapabilityMapConfig, drak
             full[drake_ik.arm.arm_q] = q
             guesses.insert(0, full)
         solutions = (drake_ik.solve(pose, g) for g in guesses)
-        bits[v, j, k] = any(ok and (clear is None or clear.free_full(q)) for ok, q in solutions)
+        bits[v, j, k] = any(clear_solution(clear, ok, q) for ok, q in solutions)

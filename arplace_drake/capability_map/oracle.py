@@ -15,7 +15,7 @@ from scipy.spatial.transform import Rotation
 from arplace_drake.capability_map.drake_ik import DrakeIk, worker_ik
 from arplace_drake.capability_map.map import CapabilityMap
 from arplace_drake.capability_map.pool import run_jobs
-from arplace_drake.capability_map.self_collision import self_collision
+from arplace_drake.capability_map.self_collision import clear_solution, self_collision
 from arplace_drake.progress import Progress
 
 
@@ -45,19 +45,15 @@ def oracle_chunk(config_dict: dict, X: np.ndarray, restarts: int, seed: int):
     """Drake IK oracle for poses X: (pose reachable, position reachable), in a worker."""
     config, ik = worker_ik(config_dict)
     clear = self_collision(config)  # a solution must be clear of the arm's own links
-
-    def clear_of_self(ok: bool, q) -> bool:
-        return ok and (clear is None or clear.free_full(q))
-
     rng = np.random.default_rng(seed)
     pos_ik = InverseKinematics(ik.arm.plant, with_joint_limits=True)
     pos_c = pos_ik.AddPositionConstraint(ik.arm.tcp_frame, np.zeros(3), ik.arm.mount_frame, np.zeros(3), np.zeros(3))
     pose, position = np.zeros(len(X), bool), np.zeros(len(X), bool)
     for i, Xi in enumerate(X):
-        pose[i] = any(clear_of_self(*ik.solve(Xi, rng.uniform(ik.lower, ik.upper))) for _ in range(restarts))
+        pose[i] = any(clear_solution(clear, *ik.solve(Xi, rng.uniform(ik.lower, ik.upper))) for _ in range(restarts))
         pos_c.evaluator().set_bounds(Xi[:3, 3] - ik.tol, Xi[:3, 3] + ik.tol)
         results = (ik._solver.Solve(pos_ik.prog(), rng.uniform(ik.lower, ik.upper), None) for _ in range(restarts))
-        position[i] = pose[i] or any(clear_of_self(r.is_success(), r.GetSolution(pos_ik.q())) for r in results)
+        position[i] = pose[i] or any(clear_solution(clear, r.is_success(), r.GetSolution(pos_ik.q())) for r in results)
     return pose, position
 
 

@@ -37,12 +37,10 @@ class SelfCollision:
         self._plant_context = plant.GetMyMutableContextFromRoot(self._context)
         self._sg_context = self._scene_graph.GetMyContextFromRoot(self._context)
         self._q = plant.GetPositions(self._plant_context).copy()
-        self.checks = 0
 
     def free_full(self, q: np.ndarray) -> bool:
         """Is a full position vector of the arm's plant free of self-collision?"""
         self.arm.plant.SetPositions(self._plant_context, q)
-        self.checks += 1
         return not self._scene_graph.get_query_output_port().Eval(self._sg_context).HasCollisions()
 
     def free(self, Q: np.ndarray) -> np.ndarray:
@@ -53,6 +51,17 @@ class SelfCollision:
             q[self.arm.arm_q] = qa
             out[i] = self.free_full(q)
         return out
+
+    def keep(self, Q: np.ndarray, ok: np.ndarray) -> np.ndarray:
+        """``ok`` with the solutions Q (m, dof) in self-collision turned False."""
+        out = np.array(ok, bool)
+        out[out] = self.free(np.asarray(Q)[out])
+        return out
+
+
+def clear_solution(clear: "SelfCollision | None", ok: bool, q: np.ndarray) -> bool:
+    """Is a solver's solution (full plant positions q) found and, when self-collision counts, clear of it?"""
+    return bool(ok) and (clear is None or clear.free_full(q))
 
 
 _WORKER: dict = {}

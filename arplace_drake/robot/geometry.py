@@ -226,7 +226,7 @@ def _hand(p: _Plant, root: ET.Element, arm, mimic: dict) -> dict:
         return out
 
     signs = dict.fromkeys(names, 1.0)
-    for k, d in enumerate(drivers):
+    for d in drivers:
         i = names.index(d)
         p.set(move({d: lo[i]}))
         at_lo = gap()[0]

@@ -133,24 +133,11 @@ def _group_chain(tree: UrdfTree, srdf: Srdf, name: str) -> tuple[str, str]:
         raise ConfigError(f"{srdf.path}: <group {name}> is not a chain (one <chain>, or joints along one path)")
     base, tip = tree.joints[joints[0]].parent, tree.joints[joints[-1]].child
     path = tree.path(base, tip)
-    coupled = mimics(tree)  # joints that follow one of the group's (a telescoping arm's segments)
-    moving = [j for j in (path or []) if tree.joints[j].type in MOVABLE and coupled.get(j, ("",))[0] not in joints]
+    # Joints that follow one of the group's (a telescoping arm's segments) are not the group's own.
+    moving = [j for j in (path or []) if tree.joints[j].type in MOVABLE and tree.mimic.get(j, ("",))[0] not in joints]
     if path is None or moving != joints:
         raise ConfigError(f"{srdf.path}: <group {name}>: its joints {', '.join(joints)} do not lie along one chain")
     return base, tip
-
-
-def mimics(tree: UrdfTree) -> dict:
-    """URDF mimic joints: follower -> (driver, multiplier, offset)."""
-    out = {}
-    for j in tree.joints.values():
-        m = j.element.find("mimic")
-        if m is not None:
-            try:
-                out[j.name] = (m.get("joint", ""), float(m.get("multiplier", 1)), float(m.get("offset", 0)))
-            except ValueError:
-                raise ConfigError(f"<joint {j.name}> <mimic>: multiplier and offset must be numbers") from None
-    return out
 
 
 def _fingers(tree: UrdfTree, srdf: Srdf | None, group: str | None, source: str, joints: list) -> list[str]:
@@ -167,7 +154,7 @@ def _fingers(tree: UrdfTree, srdf: Srdf | None, group: str | None, source: str, 
         below = tree.below(tree.joints[joints[-1]].child)
         found = [j for j in below if tree.joints[j].type in MOVABLE and j not in joints]
         where = f"the moving joints below {tree.joints[joints[-1]].child}"
-    followers = mimics(tree)
+    followers = tree.mimic
     found += [f for f, (d, _, _) in followers.items() if d in found and f not in found]
     if not found:
         raise ConfigError(f"{where}: no finger joints: the robot has no gripper the trials can close")
@@ -193,11 +180,9 @@ def weld_undriven(tree: UrdfTree, plan) -> list[str]:
 
 def camera_link(tree: UrdfTree, base: str) -> str:
     """A link fixed to the base whose name says camera (the shortest such name), or ''."""
-    fixed = [j.child for j in tree.joints.values() if "camera" in j.child.lower()]
-    on_base = [
-        link
-        for link in fixed
-        if all(tree.joints[j].type == "fixed" for j in (tree.path(base, link) or ["-"]) if j in tree.joints)
-        and tree.path(base, link) is not None
-    ]
+    on_base = []
+    for j in tree.joints.values():
+        path = tree.path(base, j.child) if "camera" in j.child.lower() else None
+        if path is not None and all(tree.joints[k].type == "fixed" for k in path):
+            on_base.append(j.child)
     return min(on_base, key=len) if on_base else ""

@@ -43,7 +43,7 @@ from arplace_drake.config import is_name
 from arplace_drake.errors import ConfigError, shown
 from arplace_drake.robot import geometry
 from arplace_drake.robot.description import RobotDescription
-from arplace_drake.robot.import_plan import arms_of, camera_link, mimics, take_base, weld_undriven
+from arplace_drake.robot.import_plan import arms_of, camera_link, take_base, weld_undriven
 from arplace_drake.robot.loaded import make_robot
 from arplace_drake.robot.srdf import UrdfTree, parse_xml, read_srdf
 from arplace_drake.robot.urdf_copy import (
@@ -127,9 +127,8 @@ def import_robot(
     plan.base_link, plan.base_note = take_base(root, tree, semantic, urdf)
     tree = UrdfTree.of(root, urdf)
     plan.arms = arms_of(tree, semantic, arms, urdf)
-    coupled = mimics(tree)
     for arm in plan.arms:
-        bad = [j for j in arm.joints if j in coupled]
+        bad = [j for j in arm.joints if j in tree.mimic]
         if bad:
             raise ConfigError(
                 f"{urdf}: arm {arm.name}: joints {', '.join(bad)} mimic others (a telescoping chain); "
@@ -176,7 +175,7 @@ def import_robot(
             plan.notes.append(f"package {pkg}: {copier.packages.found[pkg]} (from {how})")
         model = staging / f"{name}.urdf"
         try:
-            measured = geometry.measure(root, model, plan, camera, tuck, coupled, say)
+            measured = geometry.measure(root, model, plan, camera, tuck, tree.mimic, say)
         except ConfigError as e:
             raise ConfigError(f"{urdf}: {e}") from None
         text = _robot_yaml(plan, measured, camera, dropped, copier)

@@ -85,7 +85,7 @@ def _add_base_joints(plant: MultibodyPlant, robot: RobotDescription, instances: 
         raise ConfigError(f"{where}: base.frame: the models have no frame {shown(robot.base.frame)} (or several)")
     frame = plant.GetFrameByName(robot.base.frame, frames[0])
     body = frame.body()
-    if any(plant.get_joint(j).child_body().index() == body.index() for j in plant.GetJointIndices()):
+    if _has_parent_joint(plant, body):
         raise ConfigError(
             f"{where}: base.add_joints: the base frame's body {body.name()} already has a joint to a parent; "
             f"add_joints is for a base with none (a planar, floating or fixed URDF root)"
@@ -120,6 +120,11 @@ def _add_missing_actuators(plant: MultibodyPlant, robot: RobotDescription, insta
         effort = joint.effort_limits()[0] if hasattr(joint, "effort_limits") else float("inf")
         effort = float(effort) if np.isfinite(effort) and effort > 0 else float("inf")
         plant.AddJointActuator(f"{name}_actuator", joint, effort)
+
+
+def _has_parent_joint(plant: MultibodyPlant, body) -> bool:
+    """Is the body the child of a joint (before Finalize: else it would float)?"""
+    return any(plant.get_joint(j).child_body().index() == body.index() for j in plant.GetJointIndices())
 
 
 def _robot_parser(plant: MultibodyPlant, robot: RobotDescription):
@@ -238,10 +243,7 @@ def MakeArmPlant(
         named[role] = plant.GetFrameByName(name)
     # A model whose root body hangs free (no joint to a parent) is welded at its mount.
     mount_body = named["mount"].body()
-    if (
-        not any(plant.get_joint(j).child_body().index() == mount_body.index() for j in plant.GetJointIndices())
-        and mount_body.index() != plant.world_body().index()
-    ):
+    if not _has_parent_joint(plant, mount_body) and mount_body.index() != plant.world_body().index():
         plant.WeldFrames(plant.world_frame(), named["mount"])
     plant.Finalize()
     if joint_names is None:

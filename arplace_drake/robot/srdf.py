@@ -64,6 +64,8 @@ class UrdfTree:
     links: dict
     joints: dict
     parent_joint: dict
+    # URDF mimic joints: follower -> (driver, multiplier, offset), read when the tree is.
+    mimic: dict = dataclasses.field(default_factory=dict)
 
     @classmethod
     def of(cls, root: ET.Element, path: pathlib.Path) -> "UrdfTree":
@@ -87,7 +89,7 @@ class UrdfTree:
         roots = [name for name in links if name not in parent_joint]
         if len(roots) != 1:
             raise ConfigError(f"{path}: the URDF's links must form one tree; its roots are {shown(roots)}")
-        return cls(root.get("name", ""), links, joints, parent_joint)
+        return cls(root.get("name", ""), links, joints, parent_joint, _mimics(joints, path))
 
     @property
     def root(self) -> str:
@@ -119,6 +121,19 @@ class UrdfTree:
     def children(self, link: str) -> list[str]:
         """The joints whose parent is the link."""
         return [j.name for j in self.joints.values() if j.parent == link]
+
+
+def _mimics(joints: dict, path: pathlib.Path) -> dict:
+    """The URDF's mimic joints: follower -> (driver, multiplier, offset)."""
+    out = {}
+    for j in joints.values():
+        m = j.element.find("mimic")
+        if m is not None:
+            try:
+                out[j.name] = (m.get("joint", ""), float(m.get("multiplier", 1)), float(m.get("offset", 0)))
+            except ValueError:
+                raise ConfigError(f"{path}: <joint {j.name}> <mimic>: multiplier and offset must be numbers") from None
+    return out
 
 
 @dataclasses.dataclass

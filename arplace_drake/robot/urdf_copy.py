@@ -58,7 +58,7 @@ class Packages:
         if name in self.found:
             return self.found[name]
         for d in self.model.parents:
-            if (d / "package.xml").is_file() and package_name(d / "package.xml") == name:
+            if package_name(d / "package.xml") == name:
                 return self._keep(name, d, f"package.xml in {d}")
             if d.name == name:
                 return self._keep(name, d, f"the folder above the model named {name}")
