@@ -183,6 +183,7 @@ def test_no_srdf_needs_only_the_arm(tmp_path):
     # No SRDF: the fingers are the moving joints below the chain; no group states: the tuck is zero.
     assert robot.description.arms[0].gripper.finger_joints == ["finger_l", "finger_r"]
     assert robot.description.arms[0].tuck == [0.0, 0.0, 0.0]
+    assert "# no SRDF group_state covers the arm: zero, clipped to the joint limits." in path.read_text()
 
 
 @pytest.fixture(scope="module")
@@ -348,3 +349,31 @@ def test_names_from_the_urdf_cannot_write_yaml_of_their_own(tmp_path):
     robot = load_robot(path)
     assert robot.description.base.frame == "base: {evil: 1}\ncamera_frame: x # &"
     assert robot.description.camera_frame == "arplace_camera"
+
+
+def test_a_cycle_of_joints_is_refused_not_followed_for_ever(tmp_path):
+    import subprocess
+    import sys
+
+    cycle = (
+        '<link name="camera_a"/><link name="camera_b"/>'
+        '<joint name="ab" type="fixed"><parent link="camera_a"/><child link="camera_b"/></joint>'
+        '<joint name="ba" type="fixed"><parent link="camera_b"/><child link="camera_a"/></joint></robot>'
+    )
+    model = _write(tmp_path / "src", URDF.replace("</robot>", cycle))
+    p = subprocess.run(
+        [sys.executable, "-m", "arplace_drake.cli", "robot", "import", str(model), "--out", str(tmp_path / "out")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert p.returncode == 2 and "form a cycle" in p.stderr and "handmade.urdf" in p.stderr, p.stderr
+    assert not (tmp_path / "out").exists()
+    # The tree without the cycle imports (the refusal is the cycle's, not the extra links').
+    fine = (
+        '<link name="camera_a"/><joint name="ab" type="fixed"><parent link="base_link"/>'
+        '<child link="camera_a"/></joint></robot>'
+    )
+    path = import_robot(_write(tmp_path / "src2", URDF.replace("</robot>", fine)), tmp_path / "out2")
+    assert load_robot(path).description.camera_frame == "camera_a"  # a link on the base that says camera
+    assert "no SRDF group_state" not in path.read_text()  # the SRDF's tuck is named

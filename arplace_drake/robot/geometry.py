@@ -30,6 +30,8 @@ PAD_DEPTH = 0.005
 PAD_WINDOW = 0.04
 # Group-state names preferred as the tuck, in order, among states that keep the TCP as near the base.
 TUCK_PREFERENCE = ("tuck", "stow", "transport", "home", "ready", "rest")
+# The tuck's name when the SRDF gives the arm no group state.
+NO_STATE = "(none)"
 # The camera frame added to a robot without one: this far above the base's highest point, metres.
 CAMERA_ABOVE = 0.05
 
@@ -361,7 +363,7 @@ def _tuck(p: _Plant, arm, base_link: str, fp, fingers: dict, asked: str):
     if asked:
         states = {asked: states[asked]}
     if not states:
-        states = {"(none: zero, clipped to the limits)": list(np.clip(0.0, lo, hi))}
+        states = {NO_STATE: list(np.clip(0.0, lo, hi))}
     tcp = plant.GetFrameByName(f"{arm.name}_arplace_tcp")
     base = plant.GetBodyByName(base_link).body_frame()
     scored = []
@@ -382,7 +384,11 @@ def _tuck(p: _Plant, arm, base_link: str, fp, fingers: dict, asked: str):
     _, beyond, _, name, q, touching = scored[0]
     others = [s[3] for s in scored[1:]]
     note = (
-        f"SRDF group_state {name}"
+        (
+            "no SRDF group_state covers the arm: zero, clipped to the joint limits"
+            if name == NO_STATE
+            else f"SRDF group_state {name}"
+        )
         + (f" (of {', '.join([name, *others])})" if others else "")
         + (f": its TCP {beyond * 100:.0f} cm beyond the footprint, the nearest" if others else "")
     )

@@ -89,6 +89,15 @@ class UrdfTree:
         roots = [name for name in links if name not in parent_joint]
         if len(roots) != 1:
             raise ConfigError(f"{path}: the URDF's links must form one tree; its roots are {shown(roots)}")
+        reached = set(roots)
+        for link in links:  # every link must reach the root (a cycle of joints would not)
+            seen = []
+            while link not in reached:
+                if link in seen:
+                    raise ConfigError(f"{path}: the joints of links {', '.join(seen)} form a cycle")
+                seen.append(link)
+                link = joints[parent_joint[link]].parent
+            reached.update(seen)
         return cls(root.get("name", ""), links, joints, parent_joint, _mimics(joints, path))
 
     @property
