@@ -210,6 +210,8 @@ def test_a_third_party_robot_imports_with_its_own_hand_and_self_collision_filter
     # wrist's axis, so the map turns rolls with the last joint alone.
     assert all(np.isfinite(robot.arms["manipulator"].upper))
     assert robot.arms["manipulator"].chain.last_axis_is_tool_axis()
+    text = gen3.read_text()
+    assert "    # put on joint_7's axis (0.2 mm and 0.1 deg off it)" in text and "#     #" not in text
 
 
 @pytest.fixture(scope="module")

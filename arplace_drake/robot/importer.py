@@ -238,7 +238,8 @@ def _robot_yaml(plan: Import, m, camera: str, dropped, copier) -> str:
             f"    mount_frame: {_q(arm.mount)}",
             f"    # {arm.source} turned so that z is the approach and y the fingers' closing axis, moved",
             f"    # {a.tcp_shift * 100:.1f} cm to the pads' centre ({arm.name}_arplace_tcp is added to the copy)"
-            + (f";\n    # {a.snapped}." if a.snapped else "."),
+            + (";" if a.snapped else "."),
+            *([f"    # {a.snapped}."] if a.snapped else []),
             f"    tcp_frame: {arm.name}_arplace_tcp",
             f"    # {a.tuck_note}",
             f"    tuck: [{', '.join(f'{v:.4g}' for v in a.tuck)}]",
