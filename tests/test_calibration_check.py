@@ -52,7 +52,8 @@ def test_the_null_ece_shrinks_with_n_and_the_smooth_ece_sees_a_known_offset():
     rng = np.random.default_rng(2)
     q = rng.uniform(0.2, 0.8, 20000)
     sm, ci = dut.smooth_ece(q, q + 0.1, n_boot=50)
-    assert sm == pytest.approx(0.1, abs=0.01) and ci[0] <= sm <= ci[1]
+    # (Every residual is 0.1 here, so the interval is a point: it holds the estimate to rounding.)
+    assert sm == pytest.approx(0.1, abs=0.01) and ci[0] - 1e-12 <= sm <= ci[1] + 1e-12
     # The binned ECE of the same data, for comparison, is 0.1 too.
     assert expected_calibration_error(q, q + 0.1) == pytest.approx(0.1, abs=1e-9)
 

@@ -34,32 +34,54 @@ GRID = np.linspace(0.0, 1.0, 101)
 
 
 def null_ece(predicted, *, bins: int = 10, n_sim: int = 1000, seed: int = 0) -> np.ndarray:
-    """ECEs (n_sim,) of outcomes drawn as Bernoulli(p) from the predictions: what perfect calibration reads."""
+    """ECEs (n_sim,) of outcomes drawn as Bernoulli(p) from the predictions: what perfect calibration reads.
+
+    The simulations are drawn as ``n_sim`` successive ``rng.random(n)`` calls would draw them and
+    binned at once (the bins depend on the predictions alone), in blocks of bounded memory.
+    """
     p = np.clip(np.asarray(predicted, float), 0.0, 1.0)
     rng = np.random.default_rng(seed)
-    return np.array([expected_calibration_error(p, rng.random(len(p)) < p, bins) for _ in range(n_sim)])
+    idx = np.minimum((p * bins).astype(int), bins - 1)
+    used = np.unique(idx)
+    onehot = (idx[:, None] == used[None, :]).astype(float)  # (n, B)
+    count = onehot.sum(axis=0)
+    mean_p = (p @ onehot) / count
+    out, block = [], max(1, 4_000_000 // max(len(p), 1))
+    for start in range(0, n_sim, block):
+        y = rng.random((min(block, n_sim - start), len(p))) < p
+        rate = (y @ onehot) / count
+        out.append(np.abs(mean_p - rate) @ (count / len(p)))
+    return np.concatenate(out)
 
 
-def _smoothed_residual(p: np.ndarray, r: np.ndarray, bandwidth: float) -> np.ndarray:
-    """E[residual | prediction] on GRID by a Gaussian kernel (Nadaraya-Watson), then at each p."""
-    w = np.exp(-0.5 * ((GRID[:, None] - p[None, :]) / bandwidth) ** 2)
-    on_grid = (w @ r) / np.maximum(w.sum(axis=1), 1e-300)
-    return np.interp(p, GRID, on_grid)
+def _kernel(p: np.ndarray, bandwidth: float) -> np.ndarray:
+    """(len(GRID), n) Gaussian kernel weights of each prediction at each grid point."""
+    return np.exp(-0.5 * ((GRID[:, None] - p[None, :]) / bandwidth) ** 2)
+
+
+def _smoothed_ece(w: np.ndarray, p: np.ndarray, r: np.ndarray, c: np.ndarray) -> float:
+    """Mean |E[residual | prediction]| over trials taken c times each (Nadaraya-Watson on GRID, then at each p)."""
+    on_grid = (w @ (c * r)) / np.maximum(w @ c, 1e-300)
+    return float(np.abs(np.interp(p, GRID, on_grid)) @ c / c.sum())
 
 
 def smooth_ece(predicted, outcome, *, bandwidth: float = BANDWIDTH, n_boot: int = 200, seed: int = 0):
     """The smoothed ECE and its 95 % percentile-bootstrap interval over trials.
 
+    A bootstrap sample is the trials' multiplicities (how often each was drawn), so the kernel
+    is computed once.
+
     Returns:
         (smoothed ECE, [lower, upper]).
     """
     p, y = np.asarray(predicted, float), np.asarray(outcome, float)
-    value = float(np.mean(np.abs(_smoothed_residual(p, y - p, bandwidth))))
+    w, r = _kernel(p, bandwidth), y - p
+    value = _smoothed_ece(w, p, r, np.ones(len(p)))
     rng = np.random.default_rng(seed)
-    boot = []
-    for _ in range(n_boot):
-        k = rng.integers(0, len(p), len(p))
-        boot.append(np.mean(np.abs(_smoothed_residual(p[k], y[k] - p[k], bandwidth))))
+    boot = [
+        _smoothed_ece(w, p, r, np.bincount(rng.integers(0, len(p), len(p)), minlength=len(p)).astype(float))
+        for _ in range(n_boot)
+    ]
     lo, hi = np.percentile(boot, [2.5, 97.5])
     return value, [float(lo), float(hi)]
 
