@@ -116,12 +116,13 @@ def main() -> None:
 
 def online_row(args, robot, runner, sc) -> dict:
     """Table II's online row: one-shot ARPLACE, ARPLACE online and FIXED online at C = 0.01 and 0.04."""
-    from arplace_drake.experiments.common import RunSettings, fisher, trial_seeds
+    from arplace_drake.experiments.common import RunSettings, fisher
     from arplace_drake.experiments.table2 import TABLE2_CUPS
     from arplace_drake.goals import robot_fixed_offset
     from arplace_drake.learning.arplace_model import ArplaceModel
     from arplace_drake.systems.diagrams import MakeArplaceEpisode, run_episode
     from arplace_drake.systems.episode import EpisodeConfig
+    from arplace_drake.trials.seeds import trial_seeds
     from arplace_drake.trials.spec import TrialSpec, draw_true_cup
 
     model = ArplaceModel.load(args.pdm)

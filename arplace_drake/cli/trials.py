@@ -237,10 +237,10 @@ def _collect(args) -> int:
     import numpy as np
 
     from arplace_drake.errors import ConfigError, shown
-    from arplace_drake.experiments.common import trial_seeds
     from arplace_drake.files import read_text
     from arplace_drake.trials import TrialSpec, TrialStore, run_trials, specs_around
     from arplace_drake.trials.cache import open_trial_cache
+    from arplace_drake.trials.seeds import trial_seeds
 
     if args.specs:
         specs = []

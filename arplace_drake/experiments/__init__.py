@@ -15,7 +15,7 @@ and typed artefacts for the figures and the report).
 """
 
 from arplace_drake.experiments.calibration import CALIBRATION_PROFILES, CalibrationResult, run_calibration
-from arplace_drake.experiments.common import ExperimentError, RunSettings, fisher, run_stored, trial_seeds
+from arplace_drake.experiments.common import ExperimentError, RunSettings, fisher, run_stored
 from arplace_drake.experiments.fixed_sweep import SWEEP_PROFILES, FixedSweepResult, run_fixed_sweep
 from arplace_drake.experiments.heading import HEADING_PROFILES, HeadingResult, run_heading
 from arplace_drake.experiments.model import fit_arplace_model
@@ -36,6 +36,7 @@ from arplace_drake.experiments.table2 import (
     run_table2,
     table2_row,
 )
+from arplace_drake.trials.seeds import trial_seeds
 
 __all__ = [
     "CALIBRATION_PROFILES",

@@ -22,13 +22,14 @@ import dataclasses
 import numpy as np
 
 from arplace_drake.config import ArplaceConfig
-from arplace_drake.experiments.common import RunSettings, run_stored, trial_seeds
+from arplace_drake.experiments.common import RunSettings, run_stored
 from arplace_drake.experiments.model import belief_map, calibration_trials, specs_at
 from arplace_drake.experiments.table2 import TABLE2_CUPS, TABLE2_VARIANCES
 from arplace_drake.goals import arplace_goal, goal_probability
 from arplace_drake.learning.arplace_model import ArplaceModel
 from arplace_drake.learning.calibration import expected_calibration_error, reliability
 from arplace_drake.learning.calibration_check import calibration_check
+from arplace_drake.trials.seeds import trial_seeds
 
 # By profile: random-cell trials, beliefs x trials at chosen goals, trials per Table II cell.
 CALIBRATION_PROFILES = {"tiny": (200, 30, 2, 20), "demo": (2000, 200, 4, 400), "full": (4000, 400, 4, 1000)}

@@ -18,12 +18,13 @@ import numpy as np
 
 from arplace_drake import frames
 from arplace_drake.config import ArplaceConfig, TablePose
-from arplace_drake.experiments.common import RunSettings, run_stored, trial_seeds
+from arplace_drake.experiments.common import RunSettings, run_stored
 from arplace_drake.experiments.model import specs_at
 from arplace_drake.experiments.table2 import TABLE2_CUPS
 from arplace_drake.goals import arplace_goal, fixed_goal
 from arplace_drake.learning.arplace_model import ArplaceModel
 from arplace_drake.probability_map import probability_map
+from arplace_drake.trials.seeds import trial_seeds
 
 # By profile: depths (metres in front of the cup), lateral shifts (metres), trials per offset and cell.
 SWEEP_PROFILES = {

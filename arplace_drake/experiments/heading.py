@@ -15,12 +15,13 @@ import dataclasses
 import numpy as np
 
 from arplace_drake import exploration, frames
-from arplace_drake.experiments.common import RunSettings, fisher, run_stored, trial_seeds
+from arplace_drake.experiments.common import RunSettings, fisher, run_stored
 from arplace_drake.goals import fixed_goal
 from arplace_drake.learning.pose_svm import PoseSvm
 from arplace_drake.learning.rbf import BoundaryError
 from arplace_drake.packages import models_dir
 from arplace_drake.scenario import ArplaceScenario, load_scenario
+from arplace_drake.trials.seeds import trial_seeds
 from arplace_drake.trials.spec import TrialSpec, specs_around
 
 # Training trials per model and evaluation trials per goal, by profile.

@@ -14,7 +14,7 @@ import numpy as np
 
 from arplace_drake import exploration
 from arplace_drake.config import ArplaceConfig, TablePose
-from arplace_drake.experiments.common import RunSettings, run_stored, trial_seeds
+from arplace_drake.experiments.common import RunSettings, run_stored
 from arplace_drake.experiments.table1 import Table1Result, boundaries_from_table1
 from arplace_drake.goals import arplace_goal
 from arplace_drake.grid import Grid2D
@@ -23,6 +23,7 @@ from arplace_drake.learning.calibration import MapCalibration
 from arplace_drake.learning.pdm import PointDistributionModel
 from arplace_drake.probability_map import ProbabilityMap, probability_map
 from arplace_drake.robot import Robot, load_robot
+from arplace_drake.trials.seeds import trial_seeds
 from arplace_drake.trials.spec import TrialSpec
 
 # Beliefs of the calibration: the largest isotropic variance (m^2), and the share of certain cups.

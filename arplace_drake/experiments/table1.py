@@ -20,12 +20,13 @@ import numpy as np
 from arplace_drake import exploration, frames
 from arplace_drake.capability_map import CapabilityMap
 from arplace_drake.config import TablePose
-from arplace_drake.experiments.common import RunSettings, run_stored, trial_seeds
+from arplace_drake.experiments.common import RunSettings, run_stored
 from arplace_drake.grasp import SideGrasp
 from arplace_drake.humans import DemonstrationConfig, HumanPlaceModel, simulate
 from arplace_drake.learning.rbf import fit_or_constant
 from arplace_drake.learning.svm_boundary import PAPER, SvmBoundary
 from arplace_drake.table import training_tasks
+from arplace_drake.trials.seeds import trial_seeds
 from arplace_drake.trials.spec import TrialSpec, specs_around
 
 # Training / test samples per cup position.

@@ -36,7 +36,7 @@ from matplotlib.path import Path
 from arplace_drake import exploration
 from arplace_drake.capability_map import CapabilityMap
 from arplace_drake.config import ArplaceConfig, TablePose
-from arplace_drake.experiments.common import RunSettings, fisher, run_stored, trial_seeds
+from arplace_drake.experiments.common import RunSettings, fisher, run_stored
 from arplace_drake.experiments.model import fit_arplace_model, share_at
 from arplace_drake.experiments.table1 import PROFILES, Table1Result, boundaries_from_table1, run_table1, task_specs
 from arplace_drake.goals import (
@@ -54,6 +54,7 @@ from arplace_drake.learning.rbf import fit_or_constant
 from arplace_drake.learning.svm_boundary import SvmBoundary
 from arplace_drake.probability_map import ProbabilityMap, probability_map
 from arplace_drake.table import training_tasks
+from arplace_drake.trials.seeds import trial_seeds
 from arplace_drake.trials.spec import TrialSpec
 
 # Table II: trials per cell (cup x covariance x strategy) and the judge, by profile.
