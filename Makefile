@@ -1,6 +1,8 @@
 # The two commands of the README. Both create .venv on first use and install the
 # project into it; a change to pyproject.toml reinstalls.
 PYTHON ?= python3
+# Two pytest-xdist workers, one test file each at a time, in the order tests/conftest.py gives them.
+PYTEST_ARGS ?= -n 2 --dist loadfile --no-loadscope-reorder
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
