@@ -68,6 +68,11 @@ class CapabilityMapConfig:
     numeric_starts: int = 6
     # numeric backend: a voxel is in reach when a sample lies within its sphere's radius plus this, metres.
     numeric_margin: float = 0.05
+    # numeric backend: a sphere point is out of reach, unsolved, when no sample lies within this
+    # distance of its target in (position m, 0.1 x approach) space (0: solve every point). Measured
+    # on the Kinova Gen3 (52,000 points of 10 voxel rows): the reachable lay within 0.091; 0.1 leaves
+    # out 53 % of the unreachable.
+    numeric_prune: float = 0.1
     # numeric backend: frames left within this many metres of their target (and ten times as
     # many radians) go to Drake's InverseKinematics (0.8 mm: measured, farther ones do not settle).
     numeric_unsettled: float = 0.0008
@@ -98,11 +103,12 @@ class CapabilityMapConfig:
             not 1000 <= self.numeric_samples <= 10_000_000
             or not 1 <= self.numeric_starts <= 64
             or not 0 <= self.numeric_margin <= 1
+            or not 0 <= self.numeric_prune <= 1
             or not 0 <= self.numeric_unsettled <= 0.1
         ):
             raise ConfigError(
                 "numeric_samples must be from 1000 to 10 million, numeric_starts from 1 to 64, "
-                "numeric_margin in [0, 1] m and numeric_unsettled in [0, 0.1] m"
+                "numeric_margin and numeric_prune in [0, 1] and numeric_unsettled in [0, 0.1] m"
             )
         return self
 

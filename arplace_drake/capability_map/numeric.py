@@ -3,7 +3,9 @@
 For a run of adjacent voxels (a row along z), voxel by voxel:
 
 1. voxels whose sphere has no forward-kinematics sample within ``numeric_margin`` are out of
-   reach (the samples bound the workspace tightly; see :func:`reach_of_samples`);
+   reach (the samples bound the workspace tightly; see :func:`reach_of_samples`), and so are
+   sphere points with no sample within ``numeric_prune`` of their target's position and
+   approach (a tenth of the approach vector weighs as a metre), which are not solved;
 2. each sphere point's TCP position and approach (the frame's z axis) is solved in
    APPROACH mode, from the same point's solution in the previous voxel of the row (5 cm away:
    a close start) and then from the forward-kinematics samples nearest the target; a target
@@ -14,7 +16,8 @@ For a run of adjacent voxels (a row along z), voxel by voxel:
    lies within the limits; rolls that do not are solved in POSE mode from the point's solution
    and from samples (another solution of the redundant arm may allow them);
 4. frames the numeric solver leaves within ``numeric_unsettled`` of their target (a local
-   minimum near a joint limit, not a frame out of reach) go to Drake's InverseKinematics.
+   minimum near a joint limit, not a frame out of reach) go to Drake's InverseKinematics, from
+   the numeric solver's end.
 
 Otherwise (the last joint is not the tool's axis) every frame is solved in POSE mode, each roll
 from the previous roll's solution.
@@ -127,11 +130,11 @@ def numeric_bits(config: CapabilityMapConfig, layout: Layout, idx: np.ndarray, d
         targets[:, :3, :3] = R0
         targets[:, :3, 3] = centre + layout.radius * normals
         targets[:, 3, 3] = 1.0
-        starts = _starts(ik, targets, previous, config.numeric_starts)
+        starts, far = _starts(ik, targets, previous, config)
         if not tool_roll:
-            previous = _all_rolls(ik, targets, rolls, starts, bits[v], unsettled, v, config, clear)
+            previous = _all_rolls(ik, targets, rolls, starts, far, bits[v], unsettled, v, config, clear)
             continue
-        Q, errs, ok = _solve(ik, targets, starts, APPROACH, config)
+        Q, errs, ok = _solve(ik, targets, starts, APPROACH, config, far)
         collided = np.zeros(P, bool)
         if clear is not None:
             collided = _clear_of_self(ik, targets, starts, APPROACH, Q, ok, clear)
@@ -204,8 +207,17 @@ def _clear_of_self(ik: NumericIk, targets, starts, mode: int, Q, ok, clear) -> n
 FIRST_STARTS, HOPELESS, NEAR = 2, 0.1, 0.01
 
 
-def _solve(ik: NumericIk, targets, starts, mode: int, config: CapabilityMapConfig):
-    """Solves from the starts, giving up early on hopeless targets; near misses get more starts."""
+def _solve(ik: NumericIk, targets, starts, mode: int, config: CapabilityMapConfig, far=None):
+    """Solves from the starts, giving up early on hopeless targets; near misses get more starts.
+
+    Targets marked ``far`` (no sample near them) are not solved: out of reach, errors infinite.
+    """
+    if far is not None and far.any():
+        Q, errs, ok = starts[:, 0].copy(), np.full((len(targets), 2), np.inf), np.zeros(len(targets), bool)
+        todo = np.flatnonzero(~far)
+        if len(todo):
+            Q[todo], errs[todo], ok[todo] = _solve(ik, targets[todo], starts[todo], mode, config)
+        return Q, errs, ok
     Q, errs, ok = ik.solve(targets, starts, mode, give_up_after=FIRST_STARTS, give_up_cost=HOPELESS)
     near = np.flatnonzero(~ok & (errs[:, 0] + 0.2 * errs[:, 1] < NEAR))
     if len(near):
@@ -216,22 +228,26 @@ def _solve(ik: NumericIk, targets, starts, mode: int, config: CapabilityMapConfi
     return Q, errs, ok
 
 
-def _starts(ik: NumericIk, targets: np.ndarray, previous, k: int) -> np.ndarray:
-    """(P, k + 1, n) starts: the previous voxel's solution (or the nearest sample), then samples."""
-    samples = ik.sample_starts(targets, k)
+def _starts(ik: NumericIk, targets: np.ndarray, previous, config: CapabilityMapConfig):
+    """The starts and which targets are far from every sample (``numeric_prune``; None: no prune).
+
+    The starts (P, k + 1, n): the previous voxel's solution (or the nearest sample), then samples.
+    """
+    samples, nearest = ik.nearest_samples(targets, config.numeric_starts)
     first = samples[:, 0] if previous is None else np.where(np.isnan(previous), samples[:, 0], previous)
-    return np.concatenate([first[:, None], samples], axis=1)
+    far = nearest > config.numeric_prune if config.numeric_prune > 0 else None
+    return np.concatenate([first[:, None], samples], axis=1), far
 
 
-def _all_rolls(ik, targets, rolls, starts, bits_v, unsettled, v, config, clear=None):
-    """Every roll of every point in POSE mode, each from the previous roll's solution."""
+def _all_rolls(ik, targets, rolls, starts, far, bits_v, unsettled, v, config, clear=None):
+    """Every roll of every point in POSE mode, each from the previous roll's solution (far points: none)."""
     P = len(targets)
     previous = np.full((P, ik.chain.n), np.nan)
     last = starts
     for k, roll in enumerate(rolls):
         pose = targets.copy()
         pose[:, :3, :3] = targets[:, :3, :3] @ rotz(roll)
-        Q, errs, ok = _solve(ik, pose, last, POSE, config)
+        Q, errs, ok = _solve(ik, pose, last, POSE, config, far)
         if clear is not None:
             ok = clear.keep(Q, ok)
         bits_v[:, k] = ok
@@ -251,18 +267,19 @@ def _collect(unsettled, v, points, ks, poses, errs, ok, config, Q=None) -> None:
 def _settle(unsettled: list, bits: np.ndarray, config: CapabilityMapConfig, drake_ik, clear=None) -> None:
     """Drake's InverseKinematics for the frames the numeric solver could not settle.
 
-    From the numeric solver's near solution (a sample's when it has none) and one random start.
-    Measured on the Panda arm: such frames settle only when the numeric run ended within about
-    0.8 mm of the target (hence the default ``numeric_unsettled``); farther ones are out of reach.
+    From the numeric solver's near solution (a random start when it has none). Measured on the
+    Panda arm: such frames settle only when the numeric run ended within about 0.8 mm of the
+    target (hence the default ``numeric_unsettled``); farther ones are out of reach. On the Gen3
+    (10 voxel rows, 504 such frames) a random start after the near solution settled 8 more frames
+    (0.005 % of the reachable) for 45 % of the time spent here, so there is none.
     """
     if drake_ik is None:
         _, drake_ik = worker_ik(dataclasses.asdict(dataclasses.replace(config, backend="drake")))
     rng = np.random.default_rng([config.random_seed, len(unsettled)])
     for v, j, k, pose, q in unsettled:
-        guesses = [rng.uniform(drake_ik.lower, drake_ik.upper)]
-        if q is not None:
-            full = drake_ik.lower * 0.0
-            full[drake_ik.arm.arm_q] = q
-            guesses.insert(0, full)
-        solutions = (drake_ik.solve(pose, g) for g in guesses)
-        bits[v, j, k] = any(clear_solution(clear, ok, q) for ok, q in solutions)
+        if q is None:
+            guess = rng.uniform(drake_ik.lower, drake_ik.upper)
+        else:
+            guess = drake_ik.lower * 0.0
+            guess[drake_ik.arm.arm_q] = q
+        bits[v, j, k] = clear_solution(clear, *drake_ik.solve(pose, guess))

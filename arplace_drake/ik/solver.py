@@ -337,9 +337,14 @@ class NumericIk:
 
     def sample_starts(self, targets: np.ndarray, k: int = 3) -> np.ndarray:
         """(N, k, n) samples whose TCP position and approach are nearest each target's."""
+        return self.nearest_samples(targets, k)[0]
+
+    def nearest_samples(self, targets: np.ndarray, k: int = 3) -> tuple[np.ndarray, np.ndarray]:
+        """The k samples nearest each target in (position, 0.1 x approach), (N, k, n); the nearest's distance (N,)."""
         T = np.asarray(targets, float).reshape(-1, 4, 4)
-        _, idx = self._tree.query(np.hstack([T[:, :3, 3], 0.1 * T[:, :3, 2]]), k=k)
-        return self.samples[np.asarray(idx).reshape(len(T), k)]
+        d, idx = self._tree.query(np.hstack([T[:, :3, 3], 0.1 * T[:, :3, 2]]), k=k)
+        d = np.asarray(d).reshape(len(T), k)
+        return self.samples[np.asarray(idx).reshape(len(T), k)], d[:, 0]
 
     def solve(
         self,
