@@ -292,3 +292,71 @@ def test_directives_with_a_frame_of_their_own_mount_the_arm_where_it_says(tmp_pa
     X0 = ref.GetFrameByName("panda_link0").CalcPoseInWorld(ref.CreateDefaultContext()).GetAsMatrix4()
     np.testing.assert_allclose(X[:3, 3], X0[:3, 3] + [0.0, 0.0, 0.01], atol=1e-12)
     np.testing.assert_allclose(X[:3, :3], X0[:3, :3] @ np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1.0]]), atol=1e-12)
+
+
+def _bare_panda(folder: pathlib.Path, offset: str) -> pathlib.Path:
+    """The second robot with its TCP link cut out of the arm's URDF and given as a tcp_offset instead."""
+    from support import make_robot
+
+    desc = make_robot(
+        folder, yaml_edit=lambda t: t.replace("    tcp_frame: panda_tcp\n", f"    tcp_frame: panda_tcp\n{offset}")
+    )
+    urdf = (folder / "panda_arm.urdf").read_text()
+    cut = re.sub(
+        r'\s*<link name="panda_tcp">\s*</link>\s*<joint name="panda_tcp_weld".*?</joint>', "", urdf, flags=re.S
+    )
+    assert cut != urdf and "panda_tcp" not in cut
+    (folder / "panda_arm.urdf").write_text(cut)
+    return desc
+
+
+def test_a_tcp_offset_gives_a_bare_arm_the_tcp_its_model_lacks(tmp_path):
+    """The Panda's TCP link (10.34 cm along panda_hand's z) cut out and given as tcp_offset: the same arm."""
+    from support import make_robot
+
+    from arplace_drake.capability_map import config_for_arm, map_hash
+
+    ref = load_robot(make_robot(tmp_path / "ref"))
+    bare = load_robot(_bare_panda(tmp_path / "bare", "    tcp_offset: {frame: panda_hand, xyz: [0, 0, 0.1034]}\n"))
+    q = np.random.default_rng(0).uniform(ref.arm("arm").lower, ref.arm("arm").upper, (50, 7))
+    np.testing.assert_allclose(bare.arm("arm").fk_of_chain(q), ref.arm("arm").fk_of_chain(q), atol=1e-12)
+    # The map's arm plant adds the same frame: the same chain, so the same map (its hash is of the kinematics).
+    cfg = config_for_arm(bare, voxel_size=0.2)
+    assert cfg.tcp_parent == "panda_hand" and cfg.tcp_offset == [0, 0, 0.1034, 0, 0, 0]
+    assert map_hash(cfg) == map_hash(config_for_arm(ref, voxel_size=0.2))
+    # Turned 90 degrees about z: another TCP, another map.
+    turned = load_robot(
+        _bare_panda(
+            tmp_path / "turned", "    tcp_offset: {frame: panda_hand, xyz: [0, 0, 0.1034], rpy: [0, 0, 1.5707963]}\n"
+        )
+    )
+    X, X0 = turned.arm("arm").fk_of_chain(q[:1])[0], ref.arm("arm").fk_of_chain(q[:1])[0]
+    np.testing.assert_allclose(X[:3, 3], X0[:3, 3], atol=1e-9)
+    np.testing.assert_allclose(X[:3, 0], X0[:3, 1], atol=1e-6)
+    assert map_hash(config_for_arm(turned, voxel_size=0.2)) != map_hash(cfg)
+
+
+@pytest.mark.parametrize(
+    "offset, field",
+    [
+        ("    tcp_offset: {frame: no_such_link, xyz: [0, 0, 0.1]}\n", "arms[0].tcp_offset: frame"),
+        ("    tcp_offset: {frame: panda_hand, xyz: [0, 0.1]}\n", "arms[0].tcp_offset.xyz"),
+        ("    tcp_offset: {frame: panda_hand, rpy: [0, .nan, 0]}\n", "arms[0].tcp_offset.rpy"),
+    ],
+)
+def test_a_bad_tcp_offset_is_one_line_naming_the_field(tmp_path, offset, field):
+    with pytest.raises(ConfigError, match=re.escape(field)):
+        load_robot(_bare_panda(tmp_path / "r", offset))
+
+
+def test_a_tcp_offset_whose_frame_the_model_has_already_is_refused(tmp_path):
+    from support import make_robot
+
+    desc = make_robot(
+        tmp_path / "r",
+        yaml_edit=lambda t: t.replace(
+            "    tcp_frame: panda_tcp\n", "    tcp_frame: panda_tcp\n    tcp_offset: {frame: panda_hand}\n"
+        ),
+    )
+    with pytest.raises(ConfigError, match="has a frame 'panda_tcp' already"):
+        load_robot(desc)

@@ -52,6 +52,10 @@ class CapabilityMapConfig:
     tcp_frame: str = "arm_tcp"
     # The arm's joints in chain order; empty means every revolute joint of the model.
     arm_joints: list[str] = dataclasses.field(default_factory=list)
+    # A TCP frame the map adds to the model (a robot description's tcp_offset): tcp_frame fixed to
+    # the model's frame tcp_parent at tcp_offset (x, y, z m, roll, pitch, yaw rad); "": the model has it.
+    tcp_parent: str = ""
+    tcp_offset: list[float] = dataclasses.field(default_factory=list)
     # Reject IK solutions in which the arm's model (the arm, and for an imported robot its base)
     # collides with itself (numeric backend and the oracle; arplace_drake.capability_map.self_collision).
     self_collision: bool = False
@@ -95,6 +99,10 @@ class CapabilityMapConfig:
             )
         if not 0 <= self.extent <= MAX_EXTENT:
             raise ConfigError(f"extent must be 0 (automatic) or up to {MAX_EXTENT} m, not {shown(self.extent)}")
+        if self.tcp_parent and len(self.tcp_offset) != 6:
+            raise ConfigError(
+                f"tcp_offset must be six numbers (x, y, z, roll, pitch, yaw), not {shown(self.tcp_offset)}"
+            )
         if self.backend not in BACKENDS:
             raise ConfigError(f"backend must be one of {', '.join(BACKENDS)}, not {shown(self.backend)}")
         if self.drake_restarts < 0 or not self.drake_tolerance > 0 or not 0 < self.drake_seed_fraction <= 1:
@@ -127,6 +135,8 @@ class CapabilityMapConfig:
             d.pop(k)
         if not d["self_collision"]:  # maps built before the option keep their hash
             d.pop("self_collision")
+        # The TCP's offset is part of the chain, which map_hash hashes from the plant.
+        d.pop("tcp_parent"), d.pop("tcp_offset")
         return d
 
 
@@ -187,9 +197,7 @@ def map_hash(config: CapabilityMapConfig, *, trusted: bool = True) -> str:
     h = hashlib.sha256()
     try:
         path = check_regular_file(model_path(config.arm_model, trusted=trusted), "model file", MAX_MODEL_BYTES)
-        h.update(
-            kinematic_key(path, config.mount_frame, config.tcp_frame, tuple(config.arm_joints), config.self_collision)
-        )
+        h.update(kinematic_key(path, config))
     except (FileError, OSError, ModelError) as e:
         raise ConfigError(f"arm model {shown(config.arm_model)}: {e}") from None
     if config.backend == "analytic":
@@ -221,6 +229,8 @@ def config_for_arm(robot, arm: str = "", **fields) -> CapabilityMapConfig:
             "mount_frame": a.description.mount_frame,
             "tcp_frame": a.description.tcp_frame,
             "arm_joints": list(a.description.joints),
+            "tcp_parent": a.description.tcp_offset.frame,
+            "tcp_offset": a.description.tcp_offset.numbers() if a.description.tcp_offset.frame else [],
             "self_collision": d.self_collision,
             **fields,
         }

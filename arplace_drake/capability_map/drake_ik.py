@@ -14,8 +14,8 @@ from scipy.spatial import cKDTree
 
 from arplace_drake.capability_map.config import CapabilityMapConfig
 from arplace_drake.capability_map.layout import Layout, resolve_extent
+from arplace_drake.capability_map.model_key import arm_plant
 from arplace_drake.errors import ConfigError
-from arplace_drake.robot.plant import MakeArmPlant
 
 
 class DrakeIk:
@@ -28,12 +28,7 @@ class DrakeIk:
 
     def __init__(self, config: CapabilityMapConfig):
         self.config = config
-        self.arm = MakeArmPlant(
-            config.arm_model,
-            mount_frame=config.mount_frame,
-            tcp_frame=config.tcp_frame,
-            joint_names=tuple(config.arm_joints) or None,
-        )
+        self.arm = arm_plant(config)
         plant = self.arm.plant
         self.tol = config.drake_tolerance
         self._ik = InverseKinematics(plant, with_joint_limits=True)

@@ -29,15 +29,30 @@ def _numbers(*arrays) -> bytes:
     )
 
 
-def kinematic_key(path: pathlib.Path, mount_frame: str, tcp_frame: str, joints: tuple, collision: bool) -> bytes:
-    """Bytes of the chain from mount to TCP (and of the collision geometry when ``collision``).
+def arm_plant(config, *, collision: bool = False, model=None):
+    """The arm's plant as a map sees it: the config's model file (or ``model``), frames, joints and TCP offset."""
+    return MakeArmPlant(
+        str(model or config.arm_model),
+        mount_frame=config.mount_frame,
+        tcp_frame=config.tcp_frame,
+        joint_names=tuple(config.arm_joints) or None,
+        collision=collision,
+        tcp_offset=(config.tcp_parent, list(config.tcp_offset)) if config.tcp_parent else None,
+    )
+
+
+def kinematic_key(path: pathlib.Path, config) -> bytes:
+    """Bytes of the chain from mount to TCP (and of the collision geometry with ``self_collision``).
+
+    Args:
+        path: the arm's model file (``config.arm_model`` resolved).
+        config: the map's config (its frames, joints, TCP offset and ``self_collision``).
 
     Raises:
         ModelError: the model does not parse or lacks the frames or joints.
     """
-    arm = MakeArmPlant(
-        str(path), mount_frame=mount_frame, tcp_frame=tcp_frame, joint_names=joints or None, collision=collision
-    )
+    joints, collision = tuple(config.arm_joints), config.self_collision
+    arm = arm_plant(config, collision=collision, model=path)
     chain = chain_from_plant(arm.plant, arm.mount_frame, arm.tcp_frame, joints or None)
     h = hashlib.sha256(_numbers(chain.X_pre, chain.axes, chain.kinds, chain.X_post, chain.lower, chain.upper))
     h.update(",".join(chain.joint_names).encode())

@@ -42,10 +42,10 @@ from scipy.spatial import cKDTree
 from arplace_drake.capability_map.config import CapabilityMapConfig
 from arplace_drake.capability_map.drake_ik import worker_ik
 from arplace_drake.capability_map.layout import Layout, point_frames
+from arplace_drake.capability_map.model_key import arm_plant
 from arplace_drake.capability_map.self_collision import clear_solution, self_collision
 from arplace_drake.frames import rotz
 from arplace_drake.ik import APPROACH, POSE, NumericIk, chain_from_plant
-from arplace_drake.robot.plant import MakeArmPlant
 
 _WORKER: dict = {}
 
@@ -57,17 +57,14 @@ def numeric_ik(config: CapabilityMapConfig) -> NumericIk:
         config.mount_frame,
         config.tcp_frame,
         tuple(config.arm_joints),
+        config.tcp_parent,
+        tuple(config.tcp_offset),
         config.numeric_samples,
         config.random_seed,
     )
     if key not in _WORKER:
         _WORKER.clear()
-        arm = MakeArmPlant(
-            config.arm_model,
-            mount_frame=config.mount_frame,
-            tcp_frame=config.tcp_frame,
-            joint_names=tuple(config.arm_joints) or None,
-        )
+        arm = arm_plant(config)
         chain = chain_from_plant(arm.plant, arm.mount_frame, arm.tcp_frame, tuple(config.arm_joints) or None)
         _WORKER[key] = NumericIk(chain, config.numeric_samples, seed=config.random_seed)
     return _WORKER[key]

@@ -14,7 +14,7 @@ import json
 import numpy as np
 
 from arplace_drake.capability_map.config import CapabilityMapConfig
-from arplace_drake.robot.plant import MakeArmPlant
+from arplace_drake.capability_map.model_key import arm_plant
 
 
 class SelfCollision:
@@ -25,13 +25,7 @@ class SelfCollision:
     """
 
     def __init__(self, config: CapabilityMapConfig):
-        self.arm = MakeArmPlant(
-            config.arm_model,
-            mount_frame=config.mount_frame,
-            tcp_frame=config.tcp_frame,
-            joint_names=tuple(config.arm_joints) or None,
-            collision=True,
-        )
+        self.arm = arm_plant(config, collision=True)
         plant, self._scene_graph = self.arm.plant, self.arm.scene_graph
         self._context = self.arm.diagram.CreateDefaultContext()
         self._plant_context = plant.GetMyMutableContextFromRoot(self._context)
@@ -71,7 +65,16 @@ def self_collision(config: CapabilityMapConfig) -> SelfCollision | None:
     """The process's self-collision checker of a config (None when the map ignores self-collision)."""
     if not config.self_collision:
         return None
-    key = json.dumps([config.arm_model, config.mount_frame, config.tcp_frame, list(config.arm_joints)])
+    key = json.dumps(
+        [
+            config.arm_model,
+            config.mount_frame,
+            config.tcp_frame,
+            list(config.arm_joints),
+            config.tcp_parent,
+            config.tcp_offset,
+        ]
+    )
     if key not in _WORKER:
         _WORKER.clear()
         _WORKER[key] = SelfCollision(config)

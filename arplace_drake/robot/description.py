@@ -32,6 +32,7 @@ from arplace_drake.errors import ConfigError, shown
 from arplace_drake.model_files import ModelRoots, check_model_tree, package_name, resolve_reference
 from arplace_drake.packages import models_dir
 from arplace_drake.robot.directives import check_directives
+from arplace_drake.robot.tcp_offset import TcpOffset
 
 BUILTIN = ("b21", "ridgeback_panda")
 
@@ -132,7 +133,9 @@ class ArmDescription:
     # The arm's joints in chain order.
     joints: list[str] = dataclasses.field(default_factory=list)
     mount_frame: str = ""
+    # The TCP frame: a frame of the arm's model, or (with tcp_offset) the name of the one added.
     tcp_frame: str = ""
+    tcp_offset: TcpOffset = dataclasses.field(default_factory=TcpOffset)
     # The joints' tuck configuration (driving around, clear of the table).
     tuck: list[float] = dataclasses.field(default_factory=list)
     # "closed_form" (this project's PowerCube arm only) or "numeric".
@@ -195,6 +198,8 @@ class RobotDescription:
         if not d["base"]["add_joints"]:
             d["base"].pop("add_joints")
         for a in d["arms"]:
+            if not a["tcp_offset"]["frame"]:
+                a.pop("tcp_offset")
             for field in ("finger_signs", "jaw_half_width"):
                 if not a["gripper"][field]:
                     a["gripper"].pop(field)
@@ -331,6 +336,7 @@ class RobotDescription:
                 )
             for i, v in enumerate(a.tuck):
                 _check_range(f"{here}.tuck[{i}]", v, -100.0, 100.0, "")
+            a.tcp_offset.check(here, a.tcp_frame)
             _check_range(f"{here}.speed", a.speed, 0.01, 20.0, "rad/s")
             g = a.gripper
             if not g.finger_joints:

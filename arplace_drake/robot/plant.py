@@ -10,13 +10,21 @@ import numpy as np
 from pydrake.common.yaml import yaml_dump
 from pydrake.multibody.parsing import LoadModelDirectivesFromString, ProcessModelDirectives
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
-from pydrake.multibody.tree import JointActuatorIndex, PrismaticJoint, RevoluteJoint, SpatialInertia, UnitInertia
+from pydrake.multibody.tree import (
+    JointActuatorIndex,
+    ModelInstanceIndex,
+    PrismaticJoint,
+    RevoluteJoint,
+    SpatialInertia,
+    UnitInertia,
+)
 from pydrake.systems.framework import DiagramBuilder
 
 from arplace_drake.errors import ConfigError, reason, shown
 from arplace_drake.model_files import ModelFileError, ModelParseError, ModelRoots, check_model_tree
 from arplace_drake.packages import MakeParser, ModelError
 from arplace_drake.robot.description import RobotDescription
+from arplace_drake.robot.tcp_offset import add_tcp_frame
 
 log = logging.getLogger(__name__)
 
@@ -62,6 +70,16 @@ def AddRobot(plant: MultibodyPlant, robot: RobotDescription) -> RobotModels:
         ]
     instances = {}
     _process(plant, parser, directives, where, "models" if robot.models else "directives", instances)
+    for k, arm in enumerate(robot.arms):
+        if arm.tcp_offset.frame:
+            add_tcp_frame(
+                plant,
+                instances[arm.model],
+                arm.tcp_frame,
+                arm.tcp_offset.frame,
+                arm.tcp_offset.numbers(),
+                f"{where}: arms[{k}].tcp_offset",
+            )
     if robot.base.add_joints:
         _add_base_joints(plant, robot, instances, where)
     _add_missing_actuators(plant, robot, instances)
@@ -200,6 +218,7 @@ def MakeArmPlant(
     tcp_frame: str = "arm_tcp",
     joint_names: tuple[str, ...] | None = None,
     collision: bool = False,
+    tcp_offset: tuple[str, list[float]] | None = None,
 ) -> ArmModel:
     """A finalized plant holding one arm, with its arm-mount and TCP frames.
 
@@ -209,6 +228,8 @@ def MakeArmPlant(
         tcp_frame: the tool centre point frame (T), z along the approach direction.
         joint_names: the arm's joints, in chain order (all revolute joints when None).
         collision: register the model's geometry with a scene graph (for self-collision checks).
+        tcp_offset: (parent frame, [x, y, z, roll, pitch, yaw]): add the TCP frame there (a
+            description's ``tcp_offset``); None: the model has it.
 
     Raises:
         ModelError: the file does not parse or lacks the named frames or joints.
@@ -236,6 +257,20 @@ def MakeArmPlant(
             parser.AddModels(file_name=str(model_url))
     except Exception as e:
         raise ModelError(f"cannot parse arm model {model_url}: {reason(e)}") from None
+    if tcp_offset is not None:
+        instances = [
+            i
+            for i in map(ModelInstanceIndex, range(plant.num_model_instances()))
+            if plant.HasFrameNamed(tcp_offset[0], i)
+        ]
+        if len(instances) != 1:
+            raise ModelError(
+                f"arm model {model_url} has no frame named {tcp_offset[0]!r} (tcp_offset's frame), or several"
+            )
+        try:
+            add_tcp_frame(plant, instances[0], tcp_frame, tcp_offset[0], tcp_offset[1], f"arm model {model_url}")
+        except ConfigError as e:
+            raise ModelError(str(e)) from None
     named = {}
     for role, name in (("mount", mount_frame), ("tcp", tcp_frame)):
         if not plant.HasFrameNamed(name):
