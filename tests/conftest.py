@@ -1,5 +1,6 @@
 import logging
 import os
+import pathlib
 import tempfile
 
 import pytest
@@ -8,6 +9,12 @@ logging.getLogger("drake").setLevel(logging.WARNING)
 # The suite's capability maps are cached in a folder of its own, never in the user's cache
 # (the commands the tests start inherit it).
 os.environ["ARPLACE_CACHE_DIR"] = tempfile.mkdtemp(prefix="arplace-test-cache-")
+# numba's compiled code (code, not results) is kept across sessions and shared by the xdist
+# workers and the commands they start: compiling the IK kernels afresh costs each process that
+# first needs them about 40 CPU-seconds (numba checks each cached function against its source).
+os.environ.setdefault(
+    "NUMBA_CACHE_DIR", str(pathlib.Path(__file__).resolve().parent.parent / ".pytest_cache" / "numba")
+)
 
 
 @pytest.fixture(scope="session")

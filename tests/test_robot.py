@@ -360,3 +360,60 @@ def test_a_tcp_offset_whose_frame_the_model_has_already_is_refused(tmp_path):
     )
     with pytest.raises(ConfigError, match="has a frame 'panda_tcp' already"):
         load_robot(desc)
+
+
+def _split_hand(folder: pathlib.Path) -> None:
+    """The Panda's hand (hand, fingers, TCP) cut out of panda_arm.urdf into panda_hand.urdf, as hands ship."""
+    import xml.etree.ElementTree as ET
+
+    arm = ET.parse(folder / "panda_arm.urdf").getroot()
+    hand_links = {"panda_hand", "panda_left_finger", "panda_right_finger", "panda_tcp"}
+    hand = ET.Element("robot", {"name": "panda_hand"})
+    for el in list(arm):
+        links = {e.get("link") for e in el.iter() if e.get("link")} | {el.get("name")}
+        joint = el.find("joint")
+        if el.tag == "link" and el.get("name") in hand_links or el.tag == "joint" and links & hand_links:
+            arm.remove(el)
+            if el.get("name") != "panda_hand_weld":  # the weld becomes the directive's
+                hand.append(el)
+        elif el.tag == "transmission" and joint is not None and "finger" in joint.get("name"):
+            arm.remove(el)
+            hand.append(el)
+        elif el.tag.endswith("collision_filter_group"):
+            for m in [m for m in el if m.get("link") in hand_links]:
+                el.remove(m)
+    ET.ElementTree(arm).write(folder / "panda_arm.urdf")
+    ET.ElementTree(hand).write(folder / "panda_hand.urdf")
+
+
+def test_a_hand_in_its_own_file_is_part_of_the_arm_the_map_sees(tmp_path):
+    """The hand welded from its own file by a directive: the map's arm plant takes it too, the same chain and map."""
+    import math
+
+    from support import make_robot
+
+    from arplace_drake.capability_map import build, config_for_arm, map_hash
+
+    weld = (
+        "  - add_model: {name: hand, file: panda_hand.urdf}\n"
+        "  - add_weld: {parent: panda::panda_link7, child: hand::panda_hand, X_PC: "
+        f"{{translation: [0, 0, 0.107], rotation: !Rpy {{deg: [0, 0, {math.degrees(-0.785398)!r}]}}}}}}\n"
+    )
+    desc = make_robot(
+        tmp_path / "split",
+        yaml_edit=lambda t: t.replace("child: panda::panda_link0}\n", "child: panda::panda_link0}\n" + weld),
+    )
+    _split_hand(tmp_path / "split")
+    assert "panda_tcp" not in (tmp_path / "split" / "panda_arm.urdf").read_text()
+    split, ref = load_robot(desc), load_robot(make_robot(tmp_path / "ref"))
+    q = np.random.default_rng(1).uniform(ref.arm("arm").lower, ref.arm("arm").upper, (50, 7))
+    np.testing.assert_allclose(split.arm("arm").fk_of_chain(q), ref.arm("arm").fk_of_chain(q), atol=1e-9)
+    fields = dict(voxel_size=0.5, n_points=6, n_rolls=2, numeric_samples=5_000)
+    cfg, cfg_ref = config_for_arm(split, **fields), config_for_arm(ref, **fields)
+    assert [d["add_model"]["name"] for d in cfg.arm_directives if "add_model" in d] == ["panda", "hand"]
+    assert cfg_ref.arm_directives == []  # a hand in the arm's file: the file alone, as before
+    assert map_hash(cfg) == map_hash(cfg_ref)
+    # And the map builds (the arm's file alone has no TCP: capmap build failed there), bit for bit the same.
+    built, built_ref = build(cfg, workers=1), build(cfg_ref, workers=1)
+    assert built.reachability_index.max() > 50
+    assert np.array_equal(built.reachability_index, built_ref.reachability_index)

@@ -8,6 +8,7 @@ import dataclasses
 import hashlib
 import json
 import pathlib
+import typing
 
 from pydrake.multibody.plant import MultibodyPlant
 
@@ -56,6 +57,9 @@ class CapabilityMapConfig:
     # the model's frame tcp_parent at tcp_offset (x, y, z m, roll, pitch, yaw rad); "": the model has it.
     tcp_parent: str = ""
     tcp_offset: list[float] = dataclasses.field(default_factory=list)
+    # Drake model directives of the arm's model and the models welded below it, when its TCP lies in
+    # another file (a hand of its own: RobotDescription.arm_directives); empty: arm_model alone.
+    arm_directives: list[dict[str, typing.Any]] = dataclasses.field(default_factory=list)
     # Reject IK solutions in which the arm's model (the arm, and for an imported robot its base)
     # collides with itself (numeric backend and the oracle; arplace_drake.capability_map.self_collision).
     self_collision: bool = False
@@ -135,8 +139,9 @@ class CapabilityMapConfig:
             d.pop(k)
         if not d["self_collision"]:  # maps built before the option keep their hash
             d.pop("self_collision")
-        # The TCP's offset is part of the chain, which map_hash hashes from the plant.
-        d.pop("tcp_parent"), d.pop("tcp_offset")
+        # The TCP's offset and the models beyond the arm's file are part of the chain, which
+        # map_hash hashes from the plant.
+        d.pop("tcp_parent"), d.pop("tcp_offset"), d.pop("arm_directives")
         return d
 
 
@@ -197,6 +202,11 @@ def map_hash(config: CapabilityMapConfig, *, trusted: bool = True) -> str:
     h = hashlib.sha256()
     try:
         path = check_regular_file(model_path(config.arm_model, trusted=trusted), "model file", MAX_MODEL_BYTES)
+        for d in config.arm_directives:
+            if "add_model" in d:
+                check_regular_file(
+                    model_path(str(d["add_model"]["file"]), trusted=trusted), "model file", MAX_MODEL_BYTES
+                )
         h.update(kinematic_key(path, config))
     except (FileError, OSError, ModelError) as e:
         raise ConfigError(f"arm model {shown(config.arm_model)}: {e}") from None
@@ -231,6 +241,7 @@ def config_for_arm(robot, arm: str = "", **fields) -> CapabilityMapConfig:
             "arm_joints": list(a.description.joints),
             "tcp_parent": a.description.tcp_offset.frame,
             "tcp_offset": a.description.tcp_offset.numbers() if a.description.tcp_offset.frame else [],
+            "arm_directives": d.arm_directives(a.description),
             "self_collision": d.self_collision,
             **fields,
         }

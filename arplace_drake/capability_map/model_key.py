@@ -38,6 +38,7 @@ def arm_plant(config, *, collision: bool = False, model=None):
         joint_names=tuple(config.arm_joints) or None,
         collision=collision,
         tcp_offset=(config.tcp_parent, list(config.tcp_offset)) if config.tcp_parent else None,
+        directives=list(config.arm_directives) or None,
     )
 
 

@@ -33,6 +33,7 @@ approach axis moves nothing but the hand, which is one of the approximations thi
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 
 import numba
@@ -59,6 +60,7 @@ def numeric_ik(config: CapabilityMapConfig) -> NumericIk:
         tuple(config.arm_joints),
         config.tcp_parent,
         tuple(config.tcp_offset),
+        json.dumps(config.arm_directives, sort_keys=True),
         config.numeric_samples,
         config.random_seed,
     )

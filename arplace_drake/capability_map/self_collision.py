@@ -73,6 +73,7 @@ def self_collision(config: CapabilityMapConfig) -> SelfCollision | None:
             list(config.arm_joints),
             config.tcp_parent,
             config.tcp_offset,
+            config.arm_directives,
         ]
     )
     if key not in _WORKER:

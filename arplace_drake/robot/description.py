@@ -31,7 +31,7 @@ from arplace_drake.config import is_name
 from arplace_drake.errors import ConfigError, shown
 from arplace_drake.model_files import ModelRoots, check_model_tree, package_name, resolve_reference
 from arplace_drake.packages import models_dir
-from arplace_drake.robot.directives import check_directives
+from arplace_drake.robot.directives import check_directives, directives_below
 from arplace_drake.robot.tcp_offset import TcpOffset
 
 BUILTIN = ("b21", "ridgeback_panda")
@@ -227,6 +227,13 @@ class RobotDescription:
             for d in self.directives
             if "add_model" in d
         ]
+
+    def arm_directives(self, arm: ArmDescription) -> list:
+        """The model directives of the arm's plant on its own: its model and those welded below it ([]: its file)."""
+        if self.models:  # the deprecated list welds its models one by one: the arm's file alone
+            return []
+        files = {m.name: self.model_url(m) for m in self.model_files()}
+        return directives_below(self.directives, arm.model, files)
 
     def model_url(self, model: ModelFile) -> str:
         """A model file's URL or absolute path."""

@@ -47,3 +47,35 @@ def check_directives(directives: list) -> None:
                 )
     if directives and "add_model" not in directives[0]:
         raise ConfigError("directives[0] must add_model the robot's first model (its base)")
+
+
+def directives_below(directives: list, model: str, files: dict) -> list:
+    """The directives of ``model`` and of the models welded below it (a hand in its own file).
+
+    What an arm's plant on its own needs when its TCP lies beyond its file: ``add_model`` of the
+    arm's model and of every model welded (directly or not) to it, with ``files`` (name -> URL or
+    absolute path) in place of the description's relative paths, the welds between them, and
+    the ``add_frame`` directives on their frames. Empty when no model is welded below ``model``:
+    its file alone is the arm.
+    """
+    scope = {model}
+    grew = True
+    while grew:
+        grew = False
+        for d in directives:
+            w = d.get("add_weld")
+            if w and w["parent"].split("::")[0] in scope and w["child"].split("::")[0] not in scope:
+                scope.add(w["child"].split("::")[0])
+                grew = True
+    if scope == {model}:
+        return []
+    out = []
+    for d in directives:
+        kind, body = next(iter(d.items()))
+        if kind == "add_model" and body["name"] in scope:
+            out.append({"add_model": {"name": body["name"], "file": files[body["name"]]}})
+        elif kind == "add_weld" and all(body[e].split("::")[0] in scope for e in ("parent", "child")):
+            out.append(d)
+        elif kind == "add_frame" and str(body["X_PF"].get("base_frame", "")).split("::")[0] in scope:
+            out.append(d)
+    return out

@@ -71,14 +71,12 @@ def AddRobot(plant: MultibodyPlant, robot: RobotDescription) -> RobotModels:
     instances = {}
     _process(plant, parser, directives, where, "models" if robot.models else "directives", instances)
     for k, arm in enumerate(robot.arms):
-        if arm.tcp_offset.frame:
+        if arm.tcp_offset.frame:  # on a frame of the arm's model, or of a hand welded to it
+            frame = arm.tcp_offset.frame
+            owner = [i for i in instances.values() if plant.HasFrameNamed(frame, i)]
+            instance = instances[arm.model] if instances[arm.model] in owner or len(owner) != 1 else owner[0]
             add_tcp_frame(
-                plant,
-                instances[arm.model],
-                arm.tcp_frame,
-                arm.tcp_offset.frame,
-                arm.tcp_offset.numbers(),
-                f"{where}: arms[{k}].tcp_offset",
+                plant, instance, arm.tcp_frame, frame, arm.tcp_offset.numbers(), f"{where}: arms[{k}].tcp_offset"
             )
     if robot.base.add_joints:
         _add_base_joints(plant, robot, instances, where)
@@ -211,6 +209,11 @@ class ArmModel:
     scene_graph: object = None
 
 
+def _uri(file: str) -> str:
+    """A model directive's file: a URL as it is, a path as a file:// URI (Drake's directives take URLs)."""
+    return file if "://" in file else pathlib.Path(file).resolve().as_uri()
+
+
 def MakeArmPlant(
     model_url: str = "package://arplace/powercube_arm.urdf",
     *,
@@ -219,6 +222,7 @@ def MakeArmPlant(
     joint_names: tuple[str, ...] | None = None,
     collision: bool = False,
     tcp_offset: tuple[str, list[float]] | None = None,
+    directives: list | None = None,
 ) -> ArmModel:
     """A finalized plant holding one arm, with its arm-mount and TCP frames.
 
@@ -230,17 +234,21 @@ def MakeArmPlant(
         collision: register the model's geometry with a scene graph (for self-collision checks).
         tcp_offset: (parent frame, [x, y, z, roll, pitch, yaw]): add the TCP frame there (a
             description's ``tcp_offset``); None: the model has it.
+        directives: Drake model directives adding the arm's model and those welded below it (a
+            hand in its own file: :meth:`RobotDescription.arm_directives`), in place of
+            ``model_url`` alone.
 
     Raises:
         ModelError: the file does not parse or lacks the named frames or joints.
     """
-    if "://" not in str(model_url):
+    files = [d["add_model"]["file"] for d in directives if "add_model" in d] if directives else [model_url]
+    for url in (f for f in files if "://" not in str(f)):
         # The arm's file and every file it names lie in its folder (or a package, ARPLACE_MODEL_PATH).
-        path = pathlib.Path(model_url).resolve()
+        path = pathlib.Path(url).resolve()
         try:
             check_model_tree(path, ModelRoots.for_description(path.parent), f"arm model {path}")
         except ModelParseError as e:
-            raise ModelError(f"cannot parse arm model {model_url}: {reason(e)}") from None
+            raise ModelError(f"cannot parse arm model {url}: {reason(e)}") from None
         except ModelFileError as e:
             raise ModelError(str(e)) from None
     builder = scene_graph = None
@@ -251,7 +259,13 @@ def MakeArmPlant(
         plant = MultibodyPlant(time_step=0.0)
     parser = MakeParser(plant)
     try:
-        if "://" in model_url:
+        if directives:
+            uris = [
+                {"add_model": {**d["add_model"], "file": _uri(d["add_model"]["file"])}} if "add_model" in d else d
+                for d in directives
+            ]
+            ProcessModelDirectives(LoadModelDirectivesFromString(yaml_dump({"directives": uris})), plant, parser)
+        elif "://" in model_url:
             parser.AddModels(url=model_url)
         else:
             parser.AddModels(file_name=str(model_url))
