@@ -133,7 +133,9 @@ class TrialSpec:
 
     def to_json(self) -> str:
         """Canonical JSON of the spec (sorted keys; no robot key for the B21), the basis of its id."""
-        d = dataclasses.asdict(self)
+        # dataclasses.asdict's deep copy took most of the time; the JSON is the same.
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        d["table"] = dataclasses.asdict(self.table)
         if not d["robot"]:
             del d["robot"]
         return json.dumps(d, sort_keys=True, separators=(",", ":"))
@@ -155,7 +157,12 @@ class TrialSpec:
     @property
     def trial_id(self) -> str:
         """A hash of the spec: equal specs have equal ids, so a trial is stored once."""
-        return hashlib.sha256(self.to_json().encode()).hexdigest()[:20]
+        return id_of_json(self.to_json())
+
+
+def id_of_json(text: str) -> str:
+    """The trial id of a spec's canonical JSON (:meth:`TrialSpec.to_json`)."""
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
 @dataclasses.dataclass

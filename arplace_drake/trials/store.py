@@ -30,7 +30,7 @@ import numpy as np
 
 from arplace_drake.errors import ArplaceError
 from arplace_drake.files import sqlite_uri
-from arplace_drake.trials.spec import TrialResult, TrialSpec
+from arplace_drake.trials.spec import TrialResult, TrialSpec, id_of_json
 
 FORMAT = "arplace-trial-store"
 VERSION = 1
@@ -188,7 +188,9 @@ class TrialStore:
             TrialStoreError: the disk is full or the store cannot be written (every trial
                 stored before is kept).
         """
-        if result.trial_id != spec.trial_id:
+        text = spec.to_json()
+        trial_id = id_of_json(text)  # spec.trial_id, from the JSON made once
+        if result.trial_id != trial_id:
             raise ValueError("the result is not of this spec")
         try:
             cur = self._db.execute(
@@ -196,9 +198,9 @@ class TrialStore:
                 + ", ".join(f"{c} = excluded.{c}" for c in _COLUMNS[1:])
                 + f" WHERE trials.outcome = '{TIMEOUT}'",
                 (
-                    spec.trial_id,
+                    trial_id,
                     tag,
-                    spec.to_json(),
+                    text,
                     result.outcome.value,
                     int(result.success),
                     spec.cup_mean[0],
