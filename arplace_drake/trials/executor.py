@@ -150,10 +150,11 @@ def run_trials(
         for tid in store.done(list(unique), timeouts=keep_timeouts):
             results[tid] = store.get(tid)
     if cache is not None:
-        for tid in cache.done([t for t, s in unique.items() if t not in results and cacheable(s)]):
+        hits = cache.done([t for t, s in unique.items() if t not in results and cacheable(s)])
+        for tid in hits:
             results[tid] = cache.get(tid)
-            if store is not None:
-                store.add(unique[tid], results[tid], tag)
+        if store is not None:
+            store.add_many(((unique[t], results[t]) for t in hits), tag)
     by_id = {t: s for t, s in unique.items() if t not in results}
     todo = list(by_id.values())
     batches = [todo[i : i + batch] for i in range(0, len(todo), batch)]
