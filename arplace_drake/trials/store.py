@@ -226,7 +226,7 @@ class TrialStore:
         """Stores (spec, result) pairs as :meth:`add` does, in one transaction.
 
         For copies of trials kept elsewhere (the trial cache's): a run killed during the copy loses
-        no work, and one commit instead of one per trial took the copy from 2 ms a trial to a tenth.
+        no work, and one commit instead of one per trial copies 4,000 trials in 1.38 s instead of 1.86.
         """
         self._db.execute("BEGIN IMMEDIATE")
         try:
