@@ -72,12 +72,9 @@ def AddRobot(plant: MultibodyPlant, robot: RobotDescription) -> RobotModels:
     _process(plant, parser, directives, where, "models" if robot.models else "directives", instances)
     for k, arm in enumerate(robot.arms):
         if arm.tcp_offset.frame:  # on a frame of the arm's model, or of a hand welded to it
-            frame = arm.tcp_offset.frame
-            owner = [i for i in instances.values() if plant.HasFrameNamed(frame, i)]
-            instance = instances[arm.model] if instances[arm.model] in owner or len(owner) != 1 else owner[0]
-            add_tcp_frame(
-                plant, instance, arm.tcp_frame, frame, arm.tcp_offset.numbers(), f"{where}: arms[{k}].tcp_offset"
-            )
+            models = [instances[arm.model], *(i for i in instances.values() if i != instances[arm.model])]
+            tcp = arm.tcp_offset
+            add_tcp_frame(plant, models, arm.tcp_frame, tcp.frame, tcp.numbers(), f"{where}: arms[{k}].tcp_offset")
     if robot.base.add_joints:
         _add_base_joints(plant, robot, instances, where)
     _add_missing_actuators(plant, robot, instances)
@@ -272,17 +269,9 @@ def MakeArmPlant(
     except Exception as e:
         raise ModelError(f"cannot parse arm model {model_url}: {reason(e)}") from None
     if tcp_offset is not None:
-        instances = [
-            i
-            for i in map(ModelInstanceIndex, range(plant.num_model_instances()))
-            if plant.HasFrameNamed(tcp_offset[0], i)
-        ]
-        if len(instances) != 1:
-            raise ModelError(
-                f"arm model {model_url} has no frame named {tcp_offset[0]!r} (tcp_offset's frame), or several"
-            )
         try:
-            add_tcp_frame(plant, instances[0], tcp_frame, tcp_offset[0], tcp_offset[1], f"arm model {model_url}")
+            models = list(map(ModelInstanceIndex, range(plant.num_model_instances())))
+            add_tcp_frame(plant, models, tcp_frame, tcp_offset[0], tcp_offset[1], f"arm model {model_url}")
         except ConfigError as e:
             raise ModelError(str(e)) from None
     named = {}

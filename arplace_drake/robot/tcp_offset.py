@@ -51,15 +51,19 @@ class TcpOffset:
             )
 
 
-def add_tcp_frame(plant, instance, name: str, parent: str, xyz_rpy, where: str) -> None:
-    """Adds the TCP frame ``name`` fixed to the model's frame ``parent`` at (x, y, z, roll, pitch, yaw).
+def add_tcp_frame(plant, models: list, name: str, parent: str, xyz_rpy, where: str) -> None:
+    """Adds the TCP frame ``name`` fixed to the frame ``parent`` at (x, y, z, roll, pitch, yaw).
+
+    ``parent`` is looked up in ``models`` (model instances) in order, the arm's own first: the
+    first that has it holds the new frame.
 
     Raises:
-        ConfigError: the model has no frame ``parent``, or has a frame ``name`` already.
+        ConfigError: no model has a frame ``parent``, or that model has a frame ``name`` already.
     """
-    if not plant.HasFrameNamed(parent, instance):
-        raise ConfigError(f"{where}: frame: the arm's model has no frame {shown(parent)}")
-    if plant.HasFrameNamed(name, instance):
+    owner = next((m for m in models if plant.HasFrameNamed(parent, m)), None)
+    if owner is None:
+        raise ConfigError(f"{where}: frame: the arm's models have no frame {shown(parent)}")
+    if plant.HasFrameNamed(name, owner):
         raise ConfigError(f"{where}: the arm's model has a frame {shown(name)} already; tcp_frame names the one added")
     X = RigidTransform(RollPitchYaw(*xyz_rpy[3:6]), np.asarray(xyz_rpy[:3], float))
-    plant.AddFrame(FixedOffsetFrame(name, plant.GetFrameByName(parent, instance), X))
+    plant.AddFrame(FixedOffsetFrame(name, plant.GetFrameByName(parent, owner), X))
