@@ -76,6 +76,23 @@ def test_numeric_bits_of_the_panda_agree_with_a_drake_ik_oracle():
     assert np.sum(mine & ~truth) <= 0.02 * np.sum(~truth)
 
 
+def test_the_prune_skips_points_far_from_every_sample_and_keeps_the_map():
+    """numeric_prune leaves unsolved only points no sample comes near: the Panda's bits with and without it."""
+    config = cm.CapabilityMapConfig(**PANDA, voxel_size=0.1, n_points=30, n_rolls=4)
+    ik = nm.numeric_ik(config)
+    L = cm.Layout(config, cm.resolve_extent(config, nm.reach_of_samples(ik) + config.numeric_margin))
+    n = L.n_side
+    # Voxels 0.9 m out, near the edge of the reach, so that some points are far from every sample.
+    i, j, k = np.floor((np.array([0.9, 0.0, 0.3]) + L.extent) / config.voxel_size).astype(int)
+    idx = np.array([(i * n + j) * n + k + d for d in range(3)])
+    targets = L.frames(idx)[:, :, 0].reshape(-1, 4, 4)
+    far = ik.nearest_samples(targets, 1)[1] > config.numeric_prune
+    assert 0.1 < far.mean() < 0.9  # the prune has something to skip here, and something to keep
+    pruned = nm.numeric_bits(config, L, idx)
+    full = nm.numeric_bits(dataclasses.replace(config, numeric_prune=0.0), L, idx)
+    assert full.any() and np.array_equal(pruned, full)
+
+
 def test_config_for_a_robot_arm_names_its_model_and_frames():
     config = cm.config_for_arm(load_robot("ridgeback_panda"))
     assert (config.backend, config.arm_model, config.mount_frame, config.tcp_frame) == (
