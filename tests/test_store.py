@@ -39,6 +39,24 @@ def test_add_get_done_and_duplicates(tmp_path):
         assert sum(st.outcomes().values()) == 6
 
 
+def test_add_many_stores_what_add_stores_or_nothing(tmp_path):
+    specs = _specs(5)
+    results = run_trials(specs, workers=1)
+    with dut.TrialStore(tmp_path / "one.sqlite") as one, dut.TrialStore(tmp_path / "many.sqlite") as many:
+        for s, r in zip(specs, results):
+            one.add(s, r, "x")
+        many.add_many(zip(specs, results), "x")
+        rows = "SELECT trial_id, tag, spec, outcome, result FROM trials ORDER BY trial_id"
+        assert many._db.execute(rows).fetchall() == one._db.execute(rows).fetchall()
+    # A pair that does not belong together rolls the whole batch back: nothing half-copied.
+    with dut.TrialStore(tmp_path / "bad.sqlite") as bad:
+        with pytest.raises(ValueError, match="not of this spec"):
+            bad.add_many([(specs[0], results[0]), (specs[1], results[2])])
+        assert bad.count() == 0
+        bad.add(specs[0], results[0])  # and the store is usable after it
+        assert bad.count() == 1
+
+
 @pytest.mark.parametrize("content", ["random", "other_db", "text"])
 def test_a_file_that_is_not_a_trial_store_is_refused_unchanged(tmp_path, content):
     p = tmp_path / "f.sqlite"

@@ -228,7 +228,10 @@ class TrialStore:
         For copies of trials kept elsewhere (the trial cache's): a run killed during the copy loses
         no work, and one commit instead of one per trial copies 4,000 trials in 1.38 s instead of 1.86.
         """
-        self._db.execute("BEGIN IMMEDIATE")
+        try:
+            self._db.execute("BEGIN IMMEDIATE")
+        except sqlite3.OperationalError as e:
+            raise TrialStoreError(f"cannot write to {self.path} ({e}); the trials stored before are kept") from None
         try:
             for spec, result in items:
                 self.add(spec, result, tag)
