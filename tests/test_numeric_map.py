@@ -57,16 +57,21 @@ def test_numeric_reach_bound_is_tight_and_sampled():
     assert cm.arm_reach(config) == pytest.approx(reach + config.numeric_margin)
 
 
-def test_numeric_bits_of_the_panda_agree_with_a_drake_ik_oracle():
-    """A run of voxels towards the edge of the Panda's reach: every frame against Drake IK from 10 random starts."""
-    from arplace_drake.capability_map.oracle import oracle_chunk
-
+def _panda_voxels(p):
+    """The Panda's coarse map (10 cm, 30 points, 4 rolls), its IK and layout, the voxel at p and its z neighbours."""
     config = cm.CapabilityMapConfig(**PANDA, voxel_size=0.1, n_points=30, n_rolls=4)
     ik = nm.numeric_ik(config)
     L = cm.Layout(config, cm.resolve_extent(config, nm.reach_of_samples(ik) + config.numeric_margin))
     n = L.n_side
-    i, j, k = np.floor((np.array([0.8, 0.0, 0.4]) + L.extent) / config.voxel_size).astype(int)
-    idx = np.array([(i * n + j) * n + k + d for d in (-1, 0, 1)])
+    i, j, k = np.floor((np.array(p) + L.extent) / config.voxel_size).astype(int)
+    return config, ik, L, np.array([(i * n + j) * n + k + d for d in (-1, 0, 1)])
+
+
+def test_numeric_bits_of_the_panda_agree_with_a_drake_ik_oracle():
+    """A run of voxels towards the edge of the Panda's reach: every frame against Drake IK from 10 random starts."""
+    from arplace_drake.capability_map.oracle import oracle_chunk
+
+    config, ik, L, idx = _panda_voxels([0.8, 0.0, 0.4])
     mine = nm.numeric_bits(config, L, idx).reshape(-1)
     truth, _ = oracle_chunk(
         dataclasses.asdict(dataclasses.replace(config, backend="drake")), L.frames(idx).reshape(-1, 4, 4), 10, 0
@@ -78,13 +83,8 @@ def test_numeric_bits_of_the_panda_agree_with_a_drake_ik_oracle():
 
 def test_the_prune_skips_points_far_from_every_sample_and_keeps_the_map():
     """numeric_prune leaves unsolved only points no sample comes near: the Panda's bits with and without it."""
-    config = cm.CapabilityMapConfig(**PANDA, voxel_size=0.1, n_points=30, n_rolls=4)
-    ik = nm.numeric_ik(config)
-    L = cm.Layout(config, cm.resolve_extent(config, nm.reach_of_samples(ik) + config.numeric_margin))
-    n = L.n_side
     # Voxels 0.9 m out, near the edge of the reach, so that some points are far from every sample.
-    i, j, k = np.floor((np.array([0.9, 0.0, 0.3]) + L.extent) / config.voxel_size).astype(int)
-    idx = np.array([(i * n + j) * n + k + d for d in range(3)])
+    config, ik, L, idx = _panda_voxels([0.9, 0.0, 0.4])
     targets = L.frames(idx)[:, :, 0].reshape(-1, 4, 4)
     far = ik.nearest_samples(targets, 1)[1] > config.numeric_prune
     assert 0.1 < far.mean() < 0.9  # the prune has something to skip here, and something to keep
