@@ -255,19 +255,23 @@ def MakeArmPlant(
     else:
         plant = MultibodyPlant(time_step=0.0)
     parser = MakeParser(plant)
-    try:
-        if directives:
-            uris = [
-                {"add_model": {**d["add_model"], "file": _uri(d["add_model"]["file"])}} if "add_model" in d else d
-                for d in directives
-            ]
-            ProcessModelDirectives(LoadModelDirectivesFromString(yaml_dump({"directives": uris})), plant, parser)
-        elif "://" in model_url:
-            parser.AddModels(url=model_url)
-        else:
-            parser.AddModels(file_name=str(model_url))
-    except Exception as e:
-        raise ModelError(f"cannot parse arm model {model_url}: {reason(e)}") from None
+    if directives:
+        uris = [
+            {"add_model": {**d["add_model"], "file": _uri(d["add_model"]["file"])}} if "add_model" in d else d
+            for d in directives
+        ]
+        try:
+            _process(plant, parser, uris, f"arm model {model_url}", "arm_directives", {})
+        except ConfigError as e:
+            raise ModelError(str(e)) from None
+    else:
+        try:
+            if "://" in model_url:
+                parser.AddModels(url=model_url)
+            else:
+                parser.AddModels(file_name=str(model_url))
+        except Exception as e:
+            raise ModelError(f"cannot parse arm model {model_url}: {reason(e)}") from None
     if tcp_offset is not None:
         try:
             models = list(map(ModelInstanceIndex, range(plant.num_model_instances())))
