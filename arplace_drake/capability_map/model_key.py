@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import itertools
+import json
 import pathlib
 
 import numpy as np
@@ -40,6 +41,12 @@ def arm_plant(config, *, collision: bool = False, model=None):
         tcp_offset=(config.tcp_parent, list(config.tcp_offset)) if config.tcp_parent else None,
         directives=list(config.arm_directives) or None,
     )
+
+
+def arm_key(config) -> str:
+    """The config fields :func:`arm_plant` reads, as JSON: the key of each process's caches of an arm."""
+    fields = ("arm_model", "mount_frame", "tcp_frame", "arm_joints", "tcp_parent", "tcp_offset", "arm_directives")
+    return json.dumps([getattr(config, f) for f in fields], sort_keys=True)
 
 
 def kinematic_key(path: pathlib.Path, config) -> bytes:

@@ -33,7 +33,6 @@ approach axis moves nothing but the hand, which is one of the approximations thi
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 
 import numba
@@ -43,7 +42,7 @@ from scipy.spatial import cKDTree
 from arplace_drake.capability_map.config import CapabilityMapConfig
 from arplace_drake.capability_map.drake_ik import worker_ik
 from arplace_drake.capability_map.layout import Layout, point_frames
-from arplace_drake.capability_map.model_key import arm_plant
+from arplace_drake.capability_map.model_key import arm_key, arm_plant
 from arplace_drake.capability_map.self_collision import clear_solution, self_collision
 from arplace_drake.frames import rotz
 from arplace_drake.ik import APPROACH, POSE, NumericIk, chain_from_plant
@@ -53,17 +52,7 @@ _WORKER: dict = {}
 
 def numeric_ik(config: CapabilityMapConfig) -> NumericIk:
     """The arm's numeric IK for a config (built once per process)."""
-    key = (
-        config.arm_model,
-        config.mount_frame,
-        config.tcp_frame,
-        tuple(config.arm_joints),
-        config.tcp_parent,
-        tuple(config.tcp_offset),
-        json.dumps(config.arm_directives, sort_keys=True),
-        config.numeric_samples,
-        config.random_seed,
-    )
+    key = (arm_key(config), config.numeric_samples, config.random_seed)
     if key not in _WORKER:
         _WORKER.clear()
         arm = arm_plant(config)

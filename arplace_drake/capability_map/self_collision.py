@@ -9,12 +9,10 @@ the trials. Joints outside the arm (the fingers) stay at their defaults.
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
 
 from arplace_drake.capability_map.config import CapabilityMapConfig
-from arplace_drake.capability_map.model_key import arm_plant
+from arplace_drake.capability_map.model_key import arm_key, arm_plant
 
 
 class SelfCollision:
@@ -65,17 +63,7 @@ def self_collision(config: CapabilityMapConfig) -> SelfCollision | None:
     """The process's self-collision checker of a config (None when the map ignores self-collision)."""
     if not config.self_collision:
         return None
-    key = json.dumps(
-        [
-            config.arm_model,
-            config.mount_frame,
-            config.tcp_frame,
-            list(config.arm_joints),
-            config.tcp_parent,
-            config.tcp_offset,
-            config.arm_directives,
-        ]
-    )
+    key = arm_key(config)
     if key not in _WORKER:
         _WORKER.clear()
         _WORKER[key] = SelfCollision(config)
