@@ -218,7 +218,7 @@ class TrialStore:
         except sqlite3.OperationalError as e:
             hint = "is its disk or folder read-only?" if _cannot_write(e) else "run again when there is room"
             raise TrialStoreError(
-                f"cannot write trial {spec.trial_id} to {self.path} ({e}); the trials stored before are kept; {hint}"
+                f"cannot write trial {trial_id} to {self.path} ({e}); the trials stored before are kept; {hint}"
             ) from None
         return cur.rowcount == 1
 
