@@ -20,6 +20,7 @@ import dataclasses
 import json
 import os
 import pathlib
+import re
 import struct
 import urllib.parse
 import xml.etree.ElementTree as ET
@@ -243,11 +244,35 @@ def _references(path: pathlib.Path, where: str):
                     yield urllib.parse.unquote(uri), f"{kind}[{k}].uri"
 
 
-def _xml_references(path: pathlib.Path, where: str):
+def _xml_root(path: pathlib.Path, where: str):
+    """The root element of an XML model.
+
+    Prefixes it uses undeclared (``drake:`` in an SDF, as Drake's parser takes them) are declared
+    for the parse.
+    """
     try:
-        root = ET.parse(path).getroot()
+        return ET.parse(path).getroot()
     except ET.ParseError as e:
-        raise ModelParseError(f"{where}: {path.name} does not parse (not XML: {e})") from None
+        error = e
+    if "unbound prefix" in str(error):
+        text = path.read_text(encoding="utf-8", errors="replace")
+        used = set(re.findall(r"</?([A-Za-z_][\w.-]*):", text)) | set(
+            re.findall(r"\s([A-Za-z_][\w.-]*):[\w.-]+\s*=", text)
+        )
+        declared = set(re.findall(r"xmlns:([A-Za-z_][\w.-]*)\s*=", text))
+        missing = sorted(used - declared - {"xml", "xmlns"})
+        start = re.search(r"<([A-Za-z_][\w.:-]*)", text)
+        if missing and start:
+            ns = "".join(f' xmlns:{p}="urn:undeclared:{p}"' for p in missing)
+            try:
+                return ET.fromstring(text[: start.end()] + ns + text[start.end() :])
+            except ET.ParseError as e:
+                error = e
+    raise ModelParseError(f"{where}: {path.name} does not parse (not XML: {error})") from None
+
+
+def _xml_references(path: pathlib.Path, where: str):
+    root = _xml_root(path, where)
     for element in root.iter():
         tag = element.tag.rsplit("}", 1)[-1] if isinstance(element.tag, str) else ""
         for attribute in ("filename", "file"):
