@@ -26,7 +26,7 @@ import time
 
 import numpy as np
 
-from arplace_drake import frames, humans
+from arplace_drake import humans
 from arplace_drake.config import TablePose
 from arplace_drake.experiments import (
     RunSettings,
@@ -38,13 +38,11 @@ from arplace_drake.experiments import (
     run_table2,
 )
 from arplace_drake.files import atomic_write
-from arplace_drake.grasp import SideGrasp
 from arplace_drake.report import format_table1, format_table2, write_report
 from arplace_drake.report_evaluation import format_calibration, format_fixed_sweep, format_heading
 from arplace_drake.scenario import load_scenario
 from arplace_drake.systems import EpisodeConfig, EpisodeResult
 from arplace_drake.systems.diagrams import run as run_fetch
-from arplace_drake.table import training_tasks
 from arplace_drake.trials import TrialRunner, TrialSpec
 from arplace_drake.viz import evaluation, plots
 from arplace_drake.viz.meshcat import (
@@ -53,8 +51,9 @@ from arplace_drake.viz.meshcat import (
     RecordTrialHtml,
 )
 
-# The recorded ARPLACE trial: the middle Table II cup at this belief variance (m^2).
-RECORDED_CUP, RECORDED_VARIANCE = (0.0, -0.2), 0.01
+# The recorded ARPLACE trial: the middle Table II cup (the task's second test position) at this
+# belief variance (m^2).
+RECORDED_VARIANCE = 0.01
 
 
 def run_demo(run: RunSettings) -> dict:
@@ -70,9 +69,10 @@ def run_demo(run: RunSettings) -> dict:
     info = cmap.info()
     say(f"capability map: {info['voxels']} voxels, D_max {info['d_max']:.0f} %, built in {info['build_seconds']:.1f} s")
     figures["fig6"] = plots.plot_capability_slices(cmap, out / "fig6_capability_slices.png")
-    sc = load_scenario(robot=run.robot)
-    X_WO, X_WS = frames.X_WO(sc.table, (sc.cup.x, sc.cup.y)), frames.X_WS(sc.table)
-    grid = cmap.base_placements(X_WO, run.robot.arm(run.robot.default_arm(sc.arm)).X_BA, SideGrasp().X_OT())
+    task = run.task
+    sc = demo_scenario(run)
+    X_WO, X_WS = task.X_WO(sc.table, (sc.cup.x, sc.cup.y)), task.X_WS(sc.table)
+    grid = cmap.base_placements(X_WO, run.robot.arm(run.robot.default_arm(sc.arm)).X_BA, task.X_OT)
     figures["fig7"] = plots.plot_base_placements(
         grid, X_WO, X_WS, out / "fig7_base_placements.png", clearance=run.robot.description.base.footprint.front()
     )
@@ -80,7 +80,8 @@ def run_demo(run: RunSettings) -> dict:
 
     # 2. Human demonstrations.
     tracks, events = humans.load_or_simulate(
-        out / "humans" / f"seed-{run.seed}", humans.DemonstrationConfig(random_seed=run.seed)
+        out / "humans" / (f"seed-{run.seed}" + (f"-{task.name}" if task.spec_name else "")),
+        humans.DemonstrationConfig.for_task(task, random_seed=run.seed),
     )
     model = humans.HumanPlaceModel().fit(tracks, events)
     attributed = sum(s is not None for _, s in model.attributions_)
@@ -89,7 +90,7 @@ def run_demo(run: RunSettings) -> dict:
         f"{attributed}/{len(events)} events attributed"
     )
     figures["fig8"] = plots.plot_human_places(
-        model, frames.X_WS(TablePose()), out / "fig8_human_places.png", cups=training_tasks()
+        model, task.X_WS(TablePose()), out / "fig8_human_places.png", cups=run.task_positions
     )
 
     # 3. Table I.
@@ -121,7 +122,8 @@ def run_demo(run: RunSettings) -> dict:
     say("FIXED sweep:\n" + format_fixed_sweep(sweep.summary))
 
     # 7. One ARPLACE trial, recorded over its map.
-    row = second.row(RECORDED_CUP, RECORDED_VARIANCE, "arplace")
+    recorded_cup = run.test_positions[min(1, len(run.test_positions) - 1)]
+    row = second.row(recorded_cup, RECORDED_VARIANCE, "arplace")
     var = row["covariance"]
     spec = TrialSpec(
         cup_mean=list(row["cup"]),
@@ -130,17 +132,18 @@ def run_demo(run: RunSettings) -> dict:
         seed=run.seed,
         arm=row["arm"],
         robot=run.robot.spec_robot,
+        task=task.spec_name,
     )
-    trial = TrialRunner(robot=run.robot).run(spec)
+    trial = TrialRunner(robot=run.robot, task=task).run(spec)
     RecordTrialHtml(
         spec,
         trial,
         out / "trial.html",
-        probability_map=second.map_of(RECORDED_CUP, RECORDED_VARIANCE),
+        probability_map=second.map_of(recorded_cup, RECORDED_VARIANCE),
         host=run.meshcat_host,
     )
     say(f"recorded ARPLACE trial: {trial.outcome.value} ({trial.detail}) -> {out / 'trial.html'}")
-    episode = record_episode(run, arplace_model, trial.cup_true, row["arm"], out / "episode.html")
+    episode = record_episode(run, arplace_model, trial.cup_true, row["arm"], out / "episode.html", recorded_cup)
     say(f"recorded closed-loop episode: {episode.outcome} ({episode.detail}) -> {out / 'episode.html'}")
 
     # 8. Free heading.
@@ -191,10 +194,18 @@ def run_demo(run: RunSettings) -> dict:
     return summary
 
 
-def record_episode(run, model, true_cup, arm: str, path) -> EpisodeResult:
+def demo_scenario(run: RunSettings):
+    """The default scenario with the run's robot and task (a task's object at its ``object_at``)."""
+    sc = load_scenario(robot=run.robot)
+    if not run.task.spec_name:
+        return sc
+    return sc.with_task(run.task).with_cup(run.task.description.object_at)
+
+
+def record_episode(run, model, true_cup, arm: str, path, cup_mean) -> EpisodeResult:
     """The recorded trial's cup and belief as one closed-loop episode (systems/diagrams.py), saved as HTML."""
     cov = np.diag([RECORDED_VARIANCE, RECORDED_VARIANCE])
-    sc = load_scenario(robot=run.robot).with_cup(true_cup).with_belief(RECORDED_CUP, cov)
+    sc = demo_scenario(run).with_cup(true_cup).with_belief(cup_mean, cov)
     return run_fetch(
         scenario=sc,
         model=model,

@@ -55,25 +55,31 @@ def X_WB(base) -> np.ndarray:
     return pose(rotz(base[2]), [base[0], base[1], 0.0])
 
 
-def X_WS(table: TablePose) -> np.ndarray:
-    """Pose of the table top's centre S."""
-    return pose(rotz(table.yaw), [table.x, table.y, TABLE_HEIGHT])
+def X_WS(table: TablePose, X_FS: np.ndarray | None = None) -> np.ndarray:
+    """Pose of the support frame S of furniture standing at ``table`` (its model frame F on the floor).
+
+    X_FS is the support frame in F (a task's, :attr:`arplace_drake.task.Task.X_FS`); None: the
+    cup task's table, whose top's centre is TABLE_HEIGHT above F.
+    """
+    if X_FS is None:
+        return pose(rotz(table.yaw), [table.x, table.y, TABLE_HEIGHT])
+    return pose(rotz(table.yaw), [table.x, table.y, 0.0]) @ X_FS
 
 
-def X_WO(table: TablePose, cup_xy) -> np.ndarray:
-    """Pose of an upright cup standing at (x, y) of the table top."""
-    return X_WS(table) @ pose(np.eye(3), [cup_xy[0], cup_xy[1], 0.0])
+def X_WO(table: TablePose, cup_xy, X_FS: np.ndarray | None = None) -> np.ndarray:
+    """Pose of an upright object (the cup) standing at (x, y) of the support surface S."""
+    return X_WS(table, X_FS) @ pose(np.eye(3), [cup_xy[0], cup_xy[1], 0.0])
 
 
-def table_to_world(table: TablePose, xy) -> np.ndarray:
-    """Points (N, 2) of the table top's plane, in the floor plane of W."""
-    X = X_WS(table)
+def table_to_world(table: TablePose, xy, X_FS: np.ndarray | None = None) -> np.ndarray:
+    """Points (N, 2) of the support surface's plane, in the floor plane of W."""
+    X = X_WS(table, X_FS)
     return np.asarray(xy, float) @ X[:2, :2].T + X[:2, 3]
 
 
-def world_to_table(table: TablePose, xy) -> np.ndarray:
-    """Points (N, 2) of the floor plane of W, in the table top's frame S."""
-    X = X_WS(table)
+def world_to_table(table: TablePose, xy, X_FS: np.ndarray | None = None) -> np.ndarray:
+    """Points (N, 2) of the floor plane of W, in the support frame S."""
+    X = X_WS(table, X_FS)
     return (np.asarray(xy, float) - X[:2, 3]) @ X[:2, :2]
 
 

@@ -9,10 +9,9 @@ from arplace_drake import frames
 from arplace_drake.cache import default_cache_dir
 from arplace_drake.capability_map import build_or_load, config_for_arm
 from arplace_drake.config import TablePose
-from arplace_drake.grasp import SideGrasp
 from arplace_drake.grid import Grid2D
 from arplace_drake.probability_map import ProbabilityMap
-from arplace_drake.table import TABLE_SIZE
+from arplace_drake.task import Task, load_task
 
 
 def arm_to_use(grid: ProbabilityMap, xy) -> np.ndarray:
@@ -78,22 +77,36 @@ FIXED_EDGE_CLEARANCE = 0.30  # base centre to the robot-side table edge, metres
 
 
 def fixed_goal(
-    cup_mean, table: TablePose | None = None, offset=FIXED_TUNED_OFFSET, clearance: float = FIXED_EDGE_CLEARANCE
+    cup_mean,
+    table: TablePose | None = None,
+    offset=FIXED_TUNED_OFFSET,
+    clearance: float = FIXED_EDGE_CLEARANCE,
+    task: Task | str | None = None,
 ) -> np.ndarray:
     """FIXED's base goal (x, y) in the world.
 
-    FIXED's base goal (x, y) in the world: the offset (table-top frame) from the believed cup
-    (x, y), moved back from the table's robot-side edge to ``clearance`` (the B21's
-    FIXED_EDGE_CLEARANCE by default; :attr:`arplace_drake.robot.Robot.edge_clearance`).
+    FIXED's base goal (x, y) in the world: the offset (support frame S) from the believed cup
+    (x, y), moved back from the furniture's robot-side (front) edge to ``clearance`` (the B21's
+    FIXED_EDGE_CLEARANCE by default; :attr:`arplace_drake.robot.Robot.edge_clearance`). The task
+    (None: the cup) gives the edge and S.
     """
-    table = table or TablePose()
+    table, task = table or TablePose(), load_task(task)
     x, y = np.asarray(cup_mean, float) + np.asarray(offset, float)
-    y = min(y, -TABLE_SIZE[1] / 2 - clearance)
-    return frames.X_WO(table, (x, y))[:2, 3]
+    y = min(y, task.front_edge - clearance)
+    return task.X_WO(table, (x, y))[:2, 3]
 
 
 def fixed_offset_a_priori(
-    cmap, X_BA: np.ndarray, X_OT: np.ndarray, lower, upper, *, standoff: float = 0.10, step: float = 0.025
+    cmap,
+    X_BA: np.ndarray,
+    X_OT: np.ndarray,
+    lower,
+    upper,
+    *,
+    standoff=0.10,
+    step: float = 0.025,
+    grasp_numbers=None,
+    task: Task | str | None = None,
 ) -> tuple[np.ndarray, dict]:
     """FIXED's offset from the believed cup by analysis alone: no trial is used.
 
@@ -109,18 +122,23 @@ def fixed_offset_a_priori(
     Args:
         cmap: the arm's capability map.
         X_BA: 4x4 pose of the arm's mount in the base frame.
-        X_OT: (G, 4, 4) equivalent grasp frames of the TCP in the cup frame.
+        X_OT: (G, 4, 4) grasp frames of the TCP in the cup frame (one grasp's equivalent frames, or
+            a task's grasp set with its ``grasp_numbers``: :func:`reachability_scores`).
         lower: the grid box's lower corner (dx, dy) relative to the cup, metres.
         upper: its upper corner.
-        standoff: the pre-grasp's distance before the grasp along the approach, metres.
+        standoff: the pre-grasp's distance before the grasp along the approach, metres (or one per frame).
         step: the grid step, metres.
+        grasp_numbers: (G,) which grasp each frame is (None: one grasp).
+        task: where the object stands (its support frame's height; None: the cup's table).
 
     Returns:
         (offset (dx, dy), {"reachability_index": D there, "candidates": positions reaching the grasp}).
     """
-    X_WO = frames.X_WO(TablePose(), (0.0, 0.0))
+    X_WO = load_task(task).X_WO(TablePose(), (0.0, 0.0))
     grid = Grid2D.covering(X_WO[:2, 3] + np.asarray(lower, float), X_WO[:2, 3] + np.asarray(upper, float), step)
-    score, candidates = reachability_scores(cmap, X_BA, X_OT, X_WO, grid.centres().reshape(-1, 2), standoff=standoff)
+    score, candidates = reachability_scores(
+        cmap, X_BA, X_OT, X_WO, grid.centres().reshape(-1, 2), standoff=standoff, grasp_numbers=grasp_numbers
+    )
     if not candidates:
         raise ValueError("the capability map reaches the grasp from no base position of the box")
     i, j = _deepest_best(score.reshape(grid.shape))
@@ -128,44 +146,65 @@ def fixed_offset_a_priori(
     return offset, {"reachability_index": round(float(score.reshape(grid.shape)[i, j]), 2), "candidates": candidates}
 
 
-def reachability_scores(cmap, X_BA, X_OT, X_WO, xy, *, standoff: float = 0.10) -> tuple[np.ndarray, int]:
-    """The inverse-reachability score of base positions facing the cup: D of the grasp, -1 where not feasible.
+def reachability_scores(
+    cmap, X_BA, X_OT, X_WO, xy, *, standoff=0.10, grasp_numbers=None, best_grasp: bool = False
+) -> tuple:
+    """The inverse-reachability score of base positions facing the object: D of its best grasp, -1 where none.
 
-    A base position (N, 2, world) is feasible when the capability map reaches the grasp (any of
-    the equivalent grasp frames X_OT) and its pre-grasp (``standoff`` back along the approach)
-    from it, the base facing the cup X_WO; its score is then the reachability index D (§III,
-    interpolated between voxels) at the grasp's position in the arm's frame. No trial is used.
+    For each grasp of the set (the poses X_OT of one grasp number are equivalent frames of one
+    grasp; None: all of X_OT is one grasp, the cup's side grasp), a base position (N, 2, world),
+    the base facing the object X_WO, is feasible when the capability map reaches the grasp (any
+    of its frames) and its pre-grasp (``standoff``, a number or one per pose, back along the
+    approach); its score is the reachability index D (§III, interpolated between voxels) at that
+    grasp's position in the arm's frame. A position's score is its best feasible grasp's. No
+    trial is used.
 
     Returns:
-        (the scores (N,), how many positions are feasible).
+        (the scores (N,), how many positions are feasible), and with ``best_grasp`` the number
+        of each position's best grasp (-1 where none) as a third element.
     """
     xy = np.atleast_2d(np.asarray(xy, float))
     X_OT = np.asarray(X_OT, float).reshape(-1, 4, 4)
+    numbers = np.zeros(len(X_OT), int) if grasp_numbers is None else np.asarray(grasp_numbers, int)
     X_OP = X_OT.copy()
-    X_OP[:, :3, 3] -= standoff * X_OT[:, :3, 2]
-    grasp = cmap.reachable_from_bases(xy, X_WO, X_BA, X_OT)
-    pregrasp = cmap.reachable_from_bases(xy, X_WO, X_BA, X_OP)
-    feasible = grasp & pregrasp
-    X_WT = X_WO @ X_OT[0]
+    X_OP[:, :3, 3] -= np.broadcast_to(np.asarray(standoff, float), (len(X_OT),))[:, None] * X_OT[:, :3, 2]
     theta = np.arctan2(X_WO[1, 3] - xy[:, 1], X_WO[0, 3] - xy[:, 0])
     X_WB = np.zeros((len(xy), 4, 4))
     X_WB[:, :3, :3] = frames.rotz(theta)
     X_WB[:, :2, 3], X_WB[:, 3, 3] = xy, 1.0
-    p_AT = (np.linalg.inv(X_WB @ np.asarray(X_BA, float)) @ X_WT[:, 3])[:, :3]
-    return np.where(feasible, cmap.index_at(p_AT), -1.0), int(feasible.sum())
+    X_AW = np.linalg.inv(X_WB @ np.asarray(X_BA, float))
+    score, best = np.full(len(xy), -1.0), np.full(len(xy), -1)
+    for g in np.unique(numbers):
+        mine = numbers == g
+        feasible = cmap.reachable_from_bases(xy, X_WO, X_BA, X_OT[mine]) & cmap.reachable_from_bases(
+            xy, X_WO, X_BA, X_OP[mine]
+        )
+        p_AT = (X_AW @ (X_WO @ X_OT[mine][0])[:, 3])[:, :3]
+        D = np.where(feasible, cmap.index_at(p_AT), -1.0)
+        better = D > score
+        score, best = np.where(better, D, score), np.where(better, g, best)
+    out = (score, int((score >= 0).sum()))
+    return (*out, best) if best_grasp else out
 
 
 def reachability_goal(
-    cmap, robot, cup_mean, table: TablePose | None = None, arm: str = "", *, step: float = 0.025
+    cmap,
+    robot,
+    cup_mean,
+    table: TablePose | None = None,
+    arm: str = "",
+    *,
+    step: float = 0.025,
+    task: Task | str | None = None,
 ) -> tuple[np.ndarray, dict]:
     """The reachability-only baseline's goal: the best inverse-reachability cell for the believed cup.
 
     What a user would pick instead of learnt places (reuleaux-style inverse reachability, RM4D):
-    on a ``step`` grid over the robot's exploration rectangle around the believed cup (table-top
-    frame), the base positions whose centre keeps FIXED's clearance from the table's robot-side
+    on a ``step`` grid over the robot's exploration rectangle around the believed cup (support
+    frame), the base positions whose centre keeps FIXED's clearance from the furniture's robot-side
     edge (:attr:`arplace_drake.robot.Robot.edge_clearance`), the base facing the cup; of those the
-    one of highest :func:`reachability_scores` (ties: the deepest inside the tied set). No trial
-    is used, and the belief's uncertainty is not: the mean pose alone.
+    one of highest :func:`reachability_scores` over the task's grasp set (ties: the deepest inside
+    the tied set). No trial is used, and the belief's uncertainty is not: the mean pose alone.
 
     Returns:
         (goal (x, y) in the world, {"reachability_index": D there, "candidates": feasible positions}).
@@ -173,16 +212,23 @@ def reachability_goal(
     Raises:
         ValueError: the map reaches the grasp from no position clear of the table.
     """
-    table = table or TablePose()
+    table, task = table or TablePose(), load_task(task)
     lower, upper = robot.exploration_box()
-    grasp = SideGrasp()
     cup = np.asarray(cup_mean, float).reshape(2)
     box = Grid2D.covering(cup + np.asarray(lower, float), cup + np.asarray(upper, float), step)
-    rel = box.centres().reshape(-1, 2)  # table-top frame
-    clear = rel[:, 1] <= -TABLE_SIZE[1] / 2 - robot.edge_clearance
-    xy_W = np.array([frames.X_WO(table, p)[:2, 3] for p in rel])
+    rel = box.centres().reshape(-1, 2)  # support frame
+    clear = rel[:, 1] <= task.front_edge - robot.edge_clearance
+    xy_W = np.array([task.X_WO(table, p)[:2, 3] for p in rel])
     X_BA = robot.arm(robot.default_arm(arm)).X_BA
-    score, _ = reachability_scores(cmap, X_BA, grasp.X_OT(), frames.X_WO(table, cup), xy_W, standoff=grasp.standoff)
+    score, _ = reachability_scores(
+        cmap,
+        X_BA,
+        task.X_OT,
+        task.X_WO(table, cup),
+        xy_W,
+        standoff=task.standoffs,
+        grasp_numbers=task.grasp_numbers,
+    )
     score = np.where(clear, score, -1.0)
     if not (score >= 0).any():
         raise ValueError(
@@ -194,24 +240,33 @@ def reachability_goal(
     return xy_W[k], {"reachability_index": round(float(score[k]), 2), "candidates": int((score >= 0).sum())}
 
 
-def robot_fixed_offset(cmap, robot, arm: str = "") -> tuple[np.ndarray, dict]:
-    """FIXED's a-priori offset for a robot's arm and the side grasp (no trial is used).
+def robot_fixed_offset(cmap, robot, arm: str = "", task: Task | str | None = None) -> tuple[np.ndarray, dict]:
+    """FIXED's a-priori offset for a robot's arm and a task's grasp set (no trial is used).
 
     :func:`fixed_offset_a_priori` over the robot's exploration rectangle
-    (:meth:`arplace_drake.robot.Robot.exploration_box`), for its arm's mount and the side grasp.
+    (:meth:`arplace_drake.robot.Robot.exploration_box`), for its arm's mount and the task's
+    grasps (None: the cup's side grasp).
 
     Args:
         cmap: the arm's capability map.
         robot: an :class:`arplace_drake.robot.Robot`.
         arm: the arm ("": the robot's first).
+        task: the task.
 
     Returns:
-        (offset (dx, dy) from the believed cup in the table-top frame, what the rule found).
+        (offset (dx, dy) from the believed cup in the support frame, what the rule found).
     """
     lower, upper = robot.exploration_box()
-    grasp = SideGrasp()
+    task = load_task(task)
     return fixed_offset_a_priori(
-        cmap, robot.arm(robot.default_arm(arm)).X_BA, grasp.X_OT(), lower, upper, standoff=grasp.standoff
+        cmap,
+        robot.arm(robot.default_arm(arm)).X_BA,
+        task.X_OT,
+        lower,
+        upper,
+        standoff=task.standoffs,
+        grasp_numbers=task.grasp_numbers,
+        task=task,
     )
 
 

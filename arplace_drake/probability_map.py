@@ -36,7 +36,6 @@ from matplotlib.path import Path
 from scipy.ndimage import gaussian_filter
 from scipy.stats import norm, qmc
 
-from arplace_drake import frames
 from arplace_drake.config import ArplaceConfig, TablePose
 from arplace_drake.errors import ConfigError
 from arplace_drake.grid import Grid2D
@@ -44,7 +43,7 @@ from arplace_drake.learning.arplace_model import ArplaceModel
 from arplace_drake.learning.calibration import MapCalibration
 from arplace_drake.learning.pdm import PointDistributionModel
 from arplace_drake.localization import check_covariance
-from arplace_drake.table import check_cup_on_table, on_table
+from arplace_drake.task import Task, load_task
 
 
 @dataclasses.dataclass
@@ -131,6 +130,7 @@ def sample_boundaries(
     cov,
     config: ArplaceConfig | None = None,
     table: TablePose | None = None,
+    task: Task | str | None = None,
 ) -> tuple[np.ndarray, list[np.ndarray]]:
     """The Monte-Carlo step: cup positions drawn from the belief and their boundaries.
 
@@ -143,7 +143,8 @@ def sample_boundaries(
         mean: the believed cup (x, y) on the table top.
         cov: its 2x2 covariance, m^2.
         config: the number of draws and their seed.
-        table: the table's pose.
+        table: the table's (the furniture's) pose.
+        task: the task whose support surface the cup stands on (None: the cup's table).
 
     Returns:
         (T, polygons): the cups (N, 2) in the table frame and, per arm of the model, their
@@ -158,11 +159,12 @@ def sample_boundaries(
     mean = np.asarray(mean, float).reshape(2)
     if not np.all(np.isfinite(mean)):
         raise ConfigError(f"cup mean must be finite, not {mean.tolist()}")
-    check_cup_on_table(*mean, "ARPLACE cup mean")
+    task = load_task(task)
+    task.check_on_surface(*mean, "ARPLACE cup mean")
     cov = check_covariance(cov)
     table = table or TablePose()
-    T = draw_cups(mean, cov, config)
-    X_WS = frames.X_WS(table)
+    T = draw_cups(mean, cov, config, task)
+    X_WS = task.X_WS(table)
     R, p = X_WS[:2, :2], X_WS[:2, 3]  # table top S in the world
     with warnings.catch_warnings():
         # Draws beyond the PDM's range are clipped to it; the map reports their share instead.
@@ -170,8 +172,9 @@ def sample_boundaries(
         return T, [(T[:, None, :] + pdm.predict(T)) @ R.T + p for pdm in model.pdms.values()]
 
 
-def draw_cups(mean: np.ndarray, cov: np.ndarray, config: ArplaceConfig) -> np.ndarray:
-    """The Monte-Carlo cups (N, 2) of a belief, on the table top (see ArplaceConfig.sampling)."""
+def draw_cups(mean: np.ndarray, cov: np.ndarray, config: ArplaceConfig, task: Task | str | None = None) -> np.ndarray:
+    """The Monte-Carlo cups (N, 2) of a belief, on the task's support surface (see ArplaceConfig.sampling)."""
+    on_table = load_task(task).on_surface
     if config.sampling == "sobol":
         u = qmc.Sobol(2, scramble=True, seed=config.random_seed).random_base2(int(np.log2(config.n_samples)))
         vals, vecs = np.linalg.eigh(cov)
@@ -198,6 +201,7 @@ def probability_map(
     cov,
     config: ArplaceConfig | None = None,
     table: TablePose | None = None,
+    task: Task | str | None = None,
 ) -> ProbabilityMap:
     """The ARPLACE map for a belief about the cup (mean, 2x2 covariance in the table frame).
 
@@ -216,14 +220,17 @@ def probability_map(
     :func:`arplace_drake.goals.arm_to_use` says which arm to use from a cell. Such a map is
     not calibrated (the calibration is fitted for the first arm).
 
+    The task (None: the cup on its table) says where the cup (its object) may stand.
+
     Raises:
         ConfigError: as :func:`sample_boundaries`.
     """
     config = (config or ArplaceConfig()).validate()
     model = ArplaceModel.of(model)
     table = table or TablePose()
-    T, polys = sample_boundaries(model, mean, cov, config, table)
-    o = frames.X_WO(table, np.asarray(mean, float).reshape(2))[:2, 3]
+    task = load_task(task)
+    T, polys = sample_boundaries(model, mean, cov, config, table, task)
+    o = task.X_WO(table, np.asarray(mean, float).reshape(2))[:2, 3]
     box = Grid2D.covering(o + np.asarray(config.lower), o + np.asarray(config.upper), config.cell_size)
     calibration = model.calibration if config.calibrated and not model.several else None
     blur = calibration.blur if calibration is not None else config.blur

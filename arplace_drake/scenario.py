@@ -25,7 +25,7 @@ from arplace_drake.config import WORLD_HALF_SIZE, ArplaceConfig, BasePose, CupOn
 from arplace_drake.errors import ConfigError, shown
 from arplace_drake.localization import CameraConfig, check_covariance
 from arplace_drake.robot import Robot, load_robot
-from arplace_drake.table import check_cup_on_table
+from arplace_drake.task import BUILTIN_TASKS, Task, load_task
 from arplace_drake.yaml_io import load_yaml
 
 
@@ -49,9 +49,13 @@ class ArplaceScenario:
     # package.xml files of the packages the robot's models name (package://NAME/...), as Drake's
     # MakeHardwareStation takes them; paths relative to the scenario file's folder.
     package_xmls: list[str] = dataclasses.field(default_factory=list)
-    # Pose of the table in the world.
+    # The task: what is grasped, how, from what furniture, among which obstacles: a built-in's
+    # name (cup, bottle_counter, bowl_coffee_table, box_shelf) or a task file (relative to the
+    # scenario file's folder); "": the paper's cup on its table.
+    task: str = ""
+    # Pose of the table (the task's furniture: its model frame, on the floor) in the world.
     table: TablePose = dataclasses.field(default_factory=TablePose)
-    # Where the cup truly stands on the table top (the simulation puts it there).
+    # Where the cup (the task's object) truly stands, in the support frame S (the simulation puts it there).
     cup: CupOnTable = dataclasses.field(default_factory=CupOnTable)
     # The robot's belief about the cup before it looks (the localiser's prior, the map's belief).
     belief: CupBelief = dataclasses.field(default_factory=CupBelief)
@@ -81,16 +85,23 @@ class ArplaceScenario:
                     f"scenario.{name} (x={pose.x:g}, y={pose.y:g}) is more than {WORLD_HALF_SIZE:g} m "
                     f"from the world's origin"
                 )
-        check_cup_on_table(self.cup.x, self.cup.y, "scenario.cup")
         if len(self.belief.mean) not in (0, 2):
             raise ConfigError(f"scenario.belief.mean must be (x, y) or empty, not {shown(self.belief.mean)}")
-        if self.belief.mean:
-            check_cup_on_table(*self.belief.mean, "scenario.belief.mean")
+        if not isinstance(self.task, str):
+            raise ConfigError("scenario.task must name a built-in task or a task file")
+        if not self.task or self.task in BUILTIN_TASKS or pathlib.Path(self.task).is_absolute():
+            self.check_task(load_task(self.task))  # a relative file: load_scenario checks it once resolved
         check_covariance(self.belief.covariance, "scenario.belief.covariance")
         if len(self.fixed_offset) not in (0, 2):
             raise ConfigError(f"scenario.fixed_offset must be (dx, dy) or empty, not {shown(self.fixed_offset)}")
         self.arplace.validate()
         return self
+
+    def check_task(self, task: Task) -> None:
+        """Refuses a cup (object) or belief mean off the task's support surface."""
+        task.check_on_surface(self.cup.x, self.cup.y, "scenario.cup")
+        if self.belief.mean:
+            task.check_on_surface(*self.belief.mean, "scenario.belief.mean")
 
     @property
     def prior_mean(self) -> np.ndarray:
@@ -107,6 +118,12 @@ class ArplaceScenario:
         source = robot.description.source
         builtin = not source or source.startswith("package://arplace/robots/")
         return dataclasses.replace(self, robot=robot.spec_name if builtin else source)
+
+    def with_task(self, task: Task) -> "ArplaceScenario":
+        """The scenario with another task (a loaded one: by its built-in name or its file)."""
+        return dataclasses.replace(
+            self, task="" if task.spec_name == "" else (task.name if task.builtin else task.description.source)
+        )
 
     def with_cup(self, true_cup) -> "ArplaceScenario":
         """The scenario with the true cup at (x, y) of the table-top frame."""
@@ -176,6 +193,13 @@ def load_scenario(
         scenario = scenario.with_robot(robot)
     elif scenario.robot.endswith((".yaml", ".yml")) or "/" in scenario.robot:
         scenario.robot = local(scenario.robot)
+    if scenario.task and scenario.task not in BUILTIN_TASKS and not pathlib.Path(scenario.task).is_absolute():
+        scenario.task = local(scenario.task)
+    try:
+        task = load_task(scenario.task)
+        scenario.check_task(task)
+    except ConfigError as e:
+        raise ConfigError(f"{what}: {e}") from None
     scenario.package_xmls = [local(p) for p in scenario.package_xmls]
     try:
         loaded = robot if robot is not None and not scenario.package_xmls else scenario_robot(scenario)
@@ -187,5 +211,5 @@ def load_scenario(
             f"{', '.join(loaded.arm_names())})"
         )
     s = scenario.robot_start
-    loaded.check_start(scenario.table, (s.x, s.y, s.theta), f"{what}: robot_start")
+    loaded.check_start(scenario.table, (s.x, s.y, s.theta), f"{what}: robot_start", task=task)
     return scenario

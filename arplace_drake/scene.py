@@ -1,4 +1,7 @@
-"""The kitchen scene in Drake: a robot (any robot description), a table and a cup.
+"""The kitchen scene in Drake: a robot (any robot description), the task's furniture, object and obstacles.
+
+The scenario's task (:mod:`arplace_drake.task`; the paper's cup on its table by default) says
+which models; the scenario's ``table`` pose places the furniture (and the obstacles with it).
 
 Frames (:mod:`arplace_drake.frames`): world W, base B, arm mount A, tool centre point T,
 cup O, table top S. The robot's base moves on prismatic x, prismatic y and revolute
@@ -22,6 +25,8 @@ from arplace_drake import frames
 from arplace_drake.packages import MakeParser, ModelError
 from arplace_drake.robot import AddRobot, Robot, RobotModels, load_robot
 from arplace_drake.scenario import ArplaceScenario
+from arplace_drake.task import Task, load_task
+from arplace_drake.task.geometry import add_model, model_frame
 
 
 @dataclasses.dataclass
@@ -32,8 +37,11 @@ class SceneModels:
     robot: Robot
     # The robot's model instances (one per model file of its description).
     robot_instances: RobotModels
+    # The task's furniture (the table) and object (the cup) model instances, and its obstacles'.
     table: object
     cup: object
+    task: Task = None
+    obstacles: list = dataclasses.field(default_factory=list)
 
     def _q_index(self, joint: str) -> int:
         return self.plant.GetJointByName(joint).position_start()
@@ -80,38 +88,50 @@ class SceneModels:
 
 
 def AddScene(
-    plant: MultibodyPlant, scenario: ArplaceScenario, *, robot: Robot | str | None = None, cup: str = "free"
+    plant: MultibodyPlant,
+    scenario: ArplaceScenario,
+    *,
+    robot: Robot | str | None = None,
+    cup: str = "free",
+    task: Task | str | None = None,
 ) -> SceneModels:
-    """Adds the robot, the table and the cup to a plant (not finalized).
+    """Adds the robot and the task's furniture, object and obstacles to a plant (not finalized).
 
     Args:
         plant: the plant to add to.
-        scenario: table, cup and robot start pose.
+        scenario: the furniture's pose, the object's and the robot's start pose.
         robot: the robot (anything :func:`arplace_drake.robot.load_robot` takes; None: the B21).
-        cup: "free" (a free body), "weld" (welded at the scenario's pose: an obstacle for
-            collision checking) or "slide" (on prismatic x and y joints in the table-top
-            frame, so that a collision checker can move it: positions ``cup_q``).
+        cup: the object: "free" (a free body), "weld" (welded at the scenario's pose: an obstacle for
+            collision checking) or "slide" (on prismatic x and y joints in the support
+            frame S, so that a collision checker can move it: positions ``cup_q``).
+        task: the task (anything :func:`arplace_drake.task.load_task` takes; None: the scenario's).
     """
     robot = load_robot(robot)
+    task = load_task(task if task is not None else scenario.task)
     instances = AddRobot(plant, robot.description)
     parser = MakeParser(plant)
+    where = task.description.source or "task"
     try:
-        (table,) = parser.AddModels(url="package://arplace/table.sdf")
-        (cup_instance,) = parser.AddModels(url="package://arplace/cup.sdf")
+        table = add_model(parser, task.model_paths["furniture"], f"{where}: furniture.model")
+        cup_instance = add_model(parser, task.model_paths["object"], f"{where}: object.model")
+        obstacles = [
+            add_model(parser, task.model_paths[f"obstacles[{k}]"], f"{where}: obstacles[{k}].model")
+            for k in range(len(task.description.obstacles))
+        ]
     except Exception as e:
-        raise ModelError(f"cannot parse the scene models: {e}") from None
+        raise ModelError(f"cannot add the task's models: {e}") from None
     t = scenario.table
-    plant.WeldFrames(
-        plant.world_frame(),
-        plant.GetFrameByName("table", table),
-        RigidTransform(RollPitchYaw(0, 0, t.yaw), [t.x, t.y, 0.0]),
-    )
-    cup_body = plant.GetBodyByName("cup", cup_instance)
-    X_WO = frames.rigid(frames.X_WO(t, (scenario.cup.x, scenario.cup.y)))
+    X_WF = RigidTransform(RollPitchYaw(0, 0, t.yaw), [t.x, t.y, 0.0])
+    plant.WeldFrames(plant.world_frame(), model_frame(plant, table), X_WF)
+    for instance, o in zip(obstacles, task.description.obstacles):
+        X_FP = RigidTransform(RollPitchYaw(0, 0, o.pose.yaw), [o.pose.x, o.pose.y, 0.0])
+        plant.WeldFrames(plant.world_frame(), model_frame(plant, instance), X_WF @ X_FP)
+    cup_body = plant.GetBodyByName(task.object_body, cup_instance)
+    X_WO = frames.rigid(task.X_WO(t, (scenario.cup.x, scenario.cup.y)))
     if cup == "weld":
         plant.WeldFrames(plant.world_frame(), cup_body.body_frame(), X_WO)
     elif cup == "slide":
-        S = plant.AddFrame(FixedOffsetFrame("cup_slide_origin", plant.world_frame(), frames.rigid(frames.X_WS(t))))
+        S = plant.AddFrame(FixedOffsetFrame("cup_slide_origin", plant.world_frame(), frames.rigid(task.X_WS(t))))
         slider = plant.AddRigidBody("cup_x_slider", cup_instance, SpatialInertia.SolidSphereWithMass(0.01, 0.01))
         plant.AddJoint(PrismaticJoint("cup_x", S, slider.body_frame(), [1.0, 0.0, 0.0]))
         plant.AddJoint(PrismaticJoint("cup_y", slider.body_frame(), cup_body.body_frame(), [0.0, 1.0, 0.0]))
@@ -129,7 +149,15 @@ def AddScene(
             plant.GetJointByName(name).set_default_positions([value])
         for name, q in zip(arm.gripper.finger_joints, arm.gripper.positions(arm.gripper.open)):
             plant.GetJointByName(name).set_default_positions([q])
-    return SceneModels(plant=plant, robot=robot, robot_instances=instances, table=table, cup=cup_instance)
+    return SceneModels(
+        plant=plant,
+        robot=robot,
+        robot_instances=instances,
+        table=table,
+        cup=cup_instance,
+        task=task,
+        obstacles=obstacles,
+    )
 
 
 def MakeSceneDiagram(
@@ -158,6 +186,7 @@ def MakeCollisionChecker(
     *,
     robot: Robot | str | None = None,
     cup: str = "weld",
+    task: Task | str | None = None,
     env_padding: float = 0.0,
     edge_step_size: float = 0.02,
 ) -> tuple[SceneGraphCollisionChecker, SceneModels]:
@@ -170,13 +199,14 @@ def MakeCollisionChecker(
             position on the table top is part of the configuration, at ``models.cup_q``, so
             that each trial can place it; set it far off the table to leave it out).
             Collisions between the sliding cup and the table it stands on are filtered out.
+        task: the task (None: the scenario's).
         env_padding: extra clearance between robot and environment, metres.
         edge_step_size: step when checking edges, in configuration-space units.
     """
     if cup not in ("weld", "slide"):
         raise ValueError(f"cup must be 'weld' or 'slide', not {cup!r}")
     builder = RobotDiagramBuilder(time_step=0.0)
-    models = AddScene(builder.plant(), scenario, robot=robot, cup=cup)
+    models = AddScene(builder.plant(), scenario, robot=robot, cup=cup, task=task)
     builder.plant().Finalize()
     diagram = builder.Build()
     robots = models.robot_instances.all() + ([models.cup] if cup == "slide" else [])
@@ -186,9 +216,10 @@ def MakeCollisionChecker(
     # The checker owns a copy of the diagram; keep the plant handle it uses.
     models.plant = checker.plant()
     if cup == "slide":
-        checker.SetCollisionFilteredBetween(
-            models.plant.GetBodyByName("cup"), models.plant.GetBodyByName("table"), True
-        )
+        plant = models.plant
+        obj = plant.GetBodyByName(models.task.object_body, models.cup)
+        for i in plant.GetBodyIndices(models.table):
+            checker.SetCollisionFilteredBetween(obj, plant.get_body(i), True)
     return checker, models
 
 
@@ -202,13 +233,14 @@ class SceneChecker:
     Args:
         scenario: the scene (its table; the cup's position is per query).
         robot: the robot (None: the B21).
+        task: the task (None: the scenario's).
     """
 
     # Where a cup that is not part of a query is parked, in the table-top frame, metres.
     CUP_AWAY = (50.0, 50.0)
 
-    def __init__(self, scenario: ArplaceScenario, robot: Robot | str | None = None):
-        self.checker, self.models = MakeCollisionChecker(scenario, robot=robot, cup="slide")
+    def __init__(self, scenario: ArplaceScenario, robot: Robot | str | None = None, task: Task | str | None = None):
+        self.checker, self.models = MakeCollisionChecker(scenario, robot=robot, cup="slide", task=task)
         self.robot = self.models.robot
         self._q0 = self.models.robot_positions()
         self._base_q, self._arm_q, self._cup_q = self.models.base_q, self.models.arm_q, self.models.cup_q

@@ -19,7 +19,13 @@ Prints one JSON object:
 specs are uniform in its exploration rectangle, the agreement specs in the inner part of it
 (:func:`regions`: a rule on the rectangle, set before any trial).
 
-Usage: python scripts/bench_trials.py [--quick] [--robot models/robots/NAME.yaml]
+``--task NAME|FILE`` measures the throughput of a task's trials (around its ``object_at``) and,
+in the same run, of the same task with its grasp set cut to its first grasp (a copy of the
+task file with one yaw per family and no single poses):
+``kinematic_trials_per_s_2_workers_first_grasp`` and ``grasp_set_cost`` (how many times slower
+a trial of the whole set is). The agreement sets are the cup's and are left out.
+
+Usage: python scripts/bench_trials.py [--quick] [--robot models/robots/NAME.yaml] [--task NAME]
 """
 
 from __future__ import annotations
@@ -57,14 +63,72 @@ def regions(robot) -> dict:
     }
 
 
-def default_specs(n, rng, robot, cup=(0.0, -0.2), cov=0.0):
+def default_specs(n, rng, robot, cup=(0.0, -0.2), cov=0.0, task: str = ""):
     from arplace_drake.trials import specs_around
 
     (x0, x1), (y0, y1) = regions(robot)["throughput"]
     draws = [(rng.uniform(x0, x1), rng.uniform(y0, y1), int(rng.integers(1 << 30))) for _ in range(n)]
     return specs_around(
-        cup, [d[:2] for d in draws], [d[2] for d in draws], cov=cov, arm=robot.default_arm(), robot=robot.spec_robot
+        cup,
+        [d[:2] for d in draws],
+        [d[2] for d in draws],
+        cov=cov,
+        arm=robot.default_arm(),
+        robot=robot.spec_robot,
+        task=task,
     )
+
+
+def first_grasp_copy(task, folder):
+    """A copy of a task's file and models in ``folder`` whose grasp set is its first grasp only."""
+    import pathlib
+    import shutil
+
+    import yaml
+
+    from arplace_drake.task import load_task
+
+    src = pathlib.Path(task.description.source)
+    for path in task.files:
+        if path.is_relative_to(src.parent):
+            target = pathlib.Path(folder) / path.relative_to(src.parent)
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy(path, target)
+    data = yaml.safe_load(src.read_text())
+    families = data.get("grasps", [{}])
+    if families:
+        first = dict(families[0])
+        lo = first.get("yaw_range", [90, 90])[0]
+        data["grasps"] = [{**first, "count": 1, "yaw_range": [lo, lo]}]
+        data["grasp_poses"] = []
+    else:
+        data["grasp_poses"] = data["grasp_poses"][:1]
+    copy = pathlib.Path(folder) / src.name
+    copy.write_text(yaml.safe_dump(data, sort_keys=False))
+    return load_task(copy)
+
+
+def task_throughput(robot, task_name: str, n: int, seed: int) -> dict:
+    """Trials per second of a task's whole grasp set and of its first grasp alone, 2 workers each."""
+    import tempfile
+
+    from arplace_drake.task import load_task
+    from arplace_drake.trials import run_trials
+
+    task = load_task(task_name)
+    out = {"task": task.name, "grasp_poses": len(task.X_OT)}
+    with tempfile.TemporaryDirectory() as folder:
+        one = first_grasp_copy(task, folder)
+        rates = {}
+        for label, t in (("", task), ("_first_grasp", one)):
+            specs = default_specs(n, np.random.default_rng(seed), robot, task.description.object_at, task=t.spec_name)
+            t0 = time.perf_counter()
+            results = run_trials(specs, workers=2)
+            rates[label] = n / (time.perf_counter() - t0)
+            out[f"kinematic_trials_per_s_2_workers{label}"] = round(rates[label], 1)
+            out[f"outcomes{label}"] = dict(collections.Counter(r.outcome.value for r in results))
+    out["grasp_set_cost"] = round(rates["_first_grasp"] / rates[""], 2)
+    return out
 
 
 def first_trial(robot: str) -> dict:
@@ -99,6 +163,7 @@ def main() -> None:
     ap.add_argument("--agreement-trials", type=int, default=200)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--robot", help="a robot description (default: the B21)")
+    ap.add_argument("--task", help="a task's name or file: its throughput against its first grasp alone")
     args = ap.parse_args()
     import logging
 
@@ -112,6 +177,11 @@ def main() -> None:
     area = regions(robot)
     rng = np.random.default_rng(args.seed)
     out: dict = {"robot": robot.name, "regions": area}
+    if args.task:
+        out.update(task_throughput(robot, args.task, 100 if args.quick else 400, args.seed))
+        json.dump(out, sys.stdout, sort_keys=True)
+        print()
+        return
     out.update(first_trial(args.robot or "b21"))
     n = 100 if args.quick else 400
     specs = default_specs(n, rng, robot)

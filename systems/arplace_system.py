@@ -12,6 +12,7 @@ from arplace_drake.config import ArplaceConfig, TablePose
 from arplace_drake.errors import ArplaceError
 from arplace_drake.learning.arplace_model import ArplaceModel
 from arplace_drake.probability_map import ProbabilityMap, probability_map
+from arplace_drake.task import load_task
 
 log = logging.getLogger(__name__)
 
@@ -43,13 +44,16 @@ class ArplaceSystem(LeafSystem):
     Args:
         model: the ARPLACE model (or a fitted PDM, a one-arm model).
         config: samples, cell size, extent and seed.
-        table: the table's pose in the world (the map's frame depends on it).
+        table: the table's (the task's furniture's) pose in the world (the map's frame depends on it).
+        task: the task the model was learnt for (:func:`arplace_drake.task.load_task` takes it;
+            None: the cup): where its object may stand.
     """
 
-    def __init__(self, model, config: ArplaceConfig | None = None, table: TablePose | None = None):
+    def __init__(self, model, config: ArplaceConfig | None = None, table: TablePose | None = None, task=None):
         super().__init__()
         self.set_name("arplace")  # a readable default name, as Drake's own systems have
         self._model, self._config, self._table = ArplaceModel.of(model), config or ArplaceConfig(), table or TablePose()
+        self._task = load_task(task)
         self._mean = self.DeclareVectorInputPort("cup_mean", 2)
         self._cov = self.DeclareVectorInputPort("cup_covariance", 4)
         depends = {self.input_port_ticket(self._mean.get_index()), self.input_port_ticket(self._cov.get_index())}
@@ -81,7 +85,7 @@ class ArplaceSystem(LeafSystem):
     def _CalcResult(self, context, value) -> None:
         mean, cov = self._mean.Eval(context), np.reshape(self._cov.Eval(context), (2, 2))
         try:
-            value.set_value((probability_map(self._model, mean, cov, self._config, self._table), 1.0))
+            value.set_value((probability_map(self._model, mean, cov, self._config, self._table, self._task), 1.0))
         except (ArplaceError, ValueError, np.linalg.LinAlgError) as e:
             reason = str(e)
             if reason != self._last_reason:

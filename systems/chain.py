@@ -72,7 +72,7 @@ def AddArplaceChain(
         cache_dir: where the robot's capability map is kept, for FIXED's a-priori offset.
     """
     table = scenario.table
-    cam = builder.AddNamedSystem("camera", CupCamera(scenario.camera, table=table))
+    cam = builder.AddNamedSystem("camera", CupCamera(scenario.camera, table=table, task=scenario.task))
     localizer = builder.AddNamedSystem(
         "localizer", CupLocalizer(scenario.prior_mean, scenario.prior_cov, period=period)
     )
@@ -84,11 +84,13 @@ def AddArplaceChain(
         offset = scenario_fixed_offset(scenario, robot, cache_dir=cache_dir)
         fixed_goal = builder.AddNamedSystem(
             "fixed_goal",
-            FixedGoalSelector(table, offset=offset, clearance=robot.edge_clearance, period=selector_period),
+            FixedGoalSelector(
+                table, offset=offset, clearance=robot.edge_clearance, period=selector_period, task=scenario.task
+            ),
         )
         builder.Connect(localizer.GetOutputPort("cup_mean"), fixed_goal.GetInputPort("cup_mean"))
     if model is not None:
-        arplace = builder.AddNamedSystem("arplace", ArplaceSystem(model, scenario.arplace, table))
+        arplace = builder.AddNamedSystem("arplace", ArplaceSystem(model, scenario.arplace, table, scenario.task))
         select = builder.AddNamedSystem("arplace_goal", ArplaceGoalSelector(period=selector_period))
         builder.Connect(localizer.GetOutputPort("cup_mean"), arplace.GetInputPort("cup_mean"))
         builder.Connect(localizer.GetOutputPort("cup_covariance"), arplace.GetInputPort("cup_covariance"))

@@ -9,7 +9,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from arplace_drake import frames
 from arplace_drake.config import TablePose
 from arplace_drake.localization import CameraConfig, make_filter, observation_sigma, observe
-from arplace_drake.table import CUP_HEIGHT, TABLE_HEIGHT
+from arplace_drake.task import load_task
 
 
 class CupCamera(LeafSystem):
@@ -38,13 +38,18 @@ class CupCamera(LeafSystem):
     def __init__(
         self,
         camera: CameraConfig | None = None,
-        cup_height: float = TABLE_HEIGHT + CUP_HEIGHT / 2,
+        cup_height: float | None = None,
         table: TablePose | None = None,
+        task=None,
     ):
         super().__init__()
         self.set_name("cup_camera")  # a readable default name, as Drake's own systems have
         self._camera = camera or CameraConfig()
-        self._cup_height = cup_height
+        self._task = load_task(task)
+        # The cup's (the task object's) centre above the floor, where the camera looks.
+        self._cup_height = (
+            cup_height if cup_height is not None else self._task.surface_height + self._task.object_height / 2
+        )
         self._table = table or TablePose()
         self._true = self.DeclareVectorInputPort("true_cup", 2)
         self._cam = self.DeclareVectorInputPort("camera_position", 3)
@@ -53,7 +58,7 @@ class CupCamera(LeafSystem):
         self.DeclareVectorOutputPort("observation_sigma", 1, self._CalcSigma)
 
     def _sigma(self, context) -> float:
-        p = np.append(frames.table_to_world(self._table, self._true.Eval(context)), self._cup_height)
+        p = np.append(frames.table_to_world(self._table, self._true.Eval(context), self._task.X_FS), self._cup_height)
         return observation_sigma(self._camera, np.linalg.norm(p - self._cam.Eval(context)))
 
     def _CalcObservation(self, context, output: BasicVector) -> None:

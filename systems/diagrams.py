@@ -37,6 +37,7 @@ from arplace_drake.systems.chain import AddArplaceChain, ArplaceChain
 from arplace_drake.systems.episode import EpisodeConfig, EpisodeResult, EpisodeSupervisor
 from arplace_drake.systems.perception import ProbabilityMapVisualizer
 from arplace_drake.systems.station import ArplaceStation, MakeArplaceStation
+from arplace_drake.task import load_task
 from arplace_drake.trials.runner import TrialRunner
 from arplace_drake.trials.spec import Outcome
 from arplace_drake.viz.meshcat import (
@@ -124,9 +125,11 @@ def MakeArplaceEpisode(
     station = MakeArplaceStation(scenario, meshcat)
     builder.AddSystem(station.diagram)
     robot, table = station.robot, scenario.table
-    runner = runner or TrialRunner(table=table, robot=robot, camera=scenario.camera)
+    runner = runner or TrialRunner(table=table, robot=robot, camera=scenario.camera, task=scenario.task)
     if (runner.table.x, runner.table.y, runner.table.yaw) != (table.x, table.y, table.yaw):
         raise ValueError("the runner was built for another table pose")
+    if runner.task.spec_name != load_task(scenario.task).spec_name:
+        raise ValueError(f"the runner was built for task {runner.task.name}, not the scenario's")
     chain = AddArplaceChain(
         builder,
         scenario,
@@ -291,7 +294,7 @@ def SaveEpisodeRecording(episode: ArplaceEpisode, meshcat, path, result: Episode
     if model is not None and result.goals:
         AddProbabilityMapToMeshcat(
             meshcat,
-            probability_map(model, sc.prior_mean, sc.prior_cov, sc.arplace, sc.table),
+            probability_map(model, sc.prior_mean, sc.prior_cov, sc.arplace, sc.table, sc.task),
             goal=result.goals[0],
             goal_radius=radius,
         )

@@ -27,7 +27,6 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from arplace_drake import frames
 from arplace_drake.errors import ConfigError, shown
 from arplace_drake.robot.control import drive_knots, manipulation_knots
-from arplace_drake.table import TABLE_HEIGHT
 from arplace_drake.trials.physics import grasp_outcome_of_poses
 from arplace_drake.trials.planner import Failure
 from arplace_drake.trials.runner import TrialRunner
@@ -147,6 +146,7 @@ class _Memory:
     considered: np.ndarray = None  # the last goal input a replan was decided on
     estimate: np.ndarray = None
     arm: str = ""
+    grasp: int = 0  # the grasp reached: its index in the task's grasp set
     lifted_once: bool = False
     outcome: Outcome | None = None
     detail: str = ""
@@ -185,7 +185,8 @@ class EpisodeSupervisor(LeafSystem):
         self._arms = (
             tuple(self._robot.arm_names()) if config.arm == "either" else (self._robot.default_arm(config.arm),)
         )
-        self._cup = plant.GetBodyByName("cup", models.cup).index()
+        self._task = runner.task
+        self._cup = plant.GetBodyByName(self._task.object_body, models.cup).index()
         # Each arm's TCP: its body and its pose on that body (poses come from the plant's body_poses port).
         self._tcp = {
             a: (
@@ -257,12 +258,12 @@ class EpisodeSupervisor(LeafSystem):
             elif m.phase == Phase.LOOK_AGAIN and t >= m.until - 1e-9:
                 self._reach(context, m, t)
             elif m.phase == Phase.REACH:
-                m.lifted_once |= X_WO.translation()[2] - TABLE_HEIGHT > 0.03
+                m.lifted_once |= X_WO.translation()[2] - self._task.surface_height > 0.03
                 if t >= m.until - 1e-9:
                     body, X_BT = self._tcp[m.arm]
                     X_WT = self._poses.Eval(context)[body] @ X_BT
                     m.outcome, m.detail = grasp_outcome_of_poses(
-                        X_WO, X_WT, self._robot.arms[m.arm].gripper, m.lifted_once
+                        X_WO, X_WT, self._robot.arms[m.arm].gripper, m.lifted_once, self._task, m.grasp
                     )
                     m.phase = Phase.DONE
         except _Failure as f:
@@ -276,7 +277,9 @@ class EpisodeSupervisor(LeafSystem):
             return  # no goal yet: keep looking
         planner = self._planner
         goal = planner.goal_pose(self._goal.Eval(context), self._mean.Eval(context), self._config.heading_offset)
-        cup_xy = frames.world_to_table(self._table, self._poses.Eval(context)[self._cup].translation()[:2])
+        cup_xy = frames.world_to_table(
+            self._table, self._poses.Eval(context)[self._cup].translation()[:2], self._task.X_FS
+        )
         start = x[self._models.base_q] if m.phase == Phase.LOOK else _first_order_hold(m, t)[0][self._local["base"]]
         path = planner.check_goal(goal, cup_xy) or planner.plan_base(start, goal, seed=self._config.seed + m.replans)
         if isinstance(path, Failure):
@@ -342,7 +345,7 @@ class EpisodeSupervisor(LeafSystem):
         if isinstance(reached, Failure):
             m.times, m.knots = _hold(knots[:, -1], times[-1])
             raise _Failure(reached.outcome, reached.detail)
-        m.arm, arm_path = reached.arm, reached.path
+        m.arm, m.grasp, arm_path = reached.arm, reached.grasp, reached.path
         local = self._pd.local[m.arm]
         more_t, more_q = manipulation_knots(self._robot, m.arm, local, knots[:, -1], goal, arm_path, t0=times[-1])
         if times[0] > t:

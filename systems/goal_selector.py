@@ -18,6 +18,7 @@ from arplace_drake.goals import (
     goal_probability,
 )
 from arplace_drake.probability_map import ProbabilityMap
+from arplace_drake.task import load_task
 
 
 class _HeldGoal(LeafSystem):
@@ -163,17 +164,20 @@ class FixedGoalSelector(_HeldGoal):
         offset=FIXED_TUNED_OFFSET,
         clearance: float = FIXED_EDGE_CLEARANCE,
         period: float = 0.05,
+        task=None,
     ):
         super().__init__()
         self._mean = self.DeclareVectorInputPort("cup_mean", 2)
         self._DeclareHeldAnswer(period, 2, (self._mean,))
         self.set_name("fixed_goal_selector")  # a readable default name, as Drake's own systems have
         self._table, self._offset, self._clearance = table or TablePose(), np.asarray(offset, float), clearance
+        self._task = load_task(task)  # its furniture's front edge and support frame (None: the cup's table)
         self._DeclareAnswerOutput("base_goal", (0, 1))
 
     def _Answer(self, context) -> np.ndarray | None:
         mean = self._mean.Eval(context)
-        return fixed_goal(mean, self._table, self._offset, self._clearance) if np.all(np.isfinite(mean)) else None
+        ok = np.all(np.isfinite(mean))
+        return fixed_goal(mean, self._table, self._offset, self._clearance, self._task) if ok else None
 
 
 class PoseGoalSelector(LeafSystem):

@@ -62,6 +62,10 @@ def test_the_wheel_holds_the_models_robots_and_markers(dist):
         assert f"arplace_drake/models/robots/{robot.name}" in names
     for urdf in (ROOT / "models").glob("*.urdf"):
         assert f"arplace_drake/models/{urdf.name}" in names
+    tasks = sorted((ROOT / "models" / "tasks").glob("*.*"))
+    assert len(tasks) >= 12  # four task files and their models
+    for f in tasks:
+        assert f"arplace_drake/models/tasks/{f.name}" in names
     assert {
         "arplace_drake/py.typed",
         "arplace_drake/models/package.xml",

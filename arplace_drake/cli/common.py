@@ -43,6 +43,53 @@ def add_scenario_arg(p: argparse.ArgumentParser) -> None:
     )
 
 
+def add_task_arg(p: argparse.ArgumentParser) -> None:
+    """The --task option."""
+    p.add_argument(
+        "--task",
+        default=None,
+        metavar="YAML",
+        help="the task: a task file of your own (models/tasks/*.yaml shows how) or a built-in's name: cup "
+        "(the paper's, the default), bottle_counter, bowl_coffee_table, box_shelf; it replaces the scenario's",
+    )
+
+
+def task_of(args, scenario=None):
+    """The task --task names, else the scenario's, else the cup (a ConfigError naming the file and field)."""
+    from arplace_drake.task import load_task
+
+    if getattr(args, "task", None):
+        return load_task(args.task)
+    return load_task(scenario.task if scenario is not None else None)
+
+
+def scenario_of(args, robot):
+    """The --scenario (or the default scene) with the --task in it, checked.
+
+    The task's object stands at its ``object_at`` unless a --scenario places it; it must lie on the
+    support surface, and the robot's start clear of the furniture and the obstacles.
+    """
+    import dataclasses
+
+    from arplace_drake.config import CupOnTable
+    from arplace_drake.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario, robot=robot)
+    if not getattr(args, "task", None):
+        return scenario
+    task = task_of(args)
+    cup = scenario.cup if args.scenario is not None else CupOnTable(*task.description.object_at)
+    scenario = dataclasses.replace(scenario.with_task(task), cup=cup)
+    where = args.scenario or "the default scenario"
+    try:
+        scenario.check_task(task)
+    except Exception as e:
+        raise type(e)(f"{where} with --task {args.task}: {e}") from None
+    s = scenario.robot_start
+    robot.check_start(scenario.table, (s.x, s.y, s.theta), f"{where}: robot_start", task=task)
+    return scenario
+
+
 def add_cov_arg(p: argparse.ArgumentParser) -> None:
     """The --cov option (the same default in every command)."""
     p.add_argument(
@@ -116,7 +163,7 @@ def load_robot_arg(args):
 
 
 def add_run_options(p: argparse.ArgumentParser) -> None:
-    """The options of every experiment run: profile, seed, output folder, workers, robot, output."""
+    """The options of every experiment run: profile, seed, output folder, workers, robot, task, output."""
     p.add_argument(
         "--profile",
         choices=["tiny", "demo", "full"],
@@ -134,6 +181,7 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
     add_cache_dir(p)
     add_trial_cache_arg(p)
     add_robot_arg(p)
+    add_task_arg(p)
     p.add_argument("-q", "--quiet", action="store_true", help="no progress output")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     add_meshcat_host(p)
@@ -160,6 +208,7 @@ def run_settings(args):
         cache_dir=args.cache_dir,
         trial_cache=not args.no_trial_cache,
         stages=planned_stages(command, robot),
+        task=task_of(args),
     )
 
 

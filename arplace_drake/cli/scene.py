@@ -12,8 +12,10 @@ from arplace_drake.cli.common import (
     add_pdm_arg,
     add_robot_arg,
     add_scenario_arg,
+    add_task_arg,
     load_robot_arg,
     pdm_of,
+    scenario_of,
 )
 
 
@@ -28,6 +30,7 @@ def add_parser(sub) -> None:
         formatter_class=HelpFormatter,
     )
     add_scenario_arg(p)
+    add_task_arg(p)
     add_robot_arg(p)
     p.add_argument("--html", type=pathlib.Path, default=pathlib.Path("out/scene.html"), help="the HTML file written")
     add_pdm_arg(p, "the ARPLACE model whose map of the scenario's cup (and its goal) is drawn on the floor")
@@ -45,15 +48,16 @@ def _scene(args) -> int:
     from arplace_drake.files import check_output_file
     from arplace_drake.goals import arplace_goal
     from arplace_drake.probability_map import probability_map
-    from arplace_drake.scenario import load_scenario
     from arplace_drake.viz.meshcat import RecordSceneHtml
 
     robot = load_robot_arg(args)
-    scenario = load_scenario(args.scenario, robot=robot)
+    scenario = scenario_of(args, robot)
     check_output_file(args.html, "--html page")
     grid = None
     if not args.no_map:
         try:
+            if scenario.task and args.pdm is None:
+                raise CliError(f"the shipped and default models are the cup's, not task {scenario.task}'s; give --pdm")
             model = pdm_of(args, robot)
         except CliError as e:  # no --pdm, no out/pdm.npz, no shipped model
             print(f"arplace scene: no map drawn: {e}", file=sys.stderr)

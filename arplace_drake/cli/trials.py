@@ -14,6 +14,7 @@ from arplace_drake.cli.common import (
     add_pdm_arg,
     add_robot_arg,
     add_scenario_arg,
+    add_task_arg,
     add_trial_cache_arg,
     finite_float,
     load_robot_arg,
@@ -21,6 +22,7 @@ from arplace_drake.cli.common import (
     positive_int,
     print_json,
     seed,
+    task_of,
     timeout,
     workers,
 )
@@ -30,6 +32,7 @@ TRIAL_EPILOG = """examples:
   arplace trial --goal 0.05 -0.8 --cup 0.1 -0.2 --cov 0.01 --seed 3 --json
   arplace trial --goal 0.05 -0.8 --judge physics --show out/trial.html
   arplace trial --goal -0.2 -0.75 --cov 0.01 --show out/trial.html --pdm out/pdm.npz   the map underneath
+  arplace trial --task bottle_counter --goal 0.3 -0.75 --show out/bottle.html   another task (models/tasks/)
 """
 
 # collect --random's rectangle for the B21 (dx0, dx1, dy0, dy1), metres.
@@ -83,6 +86,7 @@ def add_parser(sub) -> None:
     )
     add_robot_arg(t)
     add_scenario_arg(t)
+    add_task_arg(t)
     t.add_argument(
         "--judge",
         choices=["kinematic", "physics"],
@@ -120,6 +124,7 @@ def add_parser(sub) -> None:
     c.add_argument("--arm", default="", help="the grasping arm (empty: the robot's first)")
     add_robot_arg(c)
     add_scenario_arg(c)
+    add_task_arg(c)
     c.add_argument(
         "--judge",
         choices=["kinematic", "physics"],
@@ -157,25 +162,28 @@ def _belief_args(p) -> None:
         nargs=2,
         default=None,
         metavar=("X", "Y"),
-        help="believed cup (x, y) in the table-top frame S, m (none given: the scenario's cup, "
-        "0 -0.2 in the built-in scene)",
+        help="believed cup (the task's object) (x, y) in the support frame S, m (none given: the scenario's "
+        "cup, else the task's object_at: 0 -0.2 for the cup)",
     )
     add_cov_arg(p)
 
 
-def _scene_of(args, robot) -> tuple[list, dict]:
-    """The believed cup and the spec fields a --scenario sets (its table and the robot's start).
+def _scene_of(args, robot) -> tuple[list, dict, object]:
+    """The believed cup, the spec fields a --scenario sets (its table and the robot's start), the task.
 
     Without --scenario the specs keep their defaults (and so the ids of trials stored before).
     """
     from arplace_drake.scenario import load_scenario
 
     if args.scenario is None:
-        return list(args.cup or (0.0, -0.2)), {}
+        task = task_of(args)
+        return list(args.cup or task.description.object_at), {}, task
     sc = load_scenario(args.scenario, robot=robot)
-    cup = list(args.cup) if args.cup else [sc.cup.x, sc.cup.y]
+    task = task_of(args, sc)
+    cup = list(args.cup) if args.cup else ([sc.cup.x, sc.cup.y] if not args.task else task.description.object_at)
     s = sc.robot_start
-    return cup, {"table": sc.table, "start": [s.x, s.y, s.theta]}
+    robot.check_start(sc.table, (s.x, s.y, s.theta), f"{args.scenario}: robot_start", task=task)
+    return cup, {"table": sc.table, "start": [s.x, s.y, s.theta]}, task
 
 
 def _trial(args) -> int:
@@ -186,7 +194,7 @@ def _trial(args) -> int:
 
     robot = load_robot_arg(args)
     arm = args.arm if args.arm == "either" else robot.default_arm(args.arm)
-    cup, where = _scene_of(args, robot)
+    cup, where, task = _scene_of(args, robot)
     spec = TrialSpec(
         cup_mean=cup,
         cup_cov=[args.cov, 0.0, 0.0, args.cov],
@@ -197,16 +205,19 @@ def _trial(args) -> int:
         judge=args.judge,
         seed=args.seed,
         robot=robot.spec_robot,
+        task=task.spec_name,
         **where,
     )
     model = None
     if args.show:
         check_output_file(args.show, "--show recording")
         try:
+            if task.spec_name and args.pdm is None:
+                raise CliError(f"the shipped and default models are the cup's, not task {task.name}'s; give --pdm")
             model = pdm_of(args, robot, quiet=args.json)
         except CliError as e:  # no --pdm, no out/pdm.npz, no shipped model
             print(f"arplace trial: the recording has no map: {e}", file=sys.stderr)
-    result = TrialRunner(robot=robot, table=spec.table).run(spec)
+    result = TrialRunner(robot=robot, table=spec.table, task=task).run(spec)
     if args.show:
         import numpy as np
 
@@ -260,7 +271,7 @@ def _collect(args) -> int:
         if not (dx0 < dx1 and dy0 < dy1):
             raise ConfigError(f"--rect {dx0:g} {dx1:g} {dy0:g} {dy1:g}: give DX0 < DX1 and DY0 < DY1")
         offsets = rng.uniform([dx0, dy0], [dx1, dy1], size=(args.random, 2))
-        cup, where = _scene_of(args, robot)
+        cup, where, task = _scene_of(args, robot)
         specs = specs_around(
             cup,
             offsets,
@@ -270,6 +281,7 @@ def _collect(args) -> int:
             arm=robot.default_arm(args.arm),
             robot=robot.spec_robot,
             table=where.get("table"),
+            task=task.spec_name,
         )
         if "start" in where:
             specs = [dataclasses.replace(s, start=where["start"]) for s in specs]

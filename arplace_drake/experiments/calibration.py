@@ -24,7 +24,7 @@ import numpy as np
 from arplace_drake.config import ArplaceConfig
 from arplace_drake.experiments.common import RunSettings, run_stored
 from arplace_drake.experiments.model import belief_map, calibration_trials, specs_at
-from arplace_drake.experiments.table2 import TABLE2_CUPS, TABLE2_VARIANCES
+from arplace_drake.experiments.table2 import TABLE2_VARIANCES
 from arplace_drake.goals import arplace_goal, goal_probability
 from arplace_drake.learning.arplace_model import ArplaceModel
 from arplace_drake.learning.calibration import expected_calibration_error, reliability
@@ -137,19 +137,18 @@ def _checks(predicted, outcome, variance, seed: int) -> dict:
 def _table2_cells(model: ArplaceModel, run: RunSettings, configs: dict, per_cell: int, tag: str) -> list[dict]:
     """Each map's goal for Table II's cups and covariances: reported against realized, per_cell trials each."""
     plans, specs = [], []
-    for ci, cup in enumerate(TABLE2_CUPS):
+    for ci, cup in enumerate(run.test_positions):
         for vi, var in enumerate(TABLE2_VARIANCES):
             cell = ci * len(TABLE2_VARIANCES) + vi
             row = {"cup": cup, "covariance": var}
             for k, name in enumerate(MAPS):
-                grid = belief_map(model, cup, var, configs[name])
+                grid = belief_map(model, cup, var, configs[name], task=run.task)
                 goal = arplace_goal(grid)
                 row[f"{name}_goal"] = [round(float(v), 4) for v in goal]
                 row[f"{name}_reported"] = round(goal_probability(grid, goal), 4)
                 row[f"{name}_clipped_share"] = round(float(grid.clipped_share), 3)
-                specs += specs_at(
-                    cup, var, goal, trial_seeds("calibration", run.seed, per_cell, block=10 + 2 * cell + k), run.robot
-                )
+                seeds = trial_seeds("calibration", run.seed, per_cell, block=10 + 2 * cell + k)
+                specs += specs_at(cup, var, goal, seeds, run.robot, run.task.spec_name)
             plans.append(row)
     ok = np.array([r.success for r in run_stored(specs, run, run.tag(tag))], float)
     ok = ok.reshape(len(plans), len(MAPS), per_cell)

@@ -15,6 +15,7 @@ from arplace_drake.errors import ArplaceError, ConfigError
 from arplace_drake.exploration import ExplorationConfig
 from arplace_drake.files import child_path
 from arplace_drake.robot import Robot, load_robot
+from arplace_drake.task import Task, load_task
 from arplace_drake.trials.cache import open_trial_cache
 from arplace_drake.trials.executor import run_trials
 from arplace_drake.trials.spec import Outcome, TrialResult, TrialSpec
@@ -52,10 +53,13 @@ class RunSettings:
     trial_cache: bool = True
     # The stages the command runs (planned_stages), for "[k/n]" on each progress line; 0: uncounted.
     stages: int = 0
+    # The task (anything arplace_drake.task.load_task takes; None: the paper's cup on its table).
+    task: Task | str | None = None
 
     def __post_init__(self):
         self.out_dir = pathlib.Path(self.out_dir)
         self.robot = load_robot(self.robot)
+        self.task = load_task(self.task)
         self._stage, self._map_stage = 0, None
         self._marks: list = []  # (stage label, wall clock, CPU-seconds) at each stage's start
 
@@ -79,8 +83,19 @@ class RunSettings:
         ]
 
     def tag(self, name: str) -> str:
-        """A store tag for the run's robot: the name itself for the B21, else with the robot's name."""
-        return name if self.robot.is_default else f"{name}-{self.robot.name}"
+        """A store tag for the run's robot and task: the name itself for the B21 and the cup, else with theirs."""
+        name = name if self.robot.is_default else f"{name}-{self.robot.name}"
+        return name if self.task.spec_name == "" else f"{name}-{self.task.name}"
+
+    @property
+    def task_positions(self) -> list[list[float]]:
+        """The task's training positions of the object (the paper's 12 cups for the cup)."""
+        return [list(map(float, p)) for p in self.task.description.positions]
+
+    @property
+    def test_positions(self) -> list[list[float]]:
+        """The task's Table II positions of the object, off the training grid."""
+        return [list(map(float, p)) for p in self.task.description.test_positions]
 
     def capmap_path(self, arm: str = "") -> pathlib.Path:
         """Where the capability map of the robot's arm lives in the output folder.

@@ -20,7 +20,6 @@ from arplace_drake import frames
 from arplace_drake.config import ArplaceConfig, TablePose
 from arplace_drake.experiments.common import RunSettings, run_stored
 from arplace_drake.experiments.model import specs_at
-from arplace_drake.experiments.table2 import TABLE2_CUPS
 from arplace_drake.goals import arplace_goal, fixed_goal
 from arplace_drake.learning.arplace_model import ArplaceModel
 from arplace_drake.probability_map import probability_map
@@ -61,20 +60,20 @@ def run_fixed_sweep(
     if not run.robot.is_default:  # the profile's depths are the B21's; another robot's span its rectangle
         lower, upper = run.exploration().lower, run.exploration().upper
         depths = np.linspace(-upper[1], -lower[1], len(depths))
-    table = TablePose()
+    table, task, cups = TablePose(), run.task, run.test_positions
     specs, arplace_goals = [], {}
-    for ci, cup in enumerate(TABLE2_CUPS):
+    for ci, cup in enumerate(cups):
         for vi, var in enumerate(SWEEP_VARIANCES):
             seeds = trial_seeds("sweep", run.seed, n, block=ci * len(SWEEP_VARIANCES) + vi)
-            grid = probability_map(model, cup, np.diag([var, var]), ArplaceConfig(random_seed=run.seed), table)
+            grid = probability_map(model, cup, np.diag([var, var]), ArplaceConfig(random_seed=run.seed), table, task)
             arplace_goals[(ci, vi)] = arplace_goal(grid)
-            specs += specs_at(cup, var, arplace_goals[(ci, vi)], seeds, run.robot)
+            specs += specs_at(cup, var, arplace_goals[(ci, vi)], seeds, run.robot, task.spec_name)
             for depth in depths:
                 for lateral in laterals:
-                    goal = frames.X_WO(table, (cup[0] + lateral, cup[1] - depth))[:2, 3]
-                    specs += specs_at(cup, var, goal, seeds, run.robot)
+                    goal = task.X_WO(table, (cup[0] + lateral, cup[1] - depth))[:2, 3]
+                    specs += specs_at(cup, var, goal, seeds, run.robot, task.spec_name)
     ok = np.array([r.success for r in run_stored(specs, run, run.tag(f"sweep-{run.profile}"))], float)
-    ok = ok.reshape(len(TABLE2_CUPS), len(SWEEP_VARIANCES), 1 + len(depths) * len(laterals), n)
+    ok = ok.reshape(len(cups), len(SWEEP_VARIANCES), 1 + len(depths) * len(laterals), n)
     rates = ok.mean(axis=(0, 3))  # over the cups and trials: (covariances, 1 + offsets)
     rows, summary_by_var, grids = [], [], {}
     for vi, var in enumerate(SWEEP_VARIANCES):
@@ -88,7 +87,7 @@ def run_fixed_sweep(
                         "depth": round(float(depth), 3),
                         "lateral": round(float(lateral), 3),
                         "success_rate": round(float(grid_rates[a, b]), 4),
-                        "trials": n * len(TABLE2_CUPS),
+                        "trials": n * len(cups),
                     }
                 )
         best = np.unravel_index(int(np.argmax(grid_rates)), grid_rates.shape)
@@ -102,13 +101,13 @@ def run_fixed_sweep(
                 "arplace_minus_best_fixed": round(arp - float(grid_rates[best]), 4),
                 "share_of_offsets_arplace_beats": round(float(np.mean(grid_rates < arp)), 3),
                 "offsets": int(grid_rates.size),
-                "trials_per_offset": n * len(TABLE2_CUPS),
+                "trials_per_offset": n * len(cups),
             }
         )
     summary = {
         "profile": run.profile,
         "seed": run.seed,
-        "cups": TABLE2_CUPS,
+        "cups": cups,
         "rows": rows,
         "summary": summary_by_var,
         "fixed_offset": None if fixed_offset is None else [round(float(v), 4) for v in fixed_offset],
@@ -120,17 +119,16 @@ def run_fixed_sweep(
                 float(
                     cup[1]
                     - frames.world_to_table(
-                        table, fixed_goal(cup, table, fixed_offset, run.robot.edge_clearance)[None]
+                        table, fixed_goal(cup, table, fixed_offset, run.robot.edge_clearance, task)[None], task.X_FS
                     )[0, 1]
                 ),
                 3,
             )
-            for cup in TABLE2_CUPS
+            for cup in cups
         ],
         "fixed_tuned_offset": None if fixed_tuned_offset is None else [float(v) for v in fixed_tuned_offset],
         "arplace_goals": {
-            f"{TABLE2_CUPS[c]} C={SWEEP_VARIANCES[v]}": [round(float(x), 4) for x in g]
-            for (c, v), g in arplace_goals.items()
+            f"{cups[c]} C={SWEEP_VARIANCES[v]}": [round(float(x), 4) for x in g] for (c, v), g in arplace_goals.items()
         },
     }
     return FixedSweepResult(summary=summary, grids=grids)

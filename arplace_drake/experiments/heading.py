@@ -14,13 +14,14 @@ import dataclasses
 
 import numpy as np
 
-from arplace_drake import exploration, frames
+from arplace_drake import exploration
 from arplace_drake.experiments.common import RunSettings, fisher, run_stored
 from arplace_drake.goals import fixed_goal
 from arplace_drake.learning.pose_svm import PoseSvm
 from arplace_drake.learning.rbf import BoundaryError
 from arplace_drake.packages import models_dir
 from arplace_drake.scenario import ArplaceScenario, load_scenario
+from arplace_drake.task import load_task
 from arplace_drake.trials.seeds import trial_seeds
 from arplace_drake.trials.spec import TrialSpec, specs_around
 
@@ -50,11 +51,16 @@ def run_heading(run: RunSettings, *, scenario: ArplaceScenario | None = None) ->
 
     Args:
         run: profile, seed, folders.
-        scenario: an ArplaceScenario (default: ``models/scenarios/far_cup.yaml``, a cup 40 cm from the edge).
+        scenario: an ArplaceScenario (default: ``models/scenarios/far_cup.yaml``, a cup 40 cm from the
+            edge; for another task of the run, its training position farthest from the front edge).
     """
     run.check_profile(HEADING_PROFILES)
-    if scenario is None:
+    if scenario is None and run.task.spec_name:
+        far = max(run.task_positions, key=lambda p: p[1])
+        scenario = load_scenario(robot=run.robot).with_task(run.task).with_cup(far)
+    elif scenario is None:
         scenario = load_scenario(models_dir() / "scenarios" / "far_cup.yaml", robot=run.robot)
+    task = load_task(scenario.task)
     n_train, n_eval = HEADING_PROFILES[run.profile]
     cup, table = [scenario.cup.x, scenario.cup.y], scenario.table
     config = run.exploration()
@@ -71,6 +77,7 @@ def run_heading(run: RunSettings, *, scenario: ArplaceScenario | None = None) ->
             table=table,
             arm=arm,
             robot=robot,
+            task=task.spec_name,
         )
         specs += [dataclasses.replace(s, heading_offset=float(h)) for s, h in zip(base, heading[name])]
     results = run_stored(specs, run, run.tag(f"heading-{run.profile}"))
@@ -78,8 +85,8 @@ def run_heading(run: RunSettings, *, scenario: ArplaceScenario | None = None) ->
         "facing": np.array([r.success for r in results[:n_train]]),
         "free": np.array([r.success for r in results[n_train:]]),
     }
-    o = frames.X_WO(table, cup)[:2, 3]
-    R = frames.X_WS(table)[:2, :2]
+    o = task.X_WO(table, cup)[:2, 3]
+    R = task.X_WS(table)[:2, :2]
     goals, models = {}, {}
     for name, headings in (("facing", [0.0]), ("free", np.arange(HEADING_RANGE[0], HEADING_RANGE[1] + 1e-9, 0.05))):
         X = np.column_stack([rel[name], heading[name]])
@@ -95,7 +102,7 @@ def run_heading(run: RunSettings, *, scenario: ArplaceScenario | None = None) ->
         except BoundaryError:  # every training trial had the same outcome
             none = not ok[name].any()
             goals[name] = {
-                "goal": fixed_goal(cup, table).round(4).tolist(),
+                "goal": fixed_goal(cup, table, task=task).round(4).tolist(),
                 "heading_offset": 0.0,
                 "decision": None,
                 "rule": f"FIXED (no training trial {'succeeded' if none else 'failed'})",
@@ -113,6 +120,7 @@ def run_heading(run: RunSettings, *, scenario: ArplaceScenario | None = None) ->
                 arm=arm,
                 seed=s,
                 robot=robot,
+                task=task.spec_name,
             )
             for s in trial_seeds("heading", run.seed, n_eval, block=k, part=1)
         ]

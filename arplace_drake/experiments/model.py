@@ -49,9 +49,11 @@ def random_beliefs(pdm: PointDistributionModel, n: int, rng: np.random.Generator
     return out
 
 
-def belief_map(model, cup, var: float, config: ArplaceConfig, table: TablePose | None = None) -> ProbabilityMap:
-    """The map of a belief (cup mean, isotropic variance)."""
-    return probability_map(model, cup, np.diag([var, var]), config, table)
+def belief_map(
+    model, cup, var: float, config: ArplaceConfig, table: TablePose | None = None, task=None
+) -> ProbabilityMap:
+    """The map of a belief (cup mean, isotropic variance) of a task (None: the cup)."""
+    return probability_map(model, cup, np.diag([var, var]), config, table, task)
 
 
 def random_goal(grid: ProbabilityMap, cup, rng: np.random.Generator, rect: exploration.ExplorationConfig) -> np.ndarray:
@@ -66,8 +68,11 @@ def random_goal(grid: ProbabilityMap, cup, rng: np.random.Generator, rect: explo
     return support[rng.integers(len(support))] + rng.uniform(-0.5, 0.5, 2) * grid.cell_size
 
 
-def specs_at(cup, var: float, goal, seeds, robot: Robot | None = None) -> list[TrialSpec]:
-    """Trial specs of one belief and goal, one per seed (kinematic judge, the robot's first arm; None: the B21)."""
+def specs_at(cup, var: float, goal, seeds, robot: Robot | None = None, task: str = "") -> list[TrialSpec]:
+    """Trial specs of one belief and goal, one per seed (kinematic judge, the robot's first arm; None: the B21).
+
+    ``task`` is the specs' task ("": the cup).
+    """
     robot = robot or load_robot()
     return [
         TrialSpec(
@@ -77,6 +82,7 @@ def specs_at(cup, var: float, goal, seeds, robot: Robot | None = None) -> list[T
             seed=s,
             arm=robot.default_arm(),
             robot=robot.spec_robot,
+            task=task,
         )
         for s in seeds
     ]
@@ -118,16 +124,16 @@ def calibration_trials(
     cells, goals, specs = [], [], []
     cell_seeds = trial_seeds("calibration", run.seed, n_cells, block=2 * part)
     for (cup, var), seed in zip(cell_beliefs, cell_seeds):
-        grid = belief_map(model, cup, var, config)
+        grid = belief_map(model, cup, var, config, task=run.task)
         goal = random_goal(grid, cup, rng, rect)
         cells.append((grid, goal, cup, var))
-        specs += specs_at(cup, var, goal, [seed], run.robot)
+        specs += specs_at(cup, var, goal, [seed], run.robot, run.task.spec_name)
     goal_seeds = trial_seeds("calibration", run.seed, n_beliefs * per_goal, block=2 * part + 1)
     for b, (cup, var) in enumerate(goal_beliefs):
-        grid = belief_map(model, cup, var, config)
+        grid = belief_map(model, cup, var, config, task=run.task)
         goal = arplace_goal(grid)
         goals.append((grid, goal, cup, var))
-        specs += specs_at(cup, var, goal, goal_seeds[b * per_goal : (b + 1) * per_goal], run.robot)
+        specs += specs_at(cup, var, goal, goal_seeds[b * per_goal : (b + 1) * per_goal], run.robot, run.task.spec_name)
     ok = np.array([r.success for r in run_stored(specs, run, run.tag(tag))], float)
     rates = ok[n_cells:].reshape(n_beliefs, per_goal).mean(axis=1) if n_beliefs else []
     return {

@@ -17,15 +17,13 @@ import dataclasses
 
 import numpy as np
 
-from arplace_drake import exploration, frames
+from arplace_drake import exploration
 from arplace_drake.capability_map import CapabilityMap
 from arplace_drake.config import TablePose
 from arplace_drake.experiments.common import RunSettings, run_stored
-from arplace_drake.grasp import SideGrasp
 from arplace_drake.humans import DemonstrationConfig, HumanPlaceModel, simulate
 from arplace_drake.learning.rbf import fit_or_constant
 from arplace_drake.learning.svm_boundary import PAPER, SvmBoundary
-from arplace_drake.table import training_tasks
 from arplace_drake.trials.seeds import trial_seeds
 from arplace_drake.trials.spec import TrialSpec, specs_around
 
@@ -64,13 +62,16 @@ class Table1Result:
         return self.summary["tasks"]
 
 
-def task_specs(rel, cup, seeds, *, arm: str = "right", heading_offset: float = 0.0, robot: str = "") -> list[TrialSpec]:
+def task_specs(
+    rel, cup, seeds, *, arm: str = "right", heading_offset: float = 0.0, robot: str = "", task: str = ""
+) -> list[TrialSpec]:
     """Trial specs around a cup.
 
     Trial specs at base positions rel (N, 2) relative to the believed cup, facing it
-    (turned by heading_offset), one seed each, for the arm of the robot (a spec's ``robot``).
+    (turned by heading_offset), one seed each, for the arm of the robot (a spec's ``robot``)
+    and the task (a spec's ``task``: "" for the cup).
     """
-    specs = specs_around(cup, rel, seeds, arm=arm, robot=robot)
+    specs = specs_around(cup, rel, seeds, arm=arm, robot=robot, task=task)
     return [dataclasses.replace(s, heading_offset=heading_offset) for s in specs] if heading_offset else specs
 
 
@@ -117,9 +118,9 @@ def run_table1(
     arm = run.robot.default_arm(arm)
     cmap = capmap or run.capmap(arm)
     if human_model is None:
-        demos = simulate(DemonstrationConfig(random_seed=run.seed))
+        demos = simulate(DemonstrationConfig.for_task(run.task, random_seed=run.seed))
         human_model = HumanPlaceModel().fit(demos.tracks, demos.events)
-    tasks = training_tasks()
+    tasks = run.task_positions
     rng = np.random.default_rng(run.seed)
     train_rel = [exploration.uniform(n_train, config, rng) for _ in tasks]
     test_rel = [exploration.uniform(n_test, config, rng) for _ in tasks]
@@ -133,6 +134,7 @@ def run_table1(
                 arm=arm,
                 heading_offset=heading_offset,
                 robot=run.robot.spec_robot,
+                task=run.task.spec_name,
             )
     tag = run.tag(
         f"table1-{run.profile}"
@@ -147,13 +149,12 @@ def run_table1(
     test_ok = [
         np.array([r.success for r in results[k * per_task + n_train : (k + 1) * per_task]]) for k in range(len(tasks))
     ]
-    grasp = SideGrasp()
     X_BA_arm = run.robot.arm(arm).X_BA
 
     def reachable_for(cup):
-        X_WO = frames.X_WO(TablePose(), cup)
+        X_WO = run.task.X_WO(TablePose(), cup)
         return lambda rel: cmap.reachable_from_bases(
-            X_WO[:2, 3] + np.asarray(rel), X_WO, X_BA_arm, grasp.X_OT(), mode="position", heading_offset=heading_offset
+            X_WO[:2, 3] + np.asarray(rel), X_WO, X_BA_arm, run.task.X_OT, mode="position", heading_offset=heading_offset
         )
 
     cv = cross_validate_sigma(list(zip(train_rel, train_ok)), seed=run.seed)
@@ -210,6 +211,7 @@ def run_table1(
     summary = {
         "profile": run.profile,
         "seed": run.seed,
+        "task": run.task.name,
         "arm": arm,
         "heading_offset": heading_offset,
         "rows": rows,

@@ -53,7 +53,6 @@ from arplace_drake.learning.pdm import PointDistributionModel
 from arplace_drake.learning.rbf import fit_or_constant
 from arplace_drake.learning.svm_boundary import SvmBoundary
 from arplace_drake.probability_map import ProbabilityMap, probability_map
-from arplace_drake.table import training_tasks
 from arplace_drake.trials.seeds import trial_seeds
 from arplace_drake.trials.spec import TrialSpec
 
@@ -114,7 +113,8 @@ def choose_turn(run: RunSettings) -> dict:
     same uniform base samples (Table I's training budget) tried at each of TURN_CANDIDATES.
     """
     n_train, _ = PROFILES[run.profile]
-    cup = training_tasks()[5]
+    positions = run.task_positions
+    cup = positions[min(5, len(positions) - 1)]
     rel = exploration.uniform(n_train, run.exploration(), np.random.default_rng(run.seed + 5))
     specs = []
     for j, h in enumerate(TURN_CANDIDATES):
@@ -125,6 +125,7 @@ def choose_turn(run: RunSettings) -> dict:
             heading_offset=h,
             arm=run.robot.default_arm(),
             robot=run.robot.spec_robot,
+            task=run.task.spec_name,
         )
     ok = np.array([r.success for r in run_stored(specs, run, run.tag(f"turn-{run.profile}"))])
     share = ok.reshape(len(TURN_CANDIDATES), n_train).mean(axis=1)
@@ -170,7 +171,8 @@ def run_table2(
     boundaries = boundaries_from_table1(t1)
     model = model or fit_arplace_model(run, t1)
     cmap = capmap or run.capmap()
-    fixed_offset, fixed_info = robot_fixed_offset(cmap, run.robot)
+    task, cups = run.task, run.test_positions
+    fixed_offset, fixed_info = robot_fixed_offset(cmap, run.robot, task=task)
     pdm_left = both_arms = None
     if "arplace_both_arms" in strategies:
         t1_left = run_table1(run, human_model=t1.human_model, arm=arms[1])
@@ -181,14 +183,14 @@ def run_table2(
     pdm_turned = PointDistributionModel().fit(boundaries_from_table1(t1_turned), t1.tasks)
     config, table = ArplaceConfig(random_seed=run.seed), TablePose()
     cells, specs, maps, maps_both = [], [], {}, {}
-    for ci, cup in enumerate(TABLE2_CUPS):
+    for ci, cup in enumerate(cups):
         for vi, var in enumerate(TABLE2_VARIANCES):
             cov = np.diag([var, var])
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # far draws are clipped to the training range
-                grid = probability_map(model, cup, cov, config, table)
-                both = probability_map(both_arms, cup, cov, config, table) if both_arms else None
-                turned = probability_map(pdm_turned, cup, cov, config, table)
+                grid = probability_map(model, cup, cov, config, table, task)
+                both = probability_map(both_arms, cup, cov, config, table, task) if both_arms else None
+                turned = probability_map(pdm_turned, cup, cov, config, table, task)
             maps[(tuple(cup), float(var))] = grid
             if both is not None:
                 maps_both[(tuple(cup), float(var))] = both
@@ -196,9 +198,21 @@ def run_table2(
             # (map, goal, arm, heading, chosen by that map's selector)
             plans = {
                 "arplace": (grid, arplace_goal(grid), first, 0.0, True),
-                "fixed": (grid, fixed_goal(cup, table, fixed_offset, run.robot.edge_clearance), first, 0.0, False),
-                "fixed_tuned": (grid, fixed_goal(cup, table, FIXED_TUNED_OFFSET), first, 0.0, False),
-                "reachability_only": (grid, reachability_goal(cmap, run.robot, cup, table)[0], first, 0.0, False),
+                "fixed": (
+                    grid,
+                    fixed_goal(cup, table, fixed_offset, run.robot.edge_clearance, task),
+                    first,
+                    0.0,
+                    False,
+                ),
+                "fixed_tuned": (grid, fixed_goal(cup, table, FIXED_TUNED_OFFSET, task=task), first, 0.0, False),
+                "reachability_only": (
+                    grid,
+                    reachability_goal(cmap, run.robot, cup, table, task=task)[0],
+                    first,
+                    0.0,
+                    False,
+                ),
                 "arplace_both_arms": (both, arplace_goal(both) if both else None, "either", 0.0, True),
                 "arplace_turned": (turned, arplace_goal(turned), first, h, True),
             }
@@ -231,6 +245,7 @@ def run_table2(
                         heading_offset=heading,
                         seed=s,
                         robot=run.robot.spec_robot,
+                        task=task.spec_name,
                     )
                     for s in seeds
                 ]
@@ -244,15 +259,16 @@ def run_table2(
         rows.append(
             {**cell, "trials": len(ok), "successes": int(sum(ok)), "success_rate": round(float(np.mean(ok)), 3)}
         )
-    pairs, summary = _tests(rows, strategies)
+    pairs, summary = _tests(rows, strategies, cups)
     gen = generalisation(t1, run)
     result = {
         "profile": run.profile,
         "judge": judge,
         "seed": run.seed,
         "robot": run.robot.name,
+        "task": task.name,
         "strategies": list(strategies),
-        "cups": TABLE2_CUPS,
+        "cups": cups,
         "rows": rows,
         "pairs": pairs,
         "summary": summary,
@@ -283,7 +299,7 @@ def run_table2(
     )
 
 
-def _tests(rows: list, strategies=TABLE2_STRATEGIES) -> tuple[list, list]:
+def _tests(rows: list, strategies=TABLE2_STRATEGIES, cups=TABLE2_CUPS) -> tuple[list, list]:
     """Fisher's exact tests of Table II.
 
     Fisher's exact tests of Table II (those of TABLE2_TESTS whose strategies were run) per
@@ -293,7 +309,7 @@ def _tests(rows: list, strategies=TABLE2_STRATEGIES) -> tuple[list, list]:
     pairs, summary = [], []
     for var in TABLE2_VARIANCES:
         agg = {k: (0, 0) for k in strategies}
-        for cup in TABLE2_CUPS:
+        for cup in cups:
             r = {x["strategy"]: x for x in rows if x["cup"] == cup and x["covariance"] == var}
             st = {k: (r[k]["successes"], r[k]["trials"]) for k in strategies}
             pairs.append({"cup": cup, "covariance": var, **{key: fisher(st[a], st[b]) for key, a, b in tests}})
@@ -339,7 +355,7 @@ def generalisation(t1: Table1Result, run: RunSettings, off_grid=None) -> dict:
         loo_pdm.append(float(np.mean(_inside(pdm.predict(tasks[k : k + 1])[0], X) == ok)))
         loo_svm.append(float(np.mean(_inside(boundaries[k], X) == ok)))
     pdm = PointDistributionModel().fit(boundaries, tasks)
-    cups = off_grid if off_grid is not None else TABLE2_CUPS
+    cups = off_grid if off_grid is not None else run.test_positions
     n_train, n_test = PROFILES[t1.summary["profile"]]
     config = run.exploration(n_train=n_train, n_test=n_test)
     rng = np.random.default_rng(run.seed + 1)
@@ -353,6 +369,7 @@ def generalisation(t1: Table1Result, run: RunSettings, off_grid=None) -> dict:
                 trial_seeds("offgrid", run.seed, len(rel[k][part - 1]), block=k, part=part),
                 arm=run.robot.default_arm(),
                 robot=run.robot.spec_robot,
+                task=run.task.spec_name,
             )
     results = run_stored(specs, run, run.tag(f"offgrid-{t1.summary['profile']}"))
     off = []

@@ -58,15 +58,18 @@ def comfortable(person: Person, stand_xy, heading: float, cup_xyz) -> bool:
     return bool(np.linalg.norm(np.asarray(cup_xyz) - shoulder) <= COMFORT * person.reach)
 
 
-def standing_place(person: Person, cup_xy, table_edge_y: float, rng: np.random.Generator):
+def standing_place(
+    person: Person, cup_xy, table_edge_y: float, rng: np.random.Generator, cup_height: float = TABLE_HEIGHT + 0.05
+):
     """Where a person stands to grasp a cup on a table whose robot-side edge is at y.
 
     People face the table (heading +y) at their usual clearance from the edge, and step
     sideways so that the cup lies near the line of their right shoulder; those for whom
-    the cup is then not comfortably reachable step closer, down to touching the edge.
+    the cup (its grasp point ``cup_height`` above the floor) is then not comfortably
+    reachable step closer, down to touching the edge.
     """
     heading = math.pi / 2 + rng.normal(0.0, 0.08)
-    cup = np.array([cup_xy[0], cup_xy[1], TABLE_HEIGHT + 0.05])
+    cup = np.array([cup_xy[0], cup_xy[1], cup_height])
     clearance = max(rng.normal(*BODY_CLEARANCE), 0.14)
     x = cup_xy[0] - person.shoulder_offset + rng.normal(0.0, 0.05)
     for c in np.linspace(clearance, 0.12, 6):
@@ -95,11 +98,30 @@ class DemonstrationConfig:
     door: list = dataclasses.field(default_factory=lambda: [2.5, -2.5])
     # The table's robot-side edge (y in the world).
     table_edge_y: float = -TABLE_SIZE[1] / 2
+    # Height above the floor where hands take the cup (the table top plus the grasp height), metres.
+    cup_height: float = TABLE_HEIGHT + 0.05
     # Tracker rate (Hz), position noise (m) and heading noise (rad).
     rate: float = 25.0
     position_noise: float = 0.015
     heading_noise: float = 0.05
     random_seed: int = 0
+
+    @classmethod
+    def for_task(cls, task, random_seed: int = 0, **fields) -> "DemonstrationConfig":
+        """Demonstrations of a task (:class:`arplace_drake.task.Task`).
+
+        People take its object at its training positions from its furniture's front edge, at its
+        first grasp's height (the furniture at the origin, S's x and y the world's). The obstacles
+        are not simulated: people stand where they would at free furniture. The cup task gives
+        the defaults.
+        """
+        return cls(
+            cup_positions=[list(map(float, p)) for p in task.description.positions],
+            table_edge_y=task.front_edge,
+            cup_height=task.surface_height + float(task.X_OT[0][2, 3]),
+            random_seed=random_seed,
+            **fields,
+        )
 
 
 @dataclasses.dataclass
@@ -133,7 +155,7 @@ def simulate(config: DemonstrationConfig | None = None) -> Demonstrations:
         sex = "m" if rng.random() < 0.5 else "f"
         person = Person(sex, rng.normal(*STATURE[sex]))
         if kind == "demo":
-            stand, heading = standing_place(person, cup, config.table_edge_y, rng)
+            stand, heading = standing_place(person, cup, config.table_edge_y, rng, config.cup_height)
         elif kind == "counter":
             stand, heading = np.asarray(config.counter, float) + rng.normal(0, 0.1, 2), math.pi
         else:
@@ -157,7 +179,14 @@ def simulate(config: DemonstrationConfig | None = None) -> Demonstrations:
                 d = p - prev
                 if np.linalg.norm(d) > 1e-9:
                     moving_heading = math.atan2(d[1], d[0])
-            hand = _hand(person, p, moving_heading, cup, (i - len(path)) / max(n_stay, 1) if phase_stay else None)
+            hand = _hand(
+                person,
+                p,
+                moving_heading,
+                cup,
+                (i - len(path)) / max(n_stay, 1) if phase_stay else None,
+                config.cup_height,
+            )
             noise = rng.normal(0.0, config.position_noise, 2)
             rows.append(
                 [
@@ -178,12 +207,12 @@ def simulate(config: DemonstrationConfig | None = None) -> Demonstrations:
     return Demonstrations(np.array(rows, float), events, truth)
 
 
-def _hand(person: Person, stand, heading, cup, phase):
-    """Right hand: by the hip, or (phase in [0, 1]) reaching to the cup and back."""
+def _hand(person: Person, stand, heading, cup, phase, cup_height: float = TABLE_HEIGHT + 0.05):
+    """Right hand: by the hip, or (phase in [0, 1]) reaching to the cup (``cup_height`` up) and back."""
     right = np.array([math.sin(heading), -math.cos(heading)])
     rest = np.append(np.asarray(stand) + 0.2 * right, 0.8 * person.shoulder_height)
     if phase is None or cup is None:
         return rest
-    target = np.array([cup[0], cup[1], TABLE_HEIGHT + 0.05])
+    target = np.array([cup[0], cup[1], cup_height])
     s = math.sin(math.pi * min(max(phase, 0.0), 1.0))  # out and back
     return rest + (target - rest) * s

@@ -121,15 +121,25 @@ class Robot:
         """How far FIXED keeps the base's centre from the table's edge: its front plus 4 cm, metres."""
         return round(self.description.base.footprint.front() + 0.04, 3)
 
-    def check_start(self, table: TablePose, start, where: str = "robot start") -> None:
-        """Refuses a start pose (x, y, theta) whose footprint (its enclosing circle) overlaps the table."""
-        gap = distance_to_table(table, start[0], start[1])
+    def check_start(self, table: TablePose, start, where: str = "robot start", task=None) -> None:
+        """Refuses a start pose (x, y, theta) whose footprint (its enclosing circle) overlaps the table.
+
+        With a task (:class:`arplace_drake.task.Task`), its furniture's and obstacles' footprints.
+        """
+        if task is None:
+            gap = distance_to_table(table, start[0], start[1])
+        else:
+            gap = task.distance_to_furniture(table, start[0], start[1])
         need = self.description.base.footprint.half_extent()
         if gap < need:
+            what = (
+                "the table"
+                if task is None or task.spec_name == ""
+                else f"the {task.name} task's furniture or an obstacle"
+            )
             raise ConfigError(
-                f"{where} ({start[0]:g}, {start[1]:g}) is {gap:.2f} m from the table, but robot "
-                f"{self.name}'s footprint reaches {need:.2f} m from its centre: it would start in "
-                f"the table"
+                f"{where} ({start[0]:g}, {start[1]:g}) is {gap:.2f} m from {what}, but robot "
+                f"{self.name}'s footprint reaches {need:.2f} m from its centre: it would start in it"
             )
 
 

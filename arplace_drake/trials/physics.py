@@ -36,7 +36,7 @@ from arplace_drake.robot import Robot, load_robot
 from arplace_drake.robot.control import AddRobotPdControl, drive_knots, manipulation_knots
 from arplace_drake.scenario import ArplaceScenario
 from arplace_drake.scene import AddScene
-from arplace_drake.table import TABLE_HEIGHT
+from arplace_drake.task import Task, load_task
 from arplace_drake.trials.spec import Outcome
 
 STEP = 0.002
@@ -49,18 +49,27 @@ class PhysicsJudge:
         table: the table's pose.
         meshcat: draw (and record) the simulation here when given.
         robot: the robot (anything :func:`arplace_drake.robot.load_robot` takes; None: the B21).
+        task: the task (anything :func:`arplace_drake.task.load_task` takes; None: the cup): its
+            object, with its mass, is the free body the hand grasps.
 
     Raises:
         ModelError: a robot joint the judge must move has no actuator in the model.
     """
 
-    def __init__(self, table: TablePose | None = None, meshcat=None, robot: Robot | str | None = None):
+    def __init__(
+        self,
+        table: TablePose | None = None,
+        meshcat=None,
+        robot: Robot | str | None = None,
+        task: Task | str | None = None,
+    ):
         builder = DiagramBuilder()
         plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=STEP)
         plant.set_discrete_contact_approximation(DiscreteContactApproximation.kSap)
         self.table = table or TablePose()
         self.robot = load_robot(robot)
-        self.models = AddScene(plant, ArplaceScenario(table=self.table), robot=self.robot)
+        self.task = load_task(task)
+        self.models = AddScene(plant, ArplaceScenario(table=self.table), robot=self.robot, task=self.task)
         plant.Finalize()
         self._pd = AddRobotPdControl(builder, plant, self.models)
         starts, n, q0 = self._pd.starts, self._pd.n, self._pd.q_default
@@ -98,7 +107,7 @@ class PhysicsJudge:
         )
         return np.concatenate([times, more_t]), np.column_stack([knots, more_q]), local
 
-    def judge(self, base_path, arm: str, arm_path, i_pregrasp: int, cup_xy, table: TablePose):
+    def judge(self, base_path, arm: str, arm_path, i_pregrasp: int, cup_xy, table: TablePose, grasp: int = 0):
         """Simulates the trial from the start of the base path; returns (Outcome, detail).
 
         The arguments are those of :meth:`arplace_drake.trials.judges.KinematicJudge.judge`
@@ -115,8 +124,11 @@ class PhysicsJudge:
         q[self._starts] = knots[:, 0]
         self.plant.SetPositions(pc, q)
         self.plant.SetVelocities(pc, np.zeros(self.plant.num_velocities()))
-        cup = self.plant.GetBodyByName("cup", self.models.cup)
-        self.plant.SetFreeBodyPose(pc, cup, frames.rigid(frames.X_WO(table, cup_xy)))
+        task = self.task
+        cup = self.plant.GetBodyByName(task.object_body, self.models.cup)
+        if task.description.object.mass:
+            cup.SetMass(pc, task.object_mass)
+        self.plant.SetFreeBodyPose(pc, cup, frames.rigid(task.X_WO(table, cup_xy)))
         self.plant.SetFreeBodySpatialVelocity(pc, cup, _zero_velocity())
         locked = [self.plant.GetJointByName(j) for a in self.robot.description.arms if a.name != arm for j in a.joints]
         for j in locked:
@@ -129,33 +141,39 @@ class PhysicsJudge:
         while t < t_end - 1e-9:
             t = min(t + 0.25, t_end)
             self._simulator.AdvanceTo(t)
-            z = cup.EvalPoseInWorld(pc).translation()[2] - TABLE_HEIGHT
+            z = cup.EvalPoseInWorld(pc).translation()[2] - task.surface_height
             lifted_once |= z > 0.03
         self.wall_seconds += time.perf_counter() - t_wall
         self.sim_seconds += t_end
         for j in locked:
             j.Unlock(pc)
-        return grasp_outcome(self.plant, pc, self.models.cup, self.robot, arm, lifted_once)
+        return grasp_outcome(self.plant, pc, self.models.cup, self.robot, arm, lifted_once, task, grasp)
 
 
-def grasp_outcome(plant, plant_context, cup_instance, robot, arm: str, lifted_once: bool) -> tuple[Outcome, str]:
+def grasp_outcome(
+    plant, plant_context, cup_instance, robot, arm: str, lifted_once: bool, task: Task | None = None, grasp: int = 0
+) -> tuple[Outcome, str]:
     """The outcome of a grasp and lift, from the plant's state after the lift.
 
-    Success: the cup's bottom at least 5 cm above the table and the cup between the fingers.
-    Otherwise ``cup_knocked_over`` (tilted by more than 30 degrees), ``cup_dropped`` (it was
-    lifted at some point, then lost) or ``grasp_missed``.
+    Success: the object's bottom at least 5 cm above its support surface and its grasp point
+    between the fingers. Otherwise ``cup_knocked_over`` (tilted by more than 30 degrees),
+    ``cup_dropped`` (it was lifted at some point, then lost) or ``grasp_missed``.
     """
-    X_WO = plant.GetBodyByName("cup", cup_instance).EvalPoseInWorld(plant_context)
+    task = load_task(task)
+    X_WO = plant.GetBodyByName(task.object_body, cup_instance).EvalPoseInWorld(plant_context)
     X_WT = plant.GetFrameByName(robot.arms[arm].description.tcp_frame).CalcPoseInWorld(plant_context)
-    return grasp_outcome_of_poses(X_WO, X_WT, robot.arms[arm].gripper, lifted_once)
+    return grasp_outcome_of_poses(X_WO, X_WT, robot.arms[arm].gripper, lifted_once, task, grasp)
 
 
-def grasp_outcome_of_poses(X_WO, X_WT, gripper, lifted_once: bool) -> tuple[Outcome, str]:
-    """:func:`grasp_outcome` from the cup's pose and the arm's TCP pose in the world (RigidTransforms)."""
-    height = X_WO.translation()[2] - TABLE_HEIGHT
+def grasp_outcome_of_poses(
+    X_WO, X_WT, gripper, lifted_once: bool, task: Task | None = None, grasp: int = 0
+) -> tuple[Outcome, str]:
+    """:func:`grasp_outcome` from the object's pose and the arm's TCP pose in the world (RigidTransforms)."""
+    task = load_task(task)
+    height = X_WO.translation()[2] - task.surface_height
     tilt = math.degrees(math.acos(np.clip(X_WO.rotation().matrix()[2, 2], -1.0, 1.0)))
     g = gripper
-    p_T = X_WT.inverse() @ (X_WO.translation() + [0.0, 0.0, 0.05])
+    p_T = X_WT.inverse() @ (X_WO.translation() + [0.0, 0.0, task.X_OT[grasp][2, 3]])
     # The cup's axis between the jaws (5 mm of play) and along the pads (3 cm of play).
     between = abs(p_T[1]) < g.half_width() + 0.005 and abs(p_T[2] - g.pad_center) < g.pad_half_length + 0.03
     if height >= 0.05 and between:

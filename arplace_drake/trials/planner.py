@@ -25,10 +25,10 @@ import numpy as np
 
 from arplace_drake import frames
 from arplace_drake.config import TablePose
-from arplace_drake.grasp import SideGrasp
 from arplace_drake.planning import ArmPlanner, BasePlanner
 from arplace_drake.robot import Robot
 from arplace_drake.scene import SceneChecker
+from arplace_drake.task import Task
 from arplace_drake.trials.spec import MAP_HALF_SIZE, Outcome
 
 
@@ -42,34 +42,39 @@ class Failure:
 
 @dataclasses.dataclass(frozen=True)
 class Reach:
-    """A planned reach: the arm, its joint path from the tuck to the grasp, and the pre-grasp's index."""
+    """A planned reach: the arm, its joint path from the tuck to the grasp, the pre-grasp's index, the grasp's."""
 
     arm: str
     path: np.ndarray
     i_pregrasp: int
+    # The grasp reached: its index in the task's grasp set.
+    grasp: int = 0
 
 
 class FetchPlanner:
-    """Goal, base path, turn and reach of one robot at one table (see the module docstring).
+    """Goal, base path, turn and reach of one robot at one piece of furniture (see the module docstring).
 
     Args:
         robot: the robot.
-        table: the table's pose.
-        checker: collision checks of the robot in the table's scene.
-        grasp: the grasp.
+        table: the furniture's pose.
+        checker: collision checks of the robot in the task's scene.
+        task: the task (its grasp set and support frame).
     """
 
-    def __init__(self, robot: Robot, table: TablePose, checker: SceneChecker, grasp: SideGrasp):
-        self.robot, self.table, self.checker, self.grasp = robot, table, checker, grasp
+    def __init__(self, robot: Robot, table: TablePose, checker: SceneChecker, task: Task):
+        self.robot, self.table, self.checker, self.task = robot, table, checker, task
 
     def goal_pose(self, base_goal, belief, heading_offset: float = 0.0) -> np.ndarray:
         """The base pose (x, y, theta) in W at ``base_goal`` (x, y in W) facing the believed cup (x, y in S)."""
-        return frames.facing(base_goal, frames.X_WO(self.table, belief)[:2, 3], heading_offset)
+        return frames.facing(base_goal, self.task.X_WO(self.table, belief)[:2, 3], heading_offset)
 
     def check_goal(self, goal, cup_xy) -> Failure | None:
         """A failure when the base (or its tucked arms) at ``goal`` overlaps the table, the cup at ``cup_xy`` (S)."""
         if not self.checker.free(self.checker.q(goal, cup_xy=cup_xy)):
-            return Failure(Outcome.BASE_GOAL_IN_COLLISION, "the base or tucked arms overlap the table at the goal")
+            return Failure(
+                Outcome.BASE_GOAL_IN_COLLISION,
+                f"the base or tucked arms overlap {self.task.obstacle_words} at the goal",
+            )
         return None
 
     def plan_base(self, start, goal, seed: int) -> np.ndarray | Failure:
@@ -110,7 +115,7 @@ class FetchPlanner:
             The reach, or the last failure (``unreachable``, ``no_arm_path``).
         """
         timings = {} if timings is None else timings
-        X_WO_est = frames.X_WO(self.table, estimate)
+        X_WO_est = self.task.X_WO(self.table, estimate)
         failure = None
         for arm in arms:
             t = time.perf_counter()
@@ -121,7 +126,7 @@ class FetchPlanner:
                     Outcome.UNREACHABLE, "no collision-free IK solution for pre-grasp, approach and grasp"
                 )
                 continue
-            q_pre, approach = plan
+            q_pre, approach, grasp = plan
             t = time.perf_counter()
             arm_path = self.arm_planner(goal, arm, estimate).plan(self.robot.arms[arm].tuck, q_pre, seed=seed)
             timings["arm_plan_wall"] = timings.get("arm_plan_wall", 0.0) + time.perf_counter() - t
@@ -134,7 +139,7 @@ class FetchPlanner:
         timings["arm_exec_sim"] = (
             float(np.sum(np.abs(np.diff(full_arm, axis=0)).max(axis=1))) / self.robot.arms[arm].speed
         )
-        return Reach(arm, full_arm, len(arm_path) - 1)
+        return Reach(arm, full_arm, len(arm_path) - 1, grasp)
 
     def arm_planner(self, base, arm: str, cup_xy) -> ArmPlanner:
         """Joint-space planner of one arm avoiding the table and the cup where it is believed."""
@@ -147,26 +152,26 @@ class FetchPlanner:
         )
 
     def solve_reach(self, base, arm: str, X_WO: np.ndarray, cup_xy, n_approach: int = 6):
-        """Pre-grasp joint angles and the approach (n_approach, dof) to the grasp, or None.
+        """Pre-grasp joint angles, the approach (n_approach, dof) to the grasp and the grasp's index, or None.
 
-        The approach is a straight line of the TCP from the pre-grasp to the grasp pose,
-        solved at n_approach points in one IK solution family (:meth:`Arm.approach_paths`:
-        the closed form's branches, or numeric solutions continued along the line); the
-        solution whose pre-grasp is nearest the tuck configuration in joint space, among those
-        collision free with the table and with the cup at cup_xy (where it is believed to be),
-        wins.
+        IK over the task's grasp set: for each grasp, the approach is a straight line of the TCP
+        from its pre-grasp to its grasp pose, solved at n_approach points in one IK solution
+        family (:meth:`Arm.approach_paths`: the closed form's branches, or numeric solutions
+        continued along the line); the solution whose pre-grasp is nearest the tuck
+        configuration in joint space, among those collision free with the scene and with the
+        object at cup_xy (where it is believed to be), wins (ties: the grasp listed first).
         """
         check, limb = self.checker, self.robot.arms[arm]
         X_AW = np.linalg.inv(frames.X_WB(base) @ limb.X_BA)
         s = np.linspace(0.0, 1.0, n_approach)
         candidates = []
-        for X_OT in self.grasp.X_OT():
+        for g, (X_OT, standoff) in enumerate(zip(self.task.X_OT, self.task.standoffs)):
             X_AT = X_AW @ X_WO @ X_OT
             poses = np.repeat(X_AT[None], n_approach, axis=0)
-            poses[:, :3, 3] -= ((1.0 - s) * self.grasp.standoff)[:, None] * X_AT[:3, 2]
-            candidates += limb.approach_paths(poses)
-        for _, _, path in sorted(candidates, key=lambda c: (c[0], c[1])):
+            poses[:, :3, 3] -= ((1.0 - s) * standoff)[:, None] * X_AT[:3, 2]
+            candidates += [(*c, g) for c in limb.approach_paths(poses)]
+        for _, _, path, g in sorted(candidates, key=lambda c: (c[0], c[1])):
             qs = [check.q(base, arm, qa, cup_xy) for qa in path]
             if all(check.free(qq) for qq in qs) and all(check.edge_free(a, b) for a, b in zip(qs, qs[1:])):
-                return path[0], path
+                return path[0], path, g
         return None

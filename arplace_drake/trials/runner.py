@@ -33,12 +33,11 @@ import numpy as np
 from arplace_drake import frames
 from arplace_drake.config import TablePose
 from arplace_drake.errors import ConfigError
-from arplace_drake.grasp import SideGrasp
 from arplace_drake.localization import CameraConfig, estimate_on_arrival
 from arplace_drake.robot import Robot, load_robot
 from arplace_drake.scenario import ArplaceScenario
 from arplace_drake.scene import SceneChecker
-from arplace_drake.table import CUP_HEIGHT
+from arplace_drake.task import Task, load_task
 from arplace_drake.trials.judges import KinematicJudge
 from arplace_drake.trials.physics import PhysicsJudge
 from arplace_drake.trials.planner import Failure, FetchPlanner, Reach
@@ -74,33 +73,44 @@ class TrialRunner:
 
     Args:
         camera: the cup detector used on arrival.
-        grasp: the grasp.
-        table: the table's pose (a runner serves one table).
+        table: the furniture's pose (a runner serves one).
         robot: the robot (anything :func:`arplace_drake.robot.load_robot` takes; None: the
             B21); a runner serves one robot, and a spec naming another is refused.
+        task: the task (anything :func:`arplace_drake.task.load_task` takes; None: the cup);
+            a runner serves one task, and a spec naming another is refused.
+
+    Raises:
+        ConfigError: the robot's hand cannot hold the task's object by any of its grasps.
     """
 
     def __init__(
         self,
         camera: CameraConfig | None = None,
-        grasp: SideGrasp | None = None,
         table: TablePose | None = None,
         robot: Robot | str | None = None,
+        task: Task | str | None = None,
     ):
         self.camera = camera or CameraConfig()
-        self.grasp = grasp or SideGrasp()
         self.table = table or TablePose()
         self.robot = load_robot(robot)
-        self.checker = SceneChecker(ArplaceScenario(table=self.table), self.robot)
-        self.planner = FetchPlanner(self.robot, self.table, self.checker, self.grasp)
-        self.kinematic_judge = KinematicJudge(self.checker, self.grasp)
+        self.task = load_task(task)
+        for arm in self.robot.arms.values():
+            if not np.any(self.task.grip_half_width < arm.gripper.half_width()):
+                raise ConfigError(
+                    f"robot {self.robot.name}'s arm {arm.name} opens its pads {arm.gripper.half_width() * 100:.1f} cm "
+                    f"from the TCP's axis; the {self.task.name} task's object is at least "
+                    f"{self.task.grip_half_width.min() * 100:.1f} cm across the jaws by every grasp"
+                )
+        self.checker = SceneChecker(ArplaceScenario(table=self.table), self.robot, self.task)
+        self.planner = FetchPlanner(self.robot, self.table, self.checker, self.task)
+        self.kinematic_judge = KinematicJudge(self.checker, self.task)
         self._physics = None
 
     @property
     def physics(self) -> PhysicsJudge:
         """The contact-simulation judge, built on first use (it is a whole Drake diagram)."""
         if self._physics is None:
-            self._physics = PhysicsJudge(self.table, robot=self.robot)
+            self._physics = PhysicsJudge(self.table, robot=self.robot, task=self.task)
         return self._physics
 
     # -- the trial ----------------------------------------------------------------------
@@ -114,9 +124,14 @@ class TrialRunner:
             raise ConfigError(
                 f"this runner was built for robot {self.robot.spec_name}, not {spec.robot or 'b21'}; make one per robot"
             )
+        if spec.task != self.task.spec_name:
+            raise ConfigError(
+                f"this runner was built for task {self.task.spec_name or 'cup'}, not {spec.task or 'cup'}; "
+                "make one per task"
+            )
         if spec.arm != "either":
             self.robot.arm(spec.arm)
-        self.robot.check_start(spec.table, spec.start, "trial spec start")
+        self.robot.check_start(spec.table, spec.start, "trial spec start", task=self.task)
         t0 = time.perf_counter()
         trial = _Trial(spec=spec, rng=np.random.default_rng(spec.seed), timings={}, result={})
         try:
@@ -125,7 +140,7 @@ class TrialRunner:
             self.navigate(trial)
             self.look_and_turn(trial)
             reach = self.reach(trial)
-            outcome, detail = self.judge(trial, reach.arm, reach.path, reach.i_pregrasp)
+            outcome, detail = self.judge(trial, reach)
             fields = dict(base_path=trial.base_path.tolist(), arm_path=reach.path.tolist())
         except _Stop as stop:
             outcome, detail, fields = stop.outcome, stop.detail, stop.fields
@@ -205,13 +220,24 @@ class TrialRunner:
         if isinstance(reached, Failure):
             raise _Stop(reached.outcome, reached.detail, base_path=trial.base_path.tolist())
         trial.result["arm"] = reached.arm
+        number = int(self.task.grasp_numbers[reached.grasp])
+        if number:
+            trial.result["grasp"] = number
         return reached
 
-    def judge(self, trial: _Trial, arm: str, arm_path: np.ndarray, i_pregrasp: int):
+    def judge(self, trial: _Trial, reach: Reach):
         """Stage 6: the spec's judge decides against the true cup; returns (Outcome, detail)."""
         judge = self.physics if trial.spec.judge == "physics" else self.kinematic_judge
         t = time.perf_counter()
-        outcome, detail = judge.judge(trial.base_path, arm, arm_path, i_pregrasp, trial.cup_true, trial.spec.table)
+        outcome, detail = judge.judge(
+            trial.base_path,
+            reach.arm,
+            reach.path,
+            reach.i_pregrasp,
+            trial.cup_true,
+            trial.spec.table,
+            grasp=reach.grasp,
+        )
         trial.timings["judge_wall"] = time.perf_counter() - t
         return outcome, detail
 
@@ -220,7 +246,7 @@ class TrialRunner:
     def camera_distance(self, base, table: TablePose, cup_xy) -> float:
         """Distance from the robot's camera (at base pose (x, y, theta)) to the cup's centre."""
         p_camera = frames.point_in_world(base, self.robot.camera_in_base)
-        p_cup = frames.X_WO(table, cup_xy)[:3, 3] + [0.0, 0.0, CUP_HEIGHT / 2]
+        p_cup = self.task.X_WO(table, cup_xy)[:3, 3] + [0.0, 0.0, self.task.object_height / 2]
         return float(np.linalg.norm(p_cup - p_camera))
 
 
@@ -228,10 +254,10 @@ _RUNNER: dict = {}
 
 
 def run_trial(spec: TrialSpec) -> TrialResult:
-    """Runs a trial with this process's runner (built on first use for the spec's table and robot)."""
+    """Runs a trial with this process's runner (built on first use for the spec's table, robot and task)."""
     spec.validate()  # before its robot is loaded: the spec may be someone else's
-    key = (spec.table.x, spec.table.y, spec.table.yaw, spec.robot or "b21")
+    key = (spec.table.x, spec.table.y, spec.table.yaw, spec.robot or "b21", spec.task)
     if key not in _RUNNER:
         _RUNNER.clear()
-        _RUNNER[key] = TrialRunner(table=spec.table, robot=spec.robot or None)
+        _RUNNER[key] = TrialRunner(table=spec.table, robot=spec.robot or None, task=spec.task)
     return _RUNNER[key].run(spec)

@@ -22,7 +22,8 @@ from arplace_drake.localization import check_covariance
 from arplace_drake.model_files import ModelFileError, check_trusted_path
 from arplace_drake.robot.description import BUILTIN
 from arplace_drake.robot.loaded import SPEC_NAME
-from arplace_drake.table import check_cup_on_table, on_table
+from arplace_drake.task import BUILTIN_TASKS, load_task
+from arplace_drake.task.loaded import TASK_SPEC_NAME
 from arplace_drake.yaml_io import check_types
 
 # How far from the table's centre a base goal may be, metres.
@@ -84,6 +85,11 @@ class TrialSpec:
     # a description file's absolute path). Left out of the id when "", so that the B21's ids
     # stay those stored before robots could be named.
     robot: str = ""
+    # The task: "" (the paper's cup on its table, whose ids predate tasks: left out of the id),
+    # a built-in's name ("bottle_counter") or NAME@HASH, a task file by its content
+    # (:attr:`arplace_drake.task.Task.spec_name`). Cup positions are then the object's, in its
+    # support frame S, and ``table`` is the furniture's pose.
+    task: str = ""
 
     def validate(self) -> "TrialSpec":
         """Refuses specs that cannot describe a trial; returns self."""
@@ -95,11 +101,18 @@ class TrialSpec:
             if len(v) != n or not all(math.isfinite(float(x)) for x in v):
                 raise ConfigError(f"trial spec {name} must hold {n} finite numbers, not {shown(v)}")
         check_covariance(self.cup_cov, "trial spec cup_cov")
-        check_cup_on_table(*self.cup_mean, "trial spec cup_mean")
+        if not isinstance(self.task, str) or not (
+            self.task == "" or self.task in BUILTIN_TASKS[1:] or TASK_SPEC_NAME.fullmatch(self.task)
+        ):
+            raise ConfigError(
+                f"trial spec task must be '' (the cup), a built-in task's name or NAME@HASH, not {shown(self.task)}"
+            )
+        task = load_task(self.task)
+        task.check_on_surface(*self.cup_mean, "trial spec cup_mean")
         if self.cup_true:
             if len(self.cup_true) != 2:
                 raise ConfigError(f"trial spec cup_true must be empty or (x, y), not {shown(self.cup_true)}")
-            check_cup_on_table(*self.cup_true, "trial spec cup_true")
+            task.check_on_surface(*self.cup_true, "trial spec cup_true")
         for name in ("base_goal", "start"):
             p = getattr(self, name)
             if max(abs(p[0] - self.table.x), abs(p[1] - self.table.y)) > MAP_HALF_SIZE:
@@ -138,6 +151,8 @@ class TrialSpec:
         d["table"] = dataclasses.asdict(self.table)
         if not d["robot"]:
             del d["robot"]
+        if not d["task"]:
+            del d["task"]
         return json.dumps(d, sort_keys=True, separators=(",", ":"))
 
     @classmethod
@@ -185,6 +200,10 @@ class TrialResult:
     detail: str = ""
     # The arm that reached ("" when none got as far as an arm path).
     arm: str = ""
+    # The grasp reached: its number in the task's grasp set (Task.grasp_numbers: a side grasp's two
+    # poses, x axis up and down, are one grasp); left out of to_dict when 0, so that results
+    # stored before grasp sets read the same.
+    grasp: int = 0
 
     @property
     def success(self) -> bool:
@@ -195,6 +214,8 @@ class TrialResult:
         """The result as JSON-able data (the store's ``result`` column)."""
         d = dataclasses.asdict(self)
         d["outcome"] = self.outcome.value
+        if not d["grasp"]:
+            del d["grasp"]
         return d
 
     @classmethod
@@ -221,16 +242,18 @@ def specs_around(
     table: TablePose | None = None,
     arm: str = "right",
     robot: str = "",
+    task: str = "",
 ) -> list[TrialSpec]:
     """Trial specs at offsets from a believed cup.
 
     Trial specs whose base goals are offsets (N, 2) from a believed cup (x, y) on the table
-    top, with an isotropic belief variance cov (m^2), one seed per spec, the arm and the robot
-    (a spec's ``robot`` field).
+    top, with an isotropic belief variance cov (m^2), one seed per spec, the arm, the robot
+    (a spec's ``robot`` field) and the task (its ``task``).
     """
     table = table or TablePose()
-    o = frames.X_WO(table, cup)[:2, 3]
-    R = frames.X_WS(table)[:2, :2]
+    X_WS = load_task(task).X_WS(table)
+    o = (X_WS @ frames.pose(np.eye(3), [cup[0], cup[1], 0.0]))[:2, 3]
+    R = X_WS[:2, :2]
     goals = o + np.asarray(offsets, float).reshape(-1, 2) @ R.T
     return [
         TrialSpec(
@@ -242,19 +265,21 @@ def specs_around(
             arm=arm,
             seed=int(s),
             robot=robot,
+            task=task,
         )
         for g, s in zip(goals, seeds, strict=True)
     ]
 
 
 def draw_true_cup(spec: TrialSpec, rng: np.random.Generator) -> np.ndarray:
-    """The true cup position: given, or drawn from the belief and kept on the table top."""
+    """The true cup (object) position: given, or drawn from the belief and kept on the support surface."""
     if spec.cup_true:
         return np.asarray(spec.cup_true, float)
     mean, cov = np.asarray(spec.cup_mean, float), check_covariance(spec.cup_cov)
+    task = load_task(spec.task)
     for _ in range(1000):
         xy = rng.multivariate_normal(mean, cov, method="eigh")
-        if on_table(xy)[0]:
+        if task.on_surface(xy)[0]:
             return xy
     raise ConfigError(f"the belief N({mean.tolist()}, {cov.tolist()}) puts the cup off the table in 1000 of 1000 draws")
 
