@@ -74,7 +74,12 @@ def run_demo(run: RunSettings) -> dict:
     X_WO, X_WS = task.X_WO(sc.table, (sc.cup.x, sc.cup.y)), task.X_WS(sc.table)
     grid = cmap.base_placements(X_WO, run.robot.arm(run.robot.default_arm(sc.arm)).X_BA, task.X_OT)
     figures["fig7"] = plots.plot_base_placements(
-        grid, X_WO, X_WS, out / "fig7_base_placements.png", clearance=run.robot.description.base.footprint.front()
+        grid,
+        X_WO,
+        X_WS,
+        out / "fig7_base_placements.png",
+        clearance=run.robot.description.base.footprint.front(),
+        task=task,
     )
     RecordCapabilityMapHtml(cmap, sc, out / "capmap_spheres.html", robot=run.robot, arm=sc.arm, host=run.meshcat_host)
 
@@ -90,7 +95,7 @@ def run_demo(run: RunSettings) -> dict:
         f"{attributed}/{len(events)} events attributed"
     )
     figures["fig8"] = plots.plot_human_places(
-        model, task.X_WS(TablePose()), out / "fig8_human_places.png", cups=run.task_positions
+        model, task.X_WS(TablePose()), out / "fig8_human_places.png", cups=run.task_positions, task=task
     )
 
     # 3. Table I.
@@ -156,6 +161,7 @@ def run_demo(run: RunSettings) -> dict:
         "profile": run.profile,
         "seed": run.seed,
         "robot": run.robot.name,
+        "task": run.task.name,
         "seconds": round(time.perf_counter() - t0, 1),
         "stages": run.stage_times(),
         "capability_map": {k: info[k] for k in ("voxels", "voxel_size", "voxels_reachable", "d_max", "build_seconds")},

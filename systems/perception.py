@@ -36,7 +36,8 @@ class ScenePerception(LeafSystem):
         super().__init__()
         self.set_name("scene_perception")  # a readable default name, as Drake's own systems have
         self._plant, self._models, self._table = plant, models, table
-        self._cup = plant.GetBodyByName("cup", models.cup).index()
+        self._cup = plant.GetBodyByName(models.task.object_body, models.cup).index()
+        self._X_FS = models.task.X_FS  # the task's support frame in its furniture
         self._base_q = models.base_q
         self._camera = np.asarray(models.robot.camera_in_base, float)
         self._state = self.DeclareVectorInputPort("plant_state", plant.num_multibody_states())
@@ -53,7 +54,7 @@ class ScenePerception(LeafSystem):
 
     def _CalcCup(self, context, output: BasicVector) -> None:
         p = self._poses.Eval(context)[self._cup].translation()
-        output.SetFromVector(frames.world_to_table(self._table, p[:2]))
+        output.SetFromVector(frames.world_to_table(self._table, p[:2], self._X_FS))
 
 
 class ProbabilityMapVisualizer(LeafSystem):

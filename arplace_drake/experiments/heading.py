@@ -44,6 +44,8 @@ class HeadingResult:
     heading: dict
     ok: dict
     models: dict
+    # The task (arplace_drake.task.Task; None: the cup).
+    task: object = None
 
 
 def run_heading(run: RunSettings, *, scenario: ArplaceScenario | None = None) -> HeadingResult:
@@ -148,4 +150,4 @@ def run_heading(run: RunSettings, *, scenario: ArplaceScenario | None = None) ->
         "rows": rows,
         "p_value": p,
     }
-    return HeadingResult(summary=summary, rel=rel, heading=heading, ok=ok, models=models)
+    return HeadingResult(summary=summary, rel=rel, heading=heading, ok=ok, models=models, task=task)

@@ -55,6 +55,9 @@ class Table1Result:
     selections: dict
     # The human place model the HumanData and Active strategies used.
     human_model: HumanPlaceModel
+    # The task (object, grasps, furniture: arplace_drake.task.Task; None: the cup); ``tasks`` are
+    # its training positions, the paper's task parameters.
+    task: object = None
 
     @property
     def tasks(self) -> list:
@@ -233,6 +236,7 @@ def run_table1(
         test_ok=test_ok,
         selections=selections,
         human_model=human_model,
+        task=run.task,
     )
 
 

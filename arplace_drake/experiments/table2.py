@@ -96,6 +96,8 @@ class Table2Result:
     # How the maps were computed, and the table they are of.
     arplace_config: ArplaceConfig
     table: TablePose
+    # The task (arplace_drake.task.Task; None: the cup).
+    task: object = None
 
     def map_of(self, cup, variance: float, *, both_arms: bool = False) -> ProbabilityMap:
         """The probability map of a Table II cup and variance."""
@@ -296,6 +298,7 @@ def run_table2(
         maps_both_arms=maps_both,
         arplace_config=config,
         table=table,
+        task=task,
     )
 
 

@@ -9,7 +9,7 @@ import numpy as np
 
 from arplace_drake.learning.calibration import reliability
 from arplace_drake.learning.calibration_check import null_band
-from arplace_drake.table import CUP_RADIUS, TABLE_SIZE
+from arplace_drake.task import load_task
 from arplace_drake.viz.plots import plt, save_figure
 
 if TYPE_CHECKING:
@@ -22,7 +22,7 @@ def plot_heading(result: HeadingResult, path) -> pathlib.Path:
     Free heading against facing the cup: the training trials of each (successes by the
     heading they used) and the pose each goal selector chose, as an arrow of its heading.
     """
-    summary = result.summary
+    summary, task = result.summary, load_task(result.task)
     fig, axes = plt.subplots(1, 2, figsize=(13, 4.8), sharey=True)
     cup = np.asarray(summary["cup"])
     for ax, row in zip(axes, summary["rows"]):
@@ -45,8 +45,8 @@ def plot_heading(result: HeadingResult, path) -> pathlib.Path:
         c, s = np.cos(row["heading_offset"]), np.sin(row["heading_offset"])
         arrow = np.array([c * to_cup[0] - s * to_cup[1], s * to_cup[0] + c * to_cup[1]]) * 0.15
         ax.annotate("", xy=g + arrow, xytext=g, arrowprops=dict(color="black", width=2))
-        ax.add_patch(plt.Circle((0, 0), CUP_RADIUS, color="k"))
-        ax.axhline(-TABLE_SIZE[1] / 2 - cup[1], color="saddlebrown", lw=2)
+        ax.add_patch(plt.Circle((0, 0), task.object_radius, color="k"))
+        ax.axhline(task.front_edge - cup[1], color="saddlebrown", lw=2)
         ax.set_title(f"{name}: chosen pose {row['successes']}/{row['trials']} successes")
         ax.set_aspect("equal")
         ax.set_xlabel("dx to the cup [m]")

@@ -19,11 +19,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from arplace_drake.files import atomic_write  # noqa: E402
-from arplace_drake.frames import X_WS as X_WS_of  # noqa: E402
 from arplace_drake.learning.rbf import BoundaryError  # noqa: E402
 from arplace_drake.learning.svm_boundary import SvmBoundary  # noqa: E402
 from arplace_drake.probability_map import sample_boundaries  # noqa: E402
-from arplace_drake.table import CUP_RADIUS, TABLE_SIZE  # noqa: E402
+from arplace_drake.task import load_task  # noqa: E402
 
 if TYPE_CHECKING:
     from arplace_drake.experiments import Table1Result, Table2Result
@@ -70,7 +69,7 @@ def plot_capability_slices(cmap, path) -> pathlib.Path:
     return save_figure(fig, path)
 
 
-def plot_base_placements(grid, X_WO, X_WS, path, *, clearance: float = 0.0, title: str = "") -> pathlib.Path:
+def plot_base_placements(grid, X_WO, X_WS, path, *, clearance: float = 0.0, title: str = "", task=None) -> pathlib.Path:
     """Fig. 7: base positions from which the cup can be grasped (facing the cup).
 
     Args:
@@ -81,24 +80,26 @@ def plot_base_placements(grid, X_WO, X_WS, path, *, clearance: float = 0.0, titl
         clearance: how far the base reaches ahead of its centre (the footprint's front),
             metres; positions whose base would stand in the table are drawn grey, not valid.
         title: the figure's title (a default says what green means).
+        task: the task whose furniture, obstacles and object are drawn (None: the cup on its table).
     """
+    task = load_task(task)
     fig, ax = plt.subplots(figsize=(6.5, 6))
     (x0, y0), c = grid.origin, grid.cell_size
     nx, ny = grid.shape
     xy = grid.centres().reshape(-1, 2)
-    blocked = (_distance_to_table(xy, X_WS) < clearance).reshape(grid.shape)
+    blocked = (_distance_to_table(xy, X_WS, task) < clearance).reshape(grid.shape)
     shown = np.where(blocked, np.nan, grid.values)
     extent = [x0, x0 + nx * c, y0, y0 + ny * c]
     ax.imshow(np.where(blocked, 1.0, np.nan).T, origin="lower", extent=extent, cmap="Greys", vmin=0, vmax=4)
     ax.imshow(shown.T, origin="lower", extent=extent, cmap="Greens", vmin=0, vmax=1.3, alpha=0.9)
-    _draw_table(ax, X_WS)
+    _draw_table(ax, X_WS, task)
     o = np.asarray(X_WO)[:2, 3]
-    ax.add_patch(plt.Circle(o, CUP_RADIUS, color="k"))
+    ax.add_patch(plt.Circle(o, task.object_radius, color="k"))
     ax.legend(
         handles=[
             matplotlib.patches.Patch(color=plt.cm.Greens(1 / 1.3), label="grasp reachable"),
-            matplotlib.patches.Patch(color=plt.cm.Greys(0.25), label="base would stand in the table"),
-            matplotlib.lines.Line2D([], [], color="saddlebrown", lw=2, label="table top"),
+            matplotlib.patches.Patch(color=plt.cm.Greys(0.25), label=f"base would stand in the {task.furniture_name}"),
+            matplotlib.lines.Line2D([], [], color="saddlebrown", lw=2, label=f"{task.furniture_name} (footprint)"),
         ],
         loc="lower left",
         fontsize=8,
@@ -106,34 +107,39 @@ def plot_base_placements(grid, X_WO, X_WS, path, *, clearance: float = 0.0, titl
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_aspect("equal")
-    ax.set_title(title or "Valid base positions for grasping the cup (green)")
+    ax.set_title(title or f"Valid base positions for grasping the {task.object_body} (green)")
     return save_figure(fig, path)
 
 
-def _distance_to_table(xy, X_WS) -> np.ndarray:
-    """Distance of world points to the table top's rectangle (0 inside it), metres."""
+def _distance_to_table(xy, X_WS, task) -> np.ndarray:
+    """Distance of world points to the furniture's and the obstacles' footprints (0 inside), metres."""
     X_WS = np.asarray(X_WS)
-    p = (np.asarray(xy, float) - X_WS[:2, 3]) @ X_WS[:2, :2]  # in the table-top frame
-    half = np.array(TABLE_SIZE[:2]) / 2
-    return np.linalg.norm(np.maximum(np.abs(p) - half, 0.0), axis=1)
+    p = (np.asarray(xy, float) - X_WS[:2, 3]) @ X_WS[:2, :2]  # in the support frame
+    out = np.full(len(p), np.inf)
+    for x0, x1, y0, y1 in [task.footprint, *task.obstacle_footprints]:
+        gap = np.maximum(np.maximum([x0, y0] - p, p - [x1, y1]), 0.0)
+        out = np.minimum(out, np.linalg.norm(gap, axis=1))
+    return out
 
 
-def _draw_table(ax, X_WS) -> None:
-    X_WS = np.asarray(X_WS)
-    hx, hy = TABLE_SIZE[0] / 2, TABLE_SIZE[1] / 2
-    corners = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy], [-hx, -hy]])
-    w = corners @ X_WS[:2, :2].T + X_WS[:2, 3]
-    ax.plot(w[:, 0], w[:, 1], color="saddlebrown", lw=2)
+def _draw_table(ax, X_WS, task=None) -> None:
+    """The furniture's footprint (brown) and the obstacles' (grey), in the world."""
+    X_WS, task = np.asarray(X_WS), load_task(task)
+    for k, (x0, x1, y0, y1) in enumerate([task.footprint, *task.obstacle_footprints]):
+        corners = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1], [x0, y0]])
+        w = corners @ X_WS[:2, :2].T + X_WS[:2, 3]
+        ax.plot(w[:, 0], w[:, 1], color="saddlebrown" if k == 0 else "dimgrey", lw=2)
 
 
-def plot_human_places(model, X_WS, path, *, cups=None, action: str = "picked_up") -> pathlib.Path:
+def plot_human_places(model, X_WS, path, *, cups=None, action: str = "picked_up", task=None) -> pathlib.Path:
     """Fig. 8: the places learnt from the human stream.
 
-    Fig. 8 (right): the places learnt from the stream, the table and the cups, with the
-    standing positions and hull of the human place for each cup.
+    Fig. 8 (right): the places learnt from the stream, the table (the task's furniture) and the
+    cups, with the standing positions and hull of the human place for each cup.
     """
+    task = load_task(task)
     fig, ax = plt.subplots(figsize=(10, 6))
-    _draw_table(ax, X_WS)
+    _draw_table(ax, X_WS, task)
     key = []
     for n, p in enumerate(model.places_, 1):
         colour = "tab:green" if p.actions else "tab:grey"
@@ -167,7 +173,7 @@ def plot_human_places(model, X_WS, path, *, cups=None, action: str = "picked_up"
     for s in model.segments_:
         ax.plot(*s.xy, ".", color="k", ms=3)
     for c in cups or []:
-        ax.add_patch(plt.Circle(c, CUP_RADIUS, color="k"))
+        ax.add_patch(plt.Circle(c, task.object_radius, color="k"))
         try:
             hp = model.place_for(action, c)
         except Exception:
@@ -192,14 +198,15 @@ def plot_human_places(model, X_WS, path, *, cups=None, action: str = "picked_up"
     return save_figure(fig, path)
 
 
-def plot_exploration(result: Table1Result, out_dir, task: int = 5) -> list[pathlib.Path]:
+def plot_exploration(result: Table1Result, out_dir, position: int = 5) -> list[pathlib.Path]:
     """Fig. 9 and Fig. 10: exploration, learning curves, distances to the human data.
 
-    Fig. 9 (a)-(c) for one task (samples tried, discarded, and the SVM boundary; a
+    Fig. 9 (a)-(c) for one cup position (samples tried, discarded, and the SVM boundary; a
     fourth panel for the Active strategy),
     Fig. 9 (d) (learning curves) and Fig. 10 (distances to the human hull).
     """
-    out_dir = pathlib.Path(out_dir)
+    out_dir, scene = pathlib.Path(out_dir), load_task(result.task)
+    task = min(position, len(result.tasks) - 1)
     summary = result.summary
     X, ok = result.train_rel[task], result.train_ok[task]
     names = list(result.selections)
@@ -216,8 +223,8 @@ def plot_exploration(result: Table1Result, out_dir, task: int = 5) -> list[pathl
             ax.plot(*np.vstack([b, b[:1]]).T, "-", color="k", lw=1.5, label="SVM boundary")
         except BoundaryError:
             pass
-        ax.add_patch(plt.Circle((0, 0), CUP_RADIUS, color="k"))
-        ax.axhline(-0.4 - result.tasks[task][1], color="saddlebrown", lw=2)
+        ax.add_patch(plt.Circle((0, 0), scene.object_radius, color="k"))
+        ax.axhline(scene.front_edge - result.tasks[task][1], color="saddlebrown", lw=2)
         ax.set_title(f"{name}: {len(idx)} trials")
         ax.set_aspect("equal")
         ax.set_xlabel("dx to the cup [m]")
@@ -263,14 +270,15 @@ def plot_exploration(result: Table1Result, out_dir, task: int = 5) -> list[pathl
     return paths
 
 
-def plot_arplace(result: Table2Result, out_dir, *, cup=(-0.2, -0.25), variance: float = 0.01) -> list[pathlib.Path]:
+def plot_arplace(result: Table2Result, out_dir, *, cup=None, variance: float = 0.01) -> list[pathlib.Path]:
     """Fig. 11 and Fig. 12: boundaries, sampled boundaries and the probability map.
 
     Fig. 11 (the 12 SVM boundaries and the PDM's version of each) and Fig. 12 (30 of
     the sampled boundaries and the probability map, with the ARPLACE and FIXED goals) for
-    one cup and covariance of a Table II result.
+    one cup (None: Table II's first) and covariance of a Table II result.
     """
-    out_dir = pathlib.Path(out_dir)
+    out_dir, scene = pathlib.Path(out_dir), load_task(result.task)
+    cup = result.summary["cups"][0] if cup is None else cup
     pdm, boundaries, tasks = result.model.first, result.boundaries, np.asarray(result.tasks)
     xs, ys = np.unique(tasks[:, 0]), np.unique(tasks[:, 1])[::-1]
     fig, axes = plt.subplots(len(ys), len(xs), figsize=(3.2 * len(xs), 2.6 * len(ys)), sharex=True, sharey=True)
@@ -281,8 +289,8 @@ def plot_arplace(result: Table2Result, out_dir, *, cup=(-0.2, -0.25), variance: 
         ax.plot(*ring.T, "-", color="k", lw=1.5)
         f = np.vstack([fitted[k], fitted[k][:1]]) + task
         ax.plot(*f.T, "--", color="tab:blue", lw=1)
-        ax.add_patch(plt.Circle(task, CUP_RADIUS, color="k"))
-        ax.axhline(-TABLE_SIZE[1] / 2, color="saddlebrown", lw=2)
+        ax.add_patch(plt.Circle(task, scene.object_radius, color="k"))
+        ax.axhline(scene.front_edge, color="saddlebrown", lw=2)
         ax.set_title(f"cup ({task[0]:+.1f}, {task[1]:+.2f})", fontsize=9)
         ax.set_aspect("equal")
     fig.suptitle(f"Fig. 11: SVM boundaries of the 12 cups (black) and the PDM's, {pdm.n_modes_} modes (dashed)")
@@ -293,8 +301,8 @@ def plot_arplace(result: Table2Result, out_dir, *, cup=(-0.2, -0.25), variance: 
     mean, var = np.asarray(cup, float), float(variance)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the map's draws beyond the training range, as in table2
-        _, (polys,) = sample_boundaries(pdm, mean, np.diag([var, var]), result.arplace_config)
-    X_WS = X_WS_of(result.table)
+        _, (polys,) = sample_boundaries(pdm, mean, np.diag([var, var]), result.arplace_config, result.table, scene)
+    X_WS = scene.X_WS(result.table)
     run_strategies = {r["strategy"] for r in result.summary["rows"]}
     goals = {
         s: result.row(mean.tolist(), var, s)["goal"]
@@ -330,8 +338,8 @@ def plot_arplace(result: Table2Result, out_dir, *, cup=(-0.2, -0.25), variance: 
         "arplace_both_arms": ("P", "two-arm ARPLACE goal", dict(color="orange", mec="k", ms=12)),
     }
     for k, ax in enumerate(axes):
-        _draw_table(ax, X_WS)
-        ax.add_patch(plt.Circle(X_WS[:2, :2] @ mean + X_WS[:2, 3], CUP_RADIUS, color="k"))
+        _draw_table(ax, X_WS, scene)
+        ax.add_patch(plt.Circle(X_WS[:2, :2] @ mean + X_WS[:2, 3], scene.object_radius, color="k"))
         shown_goals = ("fixed_tuned", "fixed", "reachability_only", "arplace") if k < 2 else ("arplace_both_arms",)
         for name in (g for g in shown_goals if g in goals):
             marker, label, style = markers[name]
