@@ -271,7 +271,7 @@ def robot_fixed_offset(cmap, robot, arm: str = "", task: Task | str | None = Non
 
 
 def scenario_fixed_offset(scenario, robot, *, cache_dir=None, quiet: bool = True) -> np.ndarray:
-    """FIXED's offset for a scenario: its ``fixed_offset`` when given, else the robot's a-priori rule.
+    """FIXED's offset for a scenario: its ``fixed_offset`` when given, else the robot's a-priori rule for its task.
 
     The rule (:func:`robot_fixed_offset`) reads the scenario's arm's capability map from the cache
     folder (:mod:`arplace_drake.cache`; built there on first use); nothing is written elsewhere.
@@ -287,4 +287,4 @@ def scenario_fixed_offset(scenario, robot, *, cache_dir=None, quiet: bool = True
     cmap = build_or_load(
         None, config_for_arm(robot, scenario.arm), cache_dir=cache_dir or default_cache_dir(), quiet=quiet
     )
-    return robot_fixed_offset(cmap, robot, scenario.arm)[0]
+    return robot_fixed_offset(cmap, robot, scenario.arm, task=scenario.task)[0]

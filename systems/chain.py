@@ -22,6 +22,7 @@ from arplace_drake.systems.arplace_system import ArplaceSystem
 from arplace_drake.systems.cup_localizer import CupCamera, CupLocalizer
 from arplace_drake.systems.goal_selector import ArplaceGoalSelector, FixedGoalSelector
 from arplace_drake.systems.station import ArplaceStation
+from arplace_drake.task import load_task
 
 
 @dataclasses.dataclass
@@ -70,7 +71,16 @@ def AddArplaceChain(
         period: the localiser's observation period, seconds.
         selector_period: how often the selectors hold a good goal, seconds.
         cache_dir: where the robot's capability map is kept, for FIXED's a-priori offset.
+
+    Raises:
+        ValueError: a model learnt for another task than the scenario's.
     """
+    task = load_task(scenario.task)
+    if model is not None and ArplaceModel.of(model).task != task.spec_name:
+        raise ValueError(
+            f"the ARPLACE model was learnt for task {ArplaceModel.of(model).task or 'cup'}, "
+            f"not the scenario's {task.spec_name or 'cup'}"
+        )
     table = scenario.table
     cam = builder.AddNamedSystem("camera", CupCamera(scenario.camera, table=table, task=scenario.task))
     localizer = builder.AddNamedSystem(

@@ -116,11 +116,12 @@ def add_pdm_arg(p: argparse.ArgumentParser, use: str) -> None:
     )
 
 
-def pdm_of(args, robot, *, quiet: bool = False):
+def pdm_of(args, robot, *, quiet: bool = False, task=None):
     """The ARPLACE model that --pdm names, or the default, saying which it used (on stderr).
 
     Raises:
-        CliError: no --pdm, no out/pdm.npz and no model shipped for the robot.
+        CliError: no --pdm, no out/pdm.npz and no model shipped for the robot; or a model learnt for
+            another task than ``task`` (a Task; None: the cup).
     """
     import sys
 
@@ -139,9 +140,16 @@ def pdm_of(args, robot, *, quiet: bool = False):
                 f"no ARPLACE model for robot {robot.name}: fit one with `arplace demo --robot ...` "
                 f"(it writes OUT/pdm.npz) and give --pdm"
             )
+    model = ArplaceModel.load(path)
+    wanted = task.spec_name if task is not None else ""
+    if model.task != wanted:
+        raise CliError(
+            f"the ARPLACE model {path} ({how}) was learnt for task {model.task or 'cup'}, not "
+            f"{wanted or 'cup'}: give --pdm a model of this task (arplace experiment table2 --task ... writes one)"
+        )
     if not quiet and how != "given":
         print(f"ARPLACE model: {path} ({how}; --pdm chooses another)", file=sys.stderr)
-    return ArplaceModel.load(path)
+    return model
 
 
 def add_robot_arg(p: argparse.ArgumentParser) -> None:

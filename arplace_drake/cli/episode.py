@@ -12,12 +12,14 @@ from arplace_drake.cli.common import (
     add_pdm_arg,
     add_robot_arg,
     add_scenario_arg,
+    add_task_arg,
     bounded_float,
     finite_float,
     load_robot_arg,
     pdm_of,
     positive_float,
     print_json,
+    scenario_of,
     seed,
 )
 
@@ -103,6 +105,7 @@ def add_parser(sub) -> None:
     e.add_argument("--arm", default="", help="the grasping arm (empty: the robot's first; 'either')")
     add_robot_arg(e)
     add_scenario_arg(e)
+    add_task_arg(e)
     e.add_argument("--seed", type=seed, default=0, help="seed of the true cup, the camera noise and the planners")
     e.add_argument(
         "--meshcat",
@@ -123,13 +126,14 @@ def _episode(args) -> int:
 
     from arplace_drake.errors import ConfigError
     from arplace_drake.files import check_output_file
-    from arplace_drake.scenario import load_scenario
     from arplace_drake.systems.diagrams import run
     from arplace_drake.systems.episode import EpisodeConfig
+    from arplace_drake.task import load_task
     from arplace_drake.trials.spec import TrialSpec, draw_true_cup
 
     robot = load_robot_arg(args)
-    sc = load_scenario(args.scenario, robot=robot)
+    sc = scenario_of(args, robot)
+    task = load_task(sc.task)
     cup = np.asarray(args.cup if args.cup else (sc.cup.x, sc.cup.y), float)
     cov = np.diag([args.cov, args.cov])
     # The episode's spec is checked exactly as a trial's (cup and true cup on the table, the goal
@@ -145,6 +149,7 @@ def _episode(args) -> int:
         heading_offset=args.heading_offset,
         arm=robot.default_arm(args.arm) if args.arm != "either" else "either",
         base_goal=list(args.goal) if args.goal else TrialSpec().base_goal,
+        task=task.spec_name,
     ).validate()
     true_cup = draw_true_cup(spec, np.random.default_rng(args.seed))
     config = EpisodeConfig(
@@ -158,7 +163,7 @@ def _episode(args) -> int:
     ).validate()
     model = None
     if args.strategy == "arplace":
-        model = pdm_of(args, robot, quiet=args.json)
+        model = pdm_of(args, robot, quiet=args.json, task=task)
     elif args.strategy == "goal" and args.goal is None:
         raise ConfigError("--strategy goal needs --goal X Y (world frame)")
     if args.html:

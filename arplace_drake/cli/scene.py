@@ -48,6 +48,7 @@ def _scene(args) -> int:
     from arplace_drake.files import check_output_file
     from arplace_drake.goals import arplace_goal
     from arplace_drake.probability_map import probability_map
+    from arplace_drake.task import load_task
     from arplace_drake.viz.meshcat import RecordSceneHtml
 
     robot = load_robot_arg(args)
@@ -56,9 +57,7 @@ def _scene(args) -> int:
     grid = None
     if not args.no_map:
         try:
-            if scenario.task and args.pdm is None:
-                raise CliError(f"the shipped and default models are the cup's, not task {scenario.task}'s; give --pdm")
-            model = pdm_of(args, robot)
+            model = pdm_of(args, robot, task=load_task(scenario.task))
         except CliError as e:  # no --pdm, no out/pdm.npz, no shipped model
             print(f"arplace scene: no map drawn: {e}", file=sys.stderr)
         else:

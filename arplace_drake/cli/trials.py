@@ -212,9 +212,7 @@ def _trial(args) -> int:
     if args.show:
         check_output_file(args.show, "--show recording")
         try:
-            if task.spec_name and args.pdm is None:
-                raise CliError(f"the shipped and default models are the cup's, not task {task.name}'s; give --pdm")
-            model = pdm_of(args, robot, quiet=args.json)
+            model = pdm_of(args, robot, quiet=args.json, task=task)
         except CliError as e:  # no --pdm, no out/pdm.npz, no shipped model
             print(f"arplace trial: the recording has no map: {e}", file=sys.stderr)
     result = TrialRunner(robot=robot, table=spec.table, task=task).run(spec)

@@ -169,4 +169,4 @@ def fit_arplace_model(run: RunSettings, t1: Table1Result, *, calibrate: bool = T
     arm), with its map calibration fitted on trials of its own (when ``calibrate``).
     """
     pdm = PointDistributionModel().fit(boundaries_from_table1(t1), t1.tasks)
-    return ArplaceModel({"": pdm}, fit_calibration(pdm, run) if calibrate else None)
+    return ArplaceModel({"": pdm}, fit_calibration(pdm, run) if calibrate else None, run.task.spec_name)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import re
 
 from arplace_drake.errors import ArplaceError, shown
 from arplace_drake.learning.calibration import CalibrationError, MapCalibration
@@ -28,6 +29,8 @@ class ArplaceModel:
     pdms: dict[str, PointDistributionModel]
     # The map calibration (None: the map's values are the Monte-Carlo share itself).
     calibration: MapCalibration | None = None
+    # The task the model was learnt for: its spec name (arplace_drake.task.Task.spec_name; "": the cup).
+    task: str = ""
 
     def __post_init__(self):
         if not self.pdms:
@@ -77,6 +80,8 @@ class ArplaceModel:
                 f"at a time: ArplaceModel({{arm: pdm}}, calibration).save(...) for each"
             )
         extra = {"calibration": self.calibration.to_dict()} if self.calibration is not None else {}
+        if self.task:  # a cup's model file stays as it was before tasks
+            extra["task"] = self.task
         self.first.save(path, extra=extra)
 
     @classmethod
@@ -94,4 +99,9 @@ class ArplaceModel:
             raise PdmError(f"{path}: {e}") from None
         except (KeyError, TypeError, ValueError) as e:
             raise PdmError(f"{path}: its calibration lacks or garbles {shown(str(e))}") from None
-        return cls({"": pdm}, calibration)
+        task = meta.get("task", "")
+        if not isinstance(task, str) or not (
+            task == "" or re.fullmatch(r"[A-Za-z_][A-Za-z0-9_\-]{0,63}(@[0-9a-f]{16})?", task)
+        ):
+            raise PdmError(f"{path}: its task must be a task's name or NAME@HASH, not {shown(task)}")
+        return cls({"": pdm}, calibration, task)
