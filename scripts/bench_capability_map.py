@@ -14,6 +14,12 @@ Prints one JSON object. All ratios are against baselines measured in the same ru
   workspace poses (``--oracle-samples``); ``exact_agreement``: against closed-form IK on
   200,000 poses.
 * ``queries_per_s``: interpolated pose queries on 1,000,000 poses (after a warm-up).
+* ``grasp_set_pose_queries_per_s``: the grasp-set query of a task (``--task``, default the
+  bottle's 8 side grasps, 16 poses; ``goals.reachability_scores``: each grasp and its own
+  pre-grasp from every base position of a 2.4 m grid at 2.5 cm, facing the object), counted as
+  pose queries (positions x poses x 2), and ``grasp_set_vs_pose_queries`` its ratio to
+  ``queries_per_s`` measured in the same run. ``--queries-only`` measures these two alone, on
+  the default map built or read from the cache.
 
 With ``--robot models/robots/NAME.yaml`` it measures that robot's first arm (``--arm``) with the
 numeric backend instead (:func:`robot_bench`):
@@ -68,6 +74,8 @@ def main() -> None:
     ap.add_argument(
         "--self-collision", choices=["on", "off"], help="override the robot's self_collision (the map and the oracle)"
     )
+    ap.add_argument("--task", default="bottle_counter", help="the task whose grasp set is queried")
+    ap.add_argument("--queries-only", action="store_true", help="only the query speeds, on the cached default map")
     args = ap.parse_args()
     if args.robot:
         json.dump(robot_bench(args), sys.stdout, sort_keys=True)
@@ -82,6 +90,14 @@ def main() -> None:
 
     out: dict = {}
     rng = np.random.default_rng(args.seed)
+    if args.queries_only:
+        from arplace_drake.cache import default_cache_dir
+
+        cmap = cm.build_or_load(None, cm.CapabilityMapConfig(), cache_dir=default_cache_dir())
+        out.update(query_speeds(cmap, args.task, rng))
+        json.dump(out, sys.stdout, sort_keys=True)
+        print()
+        return
 
     # 1. The default map with the analytic backend.
     config = cm.CapabilityMapConfig()
@@ -180,6 +196,22 @@ def main() -> None:
     out["exact_agreement_nearest_frame"] = round(float(np.mean(cmap.is_reachable(X, interpolate=False) == exact)), 4)
 
     # 4. Query speed.
+    out.update(query_speeds(cmap, args.task, rng))
+    json.dump(out, sys.stdout, sort_keys=True)
+    print()
+
+
+def query_speeds(cmap, task_name: str, rng) -> dict:
+    """Pose and position queries per second on random poses, and a task's grasp-set query (poses/s)."""
+    from arplace_drake import capability_map as cm
+    from arplace_drake import goals
+    from arplace_drake import kinematics as K
+    from arplace_drake.config import TablePose
+    from arplace_drake.grid import Grid2D
+    from arplace_drake.robot import load_robot
+    from arplace_drake.task import load_task
+
+    out = {}
     X = cm.random_workspace_poses(1_000_000, K.POWERCUBE_ARM.reach, rng)
     cmap.is_reachable(X[:1000])
     t = time.perf_counter()
@@ -188,8 +220,20 @@ def main() -> None:
     t = time.perf_counter()
     cmap.is_position_reachable(X[:, :3, 3])
     out["position_queries_per_s"] = round(1_000_000 / (time.perf_counter() - t))
-    json.dump(out, sys.stdout, sort_keys=True)
-    print()
+    task, robot = load_task(task_name), load_robot("b21")
+    X_WO = task.X_WO(TablePose(), task.description.object_at)
+    xy = Grid2D.covering(X_WO[:2, 3] - 1.2, X_WO[:2, 3] + 1.2, 0.025).centres().reshape(-1, 2)
+    args = (cmap, robot.arm(robot.default_arm()).X_BA, task.X_OT, X_WO, xy)
+    kw = dict(standoff=task.standoffs, grasp_numbers=task.grasp_numbers)
+    goals.reachability_scores(*args, **kw)  # warm-up
+    t = time.perf_counter()
+    score, feasible = goals.reachability_scores(*args, **kw)
+    seconds = time.perf_counter() - t
+    out["grasp_set_task"], out["grasp_set_poses"], out["grasp_set_positions"] = task.name, len(task.X_OT), len(xy)
+    out["grasp_set_feasible_positions"] = feasible
+    out["grasp_set_pose_queries_per_s"] = round(2 * len(xy) * len(task.X_OT) / seconds)
+    out["grasp_set_vs_pose_queries"] = round(out["grasp_set_pose_queries_per_s"] / out["queries_per_s"], 2)
+    return out
 
 
 def _voxel_runs(layout, live: np.ndarray, n_runs: int, run: int, rng) -> list:

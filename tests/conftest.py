@@ -50,7 +50,13 @@ def pdm_file(tmp_path_factory):
 # `make test` runs the suite on two pytest-xdist workers, a file per worker at a time
 # (--dist loadfile, so module fixtures are built once). Files are handed out in collection
 # order; the longest go first so that none is left running alone at the end.
-LONGEST_FIRST = ("test_demo.py", "test_executor_faults.py", "test_exploration.py", "test_robot_import.py")
+LONGEST_FIRST = (
+    "test_demo.py",
+    "test_executor_faults.py",
+    "test_exploration.py",
+    "test_task.py",
+    "test_robot_import.py",
+)
 
 
 def pytest_collection_modifyitems(items):

@@ -305,3 +305,70 @@ def test_fixed_keeps_the_base_behind_each_tasks_front_edge():
         task = load_task(name)
         goal = goals.fixed_goal([0.0, task.front_edge + 0.05], TablePose(), (0.0, 0.0), 0.3, task)
         assert goal[1] == pytest.approx(task.front_edge - 0.3)
+
+
+def test_table2_of_a_task_at_the_tiny_profile(tmp_path):
+    """Table II (with its Table I, the fitted PDM and its calibration) runs for a task: its positions,
+    its furniture's edge for FIXED, its grasp set for reachability_only, its specs and tags."""
+    import sqlite3
+
+    from arplace_drake.experiments import RunSettings, run_table1, run_table2
+    from arplace_drake.viz.plots import plot_arplace, plot_exploration
+
+    task = load_task("box_shelf")
+    run = RunSettings(profile="tiny", out_dir=tmp_path, task="box_shelf", cache_dir=tmp_path / "cache", workers=2)
+    result = run_table2(run)
+    s = result.summary
+    assert s["task"] == "box_shelf" and s["cups"] == task.description.test_positions
+    assert {r["strategy"] for r in s["rows"]} >= {"arplace", "fixed", "reachability_only"}
+    for r in s["rows"]:
+        if r["strategy"] in ("fixed", "reachability_only"):  # behind the shelf's front edge by the clearance
+            assert r["goal"][1] <= task.front_edge - run.robot.edge_clearance + 1e-9
+    rows = sqlite3.connect(tmp_path / "trials.sqlite").execute("select spec, tag from trials").fetchall()
+    assert rows and all(json.loads(spec)["task"] == "box_shelf" and tag.endswith("-box_shelf") for spec, tag in rows)
+    assert result.task is task and result.tasks == task.description.positions
+    first = run_table1(run)  # its trials are stored: read back, not run again
+    assert first.summary["task"] == "box_shelf"
+    paths = plot_arplace(result, tmp_path) + plot_exploration(first, tmp_path)
+    assert all(p.stat().st_size > 10_000 for p in paths)
+
+
+def test_an_arplace_model_knows_the_task_it_was_learnt_for(tmp_path, pdm_file):
+    from pydrake.systems.framework import DiagramBuilder
+    from support import rewrite_npz
+
+    from arplace_drake.learning.arplace_model import ArplaceModel
+    from arplace_drake.learning.pdm import PdmError
+    from arplace_drake.systems import AddArplaceChain
+
+    cup = ArplaceModel.load(pdm_file)
+    assert cup.task == ""
+    cup.save(tmp_path / "cup.npz")
+    assert (tmp_path / "cup.npz").read_bytes() == pdm_file.read_bytes()  # a cup's file is as before tasks
+    ArplaceModel(cup.pdms, None, "box_shelf").save(tmp_path / "box.npz")
+    assert ArplaceModel.load(tmp_path / "box.npz").task == "box_shelf"
+
+    def hostile(arrays):
+        meta = json.loads(arrays["meta"].tobytes().decode())
+        arrays["meta"] = np.frombuffer(json.dumps({**meta, "task": "../../etc/passwd"}).encode(), np.uint8)
+
+    rewrite_npz(tmp_path / "box.npz", tmp_path / "hostile.npz", hostile)
+    with pytest.raises(PdmError, match="hostile.npz: its task must be"):
+        ArplaceModel.load(tmp_path / "hostile.npz")
+    shelf = load_scenario().with_task(load_task("box_shelf")).with_cup([0.0, -0.1])
+    with pytest.raises(ValueError, match="learnt for task cup, not the scenario's box_shelf"):
+        AddArplaceChain(DiagramBuilder(), shelf, cup)
+    AddArplaceChain(DiagramBuilder(), shelf, ArplaceModel.load(tmp_path / "box.npz"))  # its own task: fine
+
+
+def test_a_recording_of_another_task_does_not_draw_the_cups_map(tmp_path):
+    out = tmp_path / "box.html"
+    p = subprocess.run(
+        [sys.executable, "-m", "arplace_drake.cli", "trial", "--task", "box_shelf", "--goal", "0.3", "-0.65"]
+        + ["--show", str(out)],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
+    assert p.returncode == 0 and out.stat().st_size > 100_000, p.stderr
+    assert "learnt for task cup, not box_shelf" in p.stderr and "the recording has no map" in p.stderr
