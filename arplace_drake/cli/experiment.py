@@ -192,10 +192,9 @@ def _fixed_sweep(args) -> int:
     from arplace_drake.viz.evaluation import plot_fixed_sweep
 
     run, model = _model(args)
-    offset, _ = robot_fixed_offset(run.capmap(), run.robot)
-    result = run_fixed_sweep(
-        run, model, fixed_offset=offset, fixed_tuned_offset=FIXED_TUNED_OFFSET if run.robot.is_default else None
-    )
+    offset, _ = robot_fixed_offset(run.capmap(), run.robot, task=run.task)
+    tuned = FIXED_TUNED_OFFSET if run.robot.is_default and not run.task.spec_name else None
+    result = run_fixed_sweep(run, model, fixed_offset=offset, fixed_tuned_offset=tuned)
     return _finish(
         args,
         run,

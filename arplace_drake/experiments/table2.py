@@ -144,7 +144,9 @@ def strategies_for(run: RunSettings) -> tuple[str, ...]:
     return tuple(
         s
         for s in TABLE2_STRATEGIES
-        if (s != "fixed_tuned" or run.robot.is_default) and (s != "arplace_both_arms" or len(run.robot.arm_names()) > 1)
+        # FIXED tuned is the B21's offset tuned on its cup's learnt region: no baseline elsewhere.
+        if (s != "fixed_tuned" or (run.robot.is_default and not run.task.spec_name))
+        and (s != "arplace_both_arms" or len(run.robot.arm_names()) > 1)
     )
 
 

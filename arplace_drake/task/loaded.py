@@ -204,6 +204,7 @@ def _load_file(path: str) -> Task:
 
 
 _BY_SPEC_NAME: dict = {}
+_BUILTIN: dict = {}
 
 
 def load_task(task: str | pathlib.Path | Task | None = None) -> Task:
@@ -220,8 +221,11 @@ def load_task(task: str | pathlib.Path | Task | None = None) -> Task:
     if isinstance(task, Task):
         return task
     text = str(task) if task else "cup"
+    if text in _BUILTIN:  # every trial spec's check asks for its task: no file system call then
+        return _BUILTIN[text]
     if text in BUILTIN_TASKS:
-        return _load_file(str(builtin_task_path(text).resolve()))
+        _BUILTIN[text] = _load_file(str(builtin_task_path(text).resolve()))
+        return _BUILTIN[text]
     if TASK_SPEC_NAME.fullmatch(text):
         if text not in _BY_SPEC_NAME:
             for path in [q for q in os.environ.get(TASKS_VARIABLE, "").split(os.pathsep) if q]:
