@@ -312,11 +312,12 @@ def test_table2_of_a_task_at_the_tiny_profile(tmp_path):
     its furniture's edge for FIXED, its grasp set for reachability_only, its specs and tags."""
     import sqlite3
 
+    from arplace_drake.cache import default_cache_dir
     from arplace_drake.experiments import RunSettings, run_table1, run_table2
     from arplace_drake.viz.plots import plot_arplace, plot_exploration
 
     task = load_task("box_shelf")
-    run = RunSettings(profile="tiny", out_dir=tmp_path, task="box_shelf", cache_dir=tmp_path / "cache", workers=2)
+    run = RunSettings(profile="tiny", out_dir=tmp_path, task="box_shelf", cache_dir=default_cache_dir(), workers=2)
     result = run_table2(run)
     s = result.summary
     assert s["task"] == "box_shelf" and s["cups"] == task.description.test_positions
@@ -372,3 +373,15 @@ def test_a_recording_of_another_task_does_not_draw_the_cups_map(tmp_path):
     )
     assert p.returncode == 0 and out.stat().st_size > 100_000, p.stderr
     assert "learnt for task cup, not box_shelf" in p.stderr and "the recording has no map" in p.stderr
+
+
+def test_a_task_the_arm_cannot_reach_is_refused_before_any_trial(tmp_path):
+    """The B21's PowerCube arm has no top grasp of the bowl at 0.45 m (its closed-form IK has no solution
+    from any base pose: measured over 475 of them), and its capability map says so before a trial runs."""
+    from arplace_drake.cache import default_cache_dir
+    from arplace_drake.experiments import ExperimentError, RunSettings, run_table1
+
+    run = RunSettings(profile="tiny", out_dir=tmp_path, task="bowl_coffee_table", cache_dir=default_cache_dir())
+    with pytest.raises(ExperimentError, match="reaches none of task bowl_coffee_table's grasps"):
+        run_table1(run)
+    assert not (tmp_path / "trials.sqlite").exists()

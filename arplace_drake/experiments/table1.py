@@ -20,7 +20,9 @@ import numpy as np
 from arplace_drake import exploration
 from arplace_drake.capability_map import CapabilityMap
 from arplace_drake.config import TablePose
-from arplace_drake.experiments.common import RunSettings, run_stored
+from arplace_drake.experiments.common import ExperimentError, RunSettings, run_stored
+from arplace_drake.goals import reachability_scores
+from arplace_drake.grid import Grid2D
 from arplace_drake.humans import DemonstrationConfig, HumanPlaceModel, simulate
 from arplace_drake.learning.rbf import fit_or_constant
 from arplace_drake.learning.svm_boundary import PAPER, SvmBoundary
@@ -78,6 +80,40 @@ def task_specs(
     return [dataclasses.replace(s, heading_offset=heading_offset) for s in specs] if heading_offset else specs
 
 
+def check_task_in_reach(run: RunSettings, cmap: CapabilityMap, arm: str, step: float = 0.05) -> None:
+    """Refuses a task whose grasps the arm reaches from no base position, by its capability map.
+
+    For each training position, the base positions of a ``step`` grid over the robot's
+    exploration rectangle around the object, facing it; a position counts when the map reaches
+    some grasp of the task and that grasp's pre-grasp (:func:`arplace_drake.goals.reachability_scores`).
+    None at all: every trial would fail, and no boundary could be learnt.
+
+    Raises:
+        ExperimentError: naming the robot, the arm and the task.
+    """
+    lower, upper = run.robot.exploration_box()
+    X_BA, task = run.robot.arm(arm).X_BA, run.task
+    for cup in run.task_positions:
+        X_WO = task.X_WO(TablePose(), cup)
+        grid = Grid2D.covering(X_WO[:2, 3] + np.asarray(lower), X_WO[:2, 3] + np.asarray(upper), step)
+        _, feasible = reachability_scores(
+            cmap,
+            X_BA,
+            task.X_OT,
+            X_WO,
+            grid.centres().reshape(-1, 2),
+            standoff=task.standoffs,
+            grasp_numbers=task.grasp_numbers,
+        )
+        if feasible:
+            return
+    raise ExperimentError(
+        f"robot {run.robot.name}'s arm {arm} reaches none of task {task.name}'s grasps (with its pre-grasp) from "
+        f"any base position around any of its {len(run.task_positions)} training positions, by the arm's "
+        f"capability map: every trial would fail and no boundary could be learnt"
+    )
+
+
 def cross_validate_sigma(data, C=PAPER["C"], folds=5, seed=0) -> dict:
     """Mean k-fold accuracy of each kernel width over the tasks' training data."""
     rng = np.random.default_rng(seed)
@@ -120,6 +156,7 @@ def run_table1(
     config = run.exploration(n_train=n_train, n_test=n_test)
     arm = run.robot.default_arm(arm)
     cmap = capmap or run.capmap(arm)
+    check_task_in_reach(run, cmap, arm)
     if human_model is None:
         demos = simulate(DemonstrationConfig.for_task(run.task, random_seed=run.seed))
         human_model = HumanPlaceModel().fit(demos.tracks, demos.events)
