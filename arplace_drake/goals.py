@@ -173,16 +173,21 @@ def reachability_scores(
     X_WB[:, :3, :3] = frames.rotz(theta)
     X_WB[:, :2, 3], X_WB[:, 3, 3] = xy, 1.0
     X_AW = np.linalg.inv(X_WB @ np.asarray(X_BA, float))
-    score, best = np.full(len(xy), -1.0), np.full(len(xy), -1)
-    for g in np.unique(numbers):
-        mine = numbers == g
-        feasible = cmap.reachable_from_bases(xy, X_WO, X_BA, X_OT[mine]) & cmap.reachable_from_bases(
-            xy, X_WO, X_BA, X_OP[mine]
-        )
-        p_AT = (X_AW @ (X_WO @ X_OT[mine][0])[:, 3])[:, :3]
-        D = np.where(feasible, cmap.index_at(p_AT), -1.0)
-        better = D > score
-        score, best = np.where(better, D, score), np.where(better, g, best)
+    # One query of every grasp and pre-grasp pose from every position.
+    bits = cmap.reachable_from_bases(xy, X_WO, X_BA, np.concatenate([X_OT, X_OP]), per_pose=True)
+    reached, pre_reached = bits[:, : len(X_OT)], bits[:, len(X_OT) :]
+    groups = np.unique(numbers)
+    feasible = np.stack([reached[:, numbers == g].any(1) & pre_reached[:, numbers == g].any(1) for g in groups], 1)
+    # D at each grasp's position (its first pose's), where that grasp is feasible: one lookup for all.
+    n, k = np.nonzero(feasible)
+    first = np.array([np.flatnonzero(numbers == g)[0] for g in groups])
+    p_WT = (X_WO @ X_OT[first])[:, :, 3]  # (groups, 4)
+    p_AT = (X_AW[n] @ p_WT[k][:, :, None])[:, :3, 0]
+    D = np.full(feasible.shape, -1.0)
+    D[n, k] = cmap.index_at(p_AT)
+    best_k = np.argmax(D, axis=1)  # the first grasp among equals
+    score = D[np.arange(len(xy)), best_k]
+    best = np.where(score >= 0, groups[best_k], -1)
     out = (score, int((score >= 0).sum()))
     return (*out, best) if best_grasp else out
 

@@ -313,8 +313,9 @@ def test_fixed_a_priori_is_the_feasible_position_of_highest_reachability_index()
     class FakeMap:
         """Reaches everything within 0.7 m of the mount; D peaks 0.45 m ahead, 0.1 m to the left."""
 
-        def reachable_from_bases(self, xy, X_WO, X_BA, X_OT, **kw):
-            return np.linalg.norm(xy - X_WO[:2, 3], axis=1) < 0.7
+        def reachable_from_bases(self, xy, X_WO, X_BA, X_OT, per_pose=False, **kw):
+            r = np.linalg.norm(xy - X_WO[:2, 3], axis=1) < 0.7
+            return np.repeat(r[:, None], len(X_OT), 1) if per_pose else r
 
         def index_at(self, p):
             return 100.0 * np.exp(-np.sum((p[:, :2] - [0.45, 0.1]) ** 2, axis=1) / 0.02)
@@ -349,8 +350,9 @@ def test_the_reachability_only_goal_is_the_best_cell_clear_of_the_table_for_the_
     class FakeMap:
         """Reaches everything within 0.9 m of the cup; D peaks 0.4 m ahead of the mount, 0.1 m to its left."""
 
-        def reachable_from_bases(self, xy, X_WO, X_BA, X_OT, **kw):
-            return np.linalg.norm(xy - X_WO[:2, 3], axis=1) < 0.9
+        def reachable_from_bases(self, xy, X_WO, X_BA, X_OT, per_pose=False, **kw):
+            r = np.linalg.norm(xy - X_WO[:2, 3], axis=1) < 0.9
+            return np.repeat(r[:, None], len(X_OT), 1) if per_pose else r
 
         def index_at(self, p):
             return 100.0 * np.exp(-np.sum((p[:, :2] - [0.4, 0.1]) ** 2, axis=1) / 0.05)

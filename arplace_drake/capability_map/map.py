@@ -274,8 +274,12 @@ class CapabilityMap:
         *,
         mode: str = "pose",
         heading_offset: np.ndarray | float = 0.0,
+        per_pose: bool = False,
     ) -> np.ndarray:
-        """Reachability of a grasp from base positions xy (N, 2) facing the cup."""
+        """Reachability of a grasp from base positions xy (N, 2) facing the cup.
+
+        (N,): any of the G poses X_OT reachable from each position; with ``per_pose``, (N, G): each.
+        """
         xy = np.atleast_2d(np.asarray(xy, float))
         X_WT = np.asarray(X_WO, float) @ np.asarray(X_OT, float).reshape(-1, 4, 4)  # (G, 4, 4)
         d = X_WO[:2, 3] - xy
@@ -287,8 +291,10 @@ class CapabilityMap:
         X_AW = np.linalg.inv(X_WB @ np.asarray(X_BA, float))
         X_AT = X_AW[:, None] @ X_WT[None]  # (N, G, 4, 4)
         if mode == "position":
-            return self.is_position_reachable(X_AT[..., :3, 3].reshape(-1, 3)).reshape(len(xy), -1).any(1)
-        return self.is_reachable(X_AT.reshape(-1, 4, 4)).reshape(len(xy), -1).any(1)
+            bits = self.is_position_reachable(X_AT[..., :3, 3].reshape(-1, 3)).reshape(len(xy), -1)
+        else:
+            bits = self.is_reachable(X_AT.reshape(-1, 4, 4)).reshape(len(xy), -1)
+        return bits if per_pose else bits.any(1)
 
     def info(self) -> dict:
         """Size, D_max and where the best voxels are."""
