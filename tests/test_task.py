@@ -124,8 +124,8 @@ def test_builtin_tasks_measure_their_models():
     assert box.grip_half_width == pytest.approx([0.03, 0.03]) and box.object_radius == pytest.approx(
         0.03 * math.sqrt(2)
     )
-    chair = bowl.obstacle_footprints[0]  # turned half a turn about its centre at (0.45, -0.62)
-    assert chair == pytest.approx((0.225, 0.675, -0.845, -0.395), abs=1e-6)
+    chair = bowl.obstacle_footprints[0]  # turned a quarter turn about its centre at (0.85, -0.05)
+    assert chair == pytest.approx((0.625, 1.075, -0.275, 0.175), abs=1e-6)
     assert bowl.furniture_name == "coffee_table" and box.object_body == "box"
 
 

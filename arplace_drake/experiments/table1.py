@@ -24,7 +24,7 @@ from arplace_drake.experiments.common import ExperimentError, RunSettings, run_s
 from arplace_drake.goals import reachability_scores
 from arplace_drake.grid import Grid2D
 from arplace_drake.humans import DemonstrationConfig, HumanPlaceModel, simulate
-from arplace_drake.learning.rbf import fit_or_constant
+from arplace_drake.learning.rbf import BoundaryError, fit_or_constant
 from arplace_drake.learning.svm_boundary import PAPER, SvmBoundary
 from arplace_drake.trials.seeds import trial_seeds
 from arplace_drake.trials.spec import TrialSpec, specs_around
@@ -282,12 +282,23 @@ def boundaries_from_table1(result: Table1Result, strategy: str = "default") -> l
 
     SVM boundaries (relative to the cup) of each training task, from a Table I result; a
     region that reaches the edge of the sampled rectangle is clipped to it.
+
+    Raises:
+        ExperimentError: a training position with no success (or no failure) among its trials,
+            naming it: the PDM needs a boundary at every position.
     """
     out = []
     for k in range(len(result.tasks)):
         idx = result.selections[strategy][k]
         svm = SvmBoundary(result.summary["sigma"], result.summary["C"], open_regions="clip")
-        out.append(svm.fit(result.train_rel[k][idx], result.train_ok[k][idx]).boundary)
+        try:
+            out.append(svm.fit(result.train_rel[k][idx], result.train_ok[k][idx]).boundary)
+        except BoundaryError as e:
+            raise ExperimentError(
+                f"training position {k} {list(result.tasks[k])} of task {result.summary.get('task', 'cup')}: {e}; "
+                f"the PDM needs a boundary at every position: move the task's positions to where the robot "
+                f"can succeed from some base position (or away from an obstacle)"
+            ) from None
     return out
 
 

@@ -1,4 +1,4 @@
-# A small bowl taken from above on a 0.45 m coffee table, with a chair pulled up to its front.
+# A small bowl taken from above on a 0.45 m coffee table, with a chair beside it.
 name: bowl_coffee_table
 furniture:
   model: coffee_table.sdf        # 1.0 x 0.6 m, 0.45 m high
@@ -11,8 +11,8 @@ grasps:
   - {kind: top, count: 4, yaw_range: [0, 180], height: 0.045, standoff: 0.10}
 region: {x: [-0.5, 0.5], y: [-0.3, 0.3]}
 obstacles:
-  # A chair in front of the table's right half, facing it (its back away from the table).
-  - {name: chair, model: chair.sdf, pose: {x: 0.45, y: -0.62, yaw: 3.14159265}}
+  # A chair beside the table's right end, facing it (its back away from the table).
+  - {name: chair, model: chair.sdf, pose: {x: 0.85, y: -0.05, yaw: -1.5707963}}
 # Table II's positions, off the training grid.
 test_positions: [[-0.2, -0.15], [0.0, -0.1], [0.2, -0.05]]
 object_at: [0.0, -0.1]   # 20 cm from the front edge
