@@ -199,24 +199,14 @@ def run_table2(
             if both is not None:
                 maps_both[(tuple(cup), float(var))] = both
             h, first = turn["chosen"], arms[0]
+            fixed = fixed_goal(cup, table, fixed_offset, run.robot.edge_clearance, task)
+            reach = reachability_goal(cmap, run.robot, cup, table, task=task)[0]
             # (map, goal, arm, heading, chosen by that map's selector)
             plans = {
                 "arplace": (grid, arplace_goal(grid), first, 0.0, True),
-                "fixed": (
-                    grid,
-                    fixed_goal(cup, table, fixed_offset, run.robot.edge_clearance, task),
-                    first,
-                    0.0,
-                    False,
-                ),
+                "fixed": (grid, fixed, first, 0.0, False),
                 "fixed_tuned": (grid, fixed_goal(cup, table, FIXED_TUNED_OFFSET, task=task), first, 0.0, False),
-                "reachability_only": (
-                    grid,
-                    reachability_goal(cmap, run.robot, cup, table, task=task)[0],
-                    first,
-                    0.0,
-                    False,
-                ),
+                "reachability_only": (grid, reach, first, 0.0, False),
                 "arplace_both_arms": (both, arplace_goal(both) if both else None, "either", 0.0, True),
                 "arplace_turned": (turned, arplace_goal(turned), first, h, True),
             }
