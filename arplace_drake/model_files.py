@@ -87,6 +87,21 @@ def trust_folder(folder: str | os.PathLike) -> None:
         os.environ[ROBOT_DIRS_VARIABLE] = os.pathsep.join([*dirs, str(folder)])
 
 
+def remember_file(variable: str, path: str | os.PathLike) -> None:
+    """Lists a file (a robot description, a task) in an os.pathsep-separated environment variable.
+
+    Worker processes started afterwards inherit it, so that they find what a spec names.
+    """
+    known = listed_files(variable)
+    if str(path) not in known:
+        os.environ[variable] = os.pathsep.join([*known, str(path)])
+
+
+def listed_files(variable: str) -> list[str]:
+    """The files an environment variable of :func:`remember_file` lists."""
+    return [p for p in os.environ.get(variable, "").split(os.pathsep) if p]
+
+
 def check_trusted_path(text: str, what: str) -> pathlib.Path:
     """A path read from someone else's file, resolved, if it lies in :func:`trusted_dirs`.
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 import hashlib
-import os
 import pathlib
 import re
 
@@ -17,7 +16,7 @@ from arplace_drake import kinematics
 from arplace_drake.config import TablePose
 from arplace_drake.errors import ConfigError, shown
 from arplace_drake.ik import ChainError, chain_from_plant
-from arplace_drake.model_files import check_model_tree, trust_folder
+from arplace_drake.model_files import check_model_tree, listed_files, remember_file, trust_folder
 from arplace_drake.robot.arm import Arm
 from arplace_drake.robot.description import BUILTIN, RobotDescription, builtin_path
 from arplace_drake.robot.plant import AddRobot
@@ -260,7 +259,7 @@ def _load_file(path: str) -> Robot:
     description.source = f"package://arplace/robots/{p.name}" if builtin else str(p.resolve())
     if not builtin:
         trust_folder(p.parent)  # so that this process's workers accept specs naming it
-        _remember_file(p.resolve())
+        remember_file(ROBOTS_VARIABLE, p.resolve())
     return make_robot(description)  # load_yaml validated it
 
 
@@ -310,17 +309,10 @@ def load_robot(robot: "str | pathlib.Path | RobotDescription | Robot | None" = N
 SPEC_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_\-]{0,63}@[0-9a-f]{16}")
 
 
-def _remember_file(path: pathlib.Path) -> None:
-    """Lists a description file in ARPLACE_ROBOTS, which worker processes started afterwards inherit."""
-    known = [p for p in os.environ.get(ROBOTS_VARIABLE, "").split(os.pathsep) if p]
-    if str(path) not in known:
-        os.environ[ROBOTS_VARIABLE] = os.pathsep.join([*known, str(path)])
-
-
 def _by_spec_name(name: str) -> Robot:
     """The robot a trial spec names by ``NAME@HASH``: one loaded here, or one of the files in ARPLACE_ROBOTS."""
     if name not in _BY_SPEC_NAME:
-        for path in [p for p in os.environ.get(ROBOTS_VARIABLE, "").split(os.pathsep) if p]:
+        for path in listed_files(ROBOTS_VARIABLE):
             if pathlib.Path(path).is_file():
                 _load_file(str(pathlib.Path(path).resolve()))
     if name not in _BY_SPEC_NAME:

@@ -17,7 +17,6 @@ from __future__ import annotations
 import functools
 import hashlib
 import math
-import os
 import pathlib
 import re
 
@@ -26,7 +25,15 @@ import numpy as np
 from arplace_drake import frames
 from arplace_drake.config import TablePose
 from arplace_drake.errors import ConfigError, shown
-from arplace_drake.model_files import ModelFileError, ModelRoots, check_model_tree, resolve_reference, trust_folder
+from arplace_drake.model_files import (
+    ModelFileError,
+    ModelRoots,
+    check_model_tree,
+    listed_files,
+    remember_file,
+    resolve_reference,
+    trust_folder,
+)
 from arplace_drake.packages import models_dir
 from arplace_drake.task.description import TaskDescription, grasp_set
 from arplace_drake.task.geometry import measure
@@ -196,9 +203,7 @@ def _load_file(path: str) -> Task:
     task = Task(description, p.parent.resolve())
     if not task.builtin:
         trust_folder(p.parent)
-        known = [q for q in os.environ.get(TASKS_VARIABLE, "").split(os.pathsep) if q]
-        if str(p) not in known:
-            os.environ[TASKS_VARIABLE] = os.pathsep.join([*known, str(p)])
+        remember_file(TASKS_VARIABLE, p)
     _BY_SPEC_NAME[task.spec_name] = task
     return task
 
@@ -228,7 +233,7 @@ def load_task(task: str | pathlib.Path | Task | None = None) -> Task:
         return _BUILTIN[text]
     if TASK_SPEC_NAME.fullmatch(text):
         if text not in _BY_SPEC_NAME:
-            for path in [q for q in os.environ.get(TASKS_VARIABLE, "").split(os.pathsep) if q]:
+            for path in listed_files(TASKS_VARIABLE):
                 if pathlib.Path(path).is_file():
                     _load_file(str(pathlib.Path(path).resolve()))
         if text not in _BY_SPEC_NAME:
