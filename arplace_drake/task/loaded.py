@@ -169,11 +169,15 @@ class Task:
 
     def distance_to_furniture(self, table: TablePose, x: float, y: float) -> float:
         """Distance of a floor point (W) from the furniture's and the obstacles' footprints, metres; 0 inside."""
-        S = frames.world_to_table(table, [[x, y]], self.X_FS)[0]
-        out = math.inf
-        for xmin, xmax, ymin, ymax in [self.footprint, *self.obstacle_footprints]:
-            u, v = max(xmin - S[0], S[0] - xmax, 0.0), max(ymin - S[1], S[1] - ymax, 0.0)
-            out = min(out, math.hypot(u, v))
+        return float(self.footprint_distances(frames.world_to_table(table, [[x, y]], self.X_FS))[0])
+
+    def footprint_distances(self, p_S) -> np.ndarray:
+        """Distances of points (N, 2) in S's x and y from the furniture's and the obstacles' footprints; 0 inside."""
+        p = np.atleast_2d(np.asarray(p_S, float))
+        out = np.full(len(p), np.inf)
+        for x0, x1, y0, y1 in [self.footprint, *self.obstacle_footprints]:
+            gap = np.maximum(np.maximum([x0, y0] - p, p - [x1, y1]), 0.0)
+            out = np.minimum(out, np.hypot(gap[:, 0], gap[:, 1]))
         return out
 
     def _check_region(self, where: str) -> None:

@@ -114,12 +114,7 @@ def plot_base_placements(grid, X_WO, X_WS, path, *, clearance: float = 0.0, titl
 def _distance_to_table(xy, X_WS, task) -> np.ndarray:
     """Distance of world points to the furniture's and the obstacles' footprints (0 inside), metres."""
     X_WS = np.asarray(X_WS)
-    p = (np.asarray(xy, float) - X_WS[:2, 3]) @ X_WS[:2, :2]  # in the support frame
-    out = np.full(len(p), np.inf)
-    for x0, x1, y0, y1 in [task.footprint, *task.obstacle_footprints]:
-        gap = np.maximum(np.maximum([x0, y0] - p, p - [x1, y1]), 0.0)
-        out = np.minimum(out, np.linalg.norm(gap, axis=1))
-    return out
+    return task.footprint_distances((np.asarray(xy, float) - X_WS[:2, 3]) @ X_WS[:2, :2])
 
 
 def _draw_table(ax, X_WS, task=None) -> None:
