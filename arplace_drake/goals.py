@@ -87,7 +87,7 @@ def fixed_goal(
 
     FIXED's base goal (x, y) in the world: the offset (support frame S) from the believed cup
     (x, y), moved back from the furniture's robot-side (front) edge to ``clearance`` (the B21's
-    FIXED_EDGE_CLEARANCE by default; :attr:`arplace_drake.robot.Robot.edge_clearance`). The task
+    FIXED_EDGE_CLEARANCE by default; :meth:`arplace_drake.robot.Robot.edge_clearance`). The task
     (None: the cup) gives the edge and S.
     """
     table, task = table or TablePose(), load_task(task)
@@ -207,7 +207,7 @@ def reachability_goal(
     What a user would pick instead of learnt places (reuleaux-style inverse reachability, RM4D):
     on a ``step`` grid over the robot's exploration rectangle around the believed cup (support
     frame), the base positions whose centre keeps FIXED's clearance from the furniture's robot-side
-    edge (:attr:`arplace_drake.robot.Robot.edge_clearance`), the base facing the cup; of those the
+    edge (:meth:`arplace_drake.robot.Robot.edge_clearance`), the base facing the cup; of those the
     one of highest :func:`reachability_scores` over the task's grasp set (ties: the deepest inside
     the tied set). No trial is used, and the belief's uncertainty is not: the mean pose alone.
 
@@ -222,7 +222,8 @@ def reachability_goal(
     cup = np.asarray(cup_mean, float).reshape(2)
     box = Grid2D.covering(cup + np.asarray(lower, float), cup + np.asarray(upper, float), step)
     rel = box.centres().reshape(-1, 2)  # support frame
-    clear = rel[:, 1] <= task.front_edge - robot.edge_clearance
+    clearance = robot.edge_clearance(task.furniture_top)
+    clear = rel[:, 1] <= task.front_edge - clearance
     xy_W = np.array([task.X_WO(table, p)[:2, 3] for p in rel])
     X_BA = robot.arm(robot.default_arm(arm)).X_BA
     score, _ = reachability_scores(
@@ -238,7 +239,7 @@ def reachability_goal(
     if not (score >= 0).any():
         raise ValueError(
             f"the capability map reaches the grasp of the cup at {cup.tolist()} from no base position "
-            f"{robot.edge_clearance:g} m clear of the table"
+            f"{clearance:g} m clear of the table"
         )
     i, j = _deepest_best(score.reshape(box.shape))
     k = i * box.shape[1] + j

@@ -8,7 +8,6 @@ import math
 
 import numpy as np
 
-from arplace_drake.config import TablePose
 from arplace_drake.errors import ConfigError
 
 # Table top size and height, metres; must match models/table.sdf (a test checks it).
@@ -27,14 +26,6 @@ def training_tasks() -> list[list[float]]:
     that edge (y = -0.3, -0.2, -0.1).
     """
     return [[x, y] for y in (-0.3, -0.2, -0.1) for x in (-0.3, -0.1, 0.1, 0.3)]
-
-
-def distance_to_table(table: TablePose, x: float, y: float) -> float:
-    """Distance of a floor point (world) from the table's footprint rectangle, metres; 0 inside."""
-    c, s = math.cos(table.yaw), math.sin(table.yaw)
-    dx, dy = x - table.x, y - table.y
-    u, v = abs(c * dx + s * dy) - TABLE_SIZE[0] / 2, abs(-s * dx + c * dy) - TABLE_SIZE[1] / 2
-    return math.hypot(max(u, 0.0), max(v, 0.0))
 
 
 def on_table(xy) -> np.ndarray:

@@ -95,7 +95,11 @@ def AddArplaceChain(
         fixed_goal = builder.AddNamedSystem(
             "fixed_goal",
             FixedGoalSelector(
-                table, offset=offset, clearance=robot.edge_clearance, period=selector_period, task=scenario.task
+                table,
+                offset=offset,
+                clearance=robot.edge_clearance(load_task(scenario.task).furniture_top),
+                period=selector_period,
+                task=scenario.task,
             ),
         )
         builder.Connect(localizer.GetOutputPort("cup_mean"), fixed_goal.GetInputPort("cup_mean"))

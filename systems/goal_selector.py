@@ -142,7 +142,7 @@ class FixedGoalSelector(_HeldGoal):
 
     Give your robot's a-priori offset
     (:func:`arplace_drake.goals.robot_fixed_offset` of its capability map)
-    and its edge clearance (:attr:`arplace_drake.robot.Robot.edge_clearance`); the defaults
+    and its edge clearance (:meth:`arplace_drake.robot.Robot.edge_clearance` of the furniture's top); the defaults
     are the offset this project first used for the B21, tuned on its learnt region, and the
     B21's clearance.
 

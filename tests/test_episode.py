@@ -234,5 +234,5 @@ def test_a_users_diagram_of_station_and_chain_picks_the_maps_goal_for_a_table_an
     assert goal_S[1] < -0.4 and abs(goal_S[0] - mean[0]) < 1.0
     # FIXED: the scenario's offset from the belief, clear of the table's edge by the robot's clearance.
     fixed = chain.fixed_goal.GetOutputPort("base_goal").Eval(chain.fixed_goal.GetMyContextFromRoot(root))
-    np.testing.assert_allclose(fixed, goals.fixed_goal(mean, table, [0.1, -0.6], station.robot.edge_clearance))
+    np.testing.assert_allclose(fixed, goals.fixed_goal(mean, table, [0.1, -0.6], station.robot.edge_clearance()))
     assert chain.arplace.table == table

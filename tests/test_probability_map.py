@@ -362,7 +362,7 @@ def test_the_reachability_only_goal_is_the_best_cell_clear_of_the_table_for_the_
     best, best_score = None, -1.0
     X_WO = frames.X_WO(table, cup)
     for rel in Grid2D.covering(cup + lower, cup + upper, 0.025).centres().reshape(-1, 2):
-        if rel[1] > -TABLE_SIZE[1] / 2 - robot.edge_clearance:  # the base's centre too near the table's edge
+        if rel[1] > -TABLE_SIZE[1] / 2 - robot.edge_clearance():  # the base's centre too near the table's edge
             continue
         xy = frames.X_WO(table, rel)[:2, 3]
         if np.linalg.norm(xy - X_WO[:2, 3]) >= 0.9:
@@ -374,7 +374,7 @@ def test_the_reachability_only_goal_is_the_best_cell_clear_of_the_table_for_the_
             best, best_score = xy, score
     np.testing.assert_allclose(goal, best, atol=1e-9)
     assert info["reachability_index"] == pytest.approx(best_score, abs=0.01)
-    assert frames.world_to_table(table, goal)[1] <= -TABLE_SIZE[1] / 2 - robot.edge_clearance
+    assert frames.world_to_table(table, goal)[1] <= -TABLE_SIZE[1] / 2 - robot.edge_clearance()
 
 
 def test_arplace_system_never_raises_and_the_selector_holds_its_goal(pdm):

@@ -36,7 +36,7 @@ def test_b21_description_is_the_paper_robot():
     g = r.arms["left"].gripper
     assert (g.open, g.closed, g.pad_half_length, g.pad_center, g.friction) == (0.04, 0.0, 0.04, 0.0, 0.8)
     assert r.exploration_box() == ([-0.6, -0.95], [0.6, -0.3])
-    assert r.edge_clearance == 0.3
+    assert r.edge_clearance() == 0.3
     # The closed form is the arm's: equal forward kinematics through the model's chain.
     q = np.random.default_rng(1).uniform(r.arms["right"].lower, r.arms["right"].upper, (50, 6))
     np.testing.assert_allclose(r.arms["right"].fk_of_chain(q), kinematics.forward_kinematics(q), atol=1e-9)

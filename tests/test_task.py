@@ -308,6 +308,31 @@ def test_fixed_keeps_the_base_behind_each_tasks_front_edge():
         assert goal[1] == pytest.approx(task.front_edge - 0.3)
 
 
+def test_fixed_clearance_keeps_the_tucked_robot_off_the_furniture_checked_by_collision():
+    """FIXED's clearance counts what of the robot is below the furniture's top: the B21's arms,
+    folded at 1.05-1.25 m, pass over the table and the counter but meet the shelf. Oracle: Drake's
+    collision checker with the robot tucked, facing the furniture, at the clearance and 2 cm nearer."""
+    from arplace_drake.robot import load_robot
+    from arplace_drake.scene import SceneChecker
+
+    robot = load_robot("b21")
+    assert robot.edge_clearance() == 0.3
+    for name, moved in [("cup", False), ("bottle_counter", False), ("box_shelf", True)]:
+        task = load_task(name)
+        clearance = robot.edge_clearance(task.furniture_top)
+        assert (clearance > 0.3) == moved, name
+        scenario = load_scenario(None)
+        checker = SceneChecker(scenario, robot, task)
+
+        def free(gap, task=task):
+            xy = task.X_WO(scenario.table, (0.0, task.front_edge - gap))[:2, 3]
+            return checker.free(checker.q([xy[0], xy[1], scenario.table.yaw + math.pi / 2]))
+
+        assert free(clearance), name
+        if moved:  # the old rule's clearance, and anything nearer than the arms' front, collides
+            assert not free(0.3) and not free(clearance - 0.06)
+
+
 def test_table2_of_a_task_at_the_tiny_profile(tmp_path):
     """Table II (with its Table I, the fitted PDM and its calibration) runs for a task: its positions,
     its furniture's edge for FIXED, its grasp set for reachability_only, its specs and tags."""
@@ -325,7 +350,7 @@ def test_table2_of_a_task_at_the_tiny_profile(tmp_path):
     assert {r["strategy"] for r in s["rows"]} >= {"arplace", "fixed", "reachability_only"}
     for r in s["rows"]:
         if r["strategy"] in ("fixed", "reachability_only"):  # behind the shelf's front edge by the clearance
-            assert r["goal"][1] <= task.front_edge - run.robot.edge_clearance + 1e-9
+            assert r["goal"][1] <= task.front_edge - run.robot.edge_clearance(task.furniture_top) + 1e-9
     rows = sqlite3.connect(tmp_path / "trials.sqlite").execute("select spec, tag from trials").fetchall()
     assert rows and all(json.loads(spec)["task"] == "box_shelf" and tag.endswith("-box_shelf") for spec, tag in rows)
     assert result.task is task and result.tasks == task.description.positions

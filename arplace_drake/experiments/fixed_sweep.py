@@ -61,6 +61,7 @@ def run_fixed_sweep(
         lower, upper = run.exploration().lower, run.exploration().upper
         depths = np.linspace(-upper[1], -lower[1], len(depths))
     table, task, cups = TablePose(), run.task, run.test_positions
+    clearance = run.robot.edge_clearance(task.furniture_top)
     specs, arplace_goals = [], {}
     for ci, cup in enumerate(cups):
         for vi, var in enumerate(SWEEP_VARIANCES):
@@ -119,7 +120,9 @@ def run_fixed_sweep(
                 float(
                     cup[1]
                     - frames.world_to_table(
-                        table, fixed_goal(cup, table, fixed_offset, run.robot.edge_clearance, task)[None], task.X_FS
+                        table,
+                        fixed_goal(cup, table, fixed_offset, clearance, task)[None],
+                        task.X_FS,
                     )[0, 1]
                 ),
                 3,

@@ -199,7 +199,7 @@ def run_table2(
             if both is not None:
                 maps_both[(tuple(cup), float(var))] = both
             h, first = turn["chosen"], arms[0]
-            fixed = fixed_goal(cup, table, fixed_offset, run.robot.edge_clearance, task)
+            fixed = fixed_goal(cup, table, fixed_offset, run.robot.edge_clearance(task.furniture_top), task)
             reach = reachability_goal(cmap, run.robot, cup, table, task=task)[0]
             # (map, goal, arm, heading, chosen by that map's selector)
             plans = {
@@ -271,7 +271,7 @@ def run_table2(
         "turn": turn,
         "fixed_offset": [round(float(v), 4) for v in fixed_offset],
         "fixed_offset_rule": fixed_info,
-        "fixed_edge_clearance": run.robot.edge_clearance,
+        "fixed_edge_clearance": run.robot.edge_clearance(task.furniture_top),
         "fixed_tuned_offset": list(FIXED_TUNED_OFFSET) if "fixed_tuned" in strategies else None,
         "pdm": {
             "n_modes": int(model.first.n_modes_),

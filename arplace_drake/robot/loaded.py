@@ -9,8 +9,9 @@ import pathlib
 import re
 
 import numpy as np
-from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.multibody.tree import PrismaticJoint, RevoluteJoint
+from pydrake.systems.framework import DiagramBuilder
 
 from arplace_drake import kinematics
 from arplace_drake.config import TablePose
@@ -20,7 +21,9 @@ from arplace_drake.model_files import check_model_tree, listed_files, remember_f
 from arplace_drake.robot.arm import Arm
 from arplace_drake.robot.description import BUILTIN, RobotDescription, builtin_path
 from arplace_drake.robot.plant import AddRobot
-from arplace_drake.table import CUP_RADIUS, distance_to_table
+from arplace_drake.table import CUP_RADIUS
+from arplace_drake.task import load_task
+from arplace_drake.task.geometry import shapes_of
 from arplace_drake.yaml_io import load_yaml
 
 # The grasp's height above the floor an arm must reach (the table top plus half a cup), metres.
@@ -115,27 +118,46 @@ class Robot:
         front = round(float(np.ceil((self.description.base.footprint.front() + 0.05) / 0.05)) * 0.05, 2)
         return [-r, -r], [r, -front]
 
-    @property
-    def edge_clearance(self) -> float:
-        """How far FIXED keeps the base's centre from the table's edge: its front plus 4 cm, metres."""
-        return round(self.description.base.footprint.front() + 0.04, 3)
+    def edge_clearance(self, height: float = 0.0) -> float:
+        """How far FIXED keeps the base's centre from the furniture's edge, metres.
+
+        The robot's front, facing the furniture in its tuck, plus 4 cm: the base's footprint, and
+        every collision shape of the robot whose lowest point is below ``height`` (the furniture's
+        top above the floor: :attr:`arplace_drake.task.Task.furniture_top`), such as arms folded
+        above the base that would meet a shelf but pass over a table. A rule of geometry alone.
+        """
+        low = self._tucked_fronts[:, 0] < height
+        front = max([self.description.base.footprint.front(), *self._tucked_fronts[low, 1]])
+        return round(front + 0.04, 3)
+
+    @functools.cached_property
+    def _tucked_fronts(self) -> np.ndarray:
+        """(lowest z, farthest x) of each collision shape, the base at the origin and the arms tucked."""
+        builder = DiagramBuilder()
+        plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
+        instances = AddRobot(plant, self.description)
+        plant.Finalize()
+        for arm in self.arms.values():
+            for joint, value in zip(arm.description.joints, arm.tuck):
+                plant.GetJointByName(joint).set_default_positions([value])
+            for joint, value in zip(arm.gripper.finger_joints, arm.gripper.positions(arm.gripper.open)):
+                plant.GetJointByName(joint).set_default_positions([value])
+        context = plant.GetMyContextFromRoot(builder.Build().CreateDefaultContext())
+        bodies = [plant.get_body(i) for m in instances.all() for i in plant.GetBodyIndices(m)]
+        shapes = shapes_of(plant, scene_graph, context, bodies, np.eye(4))
+        return np.array([(-s.support([0, 0, -1]), s.support([1, 0, 0])) for s in shapes]).reshape(-1, 2)
 
     def check_start(self, table: TablePose, start, where: str = "robot start", task=None) -> None:
-        """Refuses a start pose (x, y, theta) whose footprint (its enclosing circle) overlaps the table.
+        """Refuses a start pose (x, y, theta) whose footprint (its enclosing circle) overlaps furniture.
 
-        With a task (:class:`arplace_drake.task.Task`), its furniture's and obstacles' footprints.
+        The task's furniture and obstacles (anything :func:`arplace_drake.task.load_task` takes;
+        None: the cup's table).
         """
-        if task is None:
-            gap = distance_to_table(table, start[0], start[1])
-        else:
-            gap = task.distance_to_furniture(table, start[0], start[1])
+        task = load_task(task)
+        gap = task.distance_to_furniture(table, start[0], start[1])
         need = self.description.base.footprint.half_extent()
         if gap < need:
-            what = (
-                "the table"
-                if task is None or task.spec_name == ""
-                else f"the {task.name} task's furniture or an obstacle"
-            )
+            what = "the table" if task.spec_name == "" else f"the {task.name} task's furniture or an obstacle"
             raise ConfigError(
                 f"{where} ({start[0]:g}, {start[1]:g}) is {gap:.2f} m from {what}, but robot "
                 f"{self.name}'s footprint reaches {need:.2f} m from its centre: it would start in it"

@@ -172,6 +172,7 @@ def measure(task, where: str) -> None:
     if not furniture_shapes:
         raise ConfigError(f"{where}: furniture.model has no collision geometry to stand on")
     task.footprint = aabb_xy(furniture_shapes)
+    task.furniture_top = float(X_FS[2, 3] + support(furniture_shapes, [0, 0, 1]))
     task.obstacle_footprints = [aabb_xy(shapes_of(plant, scene_graph, context, bodies(i), X_SW)) for i in obstacles]
     X_OW = np.linalg.inv(plant.EvalBodyPoseInWorld(context, body).GetAsMatrix4())
     object_shapes = shapes_of(plant, scene_graph, context, [body], X_OW)

@@ -56,6 +56,7 @@ class Task:
         X_OT, standoffs, grasp_numbers: the grasp set, (G, 4, 4), (G,) and (G,): poses of one number
             are one grasp (a side grasp's two, the gripper's x axis up and down).
         footprint: (xmin, xmax, ymin, ymax) of the furniture's collision geometry, in S's x and y.
+        furniture_top: the height of the furniture's highest collision geometry above the floor, metres.
         object_radius, object_height: the object's extent about its vertical axis and above O.
         grip_half_width, grip_half_depth: (G,) per grasp, the farthest the object reaches from the
             grasp point across the jaws (TCP y) and along the approach (TCP z).
