@@ -102,6 +102,19 @@ def listed_files(variable: str) -> list[str]:
     return [p for p in os.environ.get(variable, "").split(os.pathsep) if p]
 
 
+def load_listed(name: str, known: dict, variable: str, load):
+    """What ``known`` holds for a spec name (None if nothing), after loading each file ``variable`` lists if needed.
+
+    ``load`` (a path) loads a file and adds it to ``known``: how worker processes find the robot
+    or task a trial spec names by ``NAME@HASH``.
+    """
+    if name not in known:
+        for path in listed_files(variable):
+            if pathlib.Path(path).is_file():
+                load(str(pathlib.Path(path).resolve()))
+    return known.get(name)
+
+
 def check_trusted_path(text: str, what: str) -> pathlib.Path:
     """A path read from someone else's file, resolved, if it lies in :func:`trusted_dirs`.
 

@@ -17,7 +17,7 @@ from arplace_drake import kinematics
 from arplace_drake.config import TablePose
 from arplace_drake.errors import ConfigError, shown
 from arplace_drake.ik import ChainError, chain_from_plant
-from arplace_drake.model_files import check_model_tree, listed_files, remember_file, trust_folder
+from arplace_drake.model_files import check_model_tree, load_listed, remember_file, trust_folder
 from arplace_drake.robot.arm import Arm
 from arplace_drake.robot.description import BUILTIN, RobotDescription, builtin_path
 from arplace_drake.robot.plant import AddRobot
@@ -333,14 +333,11 @@ SPEC_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_\-]{0,63}@[0-9a-f]{16}")
 
 def _by_spec_name(name: str) -> Robot:
     """The robot a trial spec names by ``NAME@HASH``: one loaded here, or one of the files in ARPLACE_ROBOTS."""
-    if name not in _BY_SPEC_NAME:
-        for path in listed_files(ROBOTS_VARIABLE):
-            if pathlib.Path(path).is_file():
-                _load_file(str(pathlib.Path(path).resolve()))
-    if name not in _BY_SPEC_NAME:
+    found = load_listed(name, _BY_SPEC_NAME, ROBOTS_VARIABLE, _load_file)
+    if found is None:
         raise ConfigError(
             f"robot {shown(name)} is not known here: load its description first (load_robot(PATH), "
             f"--robot PATH) or list the description file in {ROBOTS_VARIABLE} (a Dask worker's own path); "
             f"a robot whose description or model files changed has another hash"
         )
-    return _BY_SPEC_NAME[name]
+    return found

@@ -29,7 +29,7 @@ from arplace_drake.model_files import (
     ModelFileError,
     ModelRoots,
     check_model_tree,
-    listed_files,
+    load_listed,
     remember_file,
     resolve_reference,
     trust_folder,
@@ -237,16 +237,13 @@ def load_task(task: str | pathlib.Path | Task | None = None) -> Task:
         _BUILTIN[text] = _load_file(str(builtin_task_path(text).resolve()))
         return _BUILTIN[text]
     if TASK_SPEC_NAME.fullmatch(text):
-        if text not in _BY_SPEC_NAME:
-            for path in listed_files(TASKS_VARIABLE):
-                if pathlib.Path(path).is_file():
-                    _load_file(str(pathlib.Path(path).resolve()))
-        if text not in _BY_SPEC_NAME:
+        found = load_listed(text, _BY_SPEC_NAME, TASKS_VARIABLE, _load_file)
+        if found is None:
             raise ConfigError(
                 f"task {shown(text)} is not known here: load its file first (--task PATH) or list it in "
                 f"{TASKS_VARIABLE}; a task whose file or models changed has another hash"
             )
-        return _BY_SPEC_NAME[text]
+        return found
     path = pathlib.Path(text).expanduser()
     if not path.is_file():
         raise ConfigError(f"task {shown(text)}: no such task file (the built-ins: {', '.join(BUILTIN_TASKS)})")
