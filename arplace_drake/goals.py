@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from scipy.ndimage import distance_transform_edt
 
@@ -80,20 +82,44 @@ def fixed_goal(
     cup_mean,
     table: TablePose | None = None,
     offset=FIXED_TUNED_OFFSET,
-    clearance: float = FIXED_EDGE_CLEARANCE,
+    clearance=FIXED_EDGE_CLEARANCE,
     task: Task | str | None = None,
 ) -> np.ndarray:
     """FIXED's base goal (x, y) in the world.
 
     FIXED's base goal (x, y) in the world: the offset (support frame S) from the believed cup
-    (x, y), moved back from the furniture's robot-side (front) edge to ``clearance`` (the B21's
-    FIXED_EDGE_CLEARANCE by default; :meth:`arplace_drake.robot.Robot.edge_clearance`). The task
-    (None: the cup) gives the edge and S.
+    (x, y), moved back from the furniture's robot-side (front) edge until the base's centre is
+    ``clearance`` from it: metres (the B21's FIXED_EDGE_CLEARANCE by default), or the robot's
+    clearance as a function of the edge's direction in the base frame facing the cup
+    (:func:`robot_clearance`), so that a base turned towards a cup off its side keeps its corners
+    clear too. The task (None: the cup) gives the edge and S.
     """
     table, task = table or TablePose(), load_task(task)
-    x, y = np.asarray(cup_mean, float) + np.asarray(offset, float)
-    y = min(y, task.front_edge - clearance)
+    cup = np.asarray(cup_mean, float).reshape(2)
+    x, y = cup + np.asarray(offset, float)
+    edge = task.front_edge
+    y = min(y, edge - _needed(clearance, cup, [[x, y]])[0])
+    while y > edge - _needed(clearance, cup, [[x, y]])[0] + 1e-9:  # turned, the robot reaches farther
+        y -= 0.001
     return task.X_WO(table, (x, y))[:2, 3]
+
+
+def robot_clearance(robot, task: Task | str | None = None):
+    """FIXED's clearance of a robot from a task's furniture, a function of the edge's direction in the base frame.
+
+    :meth:`arplace_drake.robot.Robot.edge_clearance` at the furniture's top (None: the cup's table).
+    """
+    return functools.partial(robot.edge_clearance, load_task(task).furniture_top)
+
+
+def _needed(clearance, cup, xy_S) -> np.ndarray:
+    """The clearance each base position (N, 2, support frame) needs, the base facing the cup."""
+    xy_S = np.atleast_2d(np.asarray(xy_S, float))
+    if not callable(clearance):
+        return np.full(len(xy_S), float(clearance))
+    # The edge's inward normal is S's +y; facing the cup, the base's x axis points at it.
+    yaw = np.pi / 2 - np.arctan2(cup[1] - xy_S[:, 1], cup[0] - xy_S[:, 0])
+    return np.array([clearance(float(a)) for a in yaw])
 
 
 def fixed_offset_a_priori(
@@ -222,8 +248,7 @@ def reachability_goal(
     cup = np.asarray(cup_mean, float).reshape(2)
     box = Grid2D.covering(cup + np.asarray(lower, float), cup + np.asarray(upper, float), step)
     rel = box.centres().reshape(-1, 2)  # support frame
-    clearance = robot.edge_clearance(task.furniture_top)
-    clear = rel[:, 1] <= task.front_edge - clearance
+    clear = rel[:, 1] <= task.front_edge - _needed(robot_clearance(robot, task), cup, rel)
     xy_W = np.array([task.X_WO(table, p)[:2, 3] for p in rel])
     X_BA = robot.arm(robot.default_arm(arm)).X_BA
     score, _ = reachability_scores(
@@ -239,7 +264,7 @@ def reachability_goal(
     if not (score >= 0).any():
         raise ValueError(
             f"the capability map reaches the grasp of the cup at {cup.tolist()} from no base position "
-            f"{clearance:g} m clear of the table"
+            f"{robot.edge_clearance(task.furniture_top):g} m or more clear of the table"
         )
     i, j = _deepest_best(score.reshape(box.shape))
     k = i * box.shape[1] + j

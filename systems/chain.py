@@ -15,7 +15,7 @@ from pydrake.common import RandomDistribution
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import RandomSource
 
-from arplace_drake.goals import scenario_fixed_offset
+from arplace_drake.goals import robot_clearance, scenario_fixed_offset
 from arplace_drake.learning.arplace_model import ArplaceModel
 from arplace_drake.scenario import ArplaceScenario, scenario_robot
 from arplace_drake.systems.arplace_system import ArplaceSystem
@@ -97,7 +97,7 @@ def AddArplaceChain(
             FixedGoalSelector(
                 table,
                 offset=offset,
-                clearance=robot.edge_clearance(load_task(scenario.task).furniture_top),
+                clearance=robot_clearance(robot, scenario.task),
                 period=selector_period,
                 task=scenario.task,
             ),

@@ -142,7 +142,7 @@ class FixedGoalSelector(_HeldGoal):
 
     Give your robot's a-priori offset
     (:func:`arplace_drake.goals.robot_fixed_offset` of its capability map)
-    and its edge clearance (:meth:`arplace_drake.robot.Robot.edge_clearance` of the furniture's top); the defaults
+    and its edge clearance (:func:`arplace_drake.goals.robot_clearance`); the defaults
     are the offset this project first used for the B21, tuned on its learnt region, and the
     B21's clearance.
 
@@ -162,7 +162,7 @@ class FixedGoalSelector(_HeldGoal):
         self,
         table: TablePose | None = None,
         offset=FIXED_TUNED_OFFSET,
-        clearance: float = FIXED_EDGE_CLEARANCE,
+        clearance=FIXED_EDGE_CLEARANCE,
         period: float = 0.05,
         task=None,
     ):

@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import pytest
 
-from arplace_drake import goals
+from arplace_drake import frames, goals
 from arplace_drake.config import TablePose
 from arplace_drake.errors import ConfigError
 from arplace_drake.grasp import SideGrasp
@@ -331,6 +331,35 @@ def test_fixed_clearance_keeps_the_tucked_robot_off_the_furniture_checked_by_col
         assert free(clearance), name
         if moved:  # the old rule's clearance, and anything nearer than the arms' front, collides
             assert not free(0.3) and not free(clearance - 0.06)
+    # Turned towards a cup off its side (FIXED's box offset is 29 cm lateral), the arms reach
+    # farther towards the shelf: FIXED steps back until the turned robot is clear.
+    cup = np.array([0.0, -0.1])
+    goal = goals.fixed_goal(cup, scenario.table, (0.2875, -0.3125), goals.robot_clearance(robot, task), task)
+    heading = frames.facing(goal, task.X_WO(scenario.table, cup)[:2, 3])[2]
+    assert checker.free(checker.q([goal[0], goal[1], heading]))
+    square = goals.fixed_goal(cup, scenario.table, (0.2875, -0.3125), robot.edge_clearance(task.furniture_top), task)
+    assert goal[1] < square[1] - 0.05
+    assert not checker.free(
+        checker.q([square[0], square[1], frames.facing(square, task.X_WO(scenario.table, cup)[:2, 3])[2]])
+    )
+
+
+def test_a_closed_loop_fixed_episode_takes_the_box_off_the_shelf():
+    """The episode diagram with a task: FIXED's selector steps the turned robot back from the shelf
+    (the goal the function computes), the arm comes in under the upper board, the box is lifted."""
+    from arplace_drake.cache import default_cache_dir
+    from arplace_drake.robot import load_robot
+    from arplace_drake.systems.diagrams import run
+
+    task = load_task("box_shelf")
+    cup = task.description.object_at
+    scenario = load_scenario().with_task(task).with_cup(cup).with_belief(cup, np.zeros((2, 2)))
+    result = run(scenario=scenario, strategy="fixed", cache_dir=default_cache_dir())
+    robot = load_robot("b21")
+    offset = goals.scenario_fixed_offset(scenario, robot, cache_dir=default_cache_dir())
+    expected = goals.fixed_goal(cup, scenario.table, offset, goals.robot_clearance(robot, task), task)
+    np.testing.assert_allclose(result.goals[0], expected)
+    assert result.outcome == "success" and result.detail.startswith("lifted"), result
 
 
 def test_table2_of_a_task_at_the_tiny_profile(tmp_path):

@@ -20,7 +20,7 @@ from arplace_drake import frames
 from arplace_drake.config import ArplaceConfig, TablePose
 from arplace_drake.experiments.common import RunSettings, run_stored
 from arplace_drake.experiments.model import specs_at
-from arplace_drake.goals import arplace_goal, fixed_goal
+from arplace_drake.goals import arplace_goal, fixed_goal, robot_clearance
 from arplace_drake.learning.arplace_model import ArplaceModel
 from arplace_drake.probability_map import probability_map
 from arplace_drake.trials.seeds import trial_seeds
@@ -61,7 +61,7 @@ def run_fixed_sweep(
         lower, upper = run.exploration().lower, run.exploration().upper
         depths = np.linspace(-upper[1], -lower[1], len(depths))
     table, task, cups = TablePose(), run.task, run.test_positions
-    clearance = run.robot.edge_clearance(task.furniture_top)
+    clearance = robot_clearance(run.robot, task)
     specs, arplace_goals = [], {}
     for ci, cup in enumerate(cups):
         for vi, var in enumerate(SWEEP_VARIANCES):

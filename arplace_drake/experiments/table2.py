@@ -46,6 +46,7 @@ from arplace_drake.goals import (
     fixed_goal,
     goal_probability,
     reachability_goal,
+    robot_clearance,
     robot_fixed_offset,
 )
 from arplace_drake.learning.arplace_model import ArplaceModel
@@ -199,7 +200,7 @@ def run_table2(
             if both is not None:
                 maps_both[(tuple(cup), float(var))] = both
             h, first = turn["chosen"], arms[0]
-            fixed = fixed_goal(cup, table, fixed_offset, run.robot.edge_clearance(task.furniture_top), task)
+            fixed = fixed_goal(cup, table, fixed_offset, robot_clearance(run.robot, task), task)
             reach = reachability_goal(cmap, run.robot, cup, table, task=task)[0]
             # (map, goal, arm, heading, chosen by that map's selector)
             plans = {

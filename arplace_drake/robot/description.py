@@ -68,7 +68,13 @@ class Footprint:
 
     def front(self) -> float:
         """How far the footprint reaches ahead of the base frame's origin along x, metres."""
-        return self.radius if self.kind == "circle" else 0.5 * self.size[0]
+        return self.reach(0.0)
+
+    def reach(self, yaw: float) -> float:
+        """How far the footprint reaches from the base frame's origin along the direction at ``yaw``, metres."""
+        if self.kind == "circle":
+            return self.radius
+        return 0.5 * (abs(math.cos(yaw)) * self.size[0] + abs(math.sin(yaw)) * self.size[1])
 
 
 @dataclasses.dataclass

@@ -118,21 +118,30 @@ class Robot:
         front = round(float(np.ceil((self.description.base.footprint.front() + 0.05) / 0.05)) * 0.05, 2)
         return [-r, -r], [r, -front]
 
-    def edge_clearance(self, height: float = 0.0) -> float:
+    def edge_clearance(self, height: float = 0.0, yaw: float = 0.0) -> float:
         """How far FIXED keeps the base's centre from the furniture's edge, metres.
 
-        The robot's front, facing the furniture in its tuck, plus 4 cm: the base's footprint, and
+        How far the robot in its tuck reaches towards the furniture, plus 4 cm: its footprint, and
         every collision shape of the robot whose lowest point is below ``height`` (the furniture's
         top above the floor: :attr:`arplace_drake.task.Task.furniture_top`), such as arms folded
-        above the base that would meet a shelf but pass over a table. A rule of geometry alone.
+        above the base that would meet a shelf but pass over a table; ``yaw`` is the direction of
+        the furniture (its edge's normal) in the base frame (0: the base faces it squarely). A rule
+        of geometry alone.
         """
-        low = self._tucked_fronts[:, 0] < height
-        front = max([self.description.base.footprint.front(), *self._tucked_fronts[low, 1]])
-        return round(front + 0.04, 3)
+        key = (round(float(height), 4), round(float(yaw), 3))  # a mrad moves it by under half a mm
+        if key not in self._clearances:
+            d = np.array([np.cos(key[1]), np.sin(key[1]), 0.0])
+            low = [s.support(d) for s in self._tucked_shapes if -s.support([0.0, 0.0, -1.0]) < key[0]]
+            self._clearances[key] = round(max([self.description.base.footprint.reach(key[1]), *low]) + 0.04, 3)
+        return self._clearances[key]
 
     @functools.cached_property
-    def _tucked_fronts(self) -> np.ndarray:
-        """(lowest z, farthest x) of each collision shape, the base at the origin and the arms tucked."""
+    def _clearances(self) -> dict:
+        return {}
+
+    @functools.cached_property
+    def _tucked_shapes(self) -> list:
+        """The robot's collision shapes in the base frame, the base at the origin and the arms tucked."""
         builder = DiagramBuilder()
         plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
         instances = AddRobot(plant, self.description)
@@ -144,8 +153,7 @@ class Robot:
                 plant.GetJointByName(joint).set_default_positions([value])
         context = plant.GetMyContextFromRoot(builder.Build().CreateDefaultContext())
         bodies = [plant.get_body(i) for m in instances.all() for i in plant.GetBodyIndices(m)]
-        shapes = shapes_of(plant, scene_graph, context, bodies, np.eye(4))
-        return np.array([(-s.support([0, 0, -1]), s.support([1, 0, 0])) for s in shapes]).reshape(-1, 2)
+        return shapes_of(plant, scene_graph, context, bodies, np.eye(4))
 
     def check_start(self, table: TablePose, start, where: str = "robot start", task=None) -> None:
         """Refuses a start pose (x, y, theta) whose footprint (its enclosing circle) overlaps furniture.
