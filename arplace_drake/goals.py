@@ -173,7 +173,7 @@ def fixed_offset_a_priori(
 
 
 def reachability_scores(
-    cmap, X_BA, X_OT, X_WO, xy, *, standoff=0.10, grasp_numbers=None, best_grasp: bool = False
+    cmap, X_BA, X_OT, X_WO, xy, *, standoff=0.10, grasp_numbers=None, best_grasp: bool = False, heading_offset=0.0
 ) -> tuple:
     """The inverse-reachability score of base positions facing the object: D of its best grasp, -1 where none.
 
@@ -183,7 +183,7 @@ def reachability_scores(
     of its frames) and its pre-grasp (``standoff``, a number or one per pose, back along the
     approach); its score is the reachability index D (§III, interpolated between voxels) at that
     grasp's position in the arm's frame. A position's score is its best feasible grasp's. No
-    trial is used.
+    trial is used. ``heading_offset`` (radians) turns the base off facing the object.
 
     Returns:
         (the scores (N,), how many positions are feasible), and with ``best_grasp`` the number
@@ -194,13 +194,15 @@ def reachability_scores(
     numbers = np.zeros(len(X_OT), int) if grasp_numbers is None else np.asarray(grasp_numbers, int)
     X_OP = X_OT.copy()
     X_OP[:, :3, 3] -= np.broadcast_to(np.asarray(standoff, float), (len(X_OT),))[:, None] * X_OT[:, :3, 2]
-    theta = np.arctan2(X_WO[1, 3] - xy[:, 1], X_WO[0, 3] - xy[:, 0])
+    theta = np.arctan2(X_WO[1, 3] - xy[:, 1], X_WO[0, 3] - xy[:, 0]) + heading_offset
     X_WB = np.zeros((len(xy), 4, 4))
     X_WB[:, :3, :3] = frames.rotz(theta)
     X_WB[:, :2, 3], X_WB[:, 3, 3] = xy, 1.0
     X_AW = np.linalg.inv(X_WB @ np.asarray(X_BA, float))
     # One query of every grasp and pre-grasp pose from every position.
-    bits = cmap.reachable_from_bases(xy, X_WO, X_BA, np.concatenate([X_OT, X_OP]), per_pose=True)
+    bits = cmap.reachable_from_bases(
+        xy, X_WO, X_BA, np.concatenate([X_OT, X_OP]), per_pose=True, heading_offset=heading_offset
+    )
     reached, pre_reached = bits[:, : len(X_OT)], bits[:, len(X_OT) :]
     groups = np.unique(numbers)
     feasible = np.stack([reached[:, numbers == g].any(1) & pre_reached[:, numbers == g].any(1) for g in groups], 1)

@@ -1,4 +1,4 @@
-"""SVM boundaries, the three strategies, and Table I on the tiny profile."""
+"""SVM boundaries, the exploration strategies, and Table I on the tiny profile."""
 
 import json
 import math
@@ -77,29 +77,36 @@ def test_online_exploration_proposes_its_own_samples():
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
     out = tmp_path_factory.mktemp("t1")
-    return out, run_table1(RunSettings(profile="tiny", out_dir=out, seed=0)).summary
+    result = run_table1(RunSettings(profile="tiny", out_dir=out, seed=0))
+    return out, result.summary, result.selections
 
 
 def test_table1_tiny_profile(tiny):
-    out, r = tiny
+    out, r, selections = tiny
     rows = {row["strategy"]: row for row in r["rows"]}
-    assert set(rows) == {"default", "capability_map", "human_data", "active"}
+    assert set(rows) == {"default", "capability_map", "capability_map_grasps", "human_data", "active"}
     assert rows["default"]["training_set_size"] == 12 * 40
     assert rows["capability_map"]["training_set_size"] < rows["default"]["training_set_size"]
-    assert rows["active"]["training_set_size"] <= rows["capability_map"]["training_set_size"]
-    # The capability map is an upper bound: what it discards fails (at most 1 %).
+    assert rows["active"]["training_set_size"] <= rows["capability_map_grasps"]["training_set_size"]
+    # The capability map is an upper bound: what it discards fails (at most 1 %), by either query.
     assert r["capability_map_discarded_successes"] <= 0.01 * r["capability_map_discarded"]
+    assert r["capability_map_grasps_discarded_successes"] <= 0.01 * r["capability_map_grasps_discarded"]
+    # A grasp reachable as a pose has its position in a voxel with a reachable sphere point: the
+    # grasp-set query keeps a subset of what the paper's position query keeps, and discards more.
+    by_pose, by_position = selections["capability_map_grasps"], selections["capability_map"]
+    assert all(set(a) <= set(b) for a, b in zip(by_pose, by_position))
+    assert r["capability_map_grasps_discarded"] > r["capability_map_discarded"]
     assert 0.0 < r["success_rate_default"] < 0.5
 
 
 def test_table1_is_reproducible_and_reuses_stored_trials(tiny):
-    out, r = tiny
+    out, r, selections = tiny
     again = run_table1(RunSettings(profile="tiny", out_dir=out, seed=0)).summary
     assert again["rows"] == r["rows"]
 
 
 def test_table1_cli_json(tiny):
-    out, r = tiny
+    out, r, selections = tiny
     p = subprocess.run(
         [
             sys.executable,

@@ -33,8 +33,6 @@ from arplace_drake.trials.spec import TrialSpec, specs_around
 PROFILES = {"tiny": (40, 20), "demo": (150, 75), "full": (300, 150)}
 # Kernel widths tried by cross-validation (metres).
 SIGMAS = (0.03, 0.05, 0.08, 0.12)
-# The strategies whose model includes the capability map (see run_table1).
-MAP_STRATEGIES = ("capability_map", "active")
 PAPER_TABLE1 = [
     {"strategy": "default", "training_set_size": 3600, "percent_less": 0.0, "percent_correct": 94.0},
     {"strategy": "capability_map", "training_set_size": 2213, "percent_less": 38.5, "percent_correct": 93.8},
@@ -140,6 +138,13 @@ def run_table1(
 ) -> Table1Result:
     """Runs the Table I experiment; returns rows, learning curves and the checks.
 
+    Strategies (rows): ``default``; ``capability_map``, the paper's (§V-A: a sample is kept when
+    the grasp's position lies in a voxel with a reachable sphere point); ``capability_map_grasps``
+    (beyond the paper: kept when the map reaches some grasp of the task's set *and* its pre-grasp,
+    as poses, :func:`arplace_drake.goals.reachability_scores`); ``human_data``; ``active`` (which
+    explores what the grasp-set query keeps). Each map strategy's model predicts failure where its
+    query says the object is out of reach.
+
     Args:
         run: profile ("tiny", "demo" or "full": the paper's 12 x 300 training and 12 x 150
             test trials), seed (of samples, trials and the human demonstrations), folders, robot.
@@ -191,10 +196,26 @@ def run_table1(
     ]
     X_BA_arm = run.robot.arm(arm).X_BA
 
-    def reachable_for(cup):
+    def reachable_for(cup):  # the paper's query (§V-A): the grasp position in a voxel with a reachable sphere point
         X_WO = run.task.X_WO(TablePose(), cup)
         return lambda rel: cmap.reachable_from_bases(
             X_WO[:2, 3] + np.asarray(rel), X_WO, X_BA_arm, run.task.X_OT, mode="position", heading_offset=heading_offset
+        )
+
+    def grasps_reachable_for(cup):  # beyond the paper: some grasp of the set and its pre-grasp, as poses
+        X_WO = run.task.X_WO(TablePose(), cup)
+        return lambda rel: (
+            reachability_scores(
+                cmap,
+                X_BA_arm,
+                run.task.X_OT,
+                X_WO,
+                X_WO[:2, 3] + np.asarray(rel),
+                standoff=run.task.standoffs,
+                grasp_numbers=run.task.grasp_numbers,
+                heading_offset=heading_offset,
+            )[0]
+            >= 0
         )
 
     cv = cross_validate_sigma(list(zip(train_rel, train_ok)), seed=run.seed)
@@ -202,12 +223,13 @@ def run_table1(
     strategies = {
         "default": lambda cup: exploration.DefaultStrategy(config),
         "capability_map": lambda cup: exploration.CapabilityMapStrategy(config, reachable_for(cup)),
+        "capability_map_grasps": lambda cup: exploration.CapabilityMapStrategy(config, grasps_reachable_for(cup)),
         "human_data": lambda cup: exploration.HumanDataStrategy(
             config, human_model.place_for("picked_up", cup).distance
         ),
         "active": lambda cup: exploration.ActiveStrategy(
             config,
-            reachable_for(cup),
+            grasps_reachable_for(cup),
             human_model.place_for("picked_up", cup).distance,
             chosen,
             PAPER["C"],
@@ -219,7 +241,11 @@ def run_table1(
     # The strategies that filter by the capability map keep that knowledge in their model: where
     # the map says the cup is out of reach, they predict failure (no trial was needed to know it;
     # the SVM, which never saw a sample there, would otherwise extrapolate).
-    test_reachable = [reachable_for(cup)(test_rel[k]) for k, cup in enumerate(tasks)]
+    known_of = {
+        "capability_map": [reachable_for(cup)(test_rel[k]) for k, cup in enumerate(tasks)],
+        "capability_map_grasps": [grasps_reachable_for(cup)(test_rel[k]) for k, cup in enumerate(tasks)],
+    }
+    known_of["active"] = known_of["capability_map_grasps"]
     for name, make in strategies.items():
         chosen_idx = [make(cup).select(train_rel[k], train_ok[k]) for k, cup in enumerate(tasks)]
         selections[name] = chosen_idx
@@ -227,7 +253,7 @@ def run_table1(
         curve = np.zeros(len(sizes))
         for k in range(len(tasks)):
             idx = chosen_idx[k]
-            known = test_reachable[k] if name in MAP_STRATEGIES else np.ones(n_test, bool)
+            known = known_of[name][k] if name in known_of else np.ones(n_test, bool)
             model = fit_or_constant(SvmBoundary(chosen, PAPER["C"]), train_rel[k][idx], train_ok[k][idx])
             correct += int(np.sum((model.predict(test_rel[k]) & known) == test_ok[k]))
             total += n_test
@@ -242,12 +268,10 @@ def run_table1(
     for r in rows:
         r["percent_less"] = round(100.0 * (1.0 - r["training_set_size"] / base), 1)
     # The capability map is an upper bound: how many discarded samples would have succeeded?
-    discarded_ok = discarded = 0
-    for k in range(len(tasks)):
-        keep = np.zeros(n_train, bool)
-        keep[selections["capability_map"][k]] = True
-        discarded += int((~keep).sum())
-        discarded_ok += int(train_ok[k][~keep].sum())
+    discards = {}
+    for name in ("capability_map", "capability_map_grasps"):
+        keep = [np.isin(np.arange(n_train), selections[name][k]) for k in range(len(tasks))]
+        discards[name] = (sum(int((~m).sum()) for m in keep), sum(int(ok[~m].sum()) for m, ok in zip(keep, train_ok)))
     summary = {
         "profile": run.profile,
         "seed": run.seed,
@@ -261,8 +285,10 @@ def run_table1(
         "cv_accuracy_by_sigma": {str(k): round(v, 4) for k, v in cv.items()},
         "learning_curves": curves,
         "tasks": tasks,
-        "capability_map_discarded": discarded,
-        "capability_map_discarded_successes": discarded_ok,
+        "capability_map_discarded": discards["capability_map"][0],
+        "capability_map_discarded_successes": discards["capability_map"][1],
+        "capability_map_grasps_discarded": discards["capability_map_grasps"][0],
+        "capability_map_grasps_discarded_successes": discards["capability_map_grasps"][1],
         "success_rate_default": round(float(np.mean(np.concatenate(train_ok))), 3),
     }
     return Table1Result(
