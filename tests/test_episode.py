@@ -232,7 +232,11 @@ def test_a_users_diagram_of_station_and_chain_picks_the_maps_goal_for_a_table_an
     # The goal lies on the table's robot side, in its own frame: in front of the edge, near the cup.
     goal_S = frames.world_to_table(table, pose[:2])
     assert goal_S[1] < -0.4 and abs(goal_S[0] - mean[0]) < 1.0
-    # FIXED: the scenario's offset from the belief, clear of the table's edge by the robot's clearance.
+    # FIXED: the scenario's offset from the belief, clear of the table's edge by the robot's clearance
+    # turned to face the cup (this rectangular base, turned, reaches farther than its front).
     fixed = chain.fixed_goal.GetOutputPort("base_goal").Eval(chain.fixed_goal.GetMyContextFromRoot(root))
-    np.testing.assert_allclose(fixed, goals.fixed_goal(mean, table, [0.1, -0.6], station.robot.edge_clearance()))
+    clearance = goals.robot_clearance(station.robot, scenario.task)
+    np.testing.assert_allclose(fixed, goals.fixed_goal(mean, table, [0.1, -0.6], clearance))
+    square = goals.fixed_goal(mean, table, [0.1, -0.6], station.robot.edge_clearance())
+    assert frames.world_to_table(table, fixed)[1] < frames.world_to_table(table, square)[1] - 0.01
     assert chain.arplace.table == table

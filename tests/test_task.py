@@ -280,7 +280,7 @@ def test_reachability_scores_pair_each_grasp_with_its_own_pregrasp():
         return (a > 0 and x > -0.05) or (a < 0 and x > 0.05)
 
     class Map:
-        def reachable_from_bases(self, xy, X_WO, X_BA, X_OT, per_pose=False):
+        def reachable_from_bases(self, xy, X_WO, X_BA, X_OT, per_pose=False, heading_offset=0.0):
             bits = np.array([[reachable(X) for X in X_OT]] * len(xy))
             return bits if per_pose else bits.any(1)
 
