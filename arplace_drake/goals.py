@@ -99,7 +99,9 @@ def fixed_goal(
     x, y = cup + np.asarray(offset, float)
     edge = task.front_edge
     y = min(y, edge - _needed(clearance, cup, [[x, y]])[0])
-    while y > edge - _needed(clearance, cup, [[x, y]])[0] + 1e-9:  # turned, the robot reaches farther
+    for _ in range(5000):  # turned, the robot reaches farther: step back a millimetre at a time (5 m at most)
+        if y <= edge - _needed(clearance, cup, [[x, y]])[0] + 1e-9:
+            break
         y -= 0.001
     return task.X_WO(table, (x, y))[:2, 3]
 

@@ -93,7 +93,8 @@ def format_table2(summary: dict) -> str:
         f"FIXED a priori: of the {rule['candidates']} base positions (2.5 cm grid, facing the cup) from "
         f"which the capability map reaches the side grasp and its pre-grasp, the one where the grasp lies in the "
         f"most dexterous region (reachability index D = {rule['reachability_index']:.0f} %), then moved back to "
-        f"{summary.get('fixed_edge_clearance', 0.3):.2f} m from the table's edge; no trial was used."
+        f"{summary.get('fixed_edge_clearance', 0.3):.2f} m from the table's edge (farther where the robot, turned "
+        f"to face the cup, reaches farther); no trial was used."
         + (
             " FIXED tuned is the offset this project first used, placed after the learnt region had been seen."
             if "fixed_tuned" in summary["strategies"]

@@ -142,7 +142,8 @@ class FixedGoalSelector(_HeldGoal):
 
     Give your robot's a-priori offset
     (:func:`arplace_drake.goals.robot_fixed_offset` of its capability map)
-    and its edge clearance (:func:`arplace_drake.goals.robot_clearance`); the defaults
+    and its edge clearance (metres, or the function of the base's heading that
+    :func:`arplace_drake.goals.robot_clearance` returns); the defaults
     are the offset this project first used for the B21, tuned on its learnt region, and the
     B21's clearance.
 
