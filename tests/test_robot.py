@@ -42,6 +42,24 @@ def test_b21_description_is_the_paper_robot():
     np.testing.assert_allclose(r.arms["right"].fk_of_chain(q), kinematics.forward_kinematics(q), atol=1e-9)
 
 
+def test_edge_clearance_is_the_turned_robots_reach_hand_computed():
+    """A rectangle 0.96 x 0.793 m turned 30 degrees reaches 0.48 cos 30 + 0.3965 sin 30 = 0.6139 m;
+    the second robot's base is that box, its arm lower and nearer: its clearance is that plus 4 cm.
+    The B21's round base reaches 0.26 m at any heading; its shoulders and arms (from 0.985 m up) count only
+    below a furniture top higher than that, and then reach 0.323 m ahead."""
+    from arplace_drake.robot.description import Footprint
+
+    rect = Footprint(kind="rectangle", size=[0.96, 0.793])
+    assert rect.reach(np.radians(30)) == pytest.approx(0.48 * np.cos(np.radians(30)) + 0.3965 * 0.5)
+    assert rect.reach(0.0) == rect.front() == 0.48 and Footprint(radius=0.26).reach(1.0) == 0.26
+    panda = load_robot(PANDA)
+    assert panda.edge_clearance(0.75, np.radians(30)) == pytest.approx(0.6139 + 0.04, abs=1e-3)
+    assert panda.edge_clearance(0.75, -np.radians(30)) == panda.edge_clearance(0.75, np.radians(30))
+    b21 = load_robot("b21")
+    assert [b21.edge_clearance(h, 0.5) for h in (0.75, 0.9)] == [0.3, 0.3]  # the table, the counter
+    assert b21.edge_clearance(1.2) == pytest.approx(0.323 + 0.04, abs=1e-3)
+
+
 def test_second_robot_is_different_on_purpose():
     r = load_robot(PANDA)
     assert r is load_robot("ridgeback_panda") is load_robot("package://arplace/robots/ridgeback_panda.yaml")
