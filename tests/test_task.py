@@ -93,6 +93,11 @@ def test_grasp_families_hand_computed():
             np.array([0.03, 0.08]),
         ),
         Shape("sphere", np.array([[1, 0, 0, 0.2], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]]), np.array([0.04])),
+        Shape(
+            "ellipsoid",
+            np.array([[0.6, 0, -0.8, 0.1], [0, 1, 0, 0.2], [0.8, 0, 0.6, 1.0], [0, 0, 0, 1.0]]),
+            np.array([0.02, 0.05, 0.1]),
+        ),
     ],
 )
 def test_support_functions_against_sampled_points(shape):
@@ -104,9 +109,9 @@ def test_support_functions_against_sampled_points(shape):
     elif kind == "cylinder":
         a = rng.uniform(0, 2 * np.pi, 200000)
         local = np.column_stack([sizes[0] * np.cos(a), sizes[0] * np.sin(a), rng.choice([-1, 1], a.size) * sizes[1]])
-    else:
+    else:  # a sphere, or an ellipsoid: the unit sphere scaled along the axes
         v = rng.normal(size=(200000, 3))
-        local = sizes[0] * v / np.linalg.norm(v, axis=1, keepdims=True)
+        local = v / np.linalg.norm(v, axis=1, keepdims=True) * (sizes if kind == "ellipsoid" else sizes[0])
     points = local @ X[:3, :3].T + X[:3, 3]
     for d in rng.normal(size=(20, 3)):
         d /= np.linalg.norm(d)

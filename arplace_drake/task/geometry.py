@@ -3,7 +3,7 @@
 :func:`measure` parses the task's models in a plant of their own (the furniture's model frame at
 the origin) and sets the measured attributes of a :class:`arplace_drake.task.loaded.Task`.
 Collision shapes become support functions (:class:`~arplace_drake.task.loaded.Shape`): boxes,
-cylinders, capsules and spheres exactly, meshes by their convex hull's vertices.
+cylinders, capsules, spheres and ellipsoids exactly, meshes by their convex hull's vertices.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import dataclasses
 import math
 
 import numpy as np
-from pydrake.geometry import Box, Capsule, Convex, Cylinder, Mesh, SceneGraph, Sphere
+from pydrake.geometry import Box, Capsule, Convex, Cylinder, Ellipsoid, Mesh, SceneGraph, Sphere
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
@@ -30,7 +30,8 @@ _DIRECTIONS = np.stack([np.cos(np.radians(np.arange(360))), np.sin(np.radians(np
 class Shape:
     """A collision shape as its support function: kind, pose (4x4) in a frame, its sizes."""
 
-    kind: str  # box (sizes: half extents), cylinder (radius, half length), sphere (radius), points (hull)
+    kind: str  # box (half extents), cylinder, capsule (radius, half length), sphere (radius), ellipsoid
+    # (semi-axes), points (hull vertices)
     X: np.ndarray
     sizes: np.ndarray
 
@@ -47,6 +48,8 @@ class Shape:
             return float(d @ c + r * radial + h * a)
         if self.kind == "sphere":
             return float(d @ c + self.sizes[0])
+        if self.kind == "ellipsoid":  # semi-axes along the frame's x, y, z
+            return float(d @ c + math.sqrt(float(np.sum((d @ R) ** 2 * self.sizes**2))))
         return float(np.max(self.sizes @ R.T @ d + d @ c))  # hull vertices
 
 
@@ -99,6 +102,8 @@ def _shape(shape, X: np.ndarray) -> Shape:
         return Shape("capsule", X, np.array([shape.radius(), shape.length() / 2]))
     if isinstance(shape, Sphere):
         return Shape("sphere", X, np.array([shape.radius()]))
+    if isinstance(shape, Ellipsoid):
+        return Shape("ellipsoid", X, np.array([shape.a(), shape.b(), shape.c()]))
     if isinstance(shape, (Mesh, Convex)):
         return Shape("points", X, np.asarray(shape.GetConvexHull().vertices(), float).reshape(-1, 3))
     raise ConfigError(f"a collision shape of kind {type(shape).__name__} cannot be measured")
