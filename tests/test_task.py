@@ -316,7 +316,8 @@ def test_fixed_keeps_the_base_behind_each_tasks_front_edge():
 def test_fixed_clearance_keeps_the_tucked_robot_off_the_furniture_checked_by_collision():
     """FIXED's clearance counts what of the robot is below the furniture's top: the B21's arms,
     folded at 1.05-1.25 m, pass over the table and the counter but meet the shelf. Oracle: Drake's
-    collision checker with the robot tucked, facing the furniture, at the clearance and 2 cm nearer."""
+    collision checker with the robot tucked, facing the furniture: free at the clearance, in
+    collision at the old 0.30 m and 6 cm nearer than the clearance."""
     from arplace_drake.robot import load_robot
     from arplace_drake.scene import SceneChecker
 
