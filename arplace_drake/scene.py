@@ -144,11 +144,7 @@ def AddScene(
     s = scenario.robot_start
     for name, value in zip(robot.description.base.joints, (s.x, s.y, s.theta)):
         plant.GetJointByName(name).set_default_positions([value])
-    for arm in robot.arms.values():
-        for name, value in zip(arm.description.joints, arm.tuck):
-            plant.GetJointByName(name).set_default_positions([value])
-        for name, q in zip(arm.gripper.finger_joints, arm.gripper.positions(arm.gripper.open)):
-            plant.GetJointByName(name).set_default_positions([q])
+    robot.set_default_tuck(plant)
     return SceneModels(
         plant=plant,
         robot=robot,

@@ -139,6 +139,14 @@ class Robot:
     def _clearances(self) -> dict:
         return {}
 
+    def set_default_tuck(self, plant: MultibodyPlant) -> None:
+        """Sets the default positions of every arm's joints to its tuck and of its fingers to open."""
+        for arm in self.arms.values():
+            for joint, value in zip(arm.description.joints, arm.tuck):
+                plant.GetJointByName(joint).set_default_positions([value])
+            for joint, value in zip(arm.gripper.finger_joints, arm.gripper.positions(arm.gripper.open)):
+                plant.GetJointByName(joint).set_default_positions([value])
+
     @functools.cached_property
     def _tucked_shapes(self) -> list:
         """The robot's collision shapes in the base frame, the base at the origin and the arms tucked."""
@@ -146,11 +154,7 @@ class Robot:
         plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
         instances = AddRobot(plant, self.description)
         plant.Finalize()
-        for arm in self.arms.values():
-            for joint, value in zip(arm.description.joints, arm.tuck):
-                plant.GetJointByName(joint).set_default_positions([value])
-            for joint, value in zip(arm.gripper.finger_joints, arm.gripper.positions(arm.gripper.open)):
-                plant.GetJointByName(joint).set_default_positions([value])
+        self.set_default_tuck(plant)
         context = plant.GetMyContextFromRoot(builder.Build().CreateDefaultContext())
         bodies = [plant.get_body(i) for m in instances.all() for i in plant.GetBodyIndices(m)]
         return shapes_of(plant, scene_graph, context, bodies, np.eye(4))
