@@ -118,6 +118,24 @@ def test_support_functions_against_sampled_points(shape):
         assert shape.support(d) == pytest.approx(float(np.max(points @ d)), abs=2e-4)
 
 
+def test_a_mesh_shape_is_measured_by_its_hull(tmp_path):
+    """A mesh or convex collision shape (a robot's or a task model's) is its hull's vertices, posed."""
+    from pydrake.geometry import Convex, Mesh
+
+    from arplace_drake.task.geometry import _shape
+
+    corners = np.array([[0, 0, 0], [0.1, 0, 0], [0, 0.2, 0], [0, 0, 0.3], [0.02, 0.02, 0.02]])  # one inside
+    obj = tmp_path / "tet.obj"
+    obj.write_text("".join(f"v {x} {y} {z}\n" for x, y, z in corners) + "f 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n")
+    X = np.eye(4)
+    X[:3, 3] = [1.0, 2.0, 3.0]
+    for shape in (Mesh(str(obj)), Convex(str(obj))):
+        s = _shape(shape, X)
+        for d in np.random.default_rng(0).normal(size=(10, 3)):
+            d /= np.linalg.norm(d)
+            assert s.support(d) == pytest.approx(float(np.max((corners + X[:3, 3]) @ d)), abs=1e-9)
+
+
 def test_builtin_tasks_measure_their_models():
     bottle, bowl, box = (load_task(n) for n in BUILTIN_TASKS[1:])
     assert (bottle.surface_height, bowl.surface_height, box.surface_height) == (0.9, 0.45, 0.8)

@@ -105,7 +105,8 @@ def _shape(shape, X: np.ndarray) -> Shape:
     if isinstance(shape, Ellipsoid):
         return Shape("ellipsoid", X, np.array([shape.a(), shape.b(), shape.c()]))
     if isinstance(shape, (Mesh, Convex)):
-        return Shape("points", X, np.asarray(shape.GetConvexHull().vertices(), float).reshape(-1, 3))
+        hull = shape.GetConvexHull()
+        return Shape("points", X, np.array([hull.vertex(i) for i in range(hull.num_vertices())], float).reshape(-1, 3))
     raise ConfigError(f"a collision shape of kind {type(shape).__name__} cannot be measured")
 
 
