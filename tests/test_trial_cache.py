@@ -59,9 +59,49 @@ def test_a_users_robot_and_other_code_are_not_served_from_the_cache(tmp_path, mo
     assert first.path != other.path and first.path.parent == other.path.parent == tmp_path / "trials"
 
 
-def test_the_code_hash_covers_the_package_and_its_models():
+_RUN_AND_LIST = """
+import json, sys
+from arplace_drake.trials import TrialSpec
+from arplace_drake.trials.runner import run_trial
+for judge in ("kinematic", "physics"):
+    r = run_trial(TrialSpec(base_goal=[-0.19, -0.76], cup_mean=[0.0, -0.2], seed=0, judge=judge))
+    assert r.outcome.value == "success", r
+print(json.dumps(sorted(m for m in sys.modules if m.split(".")[0] == "arplace_drake")))
+"""
+
+
+def test_the_code_hash_covers_every_module_a_trial_runs_and_not_the_experiments():
+    # The oracle: the modules a fresh process has imported after running a successful trial with
+    # each judge (the model package is hashed file by file).
+    out = subprocess.run([sys.executable, "-c", _RUN_AND_LIST], capture_output=True, text=True, check=True)
+    ran = set(json.loads(out.stdout)) - {"arplace_drake.models"}
+    modules, third_party = dut.trial_modules()
+    assert ran <= set(modules), ran - set(modules)
+    assert {"arplace_drake.trials.judges", "arplace_drake.trials.physics", "arplace_drake.ik.solver"} <= ran
+    assert {"pydrake", "ompl", "numpy"} <= third_party and "json" not in third_party
+    for unrelated in ("arplace_drake.experiments.table2", "arplace_drake.cli.app", "arplace_drake.report"):
+        assert unrelated not in modules  # an edit there keeps the cache
     h = dut.trial_code_hash()
     assert len(h) == 64 and h == dut.trial_code_hash()
+
+
+def test_the_code_hash_changes_with_a_module_a_trial_runs_and_with_a_dependency(tmp_path, monkeypatch):
+    source = tmp_path / "runner.py"
+    source.write_text("x = 1\n")
+    monkeypatch.setattr(dut, "trial_modules", lambda: ({"arplace_drake.trials.runner": source}, frozenset({"numpy"})))
+
+    def digest():
+        dut.trial_code_hash.cache_clear()
+        return dut.trial_code_hash()
+
+    first = digest()
+    assert digest() == first
+    source.write_text("x = 2\n")
+    second = digest()
+    assert second != first
+    monkeypatch.setattr(dut, "_distribution_versions", lambda mods: ["numpy==0.0"])
+    assert digest() != second
+    dut.trial_code_hash.cache_clear()
 
 
 @pytest.mark.parametrize("flag, ran", [([], 0), (["--no-trial-cache"], 6)])
