@@ -12,6 +12,7 @@ EPILOG = """examples:
   arplace robot import gen3.urdf --srdf gen3.srdf --package kortex_description=/opt/ros/share/kortex_description \\
       --out robots/gen3
   arplace robot import arm.urdf --arm base_link:tool0 --camera-frame head_camera --out robots/mine
+  arplace robot import ur5.urdf --hand robotiq_2f85.urdf --out robots/ur5   a hand in its own file
 then: arplace demo --robot robots/gen3/robot.yaml --profile tiny
 """
 
@@ -60,6 +61,33 @@ def add_parser(sub) -> None:
     )
     i.add_argument("--tuck", default="", help="the SRDF group_state to tuck the arm in (empty: chosen and said)")
     i.add_argument("--name", default="", help="the robot's name (empty: the URDF's)")
+    i.add_argument(
+        "--hand",
+        type=pathlib.Path,
+        default=None,
+        metavar="HAND.urdf",
+        help="a hand in its own URDF, welded to the arm; its moving joints are the fingers "
+        "(its package:// meshes are found as the robot's are, from the hand's file)",
+    )
+    i.add_argument(
+        "--hand-parent", default="", metavar="LINK", help="the link the hand is welded to (default: the arm's tip)"
+    )
+    i.add_argument(
+        "--hand-xyz",
+        type=float,
+        nargs=3,
+        default=[0.0, 0.0, 0.0],
+        metavar=("X", "Y", "Z"),
+        help="the hand's root link in that link, m",
+    )
+    i.add_argument(
+        "--hand-rpy",
+        type=float,
+        nargs=3,
+        default=[0.0, 0.0, 0.0],
+        metavar=("R", "P", "Y"),
+        help="its roll, pitch, yaw, rad (URDF's <origin rpy>)",
+    )
     i.add_argument("--out", type=pathlib.Path, required=True, help="the robot folder written")
     i.set_defaults(func=_import)
 
@@ -87,6 +115,9 @@ def _import(args: argparse.Namespace) -> int:
         camera_frame=args.camera_frame,
         tuck=args.tuck,
         name=args.name,
+        hand=args.hand,
+        hand_parent=args.hand_parent,
+        hand_origin=(*args.hand_xyz, *args.hand_rpy),
         progress=lambda line: print(f"arplace robot import: {line}", flush=True),
     )
     print(f"arplace robot import: done in {time.perf_counter() - start:.1f} s; use --robot {path}")

@@ -67,8 +67,15 @@ def take_base(root: ET.Element, tree: UrdfTree, srdf: Srdf | None, urdf: pathlib
     return tree.root, "the URDF's root link (no planar joint: taken as the base)"
 
 
-def arms_of(tree: UrdfTree, srdf: Srdf | None, asked: tuple[str, ...], urdf: pathlib.Path) -> list[ArmPlan]:
-    """The arms: asked for (groups or BASE:TIP), else the SRDF's chain groups with an end effector."""
+def arms_of(
+    tree: UrdfTree, srdf: Srdf | None, asked: tuple[str, ...], urdf: pathlib.Path, hand=None, *, fingers: bool = True
+) -> list[ArmPlan]:
+    """The arms: asked for (groups or BASE:TIP), else the SRDF's chain groups with an end effector.
+
+    ``hand`` (a :class:`~arplace_drake.robot.hand.HandPart`): a hand from its own file, welded to
+    the arm's tip or below it; its root link is the TCP's source and its moving joints the fingers.
+    ``fingers=False`` leaves the fingers out (the arms' chains alone, before a hand is attached).
+    """
     if not asked:
         if srdf is None:
             raise ConfigError(f"{urdf}: no SRDF beside it and no --arm: give --srdf FILE or --arm BASE_LINK:TIP_LINK")
@@ -106,12 +113,16 @@ def arms_of(tree: UrdfTree, srdf: Srdf | None, asked: tuple[str, ...], urdf: pat
         joints = [j for j in tree.path(base, tip) if tree.joints[j].type in MOVABLE]
         if not joints:
             raise ConfigError(f"{urdf}: arm {arm_name}: no moving joint between {base} and {tip}")
-        fingers = _fingers(tree, srdf, group, source, joints)
+        if hand is not None:
+            if tree.path(tip, hand.parent_link) is None:
+                raise ConfigError(f"--hand-parent {hand.parent_link}: not at or below arm {arm_name}'s tip {tip}")
+            source = hand.root_link
+        found = _fingers(tree, srdf, group, source, joints, hand) if fingers else []
         states = {}
         for (g, state), values in srdf.states.items() if srdf else []:
             if all(j in values and len(values[j]) == 1 for j in joints) and state not in states:
                 states[state] = [values[j][0] for j in joints]
-        out.append(ArmPlan(arm_name, source, base, tip, joints, fingers, states))
+        out.append(ArmPlan(arm_name, source, base, tip, joints, found, states))
     return out
 
 
@@ -140,10 +151,13 @@ def _group_chain(tree: UrdfTree, srdf: Srdf, name: str) -> tuple[str, str]:
     return base, tip
 
 
-def _fingers(tree: UrdfTree, srdf: Srdf | None, group: str | None, source: str, joints: list) -> list[str]:
-    """The finger joints: the end effector group's (else the moving joints below the TCP link), and their mimics."""
+def _fingers(tree: UrdfTree, srdf: Srdf | None, group: str | None, source: str, joints: list, hand=None) -> list[str]:
+    """The finger joints: a hand file's, else the end effector group's, else those below the TCP link; with mimics."""
     ee = [e for e in (srdf.end_effectors.values() if srdf else []) if e[2] == group or e[0] == source]
-    if ee:
+    if hand is not None:
+        found = list(hand.joints)
+        where = f"{hand.path}"
+    elif ee:
         found = [
             j
             for j in srdf.group_joints(ee[0][1], tree)

@@ -20,6 +20,9 @@ description needs is derived, and each value's comment says from what:
 * self-collision: SRDF ``disable_collisions`` pairs become Drake collision filter groups in the copy
   (Drake already ignores pairs of links joined by a joint); pairs still in contact at the tuck (convex
   hulls of meshes overlap) are filtered too, and listed.
+* a hand in its own URDF (``--hand``): its links and joints join the robot's tree, welded to the
+  arm's tip (or ``--hand-parent``, at ``--hand-xyz``/``--hand-rpy``); its root link is the TCP's
+  source and its moving joints the fingers (:mod:`arplace_drake.robot.hand`).
 * the camera: ``--camera-frame``, else a link on the base whose name says camera, else a frame added
   5 cm above the base's highest point.
 
@@ -43,6 +46,7 @@ from arplace_drake.config import is_name
 from arplace_drake.errors import ConfigError, shown
 from arplace_drake.robot import geometry
 from arplace_drake.robot.description import RobotDescription
+from arplace_drake.robot.hand import attach_hand
 from arplace_drake.robot.import_plan import arms_of, camera_link, take_base, weld_undriven
 from arplace_drake.robot.loaded import make_robot
 from arplace_drake.robot.srdf import UrdfTree, parse_xml, read_srdf
@@ -83,6 +87,9 @@ def import_robot(
     camera_frame: str = "",
     tuck: str = "",
     name: str = "",
+    hand: str | os.PathLike | None = None,
+    hand_parent: str = "",
+    hand_origin=(0.0,) * 6,
     progress=None,
 ) -> pathlib.Path:
     """Writes a robot folder (see the module docstring); returns its robot.yaml.
@@ -96,6 +103,10 @@ def import_robot(
         camera_frame: the link the camera observes from (empty: see the module docstring).
         tuck: the group state used as the tuck (empty: chosen, see the module docstring).
         name: the robot's name (empty: the URDF's).
+        hand: a hand's URDF, welded to the arm (its moving joints become the fingers; None: the
+            robot's own hand).
+        hand_parent: the link the hand is welded to (empty: the arm's tip).
+        hand_origin: the hand's root link in that link: x, y, z (m), roll, pitch, yaw (rad).
         progress: called with one line per step (None: quiet).
 
     Raises:
@@ -126,7 +137,22 @@ def import_robot(
     )
     plan.base_link, plan.base_note = take_base(root, tree, semantic, urdf)
     tree = UrdfTree.of(root, urdf)
-    plan.arms = arms_of(tree, semantic, arms, urdf)
+    part = None
+    if hand is not None:
+        chains = arms_of(tree, semantic, arms, urdf, fingers=False)
+        if len(chains) != 1:
+            raise ConfigError(
+                f"--hand: {urdf.name} has {len(chains)} arms ({', '.join(a.name for a in chains)}); "
+                "give --arm for the one the hand is on"
+            )
+        part = attach_hand(root, tree, pathlib.Path(hand), hand_parent or chains[0].tip, hand_origin)
+        tree = UrdfTree.of(root, urdf)
+        plan.notes.append(
+            f"the hand {part.path} ({len(part.links)} links) is welded to {part.parent_link} "
+            f"at xyz {' '.join(f'{v:g}' for v in hand_origin[:3])}, rpy {' '.join(f'{v:g}' for v in hand_origin[3:])}"
+        )
+        say(f"hand: {part.path.name} ({len(part.links)} links, {len(part.joints)} moving joints) on {part.parent_link}")
+    plan.arms = arms_of(tree, semantic, arms, urdf, part)
     for arm in plan.arms:
         bad = [j for j in arm.joints if j in tree.mimic]
         if bad:
@@ -168,17 +194,24 @@ def import_robot(
     shutil.rmtree(staging, ignore_errors=True)
     staging.mkdir(parents=True)
     try:
-        copier = MeshCopier(urdf, Packages(urdf, packages), staging)
-        copier.rewrite(root)
-        say(f"meshes: {copier.converted} converted to OBJ, {copier.copied} copied; {summary_of(dropped)}")
-        for pkg, how in copier.packages.how.items():
-            plan.notes.append(f"package {pkg}: {copier.packages.found[pkg]} (from {how})")
+        # The hand's meshes are named relative to its own file and packages.
+        hand_links = part.links if part else frozenset()
+        copiers = [(MeshCopier(urdf, Packages(urdf, packages), staging), {e.get("name") for e in root} - hand_links)]
+        if part:
+            copiers.append((MeshCopier(part.path, Packages(part.path, packages), staging, local="hand"), hand_links))
+        for copier, links in copiers:
+            copier.rewrite(root, links)
+            for pkg, how in copier.packages.how.items():
+                if (note := f"package {pkg}: {copier.packages.found[pkg]} (from {how})") not in plan.notes:
+                    plan.notes.append(note)
+        converted, copied = sum(c.converted for c, _ in copiers), sum(c.copied for c, _ in copiers)
+        say(f"meshes: {converted} converted to OBJ, {copied} copied; {summary_of(dropped)}")
         model = staging / f"{name}.urdf"
         try:
             measured = geometry.measure(root, model, plan, camera, tuck, tree.mimic, say)
         except ConfigError as e:
             raise ConfigError(f"{urdf}: {e}") from None
-        text = _robot_yaml(plan, measured, camera, dropped, copier)
+        text = _robot_yaml(plan, measured, camera, dropped, converted, copied)
         (staging / "robot.yaml").write_text(text)
         _check_loads(staging / "robot.yaml")
         if out.exists():
@@ -201,14 +234,14 @@ def _check_out(out: pathlib.Path) -> None:
         raise ConfigError(f"--out {out}: is not empty and holds no earlier import; give a new folder")
 
 
-def _robot_yaml(plan: Import, m, camera: str, dropped, copier) -> str:
+def _robot_yaml(plan: Import, m, camera: str, dropped, converted: int, copied: int) -> str:
     """The robot.yaml text, each derived value with a comment saying where it came from."""
     src = f"{plan.urdf}" + (f" and {plan.srdf}" if plan.srdf else "")
     fp = m.footprint
     lines = [
         f"{HEADER} from {src}.",
         "# Every value below was derived; each comment says from what, so that you can correct it here.",
-        f"# {summary_of(dropped)}; meshes: {copier.converted} converted to OBJ, {copier.copied} copied.",
+        f"# {summary_of(dropped)}; meshes: {converted} converted to OBJ, {copied} copied.",
         *[f"# {note}." for note in plan.notes],
         f"name: {plan.name}",
         "directives:",

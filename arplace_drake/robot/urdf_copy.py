@@ -130,17 +130,21 @@ class MeshCopier:
         urdf: the URDF being copied (relative references are relative to it).
         packages: where packages lie.
         out: the robot folder being written.
+        local: the folder under ``meshes/`` that relative references are copied to (a hand
+            from another file gets its own, so that its meshes never overwrite the arm's).
     """
 
-    def __init__(self, urdf: pathlib.Path, packages: Packages, out: pathlib.Path):
-        self.urdf, self.packages, self.out = urdf.resolve(), packages, out
+    def __init__(self, urdf: pathlib.Path, packages: Packages, out: pathlib.Path, local: str = "model"):
+        self.urdf, self.packages, self.out, self.local = urdf.resolve(), packages, out, local
         self.done: dict = {}
         self.converted = 0
         self.copied = 0
 
-    def rewrite(self, root: ET.Element) -> None:
-        """Rewrites every ``<mesh filename>`` of the URDF to its copy's path relative to ``out``."""
+    def rewrite(self, root: ET.Element, links=None) -> None:
+        """Rewrites every ``<mesh filename>`` of the URDF (of these links; None: all) to its copy's path in ``out``."""
         for link in root.findall("link"):
+            if links is not None and link.get("name") not in links:
+                continue
             for role in ("visual", "collision"):
                 for k, element in enumerate(link.findall(role)):
                     mesh = element.find("geometry/mesh")
@@ -188,7 +192,7 @@ class MeshCopier:
             base = folder
         else:
             roots = ModelRoots(folders=[self.urdf.parent], packages={})
-            prefix, base = pathlib.Path("model"), self.urdf.parent
+            prefix, base = pathlib.Path(self.local), self.urdf.parent
         try:
             path = resolve_reference(text, self.urdf, roots, where)
         except ModelFileError as e:
