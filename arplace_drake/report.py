@@ -136,14 +136,16 @@ def format_table2(summary: dict) -> str:
         f"|correlation| of each kept mode with (cup x, cup y) {pdm['correlations']}.",
         "",
         f"Generalisation: leave-one-out over the 12 cups, the PDM of the other 11 classifies the left-out "
-        f"cup's test trials {loo['pdm_percent_correct']:.1f} % correctly, that cup's own SVM "
-        f"{loo['svm_percent_correct']:.1f} %. Off the training grid:",
+        f"cup's test trials {loo['pdm_percent_correct']:.1f} % correctly, one SVM over the other 11 cups' "
+        f"trials with the cup's position as input (pooled) {loo['pooled_percent_correct']:.1f} %, that cup's "
+        f"own SVM {loo['svm_percent_correct']:.1f} %. Off the training grid:",
         "",
-        "| cup | trials | PDM % correct | SVM trained there % correct |",
-        "| --- | --- | --- | --- |",
+        "| cup | trials | PDM % correct | pooled SVM % correct | SVM trained there % correct |",
+        "| --- | --- | --- | --- | --- |",
     ]
     lines += [
-        f"| {o['cup']} | {o['trials']} | {o['pdm_percent_correct']:.1f} | {o['svm_percent_correct']:.1f} |"
+        f"| {o['cup']} | {o['trials']} | {o['pdm_percent_correct']:.1f} | {o['pooled_percent_correct']:.1f} "
+        f"| {o['svm_percent_correct']:.1f} |"
         for o in g["off_grid"]
     ]
     return "\n".join(lines)

@@ -4,6 +4,9 @@ import json
 import subprocess
 import sys
 
+import numpy as np
+import pytest
+
 from arplace_drake.experiments.common import planned_stages
 from arplace_drake.robot import load_robot
 from arplace_drake.trials import Outcome
@@ -77,6 +80,10 @@ def test_demo_tiny_profile_writes_report_and_figures(tmp_path):
     assert len(t2["rows"]) == 54 and all(r["trials"] == 10 for r in t2["rows"])  # 3 cups x 3 C x 6 strategies
     for s in t2["summary"]:
         assert f"{100 * s['arplace']:.0f} %" in report and f"{100 * s['fixed']:.0f} %" in report
+    loo = t2["generalisation"]["leave_one_out"]  # the PDM and the pooled SVM, each cup left out
+    assert len(loo["per_task_pdm"]) == len(loo["per_task_pooled"]) == len(loo["pooled_cup_scales"]) == 12
+    assert loo["pooled_percent_correct"] == pytest.approx(np.mean(loo["per_task_pooled"]), abs=0.06)
+    assert f"(pooled) {loo['pooled_percent_correct']:.1f} %" in report
     # A certain cup gives every Monte-Carlo draw the same boundary: ARPLACE's cell, deep inside it, has share 1.
     assert all(r["map_share"] > 0.99 for r in t2["rows"] if r["covariance"] == 0.0 and r["strategy"] == "arplace")
     assert {r["strategy"] for r in t2["rows"]} == {

@@ -31,12 +31,12 @@ import dataclasses
 import warnings
 
 import numpy as np
-from matplotlib.path import Path
 
 from arplace_drake import exploration
 from arplace_drake.capability_map import CapabilityMap
 from arplace_drake.config import ArplaceConfig, TablePose
 from arplace_drake.experiments.common import RunSettings, fisher, run_stored
+from arplace_drake.experiments.generalisation import generalisation
 from arplace_drake.experiments.model import fit_arplace_model, share_at
 from arplace_drake.experiments.table1 import PROFILES, Table1Result, boundaries_from_table1, run_table1, task_specs
 from arplace_drake.goals import (
@@ -51,8 +51,6 @@ from arplace_drake.goals import (
 )
 from arplace_drake.learning.arplace_model import ArplaceModel
 from arplace_drake.learning.pdm import PointDistributionModel
-from arplace_drake.learning.rbf import fit_or_constant
-from arplace_drake.learning.svm_boundary import SvmBoundary
 from arplace_drake.probability_map import ProbabilityMap, probability_map
 from arplace_drake.trials.seeds import trial_seeds
 from arplace_drake.trials.spec import TrialSpec
@@ -327,68 +325,3 @@ def table2_row(summary: dict, cup, covariance: float, strategy: str) -> dict:
         if list(r["cup"]) == list(cup) and r["covariance"] == covariance and r["strategy"] == strategy:
             return r
     raise KeyError((tuple(cup), covariance, strategy))
-
-
-def _inside(polygon, X) -> np.ndarray:
-    return Path(np.asarray(polygon)).contains_points(np.asarray(X))
-
-
-def generalisation(t1: Table1Result, run: RunSettings, off_grid=None) -> dict:
-    """How well the PDM predicts boundaries of cups it was not fitted to (§VI-A).
-
-    Leave-one-out: for each of the 12 tasks, a PDM fitted to the other 11 predicts the
-    left-out boundary, scored on that task's Table I test trials, next to the per-position
-    SVM (trained on the task's own trials). Off the grid: new trials at ``off_grid`` cups
-    (default: Table II's), the full PDM's boundary against an SVM trained there.
-    """
-    tasks = np.asarray(t1.tasks)
-    boundaries = boundaries_from_table1(t1)
-    loo_pdm, loo_svm = [], []
-    for k in range(len(tasks)):
-        rest = [i for i in range(len(tasks)) if i != k]
-        pdm = PointDistributionModel().fit([boundaries[i] for i in rest], tasks[rest])
-        X, ok = t1.test_rel[k], t1.test_ok[k]
-        loo_pdm.append(float(np.mean(_inside(pdm.predict(tasks[k : k + 1])[0], X) == ok)))
-        loo_svm.append(float(np.mean(_inside(boundaries[k], X) == ok)))
-    pdm = PointDistributionModel().fit(boundaries, tasks)
-    cups = off_grid if off_grid is not None else run.test_positions
-    n_train, n_test = PROFILES[t1.summary["profile"]]
-    config = run.exploration(n_train=n_train, n_test=n_test)
-    rng = np.random.default_rng(run.seed + 1)
-    rel = [(exploration.uniform(n_train, config, rng), exploration.uniform(n_test, config, rng)) for _ in cups]
-    specs = []
-    for k, cup in enumerate(cups):
-        for part in (1, 2):
-            specs += task_specs(
-                rel[k][part - 1],
-                cup,
-                trial_seeds("offgrid", run.seed, len(rel[k][part - 1]), block=k, part=part),
-                arm=run.robot.default_arm(),
-                robot=run.robot.spec_robot,
-                task=run.task.spec_name,
-            )
-    results = run_stored(specs, run, run.tag(f"offgrid-{t1.summary['profile']}"))
-    off = []
-    for k, cup in enumerate(cups):
-        part = results[k * (n_train + n_test) : (k + 1) * (n_train + n_test)]
-        ok_tr = np.array([r.success for r in part[:n_train]])
-        ok_te = np.array([r.success for r in part[n_train:]])
-        svm = fit_or_constant(SvmBoundary(t1.summary["sigma"], t1.summary["C"]), rel[k][0], ok_tr)
-        pdm_ok = _inside(pdm.predict([cup])[0], rel[k][1]) == ok_te
-        off.append(
-            {
-                "cup": list(cup),
-                "trials": n_train + n_test,
-                "pdm_percent_correct": round(100 * float(np.mean(pdm_ok)), 1),
-                "svm_percent_correct": round(100 * float(np.mean(svm.predict(rel[k][1]) == ok_te)), 1),
-            }
-        )
-    return {
-        "leave_one_out": {
-            "pdm_percent_correct": round(100 * float(np.mean(loo_pdm)), 1),
-            "svm_percent_correct": round(100 * float(np.mean(loo_svm)), 1),
-            "per_task_pdm": [round(100 * v, 1) for v in loo_pdm],
-            "per_task_svm": [round(100 * v, 1) for v in loo_svm],
-        },
-        "off_grid": off,
-    }

@@ -91,25 +91,53 @@ class SvmBoundary(ClassifierMixin, BaseEstimator):
         return self.boundary_
 
     def _trace(self) -> np.ndarray:
-        xs = np.arange(self.lower_[0], self.upper_[0] + self.resolution, self.resolution)
-        ys = np.arange(self.lower_[1], self.upper_[1] + self.resolution, self.resolution)
-        G = np.stack(np.meshgrid(xs, ys, indexing="xy"), -1)
-        F = self.decision_function(G.reshape(-1, 2)).reshape(G.shape[:2])
-        if (F[0] > 0).any() or (F[-1] > 0).any() or (F[:, 0] > 0).any() or (F[:, -1] > 0).any():
-            if self.open_regions == "raise":
-                raise BoundaryError(
-                    "the success region reaches the edge of the sampled area: the boundary "
-                    "is not closed (sample a larger area)"
-                )
-            outside = np.any((G < self.data_lower_) | (G > self.data_upper_), axis=-1)
-            F = np.where(outside, np.minimum(F, -1e-6), F)
-        lines = contourpy.contour_generator(xs, ys, F).lines(0.0)
-        closed = [ln for ln in lines if len(ln) >= 4 and np.allclose(ln[0], ln[-1])]
-        if not closed:
-            raise BoundaryError("the decision function has no closed zero contour")
-        # The polygon enclosing the most grid cells predicted successful.
-        pos = G[F > 0]
-        best = max(closed, key=lambda ln: Path(ln).contains_points(pos).sum())
-        poly = best[:-1]
-        area = 0.5 * np.sum(poly[:, 0] * np.roll(poly[:, 1], -1) - np.roll(poly[:, 0], -1) * poly[:, 1])
-        return poly if area > 0 else poly[::-1]
+        return trace_boundary(
+            self.decision_function,
+            self.lower_,
+            self.upper_,
+            (self.data_lower_, self.data_upper_),
+            self.resolution,
+            self.open_regions,
+        )
+
+
+def trace_boundary(decision, lower, upper, data_box, resolution: float, open_regions: str = "raise") -> np.ndarray:
+    """The zero-level polygon of a decision function over base positions, enclosing the most successes.
+
+    Args:
+        decision: callable (N, 2) positions -> (N,) scores, positive where success is predicted.
+        lower: the traced area's lower corner.
+        upper: its upper corner.
+        data_box: (lower, upper) of the samples; with ``open_regions="clip"`` a region reaching
+            the traced area's edge is clipped to it.
+        resolution: grid step, metres.
+        open_regions: "raise" or "clip" (see :class:`SvmBoundary`).
+
+    Returns:
+        (M, 2) closed polygon (first point not repeated), counter-clockwise.
+
+    Raises:
+        BoundaryError: no closed contour (or, with "raise", a region reaching the edge).
+    """
+    xs = np.arange(lower[0], upper[0] + resolution, resolution)
+    ys = np.arange(lower[1], upper[1] + resolution, resolution)
+    G = np.stack(np.meshgrid(xs, ys, indexing="xy"), -1)
+    F = decision(G.reshape(-1, 2)).reshape(G.shape[:2])
+    if (F[0] > 0).any() or (F[-1] > 0).any() or (F[:, 0] > 0).any() or (F[:, -1] > 0).any():
+        if open_regions == "raise":
+            raise BoundaryError(
+                "the success region reaches the edge of the sampled area: the boundary "
+                "is not closed (sample a larger area)"
+            )
+        outside = np.any((G < data_box[0]) | (G > data_box[1]), axis=-1)
+        F = np.where(outside, np.minimum(F, -1e-6), F)
+    lines = contourpy.contour_generator(xs, ys, F).lines(0.0)
+    closed = [ln for ln in lines if len(ln) >= 4 and np.allclose(ln[0], ln[-1])]
+    if not closed:
+        raise BoundaryError("the decision function has no closed zero contour")
+    # The polygon enclosing the most grid cells predicted successful.
+    pos = G[F > 0]
+    best = max(closed, key=lambda ln: Path(ln).contains_points(pos).sum())
+    poly = best[:-1]
+    area = 0.5 * np.sum(poly[:, 0] * np.roll(poly[:, 1], -1) - np.roll(poly[:, 0], -1) * poly[:, 1])
+    return poly if area > 0 else poly[::-1]
