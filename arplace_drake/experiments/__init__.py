@@ -8,7 +8,7 @@ and typed artefacts for the figures and the report).
 * :mod:`~arplace_drake.experiments.table1`: the exploration strategies (Table I);
 * :mod:`~arplace_drake.experiments.table2`: ARPLACE against FIXED (Table II), with two-arm and
   turned-base ARPLACE;
-* :mod:`~arplace_drake.experiments.generalisation`: the PDM's and the pooled SVM's boundaries
+* :mod:`~arplace_drake.experiments.boundaries`: the PDM's and the pooled SVM's boundaries
   at cups they were not fitted to;
 * :mod:`~arplace_drake.experiments.heading`: free base heading against facing the cup;
 * :mod:`~arplace_drake.experiments.model`: the ARPLACE model (PDM and map calibration);
@@ -16,10 +16,10 @@ and typed artefacts for the figures and the report).
 * :mod:`~arplace_drake.experiments.fixed_sweep`: FIXED at a grid of offsets against ARPLACE.
 """
 
+from arplace_drake.experiments.boundaries import generalisation
 from arplace_drake.experiments.calibration import CALIBRATION_PROFILES, CalibrationResult, run_calibration
 from arplace_drake.experiments.common import ExperimentError, RunSettings, fisher, run_stored
 from arplace_drake.experiments.fixed_sweep import SWEEP_PROFILES, FixedSweepResult, run_fixed_sweep
-from arplace_drake.experiments.generalisation import generalisation
 from arplace_drake.experiments.heading import HEADING_PROFILES, HeadingResult, run_heading
 from arplace_drake.experiments.model import fit_arplace_model
 from arplace_drake.experiments.table1 import (

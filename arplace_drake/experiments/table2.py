@@ -35,8 +35,8 @@ import numpy as np
 from arplace_drake import exploration
 from arplace_drake.capability_map import CapabilityMap
 from arplace_drake.config import ArplaceConfig, TablePose
+from arplace_drake.experiments.boundaries import generalisation
 from arplace_drake.experiments.common import RunSettings, fisher, run_stored
-from arplace_drake.experiments.generalisation import generalisation
 from arplace_drake.experiments.model import fit_arplace_model, share_at
 from arplace_drake.experiments.table1 import PROFILES, Table1Result, boundaries_from_table1, run_table1, task_specs
 from arplace_drake.goals import (
