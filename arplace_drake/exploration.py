@@ -95,16 +95,25 @@ class HumanDataStrategy:
     stand closer to the table than the 0.52 m B21 can, so the first rings may hold no
     success at all; stopping there would learn nothing.)
 
+    ``patience`` is how many rings in a row without a success (after one with) end the search:
+    the paper's 1 stops at the first, so one lucky success in a ring short of the region ends
+    it there; 2 looks one ring further.
+
     Args:
         distance: callable (positions relative to the cup) -> distance to the hull (0 inside).
+        max_rings: the farthest ring searched.
+        patience: rings in a row without a success that stop the search (the paper: 1).
     """
 
     name = "human_data"
 
-    def __init__(self, config: ExplorationConfig, distance, max_rings: int = 40):
+    def __init__(self, config: ExplorationConfig, distance, max_rings: int = 40, patience: int = 1):
+        if isinstance(patience, bool) or not isinstance(patience, int) or patience < 1:
+            raise ValueError(f"patience must be a whole number of rings >= 1, not {patience!r}")
         self.config = config
         self.distance = distance
         self.max_rings = max_rings
+        self.patience = patience
 
     def rings(self, d: np.ndarray) -> np.ndarray:
         """Ring of each distance: 0 inside the hull, k for ((k-1) step, k step]."""
@@ -114,21 +123,30 @@ class HumanDataStrategy:
         """The samples ring by ring from the hull outwards, until a ring holds no success."""
         samples, success = np.asarray(samples), np.asarray(success, bool)
         ring = self.rings(self.distance(samples))
-        chosen, seen = [], False
+        chosen, stop = [], self._stop()
         for k in range(self.max_rings + 1):
             idx = np.flatnonzero(ring == k)
             chosen.extend(idx.tolist())
-            hit = bool(success[idx].any()) if len(idx) else False
-            if seen and len(idx) and not hit:
+            if len(idx) and stop(bool(success[idx].any())):
                 break
-            seen |= hit
         return np.array(sorted(chosen, key=lambda i: (ring[i], i)), int)
+
+    def _stop(self):
+        """A callable taking each tried ring's "held a success" in turn: True once the search ends."""
+        state = {"seen": False, "empty": 0}
+
+        def stop(hit: bool) -> bool:
+            state["empty"] = 0 if hit else state["empty"] + state["seen"]
+            state["seen"] |= hit
+            return state["empty"] >= self.patience
+
+        return stop
 
     def explore(self, run, rng):
         """Samples each ring at the Default's density (rejection sampling in the rectangle)."""
         area = np.prod(np.subtract(self.config.upper, self.config.lower))
         density = self.config.n_train / area
-        xs, ys, seen = [], [], False
+        xs, ys, stop = [], [], self._stop()
         for k in range(self.max_rings + 1):
             cand = uniform(int(8 * self.config.n_train), self.config, rng)
             in_ring = cand[self.rings(self.distance(cand)) == k]
@@ -141,9 +159,8 @@ class HumanDataStrategy:
             ok = np.asarray(run(xy), bool)
             xs.append(xy)
             ys.append(ok)
-            if seen and not ok.any():
+            if stop(bool(ok.any())):
                 break
-            seen |= bool(ok.any())
         return np.concatenate(xs), np.concatenate(ys)
 
 

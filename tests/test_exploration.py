@@ -57,6 +57,15 @@ def test_strategies_on_hand_made_samples():
     # With no success yet, empty rings do not stop the search.
     late = np.array([False, False, False, False, False, True, False, False])
     assert hd.select(samples, late).tolist() == [0, 1, 2, 3, 4, 5, 6]
+    # Patience 2: rings 3 and 4 both empty after successes stop the search at ring 4; an empty
+    # ring followed by a success does not.
+    patient = dut.HumanDataStrategy(cfg, d, patience=2)
+    assert patient.select(samples, success).tolist() == [0, 1, 2, 3, 4, 5]
+    gap = np.array([False, True, False, False, True, False, False, True])  # rings 1 hit, 2 empty, 3 hit
+    assert hd.select(samples, gap).tolist() == [0, 1, 2, 3]  # the paper's rule stops at ring 2
+    assert patient.select(samples, gap).tolist() == [0, 1, 2, 3, 4, 5, 6]  # rings 4 and 5 empty
+    with pytest.raises(ValueError, match="patience"):
+        dut.HumanDataStrategy(cfg, d, patience=0)
     assert dut.DefaultStrategy(cfg).select(samples, success).tolist() == list(range(8))
     cm = dut.CapabilityMapStrategy(cfg, lambda p: np.asarray(p)[:, 0] < 0.1)
     assert cm.select(samples, success).tolist() == [0, 1, 2, 3]
@@ -84,7 +93,16 @@ def tiny(tmp_path_factory):
 def test_table1_tiny_profile(tiny):
     out, r, selections = tiny
     rows = {row["strategy"]: row for row in r["rows"]}
-    assert set(rows) == {"default", "capability_map", "capability_map_grasps", "human_data", "active"}
+    assert set(rows) == {
+        "default",
+        "capability_map",
+        "capability_map_grasps",
+        "human_data",
+        "human_data_patient",
+        "active",
+    }
+    # Looking one ring further tries a superset of the paper's rule's samples.
+    assert all(set(a) <= set(b) for a, b in zip(selections["human_data"], selections["human_data_patient"]))
     assert rows["default"]["training_set_size"] == 12 * 40
     assert rows["capability_map"]["training_set_size"] < rows["default"]["training_set_size"]
     assert rows["active"]["training_set_size"] <= rows["capability_map_grasps"]["training_set_size"]

@@ -227,6 +227,11 @@ def run_table1(
         "human_data": lambda cup: exploration.HumanDataStrategy(
             config, human_model.place_for("picked_up", cup).distance
         ),
+        # Stops after two rings in a row without a success, not one (an isolated success short
+        # of the region no longer ends the search there).
+        "human_data_patient": lambda cup: exploration.HumanDataStrategy(
+            config, human_model.place_for("picked_up", cup).distance, patience=2
+        ),
         "active": lambda cup: exploration.ActiveStrategy(
             config,
             grasps_reachable_for(cup),
