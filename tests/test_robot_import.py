@@ -438,10 +438,12 @@ HAND = """<?xml version="1.0"?>
   <link name="g_palm"><collision><geometry><box size="0.01 0.2 0.04"/></geometry></collision></link>
   <joint name="g_l" type="prismatic"><parent link="g_palm"/><child link="g_left"/><axis xyz="0 1 0"/>
     <limit lower="-0.03" upper="0.02" effort="10" velocity="1"/></joint>
-  <link name="g_left"/>
-  <joint name="g_r" type="prismatic"><parent link="g_palm"/><child link="g_right"/><axis xyz="0 -1 0"/>
-    <limit lower="-0.03" upper="0.02" effort="10" velocity="1"/></joint>
-  <link name="g_right"/>
+  <link name="g_left"><collision><origin xyz="0.05 0.045 0"/><geometry><box size="0.06 0.01 0.02"/></geometry>
+    </collision></link>
+  <joint name="g_r" type="prismatic"><parent link="g_palm"/><child link="g_right"/><axis xyz="0 1 0"/>
+    <limit lower="-0.02" upper="0.03" effort="10" velocity="1"/></joint>
+  <link name="g_right"><collision><origin xyz="0.05 -0.045 0"/><geometry><box size="0.06 0.01 0.02"/></geometry>
+    </collision></link>
 </robot>
 """
 
@@ -463,3 +465,37 @@ def test_bad_hands_are_refused_in_one_line_naming_the_file_or_option(tmp_path, c
     err = _bad(tmp_path, capsys, extra=("--hand", str(path), *extra))
     assert said in err, (case, err)
     assert str(path) in err or "--hand-parent" in err, (case, err)
+
+
+def _handless(urdf: str) -> str:
+    """The handmade robot without its palm, TCP and fingers: its wrist ends in a bare flange link."""
+    root = ET.fromstring(urdf.split("\n", 1)[1])
+    for e in list(root):
+        if e.get("name") in ("palm", "tcp_joint", "tcp", "finger_l", "left", "finger_r", "right"):
+            root.remove(e)
+    roll = next(j for j in root.findall("joint") if j.get("name") == "roll")
+    roll.find("child").set("link", "flange")
+    ET.SubElement(root, "link", name="flange")
+    return '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode")
+
+
+def test_a_hand_file_on_the_handmade_arm_gives_the_hand_computed_gripper_at_the_origin_given(tmp_path, capsys):
+    # HAND is the handmade robot's palm and fingers in a file of their own; welded 2 cm out along
+    # the wrist's axis and turned 0.5 rad about it, its values are those computed by hand above.
+    model = _write(tmp_path / "src", _handless(URDF), srdf=None)
+    hand = tmp_path / "gripper.urdf"
+    hand.write_text(HAND)
+    out = tmp_path / "out"
+    flags = ["--hand", str(hand), "--hand-xyz", "0.02", "0", "0", "--hand-rpy", "0.5", "0", "0"]
+    status = main(["robot", "import", str(model), "--arm", "mount:flange", *flags, "--out", str(out)])
+    assert status == 0, capsys.readouterr().err
+    g = load_robot(out / "robot.yaml").description.arms[0].gripper
+    assert g.finger_joints == ["g_l", "g_r"] and g.finger_signs == [1.0, -1.0]
+    assert (g.open, g.closed) == pytest.approx((0.02, -0.03))
+    assert g.half_width() == pytest.approx(0.06, abs=1e-3)
+    assert g.pad_half_length == pytest.approx(0.02, abs=1.5e-3)
+    joints = {j.get("name"): j for j in ET.parse(out / "handmade.urdf").getroot().findall("joint")}
+    weld = joints["arplace_hand_weld"]
+    assert (weld.find("parent").get("link"), weld.find("child").get("link")) == ("flange", "g_palm")
+    assert [float(v) for v in weld.find("origin").get("xyz").split()] == [0.02, 0.0, 0.0]
+    assert [float(v) for v in weld.find("origin").get("rpy").split()] == [0.5, 0.0, 0.0]

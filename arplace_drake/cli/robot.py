@@ -72,22 +72,11 @@ def add_parser(sub) -> None:
     i.add_argument(
         "--hand-parent", default="", metavar="LINK", help="the link the hand is welded to (default: the arm's tip)"
     )
-    i.add_argument(
-        "--hand-xyz",
-        type=float,
-        nargs=3,
-        default=[0.0, 0.0, 0.0],
-        metavar=("X", "Y", "Z"),
-        help="the hand's root link in that link, m",
-    )
-    i.add_argument(
-        "--hand-rpy",
-        type=float,
-        nargs=3,
-        default=[0.0, 0.0, 0.0],
-        metavar=("R", "P", "Y"),
-        help="its roll, pitch, yaw, rad (URDF's <origin rpy>)",
-    )
+    for flag, names, what in (
+        ("--hand-xyz", ("X", "Y", "Z"), "the hand's root link in that link, m"),
+        ("--hand-rpy", ("R", "P", "Y"), "its roll, pitch, yaw, rad (URDF's <origin rpy>)"),
+    ):
+        i.add_argument(flag, type=float, nargs=3, default=[0.0, 0.0, 0.0], metavar=names, help=what)
     i.add_argument("--out", type=pathlib.Path, required=True, help="the robot folder written")
     i.set_defaults(func=_import)
 
