@@ -207,8 +207,9 @@ def probability_map(
 
     The map's ``share`` is the blurred share of draws whose boundary contains a cell; its
     ``values`` are the calibrated success rates when the model has a calibration (and the
-    config asks for it), else the share itself; ``calibration`` is the one applied (None
-    when none), and :func:`arplace_drake.goals.goal_probability` reads the chosen goal's
+    config asks for it), else the share itself; ``calibration`` is the one applied (the
+    model's for the belief's variance band, the covariance's mean variance; None when
+    none), and :func:`arplace_drake.goals.goal_probability` reads the chosen goal's
     rate with it. ``clipped_share`` is the share of draws whose cup lies beyond the PDM's
     training range (their boundaries are the nearest trained cup's, so where it is large
     the map extrapolates); ``belief`` the believed cup's (x, y) in the world, which a base at
@@ -233,6 +234,8 @@ def probability_map(
     o = task.X_WO(table, np.asarray(mean, float).reshape(2))[:2, 3]
     box = Grid2D.covering(o + np.asarray(config.lower), o + np.asarray(config.upper), config.cell_size)
     calibration = model.calibration if config.calibrated and not model.several else None
+    if calibration is not None:  # its belief's band: the mean variance of the covariance
+        calibration = calibration.for_variance(float(np.trace(np.asarray(cov, float).reshape(2, 2))) / 2.0)
     blur = calibration.blur if calibration is not None else config.blur
 
     def soft(share):

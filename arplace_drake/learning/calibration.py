@@ -13,6 +13,14 @@ So two monotone maps are fitted by centred isotonic regression on held-out trial
 the use it serves: ``cell`` on trials at random goals (the value a user reads off any cell), ``goal`` on
 trials at the goals the selector chose (the value reported for the chosen goal). Both are
 stored as breakpoints and applied by linear interpolation.
+
+How far a share is from a rate depends on the belief's uncertainty too (measured on the second
+robot's box: with a certain cup the chosen goal's share of 0.96 came true in every trial, with a
+variance of 0.04 m^2 a lower share was too hopeful), so both maps are fitted once per band of the
+belief's variance (:data:`VARIANCE_BANDS`: a certain cup, up to 0.01 m^2, beyond), and a map uses
+its belief's band (:meth:`MapCalibration.for_variance`). A band whose trials all had one outcome
+(a certain cup's chosen goals all succeed) is the constant (successes + 1) / (trials + 2); one of
+fewer than 10 trials takes the fit over every band.
 """
 
 from __future__ import annotations
@@ -27,6 +35,11 @@ from arplace_drake.errors import ArplaceError
 
 class CalibrationError(ArplaceError, ValueError):
     """Data a calibration cannot be fitted to, or a stored calibration that is not valid."""
+
+
+# Upper edges of the belief variance bands (m^2; the last band is open): a certain cup, up to
+# 0.01, beyond (Table II's three covariances fall one in each).
+VARIANCE_BANDS = (0.0, 0.01)
 
 
 def _isotonic(u, y) -> tuple[list, list]:
@@ -63,13 +76,55 @@ class MapCalibration:
     # Trials each was fitted to.
     n_cell: int = 0
     n_goal: int = 0
+    # Upper edges of the belief variance bands and, per band, its own calibration (a MapCalibration
+    # without bands); empty: these maps serve every variance.
+    band_edges: list = dataclasses.field(default_factory=list)
+    bands: list = dataclasses.field(default_factory=list)
 
     @classmethod
-    def fit(cls, blur: float, cell_share, cell_success, goal_share, goal_success) -> "MapCalibration":
-        """Fits both maps: shares of the blurred map at trials' goals, and the trials' outcomes."""
+    def fit(
+        cls,
+        blur: float,
+        cell_share,
+        cell_success,
+        goal_share,
+        goal_success,
+        cell_variance=None,
+        goal_variance=None,
+        band_edges=VARIANCE_BANDS,
+    ) -> "MapCalibration":
+        """Fits both maps: shares of the blurred map at trials' goals, and the trials' outcomes.
+
+        With the beliefs' variances (m^2) of the trials, both are fitted per band of
+        ``band_edges`` as well (see the module docstring).
+        """
         cx, cy = _isotonic(cell_share, cell_success)
         gx, gy = _isotonic(goal_share, goal_success)
-        return cls(float(blur), cx, cy, gx, gy, len(cell_share), len(goal_share))
+        pooled = cls(float(blur), cx, cy, gx, gy, len(cell_share), len(goal_share))
+        if cell_variance is None or goal_variance is None:
+            return pooled
+        data = [np.asarray(a, float) for a in (cell_share, cell_success, cell_variance)]
+        goals = [np.asarray(a, float) for a in (goal_share, goal_success, goal_variance)]
+        bands = []
+        for b in range(len(band_edges) + 1):
+            part = []
+            for share, success, variance in (data, goals):
+                k = _band(variance, band_edges) == b
+                try:
+                    part.append((*_band_fit(share[k], success[k]), int(k.sum())))
+                except CalibrationError:
+                    part = None
+                    break
+            bands.append(
+                pooled if part is None else cls(float(blur), *part[0][:2], *part[1][:2], part[0][2], part[1][2])
+            )
+        return dataclasses.replace(pooled, band_edges=[float(e) for e in band_edges], bands=bands)
+
+    def for_variance(self, variance: float) -> "MapCalibration":
+        """The calibration of a belief of this variance, m^2 (its band's; itself when it has no bands)."""
+        if not self.bands:
+            return self
+        return self.bands[int(_band(np.array([variance], float), self.band_edges)[0])]
 
     def cell(self, share) -> np.ndarray:
         """The success probability of a base at a cell of this share."""
@@ -89,8 +144,23 @@ class MapCalibration:
         try:
             c = cls(**d)
             arrays = [np.asarray(v, float) for v in (c.cell_x, c.cell_y, c.goal_x, c.goal_y)]
+            edges = np.asarray(c.band_edges, float)
+            bands = [b if isinstance(b, dict) else None for b in c.bands]
         except (TypeError, ValueError) as e:
             raise CalibrationError(f"not a map calibration ({e})") from None
+        if c.bands or c.band_edges:
+            if (
+                None in bands
+                or any("bands" in b and b["bands"] for b in bands)
+                or edges.ndim != 1
+                or not np.all(np.isfinite(edges))
+                or np.any(np.diff(edges) <= 0)
+                or len(bands) != len(edges) + 1
+            ):
+                raise CalibrationError(
+                    "not a map calibration: its bands need increasing finite edges and one calibration more"
+                )
+            c.band_edges, c.bands = edges.tolist(), [cls.from_dict(b) for b in bands]
         cx, cy, gx, gy = arrays
         ok = (
             np.isfinite(c.blur)
@@ -106,6 +176,24 @@ class MapCalibration:
                 "not a map calibration: breakpoints must be finite, increasing, and the probabilities in [0, 1]"
             )
         return c
+
+
+def _band_fit(u, y) -> tuple[list, list]:
+    """A band's map: the isotonic fit, or a constant where its trials all had one outcome.
+
+    The constant is (successes + 1) / (trials + 2), the rate's posterior mean under a uniform
+    prior, for 10 trials or more.
+    """
+    u, y = np.asarray(u, float), np.asarray(y, float)
+    if len(u) >= 10 and len(np.unique(y)) == 1:
+        rate = (y.sum() + 1.0) / (len(y) + 2.0)
+        return [0.0, 1.0], [float(rate), float(rate)]
+    return _isotonic(u, y)
+
+
+def _band(variance: np.ndarray, edges) -> np.ndarray:
+    """The band of each variance: the first whose upper edge it does not exceed (the last is open)."""
+    return np.searchsorted(np.asarray(edges, float), np.asarray(variance, float), side="left")
 
 
 def expected_calibration_error(predicted, outcome, bins: int = 10) -> float:
