@@ -303,38 +303,38 @@ def test_a_calibrated_pdm_maps_shares_to_rates_and_its_goal_by_the_goal_calibrat
         MapCalibration.from_dict({**cal.to_dict(), "cell_x": cal.cell_x[::-1]})
 
 
-def test_a_calibration_by_variance_band_recovers_each_bands_rates_and_the_map_uses_its_beliefs(pdm, tmp_path):
+def test_a_goal_calibration_by_variance_band_recovers_each_bands_rates_and_the_map_uses_its_beliefs(pdm, tmp_path):
     from arplace_drake.learning.calibration import VARIANCE_BANDS, CalibrationError, MapCalibration
 
-    # The truth, by hand: with a certain cup a share u comes true at min(1, u + 0.1), at variances
-    # up to 0.01 at u, beyond at 0.7 u (the uncertain cup's share is too hopeful).
+    # The truth, by hand: with a certain cup a chosen goal's share u comes true at min(1, u + 0.1),
+    # at variances up to 0.01 at u, beyond at 0.7 u (the flat map's best cell is too hopeful).
     rng = np.random.default_rng(1)
     n = 6000
     var = rng.choice([0.0, 0.004, 0.03], n)
     u = rng.uniform(0, 1, n)
-    rate = np.where(var == 0, np.minimum(1, u + 0.1), np.where(var <= 0.01, u, 0.7 * u))
-    y = rng.random(n) < rate
-    cal = MapCalibration.fit(0.025, u, y, u, y, var, var)
+    y = rng.random(n) < np.where(var == 0, np.minimum(1, u + 0.1), np.where(var <= 0.01, u, 0.7 * u))
+    cells = rng.random(n) < 0.9 * u
+    cal = MapCalibration.fit(0.025, u, cells, u, y, var)
     assert cal.band_edges == list(VARIANCE_BANDS) and len(cal.bands) == 3
     for v, truth in ((0.0, 0.6), (0.004, 0.5), (0.03, 0.35)):
         band = cal.for_variance(v)
-        assert band.cell([0.5])[0] == pytest.approx(truth, abs=0.05) and band.goal([0.5])[0] == pytest.approx(
-            truth, abs=0.05
-        )
-    pooled = MapCalibration.fit(0.025, u, y, u, y)
+        assert band.goal([0.5])[0] == pytest.approx(truth, abs=0.05)
+        assert band.cell_x == cal.cell_x and band.cell([0.5])[0] == pytest.approx(0.45, abs=0.04)  # one cell map
+    pooled = MapCalibration.fit(0.025, u, cells, u, y)
     assert pooled.for_variance(0.03) is pooled and not pooled.bands
-    assert cal.cell([0.5])[0] == pytest.approx(pooled.cell([0.5])[0])  # the fit over every band stays
-    # A band whose trials all succeeded is the rate's posterior mean, (k + 1) / (n + 2); one with
+    assert cal.goal([0.5])[0] == pytest.approx(pooled.goal([0.5])[0])  # the fit over every band stays
+    # A band whose goals all succeeded is the rate's posterior mean, (k + 1) / (n + 2); one with
     # fewer than 10 trials takes the fit over every band.
     y_sure = np.where(var == 0, True, y)
-    sure = MapCalibration.fit(0.025, u, y_sure, u, y_sure, var, var)
     k = int(np.sum(var == 0))
-    assert sure.bands[0].goal([0.1, 0.9]).tolist() == pytest.approx([(k + 1) / (k + 2)] * 2)
+    sure = MapCalibration.fit(0.025, u, cells, u, y_sure, var)
+    assert sure.for_variance(0.0).goal([0.1, 0.9]).tolist() == pytest.approx([(k + 1) / (k + 2)] * 2)
     few = np.where(var == 0, 0.0, 0.03)
     few[:5] = 0.004  # five trials in the middle band
-    sparse = MapCalibration.fit(0.025, u, y, u, y, few, few)
-    assert sparse.bands[1].cell_x == sparse.cell_x and sparse.bands[2].cell_x != sparse.cell_x
-    # Stored and read back with the model; a map uses its belief's band, by the covariance's mean variance.
+    sparse = MapCalibration.fit(0.025, u, cells, u, y, few)
+    assert sparse.bands[1].goal_x == sparse.goal_x and sparse.bands[2].goal_x != sparse.goal_x
+    # Stored and read back with the model; a map uses its belief's band, by the covariance's mean
+    # variance, for the chosen goal's probability.
     model = PointDistributionModel().fit([_boundary(t) for t in np.array(training_tasks())], training_tasks())
     ArplaceModel({"": model}, cal).save(tmp_path / "pdm.npz")
     back = ArplaceModel.load(tmp_path / "pdm.npz")
@@ -342,7 +342,9 @@ def test_a_calibration_by_variance_band_recovers_each_bands_rates_and_the_map_us
     for v in (0.0, 0.004, 0.03):
         grid = dut.probability_map(back, [0.0, -0.2], np.diag([v, v]))
         assert grid.calibration == cal.for_variance(v)
-        np.testing.assert_allclose(grid.values, cal.for_variance(v).cell(grid.share))
+        goal = goals.arplace_goal(grid)
+        i, j = grid.index_of(goal[None])[0][0]
+        assert goals.goal_probability(grid, goal) == pytest.approx(float(cal.for_variance(v).goal(grid.share[i, j])))
     # A calibration stored before bands existed still reads; garbled bands do not.
     old = {k: v for k, v in pooled.to_dict().items() if k not in ("band_edges", "bands")}
     assert MapCalibration.from_dict(old) == pooled

@@ -159,10 +159,9 @@ def fit_calibration(
     cell_u = [share_at(g, goal) for g, goal, *_ in data["cells"]]
     goal_u = np.repeat([share_at(g, goal) for g, goal, *_ in data["goals"]], per_goal)
     goal_y = np.repeat([r for _, _, r, *_ in data["goals"]], per_goal)
-    cell_var = [var for *_, var in data["cells"]]
     goal_var = np.repeat([var for *_, var in data["goals"]], per_goal)
     cell_y = [y for _, _, y, *_ in data["cells"]]
-    return MapCalibration.fit(config.blur, cell_u, cell_y, goal_u, goal_y, cell_var, goal_var)
+    return MapCalibration.fit(config.blur, cell_u, cell_y, goal_u, goal_y, goal_var)
 
 
 def fit_arplace_model(run: RunSettings, t1: Table1Result, *, calibrate: bool = True) -> ArplaceModel:

@@ -14,13 +14,15 @@ the use it serves: ``cell`` on trials at random goals (the value a user reads of
 trials at the goals the selector chose (the value reported for the chosen goal). Both are
 stored as breakpoints and applied by linear interpolation.
 
-How far a share is from a rate depends on the belief's uncertainty too (measured on the second
-robot's box: with a certain cup the chosen goal's share of 0.96 came true in every trial, with a
-variance of 0.04 m^2 a lower share was too hopeful), so both maps are fitted once per band of the
-belief's variance (:data:`VARIANCE_BANDS`: a certain cup, up to 0.01 m^2, beyond), and a map uses
-its belief's band (:meth:`MapCalibration.for_variance`). A band whose trials all had one outcome
-(a certain cup's chosen goals all succeed) is the constant (successes + 1) / (trials + 2); one of
-fewer than 10 trials takes the fit over every band.
+How far the chosen goal's share is from its rate depends on the belief's uncertainty too: the
+flatter the map, the more its best cell is the best by luck (measured on the second robot's box: with
+a certain cup a share of 0.96 came true in every trial, with a variance of 0.04 m^2 a lower share was
+too hopeful). So the goal map is fitted once per band of the belief's variance (:data:`VARIANCE_BANDS`:
+a certain cup, up to 0.01 m^2, beyond), and a map uses its belief's band
+(:meth:`MapCalibration.for_variance`). A band whose goals' trials all had one outcome (a certain cup's
+chosen goals all succeed) is the constant (successes + 1) / (trials + 2); one of fewer than 10 trials
+takes the fit over every band. The cell map is fitted over every band (fitted per band as well, it
+did worse on held-out trials of the B21: a band's random cells are mostly far from any region).
 """
 
 from __future__ import annotations
@@ -89,35 +91,29 @@ class MapCalibration:
         cell_success,
         goal_share,
         goal_success,
-        cell_variance=None,
         goal_variance=None,
         band_edges=VARIANCE_BANDS,
     ) -> "MapCalibration":
         """Fits both maps: shares of the blurred map at trials' goals, and the trials' outcomes.
 
-        With the beliefs' variances (m^2) of the trials, both are fitted per band of
-        ``band_edges`` as well (see the module docstring).
+        With the variances (m^2) of the chosen goals' beliefs, the goal map is fitted per band of
+        ``band_edges`` as well (see the module docstring); the cell map serves every band.
         """
         cx, cy = _isotonic(cell_share, cell_success)
         gx, gy = _isotonic(goal_share, goal_success)
         pooled = cls(float(blur), cx, cy, gx, gy, len(cell_share), len(goal_share))
-        if cell_variance is None or goal_variance is None:
+        if goal_variance is None:
             return pooled
-        data = [np.asarray(a, float) for a in (cell_share, cell_success, cell_variance)]
-        goals = [np.asarray(a, float) for a in (goal_share, goal_success, goal_variance)]
+        share, success, variance = (np.asarray(a, float) for a in (goal_share, goal_success, goal_variance))
         bands = []
         for b in range(len(band_edges) + 1):
-            part = []
-            for share, success, variance in (data, goals):
-                k = _band(variance, band_edges) == b
-                try:
-                    part.append((*_band_fit(share[k], success[k]), int(k.sum())))
-                except CalibrationError:
-                    part = None
-                    break
-            bands.append(
-                pooled if part is None else cls(float(blur), *part[0][:2], *part[1][:2], part[0][2], part[1][2])
-            )
+            k = _band(variance, band_edges) == b
+            try:
+                bx, by = _band_fit(share[k], success[k])
+            except CalibrationError:  # too few trials: the fit over every band
+                bands.append(pooled)
+            else:
+                bands.append(dataclasses.replace(pooled, goal_x=bx, goal_y=by, n_goal=int(k.sum())))
         return dataclasses.replace(pooled, band_edges=[float(e) for e in band_edges], bands=bands)
 
     def for_variance(self, variance: float) -> "MapCalibration":
