@@ -53,6 +53,7 @@ def main(argv=None) -> int:
     parser.add_argument("--workers", type=int, default=0, help="trial processes (default 0: one per core)")
     args = parser.parse_args(argv)
 
+    from arplace_drake.cache import default_cache_dir
     from arplace_drake.experiments.common import RunSettings
     from arplace_drake.experiments.model import fit_arplace_model
     from arplace_drake.experiments.table1 import run_table1
@@ -62,7 +63,13 @@ def main(argv=None) -> int:
     for name in args.robot or BUILTIN:
         t0, c0 = time.perf_counter(), cpu_seconds()
         run = RunSettings(
-            profile="demo", seed=0, out_dir=args.work / name, workers=args.workers, robot=name, quiet=False
+            profile="demo",
+            seed=0,
+            out_dir=args.work / name,
+            workers=args.workers,
+            robot=name,
+            quiet=False,
+            cache_dir=default_cache_dir(),  # the arm's map, built once for every command (as `arplace` does)
         )
         model = fit_arplace_model(run, run_table1(run))
         path = args.out / f"{name}.npz"
@@ -72,7 +79,7 @@ def main(argv=None) -> int:
         report[name] = {
             "file": str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path),
             "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
-            "n_modes": int(model.n_modes_),
+            "n_modes": int(model.first.n_modes_),
             "trials": trials,
             "wall_seconds": round(time.perf_counter() - t0, 1),
             "cpu_seconds": round(cpu_seconds() - c0, 1),
