@@ -12,8 +12,8 @@ from arplace_drake.robot import load_robot
 from arplace_drake.trials import Outcome
 
 
-def experiment(name: str, out) -> dict:
-    """The JSON that ``arplace experiment NAME --profile tiny --out OUT --json`` prints."""
+def experiment(name: str, out, *extra: str) -> dict:
+    """The JSON that ``arplace experiment NAME --profile tiny --out OUT --json [EXTRA...]`` prints."""
     cmd = [
         sys.executable,
         "-m",
@@ -25,6 +25,7 @@ def experiment(name: str, out) -> dict:
         "--out",
         str(out),
         "--json",
+        *extra,
     ]
     return json.loads(subprocess.run(cmd, capture_output=True, text=True, check=True).stdout)
 
@@ -106,6 +107,15 @@ def test_demo_tiny_profile_writes_report_and_figures(tmp_path):
     assert cal["heldout_trials"] == cal["trials"] + cal["goal_trials"]
     assert "| random cells, all |" in report
     assert f"| largest gap at Table II's cells | {cal['max_cell_gap']:.3f} |" in report
+    # Common random numbers: where both maps chose the same goal for a Table II cell, its trials are
+    # the same ones, so the realized rates are equal; the tiny profile's cells are certain to include one
+    # (C = 0, where both maps' best cell is the same deep-inside cell).
+    same = [c for c in cal["table2_cells"] if c["calibrated_goal"] == c["baseline_goal"]]
+    assert same and all(c["calibrated_realized"] == c["baseline_realized"] for c in same)
+    # --heldout sets the measurement's size; the model is the profile's (its Table I read back).
+    bigger = experiment("calibration", out, "--heldout", "300")
+    assert bigger["heldout_trials"] == 300 and bigger["calibration"] == cal["calibration"]
+    assert bigger["trials"] == 300 - bigger["goal_trials"] and bigger["goal_trials"] % 2 == 0
     sweep = experiment("fixed-sweep", out)
     assert sweep["rows"] == summary["fixed_sweep"]["rows"]
     assert len(sweep["stages"]) == planned_stages("fixed-sweep", load_robot("b21"))

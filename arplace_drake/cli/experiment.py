@@ -61,13 +61,20 @@ def add_parser(sub) -> None:
         choices=["kinematic", "physics"],
         help="judge of the trials (none given: the profile's; physics for full)",
     )
-    _add(
+    c = _add(
         es,
         "calibration",
         "the ARPLACE map's probabilities against held-out trials",
         _calibration,
         "Fits (or reuses) the calibrated PDM as table2 does, then measures the map on fresh trials at random "
         "cells, at the goals the selector picks and at Table II's cells, beside the paper's uncalibrated map.",
+    )
+    c.add_argument(
+        "--heldout",
+        type=int,
+        metavar="N",
+        help="random-cell and chosen-goal trials in all, in the profile's proportions (none given: the "
+        "profile's: 200 + 60 tiny, 2000 + 800 demo, 4000 + 1600 full); the model is still the profile's",
     )
     _add(
         es,
@@ -170,11 +177,13 @@ def _model(args):
 
 def _calibration(args) -> int:
     from arplace_drake.experiments import run_calibration
+    from arplace_drake.experiments.calibration import heldout_sizes
     from arplace_drake.report_evaluation import format_calibration
     from arplace_drake.viz.evaluation import plot_reliability
 
+    heldout_sizes(args.profile, args.heldout)  # refuses a bad --heldout before any trial runs
     run, model = _model(args)
-    result = run_calibration(run, model)
+    result = run_calibration(run, model, heldout=args.heldout)
     return _finish(
         args,
         run,

@@ -12,7 +12,15 @@ Three sets of fresh trials (their seeds and beliefs differ from the calibration'
   ``max_cell_gap`` is the worst |reported - realized| of them.
 
 The baseline is the map as this project first computed it (``ArplaceConfig.uncalibrated()``:
-100 pseudo-random draws, the raw share), in the same run.
+100 pseudo-random draws, the raw share), in the same run, with common random numbers: its
+chosen goals are for the same beliefs, and its Table II cells' trials have the same seeds, as
+the calibrated map's, so that where both maps pick the same goal the trials are the same ones
+(run once) and the two maps differ only in what they report.
+
+``heldout`` (``arplace experiment calibration --heldout N``) sets the number of random-cell and
+chosen-goal trials instead of the profile's, in the profile's proportions, for a measurement
+that can tell a calibrated map from a nearly calibrated one (the ECE's null spread shrinks as
+1/sqrt(n)).
 """
 
 from __future__ import annotations
@@ -22,6 +30,7 @@ import dataclasses
 import numpy as np
 
 from arplace_drake.config import ArplaceConfig
+from arplace_drake.errors import ConfigError
 from arplace_drake.experiments.common import RunSettings, run_stored
 from arplace_drake.experiments.model import belief_map, calibration_trials, specs_at
 from arplace_drake.experiments.table2 import TABLE2_VARIANCES
@@ -32,7 +41,7 @@ from arplace_drake.learning.calibration_check import calibration_check
 from arplace_drake.trials.seeds import trial_seeds
 
 # By profile: random-cell trials, beliefs x trials at chosen goals, trials per Table II cell.
-CALIBRATION_PROFILES = {"tiny": (200, 30, 2, 20), "demo": (2000, 200, 4, 400), "full": (4000, 400, 4, 1000)}
+CALIBRATION_PROFILES = {"tiny": (200, 30, 2, 20), "demo": (2000, 200, 4, 200), "full": (4000, 400, 4, 1000)}
 MAPS = ("calibrated", "baseline")
 
 
@@ -57,26 +66,46 @@ def _scores(predicted, outcome) -> dict:
     }
 
 
-def run_calibration(run: RunSettings, model: ArplaceModel) -> CalibrationResult:
+def heldout_sizes(profile: str, heldout: int | None = None) -> tuple[int, int, int, int]:
+    """(random cells, beliefs with chosen goals, trials per goal, trials per Table II cell) of a run.
+
+    The profile's sizes, or, given ``heldout``, about that many random-cell and chosen-goal
+    trials in all, in the profile's proportions (the chosen goals' count rounded to whole goals).
+    """
+    n_cells, n_beliefs, per_goal, per_cell = CALIBRATION_PROFILES[profile]
+    if heldout is None:
+        return n_cells, n_beliefs, per_goal, per_cell
+    if heldout < 2 * per_goal:
+        raise ConfigError(f"--heldout must be at least {2 * per_goal} trials, not {heldout}")
+    goal_share = n_beliefs * per_goal / (n_cells + n_beliefs * per_goal)
+    beliefs = max(1, round(heldout * goal_share / per_goal))
+    return heldout - beliefs * per_goal, beliefs, per_goal, per_cell
+
+
+def run_calibration(run: RunSettings, model: ArplaceModel, *, heldout: int | None = None) -> CalibrationResult:
     """Measures a calibrated model's map against the baseline map on held-out trials.
 
     Args:
         run: profile (CALIBRATION_PROFILES), seed, folders.
         model: the ARPLACE model with its calibration.
+        heldout: random-cell and chosen-goal trials in all (None: the profile's; see
+            :func:`heldout_sizes`).
     """
     run.check_profile(CALIBRATION_PROFILES)
     if model.calibration is None:
         raise ValueError(
             "the ARPLACE model has no calibration to measure; fit one with experiments.model.fit_arplace_model"
         )
-    n_cells, n_beliefs, per_goal, per_cell = CALIBRATION_PROFILES[run.profile]
+    n_cells, n_beliefs, per_goal, per_cell = heldout_sizes(run.profile, heldout)
     tag = f"calibration-test-{run.profile}"
     configs = {
         "calibrated": ArplaceConfig(random_seed=run.seed),
         "baseline": ArplaceConfig.uncalibrated(random_seed=run.seed),
     }
     new = calibration_trials(model, run, n_cells, n_beliefs, per_goal, part=1, tag=tag, config=configs["calibrated"])
-    old = calibration_trials(model, run, 0, n_beliefs, per_goal, part=2, tag=tag, config=configs["baseline"])
+    old = calibration_trials(
+        model, run, n_cells, n_beliefs, per_goal, part=1, tag=tag, config=configs["baseline"], random_cells=False
+    )
     cells, goals = {}, {}
     y = np.array([ok for _, _, ok, _, _ in new["cells"]], float)
     cells["calibrated"] = (np.array([g.value_at(goal[None])[0] for g, goal, *_ in new["cells"]]), y)
@@ -98,6 +127,7 @@ def run_calibration(run: RunSettings, model: ArplaceModel) -> CalibrationResult:
     summary = {
         "profile": run.profile,
         "seed": run.seed,
+        "table2_cell_trials": per_cell,
         "calibration": {k: v for k, v in model.calibration.to_dict().items() if k in ("blur", "n_cell", "n_goal")},
     }
     for name in MAPS:
@@ -107,6 +137,9 @@ def run_calibration(run: RunSettings, model: ArplaceModel) -> CalibrationResult:
             "max_cell_gap": round(max(c[f"{name}_gap"] for c in table_cells), 4),
         }
         summary.update(part) if name == "calibrated" else summary.update({"baseline": part})
+    # Where the two maps picked the same goal, they share its trials (common random numbers).
+    same = [np.allclose(a[1], b[1], atol=5e-5) for a, b in zip(new["goals"], old["goals"])]
+    summary["baseline"]["same_goal_share"] = round(float(np.mean(same)), 3) if same else None
     summary["table2_cells"] = table_cells
     summary["trials"], summary["goal_trials"] = len(cells["calibrated"][1]), len(goals["calibrated"][1])
     # Can the measurement tell? The calibrated map's ECE against its null for this n, a smoothed ECE
@@ -147,7 +180,7 @@ def _table2_cells(model: ArplaceModel, run: RunSettings, configs: dict, per_cell
                 row[f"{name}_goal"] = [round(float(v), 4) for v in goal]
                 row[f"{name}_reported"] = round(goal_probability(grid, goal), 4)
                 row[f"{name}_clipped_share"] = round(float(grid.clipped_share), 3)
-                seeds = trial_seeds("calibration", run.seed, per_cell, block=10 + 2 * cell + k)
+                seeds = trial_seeds("calibration", run.seed, per_cell, block=10 + 2 * cell)  # both maps
                 specs += specs_at(cup, var, goal, seeds, run.robot, run.task.spec_name)
             plans.append(row)
     ok = np.array([r.success for r in run_stored(specs, run, run.tag(tag))], float)

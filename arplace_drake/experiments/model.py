@@ -98,6 +98,7 @@ def calibration_trials(
     part: int,
     tag: str,
     config: ArplaceConfig | None = None,
+    random_cells: bool = True,
 ) -> dict:
     """Trials at random goals and at the selector's goals, for fresh random beliefs.
 
@@ -111,6 +112,9 @@ def calibration_trials(
         tag: the store's tag of the trials.
         config: the maps (default: the default map's uncalibrated share, whose Sobol draws and
             blur the calibration is fitted for).
+        random_cells: False to run no random-cell trials (their beliefs are still drawn, so that the
+            goal beliefs and seeds are the part's: another map's goals for the same beliefs,
+            whose trials are shared where the goals coincide).
 
     Returns:
         {"cells": [(grid, goal, success, cup, variance)], "goals": [(grid, goal, success rate, cup,
@@ -121,6 +125,7 @@ def calibration_trials(
     rect = run.exploration()
     pdm = ArplaceModel.of(model).first
     cell_beliefs, goal_beliefs = random_beliefs(pdm, n_cells, rng), random_beliefs(pdm, n_beliefs, rng)
+    cell_beliefs = cell_beliefs if random_cells else []
     cells, goals, specs = [], [], []
     cell_seeds = trial_seeds("calibration", run.seed, n_cells, block=2 * part)
     for (cup, var), seed in zip(cell_beliefs, cell_seeds):
@@ -135,9 +140,9 @@ def calibration_trials(
         goals.append((grid, goal, cup, var))
         specs += specs_at(cup, var, goal, goal_seeds[b * per_goal : (b + 1) * per_goal], run.robot, run.task.spec_name)
     ok = np.array([r.success for r in run_stored(specs, run, run.tag(tag))], float)
-    rates = ok[n_cells:].reshape(n_beliefs, per_goal).mean(axis=1) if n_beliefs else []
+    rates = ok[len(cells) :].reshape(n_beliefs, per_goal).mean(axis=1) if n_beliefs else []
     return {
-        "cells": [(g, goal, bool(o), cup, var) for (g, goal, cup, var), o in zip(cells, ok[:n_cells])],
+        "cells": [(g, goal, bool(o), cup, var) for (g, goal, cup, var), o in zip(cells, ok[: len(cells)])],
         "goals": [(g, goal, float(r), cup, var) for (g, goal, cup, var), r in zip(goals, rates)],
     }
 
