@@ -12,12 +12,15 @@ Capability maps come from the cache folder (``--cache-dir``) when they are there
 Usage:
     python scripts/bench_demo.py                          # the B21, demo profile (about 15 minutes)
     python scripts/bench_demo.py --profile tiny --trial-cache
+    python scripts/bench_demo.py --keep out-bench               # keep the demo's folder (report, store)
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import pathlib
 import resource
 import subprocess
 import sys
@@ -31,8 +34,16 @@ def main(argv=None) -> int:
     parser.add_argument("--robot", default="b21", help="the robot (default: b21)")
     parser.add_argument("--cache-dir", default=None, help="the cache folder (default: the environment's)")
     parser.add_argument("--trial-cache", action="store_true", help="let the demo reuse cached trials")
+    parser.add_argument(
+        "--keep",
+        type=pathlib.Path,
+        help="write the demo into this new folder and keep it (default: a temporary folder, removed)",
+    )
     args = parser.parse_args(argv)
-    with tempfile.TemporaryDirectory(prefix="bench-demo-") as out:
+    if args.keep is not None and args.keep.exists():
+        parser.error(f"--keep {args.keep}: the folder exists; the benchmark measures a fresh one")
+    with contextlib.ExitStack() as stack:
+        out = str(args.keep) if args.keep else stack.enter_context(tempfile.TemporaryDirectory(prefix="bench-demo-"))
         cmd = [
             sys.executable,
             "-m",
