@@ -1,6 +1,7 @@
 """The main job on the tiny profile: it writes the report, the figures and the HTML."""
 
 import json
+import sqlite3
 import subprocess
 import sys
 
@@ -10,6 +11,7 @@ import pytest
 from arplace_drake.experiments.common import planned_stages
 from arplace_drake.robot import load_robot
 from arplace_drake.trials import Outcome
+from arplace_drake.trials.seeds import trial_seeds
 
 
 def experiment(name: str, out, *extra: str) -> dict:
@@ -112,6 +114,25 @@ def test_demo_tiny_profile_writes_report_and_figures(tmp_path):
     # (C = 0, where both maps' best cell is the same deep-inside cell).
     same = [c for c in cal["table2_cells"] if c["calibrated_goal"] == c["baseline_goal"]]
     assert same and all(c["calibrated_realized"] == c["baseline_realized"] for c in same)
+    # Table II's ARPLACE trials of a cell are the first of the calibrated map's trials there, run once:
+    # at each cell's goal the store holds the calibration's 20 trials, not Table II's 10 beside them.
+    arplace = {(tuple(r["cup"]), r["covariance"]): r for r in summary["table2"]["rows"] if r["strategy"] == "arplace"}
+    with sqlite3.connect(out / "trials.sqlite") as db:
+        stored = [(json.loads(spec), ok) for spec, ok in db.execute("SELECT spec, success FROM trials")]
+    for cell, c in enumerate(cal["table2_cells"]):  # cup-major, as Table II's seed blocks
+        seeds = set(trial_seeds("table2", 0, 20, block=cell))
+        assert arplace[(tuple(c["cup"]), c["covariance"])]["goal"] == c["calibrated_goal"]
+        at_goal = [
+            ok
+            for spec, ok in stored
+            if spec["seed"] in seeds
+            and spec["cup_mean"] == c["cup"]
+            and spec["cup_cov"][0] == c["covariance"]
+            and np.allclose(spec["base_goal"], c["calibrated_goal"], atol=5e-5)
+            and spec["arm"] == "right"
+            and spec["heading_offset"] == 0.0
+        ]
+        assert len(at_goal) == c["trials"] == 20 and np.mean(at_goal) == c["calibrated_realized"]
     # --heldout sets the measurement's size; the model is the profile's (its Table I read back).
     bigger = experiment("calibration", out, "--heldout", "300")
     assert bigger["heldout_trials"] == 300 and bigger["calibration"] == cal["calibration"]

@@ -8,8 +8,10 @@ Three sets of fresh trials (their seeds and beliefs differ from the calibration'
   and the reliability diagram of a cell's value;
 * chosen goals: for random beliefs, trials at the goal each map's selector picks, against
   the probability it reports for it;
-* Table II's cells: each map's goal for Table II's cups and covariances, many trials each:
-  ``max_cell_gap`` is the worst |reported - realized| of them.
+* Table II's cells: each map's goal for Table II's cups and covariances, many trials each
+  (Table II's own seeds and specs, so that the calibrated map's first trials at a cell are
+  Table II's ARPLACE trials there, run once): ``max_cell_gap`` is the worst
+  |reported - realized| of them.
 
 The baseline is the map as this project first computed it (``ArplaceConfig.uncalibrated()``:
 100 pseudo-random draws, the raw share), in the same run, with common random numbers: its
@@ -32,8 +34,8 @@ import numpy as np
 from arplace_drake.config import ArplaceConfig
 from arplace_drake.errors import ConfigError
 from arplace_drake.experiments.common import RunSettings, run_stored
-from arplace_drake.experiments.model import belief_map, calibration_trials, specs_at
-from arplace_drake.experiments.table2 import TABLE2_VARIANCES
+from arplace_drake.experiments.model import belief_map, calibration_trials
+from arplace_drake.experiments.table2 import TABLE2_VARIANCES, cell_specs
 from arplace_drake.goals import arplace_goal, goal_probability
 from arplace_drake.learning.arplace_model import ArplaceModel
 from arplace_drake.learning.calibration import expected_calibration_error, reliability
@@ -180,8 +182,9 @@ def _table2_cells(model: ArplaceModel, run: RunSettings, configs: dict, per_cell
                 row[f"{name}_goal"] = [round(float(v), 4) for v in goal]
                 row[f"{name}_reported"] = round(goal_probability(grid, goal), 4)
                 row[f"{name}_clipped_share"] = round(float(grid.clipped_share), 3)
-                seeds = trial_seeds("calibration", run.seed, per_cell, block=10 + 2 * cell)  # both maps
-                specs += specs_at(cup, var, goal, seeds, run.robot, run.task.spec_name)
+                # Table II's own trials of the cell first (its seeds and specs), for both maps.
+                seeds = trial_seeds("table2", run.seed, per_cell, block=cell)
+                specs += cell_specs(run, cup, var, goal, seeds, judge="kinematic", arm=run.robot.default_arm())
             plans.append(row)
     ok = np.array([r.success for r in run_stored(specs, run, run.tag(tag))], float)
     ok = ok.reshape(len(plans), len(MAPS), per_cell)

@@ -149,6 +149,27 @@ def strategies_for(run: RunSettings) -> tuple[str, ...]:
     )
 
 
+def cell_specs(
+    run: RunSettings, cup, var: float, goal, seeds, *, judge: str, arm: str, heading: float = 0.0
+) -> list[TrialSpec]:
+    """The trial specs of a Table II cell's goal, one per seed (the calibration measures its cells with them)."""
+    return [
+        TrialSpec(
+            cup_mean=list(cup),
+            cup_cov=[var, 0.0, 0.0, var],
+            base_goal=[float(goal[0]), float(goal[1])],
+            judge=judge,
+            table=TablePose(),
+            arm=arm,
+            heading_offset=heading,
+            seed=s,
+            robot=run.robot.spec_robot,
+            task=run.task.spec_name,
+        )
+        for s in seeds
+    ]
+
+
 def run_table2(
     run: RunSettings,
     *,
@@ -227,21 +248,7 @@ def run_table2(
                 }
                 if m.arm_values is not None:
                     cell["map_arm"] = arms[int(arm_to_use(m, goal[None])[0])]
-                cell["specs"] = [
-                    TrialSpec(
-                        cup_mean=list(cup),
-                        cup_cov=[var, 0.0, 0.0, var],
-                        base_goal=[float(goal[0]), float(goal[1])],
-                        judge=judge,
-                        table=table,
-                        arm=arm,
-                        heading_offset=heading,
-                        seed=s,
-                        robot=run.robot.spec_robot,
-                        task=task.spec_name,
-                    )
-                    for s in seeds
-                ]
+                cell["specs"] = cell_specs(run, cup, var, goal, seeds, judge=judge, arm=arm, heading=heading)
                 cells.append(cell)
                 specs += cell["specs"]
     results = run_stored(specs, run, run.tag(f"table2-{run.profile}"))
