@@ -148,8 +148,8 @@ def run_calibration(run: RunSettings, model: ArplaceModel, *, heldout: int | Non
     # with its interval and Spiegelhalter's test, over all trials and per covariance.
     cell_var = np.array([var for *_, var in new["cells"]], float)
     goal_var = np.repeat([var for *_, var in new["goals"]], per_goal)
-    summary["random_cells"] = _checks(*cells["calibrated"], cell_var, run.seed)
-    summary["chosen_goals"] = _checks(*goals["calibrated"], goal_var, run.seed)
+    summary["random_cells"] = check_by_covariance(*cells["calibrated"], cell_var, run.seed)
+    summary["chosen_goals"] = check_by_covariance(*goals["calibrated"], goal_var, run.seed)
     summary["heldout_trials"] = len(cells["calibrated"][1]) + len(goals["calibrated"][1])
     return CalibrationResult(summary=summary, cells=cells, goals=goals)
 
@@ -158,7 +158,7 @@ def run_calibration(run: RunSettings, model: ArplaceModel, *, heldout: int | Non
 COVARIANCE_GROUPS = (("C = 0", 0.0, 0.0), ("0 < C <= 0.01", 1e-12, 0.01), ("0.01 < C <= 0.04", 0.01 + 1e-12, 1.0))
 
 
-def _checks(predicted, outcome, variance, seed: int) -> dict:
+def check_by_covariance(predicted, outcome, variance, seed: int) -> dict:
     """calibration_check over every trial, and per covariance group (groups with fewer than 20 trials left out)."""
     out = calibration_check(predicted, outcome, seed=seed)
     out["by_covariance"] = {}
