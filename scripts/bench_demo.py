@@ -10,7 +10,7 @@ the figure is the demo's real cost; ``--trial-cache`` measures a second output f
 Capability maps come from the cache folder (``--cache-dir``) when they are there.
 
 Usage:
-    python scripts/bench_demo.py                          # the B21, demo profile (about 15 minutes)
+    python scripts/bench_demo.py                          # the B21, demo profile (about 10 minutes)
     python scripts/bench_demo.py --profile tiny --trial-cache
     python scripts/bench_demo.py --keep out-bench               # keep the demo's folder (report, store)
 """
