@@ -41,7 +41,7 @@ def main(argv=None) -> int:
     from arplace_drake.config import ArplaceConfig
     from arplace_drake.experiments.calibration import COVARIANCE_GROUPS, check_by_covariance, heldout_sizes
     from arplace_drake.experiments.common import RunSettings
-    from arplace_drake.experiments.model import FIT_PROFILES, calibration_trials, fit_arplace_model, share_at
+    from arplace_drake.experiments.model import FIT_PROFILES, calibration_samples, calibration_trials, fit_arplace_model
     from arplace_drake.experiments.table1 import run_table1
     from arplace_drake.learning.calibration import MapCalibration
 
@@ -51,9 +51,8 @@ def main(argv=None) -> int:
 
     def trials(part, n_cells, n_beliefs, per_goal, tag):
         d = calibration_trials(model.first, run, n_cells, n_beliefs, per_goal, part=part, tag=tag, config=config)
-        goals = [(share_at(g, goal), rate, var) for g, goal, rate, _, var in d["goals"]]
-        cells = [(share_at(g, goal), float(ok), var) for g, goal, ok, _, var in d["cells"]]
-        return np.array(goals, float).reshape(-1, 3), np.array(cells, float).reshape(-1, 3)
+        cells, goals = calibration_samples(d)
+        return goals, cells
 
     n_cells, n_beliefs, per_goal = FIT_PROFILES[args.profile]
     fit_goals, _ = trials(0, n_cells, n_beliefs, per_goal, f"calibration-fit-{args.profile}")

@@ -161,12 +161,20 @@ def fit_calibration(
     data = calibration_trials(
         pdm, run, n_cells, n_beliefs, per_goal, part=0, tag=f"calibration-fit-{run.profile}", config=config
     )
-    cell_u = [share_at(g, goal) for g, goal, *_ in data["cells"]]
-    goal_u = np.repeat([share_at(g, goal) for g, goal, *_ in data["goals"]], per_goal)
-    goal_y = np.repeat([r for _, _, r, *_ in data["goals"]], per_goal)
-    goal_var = np.repeat([var for *_, var in data["goals"]], per_goal)
-    cell_y = [y for _, _, y, *_ in data["cells"]]
-    return MapCalibration.fit(config.blur, cell_u, cell_y, goal_u, goal_y, goal_var)
+    cells, goals = calibration_samples(data)
+    goal_u, goal_y, goal_var = (np.repeat(goals[:, k], per_goal) for k in range(3))
+    return MapCalibration.fit(config.blur, cells[:, 0], cells[:, 1], goal_u, goal_y, goal_var)
+
+
+def calibration_samples(data: dict) -> tuple[np.ndarray, np.ndarray]:
+    """What a calibration is fitted on, from :func:`calibration_trials`' result, as arrays.
+
+    Rows (the blurred share at the goal, success, belief variance) of the random cells, and
+    (share, success rate over its trials, variance) of the chosen goals.
+    """
+    cells = [(share_at(g, goal), float(ok), var) for g, goal, ok, _, var in data["cells"]]
+    goals = [(share_at(g, goal), rate, var) for g, goal, rate, _, var in data["goals"]]
+    return np.array(cells, float).reshape(-1, 3), np.array(goals, float).reshape(-1, 3)
 
 
 def fit_arplace_model(run: RunSettings, t1: Table1Result, *, calibrate: bool = True) -> ArplaceModel:
