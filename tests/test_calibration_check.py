@@ -70,3 +70,32 @@ def test_the_null_band_holds_a_calibrated_maps_bins():
     p_bad = np.clip(p + 0.15, 0, 1)  # a map 15 points too optimistic: its bins leave the band
     out = sum(not (b["low"] <= r["realized"] <= b["high"]) for b, r in zip(dut.null_band(p_bad), reliability(p_bad, y)))
     assert out >= 6
+
+
+def test_fit_and_heldout_sizes_keep_the_profiles_proportions(tmp_path):
+    import subprocess
+    import sys
+
+    from arplace_drake.errors import ConfigError
+    from arplace_drake.experiments.calibration import heldout_sizes
+    from arplace_drake.experiments.model import FIT_PROFILES, fit_sizes
+
+    assert fit_sizes("demo") == FIT_PROFILES["demo"] == (1000, 400, 4)
+    # 16,000 fit trials in the demo's proportions (1000 cells : 400 x 4 goal trials): 16000 x 1600 /
+    # 2600 = 9846.2 goal trials, 2461.5 beliefs of 4, rounded to 2462 whole goals; the rest are cells.
+    cells, beliefs, per_goal = fit_sizes("demo", 16000)
+    assert (beliefs, per_goal, cells) == (2462, 4, 16000 - 2462 * 4)
+    # The held-out measurement scales the same way and keeps its Table II cells' trials.
+    assert heldout_sizes("demo", 10000) == (10000 - 714 * 4, 714, 4, 200)
+    with pytest.raises(ConfigError, match="--fit-trials must be at least 8 trials, not 7"):
+        fit_sizes("demo", 7)
+    # The command refuses a bad size before any trial runs (no store is created).
+    proc = subprocess.run(
+        [sys.executable, "-m", "arplace_drake.cli", "experiment", "calibration", "--profile", "tiny"]
+        + ["--fit-trials", "3", "--out", str(tmp_path / "out")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode != 0 and "--fit-trials must be at least 4 trials, not 3" in proc.stderr
+    assert not (tmp_path / "out" / "trials.sqlite").exists()

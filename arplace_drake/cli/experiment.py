@@ -76,6 +76,13 @@ def add_parser(sub) -> None:
         help="random-cell and chosen-goal trials in all, in the profile's proportions (none given: the "
         "profile's: 200 + 60 tiny, 2000 + 800 demo, 4000 + 1600 full); the model is still the profile's",
     )
+    c.add_argument(
+        "--fit-trials",
+        type=int,
+        metavar="N",
+        help="the map calibration's own fit trials in all, in the profile's proportions (none given: the "
+        "profile's: 120 + 60 tiny, 1000 + 1600 demo, 2000 + 3200 full); the PDM is still the profile's",
+    )
     _add(
         es,
         "fixed-sweep",
@@ -167,21 +174,24 @@ def _model(args):
     """The run's settings and its calibrated ARPLACE model.
 
     The run's settings and its calibrated ARPLACE model (the Table I trials and the
-    calibration's are read back from the store when they exist).
+    calibration's are read back from the store when they exist; ``--fit-trials`` where the
+    command has it sizes the calibration's).
     """
     from arplace_drake.experiments import fit_arplace_model, run_table1
 
     run = run_settings(args)
-    return run, fit_arplace_model(run, run_table1(run))
+    return run, fit_arplace_model(run, run_table1(run), fit_trials=getattr(args, "fit_trials", None))
 
 
 def _calibration(args) -> int:
     from arplace_drake.experiments import run_calibration
     from arplace_drake.experiments.calibration import heldout_sizes
+    from arplace_drake.experiments.model import fit_sizes
     from arplace_drake.report_evaluation import format_calibration
     from arplace_drake.viz.evaluation import plot_reliability
 
-    heldout_sizes(args.profile, args.heldout)  # refuses a bad --heldout before any trial runs
+    heldout_sizes(args.profile, args.heldout)  # refuse a bad --heldout or --fit-trials before any trial runs
+    fit_sizes(args.profile, args.fit_trials)
     run, model = _model(args)
     result = run_calibration(run, model, heldout=args.heldout)
     return _finish(

@@ -32,9 +32,8 @@ import dataclasses
 import numpy as np
 
 from arplace_drake.config import ArplaceConfig
-from arplace_drake.errors import ConfigError
 from arplace_drake.experiments.common import RunSettings, run_stored
-from arplace_drake.experiments.model import belief_map, calibration_trials
+from arplace_drake.experiments.model import belief_map, calibration_trials, scaled_sizes
 from arplace_drake.experiments.table2 import TABLE2_VARIANCES, cell_specs
 from arplace_drake.goals import arplace_goal, goal_probability
 from arplace_drake.learning.arplace_model import ArplaceModel
@@ -75,13 +74,7 @@ def heldout_sizes(profile: str, heldout: int | None = None) -> tuple[int, int, i
     trials in all, in the profile's proportions (the chosen goals' count rounded to whole goals).
     """
     n_cells, n_beliefs, per_goal, per_cell = CALIBRATION_PROFILES[profile]
-    if heldout is None:
-        return n_cells, n_beliefs, per_goal, per_cell
-    if heldout < 2 * per_goal:
-        raise ConfigError(f"--heldout must be at least {2 * per_goal} trials, not {heldout}")
-    goal_share = n_beliefs * per_goal / (n_cells + n_beliefs * per_goal)
-    beliefs = max(1, round(heldout * goal_share / per_goal))
-    return heldout - beliefs * per_goal, beliefs, per_goal, per_cell
+    return (*scaled_sizes(n_cells, n_beliefs, per_goal, heldout, "--heldout"), per_cell)
 
 
 def run_calibration(run: RunSettings, model: ArplaceModel, *, heldout: int | None = None) -> CalibrationResult:

@@ -14,6 +14,7 @@ import numpy as np
 
 from arplace_drake import exploration
 from arplace_drake.config import ArplaceConfig, TablePose
+from arplace_drake.errors import ConfigError
 from arplace_drake.experiments.common import RunSettings, run_stored
 from arplace_drake.experiments.table1 import Table1Result, boundaries_from_table1
 from arplace_drake.goals import arplace_goal
@@ -33,6 +34,29 @@ CERTAIN_SHARE = 0.2
 SUPPORT = 0.02
 # Calibration trials by profile: random-goal trials, and beliefs x trials at the selector's goal.
 FIT_PROFILES = {"tiny": (120, 30, 2), "demo": (1000, 400, 4), "full": (2000, 800, 4)}
+
+
+def scaled_sizes(n_cells: int, n_beliefs: int, per_goal: int, total: int | None, what: str) -> tuple[int, int, int]:
+    """(random cells, beliefs with chosen goals, trials per goal) for about ``total`` trials in all.
+
+    In the proportions of (n_cells, n_beliefs x per_goal), the chosen goals' count rounded to whole
+    goals; None keeps the given sizes. ``what`` names the option in the error a too small total gets.
+    """
+    if total is None:
+        return n_cells, n_beliefs, per_goal
+    if total < 2 * per_goal:
+        raise ConfigError(f"{what} must be at least {2 * per_goal} trials, not {total}")
+    goal_share = n_beliefs * per_goal / (n_cells + n_beliefs * per_goal)
+    beliefs = max(1, round(total * goal_share / per_goal))
+    return total - beliefs * per_goal, beliefs, per_goal
+
+
+def fit_sizes(profile: str, fit_trials: int | None = None) -> tuple[int, int, int]:
+    """The calibration fit's (random cells, beliefs with chosen goals, trials per goal).
+
+    The profile's (FIT_PROFILES), or about ``fit_trials`` trials in all in its proportions.
+    """
+    return scaled_sizes(*FIT_PROFILES[profile], fit_trials, "--fit-trials")
 
 
 def random_beliefs(pdm: PointDistributionModel, n: int, rng: np.random.Generator) -> list[tuple]:
@@ -153,11 +177,19 @@ def share_at(grid: ProbabilityMap, goal) -> float:
 
 
 def fit_calibration(
-    pdm: PointDistributionModel, run: RunSettings, config: ArplaceConfig | None = None
+    pdm: PointDistributionModel,
+    run: RunSettings,
+    config: ArplaceConfig | None = None,
+    *,
+    fit_trials: int | None = None,
 ) -> MapCalibration:
-    """Fits the map calibration of a PDM on trials of its own (FIT_PROFILES by the run's profile)."""
+    """Fits the map calibration of a PDM on trials of its own.
+
+    FIT_PROFILES' sizes by the run's profile, or about ``fit_trials`` trials in all (see
+    :func:`fit_sizes`); the trials are the same for the same sizes and seed.
+    """
     config = config or ArplaceConfig(calibrated=False)
-    n_cells, n_beliefs, per_goal = FIT_PROFILES[run.profile]
+    n_cells, n_beliefs, per_goal = fit_sizes(run.profile, fit_trials)
     data = calibration_trials(
         pdm, run, n_cells, n_beliefs, per_goal, part=0, tag=f"calibration-fit-{run.profile}", config=config
     )
@@ -177,11 +209,15 @@ def calibration_samples(data: dict) -> tuple[np.ndarray, np.ndarray]:
     return np.array(cells, float).reshape(-1, 3), np.array(goals, float).reshape(-1, 3)
 
 
-def fit_arplace_model(run: RunSettings, t1: Table1Result, *, calibrate: bool = True) -> ArplaceModel:
+def fit_arplace_model(
+    run: RunSettings, t1: Table1Result, *, calibrate: bool = True, fit_trials: int | None = None
+) -> ArplaceModel:
     """The ARPLACE model of a Table I result.
 
     The PDM over the Default strategy's boundaries of a Table I result (of the robot's first
-    arm), with its map calibration fitted on trials of its own (when ``calibrate``).
+    arm), with its map calibration fitted on trials of its own (when ``calibrate``; about
+    ``fit_trials`` of them, None: the profile's).
     """
     pdm = PointDistributionModel().fit(boundaries_from_table1(t1), t1.tasks)
-    return ArplaceModel({"": pdm}, fit_calibration(pdm, run) if calibrate else None, run.task.spec_name)
+    calibration = fit_calibration(pdm, run, fit_trials=fit_trials) if calibrate else None
+    return ArplaceModel({"": pdm}, calibration, run.task.spec_name)
