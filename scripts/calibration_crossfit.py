@@ -81,9 +81,10 @@ def main(argv=None) -> int:
             np.repeat(g[:, 0], h_per_goal),
             np.repeat(g[:, 1], h_per_goal),
             np.repeat(g[:, 2], h_per_goal),
+            cell_variance=c[:, 2],
         )
         g, c = goals[gfold != f], cells[cfold != f]
-        parts["cells"][0].extend(cal.cell(c[:, 0]))
+        parts["cells"][0].extend(cal.for_variance(var).cell(share) for share, _, var in c)
         parts["cells"][1].extend(c[:, 1])
         parts["cells"][2].extend(c[:, 2])
         for share, rate, var in g:

@@ -353,6 +353,39 @@ def test_a_goal_calibration_by_variance_band_recovers_each_bands_rates_and_the_m
             MapCalibration.from_dict({**cal.to_dict(), **garbled})
 
 
+def test_a_cell_calibration_by_variance_band_recovers_each_bands_curve_and_falls_back_when_sparse():
+    from arplace_drake.learning.calibration import MIN_CELL_BAND, MapCalibration
+
+    # The truth, by hand: a random cell of share u succeeds with a certain cup at
+    # sigmoid(2 logit(u) + 1) (the true region reaches beyond the PDM's edge), at variances up to
+    # 0.01 at u, beyond at 0.8 u (not a logistic curve in logit(u): the fit's quadratic has to bend).
+    rng = np.random.default_rng(2)
+    n = 12000
+    var = rng.choice([0.0, 0.004, 0.03], n)
+    u = rng.uniform(0.01, 0.99, n)
+    logit = np.log(u / (1 - u))
+    truth = np.where(var == 0, 1 / (1 + np.exp(-(2 * logit + 1))), np.where(var <= 0.01, u, 0.8 * u))
+    cells = rng.random(n) < truth
+    goals = rng.random(n) < u
+    cal = MapCalibration.fit(0.025, u, cells, u, goals, var, cell_variance=var)
+    x = np.linspace(0.05, 0.95, 19)
+    lx = np.log(x / (1 - x))
+    for v, want in ((0.0, 1 / (1 + np.exp(-(2 * lx + 1)))), (0.004, x), (0.03, 0.8 * x)):
+        band = cal.for_variance(v)
+        assert band.n_cell == np.sum(var == v)
+        np.testing.assert_allclose(band.cell(x), want, atol=0.04)
+        assert np.all(np.diff(band.cell(np.linspace(0, 1, 201))) >= 0)  # monotone
+    # The pooled cell map (isotonic over every band) is between the bands, right for none of them.
+    assert abs(cal.cell([0.3])[0] - cal.for_variance(0.0).cell([0.3])[0]) > 0.05
+    # A band with fewer than MIN_CELL_BAND random cells takes the pooled cell map; without the
+    # cells' variances every band does (the goal maps are still per band).
+    sparse_var = np.where(np.arange(n) < MIN_CELL_BAND - 1, 0.004, np.where(var == 0.004, 0.03, var))
+    sparse = MapCalibration.fit(0.025, u, cells, u, goals, var, cell_variance=sparse_var)
+    assert sparse.for_variance(0.004).cell_x == sparse.cell_x and sparse.for_variance(0.03).cell_x != sparse.cell_x
+    goal_only = MapCalibration.fit(0.025, u, cells, u, goals, var)
+    assert all(b.cell_x == goal_only.cell_x for b in goal_only.bands) and len(goal_only.bands) == 3
+
+
 def test_fixed_a_priori_is_the_feasible_position_of_highest_reachability_index():
     """Against a brute force over the same grid with a fake map whose D is known everywhere."""
     from arplace_drake.grasp import SideGrasp

@@ -195,7 +195,9 @@ def fit_calibration(
     )
     cells, goals = calibration_samples(data)
     goal_u, goal_y, goal_var = (np.repeat(goals[:, k], per_goal) for k in range(3))
-    return MapCalibration.fit(config.blur, cells[:, 0], cells[:, 1], goal_u, goal_y, goal_var)
+    return MapCalibration.fit(
+        config.blur, cells[:, 0], cells[:, 1], goal_u, goal_y, goal_var, cell_variance=cells[:, 2]
+    )
 
 
 def calibration_samples(data: dict) -> tuple[np.ndarray, np.ndarray]:

@@ -14,15 +14,25 @@ the use it serves: ``cell`` on trials at random goals (the value a user reads of
 trials at the goals the selector chose (the value reported for the chosen goal). Both are
 stored as breakpoints and applied by linear interpolation.
 
-How far the chosen goal's share is from its rate depends on the belief's uncertainty too: the
-flatter the map, the more its best cell is the best by luck (measured on the second robot's box: with
-a certain cup a share of 0.96 came true in every trial, with a variance of 0.04 m^2 a lower share was
-too hopeful). So the goal map is fitted once per band of the belief's variance (:data:`VARIANCE_BANDS`:
-a certain cup, up to 0.01 m^2, beyond), and a map uses its belief's band
-(:meth:`MapCalibration.for_variance`). A band whose goals' trials all had one outcome (a certain cup's
-chosen goals all succeed) is the constant (successes + 1) / (trials + 2); one of fewer than 10 trials
-takes the fit over every band. The cell map is fitted over every band (fitted per band as well, it
-did worse on held-out trials of the B21: a band's random cells are mostly far from any region).
+How far a share is from its rate depends on the belief's uncertainty too: the flatter the map, the
+more its best cell is the best by luck (measured on the second robot's box: with a certain cup a
+share of 0.96 came true in every trial, with a variance of 0.04 m^2 a lower share was too hopeful),
+and with a certain cup the share's edge is the PDM's boundary itself (measured on the second robot,
+16,000 fit trials: cells at shares 0.2 to 0.8 succeeded 10 to 25 points more often with a certain
+cup than with a variance up to 0.01 m^2). So both maps are fitted once per band of the belief's
+variance as well (:data:`VARIANCE_BANDS`: a certain cup, up to 0.01 m^2, beyond), and a map uses its
+belief's band (:meth:`MapCalibration.for_variance`):
+
+* a band's cell map is a logistic curve in the share's logit and its square (three parameters,
+  made monotone, stored as breakpoints at :data:`CELL_CURVE_SHARES`): a band's random cells are
+  mostly far from any region, and a band's isotonic fit, with a step wherever its trials happen
+  to turn, followed their noise (selected by two-fold cross-validation on the fit trials of both
+  robots: per band, the logistic passed the calibration test in every band where the isotonic
+  per band and the isotonic over every band each failed one); a band of fewer than
+  :data:`MIN_CELL_BAND` trials or with one outcome takes the isotonic fit over every band;
+* a band's goal map is the isotonic fit of its chosen goals' trials; a band whose goals' trials
+  all had one outcome (a certain cup's chosen goals all succeed) is the constant
+  (successes + 1) / (trials + 2); one of fewer than 10 trials takes the fit over every band.
 """
 
 from __future__ import annotations
@@ -31,6 +41,7 @@ import dataclasses
 
 import numpy as np
 from sklearn.isotonic import IsotonicRegression
+from sklearn.linear_model import LogisticRegression
 
 from arplace_drake.errors import ArplaceError
 
@@ -42,6 +53,11 @@ class CalibrationError(ArplaceError, ValueError):
 # Upper edges of the belief variance bands (m^2; the last band is open): a certain cup, up to
 # 0.01, beyond (Table II's three covariances fall one in each).
 VARIANCE_BANDS = (0.0, 0.01)
+# A band's cell map: the fewest trials it is fitted on (else the fit over every band), the shares
+# its curve is stored at, and how far from 0 and 1 the share's logit is taken.
+MIN_CELL_BAND = 50
+CELL_CURVE_SHARES = tuple(np.round(np.linspace(0.0, 1.0, 101), 2).tolist())
+LOGIT_CLIP = 0.005
 
 
 def _isotonic(u, y) -> tuple[list, list]:
@@ -93,27 +109,37 @@ class MapCalibration:
         goal_success,
         goal_variance=None,
         band_edges=VARIANCE_BANDS,
+        cell_variance=None,
     ) -> "MapCalibration":
         """Fits both maps: shares of the blurred map at trials' goals, and the trials' outcomes.
 
-        With the variances (m^2) of the chosen goals' beliefs, the goal map is fitted per band of
-        ``band_edges`` as well (see the module docstring); the cell map serves every band.
+        With the variances (m^2) of the random cells' and of the chosen goals' beliefs, both maps
+        are fitted per band of ``band_edges`` as well (see the module docstring).
         """
         cx, cy = _isotonic(cell_share, cell_success)
         gx, gy = _isotonic(goal_share, goal_success)
         pooled = cls(float(blur), cx, cy, gx, gy, len(cell_share), len(goal_share))
-        if goal_variance is None:
+        if goal_variance is None and cell_variance is None:
             return pooled
-        share, success, variance = (np.asarray(a, float) for a in (goal_share, goal_success, goal_variance))
         bands = []
         for b in range(len(band_edges) + 1):
-            k = _band(variance, band_edges) == b
-            try:
-                bx, by = _band_fit(share[k], success[k])
-            except CalibrationError:  # too few trials: the fit over every band
-                bands.append(pooled)
-            else:
-                bands.append(dataclasses.replace(pooled, goal_x=bx, goal_y=by, n_goal=int(k.sum())))
+            band = pooled
+            if cell_variance is not None:
+                u, y = (np.asarray(a, float) for a in (cell_share, cell_success))
+                k = _band(np.asarray(cell_variance, float), band_edges) == b
+                if k.sum() >= MIN_CELL_BAND and len(np.unique(y[k])) == 2:
+                    bx, by = _logistic_curve(u[k], y[k])
+                    band = dataclasses.replace(band, cell_x=bx, cell_y=by, n_cell=int(k.sum()))
+            if goal_variance is not None:
+                u, y = (np.asarray(a, float) for a in (goal_share, goal_success))
+                k = _band(np.asarray(goal_variance, float), band_edges) == b
+                try:
+                    bx, by = _band_fit(u[k], y[k])
+                except CalibrationError:  # too few trials: the fit over every band
+                    pass
+                else:
+                    band = dataclasses.replace(band, goal_x=bx, goal_y=by, n_goal=int(k.sum()))
+            bands.append(band)
         return dataclasses.replace(pooled, band_edges=[float(e) for e in band_edges], bands=bands)
 
     def for_variance(self, variance: float) -> "MapCalibration":
@@ -172,6 +198,24 @@ class MapCalibration:
                 "not a map calibration: breakpoints must be finite, increasing, and the probabilities in [0, 1]"
             )
         return c
+
+
+def _logistic_curve(u, y) -> tuple[list, list]:
+    """A band's cell map: P(success) = sigmoid(a + b l + c l^2), l the logit of the share.
+
+    Fitted by logistic regression (scikit-learn's default L2 penalty, C = 1), returned as
+    breakpoints at CELL_CURVE_SHARES, made monotone (a running maximum) where the quadratic turns.
+    """
+
+    def features(share):
+        p = np.clip(np.asarray(share, float), LOGIT_CLIP, 1.0 - LOGIT_CLIP)
+        logit = np.log(p / (1.0 - p))
+        return np.column_stack([logit, logit**2])
+
+    fit = LogisticRegression(max_iter=5000).fit(features(u), np.asarray(y, float) > 0.5)
+    x = np.array(CELL_CURVE_SHARES)
+    curve = np.maximum.accumulate(fit.predict_proba(features(x))[:, 1])
+    return x.tolist(), np.clip(curve, 0.0, 1.0).tolist()
 
 
 def _band_fit(u, y) -> tuple[list, list]:
