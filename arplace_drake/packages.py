@@ -32,9 +32,10 @@ def MakeParser(plant: MultibodyPlant) -> Parser:
 def shipped_model(robot_name: str) -> pathlib.Path | None:
     """The fitted, calibrated ARPLACE model that ships for a built-in robot, or None.
 
-    ``models/arplace/<robot>.npz``: exactly what ``arplace demo --robot <robot>`` fits at the demo
-    profile, seed 0 (``scripts/make_default_models.py`` writes them; ``models/arplace/README.md``
-    says from which commit), so that a fresh install runs an ARPLACE episode before any demo.
+    ``models/arplace/<robot>.npz``: the PDM ``arplace demo --robot <robot>`` fits at the demo
+    profile, seed 0, with its map calibration fitted on 16,000 trials instead of the demo's 2,600
+    (``scripts/make_default_models.py`` writes them; ``models/arplace/README.md`` says from which
+    commit), so that a fresh install runs an ARPLACE episode before any demo.
     """
     path = models_dir() / "arplace" / f"{robot_name}.npz"
     return path if path.is_file() else None

@@ -1,11 +1,13 @@
 #!/usr/bin/env python3
 """Fits the ARPLACE models that ship with the package, one per built-in robot.
 
-Each is exactly the model `arplace demo` fits for that robot (the demo profile, seed 0): the PDM
-over Table I's Default boundaries with its map calibration, fitted on the same trials (same
-specs, same ids). It is written to ``models/arplace/<robot>.npz``, which `arplace episode`, the
-README's embedding snippet and ``arplace_drake.examples.embed`` load when no ``out/pdm.npz``
-exists, so that a fresh install runs a fetch in its first minute.
+Each is the model `arplace demo` fits for that robot (the demo profile, seed 0): the PDM over
+Table I's Default boundaries (the same trials, same specs and ids), with its map calibration
+fitted on FIT_TRIALS trials of its own instead of the demo's 2,600 (``arplace experiment
+calibration --fit-trials 16000`` fits and measures the same one). It is written to
+``models/arplace/<robot>.npz``, which `arplace episode`, the README's embedding snippet and
+``arplace_drake.examples.embed`` load when no ``out/pdm.npz`` exists, so that a fresh install
+runs a fetch in its first minute.
 
 Usage:
     python scripts/make_default_models.py                 # every built-in robot
@@ -26,6 +28,9 @@ import sys
 import time
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
+# The shipped models' calibration is fitted on this many trials (the demo's 2,600 in its proportions,
+# scaled): on 10,000 held-out trials the demo's is measurably off and this one is not (README).
+FIT_TRIALS = 16000
 
 
 def cpu_seconds() -> float:
@@ -51,6 +56,12 @@ def main(argv=None) -> int:
         help="where the models are written (default: models/arplace)",
     )
     parser.add_argument("--workers", type=int, default=0, help="trial processes (default 0: one per core)")
+    parser.add_argument(
+        "--fit-trials",
+        type=int,
+        default=FIT_TRIALS,
+        help=f"the map calibration's fit trials (default {FIT_TRIALS}: see the module docstring)",
+    )
     args = parser.parse_args(argv)
 
     from arplace_drake.cache import default_cache_dir
@@ -71,7 +82,7 @@ def main(argv=None) -> int:
             quiet=False,
             cache_dir=default_cache_dir(),  # the arm's map, built once for every command (as `arplace` does)
         )
-        model = fit_arplace_model(run, run_table1(run))
+        model = fit_arplace_model(run, run_table1(run), fit_trials=args.fit_trials)
         path = args.out / f"{name}.npz"
         model.save(path)
         with TrialStore(run.out_dir / "trials.sqlite", readonly=True) as store:
