@@ -136,17 +136,22 @@ def _table1(args) -> int:
 
 
 def _table1_seeds(args, run) -> int:
-    """Table I for each seed of --seeds, into one store; the figures of the first; the rows as mean and sd."""
+    """Table I for each seed of --seeds, into one store: the rows as mean and sd, every seed's learning curves.
+
+    The exploration figures are the first seed's; ``fig9d_learning_curves_by_seed.png`` has every seed's.
+    """
     import dataclasses
 
     from arplace_drake.experiments import run_table1
     from arplace_drake.experiments.table1 import summarise_seeds
     from arplace_drake.report_evaluation import format_table1_seeds
-    from arplace_drake.viz.plots import plot_exploration
+    from arplace_drake.viz.plots import plot_exploration, plot_learning_curves_by_seed
 
     results = [run_table1(dataclasses.replace(run, seed=s, stages=0), sigma=args.sigma) for s in args.seeds]
     summary = {**summarise_seeds([r.summary for r in results]), "robot": run.robot.name}
-    summary["figures"] = [str(p) for p in plot_exploration(results[0], args.out)]
+    figures = plot_exploration(results[0], args.out)
+    figures.append(plot_learning_curves_by_seed(summary, args.out / "fig9d_learning_curves_by_seed.png"))
+    summary["figures"] = [str(p) for p in figures]
     return _write_summary(
         args, summary, f"table1_{args.profile}_seeds_{args.seeds[0]}-{args.seeds[-1]}", format_table1_seeds
     )

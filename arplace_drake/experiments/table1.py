@@ -341,7 +341,9 @@ def summarise_seeds(summaries: list[dict]) -> dict:
 
     Returns:
         {"seeds", "rows": [{strategy, percent_less_mean, percent_less_sd, percent_correct_mean,
-        percent_correct_sd, training_set_size_mean, per_seed: [...]}]} (sd 0 for one seed).
+        percent_correct_sd, training_set_size_mean, per_seed: [{seed, training_set_size,
+        percent_less, percent_correct, learning_curve: {sizes, percent_correct}}]}]} (sd 0 for one
+        seed; a seed's learning curve where its summary has one).
     """
     if not summaries:
         raise ValueError("summarise_seeds needs at least one Table I summary")
@@ -354,9 +356,11 @@ def summarise_seeds(summaries: list[dict]) -> dict:
             row[f"{key}_mean"] = round(float(v.mean()), 2)
             if key != "training_set_size":
                 row[f"{key}_sd"] = round(float(v.std(ddof=1)) if len(v) > 1 else 0.0, 2)
-        row["per_seed"] = [
-            {"seed": s["seed"], **{k: r[k] for k in ("training_set_size", "percent_less", "percent_correct")}}
-            for s, r in zip(summaries, picked)
-        ]
+        row["per_seed"] = []
+        for s, r in zip(summaries, picked):
+            entry = {"seed": s["seed"], **{k: r[k] for k in ("training_set_size", "percent_less", "percent_correct")}}
+            if strategy in s.get("learning_curves", {}):
+                entry["learning_curve"] = s["learning_curves"][strategy]
+            row["per_seed"].append(entry)
         rows.append(row)
     return {"seeds": [s["seed"] for s in summaries], "profile": summaries[0].get("profile"), "rows": rows}

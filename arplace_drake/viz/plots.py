@@ -193,6 +193,47 @@ def plot_human_places(model, X_WS, path, *, cups=None, action: str = "picked_up"
     return save_figure(fig, path)
 
 
+def plot_learning_curves_by_seed(summary: dict, path) -> pathlib.Path:
+    """Fig. 9 (d) over seeds: each strategy's learning curve per seed, one panel per strategy.
+
+    ``summary`` is :func:`~arplace_drake.experiments.table1.summarise_seeds`' result; each panel
+    also draws Default's mean curve (dashed) and the level 1 point below Default's final
+    accuracy (dotted), so where a strategy would stop within a point can be read off.
+    """
+    rows = [r for r in summary["rows"] if all("learning_curve" in s for s in r["per_seed"])]
+    if not rows:
+        raise ValueError("the summary holds no learning curves per seed")
+    cols = min(3, len(rows))
+    nrows = -(-len(rows) // cols)
+    fig, axes = plt.subplots(nrows, cols, figsize=(4.2 * cols, 3.2 * nrows), sharex=True, sharey=True, squeeze=False)
+    default = next((r for r in rows if r["strategy"] == "default"), rows[0])
+    mean_default = np.mean([s["learning_curve"]["percent_correct"] for s in default["per_seed"]], axis=0)
+    sizes_default = default["per_seed"][0]["learning_curve"]["sizes"]
+    for ax, row in zip(axes.ravel(), rows):
+        for s in row["per_seed"]:
+            c = s["learning_curve"]
+            ax.plot(c["sizes"], c["percent_correct"], "-o", ms=3, lw=1, label=f"seed {s['seed']}")
+        ax.plot(sizes_default, mean_default, "k--", lw=1, label="default, mean")
+        ax.axhline(default["percent_correct_mean"] - 1.0, color="grey", ls=":", lw=1, label="default - 1 point")
+        ax.set_title(
+            f"{row['strategy']}: {row['percent_less_mean']:.1f} +- {row['percent_less_sd']:.1f} % less, "
+            f"{row['percent_correct_mean']:.1f} % correct",
+            fontsize=9,
+        )
+    for ax in axes.ravel()[len(rows) :]:
+        ax.set_visible(False)
+    for ax in axes[-1]:
+        ax.set_xlabel("training trials per position")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("correct test trials [%]")
+    axes[0, 0].legend(fontsize=7, loc="lower right")
+    fig.suptitle(
+        f"Learning curves per seed ({summary.get('profile')} profile, seeds {', '.join(map(str, summary['seeds']))})",
+        fontsize=10,
+    )
+    return save_figure(fig, pathlib.Path(path))
+
+
 def plot_exploration(result: Table1Result, out_dir, position: int = 5) -> list[pathlib.Path]:
     """Fig. 9 and Fig. 10: exploration, learning curves, distances to the human data.
 
