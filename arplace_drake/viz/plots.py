@@ -216,8 +216,8 @@ def plot_learning_curves_by_seed(summary: dict, path) -> pathlib.Path:
         ax.plot(sizes_default, mean_default, "k--", lw=1, label="default, mean")
         ax.axhline(default["percent_correct_mean"] - 1.0, color="grey", ls=":", lw=1, label="default - 1 point")
         ax.set_title(
-            f"{row['strategy']}: {row['percent_less_mean']:.1f} +- {row['percent_less_sd']:.1f} % less, "
-            f"{row['percent_correct_mean']:.1f} % correct",
+            f"{row['strategy']}\n{row['percent_less_mean']:.1f} +- {row['percent_less_sd']:.1f} % less, "
+            f"{row['percent_correct_mean']:.1f} +- {row['percent_correct_sd']:.1f} % correct",
             fontsize=9,
         )
     for ax in axes.ravel()[len(rows) :]:
