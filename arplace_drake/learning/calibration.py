@@ -9,9 +9,10 @@ around the estimate can skim the true cup), and the cell the goal selector picks
 many near-equal cells, one where the model happens to be most generous (the optimizer's
 curse: the chosen goal's share is biased upwards).
 
-So two monotone maps are fitted by centred isotonic regression on held-out trials, each on
-the use it serves: ``cell`` on trials at random goals (the value a user reads off any cell), ``goal`` on
-trials at the goals the selector chose (the value reported for the chosen goal). Both are
+So two monotone maps are fitted on trials of their own, each on the use it serves: ``cell`` on
+trials at random goals (the value a user reads off any cell), ``goal`` on trials at the goals the
+selector chose (the value reported for the chosen goal). Over every band of the belief's variance
+both are centred isotonic regressions; per band (below) the cell map is a logistic curve. All are
 stored as breakpoints and applied by linear interpolation.
 
 How far a share is from its rate depends on the belief's uncertainty too: the flatter the map, the
