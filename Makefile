@@ -12,9 +12,7 @@ STAMP := $(VENV)/.installed
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	# --no-compile: no bytecode for every file of every package up front (about 19 of the install's 35 s
-	# on a fresh venv); Python writes it for the modules a process imports, as it imports them.
-	$(BIN)/python -m pip install --quiet --no-compile -e '.[test,dask,robots]'
+	$(BIN)/python -m pip install --quiet -e '.[test,dask,robots]'
 	touch $(STAMP)
 
 demo: $(STAMP)
