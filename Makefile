@@ -9,12 +9,12 @@ STAMP := $(VENV)/.installed
 
 .PHONY: demo test bench dist clean
 
+# The install byte-compiles every package, and not --no-compile (16 s against 35 s here): where
+# PYTHONDONTWRITEBYTECODE is set, as on the project's machines, nothing would be compiled later and
+# every process would compile what it imports from source (the suite took 884 s against 605 s).
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	# Not --no-compile (16 s against 35 s here): where PYTHONDONTWRITEBYTECODE is set, as on the
-	# project's machines, nothing would be compiled later and every process would compile what it
-	# imports from source (the suite took 884 s against 605 s).
 	$(BIN)/python -m pip install --quiet -e '.[test,dask,robots]'
 	touch $(STAMP)
 
