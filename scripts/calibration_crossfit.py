@@ -41,7 +41,7 @@ def main(argv=None) -> int:
     from arplace_drake.config import ArplaceConfig
     from arplace_drake.experiments.calibration import COVARIANCE_GROUPS, check_by_covariance, heldout_sizes
     from arplace_drake.experiments.common import RunSettings
-    from arplace_drake.experiments.model import FIT_PROFILES, calibration_samples, calibration_trials, fit_arplace_model
+    from arplace_drake.experiments.model import calibration_samples, calibration_trials, fit_arplace_model, fit_sizes
     from arplace_drake.experiments.table1 import run_table1
     from arplace_drake.learning.calibration import MapCalibration
 
@@ -54,7 +54,7 @@ def main(argv=None) -> int:
         cells, goals = calibration_samples(d)
         return goals, cells
 
-    n_cells, n_beliefs, per_goal = FIT_PROFILES[args.profile]
+    n_cells, n_beliefs, per_goal = fit_sizes(args.profile)
     fit_goals, _ = trials(0, n_cells, n_beliefs, per_goal, f"calibration-fit-{args.profile}")
     h_cells, h_beliefs, h_per_goal, _ = heldout_sizes(args.profile, args.heldout)
     goals, cells = trials(1, h_cells, h_beliefs, h_per_goal, f"calibration-test-{args.profile}")

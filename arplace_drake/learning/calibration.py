@@ -122,20 +122,23 @@ class MapCalibration:
         pooled = cls(float(blur), cx, cy, gx, gy, len(cell_share), len(goal_share))
         if goal_variance is None and cell_variance is None:
             return pooled
+        cell_u, cell_y, goal_u, goal_y = (
+            np.asarray(a, float) for a in (cell_share, cell_success, goal_share, goal_success)
+        )
+        cell_band = None if cell_variance is None else _band(np.asarray(cell_variance, float), band_edges)
+        goal_band = None if goal_variance is None else _band(np.asarray(goal_variance, float), band_edges)
         bands = []
         for b in range(len(band_edges) + 1):
             band = pooled
-            if cell_variance is not None:
-                u, y = (np.asarray(a, float) for a in (cell_share, cell_success))
-                k = _band(np.asarray(cell_variance, float), band_edges) == b
-                if k.sum() >= MIN_CELL_BAND and len(np.unique(y[k])) == 2:
-                    bx, by = _logistic_curve(u[k], y[k])
+            if cell_band is not None:
+                k = cell_band == b
+                if k.sum() >= MIN_CELL_BAND and len(np.unique(cell_y[k])) == 2:
+                    bx, by = _logistic_curve(cell_u[k], cell_y[k])
                     band = dataclasses.replace(band, cell_x=bx, cell_y=by, n_cell=int(k.sum()))
-            if goal_variance is not None:
-                u, y = (np.asarray(a, float) for a in (goal_share, goal_success))
-                k = _band(np.asarray(goal_variance, float), band_edges) == b
+            if goal_band is not None:
+                k = goal_band == b
                 try:
-                    bx, by = _band_fit(u[k], y[k])
+                    bx, by = _band_fit(goal_u[k], goal_y[k])
                 except CalibrationError:  # too few trials: the fit over every band
                     pass
                 else:
