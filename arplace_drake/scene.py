@@ -24,6 +24,7 @@ from pydrake.systems.framework import DiagramBuilder
 from arplace_drake import frames
 from arplace_drake.packages import MakeParser, ModelError
 from arplace_drake.robot import AddRobot, Robot, RobotModels, load_robot
+from arplace_drake.robot.plant import Followers
 from arplace_drake.scenario import ArplaceScenario
 from arplace_drake.task import Task, load_task
 from arplace_drake.task.geometry import add_model, model_frame
@@ -57,6 +58,11 @@ class SceneModels:
         return {a.name: np.array([self._q_index(j) for j in a.joints]) for a in self.robot.description.arms}
 
     @property
+    def arm_followers(self) -> dict:
+        """Each arm's joints that follow its joints (its ``mimic``), as indices in q, by arm name."""
+        return {a.name: Followers.of(a.mimic, self._q_index) for a in self.robot.description.arms}
+
+    @property
     def cup_q(self) -> np.ndarray:
         """Indices in q of the cup's (x, y) on the table top (a plant built with cup="slide")."""
         return np.array([self.plant.GetJointByName(j, self.cup).position_start() for j in ("cup_x", "cup_y")])
@@ -81,8 +87,10 @@ class SceneModels:
         q = self.plant.GetDefaultPositions().copy()
         q[self.base_q] = base
         arm_q, finger_q = self.arm_q, self.finger_q
+        followers = self.arm_followers
         for name, arm in self.robot.arms.items():
             q[arm_q[name]] = (arms or {}).get(name, arm.tuck)
+            followers[name].apply(q)
             q[finger_q[name]] = arm.gripper.positions(arm.gripper.open if fingers is None else fingers)
         return q
 
@@ -240,6 +248,7 @@ class SceneChecker:
         self.robot = self.models.robot
         self._q0 = self.models.robot_positions()
         self._base_q, self._arm_q, self._cup_q = self.models.base_q, self.models.arm_q, self.models.cup_q
+        self._followers = self.models.arm_followers
 
     def q(self, base, arm: str = "", arm_q=None, cup_xy=None) -> np.ndarray:
         """Checker positions: base, one arm (others tucked), the cup (far away when None)."""
@@ -247,6 +256,7 @@ class SceneChecker:
         q[self._base_q] = base
         if arm_q is not None:
             q[self._arm_q[arm]] = arm_q
+            self._followers[arm].apply(q)
         q[self._cup_q] = cup_xy if cup_xy is not None else self.CUP_AWAY
         return q
 

@@ -53,6 +53,9 @@ class CapabilityMapConfig:
     tcp_frame: str = "arm_tcp"
     # The arm's joints in chain order; empty means every revolute joint of the model.
     arm_joints: list[str] = dataclasses.field(default_factory=list)
+    # Joints on the chain that follow one of arm_joints: follower -> [driver, multiplier, offset]
+    # (a robot description's arms[i].mimic).
+    arm_mimic: dict[str, list[typing.Any]] = dataclasses.field(default_factory=dict)
     # A TCP frame the map adds to the model (a robot description's tcp_offset): tcp_frame fixed to
     # the model's frame tcp_parent at tcp_offset (x, y, z m, roll, pitch, yaw rad); "": the model has it.
     tcp_parent: str = ""
@@ -141,7 +144,7 @@ class CapabilityMapConfig:
             d.pop("self_collision")
         # The TCP's offset and the models beyond the arm's file are part of the chain, which
         # map_hash hashes from the plant.
-        d.pop("tcp_parent"), d.pop("tcp_offset"), d.pop("arm_directives")
+        d.pop("tcp_parent"), d.pop("tcp_offset"), d.pop("arm_directives"), d.pop("arm_mimic")
         return d
 
 
@@ -239,6 +242,7 @@ def config_for_arm(robot, arm: str = "", **fields) -> CapabilityMapConfig:
             "mount_frame": a.description.mount_frame,
             "tcp_frame": a.description.tcp_frame,
             "arm_joints": list(a.description.joints),
+            "arm_mimic": dict(a.description.mimic),
             "tcp_parent": a.description.tcp_offset.frame,
             "tcp_offset": a.description.tcp_offset.numbers() if a.description.tcp_offset.frame else [],
             "arm_directives": d.arm_directives(a.description),

@@ -8,7 +8,6 @@ import time
 
 import numpy as np
 from pydrake.math import RotationMatrix
-from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.solvers import IpoptSolver, SnoptSolver
 from scipy.spatial import cKDTree
 
@@ -31,7 +30,7 @@ class DrakeIk:
         self.arm = arm_plant(config)
         plant = self.arm.plant
         self.tol = config.drake_tolerance
-        self._ik = InverseKinematics(plant, with_joint_limits=True)
+        self._ik = self.arm.inverse_kinematics()
         self._pts = np.array([[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.0, 0.0, 0.1]])
         self._bindings = [
             self._ik.AddPositionConstraint(self.arm.tcp_frame, p, self.arm.mount_frame, np.zeros(3), np.zeros(3))
@@ -83,7 +82,7 @@ class DrakeIk:
 
     def solve_cold(self, X_AT: np.ndarray) -> bool:
         """The baseline: a fresh InverseKinematics (position and orientation) from q = 0."""
-        ik = InverseKinematics(self.arm.plant, with_joint_limits=True)
+        ik = self.arm.inverse_kinematics()
         ik.AddPositionConstraint(
             self.arm.tcp_frame, np.zeros(3), self.arm.mount_frame, X_AT[:3, 3] - self.tol, X_AT[:3, 3] + self.tol
         )

@@ -40,12 +40,22 @@ def arm_plant(config, *, collision: bool = False, model=None):
         collision=collision,
         tcp_offset=(config.tcp_parent, list(config.tcp_offset)) if config.tcp_parent else None,
         directives=list(config.arm_directives) or None,
+        mimic=dict(config.arm_mimic) or None,
     )
 
 
 def arm_key(config) -> str:
     """The config fields :func:`arm_plant` reads, as JSON: the key of each process's caches of an arm."""
-    fields = ("arm_model", "mount_frame", "tcp_frame", "arm_joints", "tcp_parent", "tcp_offset", "arm_directives")
+    fields = (
+        "arm_model",
+        "mount_frame",
+        "tcp_frame",
+        "arm_joints",
+        "arm_mimic",
+        "tcp_parent",
+        "tcp_offset",
+        "arm_directives",
+    )
     return json.dumps([getattr(config, f) for f in fields], sort_keys=True)
 
 
@@ -61,9 +71,11 @@ def kinematic_key(path: pathlib.Path, config) -> bytes:
     """
     joints, collision = tuple(config.arm_joints), config.self_collision
     arm = arm_plant(config, collision=collision, model=path)
-    chain = chain_from_plant(arm.plant, arm.mount_frame, arm.tcp_frame, joints or None)
+    chain = chain_from_plant(arm.plant, arm.mount_frame, arm.tcp_frame, joints or None, config.arm_mimic)
     h = hashlib.sha256(_numbers(chain.X_pre, chain.axes, chain.kinds, chain.X_post, chain.lower, chain.upper))
     h.update(",".join(chain.joint_names).encode())
+    if chain.coupled:  # (an uncoupled chain's key is what it was before couplings existed)
+        h.update(_numbers(chain.source, chain.scale, chain.shift))
     if collision:
         h.update(_collision_key(arm))
     return h.digest()

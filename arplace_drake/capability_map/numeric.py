@@ -56,7 +56,9 @@ def numeric_ik(config: CapabilityMapConfig) -> NumericIk:
     if key not in _WORKER:
         _WORKER.clear()
         arm = arm_plant(config)
-        chain = chain_from_plant(arm.plant, arm.mount_frame, arm.tcp_frame, tuple(config.arm_joints) or None)
+        chain = chain_from_plant(
+            arm.plant, arm.mount_frame, arm.tcp_frame, tuple(config.arm_joints) or None, config.arm_mimic
+        )
         _WORKER[key] = NumericIk(chain, config.numeric_samples, seed=config.random_seed)
     return _WORKER[key]
 
@@ -268,6 +270,5 @@ def _settle(unsettled: list, bits: np.ndarray, config: CapabilityMapConfig, drak
         if q is None:
             guess = rng.uniform(drake_ik.lower, drake_ik.upper)
         else:
-            guess = drake_ik.lower * 0.0
-            guess[drake_ik.arm.arm_q] = q
+            guess = drake_ik.arm.positions(q, drake_ik.lower * 0.0)
         bits[v, j, k] = clear_solution(clear, *drake_ik.solve(pose, guess))

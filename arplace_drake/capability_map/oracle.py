@@ -9,7 +9,6 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from pydrake.multibody.inverse_kinematics import InverseKinematics
 from scipy.spatial.transform import Rotation
 
 from arplace_drake.capability_map.drake_ik import DrakeIk, worker_ik
@@ -46,7 +45,7 @@ def oracle_chunk(config_dict: dict, X: np.ndarray, restarts: int, seed: int):
     config, ik = worker_ik(config_dict)
     clear = self_collision(config)  # a solution must be clear of the arm's own links
     rng = np.random.default_rng(seed)
-    pos_ik = InverseKinematics(ik.arm.plant, with_joint_limits=True)
+    pos_ik = ik.arm.inverse_kinematics()
     pos_c = pos_ik.AddPositionConstraint(ik.arm.tcp_frame, np.zeros(3), ik.arm.mount_frame, np.zeros(3), np.zeros(3))
     pose, position = np.zeros(len(X), bool), np.zeros(len(X), bool)
     for i, Xi in enumerate(X):

@@ -40,8 +40,7 @@ class SelfCollision:
         out = np.zeros(len(Q), bool)
         q = self._q.copy()
         for i, qa in enumerate(np.asarray(Q, float)):
-            q[self.arm.arm_q] = qa
-            out[i] = self.free_full(q)
+            out[i] = self.free_full(self.arm.positions(qa, q))
         return out
 
     def keep(self, Q: np.ndarray, ok: np.ndarray) -> np.ndarray:

@@ -60,44 +60,56 @@ def _compose(R, p, R2, p2):
 
 
 @numba.njit(cache=True)
-def _fk_jacobian(q, X_pre, axes, kinds, X_post, J):
-    """X_AT at q, and its geometric Jacobian (6, n) in A (rows: linear, then angular)."""
-    n = len(q)
+def _fk_jacobian(q, X_pre, axes, kinds, source, scale, shift, X_post, J):
+    """X_AT at variables q, and its geometric Jacobian (6, n) in A (rows: linear, then angular).
+
+    Moving joint i takes the value scale[i] * q[source[i]] + shift[i] (a follower of a mimic
+    coupling; 1, i and 0 for a joint of its own), so its column adds scale[i] times its motion
+    to its variable's.
+    """
+    m = len(kinds)
     R, p = np.eye(3), np.zeros(3)
     M, zero = np.empty((3, 3)), np.zeros(3)
-    origins = np.empty((n, 3))
-    zs = np.empty((n, 3))
-    for i in range(n):
+    origins = np.empty((m, 3))
+    zs = np.empty((m, 3))
+    for i in range(m):
         _compose(R, p, X_pre[i, :3, :3], X_pre[i, :3, 3])
         a = axes[i]
         for r in range(3):
             origins[i, r] = p[r]
             zs[i, r] = R[r, 0] * a[0] + R[r, 1] * a[1] + R[r, 2] * a[2]
+        value = scale[i] * q[source[i]] + shift[i]
         if kinds[i] == PRISMATIC:
             for r in range(3):
-                p[r] += zs[i, r] * q[i]
+                p[r] += zs[i, r] * value
         else:
-            _rot(a, q[i], M)
+            _rot(a, value, M)
             _compose(R, p, M, zero)
     _compose(R, p, X_post[:3, :3], X_post[:3, 3])
-    for i in range(n):
-        z = zs[i]
+    J[:, :] = 0.0
+    for i in range(m):
+        z, c, k = zs[i], scale[i], source[i]
         if kinds[i] == PRISMATIC:
-            J[0, i], J[1, i], J[2, i] = z[0], z[1], z[2]
-            J[3, i] = J[4, i] = J[5, i] = 0.0
+            J[0, k] += c * z[0]
+            J[1, k] += c * z[1]
+            J[2, k] += c * z[2]
         else:
             d0, d1, d2 = p[0] - origins[i, 0], p[1] - origins[i, 1], p[2] - origins[i, 2]
-            J[0, i], J[1, i], J[2, i] = z[1] * d2 - z[2] * d1, z[2] * d0 - z[0] * d2, z[0] * d1 - z[1] * d0
-            J[3, i], J[4, i], J[5, i] = z[0], z[1], z[2]
+            J[0, k] += c * (z[1] * d2 - z[2] * d1)
+            J[1, k] += c * (z[2] * d0 - z[0] * d2)
+            J[2, k] += c * (z[0] * d1 - z[1] * d0)
+            J[3, k] += c * z[0]
+            J[4, k] += c * z[1]
+            J[5, k] += c * z[2]
     X = np.eye(4)
     X[:3, :3], X[:3, 3] = R, p
     return X
 
 
 @numba.njit(cache=True)
-def _fk(q, X_pre, axes, kinds, X_post):
+def _fk(q, X_pre, axes, kinds, source, scale, shift, X_post):
     J = np.empty((6, len(q)))
-    return _fk_jacobian(q, X_pre, axes, kinds, X_post, J)
+    return _fk_jacobian(q, X_pre, axes, kinds, source, scale, shift, X_post, J)
 
 
 @numba.njit(cache=True)
@@ -130,11 +142,11 @@ def _spd_solve(A, b):
 
 
 @numba.njit(parallel=True, cache=True)
-def fk_batch(Q, X_pre, axes, kinds, X_post):
-    """(N, 4, 4) TCP poses in A of joint vectors Q (N, n)."""
+def fk_batch(Q, X_pre, axes, kinds, source, scale, shift, X_post):
+    """(N, 4, 4) TCP poses in A of variables Q (N, n) (the arrays: :attr:`KinematicChain.args`)."""
     out = np.empty((Q.shape[0], 4, 4))
     for k in numba.prange(Q.shape[0]):
-        out[k] = _fk(Q[k], X_pre, axes, kinds, X_post)
+        out[k] = _fk(Q[k], X_pre, axes, kinds, source, scale, shift, X_post)
     return out
 
 
@@ -209,12 +221,12 @@ def _dls_step(A, e, lam, q, lower, upper):
 
 
 @numba.njit(cache=True)
-def _solve_one(target, q0, mode, X_pre, axes, kinds, X_post, lower, upper, max_iterations):
+def _solve_one(target, q0, mode, X_pre, axes, kinds, source, scale, shift, X_post, lower, upper, max_iterations):
     """One Levenberg-Marquardt run from q0: (q, position error, angle error)."""
     n = len(q0)
     q = np.minimum(np.maximum(q0, lower), upper)
     J = np.empty((6, n))
-    X = _fk_jacobian(q, X_pre, axes, kinds, X_post, J)
+    X = _fk_jacobian(q, X_pre, axes, kinds, source, scale, shift, X_post, J)
     e, ep, ea = _errors(X, target, mode)
     cost = ep + ANGLE_WEIGHT * ea
     lam = 0.05
@@ -240,7 +252,7 @@ def _solve_one(target, q0, mode, X_pre, axes, kinds, X_post, lower, upper, max_i
             dq = dq * (0.5 / big)
         q_new = np.minimum(np.maximum(q + dq, lower), upper)
         J_new = np.empty((6, n))
-        X_new = _fk_jacobian(q_new, X_pre, axes, kinds, X_post, J_new)
+        X_new = _fk_jacobian(q_new, X_pre, axes, kinds, source, scale, shift, X_post, J_new)
         e_new, ep_new, ea_new = _errors(X_new, target, mode)
         cost_new = ep_new + ANGLE_WEIGHT * ea_new
         if cost_new < cost:
@@ -255,7 +267,22 @@ def _solve_one(target, q0, mode, X_pre, axes, kinds, X_post, lower, upper, max_i
 
 @numba.njit(parallel=True, cache=True)
 def solve_batch(
-    targets, seeds, n_seeds, mode, X_pre, axes, kinds, X_post, lower, upper, max_iterations, give_up_after, give_up_cost
+    targets,
+    seeds,
+    n_seeds,
+    mode,
+    X_pre,
+    axes,
+    kinds,
+    source,
+    scale,
+    shift,
+    X_post,
+    lower,
+    upper,
+    max_iterations,
+    give_up_after,
+    give_up_cost,
 ):
     """Each target from its starts in order until one converges.
 
@@ -267,6 +294,9 @@ def solve_batch(
         X_pre: the chain's fixed transforms (KinematicChain), with axes, kinds and X_post.
         axes: the joints' axes.
         kinds: the joints' kinds.
+        source: each moving joint's variable, with scale and shift (KinematicChain).
+        scale: see source.
+        shift: see source.
         X_post: the transform to the TCP.
         lower: the joint limits, with upper.
         upper: the upper joint limits.
@@ -292,6 +322,9 @@ def solve_batch(
                 X_pre,
                 axes,
                 kinds,
+                source,
+                scale,
+                shift,
                 X_post,
                 lower,
                 upper,
@@ -323,7 +356,7 @@ class NumericIk:
         from scipy.spatial import cKDTree
 
         self.chain = chain
-        self._args = (chain.X_pre, chain.axes, chain.kinds, chain.X_post)
+        self._args = chain.args
         rng = np.random.default_rng(seed)
         self.samples = rng.uniform(chain.lower, chain.upper, (n_samples, chain.n))
         X = self.fk(self.samples)

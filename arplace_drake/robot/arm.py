@@ -79,13 +79,7 @@ class Arm:
     def fk_of_chain(self, q) -> np.ndarray:
         """TCP poses X_AT (..., 4, 4) by the chain read from the model (numerically)."""
         q = np.asarray(q, float)
-        X = fk_batch(
-            np.ascontiguousarray(q.reshape(-1, self.dof)),
-            self.chain.X_pre,
-            self.chain.axes,
-            self.chain.kinds,
-            self.chain.X_post,
-        )
+        X = fk_batch(np.ascontiguousarray(q.reshape(-1, self.dof)), *self.chain.args)
         return X.reshape(q.shape[:-1] + (4, 4))
 
     def approach_paths(self, poses: np.ndarray) -> list[tuple[float, int, np.ndarray]]:

@@ -16,10 +16,15 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import MatrixGain, PassThrough
 
 from arplace_drake.packages import ModelError
+from arplace_drake.robot.plant import Followers
 
 # PD gains per joint kind: arm joints, fingers, base translation and heading
 # (N m/rad, N m s/rad; N/m, N s/m).
 ARM_KP, ARM_KD = 4000.0, 80.0
+# A prismatic arm joint's (a lift carrying the arm, a telescoping segment), N/m and N s/m: at
+# ARM_KP's number in N/m the Stretch's lift sagged 1.9 cm under the arm's weight (no gravity
+# compensation here); ten times as stiff it sags about 2 mm, damped near critically for ~8 kg.
+ARM_KP_PRISMATIC, ARM_KD_PRISMATIC = 40000.0, 1000.0
 FINGER_KP, FINGER_KD = 800.0, 10.0
 # A revolute finger's gains: the prismatic ones at a lever of FINGER_LEVER (its pad's distance
 # from the joint), so that it squeezes with about the same force, N m/rad and N m s/rad.
@@ -92,6 +97,8 @@ def AddRobotPdControl(builder: DiagramBuilder, plant, models) -> RobotPd:
                 if name in fingers
                 else (BASE_KP, BASE_KD)
                 if name in desc.base.joints
+                else (ARM_KP_PRISMATIC, ARM_KD_PRISMATIC)
+                if act.joint().type_name() == "prismatic"
                 else (ARM_KP, ARM_KD)
             )
             act.set_controller_gains(PdControllerGains(p=kp, d=kd))
@@ -101,9 +108,11 @@ def AddRobotPdControl(builder: DiagramBuilder, plant, models) -> RobotPd:
         cut = builder.AddNamedSystem(f"desired_state_of_{plant.GetModelInstanceName(m)}", MatrixGain(D))
         builder.Connect(desired.get_output_port(), cut.get_input_port())
         builder.Connect(cut.get_output_port(), plant.get_desired_state_input_port(m))
+    followers = models.arm_followers
     for what, idx in (
         ("base", models.base_q),
         *((f"arm {a}", q) for a, q in models.arm_q.items()),
+        *((f"arm {a}'s following (mimic)", f.index) for a, f in followers.items()),
         *((f"fingers of arm {a}", q) for a, q in models.finger_q.items()),
     ):
         if not {int(i) for i in idx} <= actuated:
@@ -115,6 +124,14 @@ def AddRobotPdControl(builder: DiagramBuilder, plant, models) -> RobotPd:
             "base": [starts.index(int(i)) for i in models.base_q],
             "arm": [starts.index(int(i)) for i in models.arm_q[arm]],
             "fingers": [starts.index(int(i)) for i in models.finger_q[arm]],
+            "followers": Followers(
+                *(
+                    np.array([starts.index(int(i)) for i in f], int)
+                    for f in (followers[arm].index, followers[arm].driver)
+                ),
+                followers[arm].scale,
+                followers[arm].shift,
+            ),
         }
         for arm in models.arm_q
     }
@@ -126,7 +143,7 @@ def _robot_q(q_default, local, base, qa, fingers):
     q[local["base"]] = base
     q[local["arm"]] = qa
     q[local["fingers"]] = fingers
-    return q
+    return local["followers"].apply(q)
 
 
 def drive_knots(robot, arm: str, local: dict, q_default: np.ndarray, base_path, q_arm) -> tuple[np.ndarray, np.ndarray]:

@@ -136,8 +136,11 @@ class ArmDescription:
     # The model file (by its name) holding the arm; its file alone is the arm's model for the
     # capability map and IK.
     model: str = ""
-    # The arm's joints in chain order.
+    # The arm's independent joints in chain order (the IK's and the planner's variables).
     joints: list[str] = dataclasses.field(default_factory=list)
+    # Joints on the arm's chain that follow one of ``joints`` (a telescoping arm's segments, URDF's
+    # <mimic>): follower -> [driver, multiplier, offset], the follower at multiplier * driver + offset.
+    mimic: dict[str, list[typing.Any]] = dataclasses.field(default_factory=dict)
     mount_frame: str = ""
     # The TCP frame: a frame of the arm's model, or (with tcp_offset) the name of the one added.
     tcp_frame: str = ""
@@ -206,6 +209,8 @@ class RobotDescription:
         for a in d["arms"]:
             if not a["tcp_offset"]["frame"]:
                 a.pop("tcp_offset")
+            if not a["mimic"]:
+                a.pop("mimic")
             for field in ("finger_signs", "jaw_half_width"):
                 if not a["gripper"][field]:
                     a["gripper"].pop(field)
@@ -349,6 +354,19 @@ class RobotDescription:
                 )
             for i, v in enumerate(a.tuck):
                 _check_range(f"{here}.tuck[{i}]", v, -100.0, 100.0, "")
+            for follower, m in a.mimic.items():
+                if not (
+                    isinstance(m, list)
+                    and len(m) == 3
+                    and m[0] in a.joints
+                    and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in m[1:])
+                    and m[1] != 0
+                    and follower not in a.joints
+                ):
+                    raise ConfigError(
+                        f"{here}.mimic.{follower} must be [driver, multiplier, offset]: a joint of {here}.joints, a "
+                        f"nonzero number and a number (and {follower} not one of the joints), not {shown(m)}"
+                    )
             a.tcp_offset.check(here, a.tcp_frame)
             _check_range(f"{here}.speed", a.speed, 0.01, 20.0, "rad/s")
             g = a.gripper

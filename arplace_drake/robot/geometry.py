@@ -161,6 +161,18 @@ def measure(root: ET.Element, path: pathlib.Path, plan, camera: str, tuck: str, 
     hands = [_hand(p, root, arm, mimic) for arm in plan.arms]
     write(root, path)
     p = _Plant(path)
+    markers = [b for arm, hand in zip(plan.arms, hands) for b in _in_the_jaws(p, arm, hand)]
+    if markers:  # collision geometry where the object goes: every grasp would collide with it
+        for link in root.findall("link"):
+            if link.get("name") in markers:
+                for c in link.findall("collision"):
+                    link.remove(c)
+        plan.notes.append(
+            f"dropped the collision geometry of {', '.join(markers)}: it lies between the open pads, where "
+            "the object goes (a marker link, not part of the hand)"
+        )
+        write(root, path)
+        p = _Plant(path)
     arms = []
     for arm, hand in zip(plan.arms, hands):
         fingers_open = dict(zip(arm.fingers, (s * hand["open"] for s in hand["signs"])))
@@ -181,6 +193,26 @@ def measure(root: ET.Element, path: pathlib.Path, plan, camera: str, tuck: str, 
         )
     )
     return Measure(fp, float(pts[:, 2].min()), arms, camera_note)
+
+
+def _in_the_jaws(p: _Plant, arm, hand: dict) -> list[str]:
+    """Links on the hand (not fingers) whose collision geometry lies wholly where a grasped object goes.
+
+    That is between the open pads (|y| under the jaws' half width in the TCP frame), within the
+    pads' span along the approach or the cup's radius (|z|), and no wider across (|x|): a link
+    such as a grasp-centre marker that some URDFs give a collision shape.
+    """
+    plant = p.plant
+    p.set(dict(zip(arm.fingers, (s * hand["open"] for s in hand["signs"]))))
+    tcp = plant.GetFrameByName(f"{arm.name}_arplace_tcp")
+    fingers = {b.index() for j in arm.fingers for b in plant.GetBodiesWeldedTo(plant.GetJointByName(j).child_body())}
+    w, reach = hand["half_width"], max(hand["pad_half_length"], CUP_RADIUS)
+    out = []
+    for b in plant.GetBodiesWeldedTo(tcp.body()):
+        pts = p.points([b], tcp) if b.index() not in fingers else np.zeros((0, 3))
+        if len(pts) and np.all((np.abs(pts[:, 1]) < w) & (np.abs(pts[:, 2]) < reach) & (np.abs(pts[:, 0]) < w)):
+            out.append(b.name())
+    return out
 
 
 def _hand(p: _Plant, root: ET.Element, arm, mimic: dict) -> dict:
@@ -370,7 +402,8 @@ def _tuck(p: _Plant, arm, base_link: str, fp, fingers: dict, asked: str):
     for k, (name, q) in enumerate(states.items()):
         if not np.all((lo - 1e-9 <= q) & (q <= hi + 1e-9)):
             continue
-        p.set({**fingers, **dict(zip(arm.joints, q))})
+        values = dict(zip(arm.joints, q))
+        p.set({**fingers, **values, **{f: m * values[d] + o for f, (d, m, o) in arm.mimic.items()}})
         touching = p.contacts()
         x, y = plant.CalcRelativeTransform(p.ctx, base, tcp).translation()[:2]
         beyond = max(0.0, x - fp[1], fp[0] - x, y - fp[3], fp[2] - y)

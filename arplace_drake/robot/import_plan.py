@@ -28,6 +28,9 @@ class ArmPlan:
     fingers: list
     # Group states whose joints cover the arm's: name -> values (in joint order).
     states: dict
+    # Joints on the chain that follow one of ``joints`` (URDF <mimic>: a telescoping arm's
+    # segments): follower -> [driver, multiplier, offset].
+    mimic: dict = dataclasses.field(default_factory=dict)
 
 
 def take_base(root: ET.Element, tree: UrdfTree, srdf: Srdf | None, urdf: pathlib.Path) -> tuple[str, str]:
@@ -110,7 +113,15 @@ def arms_of(
             source = next((e[0] for e in srdf.end_effectors.values() if e[2] == text), tip)
         if not is_name(arm_name) or arm_name == "either":
             arm_name = f"arm{len(out)}"
-        joints = [j for j in tree.path(base, tip) if tree.joints[j].type in MOVABLE]
+        moving = [j for j in tree.path(base, tip) if tree.joints[j].type in MOVABLE]
+        followers = {j: list(tree.mimic[j]) for j in moving if j in tree.mimic}
+        joints = [j for j in moving if j not in followers]
+        off_chain = [f"{f} mimics {d}" for f, (d, _, _) in followers.items() if d not in joints]
+        if off_chain:
+            raise ConfigError(
+                f"{urdf}: arm {arm_name}: <joint {off_chain[0].split()[0]}> on the arm's chain "
+                f"{base} -> {tip} {' '.join(off_chain[0].split()[1:])}, which is not an independent joint of the chain"
+            )
         if not joints:
             raise ConfigError(f"{urdf}: arm {arm_name}: no moving joint between {base} and {tip}")
         if hand is not None:
@@ -122,7 +133,7 @@ def arms_of(
         for (g, state), values in srdf.states.items() if srdf else []:
             if all(j in values and len(values[j]) == 1 for j in joints) and state not in states:
                 states[state] = [values[j][0] for j in joints]
-        out.append(ArmPlan(arm_name, source, base, tip, joints, found, states))
+        out.append(ArmPlan(arm_name, source, base, tip, joints, found, states, followers))
     return out
 
 
@@ -181,9 +192,36 @@ def _fingers(tree: UrdfTree, srdf: Srdf | None, group: str | None, source: str, 
     return found
 
 
+def telescoping_pairs(tree: UrdfTree, arm: ArmPlan) -> list[tuple[str, str]]:
+    """Pairs of links that slide into each other along an arm's telescoping joints (its ``mimic``).
+
+    A telescoping arm's segments are nested tubes: Drake collides each by its convex hull, and the
+    hulls overlap as the segments slide in, so every pair among the segments (the children of a
+    driver and of the joints that follow it) and the links they slide out of (the driver's parent
+    and the links fixed to it) is one the trials must not count.
+    """
+    pairs = []
+    for driver in dict.fromkeys(d for d, _, _ in arm.mimic.values()):
+        moving = [driver, *(f for f, (d, _, _) in arm.mimic.items() if d == driver)]
+        segments = [tree.joints[j].child for j in moving]
+        housing = {tree.joints[driver].parent}
+        grown = True
+        while grown:  # the links fixed to the driver's parent, up and down
+            near = {
+                j.child if j.parent in housing else j.parent
+                for j in tree.joints.values()
+                if j.type == "fixed" and (j.parent in housing) != (j.child in housing)
+            }
+            grown = bool(near - housing - set(segments))
+            housing |= near - set(segments)
+        links = sorted(housing) + segments
+        pairs += [(a, b) for i, a in enumerate(links) for b in links[i + 1 :] if not (a in housing and b in housing)]
+    return pairs
+
+
 def weld_undriven(tree: UrdfTree, plan) -> list[str]:
     """Makes every moving joint no arm or gripper uses fixed (wheels, casters, passive joints)."""
-    used = {j for a in plan.arms for j in (*a.joints, *a.fingers)}
+    used = {j for a in plan.arms for j in (*a.joints, *a.mimic, *a.fingers)}
     welded = []
     for j in tree.joints.values():
         if j.type in MOVABLE and j.name not in used:

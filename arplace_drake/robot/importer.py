@@ -47,7 +47,7 @@ from arplace_drake.errors import ConfigError, shown
 from arplace_drake.robot import geometry
 from arplace_drake.robot.description import RobotDescription
 from arplace_drake.robot.hand import attach_hand
-from arplace_drake.robot.import_plan import arms_of, camera_link, take_base, weld_undriven
+from arplace_drake.robot.import_plan import arms_of, camera_link, take_base, telescoping_pairs, weld_undriven
 from arplace_drake.robot.loaded import make_robot
 from arplace_drake.robot.srdf import UrdfTree, parse_xml, read_srdf
 from arplace_drake.robot.urdf_copy import (
@@ -55,6 +55,7 @@ from arplace_drake.robot.urdf_copy import (
     Packages,
     add_filters,
     add_link,
+    repair_colours,
     strip_unused,
     summary_of,
     unique_materials,
@@ -153,13 +154,6 @@ def import_robot(
         )
         say(f"hand: {part.path.name} ({len(part.links)} links, {len(part.joints)} moving joints) on {part.parent_link}")
     plan.arms = arms_of(tree, semantic, arms, urdf, part)
-    for arm in plan.arms:
-        bad = [j for j in arm.joints if j in tree.mimic]
-        if bad:
-            raise ConfigError(
-                f"{urdf}: arm {arm.name}: joints {', '.join(bad)} mimic others (a telescoping chain); "
-                f"the arm's IK needs independent joints"
-            )
     bounded = [j for a in plan.arms for j in a.joints if tree.joints[j].type == "continuous"]
     for j in bounded:  # the IK samples and bounds each joint: a full turn either way of zero
         element = tree.joints[j].element
@@ -176,9 +170,24 @@ def import_robot(
     if welded:
         plan.notes.append(f"welded {len(welded)} joints no stage drives: {', '.join(welded)}")
     dropped = strip_unused(root)
+    colours = repair_colours(root)
+    if colours:
+        many = len(colours) > 1
+        plan.notes.append(
+            f"repaired {len(colours)} colour{'s' * many} that {'are' if many else 'is'} not four numbers in "
+            "[0, 1] (Drake refuses them): " + ", ".join(f"rgba {c!r}" for c in dict.fromkeys(colours))
+        )
     renamed = unique_materials(root)
     if renamed:
         plan.notes.append(f"renamed {renamed} materials defined twice with different colours (Drake refuses that)")
+    for arm in plan.arms:
+        nested = telescoping_pairs(tree, arm)
+        if nested:
+            add_filters(root, nested, f"{arm.name}_telescoping")
+            plan.notes.append(
+                f"{len(nested)} pairs of {arm.name}'s telescoping segments and the links they slide out of "
+                "became collision filters (their convex hulls overlap as the segments slide in)"
+            )
     if semantic and semantic.disabled:
         add_filters(root, semantic.disabled, "srdf")
         plan.notes.append(f"{len(semantic.disabled)} SRDF disable_collisions pairs became Drake collision filters")
@@ -268,6 +277,16 @@ def _robot_yaml(plan: Import, m, camera: str, dropped, converted: int, copied: i
             + (f" (SRDF group {arm.name})" if plan.srdf else " (--arm)")
             + ".",
             f"    joints: {_q(arm.joints)}",
+            *(
+                [
+                    "    # The URDF's <mimic> joints on the chain (a telescoping arm): follower: [driver, multiplier,",
+                    "    # offset]. The IK and the planner move the joints above; these follow.",
+                    "    mimic:",
+                    *(f"      {_q(f)}: [{_q(d)}, {m:g}, {o:g}]" for f, (d, m, o) in arm.mimic.items()),
+                ]
+                if arm.mimic
+                else []
+            ),
             f"    mount_frame: {_q(arm.mount)}",
             f"    # {arm.source} turned so that z is the approach and y the fingers' closing axis, moved",
             f"    # {a.tcp_shift * 100:.1f} cm to the pads' centre ({arm.name}_arplace_tcp is added to the copy)"

@@ -142,8 +142,11 @@ class Robot:
     def set_default_tuck(self, plant: MultibodyPlant) -> None:
         """Sets the default positions of every arm's joints to its tuck and of its fingers to open."""
         for arm in self.arms.values():
-            for joint, value in zip(arm.description.joints, arm.tuck):
+            tuck = dict(zip(arm.description.joints, arm.tuck))
+            for joint, value in tuck.items():
                 plant.GetJointByName(joint).set_default_positions([value])
+            for joint, (driver, multiplier, offset) in arm.description.mimic.items():
+                plant.GetJointByName(joint).set_default_positions([multiplier * tuck[driver] + offset])
             for joint, value in zip(arm.gripper.finger_joints, arm.gripper.positions(arm.gripper.open)):
                 plant.GetJointByName(joint).set_default_positions([value])
 
@@ -244,7 +247,9 @@ def make_robot(robot: RobotDescription) -> Robot:
         mount = _frame(plant, robot, desc.mount_frame, f"arms[{i}].mount_frame")
         tcp = _frame(plant, robot, desc.tcp_frame, f"arms[{i}].tcp_frame")
         try:
-            chain = chain_from_plant(plant, mount, tcp, desc.joints)
+            for f in desc.mimic:
+                _joint(plant, robot, f, (RevoluteJoint, PrismaticJoint), f"arms[{i}].mimic.{f}")
+            chain = chain_from_plant(plant, mount, tcp, desc.joints, desc.mimic)
         except ChainError as e:
             raise ConfigError(f"{here}: {e}") from None
         arm = Arm(desc, chain, plant.CalcRelativeTransform(ctx, base, mount).GetAsMatrix4())

@@ -29,6 +29,34 @@ from arplace_drake.robot.tcp_offset import add_tcp_frame
 log = logging.getLogger(__name__)
 
 
+@dataclasses.dataclass(frozen=True)
+class Followers:
+    """Joints that follow an arm's joints (its ``mimic``), as indices into one position vector.
+
+    An arm's configuration holds its independent joints only; wherever it is written into a
+    plant's position vector (or the PD controller's), :meth:`apply` then sets each follower to
+    ``scale * driver + shift`` from its driver's entry in the same vector.
+    """
+
+    index: np.ndarray
+    driver: np.ndarray
+    scale: np.ndarray
+    shift: np.ndarray
+
+    @classmethod
+    def of(cls, mimic: dict, index_of) -> "Followers":
+        """From a description's ``mimic`` (follower -> [driver, multiplier, offset]) and joint name -> index."""
+        rows = [(index_of(f), index_of(d), float(m), float(o)) for f, (d, m, o) in mimic.items()]
+        index, driver, scale, shift = zip(*rows) if rows else ((), (), (), ())
+        return cls(np.array(index, int), np.array(driver, int), np.array(scale, float), np.array(shift, float))
+
+    def apply(self, q: np.ndarray) -> np.ndarray:
+        """Sets the followers in ``q`` (in place) from their drivers there; returns ``q``."""
+        if len(self.index):
+            q[self.index] = q[self.driver] * self.scale + self.shift
+        return q
+
+
 @dataclasses.dataclass
 class RobotModels:
     """The robot's model instances in a plant, by model name (in the description's order)."""
@@ -98,7 +126,7 @@ def _add_base_joints(plant: MultibodyPlant, robot: RobotDescription, instances: 
         raise ConfigError(f"{where}: base.frame: the models have no frame {shown(robot.base.frame)} (or several)")
     frame = plant.GetFrameByName(robot.base.frame, frames[0])
     body = frame.body()
-    if _has_parent_joint(plant, body):
+    if _parent_joint(plant, body) is not None:
         raise ConfigError(
             f"{where}: base.add_joints: the base frame's body {body.name()} already has a joint to a parent; "
             f"add_joints is for a base with none (a planar, floating or fixed URDF root)"
@@ -115,7 +143,7 @@ def _add_base_joints(plant: MultibodyPlant, robot: RobotDescription, instances: 
 
 
 def _add_missing_actuators(plant: MultibodyPlant, robot: RobotDescription, instances: dict) -> None:
-    """Gives every joint the robot drives (base, arms, fingers) an actuator, where its file gave none.
+    """Gives every joint the robot drives (base, arms and their followers, fingers) an actuator where its file has none.
 
     A URDF as it ships often has no ``<transmission>``; Drake's PD control needs an actuator per
     driven joint. Joints the description does not name, or does not find, are left alone (the
@@ -124,7 +152,7 @@ def _add_missing_actuators(plant: MultibodyPlant, robot: RobotDescription, insta
     """
     # Before Finalize only the plant-wide actuator indices are complete (not those per instance).
     actuated = {plant.get_joint_actuator(JointActuatorIndex(i)).joint().index() for i in range(plant.num_actuators())}
-    names = [*robot.base.joints, *(j for a in robot.arms for j in (*a.joints, *a.gripper.finger_joints))]
+    names = [*robot.base.joints, *(j for a in robot.arms for j in (*a.joints, *a.mimic, *a.gripper.finger_joints))]
     for name in dict.fromkeys(names):
         found = [plant.GetJointByName(name, m) for m in instances.values() if plant.HasJointNamed(name, m)]
         if len(found) != 1 or found[0].index() in actuated or found[0].num_velocities() != 1:
@@ -135,9 +163,16 @@ def _add_missing_actuators(plant: MultibodyPlant, robot: RobotDescription, insta
         plant.AddJointActuator(f"{name}_actuator", joint, effort)
 
 
-def _has_parent_joint(plant: MultibodyPlant, body) -> bool:
-    """Is the body the child of a joint (before Finalize: else it would float)?"""
-    return any(plant.get_joint(j).child_body().index() == body.index() for j in plant.GetJointIndices())
+def _parent_joint(plant: MultibodyPlant, body):
+    """The joint whose child the body is (before Finalize), or None (it would float)."""
+    return next(
+        (
+            plant.get_joint(j)
+            for j in plant.GetJointIndices()
+            if plant.get_joint(j).child_body().index() == body.index()
+        ),
+        None,
+    )
 
 
 def _robot_parser(plant: MultibodyPlant, robot: RobotDescription):
@@ -199,11 +234,28 @@ class ArmModel:
     plant: MultibodyPlant
     mount_frame: object
     tcp_frame: object
-    # Position indices of the arm joints in q (the fingers are excluded).
+    # Position indices of the arm's independent joints in q (the fingers are excluded).
     arm_q: np.ndarray
     # With collision geometry: the diagram of the plant and its scene graph (else None).
     diagram: object = None
     scene_graph: object = None
+    # The joints that follow the arm's (its mimic couplings), in q.
+    followers: Followers = None
+
+    def inverse_kinematics(self):
+        """Drake's InverseKinematics of the plant, with joint limits and each follower held to its driver."""
+        from pydrake.multibody.inverse_kinematics import InverseKinematics
+
+        ik = InverseKinematics(self.plant, with_joint_limits=True)
+        f = self.followers
+        for i, d, m, o in zip(f.index, f.driver, f.scale, f.shift):  # q_i - m q_d = o
+            ik.get_mutable_prog().AddLinearEqualityConstraint(np.array([[1.0, -m]]), [o], ik.q()[[i, d]])
+        return ik
+
+    def positions(self, qa, q: np.ndarray) -> np.ndarray:
+        """``q`` (a full position vector, changed in place) with the arm's joints at qa, followers too."""
+        q[self.arm_q] = qa
+        return self.followers.apply(q) if self.followers is not None else q
 
 
 def _uri(file: str) -> str:
@@ -220,6 +272,7 @@ def MakeArmPlant(
     collision: bool = False,
     tcp_offset: tuple[str, list[float]] | None = None,
     directives: list | None = None,
+    mimic: dict | None = None,
 ) -> ArmModel:
     """A finalized plant holding one arm, with its arm-mount and TCP frames.
 
@@ -234,6 +287,7 @@ def MakeArmPlant(
         directives: Drake model directives adding the arm's model and those welded below it (a
             hand in its own file: :meth:`RobotDescription.arm_directives`), in place of
             ``model_url`` alone.
+        mimic: joints that follow the arm's (follower -> [driver, multiplier, offset]); None: none.
 
     Raises:
         ModelError: the file does not parse or lacks the named frames or joints.
@@ -283,15 +337,22 @@ def MakeArmPlant(
         if not plant.HasFrameNamed(name):
             raise ModelError(f"arm model {model_url} has no frame named {name!r} (the {role} frame)")
         named[role] = plant.GetFrameByName(name)
-    # A model whose root body hangs free (no joint to a parent) is welded at its mount.
+    # A model whose root body hangs free (no joint to a parent) is welded: at its mount when the
+    # mount is on the root, else the root at the origin (an imported robot's base, its mount on the
+    # mast above it); either way the mount does not float.
     mount_body = named["mount"].body()
-    if not _has_parent_joint(plant, mount_body) and mount_body.index() != plant.world_body().index():
-        plant.WeldFrames(plant.world_frame(), named["mount"])
+    root = mount_body
+    while (up := _parent_joint(plant, root)) is not None:
+        root = up.parent_body()
+    if root.index() != plant.world_body().index():
+        plant.WeldFrames(
+            plant.world_frame(), named["mount"] if root.index() == mount_body.index() else root.body_frame()
+        )
     plant.Finalize()
     if joint_names is None:
         joints = [plant.get_joint(j) for j in plant.GetJointIndices() if plant.get_joint(j).type_name() == "revolute"]
     else:
-        missing = [n for n in joint_names if not plant.HasJointNamed(n)]
+        missing = [n for n in (*joint_names, *(mimic or {})) if not plant.HasJointNamed(n)]
         if missing:
             raise ModelError(f"arm model {model_url} has no joints named {missing}")
         joints = [plant.GetJointByName(n) for n in joint_names]
@@ -302,4 +363,5 @@ def MakeArmPlant(
         arm_q=np.array([j.position_start() for j in joints]),
         diagram=builder.Build() if builder else None,
         scene_graph=scene_graph,
+        followers=Followers.of(mimic or {}, lambda n: plant.GetJointByName(n).position_start()),
     )

@@ -116,6 +116,30 @@ def unique_materials(root: ET.Element) -> int:
     return renamed
 
 
+def repair_colours(root: ET.Element) -> list[str]:
+    """Makes each ``<color rgba>`` four numbers in [0, 1] (Drake refuses the file otherwise); returns what changed.
+
+    A colour only paints a visual, so a malformed one (three numbers, five, out of range) is
+    repaired rather than refused: its first three numbers (clipped to [0, 1]; grey when fewer)
+    and an alpha of 1.
+    """
+    fixed = []
+    for color in root.iter("color"):
+        text = color.get("rgba")
+        if text is None:
+            continue
+        try:
+            values = [float(v) for v in text.split()]
+        except ValueError:
+            values = []
+        if len(values) == 4 and all(0.0 <= v <= 1.0 for v in values):
+            continue
+        rgb = [min(max(v, 0.0), 1.0) for v in values[:3]] if len(values) >= 3 else [0.5, 0.5, 0.5]
+        color.set("rgba", " ".join(f"{v:g}" for v in (*rgb, 1.0)))
+        fixed.append(text)
+    return fixed
+
+
 def summary_of(dropped: collections.Counter) -> str:
     """One line for the dropped elements ("dropped 6 <transmission>, 1 <gazebo> ...")."""
     if not dropped:

@@ -130,7 +130,12 @@ class PhysicsJudge:
             cup.SetMass(pc, task.object_mass)
         self.plant.SetFreeBodyPose(pc, cup, frames.rigid(task.X_WO(table, cup_xy)))
         self.plant.SetFreeBodySpatialVelocity(pc, cup, _zero_velocity())
-        locked = [self.plant.GetJointByName(j) for a in self.robot.description.arms if a.name != arm for j in a.joints]
+        locked = [
+            self.plant.GetJointByName(j)
+            for a in self.robot.description.arms
+            if a.name != arm
+            for j in (*a.joints, *a.mimic)
+        ]
         for j in locked:
             j.Lock(pc)
         self._simulator.Initialize()
