@@ -142,6 +142,8 @@ class CapabilityMapConfig:
             d.pop(k)
         if not d["self_collision"]:  # maps built before the option keep their hash
             d.pop("self_collision")
+        else:  # since every roll of a point is checked, not only the solver's own (those maps are wrong)
+            d["self_collision"] = "every roll"
         # The TCP's offset and the models beyond the arm's file are part of the chain, which
         # map_hash hashes from the plant.
         d.pop("tcp_parent"), d.pop("tcp_offset"), d.pop("arm_directives"), d.pop("arm_mimic")

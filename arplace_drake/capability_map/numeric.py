@@ -139,9 +139,16 @@ def numeric_bits(config: CapabilityMapConfig, layout: Layout, idx: np.ndarray, d
         )
         need = Q[ok][:, -1:] + sign * phi
         fits = np.zeros(need.shape, bool)
+        turned = np.full(need.shape, np.nan)  # the last joint's value at each roll that fits
         for m in (-2, -1, 0, 1, 2):
             shifted = need + 2 * math.pi * m
-            fits |= (shifted >= lo) & (shifted <= hi)
+            new = ~fits & (shifted >= lo) & (shifted <= hi)
+            turned[new], fits = shifted[new], fits | new
+        if clear is not None:  # the hand turned to each roll must be clear of the robot too
+            ls, ks = np.nonzero(fits)
+            q = Q[ok][ls]
+            q[:, -1] = turned[ls, ks]
+            fits[ls, ks] = clear.free(q)
         bits[v, ok] = fits
         # Rolls the first solution cannot turn to: another solution may.
         pts, ks = np.nonzero(~fits)
