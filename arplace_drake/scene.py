@@ -89,7 +89,8 @@ class SceneModels:
         arm_q, finger_q = self.arm_q, self.finger_q
         followers = self.arm_followers
         for name, arm in self.robot.arms.items():
-            q[arm_q[name]] = (arms or {}).get(name, arm.tuck)
+            turn, q[arm_q[name]] = arm.split((arms or {}).get(name, arm.tuck))
+            q[self.base_q[2]] += turn
             followers[name].apply(q)
             q[finger_q[name]] = arm.gripper.positions(arm.gripper.open if fingers is None else fingers)
         return q
@@ -230,7 +231,8 @@ def MakeCollisionChecker(
 class SceneChecker:
     """Collision checks of robot configurations in a scene whose cup slides on the table.
 
-    A configuration is the base pose, optionally one arm's joints (the other arms tucked)
+    A configuration is the base pose, optionally one arm's configuration (the other arms tucked;
+    an arm that turns the base turns it from the pose given)
     and the cup's position on the table top; the cup is left out (moved far away) when
     no position is given.
 
@@ -255,7 +257,8 @@ class SceneChecker:
         q = self._q0.copy()
         q[self._base_q] = base
         if arm_q is not None:
-            q[self._arm_q[arm]] = arm_q
+            turn, q[self._arm_q[arm]] = self.robot.arms[arm].split(arm_q)
+            q[self._base_q[2]] += turn
             self._followers[arm].apply(q)
         q[self._cup_q] = cup_xy if cup_xy is not None else self.CUP_AWAY
         return q
@@ -268,6 +271,8 @@ class SceneChecker:
         """Is the straight segment between two configurations collision free (Drake's edge step)?"""
         return bool(self.checker.CheckEdgeCollisionFree(q0, q1))
 
-    def arm_of(self, q, arm: str) -> np.ndarray:
-        """An arm's joints in checker positions q."""
-        return q[self._arm_q[arm]]
+    def without_cup(self, q) -> np.ndarray:
+        """Checker positions q with the cup moved away."""
+        q = np.array(q, float)
+        q[self._cup_q] = self.CUP_AWAY
+        return q

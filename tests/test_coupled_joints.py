@@ -144,47 +144,81 @@ def test_the_stretch_imports_with_its_telescoping_arm_coupled(stretch):
     assert "repaired 1 colour that is not four numbers" in text
     assert "dropped the collision geometry of grasp_center_link" in text
     assert "pairs of stretch4_arm's telescoping segments" in text
-    # Drake's kinematics of the whole robot, the followers set by hand, against the arm's chain.
+
+
+def test_the_stretchs_arm_turns_its_base_as_drake_turns_it(stretch):
+    """Five joints of its own: the base's turn is the arm's first variable, relative to the goal's heading."""
+    robot = load_robot(stretch)
+    d = robot.description
+    assert d.arms[0].turn_base and "turn_base: true" in stretch.read_text()
+    limb = robot.arms[d.arms[0].name]
+    assert limb.turns_base and limb.dof == 6 and list(limb.tuck) == [0.0, 0.5, 0.065, 0.0, 0.0, 0.0]
+    assert (limb.lower[0], limb.upper[0]) == (-np.pi, np.pi)
+    np.testing.assert_allclose(limb.X_BA, np.eye(4), atol=1e-12)  # the chain starts in the base frame
     from arplace_drake.robot.plant import AddRobot
 
-    limb = robot.arms[arm.name]
     plant = MultibodyPlant(0.0)
-    AddRobot(plant, robot.description)
+    AddRobot(plant, d)
     plant.Finalize()
     ctx = plant.CreateDefaultContext()
-    A, T = plant.GetFrameByName(arm.mount_frame), plant.GetFrameByName(arm.tcp_frame)
-    for q in np.random.default_rng(1).uniform(limb.lower, limb.upper, (30, limb.dof)):
+    theta = plant.GetJointByName(d.base.joints[2])
+    F, T = theta.frame_on_parent(), plant.GetFrameByName(d.arms[0].tcp_frame)
+    for q in np.random.default_rng(2).uniform(limb.lower, limb.upper, (20, limb.dof)):
         full = plant.GetPositions(ctx).copy()
-        for name, v in zip(arm.joints, q):
+        full[theta.position_start()] = q[0]
+        for name, v in zip(d.arms[0].joints, q[1:]):
             full[plant.GetJointByName(name).position_start()] = v
         for k in (2, 3, 4):
-            full[plant.GetJointByName(f"arm_l{k}_joint").position_start()] = q[1]
+            full[plant.GetJointByName(f"arm_l{k}_joint").position_start()] = q[2]
         plant.SetPositions(ctx, full)
-        np.testing.assert_allclose(limb.fk(q), plant.CalcRelativeTransform(ctx, A, T).GetAsMatrix4(), atol=1e-9)
+        np.testing.assert_allclose(limb.fk(q), plant.CalcRelativeTransform(ctx, F, T).GetAsMatrix4(), atol=1e-9)
 
 
-def test_the_stretch_lifts_the_cup_in_a_kinematic_and_a_contact_simulation_trial(stretch):
-    """From where its arm's line runs through the cup, the base turned square to the table.
+def test_the_stretch_lifts_the_cup_facing_it_turning_as_it_reaches(stretch):
+    """From goals that face the cup, kinematic and contact-simulation trials lift it.
 
-    The arm reaches along the base's x, 8.7 cm to the right of the base's centre (its mast is
-    off-centre), and the cup's grasp approaches square to the table's edge: so the base stands
-    8.7 cm to the left of the cup and turns 0.124 rad (atan(0.0874 / 0.7)) off facing it.
+    Without the turn its arm (8.7 cm right of the base's centre, along the base's x) meets the
+    cup's one grasp only from base positions on one line (tested: the goal (0, -0.9) is
+    ``unreachable`` with the arm's own five joints).
     """
+    import dataclasses
+
     from arplace_drake.trials import TrialRunner, TrialSpec
 
     robot = load_robot(stretch)
     runner = TrialRunner(robot=robot)
-    spec = dict(
-        cup_true=[0.0, -0.2],
-        base_goal=[-0.0874, -0.9],
-        heading_offset=0.1243,
-        arm="stretch4_arm",
-        robot=robot.spec_robot,
-    )
-    kinematic = runner.run(TrialSpec(**spec))
-    assert kinematic.outcome.value == "success", kinematic.detail
-    physics = runner.run(TrialSpec(**spec, judge="physics"))
+    for goal in ([0.0, -0.9], [-0.15, -0.95], [0.2, -1.0]):
+        spec = TrialSpec(cup_true=[0.0, -0.2], base_goal=goal, arm="stretch4_arm", robot=robot.spec_robot)
+        kinematic = runner.run(spec)
+        assert kinematic.outcome.value == "success", (goal, kinematic.detail)
+        turn = np.asarray(kinematic.arm_path)[:, 0]
+        assert turn[0] == 0.0 and abs(turn[-1]) > 0.01  # from the tuck, it turned to reach
+    physics = runner.run(dataclasses.replace(spec, judge="physics"))
     assert physics.outcome.value == "success", physics.detail  # the PD-driven followers extend the arm
+    # The same robot with the base's turn taken away: its own five joints do not reach from there.
+    still = stretch.parent / "still.yaml"
+    still.write_text(stretch.read_text().replace("turn_base: true", "turn_base: false"))
+    robot = load_robot(still)
+    assert not robot.arms["stretch4_arm"].turns_base
+    spec = TrialSpec(cup_true=[0.0, -0.2], base_goal=[0.0, -0.9], arm="stretch4_arm", robot=robot.spec_robot)
+    assert TrialRunner(robot=robot).run(spec).outcome.value == "unreachable"
+
+
+def test_the_stretchs_map_turns_its_base_and_agrees_with_drakes_ik(stretch, tmp_path):
+    """A coarse map (20 cm, 24 points, 4 rolls) against Drake's IK with the turn as a joint of its plant."""
+    from arplace_drake.capability_map import build_or_load, compare_with_ik_oracle, config_for_arm
+
+    robot = load_robot(stretch)
+    config = config_for_arm(robot, voxel_size=0.2, n_points=24, n_rolls=4)
+    assert config.mount_frame == "world" and config.arm_joints[0] == robot.description.base.joints[2]
+    cmap = build_or_load(tmp_path / "map.npz", config, quiet=True, workers=1)
+    assert cmap.info()["d_max"] >= 50  # the arm alone: about 2 % (its reachable frames are a measure-zero set)
+    rng = np.random.default_rng(0)
+    kept = np.argwhere(cmap._bits())
+    rows = kept[rng.choice(len(kept), 12, replace=False)]
+    poses = np.array([cmap._layout.frames(np.array([v]))[0, p, k] for v, p, k in rows])
+    here = compare_with_ik_oracle(cmap, poses=poses, interpolate=False, restarts=30, workers=1)
+    assert here["pose"]["fp"] <= 1, here
 
 
 def test_a_bad_mimic_in_a_description_is_refused_naming_the_field(stretch, tmp_path):
@@ -195,3 +229,24 @@ def test_a_bad_mimic_in_a_description_is_refused_naming_the_field(stretch, tmp_p
     bad.write_text(text)
     with pytest.raises(ConfigError, match=r"arms\[0\]\.mimic\.arm_l3_joint must be \[driver, multiplier, offset\]"):
         load_robot(bad)
+
+
+def test_a_recording_of_the_stretch_slides_its_segments_together(stretch, tmp_path):
+    """The page's tracks: each telescoping segment slides out of the one before by the same amount."""
+    from support import recorded_commands
+
+    from arplace_drake.cli import main
+
+    html = tmp_path / "trial.html"
+    assert main(["trial", "--robot", str(stretch), "--goal", "0.2", "-1.0", "--show", str(html)]) == 0
+    (animation,) = [c for c in recorded_commands(html.read_text()) if c.get("type") == "set_animation"]
+    at = {
+        clip["path"].rsplit("/", 1)[1]: np.array([k["value"] for k in track["keys"]], float)
+        for clip in animation["animations"]
+        for track in clip["clip"]["tracks"]
+        if track["name"] == ".position"
+    }
+    gaps = [np.linalg.norm(at[f"arm_l{k + 1}_link"] - at[f"arm_l{k}_link"], axis=1) for k in (1, 2, 3)]
+    assert np.ptp(gaps[0]) > 0.03  # the reach extends the arm
+    np.testing.assert_allclose(gaps[1], gaps[0], atol=1e-3)
+    np.testing.assert_allclose(gaps[2], gaps[0], atol=1e-3)

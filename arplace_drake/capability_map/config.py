@@ -56,6 +56,10 @@ class CapabilityMapConfig:
     # Joints on the chain that follow one of arm_joints: follower -> [driver, multiplier, offset]
     # (a robot description's arms[i].mimic).
     arm_mimic: dict[str, list[typing.Any]] = dataclasses.field(default_factory=dict)
+    # An arm that turns its base (a description's arms[i].turn_base): the model's root turns about
+    # this frame's z axis by a revolute joint named arm_joints[0], and the map is in the world frame
+    # (the base frame at no turn); "": the model is welded at its mount.
+    turn_frame: str = ""
     # A TCP frame the map adds to the model (a robot description's tcp_offset): tcp_frame fixed to
     # the model's frame tcp_parent at tcp_offset (x, y, z m, roll, pitch, yaw rad); "": the model has it.
     tcp_parent: str = ""
@@ -110,6 +114,8 @@ class CapabilityMapConfig:
             raise ConfigError(
                 f"tcp_offset must be six numbers (x, y, z, roll, pitch, yaw), not {shown(self.tcp_offset)}"
             )
+        if self.turn_frame and (not self.arm_joints or self.backend == "analytic"):
+            raise ConfigError("turn_frame needs arm_joints (the turn's joint first) and the numeric or drake backend")
         if self.backend not in BACKENDS:
             raise ConfigError(f"backend must be one of {', '.join(BACKENDS)}, not {shown(self.backend)}")
         if self.drake_restarts < 0 or not self.drake_tolerance > 0 or not 0 < self.drake_seed_fraction <= 1:
@@ -147,6 +153,8 @@ class CapabilityMapConfig:
         # The TCP's offset and the models beyond the arm's file are part of the chain, which
         # map_hash hashes from the plant.
         d.pop("tcp_parent"), d.pop("tcp_offset"), d.pop("arm_directives"), d.pop("arm_mimic")
+        if not d["turn_frame"]:  # maps built before the option keep their hash
+            d.pop("turn_frame")
         return d
 
 
@@ -241,9 +249,10 @@ def config_for_arm(robot, arm: str = "", **fields) -> CapabilityMapConfig:
         **{
             "backend": "numeric",
             "arm_model": d.model_url(model),
-            "mount_frame": a.description.mount_frame,
+            "mount_frame": "world" if a.turns_base else a.description.mount_frame,
             "tcp_frame": a.description.tcp_frame,
-            "arm_joints": list(a.description.joints),
+            "arm_joints": [d.base.joints[2]] * a.turns_base + list(a.description.joints),
+            "turn_frame": d.base.frame if a.turns_base else "",
             "arm_mimic": dict(a.description.mimic),
             "tcp_parent": a.description.tcp_offset.frame,
             "tcp_offset": a.description.tcp_offset.numbers() if a.description.tcp_offset.frame else [],

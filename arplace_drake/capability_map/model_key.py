@@ -41,6 +41,7 @@ def arm_plant(config, *, collision: bool = False, model=None):
         tcp_offset=(config.tcp_parent, list(config.tcp_offset)) if config.tcp_parent else None,
         directives=list(config.arm_directives) or None,
         mimic=dict(config.arm_mimic) or None,
+        turn=(config.arm_joints[0], config.turn_frame) if config.turn_frame else None,
     )
 
 
@@ -52,6 +53,7 @@ def arm_key(config) -> str:
         "tcp_frame",
         "arm_joints",
         "arm_mimic",
+        "turn_frame",
         "tcp_parent",
         "tcp_offset",
         "arm_directives",

@@ -1,5 +1,9 @@
 """One arm of a loaded robot: where it is mounted, its limits, and its kinematics.
 
+An arm with ``turn_base`` (fewer than six joints of its own) reaches with the base's turn in place
+as its first variable: its chain starts in the frame the base turns in, and a configuration is
+(turn, joints), the turn relative to the goal's heading (:meth:`Arm.split`).
+
 Forward and inverse kinematics go through the closed form for the project's PowerCube arm
 (``ik: closed_form``; checked against the model's chain when the robot loads) and through the
 batched numeric solver of :mod:`arplace_drake.ik` otherwise. Both serve the trial runner the
@@ -48,15 +52,25 @@ class Arm:
             self.upper = np.asarray(kinematics.POWERCUBE_ARM.upper, float)
         else:
             self.lower, self.upper = chain.lower.copy(), chain.upper.copy()
+        self.turns_base = description.turn_base
         self.tuck = np.asarray(description.tuck, float)
+        if self.turns_base:  # the first variable: the base's turn from the goal's heading, within a half turn
+            self.tuck = np.concatenate([[0.0], self.tuck])
+            self.lower[0], self.upper[0] = -np.pi, np.pi
+            chain.lower, chain.upper = self.lower.copy(), self.upper.copy()
         self.speed = description.speed
         self.gripper = description.gripper
         self._numeric = None
 
     @property
     def dof(self) -> int:
-        """The arm's joints."""
+        """The arm's variables: its joints (and first the base's turn, with ``turns_base``)."""
         return self.chain.n
+
+    def split(self, q) -> tuple[float, np.ndarray]:
+        """(the base's turn from the goal's heading, the arm's joints) of a configuration (dof,)."""
+        q = np.asarray(q, float)
+        return (float(q[0]), q[1:]) if self.turns_base else (0.0, q)
 
     @property
     def numeric(self) -> NumericIk:

@@ -124,6 +124,7 @@ def AddRobotPdControl(builder: DiagramBuilder, plant, models) -> RobotPd:
             "base": [starts.index(int(i)) for i in models.base_q],
             "arm": [starts.index(int(i)) for i in models.arm_q[arm]],
             "fingers": [starts.index(int(i)) for i in models.finger_q[arm]],
+            "turns_base": robot.arms[arm].turns_base,
             "followers": Followers(
                 *(
                     np.array([starts.index(int(i)) for i in f], int)
@@ -141,6 +142,9 @@ def AddRobotPdControl(builder: DiagramBuilder, plant, models) -> RobotPd:
 def _robot_q(q_default, local, base, qa, fingers):
     q = q_default.copy()
     q[local["base"]] = base
+    if local["turns_base"]:  # the arm's first variable turns the base from its pose
+        q[local["base"][2]] += qa[0]
+        qa = qa[1:]
     q[local["arm"]] = qa
     q[local["fingers"]] = fingers
     return local["followers"].apply(q)

@@ -141,6 +141,10 @@ class ArmDescription:
     # Joints on the arm's chain that follow one of ``joints`` (a telescoping arm's segments, URDF's
     # <mimic>): follower -> [driver, multiplier, offset], the follower at multiplier * driver + offset.
     mimic: dict[str, list[typing.Any]] = dataclasses.field(default_factory=dict)
+    # The base turns in place as part of the reach: its heading, relative to the goal's, is the
+    # IK's and the planner's first variable (for an arm of fewer than six joints, which cannot put
+    # its TCP at an arbitrary frame alone; arplace robot import sets it for such arms).
+    turn_base: bool = False
     mount_frame: str = ""
     # The TCP frame: a frame of the arm's model, or (with tcp_offset) the name of the one added.
     tcp_frame: str = ""
@@ -209,8 +213,9 @@ class RobotDescription:
         for a in d["arms"]:
             if not a["tcp_offset"]["frame"]:
                 a.pop("tcp_offset")
-            if not a["mimic"]:
-                a.pop("mimic")
+            for field in ("mimic", "turn_base"):
+                if not a[field]:
+                    a.pop(field)
             for field in ("finger_signs", "jaw_half_width"):
                 if not a["gripper"][field]:
                     a["gripper"].pop(field)

@@ -287,6 +287,15 @@ def _robot_yaml(plan: Import, m, camera: str, dropped, converted: int, copied: i
                 if arm.mimic
                 else []
             ),
+            *(
+                [
+                    f"    # {len(arm.joints)} joints cannot put the TCP at any frame alone: the base turns in place as",
+                    "    # part of each reach (its turn is the IK's first variable).",
+                    "    turn_base: true",
+                ]
+                if len(arm.joints) < 6
+                else []
+            ),
             f"    mount_frame: {_q(arm.mount)}",
             f"    # {arm.source} turned so that z is the approach and y the fingers' closing axis, moved",
             f"    # {a.tcp_shift * 100:.1f} cm to the pads' centre ({arm.name}_arplace_tcp is added to the copy)"

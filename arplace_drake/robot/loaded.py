@@ -194,6 +194,23 @@ def _frame(plant, robot: RobotDescription, name: str, field: str):
     return plant.GetFrameByName(name)
 
 
+def _turn_frame(plant, robot: RobotDescription, ctx, base, where: str):
+    """The frame the base turns in (its heading joint's parent frame), for an arm with ``turn_base``.
+
+    The joint must turn the base frame about its own vertical axis, so that the capability map
+    (built in the base frame) and the arm's chain (from this frame) are one frame at no turn.
+    """
+    joint = plant.GetJointByName(robot.base.joints[2])
+    F = joint.frame_on_parent()
+    X_BF = plant.CalcRelativeTransform(ctx, base, F).GetAsMatrix4()
+    if not np.allclose(X_BF, np.eye(4), atol=1e-9) or not np.allclose(joint.revolute_axis(), [0.0, 0.0, 1.0]):
+        raise ConfigError(
+            f"{where}.turn_base: the base's heading joint {joint.name()} must turn the base frame "
+            f"{robot.base.frame} about its own z axis (its parent frame at the base frame when it is at 0)"
+        )
+    return F
+
+
 def _check_closed_form(arm: Arm, where: str) -> None:
     """The closed form must be this arm's: equal forward kinematics on random configurations."""
     q = np.random.default_rng(0).uniform(arm.lower, arm.upper, (200, arm.dof)) if arm.dof == 6 else None
@@ -246,10 +263,13 @@ def make_robot(robot: RobotDescription) -> Robot:
             )
         mount = _frame(plant, robot, desc.mount_frame, f"arms[{i}].mount_frame")
         tcp = _frame(plant, robot, desc.tcp_frame, f"arms[{i}].tcp_frame")
+        joints = tuple(desc.joints)
+        if desc.turn_base:  # the chain starts below the base's turn, which is its first joint
+            mount, joints = _turn_frame(plant, robot, ctx, base, here), (robot.base.joints[2], *joints)
         try:
             for f in desc.mimic:
                 _joint(plant, robot, f, (RevoluteJoint, PrismaticJoint), f"arms[{i}].mimic.{f}")
-            chain = chain_from_plant(plant, mount, tcp, desc.joints, desc.mimic)
+            chain = chain_from_plant(plant, mount, tcp, joints, desc.mimic)
         except ChainError as e:
             raise ConfigError(f"{here}: {e}") from None
         arm = Arm(desc, chain, plant.CalcRelativeTransform(ctx, base, mount).GetAsMatrix4())

@@ -273,6 +273,7 @@ def MakeArmPlant(
     tcp_offset: tuple[str, list[float]] | None = None,
     directives: list | None = None,
     mimic: dict | None = None,
+    turn: tuple[str, str] | None = None,
 ) -> ArmModel:
     """A finalized plant holding one arm, with its arm-mount and TCP frames.
 
@@ -288,6 +289,9 @@ def MakeArmPlant(
             hand in its own file: :meth:`RobotDescription.arm_directives`), in place of
             ``model_url`` alone.
         mimic: joints that follow the arm's (follower -> [driver, multiplier, offset]); None: none.
+        turn: (joint name, frame name): the model's root turns about that frame's z axis, by a
+            revolute joint of that name from the world (an arm that turns its base; its mount
+            frame is then ``world``); None: the root is welded.
 
     Raises:
         ModelError: the file does not parse or lacks the named frames or joints.
@@ -333,7 +337,7 @@ def MakeArmPlant(
         except ConfigError as e:
             raise ModelError(str(e)) from None
     named = {}
-    for role, name in (("mount", mount_frame), ("tcp", tcp_frame)):
+    for role, name in (("mount", mount_frame), ("tcp", tcp_frame), *((("turn", turn[1]),) if turn else ())):
         if not plant.HasFrameNamed(name):
             raise ModelError(f"arm model {model_url} has no frame named {name!r} (the {role} frame)")
         named[role] = plant.GetFrameByName(name)
@@ -341,10 +345,15 @@ def MakeArmPlant(
     # mount is on the root, else the root at the origin (an imported robot's base, its mount on the
     # mast above it); either way the mount does not float.
     mount_body = named["mount"].body()
-    root = mount_body
+    root = (plant.GetFrameByName(turn[1]) if turn else named["mount"]).body()
     while (up := _parent_joint(plant, root)) is not None:
         root = up.parent_body()
-    if root.index() != plant.world_body().index():
+    if turn:
+        frame = plant.GetFrameByName(turn[1])
+        if root.index() != frame.body().index() or not frame.GetFixedPoseInBodyFrame().IsExactlyIdentity():
+            raise ModelError(f"arm model {model_url}: the turn frame {turn[1]} is not its root body's own frame")
+        plant.AddJoint(RevoluteJoint(turn[0], plant.world_frame(), frame, [0.0, 0.0, 1.0], -np.pi, np.pi))
+    elif root.index() != plant.world_body().index():
         plant.WeldFrames(
             plant.world_frame(), named["mount"] if root.index() == mount_body.index() else root.body_frame()
         )

@@ -61,7 +61,7 @@ class KinematicJudge:
         for i, (a, b) in enumerate(zip(qs, qs[1:])):
             if not check.edge_free(a, b):
                 # Did the arm hit the cup, or something else?
-                a0, b0 = check.q(base, arm, check.arm_of(a, arm)), check.q(base, arm, check.arm_of(b, arm))
+                a0, b0 = check.without_cup(a), check.without_cup(b)
                 if not check.edge_free(a0, b0):
                     return (
                         Outcome.COLLISION,
