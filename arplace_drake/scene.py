@@ -24,7 +24,7 @@ from pydrake.systems.framework import DiagramBuilder
 from arplace_drake import frames
 from arplace_drake.packages import MakeParser, ModelError
 from arplace_drake.robot import AddRobot, Robot, RobotModels, load_robot
-from arplace_drake.robot.plant import Followers
+from arplace_drake.robot.plant import ArmSlots
 from arplace_drake.scenario import ArplaceScenario
 from arplace_drake.task import Task, load_task
 from arplace_drake.task.geometry import add_model, model_frame
@@ -57,10 +57,14 @@ class SceneModels:
         """Indices in q of each arm's joints, by arm name."""
         return {a.name: np.array([self._q_index(j) for j in a.joints]) for a in self.robot.description.arms}
 
-    @property
-    def arm_followers(self) -> dict:
-        """Each arm's joints that follow its joints (its ``mimic``), as indices in q, by arm name."""
-        return {a.name: Followers.of(a.mimic, self._q_index) for a in self.robot.description.arms}
+    def arm_slots(self, index_of=None) -> dict:
+        """Where each arm's configuration goes (:class:`ArmSlots`), by arm name: in q, or by ``index_of``.
+
+        ``index_of`` maps a joint's name to its place in another vector (the PD controller's).
+        """
+        index_of = index_of or self._q_index
+        d = self.robot.description
+        return {a.name: ArmSlots.of(a, d.base.joints, index_of) for a in d.arms}
 
     @property
     def cup_q(self) -> np.ndarray:
@@ -86,12 +90,9 @@ class SceneModels:
         """
         q = self.plant.GetDefaultPositions().copy()
         q[self.base_q] = base
-        arm_q, finger_q = self.arm_q, self.finger_q
-        followers = self.arm_followers
+        slots, finger_q = self.arm_slots(), self.finger_q
         for name, arm in self.robot.arms.items():
-            turn, q[arm_q[name]] = arm.split((arms or {}).get(name, arm.tuck))
-            q[self.base_q[2]] += turn
-            followers[name].apply(q)
+            slots[name].write(q, (arms or {}).get(name, arm.tuck))
             q[finger_q[name]] = arm.gripper.positions(arm.gripper.open if fingers is None else fingers)
         return q
 
@@ -249,17 +250,14 @@ class SceneChecker:
         self.checker, self.models = MakeCollisionChecker(scenario, robot=robot, cup="slide", task=task)
         self.robot = self.models.robot
         self._q0 = self.models.robot_positions()
-        self._base_q, self._arm_q, self._cup_q = self.models.base_q, self.models.arm_q, self.models.cup_q
-        self._followers = self.models.arm_followers
+        self._base_q, self._cup_q, self._slots = self.models.base_q, self.models.cup_q, self.models.arm_slots()
 
     def q(self, base, arm: str = "", arm_q=None, cup_xy=None) -> np.ndarray:
         """Checker positions: base, one arm (others tucked), the cup (far away when None)."""
         q = self._q0.copy()
         q[self._base_q] = base
         if arm_q is not None:
-            turn, q[self._arm_q[arm]] = self.robot.arms[arm].split(arm_q)
-            q[self._base_q[2]] += turn
-            self._followers[arm].apply(q)
+            self._slots[arm].write(q, arm_q)
         q[self._cup_q] = cup_xy if cup_xy is not None else self.CUP_AWAY
         return q
 

@@ -16,7 +16,6 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import MatrixGain, PassThrough
 
 from arplace_drake.packages import ModelError
-from arplace_drake.robot.plant import Followers
 
 # PD gains per joint kind: arm joints, fingers, base translation and heading
 # (N m/rad, N m s/rad; N/m, N s/m).
@@ -46,7 +45,8 @@ class RobotPd:
     n: int
     # Their default positions (the scene's start: tucked arms, open grippers).
     q_default: np.ndarray
-    # Per arm, where its base, arm and finger joints sit in that vector.
+    # Per arm, where its base and finger joints sit in that vector, and its configuration's slots
+    # ("arm": an ArmSlots).
     local: dict
 
 
@@ -108,31 +108,23 @@ def AddRobotPdControl(builder: DiagramBuilder, plant, models) -> RobotPd:
         cut = builder.AddNamedSystem(f"desired_state_of_{plant.GetModelInstanceName(m)}", MatrixGain(D))
         builder.Connect(desired.get_output_port(), cut.get_input_port())
         builder.Connect(cut.get_output_port(), plant.get_desired_state_input_port(m))
-    followers = models.arm_followers
+    slots = models.arm_slots()
     for what, idx in (
         ("base", models.base_q),
         *((f"arm {a}", q) for a, q in models.arm_q.items()),
-        *((f"arm {a}'s following (mimic)", f.index) for a, f in followers.items()),
+        *((f"arm {a}'s following (mimic)", f.followers.index) for a, f in slots.items()),
         *((f"fingers of arm {a}", q) for a, q in models.finger_q.items()),
     ):
         if not {int(i) for i in idx} <= actuated:
             raise ModelError(
                 f"robot {robot.name}: the {what} joints need actuators (a <transmission> in URDF) for PD control"
             )
+    local_slots = models.arm_slots(lambda name: starts.index(plant.GetJointByName(name).position_start()))
     local = {
         arm: {
             "base": [starts.index(int(i)) for i in models.base_q],
-            "arm": [starts.index(int(i)) for i in models.arm_q[arm]],
+            "arm": local_slots[arm],
             "fingers": [starts.index(int(i)) for i in models.finger_q[arm]],
-            "turns_base": robot.arms[arm].turns_base,
-            "followers": Followers(
-                *(
-                    np.array([starts.index(int(i)) for i in f], int)
-                    for f in (followers[arm].index, followers[arm].driver)
-                ),
-                followers[arm].scale,
-                followers[arm].shift,
-            ),
         }
         for arm in models.arm_q
     }
@@ -142,12 +134,9 @@ def AddRobotPdControl(builder: DiagramBuilder, plant, models) -> RobotPd:
 def _robot_q(q_default, local, base, qa, fingers):
     q = q_default.copy()
     q[local["base"]] = base
-    if local["turns_base"]:  # the arm's first variable turns the base from its pose
-        q[local["base"][2]] += qa[0]
-        qa = qa[1:]
-    q[local["arm"]] = qa
+    local["arm"].write(q, qa)
     q[local["fingers"]] = fingers
-    return local["followers"].apply(q)
+    return q
 
 
 def drive_knots(robot, arm: str, local: dict, q_default: np.ndarray, base_path, q_arm) -> tuple[np.ndarray, np.ndarray]:

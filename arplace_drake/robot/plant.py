@@ -57,6 +57,39 @@ class Followers:
         return q
 
 
+@dataclasses.dataclass(frozen=True)
+class ArmSlots:
+    """Where one arm's configuration goes in a position vector (a plant's, or the PD controller's).
+
+    A configuration is the arm's joints, and first, for an arm that turns the base
+    (``turn_base``), the base's turn from its pose: :meth:`write` adds that to the base's heading,
+    sets the joints and then the joints that follow them.
+    """
+
+    joints: np.ndarray
+    followers: Followers
+    # The base's heading in the vector, for an arm that turns the base (else None).
+    heading: int | None = None
+
+    @classmethod
+    def of(cls, arm, base_joints, index_of) -> "ArmSlots":
+        """An arm's (an :class:`ArmDescription`) slots, from joint name -> index."""
+        return cls(
+            np.array([index_of(j) for j in arm.joints], int),
+            Followers.of(arm.mimic, index_of),
+            index_of(base_joints[2]) if arm.turn_base else None,
+        )
+
+    def write(self, q: np.ndarray, qa) -> np.ndarray:
+        """Writes configuration ``qa`` into ``q`` (in place; the base's pose already there); returns ``q``."""
+        qa = np.asarray(qa, float)
+        if self.heading is not None:
+            q[self.heading] += qa[0]
+            qa = qa[1:]
+        q[self.joints] = qa
+        return self.followers.apply(q)
+
+
 @dataclasses.dataclass
 class RobotModels:
     """The robot's model instances in a plant, by model name (in the description's order)."""
