@@ -435,3 +435,27 @@ def test_a_hand_in_its_own_file_is_part_of_the_arm_the_map_sees(tmp_path):
     built, built_ref = build(cfg, workers=1), build(cfg_ref, workers=1)
     assert built.reachability_index.max() > 50
     assert np.array_equal(built.reachability_index, built_ref.reachability_index)
+
+
+def test_a_description_sets_its_maps_resolution_and_a_bad_setting_is_refused_at_load(tmp_path):
+    """``capability_map:`` reaches every map config of the robot; flags still override it."""
+    from support import make_robot
+
+    from arplace_drake.capability_map import config_for_arm
+
+    path = make_robot(tmp_path / "r", yaml_edit=lambda t: t + "capability_map: {voxel_size: 0.1, n_points: 60}\n")
+    robot = load_robot(path)
+    config = config_for_arm(robot)
+    assert (config.voxel_size, config.n_points, config.n_rolls) == (0.1, 60, 12)
+    assert config_for_arm(robot, voxel_size=0.2).voxel_size == 0.2
+    # Without the setting the description's hash is what it was (its stored trials keep their ids).
+    plain = load_robot(make_robot(tmp_path / "plain"))
+    empty = load_robot(make_robot(tmp_path / "empty", yaml_edit=lambda t: t + "capability_map: {}\n"))
+    assert empty.description.key() == plain.description.key() != robot.description.key()
+    for setting, said in (
+        ("{arm_model: other.urdf}", "capability_map.arm_model: not a setting a robot's map takes"),
+        ("{n_points: 0}", "capability_map: n_points must be from 1"),
+    ):
+        bad = make_robot(tmp_path / f"bad{len(said)}", yaml_edit=lambda t, s=setting: t + f"capability_map: {s}\n")
+        with pytest.raises(ConfigError, match=re.escape(said)):
+            load_robot(bad)

@@ -237,13 +237,14 @@ def config_for_arm(robot, arm: str = "", **fields) -> CapabilityMapConfig:
     """The map config of a robot's arm (a :class:`arplace_drake.robot.Robot`; the first arm by default).
 
     The PowerCube arm's closed form gets the defaults; any other arm the numeric backend on its
-    own model file, frames and joints, from the robot's description. ``fields`` override the rest
-    (voxel size, points, rolls, ...).
+    own model file, frames and joints, from the robot's description, whose ``capability_map``
+    settings apply to both; ``fields`` override them (voxel size, points, rolls, ...).
     """
     a = robot.arm(robot.default_arm(arm))
+    d = robot.description
+    fields = {**d.capability_map, **fields}
     if a.closed_form:
         return CapabilityMapConfig(**fields)
-    d = robot.description
     model = next(m for m in d.model_files() if m.name == a.description.model)
     return CapabilityMapConfig(
         **{

@@ -94,6 +94,10 @@ class BaseDescription:
     add_joints: bool = False
 
 
+# The capability-map settings a description may give besides numeric_* and drake_* (capability_map:).
+MAP_FIELDS = ("voxel_size", "n_points", "n_rolls", "extent", "random_seed")
+
+
 @dataclasses.dataclass
 class GripperDescription:
     """A parallel-jaw gripper."""
@@ -192,6 +196,10 @@ class RobotDescription:
     # The capability map rejects IK solutions in which the arm's model collides with itself
     # (arplace robot import turns it on; its map then takes longer to build).
     self_collision: bool = False
+    # Settings of this robot's capability maps, for every command that builds one (fields of
+    # CapabilityMapConfig: voxel_size, n_points, n_rolls, extent, numeric_*, drake_*); empty: the
+    # defaults (5 cm, 200 points, 12 rolls). A command's own flags override them.
+    capability_map: dict[str, typing.Any] = dataclasses.field(default_factory=dict)
     # The exploration rectangle of Table I; empty: from the arm's reach (exploration_box).
     exploration: Rectangle = dataclasses.field(default_factory=Rectangle)
     # Where the description was read from (set by load_robot; a package:// URL for built-ins).
@@ -205,7 +213,7 @@ class RobotDescription:
         d.pop("source"), d.pop("folder")
         # Fields added since user robots' trials were first stored count only when set, so
         # that those robots keep their hash (and their stored trials).
-        for field in ("self_collision", "package_xmls"):
+        for field in ("self_collision", "package_xmls", "capability_map"):
             if not d[field]:
                 d.pop(field)
         if not d["base"]["add_joints"]:
@@ -392,6 +400,12 @@ class RobotDescription:
                 _check_range(f"{here}.gripper.jaw_half_width", g.jaw_half_width, 1e-3, 0.5, "m")
             if not g.open > g.closed:
                 raise ConfigError(f"{here}.gripper: open ({g.open:g}) must be more than closed ({g.closed:g})")
+        bad = [k for k in self.capability_map if k not in MAP_FIELDS and not k.startswith(("numeric_", "drake_"))]
+        if bad:
+            raise ConfigError(
+                f"capability_map.{bad[0]}: not a setting a robot's map takes (those: "
+                f"{', '.join(MAP_FIELDS)}, numeric_*, drake_*; the arm's model, frames and joints come from arms)"
+            )
         ex = self.exploration
         if (ex.lower or ex.upper) and not (
             len(ex.lower) == len(ex.upper) == 2
