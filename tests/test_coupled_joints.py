@@ -144,6 +144,10 @@ def test_the_stretch_imports_with_its_telescoping_arm_coupled(stretch):
     assert "repaired 1 colour that is not four numbers" in text
     assert "dropped the collision geometry of grasp_center_link" in text
     assert "pairs of stretch4_arm's telescoping segments" in text
+    # Two OBJ meshes name a material library the wheel does not ship: the copies do not.
+    assert "2 OBJ meshes name a material library that is not there" in text
+    (obj,) = stretch.parent.glob("meshes/**/base_link.obj")
+    assert "mtllib" not in obj.read_text() and "\nf " in obj.read_text()
 
 
 def test_the_stretchs_arm_turns_its_base_as_drake_turns_it(stretch):

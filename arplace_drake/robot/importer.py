@@ -214,6 +214,12 @@ def import_robot(
                 if (note := f"package {pkg}: {copier.packages.found[pkg]} (from {how})") not in plan.notes:
                     plan.notes.append(note)
         converted, copied = sum(c.converted for c, _ in copiers), sum(c.copied for c, _ in copiers)
+        missing = sum(c.missing_materials for c, _ in copiers)
+        if missing:
+            plan.notes.append(
+                f"{missing} OBJ meshes name a material library that is not there: the copies do not "
+                "(Meshcat warns on every view otherwise; their colour comes from the URDF)"
+            )
         say(f"meshes: {converted} converted to OBJ, {copied} copied; {summary_of(dropped)}")
         model = staging / f"{name}.urdf"
         try:

@@ -163,6 +163,8 @@ class MeshCopier:
         self.done: dict = {}
         self.converted = 0
         self.copied = 0
+        # OBJ meshes whose material library is not there (its mtllib reference is dropped).
+        self.missing_materials = 0
 
     def rewrite(self, root: ET.Element, links=None) -> None:
         """Rewrites every ``<mesh filename>`` of the URDF (of these links; None: all) to its copy's path in ``out``."""
@@ -197,6 +199,8 @@ class MeshCopier:
                 dest = target.parent / f.relative_to(source.parent)
                 dest.parent.mkdir(parents=True, exist_ok=True)
                 shutil.copyfile(f, dest)
+            if suffix == ".obj":
+                self.missing_materials += _drop_missing_materials(source, target)
             self.copied += 1
         else:
             raise ConfigError(
@@ -224,6 +228,26 @@ class MeshCopier:
         if not path.is_file():
             raise ConfigError(f"{where}: {shown(ref)}: no such file ({path})")
         return path, prefix / path.relative_to(base)
+
+
+def _drop_missing_materials(source: pathlib.Path, target: pathlib.Path) -> int:
+    """Drops the copy's ``mtllib`` names that do not exist beside the source (Meshcat warns on each view).
+
+    Returns 1 when the copy changed, else 0.
+    """
+    lines = target.read_text(errors="replace").splitlines(keepends=True)
+    out, changed = [], False
+    for line in lines:
+        if line.startswith("mtllib"):
+            names = [n for n in line.split()[1:] if (source.parent / n).is_file()]
+            changed |= len(names) != len(line.split()) - 1
+            if not names:
+                continue
+            line = "mtllib " + " ".join(names) + "\n"
+        out.append(line)
+    if changed:
+        target.write_text("".join(out))
+    return int(changed)
 
 
 def _convert(source: pathlib.Path, target: pathlib.Path, where: str) -> None:
