@@ -254,3 +254,23 @@ def test_a_recording_of_the_stretch_slides_its_segments_together(stretch, tmp_pa
     assert np.ptp(gaps[0]) > 0.03  # the reach extends the arm
     np.testing.assert_allclose(gaps[1], gaps[0], atol=1e-3)
     np.testing.assert_allclose(gaps[2], gaps[0], atol=1e-3)
+
+
+def test_the_stretchs_tuck_sets_its_joints_not_its_turn(stretch):
+    """The plant's default positions are the arm's own tuck (the turn, a variable of the reach, is not a joint)."""
+    from arplace_drake.scene import AddScene
+    from arplace_drake.scenario import ArplaceScenario
+
+    robot = load_robot(stretch)
+    plant = MultibodyPlant(0.0)
+    AddScene(plant, ArplaceScenario(), robot=robot)
+    plant.Finalize()
+    ctx = plant.CreateDefaultContext()
+    at = {n: plant.GetJointByName(n).GetOnePosition(ctx) for n in ("lift_joint", "arm_l1_joint", "arm_l4_joint")}
+    assert at == pytest.approx({"lift_joint": 0.5, "arm_l1_joint": 0.065, "arm_l4_joint": 0.065})
+    # FIXED keeps the base off the table by the tucked arm's reach (it lies under the top), plus
+    # 4 cm: at least its TCP's (0.70 m ahead), at most its fingertips' a few cm beyond.
+    limb = robot.arms["stretch4_arm"]
+    tcp_x = (limb.X_BA @ limb.fk(limb.tuck))[0, 3]
+    assert tcp_x == pytest.approx(0.699, abs=1e-3)
+    assert tcp_x + 0.04 < robot.edge_clearance(height=0.75) < tcp_x + 0.04 + 0.08

@@ -142,7 +142,7 @@ class Robot:
     def set_default_tuck(self, plant: MultibodyPlant) -> None:
         """Sets the default positions of every arm's joints to its tuck and of its fingers to open."""
         for arm in self.arms.values():
-            tuck = dict(zip(arm.description.joints, arm.tuck))
+            tuck = dict(zip(arm.description.joints, arm.split(arm.tuck)[1]))  # (no turn at the tuck)
             for joint, value in tuck.items():
                 plant.GetJointByName(joint).set_default_positions([value])
             for joint, (driver, multiplier, offset) in arm.description.mimic.items():
