@@ -236,23 +236,30 @@ def reachability_goal(
 
     What a user would pick instead of learnt places (reuleaux-style inverse reachability, RM4D):
     on a ``step`` grid over the robot's exploration rectangle around the believed cup (support
-    frame), the base positions whose centre keeps FIXED's clearance from the furniture's robot-side
-    edge (:meth:`arplace_drake.robot.Robot.edge_clearance`), the base facing the cup; of those the
-    one of highest :func:`reachability_scores` over the task's grasp set (ties: the deepest inside
-    the tied set). No trial is used, and the belief's uncertainty is not: the mean pose alone.
+    frame; grown away from the table when none of it keeps the clearance: a robot whose tucked arm
+    reaches far under the table), the base positions whose centre keeps FIXED's clearance from
+    the furniture's robot-side edge (:meth:`arplace_drake.robot.Robot.edge_clearance`), the base
+    facing the cup; of those the one of highest :func:`reachability_scores` over the task's grasp
+    set (ties: the deepest inside the tied set). No trial is used, and the belief's uncertainty is
+    not: the mean pose alone.
 
     Returns:
         (goal (x, y) in the world, {"reachability_index": D there, "candidates": feasible positions}).
 
     Raises:
-        ValueError: the map reaches the grasp from no position clear of the table.
+        ValueError: no position of the grown rectangle keeps the clearance.
     """
     table, task = table or TablePose(), load_task(task)
     lower, upper = robot.exploration_box()
     cup = np.asarray(cup_mean, float).reshape(2)
-    box = Grid2D.covering(cup + np.asarray(lower, float), cup + np.asarray(upper, float), step)
-    rel = box.centres().reshape(-1, 2)  # support frame
-    clear = rel[:, 1] <= task.front_edge - _needed(robot_clearance(robot, task), cup, rel)
+    lower = np.asarray(lower, float)
+    for _ in range(8):  # the rectangle grows away from the table until some of it keeps the clearance
+        box = Grid2D.covering(cup + lower, cup + np.asarray(upper, float), step)
+        rel = box.centres().reshape(-1, 2)  # support frame
+        clear = rel[:, 1] <= task.front_edge - _needed(robot_clearance(robot, task), cup, rel)
+        if clear.any():
+            break
+        lower = lower - [0.0, 0.25]
     xy_W = np.array([task.X_WO(table, p)[:2, 3] for p in rel])
     X_BA = robot.arm(robot.default_arm(arm)).X_BA
     score, _ = reachability_scores(
@@ -264,10 +271,10 @@ def reachability_goal(
         standoff=task.standoffs,
         grasp_numbers=task.grasp_numbers,
     )
-    score = np.where(clear, score, -1.0)
+    score = np.where(clear, np.maximum(score, 0.0), -1.0)  # (beyond the map: -1, reaches nothing)
     if not (score >= 0).any():
         raise ValueError(
-            f"the capability map reaches the grasp of the cup at {cup.tolist()} from no base position "
+            f"no base position within 2 m of the cup at {cup.tolist()} is "
             f"{robot.edge_clearance(task.furniture_top):g} m or more clear of the table"
         )
     i, j = _deepest_best(score.reshape(box.shape))

@@ -208,14 +208,22 @@ def test_the_stretch_lifts_the_cup_facing_it_turning_as_it_reaches(stretch):
     assert TrialRunner(robot=robot).run(spec).outcome.value == "unreachable"
 
 
-def test_the_stretchs_map_turns_its_base_and_agrees_with_drakes_ik(stretch, tmp_path):
-    """A coarse map (20 cm, 24 points, 4 rolls) against Drake's IK with the turn as a joint of its plant."""
-    from arplace_drake.capability_map import build_or_load, compare_with_ik_oracle, config_for_arm
+@pytest.fixture(scope="module")
+def stretch_map(stretch, tmp_path_factory):
+    """A coarse map of the Stretch's arm (20 cm, 24 points, 4 rolls), with self-collision."""
+    from arplace_drake.capability_map import build_or_load, config_for_arm
 
-    robot = load_robot(stretch)
-    config = config_for_arm(robot, voxel_size=0.2, n_points=24, n_rolls=4)
+    config = config_for_arm(load_robot(stretch), voxel_size=0.2, n_points=24, n_rolls=4)
+    return build_or_load(tmp_path_factory.mktemp("map") / "map.npz", config, quiet=True, workers=1)
+
+
+def test_the_stretchs_map_turns_its_base_and_agrees_with_drakes_ik(stretch, stretch_map):
+    """The coarse map against Drake's IK with the turn as a joint of its plant."""
+    from arplace_drake.capability_map import compare_with_ik_oracle
+
+    robot, cmap = load_robot(stretch), stretch_map
+    config = cmap.config
     assert config.mount_frame == "world" and config.arm_joints[0] == robot.description.base.joints[2]
-    cmap = build_or_load(tmp_path / "map.npz", config, quiet=True, workers=1)
     assert cmap.info()["d_max"] >= 50  # the arm alone: about 2 % (its reachable frames are a measure-zero set)
     rng = np.random.default_rng(0)
     kept = np.argwhere(cmap._bits())
@@ -258,8 +266,8 @@ def test_a_recording_of_the_stretch_slides_its_segments_together(stretch, tmp_pa
 
 def test_the_stretchs_tuck_sets_its_joints_not_its_turn(stretch):
     """The plant's default positions are the arm's own tuck (the turn, a variable of the reach, is not a joint)."""
-    from arplace_drake.scene import AddScene
     from arplace_drake.scenario import ArplaceScenario
+    from arplace_drake.scene import AddScene
 
     robot = load_robot(stretch)
     plant = MultibodyPlant(0.0)
@@ -274,3 +282,21 @@ def test_the_stretchs_tuck_sets_its_joints_not_its_turn(stretch):
     tcp_x = (limb.X_BA @ limb.fk(limb.tuck))[0, 3]
     assert tcp_x == pytest.approx(0.699, abs=1e-3)
     assert tcp_x + 0.04 < robot.edge_clearance(height=0.75) < tcp_x + 0.04 + 0.08
+
+
+def test_reachability_only_stands_clear_of_the_table_even_where_the_map_reaches_from_nowhere_clear(
+    stretch, stretch_map
+):
+    """The Stretch's tucked arm reaches 0.7 m ahead under the table top, so FIXED's clearance is 0.77 m:
+    from there the arm reaches no cup 0.25 m inside the edge. The baseline's rectangle grows away from
+    the table until some of it is clear, and its goal scores 0 there (it used to raise)."""
+    from arplace_drake import goals
+    from arplace_drake.task import load_task
+
+    robot, task = load_robot(stretch), load_task(None)
+    cup = np.array([0.2, -0.15])
+    goal, info = goals.reachability_goal(stretch_map, robot, cup)  # (the scene's S and W coincide)
+    # Clear of the edge by the tucked robot's reach along the edge's normal, the base facing the cup.
+    yaw = np.pi / 2 - np.arctan2(cup[1] - goal[1], cup[0] - goal[0])
+    assert goal[1] <= task.front_edge - robot.edge_clearance(task.furniture_top, yaw) + 1e-9
+    assert info["reachability_index"] == 0.0 and info["candidates"] > 0
