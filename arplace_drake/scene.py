@@ -24,7 +24,7 @@ from pydrake.systems.framework import DiagramBuilder
 from arplace_drake import frames
 from arplace_drake.packages import MakeParser, ModelError
 from arplace_drake.robot import AddRobot, Robot, RobotModels, load_robot
-from arplace_drake.robot.plant import ArmSlots
+from arplace_drake.robot.slots import ArmSlots
 from arplace_drake.scenario import ArplaceScenario
 from arplace_drake.task import Task, load_task
 from arplace_drake.task.geometry import add_model, model_frame

@@ -437,7 +437,7 @@ def test_a_hand_in_its_own_file_is_part_of_the_arm_the_map_sees(tmp_path):
     assert np.array_equal(built.reachability_index, built_ref.reachability_index)
 
 
-def test_a_description_sets_its_maps_resolution_and_a_bad_setting_is_refused_at_load(tmp_path):
+def test_a_description_sets_its_maps_resolution_and_a_bad_setting_is_refused(tmp_path):
     """``capability_map:`` reaches every map config of the robot; flags still override it."""
     from support import make_robot
 
@@ -457,5 +457,6 @@ def test_a_description_sets_its_maps_resolution_and_a_bad_setting_is_refused_at_
         ("{n_points: 0}", "capability_map: n_points must be from 1"),
     ):
         bad = make_robot(tmp_path / f"bad{len(said)}", yaml_edit=lambda t, s=setting: t + f"capability_map: {s}\n")
-        with pytest.raises(ConfigError, match=re.escape(said)):
-            load_robot(bad)
+        with pytest.raises(ConfigError, match=re.escape(said)) as e:
+            config_for_arm(load_robot(bad))  # a bad name when the robot loads, a bad value with its map
+        assert str(bad.resolve()) in str(e.value) or "arm_model" in setting

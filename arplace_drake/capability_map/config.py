@@ -242,6 +242,11 @@ def config_for_arm(robot, arm: str = "", **fields) -> CapabilityMapConfig:
     """
     a = robot.arm(robot.default_arm(arm))
     d = robot.description
+    if d.capability_map:  # the description's settings, checked here (they are this file's fields)
+        try:
+            CapabilityMapConfig(**d.capability_map).validate()
+        except (ConfigError, TypeError, ValueError) as e:
+            raise ConfigError(f"{d.source}: capability_map: {e}") from None
     fields = {**d.capability_map, **fields}
     if a.closed_form:
         return CapabilityMapConfig(**fields)

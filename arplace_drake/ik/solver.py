@@ -22,7 +22,8 @@ import math
 import numba
 import numpy as np
 
-from arplace_drake.ik.chain import PRISMATIC, KinematicChain
+from arplace_drake.ik.chain import KinematicChain
+from arplace_drake.ik.forward import fk_batch, fk_jacobian
 
 POSE, APPROACH = 0, 1
 TOL_POSITION, TOL_ANGLE = 5e-4, 5e-3
@@ -30,86 +31,6 @@ ANGLE_WEIGHT = 0.2
 MAX_ITERATIONS = 80
 # A run stops when its cost fell by less than STALL_GAIN (relative) over STALL_ITERATIONS steps.
 STALL_ITERATIONS, STALL_GAIN = 15, 0.05
-
-
-@numba.njit(cache=True, inline="always")
-def _rot(axis, q, R):
-    """R = rotation about a unit axis by q (Rodrigues), in place."""
-    c, s = math.cos(q), math.sin(q)
-    x, y, z = axis[0], axis[1], axis[2]
-    C = 1.0 - c
-    R[0, 0], R[0, 1], R[0, 2] = c + x * x * C, x * y * C - z * s, x * z * C + y * s
-    R[1, 0], R[1, 1], R[1, 2] = y * x * C + z * s, c + y * y * C, y * z * C - x * s
-    R[2, 0], R[2, 1], R[2, 2] = z * x * C - y * s, z * y * C + x * s, c + z * z * C
-
-
-@numba.njit(cache=True, inline="always")
-def _compose(R, p, R2, p2):
-    """(R, p) <- (R, p) (R2, p2), in place.
-
-    Written without BLAS calls: at this size small loops are far faster than a call's overhead.
-    """
-    t0 = R[0, 0] * p2[0] + R[0, 1] * p2[1] + R[0, 2] * p2[2] + p[0]
-    t1 = R[1, 0] * p2[0] + R[1, 1] * p2[1] + R[1, 2] * p2[2] + p[1]
-    t2 = R[2, 0] * p2[0] + R[2, 1] * p2[1] + R[2, 2] * p2[2] + p[2]
-    p[0], p[1], p[2] = t0, t1, t2
-    for r in range(3):
-        a0, a1, a2 = R[r, 0], R[r, 1], R[r, 2]
-        for c in range(3):
-            R[r, c] = a0 * R2[0, c] + a1 * R2[1, c] + a2 * R2[2, c]
-
-
-@numba.njit(cache=True)
-def _fk_jacobian(q, X_pre, axes, kinds, source, scale, shift, X_post, J):
-    """X_AT at variables q, and its geometric Jacobian (6, n) in A (rows: linear, then angular).
-
-    Moving joint i takes the value scale[i] * q[source[i]] + shift[i] (a follower of a mimic
-    coupling; 1, i and 0 for a joint of its own), so its column adds scale[i] times its motion
-    to its variable's.
-    """
-    m = len(kinds)
-    R, p = np.eye(3), np.zeros(3)
-    M, zero = np.empty((3, 3)), np.zeros(3)
-    origins = np.empty((m, 3))
-    zs = np.empty((m, 3))
-    for i in range(m):
-        _compose(R, p, X_pre[i, :3, :3], X_pre[i, :3, 3])
-        a = axes[i]
-        for r in range(3):
-            origins[i, r] = p[r]
-            zs[i, r] = R[r, 0] * a[0] + R[r, 1] * a[1] + R[r, 2] * a[2]
-        value = scale[i] * q[source[i]] + shift[i]
-        if kinds[i] == PRISMATIC:
-            for r in range(3):
-                p[r] += zs[i, r] * value
-        else:
-            _rot(a, value, M)
-            _compose(R, p, M, zero)
-    _compose(R, p, X_post[:3, :3], X_post[:3, 3])
-    J[:, :] = 0.0
-    for i in range(m):
-        z, c, k = zs[i], scale[i], source[i]
-        if kinds[i] == PRISMATIC:
-            J[0, k] += c * z[0]
-            J[1, k] += c * z[1]
-            J[2, k] += c * z[2]
-        else:
-            d0, d1, d2 = p[0] - origins[i, 0], p[1] - origins[i, 1], p[2] - origins[i, 2]
-            J[0, k] += c * (z[1] * d2 - z[2] * d1)
-            J[1, k] += c * (z[2] * d0 - z[0] * d2)
-            J[2, k] += c * (z[0] * d1 - z[1] * d0)
-            J[3, k] += c * z[0]
-            J[4, k] += c * z[1]
-            J[5, k] += c * z[2]
-    X = np.eye(4)
-    X[:3, :3], X[:3, 3] = R, p
-    return X
-
-
-@numba.njit(cache=True)
-def _fk(q, X_pre, axes, kinds, source, scale, shift, X_post):
-    J = np.empty((6, len(q)))
-    return _fk_jacobian(q, X_pre, axes, kinds, source, scale, shift, X_post, J)
 
 
 @numba.njit(cache=True)
@@ -139,15 +60,6 @@ def _spd_solve(A, b):
             acc -= L[k, i] * x[k]
         x[i] = acc / L[i, i]
     return x
-
-
-@numba.njit(parallel=True, cache=True)
-def fk_batch(Q, X_pre, axes, kinds, source, scale, shift, X_post):
-    """(N, 4, 4) TCP poses in A of variables Q (N, n) (the arrays: :attr:`KinematicChain.args`)."""
-    out = np.empty((Q.shape[0], 4, 4))
-    for k in numba.prange(Q.shape[0]):
-        out[k] = _fk(Q[k], X_pre, axes, kinds, source, scale, shift, X_post)
-    return out
 
 
 @numba.njit(cache=True)
@@ -226,7 +138,7 @@ def _solve_one(target, q0, mode, X_pre, axes, kinds, source, scale, shift, X_pos
     n = len(q0)
     q = np.minimum(np.maximum(q0, lower), upper)
     J = np.empty((6, n))
-    X = _fk_jacobian(q, X_pre, axes, kinds, source, scale, shift, X_post, J)
+    X = fk_jacobian(q, X_pre, axes, kinds, source, scale, shift, X_post, J)
     e, ep, ea = _errors(X, target, mode)
     cost = ep + ANGLE_WEIGHT * ea
     lam = 0.05
@@ -252,7 +164,7 @@ def _solve_one(target, q0, mode, X_pre, axes, kinds, source, scale, shift, X_pos
             dq = dq * (0.5 / big)
         q_new = np.minimum(np.maximum(q + dq, lower), upper)
         J_new = np.empty((6, n))
-        X_new = _fk_jacobian(q_new, X_pre, axes, kinds, source, scale, shift, X_post, J_new)
+        X_new = fk_jacobian(q_new, X_pre, axes, kinds, source, scale, shift, X_post, J_new)
         e_new, ep_new, ea_new = _errors(X_new, target, mode)
         cost_new = ep_new + ANGLE_WEIGHT * ea_new
         if cost_new < cost:

@@ -8,12 +8,11 @@
 """
 
 from arplace_drake.robot.arm import Arm
+from arplace_drake.robot.arm_description import ArmDescription, GripperDescription
 from arplace_drake.robot.description import (
     BUILTIN,
-    ArmDescription,
     BaseDescription,
     Footprint,
-    GripperDescription,
     ModelFile,
     Rectangle,
     RobotDescription,

@@ -17,7 +17,7 @@ import numpy as np
 
 from arplace_drake import kinematics
 from arplace_drake.ik import POSE, KinematicChain, NumericIk, fk_batch
-from arplace_drake.robot.description import ArmDescription
+from arplace_drake.robot.arm_description import ArmDescription
 
 # Forward-kinematics samples of a numeric arm's IK starts (and reach bound), and its seed.
 NUMERIC_SAMPLES = 200_000

@@ -21,6 +21,7 @@ from pydrake.systems.framework import DiagramBuilder
 from scipy.spatial import ConvexHull
 
 from arplace_drake.errors import ConfigError, reason
+from arplace_drake.robot.tuck import choose_tuck
 from arplace_drake.robot.urdf_copy import add_filters
 from arplace_drake.table import CUP_RADIUS
 
@@ -28,10 +29,6 @@ from arplace_drake.table import CUP_RADIUS
 PAD_DEPTH = 0.005
 # The pads lie within this of the fingertips along the approach, metres.
 PAD_WINDOW = 0.04
-# Group-state names preferred as the tuck, in order, among states that keep the TCP as near the base.
-TUCK_PREFERENCE = ("tuck", "stow", "transport", "home", "ready", "rest")
-# The tuck's name when the SRDF gives the arm no group state.
-NO_STATE = "(none)"
 # The camera frame added to a robot without one: this far above the base's highest point, metres.
 CAMERA_ABOVE = 0.05
 
@@ -176,7 +173,7 @@ def measure(root: ET.Element, path: pathlib.Path, plan, camera: str, tuck: str, 
     arms = []
     for arm, hand in zip(plan.arms, hands):
         fingers_open = dict(zip(arm.fingers, (s * hand["open"] for s in hand["signs"])))
-        q, note, touching = _tuck(p, arm, plan.base_link, fp, fingers_open, tuck)
+        q, note, touching = choose_tuck(p, arm, plan.base_link, fp, fingers_open, tuck)
         if touching:
             add_filters(root, touching, f"{arm.name}_tuck")
             plan.notes.append(
@@ -379,50 +376,3 @@ def _pads(points: list, sides: list, arm: str, step: float = 0.001):
     k = int(np.nanargmin(gaps))
     y_c = 0.5 * (plus[k] + minus[k])
     return float(best), float(zs[near].min()), float(zs[near].max()), float(y_c), float(x_c)
-
-
-def _tuck(p: _Plant, arm, base_link: str, fp, fingers: dict, asked: str):
-    """(tuck, note, pairs in contact there) from the arm's group states (see the module docstring)."""
-    plant = p.plant
-    joints = [plant.GetJointByName(j) for j in arm.joints]
-    lo = np.array([j.position_lower_limits()[0] for j in joints])
-    hi = np.array([j.position_upper_limits()[0] for j in joints])
-    states = dict(arm.states)
-    if asked and asked not in states:
-        raise ConfigError(
-            f"--tuck {asked}: no group state of arm {arm.name} has that name (its: {', '.join(states) or 'none'})"
-        )
-    if asked:
-        states = {asked: states[asked]}
-    if not states:
-        states = {NO_STATE: list(np.clip(0.0, lo, hi))}
-    tcp = plant.GetFrameByName(f"{arm.name}_arplace_tcp")
-    base = plant.GetBodyByName(base_link).body_frame()
-    scored = []
-    for k, (name, q) in enumerate(states.items()):
-        if not np.all((lo - 1e-9 <= q) & (q <= hi + 1e-9)):
-            continue
-        values = dict(zip(arm.joints, q))
-        p.set({**fingers, **values, **{f: m * values[d] + o for f, (d, m, o) in arm.mimic.items()}})
-        touching = p.contacts()
-        x, y = plant.CalcRelativeTransform(p.ctx, base, tcp).translation()[:2]
-        beyond = max(0.0, x - fp[1], fp[0] - x, y - fp[3], fp[2] - y)
-        preference = (
-            TUCK_PREFERENCE.index(name.lower()) if name.lower() in TUCK_PREFERENCE else len(TUCK_PREFERENCE) + k
-        )
-        scored.append((bool(touching), round(beyond, 3), preference, name, list(q), touching))
-    if not scored:
-        raise ConfigError(f"arm {arm.name}: no group state of the arm lies within its joint limits; give --tuck")
-    scored.sort(key=lambda s: s[:3])
-    _, beyond, _, name, q, touching = scored[0]
-    others = [s[3] for s in scored[1:]]
-    note = (
-        (
-            "no SRDF group_state covers the arm: zero, clipped to the joint limits"
-            if name == NO_STATE
-            else f"SRDF group_state {name}"
-        )
-        + (f" (of {', '.join([name, *others])})" if others else "")
-        + (f": its TCP {beyond * 100:.0f} cm beyond the footprint, the nearest" if others else "")
-    )
-    return q, note + ".", touching

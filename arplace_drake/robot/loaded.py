@@ -279,16 +279,6 @@ def make_robot(robot: RobotDescription) -> Robot:
         arms[desc.name] = arm
     p = plant.CalcRelativeTransform(ctx, base, camera).translation()
     loaded = Robot(robot, arms, tuple(float(x) for x in p))
-    if robot.capability_map:  # every stage that builds the map will take these: check them now
-        from arplace_drake.capability_map.config import config_for_arm
-
-        for a in robot.arms:
-            try:
-                config_for_arm(loaded, a.name).validate()
-            except (ConfigError, TypeError, ValueError) as e:
-                raise ConfigError(
-                    f"{robot.source}: capability_map: {e}"
-                ) from None  # a built-in's name needs no content hash
     _BY_SPEC_NAME[loaded.spec_name] = loaded
     return loaded
 
