@@ -278,7 +278,7 @@ def make_robot(robot: RobotDescription) -> Robot:
         _check_reaches_table_top(robot, arm, here)
         arms[desc.name] = arm
     p = plant.CalcRelativeTransform(ctx, base, camera).translation()
-    loaded = Robot(robot, arms, tuple(float(x) for x in p))
+    loaded = Robot(robot, arms, tuple(float(x) for x in p))  # a built-in's name needs no content hash
     _BY_SPEC_NAME[loaded.spec_name] = loaded
     return loaded
 

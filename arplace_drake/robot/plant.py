@@ -8,6 +8,7 @@ import pathlib
 
 import numpy as np
 from pydrake.common.yaml import yaml_dump
+from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.multibody.parsing import LoadModelDirectivesFromString, ProcessModelDirectives
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.multibody.tree import (
@@ -217,8 +218,6 @@ class ArmModel:
 
     def inverse_kinematics(self):
         """Drake's InverseKinematics of the plant, with joint limits and each follower held to its driver."""
-        from pydrake.multibody.inverse_kinematics import InverseKinematics
-
         ik = InverseKinematics(self.plant, with_joint_limits=True)
         f = self.followers
         for i, d, m, o in zip(f.index, f.driver, f.scale, f.shift):  # q_i - m q_d = o
