@@ -116,11 +116,12 @@ def arms_of(
         moving = [j for j in tree.path(base, tip) if tree.joints[j].type in MOVABLE]
         followers = {j: list(tree.mimic[j]) for j in moving if j in tree.mimic}
         joints = [j for j in moving if j not in followers]
-        off_chain = [f"{f} mimics {d}" for f, (d, _, _) in followers.items() if d not in joints]
+        off_chain = [(f, d) for f, (d, _, _) in followers.items() if d not in joints]
         if off_chain:
+            f, d = off_chain[0]
             raise ConfigError(
-                f"{urdf}: arm {arm_name}: <joint {off_chain[0].split()[0]}> on the arm's chain "
-                f"{base} -> {tip} {' '.join(off_chain[0].split()[1:])}, which is not an independent joint of the chain"
+                f"{urdf}: arm {arm_name}: <joint {f}> on the arm's chain {base} -> {tip} mimics {d}, "
+                "which is not an independent joint of the chain"
             )
         if not joints:
             raise ConfigError(f"{urdf}: arm {arm_name}: no moving joint between {base} and {tip}")
@@ -203,6 +204,8 @@ def telescoping_pairs(tree: UrdfTree, arm: ArmPlan) -> list[tuple[str, str]]:
     pairs = []
     for driver in dict.fromkeys(d for d, _, _ in arm.mimic.values()):
         moving = [driver, *(f for f, (d, _, _) in arm.mimic.items() if d == driver)]
+        if any(tree.joints[j].type != "prismatic" for j in moving):
+            continue  # revolute couplings (a linkage) are not nested tubes
         segments = [tree.joints[j].child for j in moving]
         housing = {tree.joints[driver].parent}
         grown = True
