@@ -252,11 +252,11 @@ def reachability_goal(
     table, task = table or TablePose(), load_task(task)
     lower, upper = robot.exploration_box()
     cup = np.asarray(cup_mean, float).reshape(2)
-    lower = np.asarray(lower, float)
+    lower, clearance = np.asarray(lower, float), robot_clearance(robot, task)
     for _ in range(8):  # the rectangle grows away from the table until some of it keeps the clearance
         box = Grid2D.covering(cup + lower, cup + np.asarray(upper, float), step)
         rel = box.centres().reshape(-1, 2)  # support frame
-        clear = rel[:, 1] <= task.front_edge - _needed(robot_clearance(robot, task), cup, rel)
+        clear = rel[:, 1] <= task.front_edge - _needed(clearance, cup, rel)
         if clear.any():
             break
         lower = lower - [0.0, 0.25]
