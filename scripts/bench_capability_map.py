@@ -29,6 +29,8 @@ numeric backend instead (:func:`robot_bench`):
   reports its recorded build time, ``numeric_build_measured_here: false``);
 * ``self_collision``: whether the map and the oracle reject solutions in self-collision (the
   robot's ``self_collision``, or ``--self-collision on|off``);
+* ``turn_symmetry``: whether the build solved one slab of voxels and filled the rest by turning
+  (an arm that turns its base; ``--turn-symmetry off`` solves every voxel);
 * ``numeric_frames_per_s`` against ``drake_frames_per_s`` on the same frames (runs of voxels
   drawn at random among those in reach), their ratio ``numeric_speedup_vs_drake`` and the
   two backends' ``numeric_drake_agreement`` (both without self-collision, which the drake
@@ -74,6 +76,7 @@ def main() -> None:
     ap.add_argument(
         "--self-collision", choices=["on", "off"], help="override the robot's self_collision (the map and the oracle)"
     )
+    ap.add_argument("--turn-symmetry", choices=["on", "off"], help="override turn_symmetry (a turning arm's map)")
     ap.add_argument("--task", default="bottle_counter", help="the task whose grasp set is queried")
     ap.add_argument("--queries-only", action="store_true", help="only the query speeds, on the cached default map")
     args = ap.parse_args()
@@ -266,8 +269,12 @@ def robot_bench(args) -> dict:
     config = cm.config_for_arm(robot, arm)
     if args.self_collision:
         config = dataclasses.replace(config, self_collision=args.self_collision == "on")
+    if args.turn_symmetry:
+        config = dataclasses.replace(config, turn_symmetry=args.turn_symmetry == "on")
     out: dict = {
         "self_collision": config.self_collision,
+        # A turning arm's map: one slab of voxels solved, the rest filled by turning (symmetry.py).
+        "turn_symmetry": config.turns_symmetric,
         "robot": robot.name,
         "arm": arm,
         "backend": config.backend,

@@ -1,9 +1,10 @@
 """Where a numeric capability map's build spends its time: cProfile on a sample of its voxel rows.
 
 Prints one JSON object: the rows sampled, the seconds and CPU-seconds they took, the estimated
-single-core time of the whole map, and each stage's share (the batched solves, Drake's settling,
-the sample lookups, self-collision checks). One process, numba on one thread, after a warm-up row
-(so that numba's compilation is not counted).
+single-core time of the whole map's solves (a turning arm's: its slab's, without the fill), and
+each stage's share (the batched solves, Drake's settling, the sample lookups, self-collision
+checks). One process, numba on one thread, after a warm-up row (so that numba's compilation is
+not counted).
 
     python scripts/profile_numeric_map.py --robot robots/gen3/robot.yaml --rows 10
 """
@@ -31,6 +32,7 @@ STAGES = {
 def main() -> None:
     from arplace_drake.capability_map import Layout, arm_reach, config_for_arm, resolve_extent
     from arplace_drake.capability_map.numeric import in_reach, numeric_bits, numeric_ik
+    from arplace_drake.capability_map.symmetry import slab_chunks
     from arplace_drake.robot import load_robot
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -47,7 +49,12 @@ def main() -> None:
     layout = Layout(config, resolve_extent(config, arm_reach(config)))
     ik = numeric_ik(config)
     n = layout.n_side
-    rows = [np.arange(s, s + n) for s in range(0, layout.n_voxels, n)]
+    # The rows a build solves: a turning arm's slab (the rest is filled by turning, not profiled here).
+    rows = (
+        slab_chunks(layout, n)
+        if config.turns_symmetric
+        else [np.arange(s, s + n) for s in range(0, layout.n_voxels, n)]
+    )
     weight = np.array([in_reach(layout, ik, r, config.numeric_margin).sum() for r in rows])
     live = np.flatnonzero(weight)
     pick = sorted(np.random.default_rng(args.seed).choice(live, min(args.rows, len(live)), replace=False))

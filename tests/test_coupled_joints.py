@@ -233,6 +233,21 @@ def test_the_stretchs_map_turns_its_base_and_agrees_with_drakes_ik(stretch, stre
     assert here["pose"]["fp"] <= 1, here
 
 
+def test_the_stretchs_map_filled_by_turning_reads_as_one_solved_everywhere(stretch, stretch_map):
+    """The slab's fill against the same map with every voxel solved (capability_map/symmetry.py)."""
+    import dataclasses
+
+    from arplace_drake.capability_map import build
+
+    assert stretch_map.config.turns_symmetric
+    solved = build(dataclasses.replace(stretch_map.config, turn_symmetry=False), workers=1)
+    assert solved.hash != stretch_map.hash
+    a, b = stretch_map._bits(), solved._bits()
+    # At 20 cm, 24 points and 4 rolls the fill is coarse (at 5 cm, 200 and 12: recall and precision
+    # 0.94 against 22 M solved frames, README); a wrong turn would read far off.
+    assert a.sum() > 10_000 and a[b].mean() > 0.75 and b[a].mean() > 0.8, (a[b].mean(), b[a].mean())
+
+
 def test_a_bad_mimic_in_a_description_is_refused_naming_the_field(stretch, tmp_path):
     text = stretch.read_text().replace(
         '"arm_l3_joint": ["arm_l1_joint", 1, 0]', '"arm_l3_joint": ["arm_l9_joint", 1, 0]'

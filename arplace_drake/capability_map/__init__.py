@@ -18,6 +18,8 @@ The package's modules, each with one job:
   the others are warm-started from their neighbours' solutions;
 * :mod:`.pool`: one pool of worker processes for the Drake work (builds and the oracle);
 * :mod:`.chunks`: finished chunks of a build on disk, so a killed build resumes;
+* :mod:`.symmetry`: an arm that turns its base reaches alike at every turn, so its map is
+  solved on one slab of voxels and the rest filled by turning their frames onto it;
 * :mod:`.builder`: :func:`build` and :func:`build_or_load`;
 * :mod:`.map`: :class:`CapabilityMap` and its vectorised queries
   (:meth:`~CapabilityMap.is_reachable`, :meth:`~CapabilityMap.is_position_reachable` as

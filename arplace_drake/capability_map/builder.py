@@ -20,6 +20,7 @@ from arplace_drake.capability_map.layout import Layout, resolve_extent
 from arplace_drake.capability_map.map import CapabilityMap
 from arplace_drake.capability_map.numeric import in_reach, numeric_bits, numeric_chunk, numeric_ik, reach_of_samples
 from arplace_drake.capability_map.pool import run_jobs
+from arplace_drake.capability_map.symmetry import fill_by_turn, slab_chunks
 from arplace_drake.errors import ConfigError
 from arplace_drake.files import FileError, check_output_file
 from arplace_drake.progress import Progress
@@ -125,8 +126,11 @@ def build(
         for first, chunk in work.load_all(layout.n_voxels, P * K):
             bits[first : first + len(chunk)] = chunk
             done[first : first + len(chunk)] = True
-    starts = [s for s in range(0, layout.n_voxels, chunk_voxels) if not done[s : s + chunk_voxels].all()]
-    chunks = [np.arange(s, min(s + chunk_voxels, layout.n_voxels)) for s in starts]
+    if config.turns_symmetric:  # one slab solved, the rest filled by turning (symmetry.py)
+        chunks = [c for c in slab_chunks(layout, chunk_voxels) if not done[c].all()]
+    else:
+        starts = [s for s in range(0, layout.n_voxels, chunk_voxels) if not done[s : s + chunk_voxels].all()]
+        chunks = [np.arange(s, min(s + chunk_voxels, layout.n_voxels)) for s in starts]
     # The work of a chunk: its voxels in reach (those whose sphere lies wholly beyond need no
     # IK). The progress counts it, so that the time left is estimated from the work left.
     if config.backend == "numeric":
@@ -156,6 +160,8 @@ def build(
             run_jobs(numeric_chunk, {i: (cfg, extent, chunks[i]) for i in todo}, finish, workers)
         else:
             run_jobs(drake_chunk, drake_jobs(config, chunks, todo), finish, workers)
+        if config.turns_symmetric:
+            fill_by_turn(config, extent, bits)
         bar.summary = f"D_max {100.0 * bits.any(axis=2).mean(axis=1).max():.1f} %"
     elapsed = time.perf_counter() - t0 + (work.previous_seconds() if work else 0.0)
     m = CapabilityMap(config, np.packbits(bits.reshape(-1)), digest=digest, build_seconds=elapsed, extent=extent)

@@ -60,6 +60,10 @@ class CapabilityMapConfig:
     # this frame's z axis by a revolute joint named arm_joints[0], and the map is in the world frame
     # (the base frame at no turn); "": the model is welded at its mount.
     turn_frame: str = ""
+    # With turn_frame: the map is the same at every turn of the base, so only the voxels next to
+    # the half-plane y = 0, x >= 0 are solved and the others filled from them by turning their frames
+    # (arplace_drake.capability_map.symmetry; about n_side / 2 times fewer solves); false solves every voxel.
+    turn_symmetry: bool = True
     # A TCP frame the map adds to the model (a robot description's tcp_offset): tcp_frame fixed to
     # the model's frame tcp_parent at tcp_offset (x, y, z m, roll, pitch, yaw rad); "": the model has it.
     tcp_parent: str = ""
@@ -133,6 +137,11 @@ class CapabilityMapConfig:
             )
         return self
 
+    @property
+    def turns_symmetric(self) -> bool:
+        """Whether the build solves one slab and fills the rest by turning (``turn_symmetry`` with a turn)."""
+        return bool(self.turn_frame) and self.turn_symmetry
+
     def map_key(self) -> dict:
         """The fields that determine the map's content (not how it is computed)."""
         d = dataclasses.asdict(self)
@@ -155,6 +164,8 @@ class CapabilityMapConfig:
         d.pop("tcp_parent"), d.pop("tcp_offset"), d.pop("arm_directives"), d.pop("arm_mimic")
         if not d["turn_frame"]:  # maps built before the option keep their hash
             d.pop("turn_frame")
+        if not self.turns_symmetric:
+            d.pop("turn_symmetry")
         return d
 
 

@@ -110,6 +110,12 @@ def add_parser(sub) -> None:
         "the robot description's self_collision, on for robots arplace robot import wrote)",
     )
     b.add_argument(
+        "--turn-symmetry",
+        choices=["on", "off"],
+        help="an arm that turns its base: solve one slab of voxels and fill the rest by turning their frames "
+        "(on, the default: about n_side / 2 times fewer solves) or solve every voxel (off)",
+    )
+    b.add_argument(
         "--workers", type=workers, default=0, help="processes for the numeric and drake backends (0: one per core)"
     )
     add_cache_dir(b)
@@ -182,6 +188,7 @@ def _load_config(args):
             ("n_rolls", args.rolls),
             ("backend", args.backend),
             ("self_collision", None if args.self_collision is None else args.self_collision == "on"),
+            ("turn_symmetry", None if args.turn_symmetry is None else args.turn_symmetry == "on"),
             *named.items(),
         )
         if v is not None
