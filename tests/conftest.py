@@ -1,6 +1,8 @@
+import atexit
 import logging
 import os
 import pathlib
+import shutil
 import tempfile
 
 import pytest
@@ -9,6 +11,8 @@ logging.getLogger("drake").setLevel(logging.WARNING)
 # The suite's capability maps are cached in a folder of its own, never in the user's cache
 # (the commands the tests start inherit it).
 os.environ["ARPLACE_CACHE_DIR"] = tempfile.mkdtemp(prefix="arplace-test-cache-")
+# ... removed when this process ends (each xdist worker makes and removes its own).
+atexit.register(shutil.rmtree, os.environ["ARPLACE_CACHE_DIR"], ignore_errors=True)
 # numba's compiled code (code, not results) is kept across sessions and shared by the xdist
 # workers and the commands they start: compiling the IK kernels afresh costs each process that
 # first needs them about 40 CPU-seconds (numba checks each cached function against its source).

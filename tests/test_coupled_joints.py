@@ -248,6 +248,31 @@ def test_the_stretchs_map_filled_by_turning_reads_as_one_solved_everywhere(stret
     assert a.sum() > 10_000 and a[b].mean() > 0.75 and b[a].mean() > 0.8, (a[b].mean(), b[a].mean())
 
 
+def test_a_map_of_the_stretch_is_reused_by_its_copy_in_another_folder(stretch, stretch_map, tmp_path, monkeypatch):
+    """The cache is by hash, not path: a robot imported or copied elsewhere finds its map there."""
+    import shutil
+
+    from arplace_drake.capability_map import CapabilityMap, build_or_load, builder, config_for_arm, map_hash
+
+    cache = tmp_path / "cache"
+    first = build_or_load(None, stretch_map.config, cache_dir=cache)  # built once, for the first folder
+    copy = tmp_path / "elsewhere" / "stretch"
+    shutil.copytree(stretch.parent, copy)
+    config = config_for_arm(
+        load_robot(copy / stretch.name), **{k: getattr(first.config, k) for k in ("voxel_size", "n_points", "n_rolls")}
+    )
+    assert config.arm_model != first.config.arm_model and map_hash(config) == first.hash
+
+    def no_build(*args, **kwargs):
+        raise AssertionError("the copy's map was built again")
+
+    monkeypatch.setattr(builder, "build", no_build)
+    again = build_or_load(tmp_path / "out" / "map.npz", config, cache_dir=cache)
+    assert again.hash == first.hash and np.array_equal(again._bits(), first._bits())
+    assert again.config.arm_model == config.arm_model  # the copy's own file, also in the map it wrote
+    assert CapabilityMap.load(tmp_path / "out" / "map.npz").config.arm_model == config.arm_model
+
+
 def test_a_bad_mimic_in_a_description_is_refused_naming_the_field(stretch, tmp_path):
     text = stretch.read_text().replace(
         '"arm_l3_joint": ["arm_l1_joint", 1, 0]', '"arm_l3_joint": ["arm_l9_joint", 1, 0]'

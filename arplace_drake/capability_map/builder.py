@@ -193,22 +193,12 @@ def build_or_load(
     digest = map_hash(config)
     path = pathlib.Path(path) if path is not None else cached_map_path(cache_dir, digest)
     check_output(path)
-    if path.exists():
-        try:
-            m = CapabilityMap.load(path)
-            if m.hash == digest:
-                return m
-        except CapabilityMapError:
-            pass  # rebuilt below; the old file is replaced only when the new one is done
+    if (m := _load_matching(path, config, digest)) is not None:
+        return m
     cached = cached_map_path(cache_dir, digest) if cache_dir is not None else None
-    if cached is not None and cached.exists():
-        try:
-            m = CapabilityMap.load(cached)
-            if m.hash == digest:
-                m.save(path)
-                return m
-        except CapabilityMapError:
-            pass  # a damaged cache entry is rebuilt
+    if cached is not None and (m := _load_matching(cached, config, digest)) is not None:
+        m.save(path)
+        return m
     target = cached if cached is not None else path
     work = target.with_name(target.name + ".partial")
     m = build(config, workdir=work, quiet=quiet, workers=workers, chunk_voxels=chunk_voxels, stage=stage)
@@ -216,4 +206,24 @@ def build_or_load(
     if target != path:
         m.save(path)
     shutil.rmtree(work, ignore_errors=True)
+    return m
+
+
+def _load_matching(path: pathlib.Path, config: CapabilityMapConfig, digest: str) -> CapabilityMap | None:
+    """The map at path if it is the map of config (hash digest, from the files as they are now); else None.
+
+    The file's own config may name another folder's copy of the same model (a robot imported
+    twice, a cache shared by output folders): its hash, not its paths, says whether it is this
+    map, and it is returned with config. A missing or damaged file is None (rebuilt; the old file
+    is replaced only when the new one is done).
+    """
+    if not path.exists():
+        return None
+    try:
+        m = CapabilityMap.load(path, check_hash=False)
+    except CapabilityMapError:
+        return None
+    if m.hash != digest:
+        return None
+    m.config = config  # the same map (same hash, so the same layout); config names the files here
     return m
