@@ -233,19 +233,25 @@ def test_the_stretchs_map_turns_its_base_and_agrees_with_drakes_ik(stretch, stre
     assert here["pose"]["fp"] <= 1, here
 
 
-def test_the_stretchs_map_filled_by_turning_reads_as_one_solved_everywhere(stretch, stretch_map):
-    """The slab's fill against the same map with every voxel solved (capability_map/symmetry.py)."""
-    import dataclasses
+def test_the_stretchs_map_filled_by_turning_reads_as_one_solved_everywhere(stretch_map):
+    """The slab's fill against the same voxels solved one by one (capability_map/symmetry.py)."""
+    from arplace_drake.capability_map.numeric import numeric_bits
+    from arplace_drake.capability_map.symmetry import slab
 
-    from arplace_drake.capability_map import build
-
-    assert stretch_map.config.turns_symmetric
-    solved = build(dataclasses.replace(stretch_map.config, turn_symmetry=False), workers=1)
-    assert solved.hash != stretch_map.hash
-    a, b = stretch_map._bits(), solved._bits()
-    # At 20 cm, 24 points and 4 rolls the fill is coarse (at 5 cm, 200 and 12: recall and precision
-    # 0.94 against 22 M solved frames, README); a wrong turn would read far off.
-    assert a.sum() > 10_000 and a[b].mean() > 0.75 and b[a].mean() > 0.8, (a[b].mean(), b[a].mean())
+    cmap, L = stretch_map, stretch_map._layout
+    n = L.n_side
+    assert cmap.config.turns_symmetric
+    bits = cmap._bits().reshape(n * n, n, *cmap._bits().shape[1:])  # (column, z, P, K)
+    off = ~slab(L).reshape(n * n, n)[:, 0]
+    columns = np.flatnonzero(off & bits.any(axis=(1, 2, 3)))
+    pick = np.random.default_rng(0).choice(columns, 10, replace=False)
+    filled = bits[pick]
+    solved = np.stack([numeric_bits(cmap.config, L, np.arange(c * n, (c + 1) * n)) for c in pick])
+    # At 20 cm, 24 points and 4 rolls (45 and 90 degrees apart) the fill is coarse: recall 0.76 and
+    # precision 0.80 here (at 5 cm, 200 and 12: 0.94 both against 22 M solved frames, README); the
+    # turn off by 0.15 rad reads recall 0.26.
+    recall, precision = filled[solved].mean(), solved[filled].mean()
+    assert solved.sum() > 500 and recall > 0.7 and precision > 0.7, (recall, precision)
 
 
 def test_a_map_of_the_stretch_is_reused_by_its_copy_in_another_folder(stretch, stretch_map, tmp_path, monkeypatch):

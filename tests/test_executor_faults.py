@@ -1,5 +1,6 @@
 """Faults: hung trials, killed collections, killed Dask workers. Nothing is lost, nothing twice."""
 
+import dataclasses
 import os
 import signal
 import subprocess
@@ -20,6 +21,7 @@ from arplace_drake.trials import (
     run_trials,
     specs_around,
 )
+from arplace_drake.trials.executor import parked_cpu_seconds
 
 
 def fake_trial(spec: TrialSpec) -> TrialResult:
@@ -50,6 +52,11 @@ def crash_once(spec: TrialSpec) -> TrialResult:
 def slow_trial(spec: TrialSpec) -> TrialResult:
     time.sleep(0.15)
     return run_trial(spec)
+
+
+def pid_trial(spec: TrialSpec) -> TrialResult:
+    """fake_trial, telling which process ran it."""
+    return dataclasses.replace(fake_trial(spec), detail=str(os.getpid()))
 
 
 def _specs(seeds):
@@ -87,6 +94,24 @@ def test_a_crashed_worker_is_replaced_and_its_trial_retried(tmp_path, monkeypatc
     results = run_trials(specs, workers=2, timeout=30.0, trial_fn=crash_once)
     assert (tmp_path / "crashed-2").exists()
     assert all(r.same_outcome(fake_trial(s)) for s, r in zip(specs, results))
+
+
+def test_idle_workers_serve_the_next_run_unless_the_environment_changed(monkeypatch):
+    specs = _specs([0, 1, 2, 4, 6, 7, 8, 9])
+    first = run_trials(specs, workers=2, timeout=30.0, trial_fn=pid_trial)
+    again = run_trials(_specs([10, 11, 12, 13]), workers=2, timeout=30.0, trial_fn=pid_trial)
+    pids = {r.detail for r in first}
+    assert len(pids) == 2 and {r.detail for r in again} <= pids  # no worker started afresh
+    assert [r.outcome for r in first] == [fake_trial(s).outcome for s in specs]
+    # The parked workers' CPU is counted while they live (the stages' CPU-seconds include it).
+    assert parked_cpu_seconds() > 0.05
+    # A variable set since (a robot listed in ARPLACE_ROBOTS, say) reaches only a new worker.
+    monkeypatch.setenv("ARPLACE_TEST_PARKING", "1")
+    fresh = run_trials(_specs([14, 15]), workers=2, timeout=30.0, trial_fn=pid_trial)
+    assert not {r.detail for r in fresh} & pids and str(os.getpid()) not in {r.detail for r in fresh}
+    for pid in pids:  # ... and the workers of the old environment were shut down, not kept
+        with pytest.raises(ProcessLookupError):
+            os.kill(int(pid), 0)
 
 
 def _collect_cmd(store, n):

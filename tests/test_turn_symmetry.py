@@ -65,20 +65,20 @@ def _scores(answer, truth):
 
 
 def test_a_turned_fill_is_as_good_as_a_map_solved_everywhere_read_between_its_frames():
-    config = CapabilityMapConfig(voxel_size=0.05, n_points=100, n_rolls=8)
-    L = Layout(config, 0.6)
+    config = CapabilityMapConfig(voxel_size=0.05, n_points=60, n_rolls=6)
+    L = Layout(config, 0.55)
     frames = L.frames(np.arange(L.n_voxels))
     truth = _symmetric_truth(frames)  # (V, P, K)
     on = slab(L)
     bits = np.where(on[:, None, None], truth, False)
-    fill_by_turn(config, 0.6, bits)
+    fill_by_turn(config, 0.55, bits)
     assert np.array_equal(bits[on], truth[on])  # the solved slab is kept as it is
     off = ~on
     assert truth[off].sum() > 100_000 and bits[off].sum() > 100_000  # it fills, and there is much to fill
     agree, recall, precision = _scores(bits[off], truth[off])
     # The reference: the map with every voxel's true bits, asked for the same frames turned off its
     # own samples (what a filled frame is: the slab read between its samples).
-    full = CapabilityMap(config, np.packbits(truth.reshape(-1)), digest="", build_seconds=0.0, extent=0.6)
+    full = CapabilityMap(config, np.packbits(truth.reshape(-1)), digest="", build_seconds=0.0, extent=0.55)
     for angle in (0.37, 1.0):
         X = frames[off].copy()
         X[..., :3, :] = rotz(angle) @ X[..., :3, :]

@@ -17,7 +17,7 @@ from arplace_drake.files import child_path
 from arplace_drake.robot import Robot, load_robot
 from arplace_drake.task import Task, load_task
 from arplace_drake.trials.cache import open_trial_cache
-from arplace_drake.trials.executor import run_trials
+from arplace_drake.trials.executor import parked_cpu_seconds, run_trials
 from arplace_drake.trials.spec import Outcome, TrialResult, TrialSpec
 from arplace_drake.trials.store import TrialStore
 
@@ -177,6 +177,6 @@ def fisher(a: tuple, b: tuple) -> float:
 
 
 def cpu_seconds() -> float:
-    """User and system CPU-seconds of this process and of its children that have ended."""
+    """User and system CPU-seconds of this process, its children that have ended and its parked trial workers."""
     own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
-    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime + parked_cpu_seconds()
