@@ -60,9 +60,10 @@ class CapabilityMapConfig:
     # this frame's z axis by a revolute joint named arm_joints[0], and the map is in the world frame
     # (the base frame at no turn); "": the model is welded at its mount.
     turn_frame: str = ""
-    # With turn_frame: the map is the same at every turn of the base, so only the voxels next to
-    # the half-plane y = 0, x >= 0 are solved and the others filled from them by turning their frames
-    # (arplace_drake.capability_map.symmetry; about n_side / 2 times fewer solves); false solves every voxel.
+    # With turn_frame: the map is the same at every turn of the base, so only one row of voxel
+    # columns (y = half a voxel, x >= 0) is solved and the others are filled from it by turning their
+    # frames (arplace_drake.capability_map.symmetry; about 2 n_side times fewer voxels solved, 148 at
+    # 5 cm for the Stretch); false solves every voxel.
     turn_symmetry: bool = True
     # A TCP frame the map adds to the model (a robot description's tcp_offset): tcp_frame fixed to
     # the model's frame tcp_parent at tcp_offset (x, y, z m, roll, pitch, yaw rad); "": the model has it.

@@ -112,8 +112,8 @@ def add_parser(sub) -> None:
     b.add_argument(
         "--turn-symmetry",
         choices=["on", "off"],
-        help="an arm that turns its base: solve one slab of voxels and fill the rest by turning their frames "
-        "(on, the default: about n_side / 2 times fewer solves) or solve every voxel (off)",
+        help="an arm that turns its base: solve one row of voxel columns and fill the rest by turning their "
+        "frames (on, the default: about 2 x voxels-per-side times fewer voxels solved) or solve every voxel (off)",
     )
     b.add_argument(
         "--workers", type=workers, default=0, help="processes for the numeric and drake backends (0: one per core)"
