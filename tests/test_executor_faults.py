@@ -21,7 +21,7 @@ from arplace_drake.trials import (
     run_trials,
     specs_around,
 )
-from arplace_drake.trials.executor import parked_cpu_seconds
+from arplace_drake.trials.parking import parked_cpu_seconds
 
 
 def fake_trial(spec: TrialSpec) -> TrialResult:

@@ -17,7 +17,8 @@ from arplace_drake.files import child_path
 from arplace_drake.robot import Robot, load_robot
 from arplace_drake.task import Task, load_task
 from arplace_drake.trials.cache import open_trial_cache
-from arplace_drake.trials.executor import parked_cpu_seconds, run_trials
+from arplace_drake.trials.executor import run_trials
+from arplace_drake.trials.parking import parked_cpu_seconds
 from arplace_drake.trials.spec import Outcome, TrialResult, TrialSpec
 from arplace_drake.trials.store import TrialStore
 

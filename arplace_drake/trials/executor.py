@@ -25,7 +25,6 @@ import math
 import multiprocessing
 import multiprocessing.connection
 import os
-import pathlib
 import time
 import traceback
 
@@ -33,6 +32,7 @@ from arplace_drake.config import WORKERS_PER_CORE
 from arplace_drake.errors import ArplaceError, ConfigError, shown
 from arplace_drake.progress import Progress
 from arplace_drake.trials.cache import cacheable
+from arplace_drake.trials.parking import park, parking_key, unpark
 from arplace_drake.trials.runner import run_trial
 from arplace_drake.trials.spec import Outcome, TrialResult, TrialSpec, timed_out
 from arplace_drake.trials.store import lease_owner
@@ -228,45 +228,6 @@ def _run_here(todo: list[TrialSpec], finish, trial_fn, claim) -> None:
             waiting.append(spec)
 
 
-# Idle local workers kept between the runs of this process (a demo's stages, a session's
-# collections), so that a run does not start its workers afresh (each one's imports and first
-# runner cost a few CPU-seconds). A worker is reused only for the same trial function and the same
-# environment (ARPLACE_ROBOTS and the like reach a worker only when it starts), and only the last
-# run's kind is kept; the workers are daemons, stopped when this process ends.
-_PARKED: dict = {}  # (trial_fn, environment) -> [(connection, process)]
-
-
-def _parking_key(trial_fn) -> tuple:
-    return trial_fn, tuple(sorted(os.environ.items()))
-
-
-def parked_cpu_seconds() -> float:
-    """User and system CPU-seconds of the parked workers so far.
-
-    They are live children, which ``RUSAGE_CHILDREN`` counts only once they end; 0 where /proc
-    cannot be read.
-    """
-    tick, total = os.sysconf("SC_CLK_TCK"), 0.0
-    for _, proc in (w for parked in _PARKED.values() for w in parked):
-        try:
-            fields = pathlib.Path(f"/proc/{proc.pid}/stat").read_text().rsplit(")", 1)[1].split()
-            total += (int(fields[11]) + int(fields[12])) / tick  # utime, stime (fields 14, 15)
-        except (OSError, IndexError, ValueError):
-            pass
-    return total
-
-
-def _unpark(key):
-    """A parked worker of key that is still alive, or None."""
-    parked = _PARKED.get(key, [])
-    while parked:
-        conn, proc = parked.pop()
-        if proc.is_alive():
-            return conn, proc
-        conn.close()
-    return None
-
-
 def _run_local(todo: list[TrialSpec], finish, workers: int, timeout: float | None, trial_fn, claim) -> None:
     """Supervised worker processes, one trial at a time each (see the module docstring).
 
@@ -281,10 +242,10 @@ def _run_local(todo: list[TrialSpec], finish, workers: int, timeout: float | Non
     busy: dict = {}  # connection -> (process, spec, start time)
     idle: list = []
 
-    key = _parking_key(trial_fn)
+    key = parking_key(trial_fn)
 
     def start():
-        if (worker := _unpark(key)) is not None:
+        if (worker := unpark(key)) is not None:
             return worker
         parent, child = ctx.Pipe()
         proc = ctx.Process(target=_worker, args=(child, trial_fn), daemon=True)
@@ -360,24 +321,7 @@ def _run_local(todo: list[TrialSpec], finish, workers: int, timeout: float | Non
     finally:
         for conn, (proc, _, _) in list(busy.items()):
             stop(conn, proc)
-        # Parked for this process's next run; those of another key (a worker holds a runner's
-        # memory) and any beyond one per allowed worker are shut down.
-        retired = [w for k in list(_PARKED) if k != key for w in _PARKED.pop(k)]
-        parked = _PARKED.setdefault(key, [])
-        for conn, proc in idle:
-            if proc.is_alive() and len(parked) < max_workers():
-                parked.append((conn, proc))
-            else:
-                retired.append((conn, proc))
-        for conn, proc in retired:
-            try:
-                conn.send(None)
-            except OSError:
-                pass
-            proc.join(timeout=5)
-            if proc.is_alive():
-                proc.kill()
-            conn.close()
+        park(key, idle, max_workers())
 
 
 def _run_dask(batches, finish, address: str, workers: int, trial_fn) -> None:
