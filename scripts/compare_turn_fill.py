@@ -18,21 +18,16 @@ import argparse
 import dataclasses
 import json
 import pathlib
-import resource
 import sys
 import tempfile
 import time
-
-
-def _cpu() -> float:
-    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
-    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 
 
 def main() -> None:
     from arplace_drake import capability_map as cm
     from arplace_drake.capability_map.chunks import ChunkStore
     from arplace_drake.capability_map.symmetry import slab
+    from arplace_drake.experiments.common import cpu_seconds
     from arplace_drake.robot import load_robot
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -60,10 +55,11 @@ def main() -> None:
             raise SystemExit(f"{args.solved_chunks}: not the chunk folder of this map solved everywhere ({want[:12]})")
     out: dict = {"map": fields or "the robot's", "hash": cm.map_hash(config)[:12]}
     with tempfile.TemporaryDirectory() as tmp:
-        t, c = time.perf_counter(), _cpu()
+        t, c = time.perf_counter(), cpu_seconds()
         filled = cm.build(config, workdir=f"{tmp}/filled", workers=2)
         out.update(
-            fill_build_wall_seconds=round(time.perf_counter() - t, 1), fill_build_cpu_seconds=round(_cpu() - c, 1)
+            fill_build_wall_seconds=round(time.perf_counter() - t, 1),
+            fill_build_cpu_seconds=round(cpu_seconds() - c, 1),
         )
         L, bits = filled._layout, filled._bits()
         if args.solved_chunks:

@@ -276,6 +276,7 @@ def test_a_map_of_the_stretch_is_reused_by_its_copy_in_another_folder(stretch, s
     again = build_or_load(tmp_path / "out" / "map.npz", config, cache_dir=cache)
     assert again.hash == first.hash and np.array_equal(again._bits(), first._bits())
     assert again.config.arm_model == config.arm_model  # the copy's own file, also in the map it wrote
+    assert again._layout.config is config
     assert CapabilityMap.load(tmp_path / "out" / "map.npz").config.arm_model == config.arm_model
 
 

@@ -225,5 +225,4 @@ def _load_matching(path: pathlib.Path, config: CapabilityMapConfig, digest: str)
         return None
     if m.hash != digest:
         return None
-    m.config = config  # the same map (same hash, so the same layout); config names the files here
-    return m
+    return m.use_config(config)  # config names the files here

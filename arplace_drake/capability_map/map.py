@@ -122,6 +122,11 @@ class CapabilityMap:
                 )
         return cls(config, packed, digest=digest, build_seconds=build_seconds, extent=extent)
 
+    def use_config(self, config: CapabilityMapConfig) -> "CapabilityMap":
+        """This map under config, a config of the same map (same hash) naming its model's files elsewhere."""
+        self.config, self._layout = config, Layout(config, self._layout.extent)
+        return self
+
     # -- queries ----------------------------------------------------------------------------
 
     def _bits(self) -> np.ndarray:

@@ -49,12 +49,17 @@ def slab_chunks(layout: Layout, chunk_voxels: int) -> list[np.ndarray]:
     return [np.arange(c + s, c + min(s + step, n)) for c in columns for s in range(0, n, step)]
 
 
+def _slab_x(layout: Layout, centres: np.ndarray) -> np.ndarray:
+    """(N,) x of each centre turned onto the slab's line y = y0, x >= 0 (its distance from the axis kept)."""
+    _, y0 = _row(layout)
+    return np.sqrt(np.maximum(centres[:, 0] ** 2 + centres[:, 1] ** 2 - y0 * y0, 0.0))
+
+
 def turn_onto_slab(layout: Layout, centres: np.ndarray) -> np.ndarray:
     """(N,) angles about z that bring each centre onto the slab's line y = y0, x >= 0, at its distance."""
     _, y0 = _row(layout)
-    r = np.hypot(centres[:, 0], centres[:, 1])
-    x = np.sqrt(np.maximum(r * r - y0 * y0, 0.0))
-    return np.arctan2(np.minimum(y0, r), x) - np.arctan2(centres[:, 1], centres[:, 0])
+    y = np.minimum(y0, np.hypot(centres[:, 0], centres[:, 1]))
+    return np.arctan2(y, _slab_x(layout, centres)) - np.arctan2(centres[:, 1], centres[:, 0])
 
 
 def fill_by_turn(config, extent: float, bits: np.ndarray) -> None:
@@ -65,14 +70,13 @@ def fill_by_turn(config, extent: float, bits: np.ndarray) -> None:
     query = CapabilityMap(config, np.packbits(bits.reshape(-1)), digest="", build_seconds=0.0, extent=extent)
     # A voxel is filled only when a slab voxel its turned centre reads (the columns either side,
     # a voxel up or down for rounding) holds a reachable frame.
-    j0, y0 = _row(layout)
+    j0, _ = _row(layout)
     radial = bits.any(axis=(1, 2)).reshape(n, n, n)[:, j0].copy()  # (x index, z index)
     below = radial.copy()
     radial[:, 1:] |= below[:, :-1]
     radial[:, :-1] |= below[:, 1:]
     centres = layout.centres()
-    x = np.sqrt(np.maximum(np.hypot(centres[:, 0], centres[:, 1]) ** 2 - y0 * y0, 0.0))
-    ix = np.floor((x - layout.lower) / config.voxel_size - 0.5).astype(np.int64)
+    ix = np.floor((_slab_x(layout, centres) - layout.lower) / config.voxel_size - 0.5).astype(np.int64)
     iz = np.unravel_index(np.arange(layout.n_voxels), (n,) * 3)[2]
     near = np.zeros(layout.n_voxels, bool)
     for d in (0, 1):
